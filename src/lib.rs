@@ -1,0 +1,6 @@
+//! tasl: constraint-based task specification for robots.
+//!
+//! Data flows one way: text → AST → checked task → compiled controller → tick.
+#![deny(unsafe_code)]
+
+pub mod expr;
