@@ -10,9 +10,14 @@ struct Cli {
 }
 
 #[derive(Subcommand)]
-enum Command {}
+enum Command {
+    /// Inspect a URDF: kinematic tree, or forward kinematics and Jacobian of a link.
+    Urdf(tasl::cli::urdf::UrdfArgs),
+}
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    match cli.command {}
+    match cli.command {
+        Command::Urdf(a) => tasl::cli::urdf::run(a),
+    }
 }

@@ -1,0 +1,47 @@
+//! Robot models from URDF: loading with validation, the kinematic tree, numeric forward
+//! kinematics and geometric Jacobians.
+//!
+//! Conventions: link 0 is the root; joints are in topological order with
+//! `joints()[k].child == k + 1`; joint values `q` and Jacobian columns follow
+//! [`RobotModel::independent_joints`] (revolute, continuous and prismatic joints that are not
+//! mimic joints). Jacobians are geometric, linear rows first, for the link frame origin,
+//! expressed in the root frame.
+//!
+//! Mimic chains (a mimic of a mimic) are resolved to the first non-mimic joint by composing
+//! the affine maps; mimic cycles are rejected.
+mod error;
+mod kinematics;
+mod model;
+
+pub use error::{KinematicsError, UrdfError};
+pub use model::{
+    rpy_rotation, Collision, Geometry, Inertial, Joint, JointKind, JointLimits, Link, Mimic,
+    RobotModel,
+};
+
+/// Levenshtein edit distance between two strings (by characters).
+pub fn edit_distance(a: &str, b: &str) -> usize {
+    let b: Vec<char> = b.chars().collect();
+    let mut prev: Vec<usize> = (0..=b.len()).collect();
+    for (i, ca) in a.chars().enumerate() {
+        let mut cur = vec![i + 1; b.len() + 1];
+        for (j, cb) in b.iter().enumerate() {
+            let sub = prev[j] + usize::from(ca != *cb);
+            cur[j + 1] = sub.min(prev[j + 1] + 1).min(cur[j] + 1);
+        }
+        prev = cur;
+    }
+    prev[b.len()]
+}
+
+/// The closest candidate to `name` by edit distance, if it is plausibly a typo
+/// (distance ≤ max(2, len/3)).
+pub fn suggest<'a>(name: &str, candidates: impl IntoIterator<Item = &'a str>) -> Option<&'a str> {
+    let limit = (name.chars().count() / 3).max(2);
+    candidates
+        .into_iter()
+        .map(|c| (edit_distance(name, c), c))
+        .filter(|&(d, _)| d <= limit)
+        .min()
+        .map(|(_, c)| c)
+}

@@ -1,0 +1,177 @@
+//! `tasl urdf` run as a binary: JSON output against the library and against standard DH.
+use nalgebra::Matrix4;
+use serde_json::Value;
+use std::f64::consts::PI;
+use std::process::Command;
+use tasl::robot::RobotModel;
+
+fn tasl(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_tasl"))
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .args(args)
+        .output()
+        .expect("run tasl");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+fn json_ok(args: &[&str]) -> Value {
+    let (code, out, err) = tasl(args);
+    assert_eq!(code, 0, "stderr: {err}");
+    serde_json::from_str(&out).unwrap_or_else(|e| panic!("{e}: {out}"))
+}
+
+fn f(v: &Value) -> f64 {
+    v.as_f64().unwrap_or_else(|| panic!("not a number: {v}"))
+}
+
+#[test]
+fn tree_json_lists_joints() {
+    let v = json_ok(&["urdf", "urdf/two_arm_gripper.urdf", "--json"]);
+    assert_eq!(v["root"], "base_link");
+    let links: Vec<&str> = v["links"].as_array().unwrap().iter().map(|l| l.as_str().unwrap()).collect();
+    assert_eq!(links[0], "base_link");
+    assert!(links.contains(&"right_tool_tip"));
+    let joints = v["joints"].as_array().unwrap();
+    let by_name = |n: &str| joints.iter().find(|j| j["name"] == n).unwrap();
+    let torso = by_name("torso_joint");
+    assert_eq!(torso["type"], "revolute");
+    assert_eq!(torso["parent"], "base_link");
+    assert_eq!(torso["child"], "torso");
+    assert_eq!(torso["axis"], serde_json::json!([0.0, 0.0, 1.0]));
+    assert_eq!(f(&torso["lower"]), -PI);
+    assert_eq!(f(&torso["velocity"]), 1.0);
+    assert!(torso["mimic"].is_null());
+    let finger = by_name("right_finger_joint");
+    assert_eq!(finger["type"], "prismatic");
+    assert_eq!(finger["mimic"]["joint"], "left_finger_joint");
+    assert_eq!(f(&finger["mimic"]["multiplier"]), -1.0);
+    assert_eq!(f(&finger["mimic"]["offset"]), 0.0);
+    let hand = by_name("left_hand_joint");
+    assert_eq!(hand["type"], "fixed");
+    assert!(hand["lower"].is_null() && hand["velocity"].is_null());
+}
+
+#[test]
+fn tree_text_shows_structure() {
+    let (code, out, err) = tasl(&["urdf", "urdf/ur5e.urdf"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("root link: base_link"), "{out}");
+    assert!(out.contains("elbow_joint [revolute] upper_arm_link -> forearm_link"), "{out}");
+    assert!(out.contains("limits [-3.141593, 3.141593]"), "{out}");
+    // Depth grows along the chain: tcp is indented deeper than shoulder_link.
+    let indent = |name: &str| {
+        out.lines()
+            .find(|l| l.trim() == name)
+            .map(|l| l.len() - l.trim_start().len())
+            .unwrap()
+    };
+    assert!(indent("tcp") > indent("shoulder_link"));
+}
+
+/// UR5e flange by standard DH (T_i = Rz(θ) Tz(d) Tx(a) Rx(α)).
+fn ur5e_dh(q: &[f64]) -> Matrix4<f64> {
+    let d = [0.1625, 0.0, 0.0, 0.1333, 0.0997, 0.0996];
+    let a = [0.0, -0.425, -0.3922, 0.0, 0.0, 0.0];
+    let alpha = [PI / 2.0, 0.0, 0.0, PI / 2.0, -PI / 2.0, 0.0];
+    let mut t = Matrix4::identity();
+    for i in 0..6 {
+        let (st, ct) = q[i].sin_cos();
+        let (sa, ca) = alpha[i].sin_cos();
+        #[rustfmt::skip]
+        let ti = Matrix4::new(
+            ct, -st * ca, st * sa, a[i] * ct,
+            st, ct * ca, -ct * sa, a[i] * st,
+            0.0, sa, ca, d[i],
+            0.0, 0.0, 0.0, 1.0,
+        );
+        t *= ti;
+    }
+    t
+}
+
+#[test]
+fn fk_json_matches_library_and_dh() {
+    let q = [0.3, -1.1, 1.4, -0.6, 1.2, 0.4];
+    let spec = format!(
+        "shoulder_pan_joint={},shoulder_lift_joint={},elbow_joint={},wrist_1_joint={},wrist_2_joint={},wrist_3_joint={}",
+        q[0], q[1], q[2], q[3], q[4], q[5]
+    );
+    let v = json_ok(&["urdf", "urdf/ur5e.urdf", "--fk", "--frame", "tool0", "--q", &spec, "--json"]);
+    assert_eq!(v["frame"], "tool0");
+    let cols: Vec<&str> = v["joints"].as_array().unwrap().iter().map(|j| j.as_str().unwrap()).collect();
+    assert_eq!(cols[0], "shoulder_pan_joint");
+    assert_eq!(cols.len(), 6);
+
+    let t = ur5e_dh(&q);
+    for i in 0..3 {
+        assert!((f(&v["position"][i]) - t[(i, 3)]).abs() < 1e-9);
+        for k in 0..3 {
+            assert!((f(&v["rotation"][i][k]) - t[(i, k)]).abs() < 1e-9);
+        }
+    }
+    let m = RobotModel::from_file(format!("{}/urdf/ur5e.urdf", env!("CARGO_MANIFEST_DIR"))).unwrap();
+    let link = m.link_index("tool0").unwrap();
+    let j = m.jacobian(&q, link).unwrap();
+    let rows = v["jacobian"].as_array().unwrap();
+    assert_eq!(rows.len(), 6);
+    for (r, row) in rows.iter().enumerate() {
+        let row = row.as_array().unwrap();
+        assert_eq!(row.len(), 6);
+        for (c, x) in row.iter().enumerate() {
+            assert!((f(x) - j[(r, c)]).abs() < 1e-12);
+        }
+    }
+    let p = m.forward_kinematics(&q).unwrap()[link].translation.vector;
+    assert!((f(&v["position"][2]) - p.z).abs() < 1e-12);
+}
+
+#[test]
+fn fk_unnamed_joints_are_zero_and_mimic_follows() {
+    // left_finger_joint = 0.01 opens both fingers; the right finger mimics with multiplier -1.
+    let v = json_ok(&[
+        "urdf", "urdf/two_arm_gripper.urdf", "--fk", "--frame", "right_finger",
+        "--q", "left_finger_joint=0.01", "--json",
+    ]);
+    // At q = 0 elsewhere: torso z 0.5, shoulder (0, 0.3, 0.4), elbow +0.4, hand +0.3,
+    // finger (0.05, -0.01 - 0.01, 0).
+    let expected = [0.75, 0.28, 0.9];
+    for (i, e) in expected.iter().enumerate() {
+        assert!((f(&v["position"][i]) - e).abs() < 1e-12, "{}", v["position"]);
+    }
+    // The finger column (index 3) moves the right finger along -y.
+    assert!((f(&v["jacobian"][1][3]) + 1.0).abs() < 1e-12);
+}
+
+#[test]
+fn fk_text_output() {
+    let (code, out, err) = tasl(&["urdf", "urdf/planar_2r.urdf", "--fk", "--frame", "tip", "--q", "joint2=1.5707963267948966"]);
+    assert_eq!(code, 0, "{err}");
+    // q2 = π/2: tip at (1, 0.8, 0).
+    assert!(out.contains("position: [1 0.8 0]"), "{out}");
+    assert!(out.contains("jacobian"), "{out}");
+}
+
+#[test]
+fn fk_errors() {
+    let cases: &[(&[&str], &str)] = &[
+        (&["urdf", "urdf/ur5e.urdf", "--fk", "--frame", "tool1"], "error: unknown link 'tool1' in urdf/ur5e.urdf; did you mean 'tool0'?"),
+        (&["urdf", "urdf/ur5e.urdf", "--fk", "--frame", "tool0", "--q", "elbow_jiont=1"], "unknown joint 'elbow_jiont' in --q for urdf/ur5e.urdf; did you mean 'elbow_joint'?"),
+        (&["urdf", "urdf/two_arm_gripper.urdf", "--fk", "--frame", "torso", "--q", "right_finger_joint=0.01"], "joint 'right_finger_joint' is a mimic joint (it follows 'left_finger_joint')"),
+        (&["urdf", "urdf/ur5e.urdf", "--fk", "--frame", "tool0", "--q", "elbow_joint=abc"], "not a number"),
+        (&["urdf", "urdf/ur5e.urdf", "--fk", "--frame", "tool0", "--q", "elbow_joint=nan"], "not finite"),
+        (&["urdf", "urdf/ur5e.urdf", "--fk", "--frame", "tool0", "--q", "elbow_joint=1,elbow_joint=2"], "given twice"),
+        (&["urdf", "urdf/ur5e.urdf", "--fk"], "--fk needs --frame"),
+        (&["urdf", "tests/data/urdf_bad/missing_limit.urdf"], "error: tests/data/urdf_bad/missing_limit.urdf: revolute joint 'elbow' has no position limits"),
+        (&["urdf", "urdf/nope.urdf"], "error: cannot read urdf/nope.urdf"),
+    ];
+    for (args, expected) in cases {
+        let (code, out, err) = tasl(args);
+        assert_eq!(code, 1, "{args:?}: {out} {err}");
+        assert!(err.contains(expected), "{args:?}: stderr was {err}");
+        assert!(!err.contains("panicked"));
+    }
+}
