@@ -3,4 +3,7 @@
 //! Data flows one way: text → AST → checked task → compiled controller → tick.
 #![deny(unsafe_code)]
 
+pub mod control;
 pub mod expr;
+pub mod solver;
+pub mod task;

@@ -3,7 +3,11 @@ use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
 #[derive(Parser)]
-#[command(name = "tasl", version, about = "Constraint-based task specification for robots")]
+#[command(
+    name = "tasl",
+    version,
+    about = "Constraint-based task specification for robots"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,

@@ -1,1 +1,23 @@
+//! Typed expression graphs with forward-mode automatic differentiation.
+//!
+//! A task's expressions live in one [`ExprGraph`] arena. Leaves are the robot's joint variables,
+//! feature variables, the time variable, constants and input channels. An [`Evaluator`] computes,
+//! in one forward pass, every needed node's value, its derivative with respect to every variable
+//! and its partial time derivative.
+//!
+//! Derivative conventions (as in eTaSL): a rotation's derivative is its angular velocity in the
+//! base frame (`Ṙ = [ω]× R`); a frame's is the derivative of its origin followed by that angular
+//! velocity. Jacobians are therefore geometric, linear rows first, reference point at the frame
+//! origin, base-frame axes (Pinocchio's `LOCAL_WORLD_ALIGNED`).
 
+mod eval;
+mod graph;
+pub mod so3;
+mod value;
+
+pub use eval::{Evaluator, InputError};
+pub use graph::{
+    AnyExpr, ExprGraph, ExprId, Frame, InputId, InputInfo, Rotation, Scalar, ScalarFunction, Twist,
+    VarId, VarInfo, VarKind, Vector, Wrench,
+};
+pub use value::{Type, Value};
