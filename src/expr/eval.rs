@@ -320,6 +320,26 @@ impl Evaluator {
         &self.tangents[o..o + t]
     }
 
+    /// Index of a node's derivative with respect to `col` in [`tangent_data`](Self::tangent_data).
+    pub fn tangent_index(&self, id: ExprId, ty: Type, col: usize) -> usize {
+        self.toff[id.index()] + col * ty.tangent_len()
+    }
+
+    /// Every node's derivatives, flat (see [`tangent_index`](Self::tangent_index)).
+    pub fn tangent_data(&self) -> &[f64] {
+        &self.tangents
+    }
+
+    /// Index of a node's value in [`value_data`](Self::value_data).
+    pub fn value_index(&self, id: ExprId) -> usize {
+        self.voff[id.index()]
+    }
+
+    /// Every node's value, flat (see [`value_index`](Self::value_index)).
+    pub fn value_data(&self) -> &[f64] {
+        &self.values
+    }
+
     /// The columns a node structurally depends on, ascending (time last, if present).
     pub fn dependencies(&self, id: ExprId) -> &[u32] {
         &self.deps[self.dep_range[id.index()].clone()]

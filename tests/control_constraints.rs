@@ -1,0 +1,533 @@
+//! One test per constraint behaviour of the controller, each against a closed-form prediction.
+
+use nalgebra::Vector3;
+use tasl::control::{Controller, ControllerSettings, TickError};
+use tasl::expr::{AnyExpr, ExprGraph, Scalar, Value, VarId, VarInfo, VarKind, Vector};
+use tasl::task::{
+    Constraint, ConstraintKind, Monitor, MonitorAction, Priority, Target, Task, VelocityBound,
+};
+
+fn feature(g: &mut ExprGraph, name: &str, x0: f64) -> (VarId, Scalar) {
+    g.add_variable(VarInfo::new(name, VarKind::Feature, x0))
+}
+
+fn joint(g: &mut ExprGraph, name: &str, q0: f64) -> (VarId, Scalar) {
+    g.add_variable(VarInfo::new(name, VarKind::Joint, q0))
+}
+
+fn error(name: &str, e: AnyExpr, gain: f64, weight: Scalar, priority: Priority) -> Constraint {
+    Constraint {
+        name: name.into(),
+        kind: ConstraintKind::Error { expr: e, gain },
+        weight,
+        priority,
+        target: Target::Zero,
+    }
+}
+
+/// Planar 2R arm (link lengths 1.0 and 0.8) tip position, as an expression.
+fn planar_tip(g: &mut ExprGraph, q1: Scalar, q2: Scalar) -> Vector {
+    let l1 = g.constant(1.0);
+    let l2 = g.constant(0.8);
+    let q12 = g.add(q1, q2);
+    let (c1, s1, c12, s12) = (g.cos(q1), g.sin(q1), g.cos(q12), g.sin(q12));
+    let (a, b) = (g.mul(l1, c1), g.mul(l2, c12));
+    let x = g.add(a, b);
+    let (a, b) = (g.mul(l1, s1), g.mul(l2, s12));
+    let y = g.add(a, b);
+    let z = g.constant(0.0);
+    g.vector(x, y, z)
+}
+
+fn run(ctl: &mut Controller, dt: f64, steps: usize, mut each: impl FnMut(&Controller, f64)) {
+    for k in 0..steps {
+        let t = k as f64 * dt;
+        ctl.tick(t).expect("tick");
+        each(ctl, t);
+        ctl.integrate(dt);
+    }
+}
+
+#[test]
+fn error_constraint_decays_exponentially_in_task_space() {
+    // (11): e = p(q) − p*, gain K: e(t) = e₀ exp(−K t) while J has full rank.
+    let mut g = ExprGraph::new();
+    let (_, q1) = joint(&mut g, "q1", 0.3);
+    let (_, q2) = joint(&mut g, "q2", 1.2);
+    let tip = planar_tip(&mut g, q1, q2);
+    let goal = g.const_vector(Vector3::new(1.1, 0.9, 0.0));
+    let e = g.vsub(tip, goal);
+    let (ex, ey) = (g.coord_x(e), g.coord_y(e));
+    let zero = g.constant(0.0);
+    let e2 = g.vector(ex, ey, zero);
+    let w = g.constant(1.0);
+    let k = 2.0;
+    let mut task = Task::new(g);
+    task.constraints
+        .push(error("reach", e2.into(), k, w, Priority::Hard));
+    let mut ctl = Controller::new(task, &ControllerSettings::default()).unwrap();
+    let dt = 1e-4;
+    let steps = (1.0 / k / dt).round() as usize;
+    let mut e0 = None;
+    let mut last = Vector3::zeros();
+    run(&mut ctl, dt, steps + 1, |c, _| {
+        let v = match c.value(e2.into()) {
+            Value::Vector(v) => v,
+            _ => unreachable!(),
+        };
+        e0.get_or_insert(v);
+        last = v;
+    });
+    let predicted = e0.unwrap() * (-1.0f64).exp();
+    let rel = (last - predicted).norm() / predicted.norm();
+    assert!(rel < 0.01, "relative deviation {rel} at t = 1/K");
+    // The direction is kept too: the decay is along a straight line in task space.
+    assert!(last.normalize().dot(&e0.unwrap().normalize()) > 0.9999);
+}
+
+#[test]
+fn velocity_constraint_tracks_commanded_velocity_including_time_dependence() {
+    // (12): g = x − sin t with v = 0 means ẋ = cos t (the −∂g/∂t term); s follows ṡ = 0.3.
+    let mut g = ExprGraph::new();
+    let (vx, x) = feature(&mut g, "x", 0.0);
+    let (vs, s) = feature(&mut g, "s", 0.0);
+    let t = g.time();
+    let sin_t = g.sin(t);
+    let gx = g.sub(x, sin_t);
+    let v = g.constant(0.3);
+    let w = g.constant(1.0);
+    let mut task = Task::new(g);
+    task.constraints.push(Constraint {
+        name: "follow".into(),
+        kind: ConstraintKind::Velocity { expr: gx.into() },
+        weight: w,
+        priority: Priority::Hard,
+        target: Target::Zero,
+    });
+    task.constraints.push(Constraint {
+        name: "advance".into(),
+        kind: ConstraintKind::Velocity { expr: s.into() },
+        weight: w,
+        priority: Priority::Soft,
+        target: Target::Equal(v.into()),
+    });
+    let mut ctl = Controller::new(task, &ControllerSettings::default()).unwrap();
+    let dt = 1e-3;
+    run(&mut ctl, dt, 2000, |c, t| {
+        let xd = c.velocities()[vx.index()];
+        assert!((xd - t.cos()).abs() < 1e-7, "ẋ = {xd} at t = {t}");
+        // A soft row against the 1e-4 regularization: ṡ = 0.3 · w / (w + μ).
+        let sd = c.velocities()[vs.index()];
+        assert!((sd - 0.3 / (1.0 + 1e-4)).abs() < 1e-7, "ṡ = {sd}");
+    });
+    let x_end = ctl.positions()[vx.index()];
+    assert!((x_end - 2.0f64.sin()).abs() < 2e-3, "x(2) = {x_end}");
+}
+
+#[test]
+fn measurement_constraint_drives_simulated_measurement_to_target() {
+    // (13): a laser measures the distance h from the 2R tip to the wall y = 1.6; the model is
+    // m = −y(q) (distance shrinks as y grows). Target h* = 0.3, gain K.
+    let mut g = ExprGraph::new();
+    let (_, q1) = joint(&mut g, "q1", 0.2);
+    let (_, q2) = joint(&mut g, "q2", 0.9);
+    let tip = planar_tip(&mut g, q1, q2);
+    let y = g.coord_y(tip);
+    let model = g.neg(y);
+    let (h_in, h) = g.input("laser", Value::Scalar(0.0));
+    let target = g.constant(0.3);
+    let w = g.constant(1.0);
+    let k = 3.0;
+    let mut task = Task::new(g);
+    task.constraints.push(Constraint {
+        name: "distance".into(),
+        kind: ConstraintKind::Measurement {
+            model: model.into(),
+            measurement: h,
+            gain: k,
+        },
+        weight: w,
+        priority: Priority::Hard,
+        target: Target::Equal(target.into()),
+    });
+    let tip_y = y;
+    let mut ctl = Controller::new(task, &ControllerSettings::default()).unwrap();
+    let dt = 1e-4;
+    let wall = 1.6;
+    let sensor = |c: &Controller| {
+        // Simulated sensor: forward kinematics outside the controller.
+        let q = c.positions();
+        let y = q[0].sin() + 0.8 * (q[0] + q[1]).sin();
+        wall - y
+    };
+    let h0 = sensor(&ctl);
+    let steps = (1.0 / k / dt).round() as usize;
+    for n in 0..=steps {
+        let m = sensor(&ctl);
+        ctl.set_input(h_in, Value::Scalar(m)).unwrap();
+        ctl.tick(n as f64 * dt).unwrap();
+        // The controller's own kinematics agree with the sensor's.
+        assert!((wall - ctl.scalar(tip_y) - m).abs() < 1e-12);
+        ctl.integrate(dt);
+    }
+    let h_end = sensor(&ctl);
+    let predicted = 0.3 + (h0 - 0.3) * (-1.0f64).exp();
+    assert!(
+        (h_end - predicted).abs() / (h0 - 0.3).abs() < 0.01,
+        "h = {h_end}, predicted {predicted}"
+    );
+}
+
+#[test]
+fn inequality_band_leaves_variable_free_inside() {
+    // x is pushed at ẋ = 0.5 by a soft velocity constraint; a hard band x ∈ [−1, 1] must not
+    // interfere inside and must stop x at the upper end.
+    let mut g = ExprGraph::new();
+    let (vx, x) = feature(&mut g, "x", 0.0);
+    let v = g.constant(0.5);
+    let w = g.constant(1.0);
+    let mut task = Task::new(g);
+    task.constraints.push(Constraint {
+        name: "band".into(),
+        kind: ConstraintKind::Error {
+            expr: x.into(),
+            gain: 5.0,
+        },
+        weight: w,
+        priority: Priority::Hard,
+        target: Target::Band {
+            lower: vec![Some(-1.0)],
+            upper: vec![Some(1.0)],
+        },
+    });
+    task.constraints.push(Constraint {
+        name: "push".into(),
+        kind: ConstraintKind::Velocity { expr: x.into() },
+        weight: w,
+        priority: Priority::Soft,
+        target: Target::Equal(v.into()),
+    });
+    let mut ctl = Controller::new(task, &ControllerSettings::default()).unwrap();
+    let dt = 1e-3;
+    let free = 0.5 / (1.0 + 1e-4);
+    run(&mut ctl, dt, 4000, |c, _| {
+        let xv = c.positions()[vx.index()];
+        let xd = c.velocities()[vx.index()];
+        if xv < 0.8 {
+            // band inactive: K (1 − x) ≥ 1 > 0.5
+            assert!((xd - free).abs() < 1e-7, "ẋ = {xd} at x = {xv}");
+        }
+        assert!(xv <= 1.0 + 1e-9, "x = {xv} crossed the band");
+    });
+    let x_end = ctl.positions()[vx.index()];
+    assert!(
+        (x_end - 1.0).abs() < 1e-3,
+        "x settles at the band edge, got {x_end}"
+    );
+}
+
+#[test]
+fn band_with_no_other_constraint_commands_nothing_inside() {
+    let mut g = ExprGraph::new();
+    let (vx, x) = feature(&mut g, "x", 0.3);
+    let w = g.constant(1.0);
+    let mut task = Task::new(g);
+    task.constraints.push(Constraint {
+        name: "band".into(),
+        kind: ConstraintKind::Error {
+            expr: x.into(),
+            gain: 1.0,
+        },
+        weight: w,
+        priority: Priority::Soft,
+        target: Target::Band {
+            lower: vec![Some(-1.0)],
+            upper: vec![None],
+        },
+    });
+    let mut ctl = Controller::new(task, &ControllerSettings::default()).unwrap();
+    ctl.tick(0.0).unwrap();
+    let inside = ctl.velocities()[vx.index()];
+    // An interior-point solver stops at a small barrier parameter, so an inactive inequality
+    // still pushes by ~μ/distance against the 1e-4 regularization: zero to the solver tolerance (1e-10 gap), not to machine precision.
+    assert!(inside.abs() < 1e-7, "ẋ = {inside} inside the band");
+    // Outside the band it is pulled back with gain K.
+    ctl.set_position(vx, -2.0);
+    ctl.tick(0.0).unwrap();
+    let xd = ctl.velocities()[vx.index()];
+    assert!((xd - 1.0 / (1.0 + 1e-4)).abs() < 1e-6, "ẋ = {xd}");
+}
+
+#[test]
+fn hard_joint_limit_is_never_crossed() {
+    let mut g = ExprGraph::new();
+    let mut info = VarInfo::new("elbow", VarKind::Joint, 0.0);
+    info.position_limits = Some((-1.0, 1.0));
+    info.velocity_limit = Some(2.0);
+    let (vq, q) = g.add_variable(info);
+    let goal = g.constant(2.0);
+    let e = g.sub(q, goal);
+    let w = g.constant(1.0);
+    let mut task = Task::new(g);
+    task.limits.margin = 0.05;
+    task.limits.gain = 20.0;
+    task.constraints
+        .push(error("pull", e.into(), 10.0, w, Priority::Soft));
+    let mut ctl = Controller::new(task, &ControllerSettings::default()).unwrap();
+    let dt = 1e-3;
+    let mut max_speed: f64 = 0.0;
+    run(&mut ctl, dt, 3000, |c, _| {
+        let qv = c.positions()[vq.index()];
+        max_speed = max_speed.max(c.velocities()[vq.index()].abs());
+        assert!(qv <= 0.95 + 1e-9, "q = {qv} crossed limit − margin");
+    });
+    let q_end = ctl.positions()[vq.index()];
+    assert!((q_end - 0.95).abs() < 1e-3, "q ends at {q_end}");
+    // The pull wanted 10 · 2 = 20 rad/s at the start; the velocity limit held it to 2.
+    assert!(max_speed <= 2.0 + 1e-7, "max speed {max_speed}");
+}
+
+fn conflicting_task(w1: Scalar, w2: Scalar, g: ExprGraph, x: Scalar) -> Task {
+    let mut g = g;
+    let a = g.constant(1.0);
+    let b = g.constant(-2.0);
+    let e1 = g.sub(x, a);
+    let e2 = g.sub(x, b);
+    let mut task = Task::new(g);
+    task.constraints
+        .push(error("to_a", e1.into(), 8.0, w1, Priority::Soft));
+    task.constraints
+        .push(error("to_b", e2.into(), 8.0, w2, Priority::Soft));
+    task
+}
+
+#[test]
+fn conflicting_soft_constraints_settle_at_weight_ratio() {
+    // min w1 (ẋ + K(x − a))² + w2 (ẋ + K(x − b))² + μ ẋ²  ⇒ rest at x* = (w1 a + w2 b)/(w1 + w2).
+    let mut g = ExprGraph::new();
+    let (vx, x) = feature(&mut g, "x", 0.0);
+    let (w1v, w2v) = (3.0, 1.0);
+    let w1 = g.constant(w1v);
+    let w2 = g.constant(w2v);
+    let task = conflicting_task(w1, w2, g, x);
+    let mut ctl = Controller::new(task, &ControllerSettings::default()).unwrap();
+    run(&mut ctl, 1e-3, 3000, |_, _| {});
+    let predicted = (w1v * 1.0 + w2v * -2.0) / (w1v + w2v);
+    let x_end = ctl.positions()[vx.index()];
+    assert!(
+        (x_end - predicted).abs() < 1e-6,
+        "x = {x_end}, predicted {predicted}"
+    );
+}
+
+#[test]
+fn time_varying_weight_moves_the_balance() {
+    // w2 = t: the rest point (w1 a + w2(t) b)/(w1 + w2(t)) moves from a towards b.
+    let mut g = ExprGraph::new();
+    let (vx, x) = feature(&mut g, "x", 1.0);
+    let w1 = g.constant(1.0);
+    let w2 = g.time();
+    let task = conflicting_task(w1, w2, g, x);
+    let mut ctl = Controller::new(task, &ControllerSettings::default()).unwrap();
+    let dt = 1e-3;
+    let mut checked = 0;
+    run(&mut ctl, dt, 4001, |c, t| {
+        let k = (t / dt).round() as usize;
+        if k > 0 && k % 1000 == 0 {
+            // ẋ = −K (x − x*(t)) with x* = (1 − 2t)/(1 + t): a first-order system tracking a
+            // moving rest point lags by x* − ẋ*/K + ẍ*/K² − … (the series is checked to its
+            // third term, ≤ 6·3!/(K³(1+t)⁴) ≈ 0.004 at t = 1).
+            let k = 8.0;
+            let x_star = (1.0 - 2.0 * t) / (1.0 + t);
+            let xd_star = -3.0 / (1.0 + t).powi(2);
+            let xdd_star = 6.0 / (1.0 + t).powi(3);
+            let predicted = x_star - xd_star / k + xdd_star / (k * k);
+            let xv = c.positions()[vx.index()];
+            assert!(
+                (xv - predicted).abs() < 0.01,
+                "t = {t}: x = {xv}, predicted {predicted} (rest point {x_star})"
+            );
+            checked += 1;
+        }
+    });
+    assert_eq!(checked, 4);
+    let x_end = ctl.positions()[vx.index()];
+    assert!(x_end < -1.0, "the balance moved towards b: x = {x_end}");
+}
+
+#[test]
+fn qp_solution_satisfies_bounds_and_kkt_conditions() {
+    // A small mixed problem: 2R arm, soft pose row, hard band, velocity bounds, joint limits.
+    let mut g = ExprGraph::new();
+    let mut i1 = VarInfo::new("q1", VarKind::Joint, 0.4);
+    i1.position_limits = Some((-2.0, 2.0));
+    i1.velocity_limit = Some(0.7);
+    let (_, q1) = g.add_variable(i1);
+    let (v2, q2) = joint(&mut g, "q2", 1.0);
+    let (_, s) = feature(&mut g, "s", 0.0);
+    let tip = planar_tip(&mut g, q1, q2);
+    let tx = g.coord_x(tip);
+    let ty = g.coord_y(tip);
+    let (gx, gy) = (g.constant(0.2), g.constant(1.5));
+    let ex = g.sub(tx, gx);
+    let ey = g.sub(ty, s);
+    let ey = g.sub(ey, gy);
+    let w = g.constant(2.0);
+    let w_small = g.constant(0.1);
+    let mut task = Task::new(g);
+    task.constraints
+        .push(error("x", ex.into(), 4.0, w, Priority::Soft));
+    task.constraints
+        .push(error("y", ey.into(), 4.0, w, Priority::Soft));
+    task.constraints.push(Constraint {
+        name: "s_band".into(),
+        kind: ConstraintKind::Error {
+            expr: s.into(),
+            gain: 1.0,
+        },
+        weight: w_small,
+        priority: Priority::Hard,
+        target: Target::Band {
+            lower: vec![Some(-0.05)],
+            upper: vec![Some(0.05)],
+        },
+    });
+    task.velocity_bounds.push(VelocityBound {
+        var: v2,
+        lower: Some(-0.3),
+        upper: Some(0.25),
+    });
+    let mut ctl = Controller::new(task, &ControllerSettings::default()).unwrap();
+    for k in 0..50 {
+        ctl.tick(k as f64 * 0.01).unwrap();
+        let st = ctl.qp_structure().clone();
+        let (p, a, b, x, z) = ctl.qp_data();
+        let m = st.rows();
+        let mut ax = vec![0.0; m];
+        let mut atz = vec![0.0; st.nx];
+        for c in 0..st.nx {
+            for k in st.a_colptr[c]..st.a_colptr[c + 1] {
+                ax[st.a_rowval[k]] += a[k] * x[c];
+                atz[c] += a[k] * z[st.a_rowval[k]];
+            }
+        }
+        let scale = 1.0 + b.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        for r in 0..st.n_eq {
+            assert!((ax[r] - b[r]).abs() < 1e-6 * scale, "equality row {r}");
+        }
+        for r in st.n_eq..m {
+            let slack = b[r] - ax[r];
+            assert!(
+                slack > -1e-6 * scale,
+                "inequality row {r} violated by {slack}"
+            );
+            assert!(z[r] > -1e-8, "dual of row {r} negative: {}", z[r]);
+            assert!(
+                (slack * z[r]).abs() < 1e-6 * scale,
+                "complementarity row {r}"
+            );
+        }
+        for c in 0..st.nx {
+            // stationarity of ½xᵀPx with Ax + s = b: P x + Aᵀ z = 0
+            assert!(
+                (p[c] * x[c] + atz[c]).abs() < 1e-6 * scale,
+                "stationarity col {c}"
+            );
+        }
+        ctl.integrate(0.01);
+    }
+}
+
+#[test]
+fn infeasible_hard_set_returns_error_and_zero_velocity() {
+    let mut g = ExprGraph::new();
+    let (vx, x) = feature(&mut g, "x", 0.0);
+    let (v_in, v) = g.input("v", Value::Scalar(1.0));
+    let one = g.constant(1.0);
+    let w = g.constant(1.0);
+    let mut task = Task::new(g);
+    for (name, target) in [("a", v), ("b", one.into())] {
+        task.constraints.push(Constraint {
+            name: name.into(),
+            kind: ConstraintKind::Velocity { expr: x.into() },
+            weight: w,
+            priority: Priority::Hard,
+            target: Target::Equal(target),
+        });
+    }
+    let mut ctl = Controller::new(task, &ControllerSettings::default()).unwrap();
+    ctl.tick(0.0).unwrap();
+    assert!((ctl.velocities()[vx.index()] - 1.0).abs() < 1e-7);
+    ctl.set_input(v_in, Value::Scalar(-1.0)).unwrap();
+    let err = ctl.tick(0.001).unwrap_err();
+    assert!(matches!(err, TickError::Qp(_)), "{err}");
+    assert_eq!(ctl.velocities(), &[0.0], "not the previous tick's command");
+}
+
+#[test]
+fn non_finite_input_is_refused_and_commands_zero() {
+    let mut g = ExprGraph::new();
+    let (vx, x) = feature(&mut g, "x", 0.0);
+    let (f_in, f) = g.input("force", Value::Scalar(0.0));
+    let f = f.as_scalar().unwrap();
+    let e = g.sub(x, f);
+    let w = g.constant(1.0);
+    let mut task = Task::new(g);
+    task.constraints
+        .push(error("follow", e.into(), 2.0, w, Priority::Soft));
+    task.monitors.push(Monitor {
+        name: "far".into(),
+        expr: x,
+        lower: None,
+        upper: Some(10.0),
+        action: MonitorAction::Exit,
+    });
+    let mut ctl = Controller::new(task, &ControllerSettings::default()).unwrap();
+    ctl.set_input(f_in, Value::Scalar(1.0)).unwrap();
+    ctl.tick(0.0).unwrap();
+    assert!(ctl.velocities()[vx.index()] > 1.0);
+    assert!(ctl.set_input(f_in, Value::Scalar(f64::NAN)).is_err());
+    let err = ctl.tick(0.001).unwrap_err();
+    assert!(err.to_string().contains("force"), "{err}");
+    assert_eq!(ctl.velocities(), &[0.0]);
+    // A finite value again restores control.
+    ctl.set_input(f_in, Value::Scalar(1.0)).unwrap();
+    ctl.tick(0.002).unwrap();
+    assert!(ctl.velocities()[vx.index()] > 1.0);
+}
+
+#[test]
+fn monitor_fires_once_when_leaving_band() {
+    let mut g = ExprGraph::new();
+    let (_, x) = feature(&mut g, "x", 0.0);
+    let v = g.constant(1.0);
+    let w = g.constant(1.0);
+    let mut task = Task::new(g);
+    task.constraints.push(Constraint {
+        name: "go".into(),
+        kind: ConstraintKind::Velocity { expr: x.into() },
+        weight: w,
+        priority: Priority::Hard,
+        target: Target::Equal(v.into()),
+    });
+    task.monitors.push(Monitor {
+        name: "half".into(),
+        expr: x,
+        lower: None,
+        upper: Some(0.5),
+        action: MonitorAction::Event("passed_half".into()),
+    });
+    let mut ctl = Controller::new(task, &ControllerSettings::default()).unwrap();
+    let mut fired = Vec::new();
+    for k in 0..1000 {
+        let t = k as f64 * 1e-3;
+        let r = ctl.tick(t).unwrap();
+        if !r.events.is_empty() {
+            fired.push((t, r.events.clone()));
+        }
+        ctl.integrate(1e-3);
+    }
+    assert_eq!(fired.len(), 1, "{fired:?}");
+    assert!((fired[0].0 - 0.501).abs() < 2e-3);
+    assert_eq!(fired[0].1, vec!["passed_half".to_string()]);
+}
