@@ -333,7 +333,7 @@ fn time_varying_weight_moves_the_balance() {
     let mut checked = 0;
     run(&mut ctl, dt, 4001, |c, t| {
         let k = (t / dt).round() as usize;
-        if k > 0 && k % 1000 == 0 {
+        if k > 0 && k.is_multiple_of(1000) {
             // ẋ = −K (x − x*(t)) with x* = (1 − 2t)/(1 + t): a first-order system tracking a
             // moving rest point lags by x* − ẋ*/K + ẍ*/K² − … (the series is checked to its
             // third term, ≤ 6·3!/(K³(1+t)⁴) ≈ 0.004 at t = 1).
@@ -401,7 +401,8 @@ fn qp_solution_satisfies_bounds_and_kkt_conditions() {
     for k in 0..50 {
         ctl.tick(k as f64 * 0.01).unwrap();
         let st = ctl.qp_structure().clone();
-        let (p, a, b, x, z) = ctl.qp_data();
+        let qp = ctl.qp_data();
+        let (p, a, b, x, z) = (qp.p, qp.a, qp.b, qp.x, qp.z);
         let m = st.rows();
         let mut ax = vec![0.0; m];
         let mut atz = vec![0.0; st.nx];

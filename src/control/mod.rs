@@ -188,6 +188,24 @@ pub struct TickReport {
     pub timing: TickTiming,
 }
 
+/// A scalar taken from a node: (node, its type, component).
+type Source = (ExprId, Type, usize);
+
+/// The last tick's QP, for inspection and tests.
+#[derive(Clone, Copy, Debug)]
+pub struct QpSnapshot<'a> {
+    /// Diagonal of P.
+    pub p: &'a [f64],
+    /// Values of A in the structure's order.
+    pub a: &'a [f64],
+    /// Right-hand side b.
+    pub b: &'a [f64],
+    /// Primal solution.
+    pub x: &'a [f64],
+    /// Multipliers (`P x + Aᵀ z = 0`).
+    pub z: &'a [f64],
+}
+
 /// Where the value of a structural nonzero of `A` comes from.
 #[derive(Copy, Clone, Debug)]
 enum Nz {
@@ -309,8 +327,8 @@ impl Controller {
         struct Pending {
             constraint: usize,
             row: usize,
-            jac: (ExprId, Type, usize),
-            value: Option<(ExprId, Type, usize)>,
+            jac: Source,
+            value: Option<Source>,
             gain: Option<f64>,
             equality: bool,
             lower: Option<f64>,
@@ -336,10 +354,7 @@ impl Controller {
             };
             let g = &mut task.graph;
             // (jacobian sources, value sources)
-            let (jacs, values): (
-                Vec<(ExprId, Type, usize)>,
-                Vec<Option<(ExprId, Type, usize)>>,
-            ) = match &c.kind {
+            let (jacs, values): (Vec<Source>, Vec<Option<Source>>) = match &c.kind {
                 ConstraintKind::Error { expr, .. } => {
                     let e = match &c.target {
                         Target::Equal(t) => {
@@ -775,9 +790,15 @@ impl Controller {
         &self.structure
     }
 
-    /// The last tick's QP data `(diag P, A values, b)` and solution `(x, z)`.
-    pub fn qp_data(&self) -> (&[f64], &[f64], &[f64], &[f64], &[f64]) {
-        (&self.p, &self.a, &self.b, &self.x, self.qp.duals())
+    /// The last tick's QP data and solution.
+    pub fn qp_data(&self) -> QpSnapshot<'_> {
+        QpSnapshot {
+            p: &self.p,
+            a: &self.a,
+            b: &self.b,
+            x: &self.x,
+            z: self.qp.duals(),
+        }
     }
 
     /// The decision-vector column of a variable.
