@@ -532,3 +532,107 @@ fn monitor_fires_once_when_leaving_band() {
     assert!((fired[0].0 - 0.501).abs() < 2e-3);
     assert_eq!(fired[0].1, vec!["passed_half".to_string()]);
 }
+
+#[test]
+fn task_without_constraints_commands_zero() {
+    let mut g = ExprGraph::new();
+    let (vx, _) = feature(&mut g, "x", 0.5);
+    let task = Task::new(g);
+    let mut ctl = Controller::new(task, &ControllerSettings::default()).unwrap();
+    ctl.tick(0.0).unwrap();
+    assert_eq!(ctl.velocities()[vx.index()], 0.0);
+}
+
+#[test]
+fn compile_rejects_bad_gain_empty_band_and_wrong_target_type() {
+    use tasl::control::CompileError;
+    let build = |gain: f64, target: Target| {
+        let mut g = ExprGraph::new();
+        let (_, x) = feature(&mut g, "x", 0.0);
+        let w = g.constant(1.0);
+        let mut task = Task::new(g);
+        task.constraints.push(Constraint {
+            name: "c".into(),
+            kind: ConstraintKind::Error {
+                expr: x.into(),
+                gain,
+            },
+            weight: w,
+            priority: Priority::Soft,
+            target,
+        });
+        Controller::new(task, &ControllerSettings::default()).map(|_| ())
+    };
+    assert!(matches!(
+        build(0.0, Target::Zero),
+        Err(CompileError::BadGain { .. })
+    ));
+    assert!(matches!(
+        build(f64::NAN, Target::Zero),
+        Err(CompileError::BadGain { .. })
+    ));
+    let band = |lo, hi| Target::Band {
+        lower: vec![Some(lo)],
+        upper: vec![Some(hi)],
+    };
+    let err = build(1.0, band(1.0, -1.0)).unwrap_err();
+    assert!(matches!(err, CompileError::EmptyBand { .. }), "{err}");
+    assert!(build(1.0, band(-1.0, 1.0)).is_ok());
+    let err = build(
+        1.0,
+        Target::Band {
+            lower: vec![Some(0.0), None],
+            upper: vec![None, None],
+        },
+    )
+    .unwrap_err();
+    assert!(matches!(err, CompileError::BandShape { .. }), "{err}");
+}
+
+#[test]
+fn rotation_error_decays_exponentially_along_the_geodesic() {
+    // A free-floating orientation driven to a goal: R(t) = exp(e^{−Kt} φ₀) R*, exactly, because
+    // the rows are the rotation vector of R R*ᵀ, differentiated through the SO(3) log map.
+    let mut g = ExprGraph::new();
+    let (_, a) = feature(&mut g, "a", 0.0);
+    let (_, b) = feature(&mut g, "b", 0.0);
+    let (_, c) = feature(&mut g, "c", 0.0);
+    let phi = g.vector(a, b, c);
+    let r = g.rot_from_rotvec(phi);
+    let start = g.const_rotation(*nalgebra::Rotation3::from_euler_angles(0.9, -0.6, 1.4).matrix());
+    let r = g.rot_compose(r, start);
+    let goal_m = *nalgebra::Rotation3::from_euler_angles(-0.3, 0.2, 0.1).matrix();
+    let goal = g.const_rotation(goal_m);
+    let w = g.constant(1.0);
+    let mut task = Task::new(g);
+    task.constraints.push(Constraint {
+        name: "orient".into(),
+        kind: ConstraintKind::Error {
+            expr: r.into(),
+            gain: 3.0,
+        },
+        weight: w,
+        priority: Priority::Hard,
+        target: Target::Equal(goal.into()),
+    });
+    let mut ctl = Controller::new(task, &ControllerSettings::default()).unwrap();
+    let err_vec = |c: &Controller| match c.value(r.into()) {
+        Value::Rotation(m) => tasl::expr::so3::log(&(m * goal_m.transpose())),
+        _ => unreachable!(),
+    };
+    ctl.tick(0.0).unwrap();
+    let e0 = err_vec(&ctl);
+    let dt: f64 = 1e-4;
+    let steps = (1.0f64 / 3.0 / dt).round() as usize;
+    for k in 0..steps {
+        ctl.tick(k as f64 * dt).unwrap();
+        ctl.integrate(dt);
+    }
+    ctl.tick(steps as f64 * dt).unwrap();
+    let e1 = err_vec(&ctl);
+    let predicted = e0 * (-1.0f64).exp();
+    assert!(
+        (e1 - predicted).norm() / predicted.norm() < 0.01,
+        "{e1:?} vs {predicted:?}"
+    );
+}

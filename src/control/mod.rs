@@ -992,8 +992,13 @@ impl Controller {
             }
         }
         let assembled = Instant::now();
-        let x = self.qp.solve(&self.p, &self.a, &self.b)?;
-        self.x.copy_from_slice(x);
+        if self.structure.rows() == 0 {
+            // Nothing constrains the motion: the minimizer of ½ xᵀ H x is x = 0.
+            self.x.iter_mut().for_each(|v| *v = 0.0);
+        } else {
+            let x = self.qp.solve(&self.p, &self.a, &self.b)?;
+            self.x.copy_from_slice(x);
+        }
         for (i, v) in self.velocities.iter_mut().enumerate() {
             *v = self.x[self.xcol[i]];
         }

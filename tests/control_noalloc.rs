@@ -1,0 +1,113 @@
+//! A compiled controller's tick allocates no memory of its own: evaluation, assembly and the
+//! in-place Clarabel data updates reuse buffers made at compile time.
+//!
+//! Clarabel 0.11's `solve` itself makes one small allocation per call, in its internal timer
+//! bookkeeping (`timers.rs`, `start_as_current`), which cannot be switched off from outside; the
+//! test allows exactly that one per tick and no more.
+
+use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use tasl::control::{Controller, ControllerSettings};
+use tasl::expr::{ExprGraph, VarInfo, VarKind};
+use tasl::task::{Constraint, ConstraintKind, Priority, Target, Task};
+
+struct Counting;
+static COUNTING: AtomicBool = AtomicBool::new(false);
+static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        if COUNTING.load(Ordering::Relaxed) {
+            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        }
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        if COUNTING.load(Ordering::Relaxed) {
+            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        }
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+#[test]
+fn tick_does_not_allocate_after_the_first() {
+    // A 7-joint chain with a 6-D pose constraint, joint limits and a posture row.
+    let mut g = ExprGraph::new();
+    let mut frame = None;
+    let mut qs = Vec::new();
+    for i in 0..7 {
+        let mut info = VarInfo::new(format!("q{i}"), VarKind::Joint, 0.1 * i as f64);
+        info.position_limits = Some((-2.8, 2.8));
+        info.velocity_limit = Some(2.0);
+        let (_, q) = g.add_variable(info);
+        qs.push(q);
+        let axis = if i % 2 == 0 {
+            Vector3::z()
+        } else {
+            Vector3::y()
+        };
+        let r = g.rot_axis_const(axis, q);
+        let zero = g.const_vector(Vector3::zeros());
+        let joint = g.frame(r, zero);
+        let link = g.const_frame(&Isometry3::from_parts(
+            Translation3::new(0.0, 0.0, 0.2),
+            UnitQuaternion::identity(),
+        ));
+        let step = g.frame_compose(joint, link);
+        frame = Some(match frame {
+            None => step,
+            Some(f) => g.frame_compose(f, step),
+        });
+    }
+    let goal = g.const_frame(&Isometry3::from_parts(
+        Translation3::new(0.3, 0.2, 0.8),
+        UnitQuaternion::from_euler_angles(0.2, 0.1, 0.0),
+    ));
+    let w = g.constant(1.0);
+    let small = g.constant(1e-3);
+    let mut task = Task::new(g);
+    task.constraints.push(Constraint {
+        name: "pose".into(),
+        kind: ConstraintKind::Error {
+            expr: frame.unwrap().into(),
+            gain: 4.0,
+        },
+        weight: w,
+        priority: Priority::Soft,
+        target: Target::Equal(goal.into()),
+    });
+    for (i, q) in qs.iter().enumerate() {
+        task.constraints.push(Constraint {
+            name: format!("posture{i}"),
+            kind: ConstraintKind::Error {
+                expr: (*q).into(),
+                gain: 1.0,
+            },
+            weight: small,
+            priority: Priority::Soft,
+            target: Target::Zero,
+        });
+    }
+    let mut ctl = Controller::new(task, &ControllerSettings::default()).unwrap();
+    ctl.tick(0.0).unwrap();
+    ctl.integrate(1e-3);
+    COUNTING.store(true, Ordering::SeqCst);
+    for k in 1..100 {
+        ctl.tick(k as f64 * 1e-3).unwrap();
+        ctl.integrate(1e-3);
+    }
+    COUNTING.store(false, Ordering::SeqCst);
+    let n = ALLOCATIONS.load(Ordering::SeqCst);
+    assert!(
+        n <= 99,
+        "{n} allocations in 99 ticks: more than Clarabel's one per solve"
+    );
+}
