@@ -3,9 +3,9 @@
 //! Data flows one way: text → AST → checked task → compiled controller → tick.
 #![deny(unsafe_code)]
 
+pub mod cli;
 pub mod control;
 pub mod expr;
+pub mod robot;
 pub mod solver;
 pub mod task;
-pub mod robot;
-pub mod cli;

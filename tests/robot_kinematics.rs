@@ -56,8 +56,13 @@ fn pose_error(t: &Matrix4<f64>, iso: &Isometry3<f64>) -> (f64, f64) {
     let dp = (t.fixed_view::<3, 1>(0, 3) - m.fixed_view::<3, 1>(0, 3)).norm();
     let ra: Matrix3<f64> = t.fixed_view::<3, 3>(0, 0).into();
     let rb: Matrix3<f64> = m.fixed_view::<3, 3>(0, 0).into();
-    let dr = Rotation3::from_matrix(&(ra * rb.transpose())).angle();
-    (dp, dr)
+    (dp, rotation_angle_between(&ra, &rb))
+}
+
+/// Angle of Ra Rbᵀ from the Frobenius distance, ‖Ra − Rb‖ = 2√2 sin(θ/2); unlike acos of the
+/// trace this stays accurate for tiny angles.
+fn rotation_angle_between(ra: &Matrix3<f64>, rb: &Matrix3<f64>) -> f64 {
+    2.0 * ((ra - rb).norm() / (2.0 * 2f64.sqrt())).min(1.0).asin()
 }
 
 #[test]
@@ -78,7 +83,8 @@ fn planar_2r_matches_closed_form() {
         let pose = m.forward_kinematics(&q).unwrap()[tip];
         assert!((pose.translation.vector - expected).norm() < 1e-12);
         let expected_r = Rotation3::from_axis_angle(&Vector3::z_axis(), q12);
-        assert!(pose.rotation.to_rotation_matrix().angle_to(&expected_r) < 1e-12);
+        let r = pose.rotation.to_rotation_matrix();
+        assert!(rotation_angle_between(r.matrix(), expected_r.matrix()) < 1e-12);
         let j = m.jacobian(&q, tip).unwrap();
         #[rustfmt::skip]
         let expected_j = [
@@ -88,7 +94,11 @@ fn planar_2r_matches_closed_form() {
         ];
         for (r, row) in expected_j.iter().enumerate() {
             for (c, v) in row.iter().enumerate() {
-                assert!((j[(r, c)] - v).abs() < 1e-12, "J[{r},{c}] = {} vs {v}", j[(r, c)]);
+                assert!(
+                    (j[(r, c)] - v).abs() < 1e-12,
+                    "J[{r},{c}] = {} vs {v}",
+                    j[(r, c)]
+                );
             }
         }
     }
@@ -99,7 +109,7 @@ fn ur5e_dh(q: &[f64]) -> Matrix4<f64> {
     let d = [0.1625, 0.0, 0.0, 0.1333, 0.0997, 0.0996];
     let a = [0.0, -0.425, -0.3922, 0.0, 0.0, 0.0];
     let alpha = [PI / 2.0, 0.0, 0.0, PI / 2.0, -PI / 2.0, 0.0];
-    (0..6).fold(Matrix4::identity(), |t, i| {
+    (0..6).fold(Matrix4::<f64>::identity(), |t, i| {
         t * rot_z(q[i]) * trans(0.0, 0.0, d[i]) * trans(a[i], 0.0, 0.0) * rot_x(alpha[i])
     })
 }
@@ -137,15 +147,27 @@ fn ur5e_matches_standard_dh() {
         worst_p = worst_p.max(dp).max(dp2);
         worst_r = worst_r.max(dr).max(dr2);
     }
-    assert!(worst_p <= 1e-9 && worst_r <= 1e-9, "{worst_p} m, {worst_r} rad");
+    eprintln!("ur5e vs DH: {worst_p:e} m, {worst_r:e} rad");
+    assert!(
+        worst_p <= 1e-9 && worst_r <= 1e-9,
+        "{worst_p} m, {worst_r} rad"
+    );
 }
 
 /// Panda flange pose by modified DH: T_i = Rx(α_i) Tx(a_i) Rz(θ_i) Tz(d_i), flange d = 0.107.
 fn panda_dh(q: &[f64]) -> Matrix4<f64> {
     let a = [0.0, 0.0, 0.0, 0.0825, -0.0825, 0.0, 0.088];
     let d = [0.333, 0.0, 0.316, 0.0, 0.384, 0.0, 0.0];
-    let alpha = [0.0, -PI / 2.0, PI / 2.0, PI / 2.0, -PI / 2.0, PI / 2.0, PI / 2.0];
-    let t = (0..7).fold(Matrix4::identity(), |t, i| {
+    let alpha = [
+        0.0,
+        -PI / 2.0,
+        PI / 2.0,
+        PI / 2.0,
+        -PI / 2.0,
+        PI / 2.0,
+        PI / 2.0,
+    ];
+    let t = (0..7).fold(Matrix4::<f64>::identity(), |t, i| {
         t * rot_x(alpha[i]) * trans(a[i], 0.0, 0.0) * rot_z(q[i]) * trans(0.0, 0.0, d[i])
     });
     t * trans(0.0, 0.0, 0.107)
@@ -167,11 +189,38 @@ fn panda_matches_modified_dh() {
         let t = panda_dh(&q);
         let (dp, dr) = pose_error(&t, &poses[flange]);
         // Franka's hand: flange rotated -π/4 about z, TCP 0.1034 m along its z.
-        let (dp2, dr2) = pose_error(&(t * rot_z(-PI / 4.0) * trans(0.0, 0.0, 0.1034)), &poses[tcp]);
+        let (dp2, dr2) = pose_error(
+            &(t * rot_z(-PI / 4.0) * trans(0.0, 0.0, 0.1034)),
+            &poses[tcp],
+        );
         worst_p = worst_p.max(dp).max(dp2);
         worst_r = worst_r.max(dr).max(dr2);
     }
-    assert!(worst_p <= 1e-9 && worst_r <= 1e-9, "{worst_p} m, {worst_r} rad");
+    eprintln!("panda vs modified DH: {worst_p:e} m, {worst_r:e} rad");
+    assert!(
+        worst_p <= 1e-9 && worst_r <= 1e-9,
+        "{worst_p} m, {worst_r} rad"
+    );
+}
+
+fn rot_y(t: f64) -> Matrix4<f64> {
+    let (s, c) = t.sin_cos();
+    Matrix4::new(c, 0., s, 0., 0., 1., 0., 0., -s, 0., c, 0., 0., 0., 0., 1.)
+}
+
+#[test]
+fn origin_rpy_is_fixed_axis_roll_pitch_yaw() {
+    // R = Rz(yaw) Ry(pitch) Rx(roll); then the joint turns about its axis in the joint frame.
+    let text = r#"<robot name="r"><link name="a"/><link name="b"/>
+        <joint name="j" type="revolute"><parent link="a"/><child link="b"/>
+        <origin xyz="0.1 -0.2 0.3" rpy="0.3 -0.5 1.2"/><axis xyz="0 1 0"/>
+        <limit lower="-2" upper="2" velocity="1"/></joint></robot>"#;
+    let m = RobotModel::from_str(text, "rpy.urdf").unwrap();
+    for q in [-1.0, 0.0, 0.7] {
+        let expected = trans(0.1, -0.2, 0.3) * rot_z(1.2) * rot_y(-0.5) * rot_x(0.3) * rot_y(q);
+        let (dp, dr) = pose_error(&expected, &m.forward_kinematics(&[q]).unwrap()[1]);
+        assert!(dp < 1e-15 && dr < 1e-14, "{dp} {dr}");
+    }
 }
 
 /// Largest deviation between the geometric Jacobian and central differences of FK for every
@@ -215,6 +264,7 @@ fn jacobians_match_finite_differences() {
     {
         let m = load(name);
         let err = jacobian_fd_error(&m, 10 + i as u64, 20);
+        eprintln!("{name}: max |J - J_fd| = {err:e}");
         // Central differences with h = 1e-6: truncation ~1e-12, round-off ~1e-10.
         assert!(err < 1e-7, "{name}: max |J - J_fd| = {err}");
     }
@@ -268,7 +318,9 @@ fn tree_with_mimic_fingers_by_hand() {
         };
         assert!((pos("left_finger") - finger(0.01 + f)).norm() < 1e-12);
         assert!((pos("right_finger") - finger(-0.01 - f)).norm() < 1e-12);
-        assert!(((pos("left_finger") - pos("right_finger")).norm() - (0.02 + 2.0 * f)).abs() < 1e-12);
+        assert!(
+            ((pos("left_finger") - pos("right_finger")).norm() - (0.02 + 2.0 * f)).abs() < 1e-12
+        );
 
         // The wrist roll follows the right elbow: angle 0.5·e_r + 0.1 about x, after rpy (0, 0.3, 0).
         let er = q[5];
@@ -277,10 +329,12 @@ fn tree_with_mimic_fingers_by_hand() {
         let rel = (hand.rotation.inverse() * tool.rotation).to_rotation_matrix();
         let expected = Rotation3::from_axis_angle(&Vector3::y_axis(), 0.3)
             * Rotation3::from_axis_angle(&Vector3::x_axis(), 0.5 * er + 0.1);
-        assert!(rel.angle_to(&expected) < 1e-12);
+        assert!(rotation_angle_between(rel.matrix(), expected.matrix()) < 1e-12);
 
         // Left-arm joints do not move the right arm; the torso moves both.
-        let jr = m.jacobian(&q, m.link_index("right_tool_tip").unwrap()).unwrap();
+        let jr = m
+            .jacobian(&q, m.link_index("right_tool_tip").unwrap())
+            .unwrap();
         for c in 1..4 {
             assert_eq!(jr.column(c).norm(), 0.0);
         }
@@ -295,8 +349,8 @@ fn tree_with_mimic_fingers_by_hand() {
         let fe = poses[je.parent] * je.origin;
         let ae = fe.rotation * je.axis;
         let p = pos("right_tool_tip");
-        let lin = ae.cross(&(p - fe.translation.vector))
-            + 0.5 * a.cross(&(p - frame.translation.vector));
+        let lin =
+            ae.cross(&(p - fe.translation.vector)) + 0.5 * a.cross(&(p - frame.translation.vector));
         let ang = ae + 0.5 * a;
         for r in 0..3 {
             assert!((jr[(r, 5)] - lin[r]).abs() < 1e-12);
@@ -330,8 +384,13 @@ fn torso_column_by_hand_at_zero() {
 fn kinematics_input_errors_are_results() {
     let m = load("ur5e.urdf");
     let e = m.forward_kinematics(&[0.0; 5]).unwrap_err();
-    assert_eq!(e.to_string(), "expected 6 joint values (one per independent joint), got 5");
-    let e = m.jacobian(&[0.0, 0.0, f64::NAN, 0.0, 0.0, 0.0], 3).unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        "expected 6 joint values (one per independent joint), got 5"
+    );
+    let e = m
+        .jacobian(&[0.0, 0.0, f64::NAN, 0.0, 0.0, 0.0], 3)
+        .unwrap_err();
     assert!(e.to_string().contains("'elbow_joint'"), "{e}");
     let e = m.jacobian(&[0.0; 6], 99).unwrap_err();
     assert!(e.to_string().contains("out of range"), "{e}");

@@ -1,5 +1,6 @@
 //! Robot models from URDF: loading with validation, the kinematic tree, numeric forward
-//! kinematics and geometric Jacobians.
+//! kinematics and geometric Jacobians, and (in [`RobotExpressions`]) the link frames as
+//! expression-graph nodes.
 //!
 //! Conventions: link 0 is the root; joints are in topological order with
 //! `joints()[k].child == k + 1`; joint values `q` and Jacobian columns follow
@@ -10,10 +11,12 @@
 //! Mimic chains (a mimic of a mimic) are resolved to the first non-mimic joint by composing
 //! the affine maps; mimic cycles are rejected.
 mod error;
+mod expressions;
 mod kinematics;
 mod model;
 
 pub use error::{KinematicsError, UrdfError};
+pub use expressions::RobotExpressions;
 pub use model::{
     rpy_rotation, Collision, Geometry, Inertial, Joint, JointKind, JointLimits, Link, Mimic,
     RobotModel,
