@@ -48,12 +48,13 @@ pub fn log(r: &Matrix3<f64>) -> Vector3<f64> {
     if theta < std::f64::consts::PI - 1e-3 {
         return w * (theta / (2.0 * sin));
     }
-    // Near π the antisymmetric part vanishes; take the axis from the symmetric part.
-    let b = (r + Matrix3::identity()) * 0.5;
+    // Near π the antisymmetric part vanishes; take the axis from the symmetric part,
+    // (R + Rᵀ)/2 = cos θ I + (1 − cos θ) a aᵀ, and its sign from the antisymmetric part.
+    let s = (r + r.transpose()) * 0.5 - Matrix3::identity() * cos;
     let k = (0..3)
-        .max_by(|&i, &j| b[(i, i)].total_cmp(&b[(j, j)]))
+        .max_by(|&i, &j| s[(i, i)].total_cmp(&s[(j, j)]))
         .unwrap_or(0);
-    let mut axis: Vector3<f64> = b.column(k).into_owned() / b[(k, k)].max(1e-300).sqrt();
+    let mut axis: Vector3<f64> = s.column(k).into_owned();
     axis /= axis.norm().max(1e-300);
     if axis.dot(&w) < 0.0 {
         axis = -axis;
