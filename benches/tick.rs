@@ -1,60 +1,29 @@
 //! One control tick (evaluate + assemble + solve) for a 7-DOF arm: a 6-D pose constraint,
 //! joint position and velocity limits, and a posture regularization.
 //!
-//! The arm is the Franka Emika Panda from its published modified-DH parameters, built directly
-//! as expressions so the benchmark measures the engine and nothing else.
+//! The arm is the Franka Emika Panda of `urdf/panda.urdf` (published kinematic parameters and
+//! limits), its tool frame built from the URDF as expressions.
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Translation3, UnitQuaternion};
 use std::hint::black_box;
 use tasl::control::{Controller, ControllerSettings};
-use tasl::expr::{ExprGraph, Frame, VarInfo, VarKind};
+use tasl::expr::ExprGraph;
+use tasl::robot::{RobotExpressions, RobotModel};
 use tasl::task::{Constraint, ConstraintKind, Priority, Target, Task};
 
-const A: [f64; 7] = [0.0, 0.0, 0.0, 0.0825, -0.0825, 0.0, 0.088];
-const D: [f64; 7] = [0.333, 0.0, 0.316, 0.0, 0.384, 0.0, 0.0];
-const ALPHA: [f64; 7] = [
-    0.0,
-    -std::f64::consts::FRAC_PI_2,
-    std::f64::consts::FRAC_PI_2,
-    std::f64::consts::FRAC_PI_2,
-    -std::f64::consts::FRAC_PI_2,
-    std::f64::consts::FRAC_PI_2,
-    std::f64::consts::FRAC_PI_2,
-];
-const Q_MIN: [f64; 7] = [
-    -2.8973, -1.7628, -2.8973, -3.0718, -2.8973, -0.0175, -2.8973,
-];
-const Q_MAX: [f64; 7] = [2.8973, 1.7628, 2.8973, -0.0698, 2.8973, 3.7525, 2.8973];
-const V_MAX: [f64; 7] = [2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61];
 const Q0: [f64; 7] = [0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.8];
 
 fn panda_task() -> Task {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/urdf/panda.urdf");
+    let model = RobotModel::from_file(path).expect("urdf/panda.urdf loads");
     let mut g = ExprGraph::new();
-    let mut pose: Option<Frame> = None;
-    let mut qs = Vec::new();
-    for i in 0..7 {
-        let mut info = VarInfo::new(format!("panda_joint{}", i + 1), VarKind::Joint, Q0[i]);
-        info.position_limits = Some((Q_MIN[i], Q_MAX[i]));
-        info.velocity_limit = Some(V_MAX[i]);
-        let (_, q) = g.add_variable(info);
-        qs.push(q);
-        // modified DH: Rx(α) Tx(a) · Rz(θ) Tz(d)
-        let fixed = g.const_frame(&Isometry3::from_parts(
-            Translation3::new(A[i], 0.0, 0.0),
-            UnitQuaternion::from_axis_angle(&Vector3::x_axis(), ALPHA[i]),
-        ));
-        let rz = g.rot_z(q);
-        let dz = g.const_vector(Vector3::new(0.0, 0.0, D[i]));
-        let moving = g.frame(rz, dz);
-        let step = g.frame_compose(fixed, moving);
-        pose = Some(match pose {
-            None => step,
-            Some(f) => g.frame_compose(f, step),
-        });
+    let robot = RobotExpressions::build(&model, &mut g).expect("kinematics");
+    let qs: Vec<_> = robot.joint_vars().to_vec();
+    for (i, (v, _)) in qs.iter().enumerate() {
+        g.variable_info_mut(*v).initial = Q0[i];
     }
-    let flange = g.const_frame(&Isometry3::translation(0.0, 0.0, 0.107));
-    let tool = g.frame_compose(pose.unwrap(), flange);
+    let tool = robot.link_frame("tcp").expect("tcp link");
     let goal = g.const_frame(&Isometry3::from_parts(
         Translation3::new(0.45, 0.1, 0.4),
         UnitQuaternion::from_euler_angles(std::f64::consts::PI, 0.0, 0.3),
@@ -72,7 +41,7 @@ fn panda_task() -> Task {
         priority: Priority::Soft,
         target: Target::Equal(goal.into()),
     });
-    for (i, q) in qs.iter().enumerate() {
+    for (i, (_, q)) in qs.iter().enumerate() {
         let rest = task.graph.constant(Q0[i]);
         let e = task.graph.sub(*q, rest);
         task.constraints.push(Constraint {
