@@ -1,0 +1,3 @@
+//! The `tasl` subcommands.
+
+pub mod run;

@@ -1,0 +1,202 @@
+//! The per-tick CSV trace (`trace.csv`).
+//!
+//! One header row, then one row per tick. Numbers are written in Rust's shortest round-trip
+//! form (scientific notation outside 1e-5 ≤ |x| < 1e15); a non-finite number is written as an
+//! empty cell, so the file never contains `NaN` or `inf`. The last column, `event`, holds
+//! the names of the events of that tick separated by `;`.
+
+use std::collections::HashSet;
+use std::io::{self, Write};
+use thiserror::Error;
+
+/// Errors of the trace writer.
+#[derive(Debug, Error)]
+pub enum TraceError {
+    /// Two columns would have the same name.
+    #[error("trace column `{0}` would appear twice (rename the output or feature variable)")]
+    DuplicateColumn(String),
+    /// A column name contains a character that would break the CSV.
+    #[error("trace column `{0}` contains a comma, quote or line break")]
+    BadColumnName(String),
+    /// A row has the wrong number of cells.
+    #[error("trace row has {got} numeric cells, header has {expected}")]
+    RowLength {
+        /// Numeric columns in the header.
+        expected: usize,
+        /// Cells given.
+        got: usize,
+    },
+    /// Writing failed.
+    #[error("writing the trace: {0}")]
+    Io(#[from] io::Error),
+}
+
+/// Column suffixes of a rotation (rotation vector, rad, base frame).
+pub const ROTATION_SUFFIXES: [&str; 3] = ["rx", "ry", "rz"];
+/// Column suffixes of a vector.
+pub const VECTOR_SUFFIXES: [&str; 3] = ["x", "y", "z"];
+/// Column suffixes of a frame: origin, then rotation vector.
+pub const FRAME_SUFFIXES: [&str; 6] = ["x", "y", "z", "rx", "ry", "rz"];
+/// Column suffixes of a twist: linear, then angular velocity.
+pub const TWIST_SUFFIXES: [&str; 6] = ["vx", "vy", "vz", "wx", "wy", "wz"];
+/// Column suffixes of a wrench: force, then torque.
+pub const WRENCH_SUFFIXES: [&str; 6] = ["fx", "fy", "fz", "tx", "ty", "tz"];
+
+/// Column names `name.suffix` for each suffix (just `name` for no suffixes).
+pub fn expand(name: &str, suffixes: &[&str]) -> Vec<String> {
+    if suffixes.is_empty() {
+        vec![name.to_string()]
+    } else {
+        suffixes.iter().map(|s| format!("{name}.{s}")).collect()
+    }
+}
+
+/// Format one number for the trace; non-finite numbers become the empty string.
+pub fn format_number(x: f64) -> String {
+    if !x.is_finite() {
+        String::new()
+    } else if x == 0.0 {
+        "0".to_string()
+    } else if (1e-5..1e15).contains(&x.abs()) {
+        format!("{x}")
+    } else {
+        format!("{x:e}")
+    }
+}
+
+/// Streams the trace to a writer.
+pub struct TraceWriter<W: Write> {
+    out: W,
+    columns: usize,
+    line: String,
+}
+
+impl<W: Write> TraceWriter<W> {
+    /// Write the header: `time`, the given numeric columns, then `event`.
+    pub fn new(mut out: W, columns: &[String]) -> Result<Self, TraceError> {
+        let mut seen = HashSet::new();
+        for c in ["time", "event"].iter().copied().chain(columns.iter().map(String::as_str)) {
+            if c.contains([',', '"', '\n', '\r']) {
+                return Err(TraceError::BadColumnName(c.to_string()));
+            }
+            if !seen.insert(c) {
+                return Err(TraceError::DuplicateColumn(c.to_string()));
+            }
+        }
+        let mut line = String::from("time");
+        for c in columns {
+            line.push(',');
+            line.push_str(c);
+        }
+        line.push_str(",event\n");
+        out.write_all(line.as_bytes())?;
+        Ok(TraceWriter {
+            out,
+            columns: columns.len(),
+            line,
+        })
+    }
+
+    /// Write one row: time, numeric cells (same order as the header), events.
+    pub fn row(&mut self, time: f64, cells: &[f64], events: &[&str]) -> Result<(), TraceError> {
+        if cells.len() != self.columns {
+            return Err(TraceError::RowLength {
+                expected: self.columns,
+                got: cells.len(),
+            });
+        }
+        self.line.clear();
+        self.line.push_str(&format_number(time));
+        for &c in cells {
+            self.line.push(',');
+            self.line.push_str(&format_number(c));
+        }
+        self.line.push(',');
+        for (i, e) in events.iter().enumerate() {
+            if i > 0 {
+                self.line.push(';');
+            }
+            // Event names are identifiers; strip anything that could break the row anyway.
+            self.line
+                .extend(e.chars().filter(|c| !matches!(c, ',' | ';' | '"' | '\n' | '\r')));
+        }
+        self.line.push('\n');
+        self.out.write_all(self.line.as_bytes())?;
+        Ok(())
+    }
+
+    /// Flush and return the underlying writer.
+    pub fn finish(mut self) -> Result<W, TraceError> {
+        self.out.flush()?;
+        Ok(self.out)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn numbers_round_trip_and_never_nan() {
+        for x in [0.001, -1.5, 1e-20, 3.0e17, 0.1 + 0.2, -7.25e-6, 123456.789] {
+            let s = format_number(x);
+            assert_eq!(s.parse::<f64>().unwrap(), x, "{s}");
+        }
+        assert_eq!(format_number(0.0), "0");
+        assert_eq!(format_number(-0.0), "0");
+        assert_eq!(format_number(f64::NAN), "");
+        assert_eq!(format_number(f64::INFINITY), "");
+        assert_eq!(format_number(f64::NEG_INFINITY), "");
+    }
+
+    #[test]
+    fn writes_header_and_rows() {
+        let cols: Vec<String> = ["q.a".to_string()]
+            .into_iter()
+            .chain(expand("p", &VECTOR_SUFFIXES))
+            .collect();
+        let mut w = TraceWriter::new(Vec::new(), &cols).unwrap();
+        w.row(0.0, &[1.0, 2.0, f64::NAN, 4.0], &[]).unwrap();
+        w.row(0.001, &[1.5, 2.0, 3.0, 4.0], &["a", "b"]).unwrap();
+        assert!(matches!(
+            w.row(0.002, &[1.0], &[]),
+            Err(TraceError::RowLength {
+                expected: 4,
+                got: 1
+            })
+        ));
+        let text = String::from_utf8(w.finish().unwrap()).unwrap();
+        assert_eq!(
+            text,
+            "time,q.a,p.x,p.y,p.z,event\n0,1,2,,4,\n0.001,1.5,2,3,4,a;b\n"
+        );
+    }
+
+    #[test]
+    fn rejects_duplicate_and_bad_columns() {
+        let dup = vec!["s".to_string(), "s".to_string()];
+        assert!(matches!(
+            TraceWriter::new(Vec::new(), &dup),
+            Err(TraceError::DuplicateColumn(c)) if c == "s"
+        ));
+        let reserved = vec!["time".to_string()];
+        assert!(matches!(
+            TraceWriter::new(Vec::new(), &reserved),
+            Err(TraceError::DuplicateColumn(_))
+        ));
+        let comma = vec!["a,b".to_string()];
+        assert!(matches!(
+            TraceWriter::new(Vec::new(), &comma),
+            Err(TraceError::BadColumnName(_))
+        ));
+    }
+
+    #[test]
+    fn expands_names() {
+        assert_eq!(expand("d", &[]), vec!["d"]);
+        assert_eq!(
+            expand("f", &FRAME_SUFFIXES),
+            vec!["f.x", "f.y", "f.z", "f.rx", "f.ry", "f.rz"]
+        );
+    }
+}
