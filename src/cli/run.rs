@@ -75,13 +75,19 @@ pub fn parse_assignment(s: &str) -> Result<(String, f64), String> {
         .parse()
         .map_err(|_| format!("`{}` is not a number (in `{s}`)", value.trim()))?;
     if !x.is_finite() {
-        return Err(format!("value of `{name}` must be finite, got `{}`", value.trim()));
+        return Err(format!(
+            "value of `{name}` must be finite, got `{}`",
+            value.trim()
+        ));
     }
     Ok((name.to_string(), x))
 }
 
 /// The closest of `candidates` to `name`, if any is plausibly what was meant.
-pub fn did_you_mean<'a>(name: &str, candidates: impl IntoIterator<Item = &'a str>) -> Option<&'a str> {
+pub fn did_you_mean<'a>(
+    name: &str,
+    candidates: impl IntoIterator<Item = &'a str>,
+) -> Option<&'a str> {
     let lower = name.to_lowercase();
     let mut best: Option<(usize, &str)> = None;
     for c in candidates {
@@ -182,10 +188,15 @@ mod tests {
     #[test]
     fn assignments() {
         assert_eq!(parse_assignment("k=2.5"), Ok(("k".to_string(), 2.5)));
-        assert_eq!(parse_assignment(" k = -1e-3 "), Ok(("k".to_string(), -1e-3)));
+        assert_eq!(
+            parse_assignment(" k = -1e-3 "),
+            Ok(("k".to_string(), -1e-3))
+        );
         assert!(parse_assignment("k").unwrap_err().contains("NAME=VALUE"));
         assert!(parse_assignment("=1").unwrap_err().contains("missing name"));
-        assert!(parse_assignment("k=abc").unwrap_err().contains("`abc` is not a number"));
+        assert!(parse_assignment("k=abc")
+            .unwrap_err()
+            .contains("`abc` is not a number"));
         assert!(parse_assignment("k=NaN").unwrap_err().contains("finite"));
         assert!(parse_assignment("k=inf").unwrap_err().contains("finite"));
     }
@@ -210,7 +221,10 @@ mod tests {
         assert_eq!(did_you_mean("elbow_jiont", joints), Some("elbow_joint"));
         assert_eq!(did_you_mean("elbow", joints), Some("elbow_joint"));
         assert_eq!(did_you_mean("Wrist_1_Joint", joints), Some("wrist_1_joint"));
-        assert_eq!(did_you_mean("shoulder_lft_joint", joints), Some("shoulder_lift_joint"));
+        assert_eq!(
+            did_you_mean("shoulder_lft_joint", joints),
+            Some("shoulder_lift_joint")
+        );
         assert_eq!(did_you_mean("gripper", joints), None);
         assert_eq!(levenshtein("kitten", "sitting"), 3);
         assert_eq!(levenshtein("", "abc"), 3);
@@ -225,8 +239,18 @@ mod tests {
             run: RunArgs,
         }
         let t = T::try_parse_from([
-            "x", "a.task", "--dt", "0.002", "--set", "k=3", "--set", "w=0.5", "--q0",
-            "j1=0.1,j2=-0.2", "--q0", "j3=1",
+            "x",
+            "a.task",
+            "--dt",
+            "0.002",
+            "--set",
+            "k=3",
+            "--set",
+            "w=0.5",
+            "--q0",
+            "j1=0.1,j2=-0.2",
+            "--q0",
+            "j3=1",
         ])
         .unwrap();
         assert_eq!(t.run.dt, 0.002);

@@ -74,7 +74,10 @@ mod tests {
     #[test]
     fn stop_reason_strings() {
         assert_eq!(StopReason::Duration.to_string(), "duration");
-        assert_eq!(StopReason::Monitor("done".into()).to_string(), "monitor:done");
+        assert_eq!(
+            StopReason::Monitor("done".into()).to_string(),
+            "monitor:done"
+        );
         assert_eq!(
             StopReason::SolverFailures("QP infeasible".into()).to_string(),
             "error: QP infeasible"

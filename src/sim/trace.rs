@@ -5,6 +5,7 @@
 //! empty cell, so the file never contains `NaN` or `inf`. The last column, `event`, holds
 //! the names of the events of that tick separated by `;`.
 
+use crate::expr::{so3, Type, Value};
 use std::collections::HashSet;
 use std::io::{self, Write};
 use thiserror::Error;
@@ -51,6 +52,45 @@ pub fn expand(name: &str, suffixes: &[&str]) -> Vec<String> {
     }
 }
 
+/// Column suffixes used for a value of type `ty`.
+pub fn suffixes(ty: Type) -> &'static [&'static str] {
+    match ty {
+        Type::Scalar => &[],
+        Type::Vector => &VECTOR_SUFFIXES,
+        Type::Rotation => &ROTATION_SUFFIXES,
+        Type::Frame => &FRAME_SUFFIXES,
+        Type::Twist => &TWIST_SUFFIXES,
+        Type::Wrench => &WRENCH_SUFFIXES,
+    }
+}
+
+/// The trace columns of an output `name` of type `ty`.
+pub fn value_columns(name: &str, ty: Type) -> Vec<String> {
+    expand(name, suffixes(ty))
+}
+
+/// Append the trace cells of `v` (as many as [`value_columns`] gives for its type).
+/// Rotations are written as rotation vectors (log map, angle in [0, π]).
+pub fn push_value_cells(v: &Value, out: &mut Vec<f64>) {
+    match v {
+        Value::Scalar(x) => out.push(*x),
+        Value::Vector(p) => out.extend(p.iter()),
+        Value::Rotation(r) => out.extend(so3::log(r).iter()),
+        Value::Frame { rotation, origin } => {
+            out.extend(origin.iter());
+            out.extend(so3::log(rotation).iter());
+        }
+        Value::Twist { linear, angular } => {
+            out.extend(linear.iter());
+            out.extend(angular.iter());
+        }
+        Value::Wrench { force, torque } => {
+            out.extend(force.iter());
+            out.extend(torque.iter());
+        }
+    }
+}
+
 /// Format one number for the trace; non-finite numbers become the empty string.
 pub fn format_number(x: f64) -> String {
     if !x.is_finite() {
@@ -75,7 +115,11 @@ impl<W: Write> TraceWriter<W> {
     /// Write the header: `time`, the given numeric columns, then `event`.
     pub fn new(mut out: W, columns: &[String]) -> Result<Self, TraceError> {
         let mut seen = HashSet::new();
-        for c in ["time", "event"].iter().copied().chain(columns.iter().map(String::as_str)) {
+        for c in ["time", "event"]
+            .iter()
+            .copied()
+            .chain(columns.iter().map(String::as_str))
+        {
             if c.contains([',', '"', '\n', '\r']) {
                 return Err(TraceError::BadColumnName(c.to_string()));
             }
@@ -117,8 +161,10 @@ impl<W: Write> TraceWriter<W> {
                 self.line.push(';');
             }
             // Event names are identifiers; strip anything that could break the row anyway.
-            self.line
-                .extend(e.chars().filter(|c| !matches!(c, ',' | ';' | '"' | '\n' | '\r')));
+            self.line.extend(
+                e.chars()
+                    .filter(|c| !matches!(c, ',' | ';' | '"' | '\n' | '\r')),
+            );
         }
         self.line.push('\n');
         self.out.write_all(self.line.as_bytes())?;
@@ -189,6 +235,49 @@ mod tests {
             TraceWriter::new(Vec::new(), &comma),
             Err(TraceError::BadColumnName(_))
         ));
+    }
+
+    #[test]
+    fn value_cells_match_columns() {
+        use nalgebra::{Matrix3, Vector3};
+        let r = so3::axis_angle(&Vector3::new(0.0, 0.0, 1.0), 0.5);
+        let values = [
+            Value::Scalar(1.0),
+            Value::Vector(Vector3::new(1.0, 2.0, 3.0)),
+            Value::Rotation(r),
+            Value::Frame {
+                rotation: r,
+                origin: Vector3::new(0.1, 0.2, 0.3),
+            },
+            Value::Twist {
+                linear: Vector3::x(),
+                angular: Vector3::y(),
+            },
+            Value::Wrench {
+                force: Vector3::z(),
+                torque: Vector3::x(),
+            },
+        ];
+        for v in &values {
+            let mut cells = Vec::new();
+            push_value_cells(v, &mut cells);
+            assert_eq!(
+                cells.len(),
+                value_columns("o", v.ty()).len(),
+                "{:?}",
+                v.ty()
+            );
+        }
+        let mut cells = Vec::new();
+        push_value_cells(&values[3], &mut cells);
+        // Rotation by 0.5 rad about z: rotation vector (0, 0, 0.5).
+        let expect = [0.1, 0.2, 0.3, 0.0, 0.0, 0.5];
+        for (c, e) in cells.iter().zip(expect) {
+            assert!((c - e).abs() < 1e-12, "{cells:?}");
+        }
+        let mut cells = Vec::new();
+        push_value_cells(&Value::Rotation(Matrix3::identity()), &mut cells);
+        assert_eq!(cells, vec![0.0, 0.0, 0.0]);
     }
 
     #[test]
