@@ -8,8 +8,18 @@
 //! 5. otherwise command the joint velocities to the arm for `dt` and `Controller::integrate(dt)`
 //!    (which advances the feature variables; joints are re-read from the arm next tick).
 
+use crate::control::Controller;
+use crate::expr::{AnyExpr, VarId};
+use crate::sim::stats::TimingStats;
+use crate::sim::summary::{StopReason, Summary};
+use crate::sim::trace::{push_value_cells, value_columns, TraceWriter};
+use crate::sim::Arm;
 use clap::Args;
+use indicatif::{ProgressBar, ProgressStyle};
+use std::collections::BTreeMap;
+use std::io::Write;
 use std::path::PathBuf;
+use std::time::Instant;
 use thiserror::Error;
 
 /// Default run length when neither `--duration` nor the task declares one (s).
@@ -123,6 +133,201 @@ fn levenshtein(a: &str, b: &str) -> usize {
     prev[b.len()]
 }
 
+/// Event name written in the trace's `event` column on a tick that failed.
+pub const FAILURE_EVENT: &str = "solver_failure";
+/// Largest number of ticks a run may have (guards against `--dt 1e-12`).
+pub const MAX_TICKS: f64 = 1e9;
+
+/// Settings of the run loop.
+#[derive(Debug, Clone)]
+pub struct LoopSettings {
+    /// Control period (s).
+    pub dt: f64,
+    /// Stop once `t` reaches this (s).
+    pub duration: f64,
+    /// Stop after this many consecutive failed ticks (0: never).
+    pub max_failures: u64,
+}
+
+/// What happened in a run.
+#[derive(Debug, Clone)]
+pub struct Outcome {
+    /// Why it stopped.
+    pub stop: StopReason,
+    /// Ticks run (= trace rows).
+    pub ticks: u64,
+    /// Time of the last tick (s).
+    pub sim_time: f64,
+    /// Statistics of the wall-clock time of `Controller::tick`.
+    pub tick_us: Option<TimingStats>,
+    /// Failed ticks.
+    pub failures: u64,
+    /// First failure message.
+    pub first_failure: Option<String>,
+    /// Ticks on which each event fired.
+    pub events: BTreeMap<String, u64>,
+}
+
+/// Trace columns for a run: `q.<joint>` for every joint, then `qdot.<joint>`, then every
+/// feature's value, then every feature's `.dot`, then the outputs (expanded by type).
+pub fn trace_columns(
+    ctrl: &Controller,
+    joints: &[(String, VarId)],
+    features: &[(String, VarId)],
+) -> Vec<String> {
+    let mut cols = Vec::new();
+    cols.extend(joints.iter().map(|(n, _)| format!("q.{n}")));
+    cols.extend(joints.iter().map(|(n, _)| format!("qdot.{n}")));
+    cols.extend(features.iter().map(|(n, _)| n.clone()));
+    cols.extend(features.iter().map(|(n, _)| format!("{n}.dot")));
+    for o in &ctrl.task().outputs {
+        cols.extend(value_columns(&o.name, o.expr.ty()));
+    }
+    cols
+}
+
+/// Run the control loop on `arm` until an exit monitor fires, `settings.duration` is reached
+/// or `settings.max_failures` ticks in a row fail, writing one trace row per tick.
+///
+/// `joints` lists the controller's joint variables in the arm's joint order. Ticks happen at
+/// `t = k·dt` for `k = 0 ..= round(duration/dt)`, so the last row of a run that reaches its
+/// duration is at `t = duration`. The arm's positions are read into the controller before
+/// each tick; after it the joint velocities are commanded to the arm for `dt` and the feature
+/// variables are integrated by the controller (explicit Euler). A failed tick commands zero
+/// velocity (the controller guarantees it), is counted, and writes `solver_failure` in the
+/// `event` column.
+pub fn simulate<W: Write>(
+    ctrl: &mut Controller,
+    arm: &mut dyn Arm,
+    joints: &[(String, VarId)],
+    features: &[(String, VarId)],
+    settings: &LoopSettings,
+    trace: &mut TraceWriter<W>,
+    progress: &ProgressBar,
+) -> Result<Outcome, SimError> {
+    let dt = settings.dt;
+    let steps = (settings.duration / dt).round();
+    if !(steps.is_finite() && steps <= MAX_TICKS) {
+        return Err(SimError::TooManyTicks(steps));
+    }
+    let last_k = steps as u64;
+    let outputs: Vec<AnyExpr> = ctrl.task().outputs.iter().map(|o| o.expr).collect();
+    let mut q = vec![0.0; joints.len()];
+    let mut qdot = vec![0.0; joints.len()];
+    let mut cells = Vec::new();
+    let mut samples = Vec::with_capacity(last_k as usize + 1);
+    let mut failures = 0u64;
+    let mut consecutive = 0u64;
+    let mut first_failure = None;
+    let mut events: BTreeMap<String, u64> = BTreeMap::new();
+    let mut k = 0u64;
+    let stop = loop {
+        let t = k as f64 * dt;
+        arm.read_positions(&mut q)?;
+        for ((_, v), &x) in joints.iter().zip(&q) {
+            ctrl.set_position(*v, x);
+        }
+        let start = Instant::now();
+        let result = ctrl.tick(t).map(|_| ()).map_err(|e| e.to_string());
+        samples.push(start.elapsed().as_secs_f64() * 1e6);
+
+        // Monitors are evaluated before the solve, so the report holds this tick's events
+        // even when the tick failed.
+        let report = ctrl.report();
+        let mut names: Vec<&str> = report.events.iter().map(String::as_str).collect();
+        let exit = report.exit.clone();
+        let failure = result.err();
+        if failure.is_some() {
+            names.push(FAILURE_EVENT);
+        }
+        for n in &names {
+            *events.entry((*n).to_string()).or_default() += 1;
+        }
+
+        cells.clear();
+        let pos = ctrl.positions();
+        let vel = ctrl.velocities();
+        cells.extend(joints.iter().map(|(_, v)| pos[v.index()]));
+        cells.extend(joints.iter().map(|(_, v)| vel[v.index()]));
+        cells.extend(features.iter().map(|(_, v)| pos[v.index()]));
+        cells.extend(features.iter().map(|(_, v)| vel[v.index()]));
+        for &o in &outputs {
+            push_value_cells(&ctrl.value(o), &mut cells);
+        }
+        trace.row(t, &cells, &names)?;
+
+        if k % 64 == 0 {
+            progress.set_position(k);
+        }
+        match failure {
+            Some(msg) => {
+                failures += 1;
+                consecutive += 1;
+                if first_failure.is_none() {
+                    first_failure = Some(msg.clone());
+                }
+                if settings.max_failures > 0 && consecutive >= settings.max_failures {
+                    break StopReason::SolverFailures(format!(
+                        "{consecutive} consecutive tick failures, last: {msg}"
+                    ));
+                }
+            }
+            None => consecutive = 0,
+        }
+        if let Some(m) = exit {
+            break StopReason::Monitor(m);
+        }
+        if k >= last_k {
+            break StopReason::Duration;
+        }
+        let vel = ctrl.velocities();
+        for ((_, v), qd) in joints.iter().zip(qdot.iter_mut()) {
+            *qd = vel[v.index()];
+        }
+        arm.command_velocities(&qdot, dt)?;
+        ctrl.integrate_features(dt);
+        k += 1;
+    };
+    progress.set_position(k + 1);
+    Ok(Outcome {
+        stop,
+        ticks: k + 1,
+        sim_time: k as f64 * dt,
+        tick_us: TimingStats::from_samples(&samples),
+        failures,
+        first_failure,
+        events,
+    })
+}
+
+/// A progress bar over `ticks` ticks on stderr, hidden when `visible` is false.
+pub fn progress_bar(ticks: u64, visible: bool) -> ProgressBar {
+    if !visible {
+        return ProgressBar::hidden();
+    }
+    let pb = ProgressBar::new(ticks);
+    if let Ok(style) =
+        ProgressStyle::with_template("{bar:40.cyan/blue} {pos}/{len} ticks  {elapsed} (eta {eta})")
+    {
+        pb.set_style(style);
+    }
+    pb
+}
+
+/// Errors of the run loop itself.
+#[derive(Debug, Error)]
+pub enum SimError {
+    /// Writing a trace row failed.
+    #[error(transparent)]
+    Trace(#[from] crate::sim::trace::TraceError),
+    /// The arm rejected a read or command.
+    #[error("arm: {0}")]
+    Arm(#[from] crate::sim::ArmError),
+    /// duration / dt is absurdly large.
+    #[error("duration / dt gives {0} ticks, more than the limit of 1e9")]
+    TooManyTicks(f64),
+}
+
 /// Errors of `tasl run` (all reported on stderr with exit code 1).
 #[derive(Debug, Error)]
 pub enum RunError {
@@ -159,7 +364,7 @@ pub enum RunError {
         message: String,
     },
     /// A file or directory could not be written.
-    #[error("{what} `{path}`: {source}")]
+    #[error("{what} `{}`: {source}", path.display())]
     Io {
         /// What was being done.
         what: &'static str,
@@ -169,21 +374,242 @@ pub enum RunError {
         source: std::io::Error,
     },
     /// The trace could not be written.
-    #[error("trace `{path}`: {source}")]
+    #[error("trace `{}`: {source}", path.display())]
     Trace {
         /// The trace file.
         path: PathBuf,
         /// The trace error.
         source: crate::sim::trace::TraceError,
     },
-    /// The arm rejected a command.
+    /// The simulated arm could not be set up.
     #[error("arm: {0}")]
     Arm(#[from] crate::sim::ArmError),
+    /// The run loop failed.
+    #[error("run: {0}")]
+    Loop(SimError),
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    use crate::control::ControllerSettings;
+    use crate::expr::{ExprGraph, Scalar, VarInfo, VarKind};
+    use crate::sim::SimArm;
+    use crate::task::{
+        Constraint, ConstraintKind, Monitor, MonitorAction, Output, Priority, Target, Task,
+    };
+
+    fn error_constraint(
+        name: &str,
+        e: AnyExpr,
+        gain: f64,
+        weight: Scalar,
+        priority: Priority,
+    ) -> Constraint {
+        Constraint {
+            name: name.into(),
+            kind: ConstraintKind::Error { expr: e, gain },
+            weight,
+            priority,
+            target: Target::Zero,
+        }
+    }
+
+    /// Runs `task` and returns (outcome, header, rows).
+    fn run_task(
+        task: Task,
+        joints: &[&str],
+        features: &[&str],
+        settings: LoopSettings,
+    ) -> (Outcome, Vec<String>, Vec<Vec<String>>) {
+        let find = |n: &&str| (n.to_string(), task.graph.find_variable(n).unwrap());
+        let joints: Vec<(String, VarId)> = joints.iter().map(find).collect();
+        let features: Vec<(String, VarId)> = features.iter().map(find).collect();
+        let mut ctrl = Controller::new(task, &ControllerSettings::default()).unwrap();
+        let q0 = joints
+            .iter()
+            .map(|(_, v)| ctrl.positions()[v.index()])
+            .collect();
+        let mut arm = SimArm::new(joints.iter().map(|(n, _)| n.clone()).collect(), q0).unwrap();
+        let cols = trace_columns(&ctrl, &joints, &features);
+        let mut w = TraceWriter::new(Vec::new(), &cols).unwrap();
+        let out = simulate(
+            &mut ctrl,
+            &mut arm,
+            &joints,
+            &features,
+            &settings,
+            &mut w,
+            &ProgressBar::hidden(),
+        )
+        .unwrap();
+        let text = String::from_utf8(w.finish().unwrap()).unwrap();
+        let mut lines = text.lines();
+        let header = lines.next().unwrap().split(',').map(String::from).collect();
+        let rows = lines
+            .map(|l| l.split(',').map(String::from).collect())
+            .collect();
+        (out, header, rows)
+    }
+
+    fn col(header: &[String], name: &str) -> usize {
+        header.iter().position(|h| h == name).unwrap()
+    }
+
+    #[test]
+    fn feature_decays_as_discrete_euler_predicts() {
+        // e = x, gain K, hard: ẋ = −K x, Euler: x_k = (1 − K dt)^k x_0.
+        let mut g = ExprGraph::new();
+        let (_, x) = g.add_variable(VarInfo::new("x", VarKind::Feature, 1.0));
+        let w = g.constant(1.0);
+        let mut task = Task::new(g);
+        task.constraints
+            .push(error_constraint("c", x.into(), 2.0, w, Priority::Hard));
+        task.outputs.push(Output {
+            name: "twice".into(),
+            expr: AnyExpr::Scalar(x),
+        });
+        let (out, header, rows) = run_task(
+            task,
+            &[],
+            &["x"],
+            LoopSettings {
+                dt: 0.01,
+                duration: 1.0,
+                max_failures: 10,
+            },
+        );
+        assert_eq!(out.stop, StopReason::Duration);
+        assert_eq!(out.ticks, 101);
+        assert_eq!(rows.len(), 101);
+        assert!((out.sim_time - 1.0).abs() < 1e-12);
+        assert_eq!(header, ["time", "x", "x.dot", "twice", "event"]);
+        let (ix, idot) = (col(&header, "x"), col(&header, "x.dot"));
+        for (k, r) in rows.iter().enumerate() {
+            let xk: f64 = r[ix].parse().unwrap();
+            let expect = 0.98f64.powi(k as i32);
+            assert!((xk - expect).abs() < 1e-6, "row {k}: {xk} vs {expect}");
+            let vk: f64 = r[idot].parse().unwrap();
+            assert!((vk + 2.0 * xk).abs() < 1e-5, "row {k}: {vk}");
+            let t: f64 = r[0].parse().unwrap();
+            assert!((t - k as f64 * 0.01).abs() < 1e-12);
+        }
+        assert_eq!(out.failures, 0);
+        assert!(out.tick_us.is_some());
+    }
+
+    #[test]
+    fn exit_monitor_stops_on_the_predicted_tick() {
+        let mut g = ExprGraph::new();
+        let (_, x) = g.add_variable(VarInfo::new("x", VarKind::Feature, 1.0));
+        let w = g.constant(1.0);
+        let mut task = Task::new(g);
+        task.constraints
+            .push(error_constraint("c", x.into(), 2.0, w, Priority::Hard));
+        task.monitors.push(Monitor {
+            name: "half".into(),
+            expr: x,
+            lower: Some(0.5),
+            upper: None,
+            action: MonitorAction::Exit,
+        });
+        let (out, _, rows) = run_task(
+            task,
+            &[],
+            &["x"],
+            LoopSettings {
+                dt: 0.01,
+                duration: 10.0,
+                max_failures: 10,
+            },
+        );
+        // First k with 0.98^k < 0.5.
+        let k = (0..).find(|&k| 0.98f64.powi(k) < 0.5).unwrap() as u64;
+        assert_eq!(out.stop, StopReason::Monitor("half".into()));
+        assert_eq!(out.ticks, k + 1);
+        assert_eq!(rows.len() as u64, k + 1);
+    }
+
+    #[test]
+    fn failing_ticks_command_zero_and_stop_after_the_limit() {
+        // A negative weight makes every tick fail.
+        let mut g = ExprGraph::new();
+        let (_, q) = g.add_variable(VarInfo::new("j", VarKind::Joint, 0.3));
+        let w = g.constant(-1.0);
+        let mut task = Task::new(g);
+        task.constraints
+            .push(error_constraint("c", q.into(), 1.0, w, Priority::Soft));
+        let (out, header, rows) = run_task(
+            task,
+            &["j"],
+            &[],
+            LoopSettings {
+                dt: 0.001,
+                duration: 1.0,
+                max_failures: 7,
+            },
+        );
+        assert!(
+            matches!(out.stop, StopReason::SolverFailures(_)),
+            "{:?}",
+            out.stop
+        );
+        assert!(!out.stop.is_normal());
+        assert_eq!(out.ticks, 7);
+        assert_eq!(out.failures, 7);
+        assert!(out.first_failure.unwrap().contains("weight"));
+        assert_eq!(out.events.get(FAILURE_EVENT), Some(&7));
+        let (iq, iv, ie) = (
+            col(&header, "q.j"),
+            col(&header, "qdot.j"),
+            col(&header, "event"),
+        );
+        for r in &rows {
+            assert_eq!(r[iq], "0.3");
+            assert_eq!(r[iv], "0");
+            assert_eq!(r[ie], FAILURE_EVENT);
+        }
+    }
+
+    #[test]
+    fn joints_follow_the_arm_and_limits_hold() {
+        // A soft pull to q = 2 on a joint limited to [-1, 1]: the hard limit rows must keep the
+        // simulated joint (which clamps nothing) inside on every tick.
+        let mut g = ExprGraph::new();
+        let mut info = VarInfo::new("j", VarKind::Joint, 0.0);
+        info.position_limits = Some((-1.0, 1.0));
+        info.velocity_limit = Some(2.0);
+        let (_, q) = g.add_variable(info);
+        let two = g.constant(2.0);
+        let e = g.sub(q, two);
+        let w = g.constant(1.0);
+        let mut task = Task::new(g);
+        task.constraints
+            .push(error_constraint("pull", e.into(), 5.0, w, Priority::Soft));
+        let (out, header, rows) = run_task(
+            task,
+            &["j"],
+            &[],
+            LoopSettings {
+                dt: 0.001,
+                duration: 3.0,
+                max_failures: 10,
+            },
+        );
+        assert_eq!(out.stop, StopReason::Duration);
+        let (iq, iv) = (col(&header, "q.j"), col(&header, "qdot.j"));
+        let mut last = 0.0;
+        for r in &rows {
+            let qk: f64 = r[iq].parse().unwrap();
+            let vk: f64 = r[iv].parse().unwrap();
+            assert!(qk <= 1.0 + 1e-9, "joint passed its limit: {qk}");
+            assert!(vk.abs() <= 2.0 + 1e-6, "velocity limit: {vk}");
+            last = qk;
+        }
+        // It does get pushed against the limit.
+        assert!(last > 0.99, "{last}");
+    }
 
     #[test]
     fn assignments() {
