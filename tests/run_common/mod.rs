@@ -1,0 +1,131 @@
+//! Helpers of the `tasl run` integration tests: run the binary, read its outputs, and an
+//! independent UR5e forward kinematics from the published DH parameters.
+#![allow(dead_code)]
+
+use nalgebra::{Matrix3, Matrix4, Rotation3, Vector3};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+/// The repository root.
+pub fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// Runs `tasl run <task> --out <dir> <extra...>` and returns the process output.
+pub fn tasl_run(task: &Path, out: &Path, extra: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_tasl"))
+        .arg("run")
+        .arg(task)
+        .arg("--out")
+        .arg(out)
+        .args(extra)
+        .current_dir(root())
+        .output()
+        .expect("the tasl binary starts")
+}
+
+/// A parsed trace.csv.
+pub struct Trace {
+    pub header: Vec<String>,
+    pub rows: Vec<Vec<String>>,
+}
+
+impl Trace {
+    pub fn read(dir: &Path) -> Trace {
+        let text = std::fs::read_to_string(dir.join("trace.csv")).expect("trace.csv exists");
+        assert!(!text.contains("NaN") && !text.contains("inf"), "trace has NaN/inf");
+        let mut lines = text.lines();
+        let header: Vec<String> = lines.next().unwrap().split(',').map(String::from).collect();
+        let rows: Vec<Vec<String>> = lines
+            .map(|l| l.split(',').map(String::from).collect())
+            .collect();
+        for (i, r) in rows.iter().enumerate() {
+            assert_eq!(r.len(), header.len(), "row {i} has {} cells", r.len());
+        }
+        Trace { header, rows }
+    }
+
+    pub fn col(&self, name: &str) -> usize {
+        self.header
+            .iter()
+            .position(|h| h == name)
+            .unwrap_or_else(|| panic!("no column {name} in {:?}", self.header))
+    }
+
+    /// A numeric column (every cell must be a number).
+    pub fn series(&self, name: &str) -> Vec<f64> {
+        let c = self.col(name);
+        self.rows
+            .iter()
+            .enumerate()
+            .map(|(i, r)| {
+                r[c].parse()
+                    .unwrap_or_else(|_| panic!("row {i} column {name}: `{}`", r[c]))
+            })
+            .collect()
+    }
+
+    pub fn last(&self, name: &str) -> f64 {
+        *self.series(name).last().unwrap()
+    }
+
+    /// Joint positions of row `i` for the given joint names.
+    pub fn q(&self, i: usize, joints: &[&str]) -> Vec<f64> {
+        joints
+            .iter()
+            .map(|j| self.rows[i][self.col(&format!("q.{j}"))].parse().unwrap())
+            .collect()
+    }
+}
+
+/// summary.json as JSON.
+pub fn summary(dir: &Path) -> serde_json::Value {
+    let text = std::fs::read_to_string(dir.join("summary.json")).expect("summary.json exists");
+    serde_json::from_str(&text).expect("summary.json is JSON")
+}
+
+pub const UR5E_JOINTS: [&str; 6] = [
+    "shoulder_pan_joint",
+    "shoulder_lift_joint",
+    "elbow_joint",
+    "wrist_1_joint",
+    "wrist_2_joint",
+    "wrist_3_joint",
+];
+
+/// UR5e `tcp` pose from Universal Robots' published DH parameters (d, a, α), plus the
+/// 0.1 m tool offset along the flange z axis that urdf/ur5e.urdf declares for `tcp`.
+/// Independent of the URDF loader and of the expression graph.
+pub fn ur5e_tcp(q: &[f64]) -> (Matrix3<f64>, Vector3<f64>) {
+    let d = [0.1625, 0.0, 0.0, 0.1333, 0.0997, 0.0996];
+    let a = [0.0, -0.425, -0.3922, 0.0, 0.0, 0.0];
+    let alpha = [
+        std::f64::consts::FRAC_PI_2,
+        0.0,
+        0.0,
+        std::f64::consts::FRAC_PI_2,
+        -std::f64::consts::FRAC_PI_2,
+        0.0,
+    ];
+    let mut t = Matrix4::identity();
+    for i in 0..6 {
+        let (ct, st) = (q[i].cos(), q[i].sin());
+        let (ca, sa) = (alpha[i].cos(), alpha[i].sin());
+        #[rustfmt::skip]
+        let ti = Matrix4::new(
+            ct, -st * ca,  st * sa, a[i] * ct,
+            st,  ct * ca, -ct * sa, a[i] * st,
+            0.0,      sa,       ca,      d[i],
+            0.0,     0.0,      0.0,       1.0,
+        );
+        t *= ti;
+    }
+    let r: Matrix3<f64> = t.fixed_view::<3, 3>(0, 0).into_owned();
+    let p: Vector3<f64> = t.fixed_view::<3, 1>(0, 3).into_owned() + r * Vector3::new(0.0, 0.0, 0.1);
+    (r, p)
+}
+
+/// Angle (rad) of the rotation taking `a` to `b`.
+pub fn rotation_angle(a: &Matrix3<f64>, b: &Matrix3<f64>) -> f64 {
+    Rotation3::from_matrix_unchecked(a.transpose() * b).angle()
+}
