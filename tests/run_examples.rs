@@ -1,0 +1,188 @@
+//! `tasl run` on every example task, each outcome checked from trace.csv / summary.json, with
+//! the UR5e poses recomputed from the joint columns by an independent DH kinematics.
+
+mod run_common;
+
+use nalgebra::{Matrix3, Vector3};
+use run_common::*;
+use std::path::Path;
+
+fn task(name: &str) -> std::path::PathBuf {
+    root().join("tasks").join(name)
+}
+
+/// Runs a task, asserts exit code 0, returns (trace, summary).
+fn run_ok(name: &str, dir: &Path, extra: &[&str]) -> (Trace, serde_json::Value) {
+    let out = tasl_run(&task(name), dir, extra);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{name}: exit {:?}\n{stderr}", out.status.code());
+    let s = summary(dir);
+    assert_eq!(s["solver_failures"], 0, "{name}: {s}");
+    let t = Trace::read(dir);
+    assert_eq!(s["ticks"].as_u64().unwrap() as usize, t.rows.len());
+    assert!(s["tick_us"]["median"].as_f64().unwrap() > 0.0);
+    (t, s)
+}
+
+/// `param NAME = VALUE` defaults of a task file (for predictions of a run without `--set`).
+fn param(name: &str, file: &str) -> f64 {
+    let text = std::fs::read_to_string(task(file)).unwrap();
+    text.lines()
+        .find_map(|l| {
+            let rest = l.trim().strip_prefix("param ")?;
+            let (n, v) = rest.split_once('=')?;
+            (n.trim() == name).then(|| v.split('#').next().unwrap().trim().parse().unwrap())
+        })
+        .unwrap_or_else(|| panic!("no param {name} in {file}"))
+}
+
+fn tool_down() -> Matrix3<f64> {
+    // rot_x(π) · rot_z(−π/2)
+    Matrix3::new(0.0, 1.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, -1.0)
+}
+
+fn rot_z(a: f64) -> Matrix3<f64> {
+    Matrix3::new(a.cos(), -a.sin(), 0.0, a.sin(), a.cos(), 0.0, 0.0, 0.0, 1.0)
+}
+
+#[test]
+fn move_to_pose_reaches_the_goal() {
+    let dir = tempfile::tempdir().unwrap();
+    let (px, py, pz, yaw) = (-0.3, 0.2, 0.3, 0.3);
+    let (t, s) = run_ok(
+        "move_to_pose.task",
+        dir.path(),
+        &["--set", "px=-0.3", "--set", "py=0.2", "--set", "pz=0.3", "--set", "yaw=0.3"],
+    );
+    assert_eq!(s["stop_reason"], "monitor:reached");
+    let last = t.rows.len() - 1;
+    let (r, p) = ur5e_tcp(&t.q(last, &UR5E_JOINTS));
+    let perr = (p - Vector3::new(px, py, pz)).norm();
+    let rerr = rotation_angle(&(rot_z(yaw) * tool_down()), &r);
+    assert!(perr < 1e-3, "position error {perr} m");
+    assert!(rerr < 1e-3, "orientation error {rerr} rad");
+    // The monitor's threshold is far tighter than the test's.
+    assert!(perr < 2e-5 && rerr < 2e-5, "{perr} {rerr}");
+    // The tcp_pose output agrees with the DH kinematics on every 100th row.
+    for i in (0..t.rows.len()).step_by(100) {
+        let (r, p) = ur5e_tcp(&t.q(i, &UR5E_JOINTS));
+        let row = |c: &str| -> f64 { t.rows[i][t.col(c)].parse().unwrap() };
+        let po = Vector3::new(row("tcp_pose.x"), row("tcp_pose.y"), row("tcp_pose.z"));
+        assert!((po - p).norm() < 1e-9, "row {i}: {po} vs {p}");
+        let rv = Vector3::new(row("tcp_pose.rx"), row("tcp_pose.ry"), row("tcp_pose.rz"));
+        let ro = nalgebra::Rotation3::from_scaled_axis(rv);
+        assert!(rotation_angle(ro.matrix(), &r) < 1e-9, "row {i}");
+    }
+}
+
+#[test]
+fn circle_is_tracked_while_s_advances() {
+    let dir = tempfile::tempdir().unwrap();
+    let (cx, cy, cz, r, omega) = (-0.5, -0.15, 0.32, 0.07, 1.0);
+    let (t, s) = run_ok(
+        "circle.task",
+        dir.path(),
+        &[
+            "--set", "cx=-0.5", "--set", "cy=-0.15", "--set", "cz=0.32", "--set", "r=0.07",
+            "--set", "omega=1.0", "--duration", "6",
+        ],
+    );
+    assert_eq!(s["stop_reason"], "duration");
+    let time = t.series("time");
+    let sv = t.series("s");
+    let mut worst: f64 = 0.0;
+    for i in 0..t.rows.len() {
+        if time[i] < 1.0 {
+            continue; // settling: the start pose is off the circle
+        }
+        let (_, p) = ur5e_tcp(&t.q(i, &UR5E_JOINTS));
+        let c = Vector3::new(cx + r * sv[i].cos(), cy + r * sv[i].sin(), cz);
+        worst = worst.max((p - c).norm());
+    }
+    assert!(worst < 2e-3, "tracking error {worst} m after settling");
+    // s advances at the commanded rate (the velocity constraint is met exactly when feasible).
+    for w in sv.windows(2) {
+        assert!(w[1] > w[0]);
+    }
+    let expect = omega * time.last().unwrap();
+    assert!((sv.last().unwrap() - expect).abs() < 1e-3 * expect, "s = {:?}", sv.last());
+    // More than a full turn.
+    assert!(*sv.last().unwrap() > 2.0 * std::f64::consts::PI);
+}
+
+#[test]
+fn laser_distance_stays_in_its_band() {
+    let dir = tempfile::tempdir().unwrap();
+    let (h, lo, hi) = (0.1, 0.2, 0.3);
+    let (t, s) = run_ok("laser_band.task", dir.path(), &[]);
+    assert_eq!(param("h", "laser_band.task"), h);
+    assert_eq!(param("lo", "laser_band.task"), lo);
+    assert_eq!(param("hi", "laser_band.task"), hi);
+    assert_eq!(s["stop_reason"], "duration");
+    let out = t.series("distance");
+    let mut d = Vec::new();
+    for i in 0..t.rows.len() {
+        let (r, p) = ur5e_tcp(&t.q(i, &UR5E_JOINTS));
+        let beam = r * Vector3::z();
+        let di = (p.z - h) / (-beam.z);
+        assert!((di - out[i]).abs() < 1e-9, "row {i}: output {} vs DH {di}", out[i]);
+        d.push(di);
+    }
+    let first = d.iter().position(|&x| (lo..=hi).contains(&x)).expect("enters the band");
+    let tol = 1e-4;
+    for (i, &x) in d.iter().enumerate().skip(first) {
+        assert!(x >= lo - tol && x <= hi + tol, "row {i}: distance {x} outside [{lo}, {hi}]");
+    }
+    // The band is what limits the motion: both edges are reached.
+    let (mn, mx) = d[first..].iter().fold((f64::MAX, f64::MIN), |(a, b), &x| (a.min(x), b.max(x)));
+    assert!(mx > hi - 2e-3, "max distance {mx}");
+    assert!(mn < lo + 2e-3, "min distance {mn}");
+}
+
+fn weighted_height(dir: &Path, extra: &[&str]) -> f64 {
+    let (t, s) = run_ok("weights.task", dir, extra);
+    assert_eq!(s["stop_reason"], "duration");
+    let (_, p) = ur5e_tcp(&t.q(t.rows.len() - 1, &UR5E_JOINTS));
+    assert!((p.z - t.last("height")).abs() < 1e-9);
+    p.z
+}
+
+#[test]
+fn weights_set_the_compromise_and_set_overrides_change_it() {
+    let f = "weights.task";
+    let (a, b, w1, w2) = (param("a", f), param("b", f), param("w1", f), param("w2", f));
+    let dir = tempfile::tempdir().unwrap();
+    let z = weighted_height(dir.path(), &[]);
+    let predicted = (w1 * a + w2 * b) / (w1 + w2);
+    assert!((z - predicted).abs() < 1e-4, "height {z}, predicted {predicted}");
+
+    // `--set` changes the outcome to the new prediction.
+    let dir2 = tempfile::tempdir().unwrap();
+    let z2 = weighted_height(dir2.path(), &["--set", "w1=1", "--set", "w2=4"]);
+    let predicted2 = (a + 4.0 * b) / 5.0;
+    assert!((z2 - predicted2).abs() < 1e-4, "height {z2}, predicted {predicted2}");
+    assert!((z2 - z).abs() > 0.05);
+}
+
+#[test]
+fn joint_limits_hold_on_every_tick() {
+    let dir = tempfile::tempdir().unwrap();
+    let (t, s) = run_ok("joint_limits.task", dir.path(), &[]);
+    assert_eq!(s["stop_reason"], "duration");
+    let robot = urdf_rs::read_file(root().join("urdf/panda.urdf")).unwrap();
+    let limit = |j: &str| {
+        let l = &robot.joints.iter().find(|x| x.name == j).unwrap().limit;
+        (l.lower, l.upper)
+    };
+    let (_, hi4) = limit("panda_joint4");
+    let (lo6, _) = limit("panda_joint6");
+    let q4 = t.series("q.panda_joint4");
+    let q6 = t.series("q.panda_joint6");
+    for i in 0..q4.len() {
+        assert!(q4[i] <= hi4 + 1e-9, "row {i}: joint 4 at {} past {hi4}", q4[i]);
+        assert!(q6[i] >= lo6 - 1e-9, "row {i}: joint 6 at {} past {lo6}", q6[i]);
+    }
+    // The pulls are active: both joints end pressed against their limits.
+    assert!(hi4 - q4.last().unwrap() < 1e-3, "{:?}", q4.last());
+    assert!(q6.last().unwrap() - lo6 < 1e-3, "{:?}", q6.last());
+}
