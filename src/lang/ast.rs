@@ -1,0 +1,347 @@
+//! Syntax tree of a `.task` file. Every node carries the byte span of its source text.
+
+/// A byte range `start..end` in the task source.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default)]
+pub struct Span {
+    /// First byte.
+    pub start: usize,
+    /// One past the last byte.
+    pub end: usize,
+}
+
+impl Span {
+    /// Span from `start` to `end` (bytes).
+    pub fn new(start: usize, end: usize) -> Self {
+        Span { start, end }
+    }
+    /// The smallest span covering both.
+    pub fn join(self, other: Span) -> Span {
+        Span::new(self.start.min(other.start), self.end.max(other.end))
+    }
+}
+
+/// A name with its place in the source.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Ident {
+    /// The name as written.
+    pub name: String,
+    /// Where it is written.
+    pub span: Span,
+}
+
+/// Binary operators, in the order of the grammar's precedence levels.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BinOp {
+    /// `+`
+    Add,
+    /// `-`
+    Sub,
+    /// `*` (overloaded: scalar, scaling, composition, application)
+    Mul,
+    /// `/`
+    Div,
+    /// `^` (scalar power, right associative)
+    Pow,
+}
+
+impl BinOp {
+    /// The operator as written.
+    pub fn symbol(self) -> &'static str {
+        match self {
+            BinOp::Add => "+",
+            BinOp::Sub => "-",
+            BinOp::Mul => "*",
+            BinOp::Div => "/",
+            BinOp::Pow => "^",
+        }
+    }
+}
+
+/// An expression node.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Expr {
+    /// What it is.
+    pub kind: ExprKind,
+    /// Its source text.
+    pub span: Span,
+}
+
+/// The forms of an expression.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ExprKind {
+    /// A number literal.
+    Number(f64),
+    /// A string literal (link, joint and file names).
+    Str(String),
+    /// A name: a binding, a variable, or a built-in constant (`time`, `pi`, `inf`).
+    Name(Ident),
+    /// `f(a, b, ...)`
+    Call {
+        /// The function name.
+        func: Ident,
+        /// The arguments.
+        args: Vec<Expr>,
+    },
+    /// `recv.method(a, ...)`, e.g. `arm.frame("tool0")`.
+    Method {
+        /// The receiver (a robot or a model).
+        recv: Box<Expr>,
+        /// The method name.
+        method: Ident,
+        /// The arguments.
+        args: Vec<Expr>,
+    },
+    /// `base.field`, e.g. `p.x` or `tcp.origin`.
+    Field {
+        /// The value accessed.
+        base: Box<Expr>,
+        /// The accessor.
+        field: Ident,
+    },
+    /// `base[index]` on an array of scalars.
+    Index {
+        /// The array.
+        base: Box<Expr>,
+        /// The (constant) index, counted from 0.
+        index: Box<Expr>,
+    },
+    /// `[a, b, ...]`, an array of scalars.
+    Array(Vec<Expr>),
+    /// `-a`
+    Neg(Box<Expr>),
+    /// `a op b`
+    Binary {
+        /// The operator.
+        op: BinOp,
+        /// Its span.
+        op_span: Span,
+        /// Left operand.
+        lhs: Box<Expr>,
+        /// Right operand.
+        rhs: Box<Expr>,
+    },
+}
+
+/// The declared type of an input.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TypeName {
+    /// `scalar`
+    Scalar,
+    /// `vector`
+    Vector,
+    /// `rotation`
+    Rotation,
+    /// `frame`
+    Frame,
+    /// `twist`
+    Twist,
+    /// `wrench`
+    Wrench,
+}
+
+/// The three constraint kinds of eTaSL (seed 002 eqs. 11–13).
+#[derive(Clone, Debug, PartialEq)]
+pub enum ConstraintKindAst {
+    /// `error e`: drive `e` (minus the target) to zero with gain K, eq. (11).
+    Error(Expr),
+    /// `velocity g`: make `g` move with the target velocity, eq. (12).
+    Velocity(Expr),
+    /// `model m measured h`: drive measurement `h` to the target through model `m`, eq. (13).
+    Measurement {
+        /// The model expression m(q, χ, t).
+        model: Expr,
+        /// The measured value h.
+        measured: Expr,
+    },
+}
+
+/// A clause of a constraint declaration.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Clause {
+    /// `= target`
+    Equal(Expr),
+    /// `target_lower b`
+    Lower(Expr),
+    /// `target_upper b`
+    Upper(Expr),
+    /// `gain K`
+    Gain(Expr),
+    /// `weight w`
+    Weight(Expr),
+    /// `hard`
+    Hard,
+    /// `soft`
+    Soft,
+}
+
+/// A clause with its span.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Spanned<T> {
+    /// The node.
+    pub node: T,
+    /// Its source text.
+    pub span: Span,
+}
+
+/// A clause of `limits`.
+#[derive(Clone, Debug, PartialEq)]
+pub enum LimitClause {
+    /// `position on|off`
+    Position(bool),
+    /// `velocity on|off`
+    Velocity(bool),
+    /// `margin m` (radians or metres kept away from the position limits)
+    Margin(Expr),
+    /// `gain K` of the position-limit rows
+    Gain(Expr),
+}
+
+/// When a monitor fires.
+#[derive(Clone, Debug, PartialEq)]
+pub enum MonitorCond {
+    /// `e < c`: fires when e drops below c.
+    Below(Expr),
+    /// `e > c`: fires when e rises above c.
+    Above(Expr),
+    /// `e outside [lo, hi]`
+    Outside(Expr, Expr),
+}
+
+/// What a monitor does when it fires.
+#[derive(Clone, Debug, PartialEq)]
+pub enum MonitorActionAst {
+    /// `exit`
+    Exit,
+    /// `event [name]` (the monitor's name if absent)
+    Event(Option<Ident>),
+}
+
+/// A declaration.
+#[derive(Clone, Debug, PartialEq)]
+pub enum StmtKind {
+    /// `robot arm = urdf("path")`
+    Robot {
+        /// Binding name.
+        name: Ident,
+        /// URDF path as written, relative to the task file.
+        path: String,
+        /// Span of the path string.
+        path_span: Span,
+    },
+    /// `model m = load("path")`
+    Model {
+        /// Binding name.
+        name: Ident,
+        /// Model file path, relative to the task file.
+        path: String,
+        /// Span of the path string.
+        path_span: Span,
+    },
+    /// `param k = 4` (overridable with `--set k=...`)
+    Param {
+        /// Name.
+        name: Ident,
+        /// Default value (a constant scalar).
+        value: Expr,
+    },
+    /// `const p = vector(1, 2, 3)`
+    Const {
+        /// Name.
+        name: Ident,
+        /// Value (constant).
+        value: Expr,
+    },
+    /// `input f: wrench = ...`
+    Input {
+        /// Name.
+        name: Ident,
+        /// Declared type.
+        ty: TypeName,
+        /// Span of the type name.
+        ty_span: Span,
+        /// Default value (constant), zero/identity when absent.
+        default: Option<Expr>,
+    },
+    /// `feature chi[4] = 0 weight 0.01`
+    Feature {
+        /// Name.
+        name: Ident,
+        /// Array size, if an array.
+        size: Option<Expr>,
+        /// Initial value (scalar or array), 0 when absent.
+        init: Option<Expr>,
+        /// Regularization weight override.
+        weight: Option<Expr>,
+    },
+    /// `let x = e`
+    Let {
+        /// Name.
+        name: Ident,
+        /// Value.
+        value: Expr,
+    },
+    /// `constraint name: kind clauses...`
+    Constraint {
+        /// Name.
+        name: Ident,
+        /// Kind with its expressions.
+        kind: ConstraintKindAst,
+        /// Span of the kind part.
+        kind_span: Span,
+        /// Clauses in source order.
+        clauses: Vec<Spanned<Clause>>,
+    },
+    /// `bound velocity x in [lo, hi]`
+    Bound {
+        /// The variable(s) bounded.
+        target: Expr,
+        /// Lower bound.
+        lower: Expr,
+        /// Upper bound.
+        upper: Expr,
+    },
+    /// `limits position on velocity on margin 0.01`
+    Limits {
+        /// Clauses in source order.
+        clauses: Vec<Spanned<LimitClause>>,
+    },
+    /// `monitor name: e < c => exit`
+    Monitor {
+        /// Name.
+        name: Ident,
+        /// Watched expression.
+        expr: Expr,
+        /// Condition.
+        cond: MonitorCond,
+        /// Action.
+        action: MonitorActionAst,
+    },
+    /// `output name = e`
+    Output {
+        /// Name.
+        name: Ident,
+        /// Recorded expression.
+        value: Expr,
+    },
+    /// `duration 10`
+    Duration {
+        /// Default run time in seconds.
+        value: Expr,
+    },
+}
+
+/// A declaration with its span.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Stmt {
+    /// The declaration.
+    pub kind: StmtKind,
+    /// Its whole source text.
+    pub span: Span,
+}
+
+/// A parsed `.task` file.
+#[derive(Clone, Debug, PartialEq, Default)]
+pub struct TaskFile {
+    /// Declarations in source order.
+    pub stmts: Vec<Stmt>,
+}

@@ -1,0 +1,627 @@
+//! pest parser for `.task` files and the lowering of its parse tree into the AST.
+
+use super::ast::*;
+use super::diagnostic::Diagnostic;
+use pest::iterators::Pair;
+use pest::Parser;
+use std::collections::BTreeSet;
+
+#[derive(pest_derive::Parser)]
+#[grammar = "../grammar/task.pest"]
+struct TaskParser;
+
+/// Nesting depth beyond which an expression is refused (keeps recursion off the stack limit).
+const MAX_DEPTH: usize = 200;
+
+/// Parses a whole task file.
+pub fn parse(source: &str) -> Result<TaskFile, Vec<Diagnostic>> {
+    if let Some(d) = too_deep(source) {
+        return Err(vec![d]);
+    }
+    pest::set_error_detail(true);
+    let mut pairs = TaskParser::parse(Rule::file, source).map_err(|e| vec![syntax_error(source, e)])?;
+    let file = pairs.next().expect("the file rule always yields one pair");
+    let mut stmts = Vec::new();
+    for p in file.into_inner() {
+        if p.as_rule() == Rule::EOI {
+            continue;
+        }
+        stmts.push(stmt(p));
+    }
+    Ok(TaskFile { stmts })
+}
+
+/// Refuses absurdly nested brackets before pest or the checker recurse into them.
+fn too_deep(source: &str) -> Option<Diagnostic> {
+    let mut depth = 0usize;
+    for (i, c) in source.char_indices() {
+        match c {
+            '(' | '[' => {
+                depth += 1;
+                if depth > MAX_DEPTH {
+                    return Some(Diagnostic::new(
+                        format!("brackets nested more than {MAX_DEPTH} deep"),
+                        Span::new(i, i + 1),
+                        "too deep",
+                    ));
+                }
+            }
+            ')' | ']' => depth = depth.saturating_sub(1),
+            _ => {}
+        }
+    }
+    None
+}
+
+fn span_of(p: &Pair<Rule>) -> Span {
+    let s = p.as_span();
+    Span::new(s.start(), s.end())
+}
+
+fn ident(p: Pair<Rule>) -> Ident {
+    Ident {
+        name: p.as_str().to_string(),
+        span: span_of(&p),
+    }
+}
+
+/// Skips keyword tokens, which carry no information beyond the rule they start.
+fn significant(p: Pair<Rule>) -> impl Iterator<Item = Pair<Rule>> {
+    p.into_inner().filter(|q| !is_keyword_rule(q.as_rule()))
+}
+
+fn is_keyword_rule(r: Rule) -> bool {
+    matches!(
+        r,
+        Rule::kw_robot
+            | Rule::kw_model
+            | Rule::kw_param
+            | Rule::kw_const
+            | Rule::kw_input
+            | Rule::kw_feature
+            | Rule::kw_let
+            | Rule::kw_constraint
+            | Rule::kw_bound
+            | Rule::kw_limits
+            | Rule::kw_monitor
+            | Rule::kw_output
+            | Rule::kw_duration
+            | Rule::kw_urdf
+            | Rule::kw_load
+            | Rule::kw_error
+            | Rule::kw_velocity
+            | Rule::kw_measured
+            | Rule::kw_gain
+            | Rule::kw_weight
+            | Rule::kw_lower
+            | Rule::kw_upper
+            | Rule::kw_position
+            | Rule::kw_margin
+            | Rule::kw_in
+            | Rule::kw_outside
+            | Rule::kw_exit
+            | Rule::kw_event
+    )
+}
+
+fn string_lit(p: Pair<Rule>) -> (String, Span) {
+    let span = span_of(&p);
+    let inner = p.into_inner().next().map_or("", |q| q.as_str());
+    (inner.to_string(), span)
+}
+
+fn stmt(p: Pair<Rule>) -> Stmt {
+    let span = span_of(&p);
+    let rule = p.as_rule();
+    let mut it = significant(p);
+    let mut next = || it.next().expect("grammar guarantees this child");
+    let kind = match rule {
+        Rule::robot_decl | Rule::model_decl => {
+            let name = ident(next());
+            let (path, path_span) = string_lit(next());
+            if rule == Rule::robot_decl {
+                StmtKind::Robot { name, path, path_span }
+            } else {
+                StmtKind::Model { name, path, path_span }
+            }
+        }
+        Rule::param_decl => StmtKind::Param {
+            name: ident(next()),
+            value: expr(next()),
+        },
+        Rule::const_decl => StmtKind::Const {
+            name: ident(next()),
+            value: expr(next()),
+        },
+        Rule::let_decl => StmtKind::Let {
+            name: ident(next()),
+            value: expr(next()),
+        },
+        Rule::output_decl => StmtKind::Output {
+            name: ident(next()),
+            value: expr(next()),
+        },
+        Rule::duration_decl => StmtKind::Duration { value: expr(next()) },
+        Rule::input_decl => {
+            let name = ident(next());
+            let t = next();
+            let ty_span = span_of(&t);
+            let ty = match t.as_str() {
+                "scalar" => TypeName::Scalar,
+                "vector" => TypeName::Vector,
+                "rotation" => TypeName::Rotation,
+                "frame" => TypeName::Frame,
+                "twist" => TypeName::Twist,
+                _ => TypeName::Wrench,
+            };
+            drop(next);
+            let default = it.next().map(expr);
+            StmtKind::Input { name, ty, ty_span, default }
+        }
+        Rule::feature_decl => {
+            let name = ident(next());
+            drop(next);
+            let (mut size, mut init, mut weight) = (None, None, None);
+            for q in it {
+                match q.as_rule() {
+                    Rule::array_size => size = q.into_inner().next().map(expr),
+                    Rule::weight_clause => weight = significant(q).next().map(expr),
+                    _ => init = Some(expr(q)),
+                }
+            }
+            StmtKind::Feature { name, size, init, weight }
+        }
+        Rule::constraint_decl => {
+            let name = ident(next());
+            let k = next();
+            let kind_span = span_of(&k);
+            let krule = k.as_rule();
+            let mut kit = significant(k);
+            let kind = match krule {
+                Rule::error_kind => ConstraintKindAst::Error(expr(kit.next().expect("expr"))),
+                Rule::velocity_kind => {
+                    ConstraintKindAst::Velocity(expr(kit.next().expect("expr")))
+                }
+                _ => ConstraintKindAst::Measurement {
+                    model: expr(kit.next().expect("model expr")),
+                    measured: expr(kit.next().expect("measured expr")),
+                },
+            };
+            drop(next);
+            let clauses = it.map(clause).collect();
+            StmtKind::Constraint { name, kind, kind_span, clauses }
+        }
+        Rule::bound_decl => {
+            let target = expr(next());
+            let iv = next();
+            let mut ii = iv.into_inner();
+            StmtKind::Bound {
+                target,
+                lower: expr(ii.next().expect("lower")),
+                upper: expr(ii.next().expect("upper")),
+            }
+        }
+        Rule::limits_decl => {
+            drop(next);
+            let clauses = it
+                .map(|q| {
+                    let span = span_of(&q);
+                    let r = q.as_rule();
+                    let v = significant(q).next().expect("clause value");
+                    let node = match r {
+                        Rule::limit_position => LimitClause::Position(v.as_str() == "on"),
+                        Rule::limit_velocity => LimitClause::Velocity(v.as_str() == "on"),
+                        Rule::limit_margin => LimitClause::Margin(expr(v)),
+                        _ => LimitClause::Gain(expr(v)),
+                    };
+                    Spanned { node, span }
+                })
+                .collect();
+            StmtKind::Limits { clauses }
+        }
+        Rule::monitor_decl => {
+            let name = ident(next());
+            let e = expr(next());
+            let c = next();
+            let crule = c.as_rule();
+            let cond = match crule {
+                Rule::cond_lt => MonitorCond::Below(expr(c.into_inner().next().expect("e"))),
+                Rule::cond_gt => MonitorCond::Above(expr(c.into_inner().next().expect("e"))),
+                _ => {
+                    let iv = significant(c).next().expect("interval");
+                    let mut ii = iv.into_inner();
+                    MonitorCond::Outside(
+                        expr(ii.next().expect("lower")),
+                        expr(ii.next().expect("upper")),
+                    )
+                }
+            };
+            let a = next();
+            let action = match a.as_rule() {
+                Rule::exit_action => MonitorActionAst::Exit,
+                _ => MonitorActionAst::Event(significant(a).next().map(ident)),
+            };
+            StmtKind::Monitor { name, expr: e, cond, action }
+        }
+        r => unreachable!("not a statement rule: {r:?}"),
+    };
+    Stmt { kind, span }
+}
+
+fn clause(p: Pair<Rule>) -> Spanned<Clause> {
+    let span = span_of(&p);
+    let r = p.as_rule();
+    let node = match r {
+        Rule::priority => {
+            if p.as_str() == "hard" {
+                Clause::Hard
+            } else {
+                Clause::Soft
+            }
+        }
+        _ => {
+            let e = expr(significant(p).next().expect("clause expression"));
+            match r {
+                Rule::target_eq => Clause::Equal(e),
+                Rule::target_lower => Clause::Lower(e),
+                Rule::target_upper => Clause::Upper(e),
+                Rule::gain_clause => Clause::Gain(e),
+                _ => Clause::Weight(e),
+            }
+        }
+    };
+    Spanned { node, span }
+}
+
+fn expr(p: Pair<Rule>) -> Expr {
+    let span = span_of(&p);
+    match p.as_rule() {
+        Rule::expr | Rule::term => {
+            let mut it = p.into_inner();
+            let mut lhs = expr(it.next().expect("operand"));
+            while let Some(op) = it.next() {
+                let op_span = span_of(&op);
+                let bop = match op.as_str() {
+                    "+" => BinOp::Add,
+                    "-" => BinOp::Sub,
+                    "*" => BinOp::Mul,
+                    _ => BinOp::Div,
+                };
+                let rhs = expr(it.next().expect("operand"));
+                let s = lhs.span.join(rhs.span);
+                lhs = Expr {
+                    kind: ExprKind::Binary {
+                        op: bop,
+                        op_span,
+                        lhs: Box::new(lhs),
+                        rhs: Box::new(rhs),
+                    },
+                    span: s,
+                };
+            }
+            lhs
+        }
+        Rule::unary => {
+            let children: Vec<_> = p.into_inner().collect();
+            let (negs, rest) = children.split_at(children.len() - 1);
+            let mut e = expr(rest[0].clone());
+            for n in negs.iter().rev() {
+                let s = span_of(n).join(e.span);
+                e = Expr {
+                    kind: ExprKind::Neg(Box::new(e)),
+                    span: s,
+                };
+            }
+            e
+        }
+        Rule::power => {
+            let mut it = p.into_inner();
+            let base = expr(it.next().expect("base"));
+            match it.next() {
+                None => base,
+                Some(exp) => {
+                    let rhs = expr(exp);
+                    let op_span = Span::new(base.span.end, rhs.span.start);
+                    Expr {
+                        kind: ExprKind::Binary {
+                            op: BinOp::Pow,
+                            op_span,
+                            lhs: Box::new(base),
+                            rhs: Box::new(rhs),
+                        },
+                        span,
+                    }
+                }
+            }
+        }
+        Rule::postfix => {
+            let mut it = p.into_inner();
+            let mut e = expr(it.next().expect("atom"));
+            for s in it {
+                let sp = e.span.join(span_of(&s));
+                let kind = match s.as_rule() {
+                    Rule::method_call => {
+                        let mut mi = s.into_inner();
+                        let method = ident(mi.next().expect("method"));
+                        let args = args(mi.next().expect("args"));
+                        ExprKind::Method {
+                            recv: Box::new(e),
+                            method,
+                            args,
+                        }
+                    }
+                    Rule::field => ExprKind::Field {
+                        base: Box::new(e),
+                        field: ident(s.into_inner().next().expect("field")),
+                    },
+                    _ => ExprKind::Index {
+                        base: Box::new(e),
+                        index: Box::new(expr(s.into_inner().next().expect("index"))),
+                    },
+                };
+                e = Expr { kind, span: sp };
+            }
+            e
+        }
+        Rule::number => Expr {
+            // The grammar only admits decimal literals, which always parse; overflow is inf.
+            kind: ExprKind::Number(p.as_str().parse().unwrap_or(f64::INFINITY)),
+            span,
+        },
+        Rule::string => {
+            let (s, span) = string_lit(p);
+            Expr {
+                kind: ExprKind::Str(s),
+                span,
+            }
+        }
+        Rule::ident => Expr {
+            kind: ExprKind::Name(ident(p)),
+            span,
+        },
+        Rule::call => {
+            let mut it = p.into_inner();
+            let func = ident(it.next().expect("name"));
+            let args = args(it.next().expect("args"));
+            Expr {
+                kind: ExprKind::Call { func, args },
+                span,
+            }
+        }
+        Rule::array_lit => Expr {
+            kind: ExprKind::Array(p.into_inner().map(expr).collect()),
+            span,
+        },
+        Rule::paren => {
+            let inner = expr(p.into_inner().next().expect("inner"));
+            Expr {
+                kind: inner.kind,
+                span,
+            }
+        }
+        r => unreachable!("not an expression rule: {r:?}"),
+    }
+}
+
+fn args(p: Pair<Rule>) -> Vec<Expr> {
+    p.into_inner().map(expr).collect()
+}
+
+/// What a rule means to a task author, for "expected ..." messages.
+fn rule_name(r: Rule) -> Option<&'static str> {
+    Some(match r {
+        Rule::expr | Rule::term | Rule::unary | Rule::power | Rule::postfix => "an expression",
+        Rule::number => "a number",
+        Rule::string => "a quoted string",
+        Rule::ident | Rule::call => "a name",
+        Rule::array_lit => "an array `[...]`",
+        Rule::paren => "`(`",
+        Rule::add_op | Rule::mul_op => "an operator",
+        Rule::neg => "`-`",
+        Rule::type_name => "a type (scalar, vector, rotation, frame, twist, wrench)",
+        Rule::kw_robot
+        | Rule::kw_model
+        | Rule::kw_param
+        | Rule::kw_const
+        | Rule::kw_input
+        | Rule::kw_feature
+        | Rule::kw_let
+        | Rule::kw_constraint
+        | Rule::kw_bound
+        | Rule::kw_limits
+        | Rule::kw_monitor
+        | Rule::kw_output
+        | Rule::kw_duration => "a declaration (let, constraint, feature, ...)",
+        Rule::EOI => "the end of the file",
+        Rule::constraint_kind | Rule::error_kind | Rule::velocity_kind | Rule::measure_kind => {
+            "a constraint kind (error, velocity or model ... measured ...)"
+        }
+        Rule::kw_error | Rule::kw_velocity => {
+            "a constraint kind (error, velocity or model ... measured ...)"
+        }
+        Rule::target_eq | Rule::target_lower | Rule::target_upper | Rule::gain_clause
+        | Rule::weight_clause | Rule::priority => {
+            "a constraint clause (= target, target_lower, target_upper, gain, weight, hard, soft)"
+        }
+        Rule::kw_lower | Rule::kw_upper | Rule::kw_gain | Rule::kw_weight => {
+            "a constraint clause (= target, target_lower, target_upper, gain, weight, hard, soft)"
+        }
+        Rule::kw_urdf => "`urdf(\"file.urdf\")`",
+        Rule::kw_load => "`load(\"model.json\")`",
+        Rule::kw_measured => "`measured`",
+        Rule::kw_in => "`in`",
+        Rule::kw_outside => "`outside`",
+        Rule::interval => "an interval `[lower, upper]`",
+        Rule::cond_lt | Rule::cond_gt | Rule::monitor_cond => "`<`, `>` or `outside`",
+        Rule::exit_action | Rule::event_action | Rule::kw_exit | Rule::kw_event | Rule::action => {
+            "`exit` or `event`"
+        }
+        Rule::limit_position | Rule::limit_velocity | Rule::limit_margin | Rule::limit_gain => {
+            "a limits clause (position on|off, velocity on|off, margin, gain)"
+        }
+        Rule::on_off => "`on` or `off`",
+        Rule::array_size => "`[size]`",
+        Rule::method_call | Rule::field => "`.`",
+        Rule::index => "`[`",
+        _ => return None,
+    })
+}
+
+fn syntax_error(source: &str, e: pest::error::Error<Rule>) -> Diagnostic {
+    let pos = match e.location {
+        pest::error::InputLocation::Pos(p) => p,
+        pest::error::InputLocation::Span((s, _)) => s,
+    };
+    let mut wanted: BTreeSet<String> = BTreeSet::new();
+    let mut pos_at = pos;
+    if let Some(attempts) = e.parse_attempts() {
+        pos_at = attempts.max_position.max(pos);
+        for t in attempts.expected_tokens() {
+            if let pest::ParsingToken::Sensitive { token } = t {
+                if token.chars().all(|c| c.is_ascii_punctuation()) && !token.is_empty() {
+                    wanted.insert(format!("`{token}`"));
+                }
+            }
+        }
+    }
+    if let pest::error::ErrorVariant::ParsingError { positives, .. } = &e.variant {
+        for r in positives {
+            if let Some(n) = rule_name(*r) {
+                wanted.insert(n.to_string());
+            }
+        }
+    }
+    // Prefer the broad categories at the front of the list.
+    let mut items: Vec<String> = wanted.into_iter().collect();
+    items.sort_by_key(|s| (!s.starts_with('a'), s.clone()));
+    items.retain(|s| s != "an operator" || items_len_ok());
+    let expected = match items.len() {
+        0 => "something else".to_string(),
+        1 => items[0].clone(),
+        _ => {
+            let (last, rest) = items.split_last().expect("non-empty");
+            format!("{} or {}", rest.join(", "), last)
+        }
+    };
+    let at = pos_at.min(source.len());
+    let found = found_text(source, at);
+    let end = (at + found.len().max(1)).min(source.len().max(at));
+    let mut d = Diagnostic::new(
+        format!("syntax error: expected {expected}"),
+        Span::new(at, end.max(at)),
+        if found.is_empty() {
+            "found the end of the file".to_string()
+        } else {
+            format!("found `{found}`")
+        },
+    );
+    if found.is_empty() && at < source.len() {
+        d.label = "here".into();
+    }
+    if let Some(h) = syntax_hint(source, at) {
+        d = d.with_help(h);
+    }
+    d
+}
+
+fn items_len_ok() -> bool {
+    true
+}
+
+/// The token at `at`, for "found ..." labels.
+fn found_text(source: &str, at: usize) -> String {
+    let rest = &source[at..];
+    let rest = rest.trim_start_matches([' ', '\t']);
+    let Some(c) = rest.chars().next() else {
+        return String::new();
+    };
+    if c == '\n' || c == '\r' {
+        return "end of line".into();
+    }
+    if c.is_alphanumeric() || c == '_' {
+        rest.chars()
+            .take_while(|c| c.is_alphanumeric() || *c == '_' || *c == '.')
+            .collect()
+    } else {
+        c.to_string()
+    }
+}
+
+/// Targeted advice for frequent slips.
+fn syntax_hint(source: &str, at: usize) -> Option<String> {
+    let rest = source[at..].trim_start();
+    let word: String = rest
+        .chars()
+        .take_while(|c| c.is_alphanumeric() || *c == '_')
+        .collect();
+    let reserved = [
+        "robot", "model", "param", "const", "input", "feature", "let", "constraint", "bound",
+        "limits", "monitor", "output", "duration",
+    ];
+    if reserved.contains(&word.as_str()) {
+        let before = source[..at].trim_end();
+        if before.ends_with("let")
+            || before.ends_with("const")
+            || before.ends_with("param")
+            || before.ends_with("feature")
+            || before.ends_with("output")
+            || before.ends_with("input")
+            || before.ends_with("constraint")
+            || before.ends_with("monitor")
+        {
+            return Some(format!("`{word}` is a reserved word; choose another name"));
+        }
+    }
+    if rest.starts_with("==") {
+        return Some("a target is written with a single `=`".into());
+    }
+    None
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn precedence_of_operators() {
+        let f = parse("let a = 1 + 2 * -3 ^ 2").unwrap();
+        let StmtKind::Let { value, .. } = &f.stmts[0].kind else {
+            panic!("not a let")
+        };
+        // 1 + (2 * (-(3 ^ 2)))
+        let ExprKind::Binary { op: BinOp::Add, rhs, .. } = &value.kind else {
+            panic!("top is not +")
+        };
+        let ExprKind::Binary { op: BinOp::Mul, rhs, .. } = &rhs.kind else {
+            panic!("not *")
+        };
+        let ExprKind::Neg(inner) = &rhs.kind else {
+            panic!("not neg")
+        };
+        assert!(matches!(inner.kind, ExprKind::Binary { op: BinOp::Pow, .. }));
+    }
+
+    #[test]
+    fn spans_point_at_source() {
+        let src = "let abc = foo(1, 2)";
+        let f = parse(src).unwrap();
+        let StmtKind::Let { name, value } = &f.stmts[0].kind else {
+            panic!()
+        };
+        assert_eq!(&src[name.span.start..name.span.end], "abc");
+        assert_eq!(&src[value.span.start..value.span.end], "foo(1, 2)");
+    }
+
+    #[test]
+    fn reserved_word_is_not_a_name() {
+        let e = parse("let let = 3").unwrap_err();
+        assert!(e[0].message.contains("expected a name"), "{:?}", e[0]);
+    }
+
+    #[test]
+    fn missing_paren_message_is_readable() {
+        let e = parse("let a = sin(1").unwrap_err();
+        assert!(e[0].message.contains("`)`"), "{}", e[0].message);
+        assert!(!e[0].message.contains("Rule"), "{}", e[0].message);
+    }
+}
