@@ -1,1 +1,120 @@
-//! `tasl check`.
+//! `tasl check FILE.task [--set name=value]...`: parse, check and summarize a task.
+
+use crate::expr::VarKind;
+use crate::lang::{load_task, LoadedTask};
+use crate::task::{ConstraintKind, Priority};
+use clap::Args;
+use std::io::IsTerminal;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// Arguments of `tasl check`.
+#[derive(Args, Debug, Clone)]
+pub struct CheckArgs {
+    /// The task file.
+    pub file: PathBuf,
+    /// Override a parameter: `--set k=4` (repeatable).
+    #[arg(long = "set", value_name = "NAME=VALUE", value_parser = parse_set)]
+    pub set: Vec<(String, f64)>,
+}
+
+/// Parses `name=value` of a `--set` option.
+pub fn parse_set(s: &str) -> Result<(String, f64), String> {
+    let (name, value) = s
+        .split_once('=')
+        .ok_or_else(|| format!("expected NAME=VALUE, found '{s}'"))?;
+    let name = name.trim();
+    if name.is_empty() {
+        return Err(format!("missing parameter name in '{s}'"));
+    }
+    let v: f64 = value
+        .trim()
+        .parse()
+        .map_err(|_| format!("'{}' is not a number (in --set {s})", value.trim()))?;
+    if !v.is_finite() {
+        return Err(format!("--set {s}: the value must be finite"));
+    }
+    Ok((name.to_string(), v))
+}
+
+/// Runs `tasl check`: the summary on stdout and exit 0, or diagnostics on stderr and exit 1.
+pub fn run(args: &CheckArgs) -> ExitCode {
+    match load_task(&args.file, &args.set) {
+        Ok(t) => {
+            print!("{}", summary(&t));
+            ExitCode::SUCCESS
+        }
+        Err(d) => {
+            let stderr = std::io::stderr();
+            if stderr.is_terminal() {
+                eprint!("{}", d.render(true));
+            } else {
+                eprintln!("{d}");
+            }
+            ExitCode::FAILURE
+        }
+    }
+}
+
+/// The summary printed by `tasl check`: variables, constraint rows by kind and priority,
+/// bounds, monitors, outputs.
+pub fn summary(t: &LoadedTask) -> String {
+    let task = &t.task;
+    let vars = task.graph.variables();
+    let nj = vars.iter().filter(|v| v.kind == VarKind::Joint).count();
+    let nf = vars.iter().filter(|v| v.kind == VarKind::Feature).count();
+    let mut out = format!("{}: ok\n", t.path.display());
+    out.push_str(&format!(
+        "variables: {} ({nj} joints, {nf} features)\n",
+        vars.len()
+    ));
+    if !t.features.is_empty() {
+        let names: Vec<&str> = t.features.iter().map(|f| f.0.as_str()).collect();
+        out.push_str(&format!("  features: {}\n", names.join(", ")));
+    }
+    // rows[kind][priority]
+    let mut rows = [[0usize; 2]; 3];
+    for c in &task.constraints {
+        let k = match c.kind {
+            ConstraintKind::Error { .. } => 0,
+            ConstraintKind::Velocity { .. } => 1,
+            ConstraintKind::Measurement { .. } => 2,
+        };
+        let p = usize::from(c.priority == Priority::Soft);
+        rows[k][p] += task.rows(c);
+    }
+    let total: usize = rows.iter().flatten().sum();
+    out.push_str(&format!(
+        "constraints: {} ({total} rows)\n",
+        task.constraints.len()
+    ));
+    for (k, name) in ["error", "velocity", "measurement"].iter().enumerate() {
+        out.push_str(&format!(
+            "  {name:<12} {:>3} hard rows, {:>3} soft rows\n",
+            rows[k][0], rows[k][1]
+        ));
+    }
+    out.push_str(&format!(
+        "velocity bounds: {}\n",
+        task.velocity_bounds.len()
+    ));
+    let l = &task.limits;
+    let onoff = |b: bool| if b { "on" } else { "off" };
+    out.push_str(&format!(
+        "joint limits: position {} (margin {}), velocity {}\n",
+        onoff(l.position),
+        l.margin,
+        onoff(l.velocity)
+    ));
+    out.push_str(&format!("inputs: {}\n", t.inputs.len()));
+    out.push_str(&format!("monitors: {}\n", task.monitors.len()));
+    out.push_str(&format!("outputs: {}\n", task.outputs.len()));
+    if !t.params.is_empty() {
+        let ps: Vec<String> = t.params.iter().map(|(n, v)| format!("{n}={v}")).collect();
+        out.push_str(&format!("params: {}\n", ps.join(", ")));
+    }
+    if let Some(d) = t.duration {
+        out.push_str(&format!("duration: {d} s\n"));
+    }
+    out
+}

@@ -227,6 +227,8 @@ pub enum StmtKind {
         path: String,
         /// Span of the path string.
         path_span: Span,
+        /// Initial joint positions (`initial [..]`), in URDF column order.
+        initial: Option<Expr>,
     },
     /// `model m = load("path")`
     Model {

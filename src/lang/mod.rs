@@ -1,8 +1,88 @@
 //! The `.task` language: grammar (grammar/task.pest), syntax tree, parser, checker and
 //! elaboration into the engine's [`crate::task::Task`], and diagnostics.
+//!
+//! The entry point is [`load_task`]; [`load_source`] does the same for text in memory.
 
 pub mod ast;
+mod check;
 pub mod diagnostic;
 pub mod parser;
+mod robot_bind;
 
 pub use diagnostic::{Diagnostic, Diagnostics};
+pub use robot_bind::RobotModel;
+
+use crate::expr::{InputId, VarId};
+use crate::task::Task;
+use std::path::{Path, PathBuf};
+
+/// A checked task, ready for [`crate::control::Controller`], with the names of its pieces.
+#[derive(Debug)]
+pub struct LoadedTask {
+    /// The elaborated task.
+    pub task: Task,
+    /// The task file.
+    pub path: PathBuf,
+    /// The URDF model if the task declares a robot.
+    pub robot: Option<RobotModel>,
+    /// Robot joint variables, URDF column order.
+    pub joints: Vec<(String, VarId)>,
+    /// Feature variables (array elements as `name[i]`), in declaration order.
+    pub features: Vec<(String, VarId)>,
+    /// Input channels, in declaration order.
+    pub inputs: Vec<(String, InputId)>,
+    /// Parameters with their values after `--set` overrides.
+    pub params: Vec<(String, f64)>,
+    /// Optional default duration (s) declared with `duration`.
+    pub duration: Option<f64>,
+}
+
+/// Parse, check and elaborate a .task file. `overrides` are `--set name=value` parameter
+/// overrides. Relative paths in the file (URDFs, models) are relative to its folder.
+pub fn load_task(path: &Path, overrides: &[(String, f64)]) -> Result<LoadedTask, Diagnostics> {
+    let source = match std::fs::read_to_string(path) {
+        Ok(s) => s,
+        Err(e) => {
+            return Err(Diagnostics::new(
+                path,
+                "",
+                vec![Diagnostic::global(format!("cannot read task file: {e}"))],
+            ))
+        }
+    };
+    let base = path.parent().unwrap_or(Path::new("."));
+    load_source(path, &source, base, overrides)
+}
+
+/// Like [`load_task`] for source text in memory: `path` names it in diagnostics and
+/// `base_dir` resolves its relative paths.
+pub fn load_source(
+    path: &Path,
+    source: &str,
+    base_dir: &Path,
+    overrides: &[(String, f64)],
+) -> Result<LoadedTask, Diagnostics> {
+    let fail = |items| Diagnostics::new(path, source, items);
+    let file = parser::parse(source).map_err(fail)?;
+    let checked = check::Checker::new(base_dir, source, overrides)
+        .run(&file)
+        .map_err(|mut items| {
+            items.sort_by_key(|d: &Diagnostic| d.span.map_or(usize::MAX, |s| s.start));
+            fail(items)
+        })?;
+    Ok(LoadedTask {
+        task: checked.task,
+        path: path.to_path_buf(),
+        robot: checked.robot,
+        joints: checked.joints,
+        features: checked.features,
+        inputs: checked.inputs,
+        params: checked.params,
+        duration: checked.duration,
+    })
+}
+
+/// Parses only (no checking): the syntax tree, or the syntax error.
+pub fn parse_source(path: &Path, source: &str) -> Result<ast::TaskFile, Diagnostics> {
+    parser::parse(source).map_err(|items| Diagnostics::new(path, source, items))
+}

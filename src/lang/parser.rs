@@ -19,7 +19,8 @@ pub fn parse(source: &str) -> Result<TaskFile, Vec<Diagnostic>> {
         return Err(vec![d]);
     }
     pest::set_error_detail(true);
-    let mut pairs = TaskParser::parse(Rule::file, source).map_err(|e| vec![syntax_error(source, e)])?;
+    let mut pairs =
+        TaskParser::parse(Rule::file, source).map_err(|e| vec![syntax_error(source, e)])?;
     let file = pairs.next().expect("the file rule always yields one pair");
     let mut stmts = Vec::new();
     for p in file.into_inner() {
@@ -101,6 +102,7 @@ fn is_keyword_rule(r: Rule) -> bool {
             | Rule::kw_outside
             | Rule::kw_exit
             | Rule::kw_event
+            | Rule::kw_initial
     )
 }
 
@@ -120,9 +122,20 @@ fn stmt(p: Pair<Rule>) -> Stmt {
             let name = ident(next());
             let (path, path_span) = string_lit(next());
             if rule == Rule::robot_decl {
-                StmtKind::Robot { name, path, path_span }
+                drop(next);
+                let initial = it.next().and_then(|q| significant(q).next()).map(expr);
+                StmtKind::Robot {
+                    name,
+                    path,
+                    path_span,
+                    initial,
+                }
             } else {
-                StmtKind::Model { name, path, path_span }
+                StmtKind::Model {
+                    name,
+                    path,
+                    path_span,
+                }
             }
         }
         Rule::param_decl => StmtKind::Param {
@@ -141,7 +154,9 @@ fn stmt(p: Pair<Rule>) -> Stmt {
             name: ident(next()),
             value: expr(next()),
         },
-        Rule::duration_decl => StmtKind::Duration { value: expr(next()) },
+        Rule::duration_decl => StmtKind::Duration {
+            value: expr(next()),
+        },
         Rule::input_decl => {
             let name = ident(next());
             let t = next();
@@ -156,7 +171,12 @@ fn stmt(p: Pair<Rule>) -> Stmt {
             };
             drop(next);
             let default = it.next().map(expr);
-            StmtKind::Input { name, ty, ty_span, default }
+            StmtKind::Input {
+                name,
+                ty,
+                ty_span,
+                default,
+            }
         }
         Rule::feature_decl => {
             let name = ident(next());
@@ -169,7 +189,12 @@ fn stmt(p: Pair<Rule>) -> Stmt {
                     _ => init = Some(expr(q)),
                 }
             }
-            StmtKind::Feature { name, size, init, weight }
+            StmtKind::Feature {
+                name,
+                size,
+                init,
+                weight,
+            }
         }
         Rule::constraint_decl => {
             let name = ident(next());
@@ -179,9 +204,7 @@ fn stmt(p: Pair<Rule>) -> Stmt {
             let mut kit = significant(k);
             let kind = match krule {
                 Rule::error_kind => ConstraintKindAst::Error(expr(kit.next().expect("expr"))),
-                Rule::velocity_kind => {
-                    ConstraintKindAst::Velocity(expr(kit.next().expect("expr")))
-                }
+                Rule::velocity_kind => ConstraintKindAst::Velocity(expr(kit.next().expect("expr"))),
                 _ => ConstraintKindAst::Measurement {
                     model: expr(kit.next().expect("model expr")),
                     measured: expr(kit.next().expect("measured expr")),
@@ -189,7 +212,12 @@ fn stmt(p: Pair<Rule>) -> Stmt {
             };
             drop(next);
             let clauses = it.map(clause).collect();
-            StmtKind::Constraint { name, kind, kind_span, clauses }
+            StmtKind::Constraint {
+                name,
+                kind,
+                kind_span,
+                clauses,
+            }
         }
         Rule::bound_decl => {
             let target = expr(next());
@@ -241,7 +269,12 @@ fn stmt(p: Pair<Rule>) -> Stmt {
                 Rule::exit_action => MonitorActionAst::Exit,
                 _ => MonitorActionAst::Event(significant(a).next().map(ident)),
             };
-            StmtKind::Monitor { name, expr: e, cond, action }
+            StmtKind::Monitor {
+                name,
+                expr: e,
+                cond,
+                action,
+            }
         }
         r => unreachable!("not a statement rule: {r:?}"),
     };
@@ -439,8 +472,12 @@ fn rule_name(r: Rule) -> Option<&'static str> {
         Rule::kw_error | Rule::kw_velocity => {
             "a constraint kind (error, velocity or model ... measured ...)"
         }
-        Rule::target_eq | Rule::target_lower | Rule::target_upper | Rule::gain_clause
-        | Rule::weight_clause | Rule::priority => {
+        Rule::target_eq
+        | Rule::target_lower
+        | Rule::target_upper
+        | Rule::gain_clause
+        | Rule::weight_clause
+        | Rule::priority => {
             "a constraint clause (= target, target_lower, target_upper, gain, weight, hard, soft)"
         }
         Rule::kw_lower | Rule::kw_upper | Rule::kw_gain | Rule::kw_weight => {
@@ -450,6 +487,7 @@ fn rule_name(r: Rule) -> Option<&'static str> {
         Rule::kw_load => "`load(\"model.json\")`",
         Rule::kw_measured => "`measured`",
         Rule::kw_in => "`in`",
+        Rule::robot_initial | Rule::kw_initial => "`initial [q1, q2, ...]`",
         Rule::kw_outside => "`outside`",
         Rule::interval => "an interval `[lower, upper]`",
         Rule::cond_lt | Rule::cond_gt | Rule::monitor_cond => "`<`, `>` or `outside`",
@@ -477,10 +515,10 @@ fn syntax_error(source: &str, e: pest::error::Error<Rule>) -> Diagnostic {
     if let Some(attempts) = e.parse_attempts() {
         pos_at = attempts.max_position.max(pos);
         for t in attempts.expected_tokens() {
-            if let pest::ParsingToken::Sensitive { token } = t {
-                if token.chars().all(|c| c.is_ascii_punctuation()) && !token.is_empty() {
-                    wanted.insert(format!("`{token}`"));
-                }
+            // Only punctuation tokens: keywords are covered by the rule names.
+            let token = t.to_string();
+            if !token.is_empty() && token.chars().all(|c| c.is_ascii_punctuation()) {
+                wanted.insert(format!("`{token}`"));
             }
         }
     }
@@ -491,10 +529,36 @@ fn syntax_error(source: &str, e: pest::error::Error<Rule>) -> Diagnostic {
             }
         }
     }
-    // Prefer the broad categories at the front of the list.
+    // Tokens that would merely continue what is already there (comments, operators,
+    // postfix accessors) are noise next to what is actually missing.
+    for t in [
+        "`#`", "`//`", "`+`", "`-`", "`*`", "`/`", "`^`", "`.`", "`[`",
+    ] {
+        wanted.remove(t);
+    }
+    if wanted.len() > 1 {
+        wanted.remove("an operator");
+    }
+    if wanted.contains("an expression") {
+        for t in [
+            "`\"`",
+            "`(`",
+            "`_`",
+            "a name",
+            "a number",
+            "a quoted string",
+            "an array `[...]`",
+            "`(`",
+        ] {
+            wanted.remove(t);
+        }
+    }
+    if wanted.contains("a name") {
+        wanted.remove("`_`");
+    }
     let mut items: Vec<String> = wanted.into_iter().collect();
+    // Broad categories ("an expression") first, then punctuation.
     items.sort_by_key(|s| (!s.starts_with('a'), s.clone()));
-    items.retain(|s| s != "an operator" || items_len_ok());
     let expected = match items.len() {
         0 => "something else".to_string(),
         1 => items[0].clone(),
@@ -505,27 +569,32 @@ fn syntax_error(source: &str, e: pest::error::Error<Rule>) -> Diagnostic {
     };
     let at = pos_at.min(source.len());
     let found = found_text(source, at);
-    let end = (at + found.len().max(1)).min(source.len().max(at));
-    let mut d = Diagnostic::new(
-        format!("syntax error: expected {expected}"),
-        Span::new(at, end.max(at)),
-        if found.is_empty() {
-            "found the end of the file".to_string()
-        } else {
-            format!("found `{found}`")
-        },
-    );
-    if found.is_empty() && at < source.len() {
-        d.label = "here".into();
-    }
+    let found_msg = if found.is_empty() {
+        "the end of the file".to_string()
+    } else {
+        format!("`{found}`")
+    };
+    // When the offending token is on a later line, point just after the last good token:
+    // that is where the missing piece belongs.
+    let prev_end = source[..at].trim_end().len();
+    let mut d = if source[prev_end..at].contains('\n') {
+        Diagnostic::new(
+            format!("syntax error: expected {expected}, found {found_msg}"),
+            Span::new(prev_end, prev_end),
+            format!("expected {expected} after this"),
+        )
+    } else {
+        let end = (at + found.len().max(1)).min(source.len());
+        Diagnostic::new(
+            format!("syntax error: expected {expected}"),
+            Span::new(at, end.max(at)),
+            format!("found {found_msg}"),
+        )
+    };
     if let Some(h) = syntax_hint(source, at) {
         d = d.with_help(h);
     }
     d
-}
-
-fn items_len_ok() -> bool {
-    true
 }
 
 /// The token at `at`, for "found ..." labels.
@@ -555,8 +624,19 @@ fn syntax_hint(source: &str, at: usize) -> Option<String> {
         .take_while(|c| c.is_alphanumeric() || *c == '_')
         .collect();
     let reserved = [
-        "robot", "model", "param", "const", "input", "feature", "let", "constraint", "bound",
-        "limits", "monitor", "output", "duration",
+        "robot",
+        "model",
+        "param",
+        "const",
+        "input",
+        "feature",
+        "let",
+        "constraint",
+        "bound",
+        "limits",
+        "monitor",
+        "output",
+        "duration",
     ];
     if reserved.contains(&word.as_str()) {
         let before = source[..at].trim_end();
@@ -589,16 +669,29 @@ mod tests {
             panic!("not a let")
         };
         // 1 + (2 * (-(3 ^ 2)))
-        let ExprKind::Binary { op: BinOp::Add, rhs, .. } = &value.kind else {
+        let ExprKind::Binary {
+            op: BinOp::Add,
+            rhs,
+            ..
+        } = &value.kind
+        else {
             panic!("top is not +")
         };
-        let ExprKind::Binary { op: BinOp::Mul, rhs, .. } = &rhs.kind else {
+        let ExprKind::Binary {
+            op: BinOp::Mul,
+            rhs,
+            ..
+        } = &rhs.kind
+        else {
             panic!("not *")
         };
         let ExprKind::Neg(inner) = &rhs.kind else {
             panic!("not neg")
         };
-        assert!(matches!(inner.kind, ExprKind::Binary { op: BinOp::Pow, .. }));
+        assert!(matches!(
+            inner.kind,
+            ExprKind::Binary { op: BinOp::Pow, .. }
+        ));
     }
 
     #[test]
