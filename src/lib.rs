@@ -7,5 +7,6 @@ pub mod cli;
 pub mod control;
 pub mod expr;
 pub mod lang;
+pub mod robot;
 pub mod solver;
 pub mod task;

@@ -17,11 +17,14 @@ struct Cli {
 enum Command {
     /// Parse and check a task file, and summarize it.
     Check(tasl::cli::check::CheckArgs),
+    /// Inspect a URDF: kinematic tree, or forward kinematics and Jacobian of a link.
+    Urdf(tasl::cli::urdf::UrdfArgs),
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
         Command::Check(args) => tasl::cli::check::run(&args),
+        Command::Urdf(a) => tasl::cli::urdf::run(a),
     }
 }

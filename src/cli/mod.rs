@@ -1,1 +1,3 @@
+//! Command-line subcommands.
 pub mod check;
+pub mod urdf;
