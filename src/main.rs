@@ -14,9 +14,20 @@ struct Cli {
 }
 
 #[derive(Subcommand)]
-enum Command {}
+enum Command {
+    /// Parse and check a task file, and summarize it.
+    Check(tasl::cli::check::CheckArgs),
+    /// Inspect a URDF: kinematic tree, or forward kinematics and Jacobian of a link.
+    Urdf(tasl::cli::urdf::UrdfArgs),
+    /// Run a task on the built-in simulated arm; writes trace.csv and summary.json.
+    Run(tasl::cli::run::RunArgs),
+}
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    match cli.command {}
+    match cli.command {
+        Command::Check(args) => tasl::cli::check::run(&args),
+        Command::Urdf(a) => tasl::cli::urdf::run(a),
+        Command::Run(args) => tasl::cli::run::run(&args),
+    }
 }

@@ -1,3 +1,4 @@
-//! The `tasl` subcommands.
-
+//! Command-line subcommands.
+pub mod check;
 pub mod run;
+pub mod urdf;

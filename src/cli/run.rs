@@ -8,7 +8,11 @@
 //! 5. otherwise command the joint velocities to the arm for `dt` and `Controller::integrate(dt)`
 //!    (which advances the feature variables; joints are re-read from the arm next tick).
 
-use crate::control::Controller;
+use crate::control::{Controller, ControllerSettings};
+use crate::lang::load_task;
+use crate::sim::SimArm;
+use std::io::IsTerminal;
+use std::process::ExitCode;
 use crate::expr::{AnyExpr, VarId};
 use crate::sim::stats::TimingStats;
 use crate::sim::summary::{StopReason, Summary};
@@ -344,6 +348,9 @@ pub enum RunError {
         /// All joint names.
         known: Vec<String>,
     },
+    /// The run duration is not a positive finite number.
+    #[error("run duration must be positive and finite, got {0}")]
+    BadDuration(f64),
     /// `--q0` given although the task has no robot joints.
     #[error("--q0 given but task `{0}` has no robot joints")]
     NoJoints(String),
@@ -387,6 +394,157 @@ pub enum RunError {
     /// The run loop failed.
     #[error("run: {0}")]
     Loop(SimError),
+}
+
+/// `tasl run`: returns the process exit code (0 normal stop, 1 error, 2 solver failures).
+pub fn run(args: &RunArgs) -> ExitCode {
+    match execute(args) {
+        Ok(out) => {
+            eprintln!(
+                "{}: {} after {} ticks ({:.3} s simulated){}{}",
+                args.file.display(),
+                out.stop,
+                out.ticks,
+                out.sim_time,
+                out.tick_us
+                    .map(|t| format!(", tick median {:.0} µs, p99 {:.0} µs", t.median, t.p99))
+                    .unwrap_or_default(),
+                if out.failures > 0 {
+                    format!(", {} failed ticks", out.failures)
+                } else {
+                    String::new()
+                }
+            );
+            if out.stop.is_normal() {
+                ExitCode::SUCCESS
+            } else {
+                ExitCode::from(EXIT_SOLVER_FAILURES)
+            }
+        }
+        Err(e) => {
+            match &e {
+                // The diagnostics rendering is complete by itself.
+                RunError::Task(text) => eprint!("{text}{}", if text.ends_with('\n') { "" } else { "\n" }),
+                other => eprintln!("error: {other}"),
+            }
+            ExitCode::FAILURE
+        }
+    }
+}
+
+/// Load, set up, run and record; everything `run` does except reporting.
+pub fn execute(args: &RunArgs) -> Result<Outcome, RunError> {
+    let color = std::io::stderr().is_terminal();
+    let loaded = load_task(&args.file, &args.set).map_err(|d| RunError::Task(d.render(color)))?;
+    let duration = args.duration.or(loaded.duration).unwrap_or(DEFAULT_DURATION);
+    if !(duration.is_finite() && duration > 0.0) {
+        return Err(RunError::BadDuration(duration));
+    }
+    if args.dt > duration {
+        return Err(RunError::DtLongerThanDuration { dt: args.dt, duration });
+    }
+    let path = args.file.display().to_string();
+    if !args.q0.is_empty() && loaded.joints.is_empty() {
+        return Err(RunError::NoJoints(path));
+    }
+    let joints = loaded.joints.clone();
+    let features = loaded.features.clone();
+    // Resolve --q0 before compiling so a typo is reported without further work.
+    let mut q0_over = Vec::new();
+    for (name, x) in &args.q0 {
+        match joints.iter().find(|(n, _)| n == name) {
+            Some((_, v)) => q0_over.push((*v, name.clone(), *x)),
+            None => {
+                return Err(RunError::UnknownJoint {
+                    name: name.clone(),
+                    suggestion: did_you_mean(name, joints.iter().map(|(n, _)| n.as_str()))
+                        .map(String::from),
+                    known: joints.iter().map(|(n, _)| n.clone()).collect(),
+                })
+            }
+        }
+    }
+    for (v, name, x) in &q0_over {
+        if let Some((lo, hi)) = loaded.task.graph.variables()[v.index()].position_limits {
+            if *x < lo || *x > hi {
+                eprintln!(
+                    "warning: --q0 {name}={x} is outside the joint's limits [{lo}, {hi}]"
+                );
+            }
+        }
+    }
+    let mut ctrl = Controller::new(loaded.task, &ControllerSettings::default()).map_err(|e| {
+        RunError::Compile {
+            path: path.clone(),
+            message: e.to_string(),
+        }
+    })?;
+    for (v, _, x) in &q0_over {
+        ctrl.set_position(*v, *x);
+    }
+    let q_start = joints.iter().map(|(_, v)| ctrl.positions()[v.index()]).collect();
+    let mut arm = SimArm::new(joints.iter().map(|(n, _)| n.clone()).collect(), q_start)?;
+
+    std::fs::create_dir_all(&args.out).map_err(|source| RunError::Io {
+        what: "creating output directory",
+        path: args.out.clone(),
+        source,
+    })?;
+    let trace_path = args.out.join("trace.csv");
+    let file = std::fs::File::create(&trace_path).map_err(|source| RunError::Io {
+        what: "creating",
+        path: trace_path.clone(),
+        source,
+    })?;
+    let columns = trace_columns(&ctrl, &joints, &features);
+    let mut trace = TraceWriter::new(std::io::BufWriter::new(file), &columns).map_err(|source| {
+        RunError::Trace {
+            path: trace_path.clone(),
+            source,
+        }
+    })?;
+    let settings = LoopSettings {
+        dt: args.dt,
+        duration,
+        max_failures: args.max_failures,
+    };
+    let progress = progress_bar(
+        (duration / args.dt).round().min(MAX_TICKS) as u64 + 1,
+        !args.quiet && std::io::stderr().is_terminal(),
+    );
+    let result = simulate(&mut ctrl, &mut arm, &joints, &features, &settings, &mut trace, &progress);
+    progress.finish_and_clear();
+    let out = result.map_err(|e| match e {
+        SimError::Trace(source) => RunError::Trace {
+            path: trace_path.clone(),
+            source,
+        },
+        other => RunError::Loop(other),
+    })?;
+    trace.finish().map_err(|source| RunError::Trace {
+        path: trace_path.clone(),
+        source,
+    })?;
+
+    let summary = Summary {
+        task: path,
+        ticks: out.ticks,
+        stop_reason: out.stop.to_string(),
+        sim_time_s: out.sim_time,
+        dt: args.dt,
+        duration_s: duration,
+        tick_us: out.tick_us,
+        solver_failures: out.failures,
+        first_failure: out.first_failure.clone(),
+        events: out.events.clone(),
+    };
+    let summary_path = args.out.join("summary.json");
+    std::fs::write(&summary_path, summary.to_json() + "\n").map_err(|source| RunError::Io {
+        what: "writing",
+        path: summary_path,
+        source,
+    })?;
+    Ok(out)
 }
 
 #[cfg(test)]
