@@ -12,7 +12,11 @@ fn stderr_of(o: &std::process::Output) -> String {
 fn bad_task_file_exits_1_with_a_diagnostic() {
     let dir = tempfile::tempdir().unwrap();
     let bad = dir.path().join("bad.task");
-    std::fs::write(&bad, "feature s = 0\nconstraint c: error s + undefined_name gain 1\n").unwrap();
+    std::fs::write(
+        &bad,
+        "feature s = 0\nconstraint c: error s + undefined_name gain 1\n",
+    )
+    .unwrap();
     let o = tasl_run(&bad, &dir.path().join("out"), &[]);
     let err = stderr_of(&o);
     assert_eq!(o.status.code(), Some(1), "{err}");
@@ -52,7 +56,12 @@ fn q0_sets_the_initial_joint_positions() {
     let o = tasl_run(
         &root().join("tasks/weights.task"),
         dir.path(),
-        &["--q0", "shoulder_pan_joint=0.4,wrist_3_joint=-0.2", "--duration", "0.01"],
+        &[
+            "--q0",
+            "shoulder_pan_joint=0.4,wrist_3_joint=-0.2",
+            "--duration",
+            "0.01",
+        ],
     );
     assert!(o.status.success(), "{}", stderr_of(&o));
     let t = Trace::read(dir.path());
@@ -67,11 +76,9 @@ fn unwritable_output_directory_exits_1() {
     let dir = tempfile::tempdir().unwrap();
     let file = dir.path().join("a_file");
     std::fs::write(&file, "x").unwrap();
-    let o = tasl_run(
-        &root().join("tasks/weights.task"),
-        &file.join("sub"),
-        &["--duration", "0.01"],
-    );
+    let task = dir.path().join("ok.task");
+    std::fs::write(&task, "feature x = 1\nconstraint c: error x gain 1\n").unwrap();
+    let o = tasl_run(&task, &file.join("sub"), &["--duration", "0.01"]);
     let err = stderr_of(&o);
     assert_eq!(o.status.code(), Some(1), "{err}");
     assert!(err.contains("output directory"), "{err}");
@@ -121,7 +128,10 @@ fn solver_failures_stop_with_exit_code_2() {
     let err = stderr_of(&o);
     assert_eq!(o.status.code(), Some(2), "{err}");
     let s = summary(&dir.path().join("out"));
-    assert!(s["stop_reason"].as_str().unwrap().starts_with("error: "), "{s}");
+    assert!(
+        s["stop_reason"].as_str().unwrap().starts_with("error: "),
+        "{s}"
+    );
     assert_eq!(s["solver_failures"], 4);
     let t = Trace::read(&dir.path().join("out"));
     let ev = t.col("event");

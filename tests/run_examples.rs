@@ -15,7 +15,11 @@ fn task(name: &str) -> std::path::PathBuf {
 fn run_ok(name: &str, dir: &Path, extra: &[&str]) -> (Trace, serde_json::Value) {
     let out = tasl_run(&task(name), dir, extra);
     let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.success(), "{name}: exit {:?}\n{stderr}", out.status.code());
+    assert!(
+        out.status.success(),
+        "{name}: exit {:?}\n{stderr}",
+        out.status.code()
+    );
     let s = summary(dir);
     assert_eq!(s["solver_failures"], 0, "{name}: {s}");
     let t = Trace::read(dir);
@@ -52,7 +56,9 @@ fn move_to_pose_reaches_the_goal() {
     let (t, s) = run_ok(
         "move_to_pose.task",
         dir.path(),
-        &["--set", "px=-0.3", "--set", "py=0.2", "--set", "pz=0.3", "--set", "yaw=0.3"],
+        &[
+            "--set", "px=-0.3", "--set", "py=0.2", "--set", "pz=0.3", "--set", "yaw=0.3",
+        ],
     );
     assert_eq!(s["stop_reason"], "monitor:reached");
     let last = t.rows.len() - 1;
@@ -83,8 +89,18 @@ fn circle_is_tracked_while_s_advances() {
         "circle.task",
         dir.path(),
         &[
-            "--set", "cx=-0.5", "--set", "cy=-0.15", "--set", "cz=0.32", "--set", "r=0.07",
-            "--set", "omega=1.0", "--duration", "6",
+            "--set",
+            "cx=-0.5",
+            "--set",
+            "cy=-0.15",
+            "--set",
+            "cz=0.32",
+            "--set",
+            "r=0.07",
+            "--set",
+            "omega=1.0",
+            "--duration",
+            "6",
         ],
     );
     assert_eq!(s["stop_reason"], "duration");
@@ -105,7 +121,11 @@ fn circle_is_tracked_while_s_advances() {
         assert!(w[1] > w[0]);
     }
     let expect = omega * time.last().unwrap();
-    assert!((sv.last().unwrap() - expect).abs() < 1e-3 * expect, "s = {:?}", sv.last());
+    assert!(
+        (sv.last().unwrap() - expect).abs() < 1e-3 * expect,
+        "s = {:?}",
+        sv.last()
+    );
     // More than a full turn.
     assert!(*sv.last().unwrap() > 2.0 * std::f64::consts::PI);
 }
@@ -125,16 +145,28 @@ fn laser_distance_stays_in_its_band() {
         let (r, p) = ur5e_tcp(&t.q(i, &UR5E_JOINTS));
         let beam = r * Vector3::z();
         let di = (p.z - h) / (-beam.z);
-        assert!((di - out[i]).abs() < 1e-9, "row {i}: output {} vs DH {di}", out[i]);
+        assert!(
+            (di - out[i]).abs() < 1e-9,
+            "row {i}: output {} vs DH {di}",
+            out[i]
+        );
         d.push(di);
     }
-    let first = d.iter().position(|&x| (lo..=hi).contains(&x)).expect("enters the band");
+    let first = d
+        .iter()
+        .position(|&x| (lo..=hi).contains(&x))
+        .expect("enters the band");
     let tol = 1e-4;
     for (i, &x) in d.iter().enumerate().skip(first) {
-        assert!(x >= lo - tol && x <= hi + tol, "row {i}: distance {x} outside [{lo}, {hi}]");
+        assert!(
+            x >= lo - tol && x <= hi + tol,
+            "row {i}: distance {x} outside [{lo}, {hi}]"
+        );
     }
     // The band is what limits the motion: both edges are reached.
-    let (mn, mx) = d[first..].iter().fold((f64::MAX, f64::MIN), |(a, b), &x| (a.min(x), b.max(x)));
+    let (mn, mx) = d[first..]
+        .iter()
+        .fold((f64::MAX, f64::MIN), |(a, b), &x| (a.min(x), b.max(x)));
     assert!(mx > hi - 2e-3, "max distance {mx}");
     assert!(mn < lo + 2e-3, "min distance {mn}");
 }
@@ -154,13 +186,19 @@ fn weights_set_the_compromise_and_set_overrides_change_it() {
     let dir = tempfile::tempdir().unwrap();
     let z = weighted_height(dir.path(), &[]);
     let predicted = (w1 * a + w2 * b) / (w1 + w2);
-    assert!((z - predicted).abs() < 1e-4, "height {z}, predicted {predicted}");
+    assert!(
+        (z - predicted).abs() < 1e-4,
+        "height {z}, predicted {predicted}"
+    );
 
     // `--set` changes the outcome to the new prediction.
     let dir2 = tempfile::tempdir().unwrap();
     let z2 = weighted_height(dir2.path(), &["--set", "w1=1", "--set", "w2=4"]);
     let predicted2 = (a + 4.0 * b) / 5.0;
-    assert!((z2 - predicted2).abs() < 1e-4, "height {z2}, predicted {predicted2}");
+    assert!(
+        (z2 - predicted2).abs() < 1e-4,
+        "height {z2}, predicted {predicted2}"
+    );
     assert!((z2 - z).abs() > 0.05);
 }
 
@@ -179,8 +217,16 @@ fn joint_limits_hold_on_every_tick() {
     let q4 = t.series("q.panda_joint4");
     let q6 = t.series("q.panda_joint6");
     for i in 0..q4.len() {
-        assert!(q4[i] <= hi4 + 1e-9, "row {i}: joint 4 at {} past {hi4}", q4[i]);
-        assert!(q6[i] >= lo6 - 1e-9, "row {i}: joint 6 at {} past {lo6}", q6[i]);
+        assert!(
+            q4[i] <= hi4 + 1e-9,
+            "row {i}: joint 4 at {} past {hi4}",
+            q4[i]
+        );
+        assert!(
+            q6[i] >= lo6 - 1e-9,
+            "row {i}: joint 6 at {} past {lo6}",
+            q6[i]
+        );
     }
     // The pulls are active: both joints end pressed against their limits.
     assert!(hi4 - q4.last().unwrap() < 1e-3, "{:?}", q4.last());

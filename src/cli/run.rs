@@ -9,20 +9,20 @@
 //!    (which advances the feature variables; joints are re-read from the arm next tick).
 
 use crate::control::{Controller, ControllerSettings};
-use crate::lang::load_task;
-use crate::sim::SimArm;
-use std::io::IsTerminal;
-use std::process::ExitCode;
 use crate::expr::{AnyExpr, VarId};
+use crate::lang::load_task;
 use crate::sim::stats::TimingStats;
 use crate::sim::summary::{StopReason, Summary};
 use crate::sim::trace::{push_value_cells, value_columns, TraceWriter};
 use crate::sim::Arm;
+use crate::sim::SimArm;
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::collections::BTreeMap;
+use std::io::IsTerminal;
 use std::io::Write;
 use std::path::PathBuf;
+use std::process::ExitCode;
 use std::time::Instant;
 use thiserror::Error;
 
@@ -424,7 +424,9 @@ pub fn run(args: &RunArgs) -> ExitCode {
         Err(e) => {
             match &e {
                 // The diagnostics rendering is complete by itself.
-                RunError::Task(text) => eprint!("{text}{}", if text.ends_with('\n') { "" } else { "\n" }),
+                RunError::Task(text) => {
+                    eprint!("{text}{}", if text.ends_with('\n') { "" } else { "\n" })
+                }
                 other => eprintln!("error: {other}"),
             }
             ExitCode::FAILURE
@@ -436,12 +438,18 @@ pub fn run(args: &RunArgs) -> ExitCode {
 pub fn execute(args: &RunArgs) -> Result<Outcome, RunError> {
     let color = std::io::stderr().is_terminal();
     let loaded = load_task(&args.file, &args.set).map_err(|d| RunError::Task(d.render(color)))?;
-    let duration = args.duration.or(loaded.duration).unwrap_or(DEFAULT_DURATION);
+    let duration = args
+        .duration
+        .or(loaded.duration)
+        .unwrap_or(DEFAULT_DURATION);
     if !(duration.is_finite() && duration > 0.0) {
         return Err(RunError::BadDuration(duration));
     }
     if args.dt > duration {
-        return Err(RunError::DtLongerThanDuration { dt: args.dt, duration });
+        return Err(RunError::DtLongerThanDuration {
+            dt: args.dt,
+            duration,
+        });
     }
     let path = args.file.display().to_string();
     if !args.q0.is_empty() && loaded.joints.is_empty() {
@@ -467,9 +475,7 @@ pub fn execute(args: &RunArgs) -> Result<Outcome, RunError> {
     for (v, name, x) in &q0_over {
         if let Some((lo, hi)) = loaded.task.graph.variables()[v.index()].position_limits {
             if *x < lo || *x > hi {
-                eprintln!(
-                    "warning: --q0 {name}={x} is outside the joint's limits [{lo}, {hi}]"
-                );
+                eprintln!("warning: --q0 {name}={x} is outside the joint's limits [{lo}, {hi}]");
             }
         }
     }
@@ -482,7 +488,10 @@ pub fn execute(args: &RunArgs) -> Result<Outcome, RunError> {
     for (v, _, x) in &q0_over {
         ctrl.set_position(*v, *x);
     }
-    let q_start = joints.iter().map(|(_, v)| ctrl.positions()[v.index()]).collect();
+    let q_start = joints
+        .iter()
+        .map(|(_, v)| ctrl.positions()[v.index()])
+        .collect();
     let mut arm = SimArm::new(joints.iter().map(|(n, _)| n.clone()).collect(), q_start)?;
 
     std::fs::create_dir_all(&args.out).map_err(|source| RunError::Io {
@@ -497,12 +506,13 @@ pub fn execute(args: &RunArgs) -> Result<Outcome, RunError> {
         source,
     })?;
     let columns = trace_columns(&ctrl, &joints, &features);
-    let mut trace = TraceWriter::new(std::io::BufWriter::new(file), &columns).map_err(|source| {
-        RunError::Trace {
-            path: trace_path.clone(),
-            source,
-        }
-    })?;
+    let mut trace =
+        TraceWriter::new(std::io::BufWriter::new(file), &columns).map_err(|source| {
+            RunError::Trace {
+                path: trace_path.clone(),
+                source,
+            }
+        })?;
     let settings = LoopSettings {
         dt: args.dt,
         duration,
@@ -512,7 +522,9 @@ pub fn execute(args: &RunArgs) -> Result<Outcome, RunError> {
         (duration / args.dt).round().min(MAX_TICKS) as u64 + 1,
         !args.quiet && std::io::stderr().is_terminal(),
     );
-    let result = simulate(&mut ctrl, &mut arm, &joints, &features, &settings, &mut trace, &progress);
+    let result = simulate(
+        &mut ctrl, &mut arm, &joints, &features, &settings, &mut trace, &progress,
+    );
     progress.finish_and_clear();
     let out = result.map_err(|e| match e {
         SimError::Trace(source) => RunError::Trace {

@@ -33,7 +33,10 @@ pub struct Trace {
 impl Trace {
     pub fn read(dir: &Path) -> Trace {
         let text = std::fs::read_to_string(dir.join("trace.csv")).expect("trace.csv exists");
-        assert!(!text.contains("NaN") && !text.contains("inf"), "trace has NaN/inf");
+        assert!(
+            !text.contains("NaN") && !text.contains("inf"),
+            "trace has NaN/inf"
+        );
         let mut lines = text.lines();
         let header: Vec<String> = lines.next().unwrap().split(',').map(String::from).collect();
         let rows: Vec<Vec<String>> = lines
