@@ -260,7 +260,7 @@ pub fn simulate<W: Write>(
         }
         trace.row(t, &cells, &names)?;
 
-        if k % 64 == 0 {
+        if k.is_multiple_of(64) {
             progress.set_position(k);
         }
         match failure {
