@@ -32,7 +32,12 @@ fn f(v: &Value) -> f64 {
 fn tree_json_lists_joints() {
     let v = json_ok(&["urdf", "urdf/two_arm_gripper.urdf", "--json"]);
     assert_eq!(v["root"], "base_link");
-    let links: Vec<&str> = v["links"].as_array().unwrap().iter().map(|l| l.as_str().unwrap()).collect();
+    let links: Vec<&str> = v["links"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|l| l.as_str().unwrap())
+        .collect();
     assert_eq!(links[0], "base_link");
     assert!(links.contains(&"right_tool_tip"));
     let joints = v["joints"].as_array().unwrap();
@@ -60,7 +65,10 @@ fn tree_text_shows_structure() {
     let (code, out, err) = tasl(&["urdf", "urdf/ur5e.urdf"]);
     assert_eq!(code, 0, "{err}");
     assert!(out.contains("root link: base_link"), "{out}");
-    assert!(out.contains("elbow_joint [revolute] upper_arm_link -> forearm_link"), "{out}");
+    assert!(
+        out.contains("elbow_joint [revolute] upper_arm_link -> forearm_link"),
+        "{out}"
+    );
     assert!(out.contains("limits [-3.141593, 3.141593]"), "{out}");
     // Depth grows along the chain: tcp is indented deeper than shoulder_link.
     let indent = |name: &str| {
@@ -100,9 +108,23 @@ fn fk_json_matches_library_and_dh() {
         "shoulder_pan_joint={},shoulder_lift_joint={},elbow_joint={},wrist_1_joint={},wrist_2_joint={},wrist_3_joint={}",
         q[0], q[1], q[2], q[3], q[4], q[5]
     );
-    let v = json_ok(&["urdf", "urdf/ur5e.urdf", "--fk", "--frame", "tool0", "--q", &spec, "--json"]);
+    let v = json_ok(&[
+        "urdf",
+        "urdf/ur5e.urdf",
+        "--fk",
+        "--frame",
+        "tool0",
+        "--q",
+        &spec,
+        "--json",
+    ]);
     assert_eq!(v["frame"], "tool0");
-    let cols: Vec<&str> = v["joints"].as_array().unwrap().iter().map(|j| j.as_str().unwrap()).collect();
+    let cols: Vec<&str> = v["joints"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|j| j.as_str().unwrap())
+        .collect();
     assert_eq!(cols[0], "shoulder_pan_joint");
     assert_eq!(cols.len(), 6);
 
@@ -113,7 +135,8 @@ fn fk_json_matches_library_and_dh() {
             assert!((f(&v["rotation"][i][k]) - t[(i, k)]).abs() < 1e-9);
         }
     }
-    let m = RobotModel::from_file(format!("{}/urdf/ur5e.urdf", env!("CARGO_MANIFEST_DIR"))).unwrap();
+    let m =
+        RobotModel::from_file(format!("{}/urdf/ur5e.urdf", env!("CARGO_MANIFEST_DIR"))).unwrap();
     let link = m.link_index("tool0").unwrap();
     let j = m.jacobian(&q, link).unwrap();
     let rows = v["jacobian"].as_array().unwrap();
@@ -133,14 +156,24 @@ fn fk_json_matches_library_and_dh() {
 fn fk_unnamed_joints_are_zero_and_mimic_follows() {
     // left_finger_joint = 0.01 opens both fingers; the right finger mimics with multiplier -1.
     let v = json_ok(&[
-        "urdf", "urdf/two_arm_gripper.urdf", "--fk", "--frame", "right_finger",
-        "--q", "left_finger_joint=0.01", "--json",
+        "urdf",
+        "urdf/two_arm_gripper.urdf",
+        "--fk",
+        "--frame",
+        "right_finger",
+        "--q",
+        "left_finger_joint=0.01",
+        "--json",
     ]);
     // At q = 0 elsewhere: torso z 0.5, shoulder (0, 0.3, 0.4), elbow +0.4, hand +0.3,
     // finger (0.05, -0.01 - 0.01, 0).
     let expected = [0.75, 0.28, 0.9];
     for (i, e) in expected.iter().enumerate() {
-        assert!((f(&v["position"][i]) - e).abs() < 1e-12, "{}", v["position"]);
+        assert!(
+            (f(&v["position"][i]) - e).abs() < 1e-12,
+            "{}",
+            v["position"]
+        );
     }
     // The finger column (index 3) moves the right finger along -y.
     assert!((f(&v["jacobian"][1][3]) + 1.0).abs() < 1e-12);
@@ -148,7 +181,15 @@ fn fk_unnamed_joints_are_zero_and_mimic_follows() {
 
 #[test]
 fn fk_text_output() {
-    let (code, out, err) = tasl(&["urdf", "urdf/planar_2r.urdf", "--fk", "--frame", "tip", "--q", "joint2=1.5707963267948966"]);
+    let (code, out, err) = tasl(&[
+        "urdf",
+        "urdf/planar_2r.urdf",
+        "--fk",
+        "--frame",
+        "tip",
+        "--q",
+        "joint2=1.5707963267948966",
+    ]);
     assert_eq!(code, 0, "{err}");
     // q2 = π/2: tip at (1, 0.8, 0).
     assert!(out.contains("position: [1 0.8 0]"), "{out}");

@@ -88,7 +88,11 @@ fn planar_2r_matches_closed_form() {
         ];
         for (r, row) in expected_j.iter().enumerate() {
             for (c, v) in row.iter().enumerate() {
-                assert!((j[(r, c)] - v).abs() < 1e-12, "J[{r},{c}] = {} vs {v}", j[(r, c)]);
+                assert!(
+                    (j[(r, c)] - v).abs() < 1e-12,
+                    "J[{r},{c}] = {} vs {v}",
+                    j[(r, c)]
+                );
             }
         }
     }
@@ -137,14 +141,25 @@ fn ur5e_matches_standard_dh() {
         worst_p = worst_p.max(dp).max(dp2);
         worst_r = worst_r.max(dr).max(dr2);
     }
-    assert!(worst_p <= 1e-9 && worst_r <= 1e-9, "{worst_p} m, {worst_r} rad");
+    assert!(
+        worst_p <= 1e-9 && worst_r <= 1e-9,
+        "{worst_p} m, {worst_r} rad"
+    );
 }
 
 /// Panda flange pose by modified DH: T_i = Rx(α_i) Tx(a_i) Rz(θ_i) Tz(d_i), flange d = 0.107.
 fn panda_dh(q: &[f64]) -> Matrix4<f64> {
     let a = [0.0, 0.0, 0.0, 0.0825, -0.0825, 0.0, 0.088];
     let d = [0.333, 0.0, 0.316, 0.0, 0.384, 0.0, 0.0];
-    let alpha = [0.0, -PI / 2.0, PI / 2.0, PI / 2.0, -PI / 2.0, PI / 2.0, PI / 2.0];
+    let alpha = [
+        0.0,
+        -PI / 2.0,
+        PI / 2.0,
+        PI / 2.0,
+        -PI / 2.0,
+        PI / 2.0,
+        PI / 2.0,
+    ];
     let t = (0..7).fold(Matrix4::identity(), |t, i| {
         t * rot_x(alpha[i]) * trans(a[i], 0.0, 0.0) * rot_z(q[i]) * trans(0.0, 0.0, d[i])
     });
@@ -167,11 +182,17 @@ fn panda_matches_modified_dh() {
         let t = panda_dh(&q);
         let (dp, dr) = pose_error(&t, &poses[flange]);
         // Franka's hand: flange rotated -π/4 about z, TCP 0.1034 m along its z.
-        let (dp2, dr2) = pose_error(&(t * rot_z(-PI / 4.0) * trans(0.0, 0.0, 0.1034)), &poses[tcp]);
+        let (dp2, dr2) = pose_error(
+            &(t * rot_z(-PI / 4.0) * trans(0.0, 0.0, 0.1034)),
+            &poses[tcp],
+        );
         worst_p = worst_p.max(dp).max(dp2);
         worst_r = worst_r.max(dr).max(dr2);
     }
-    assert!(worst_p <= 1e-9 && worst_r <= 1e-9, "{worst_p} m, {worst_r} rad");
+    assert!(
+        worst_p <= 1e-9 && worst_r <= 1e-9,
+        "{worst_p} m, {worst_r} rad"
+    );
 }
 
 /// Largest deviation between the geometric Jacobian and central differences of FK for every
@@ -268,7 +289,9 @@ fn tree_with_mimic_fingers_by_hand() {
         };
         assert!((pos("left_finger") - finger(0.01 + f)).norm() < 1e-12);
         assert!((pos("right_finger") - finger(-0.01 - f)).norm() < 1e-12);
-        assert!(((pos("left_finger") - pos("right_finger")).norm() - (0.02 + 2.0 * f)).abs() < 1e-12);
+        assert!(
+            ((pos("left_finger") - pos("right_finger")).norm() - (0.02 + 2.0 * f)).abs() < 1e-12
+        );
 
         // The wrist roll follows the right elbow: angle 0.5·e_r + 0.1 about x, after rpy (0, 0.3, 0).
         let er = q[5];
@@ -280,7 +303,9 @@ fn tree_with_mimic_fingers_by_hand() {
         assert!(rel.angle_to(&expected) < 1e-12);
 
         // Left-arm joints do not move the right arm; the torso moves both.
-        let jr = m.jacobian(&q, m.link_index("right_tool_tip").unwrap()).unwrap();
+        let jr = m
+            .jacobian(&q, m.link_index("right_tool_tip").unwrap())
+            .unwrap();
         for c in 1..4 {
             assert_eq!(jr.column(c).norm(), 0.0);
         }
@@ -295,8 +320,8 @@ fn tree_with_mimic_fingers_by_hand() {
         let fe = poses[je.parent] * je.origin;
         let ae = fe.rotation * je.axis;
         let p = pos("right_tool_tip");
-        let lin = ae.cross(&(p - fe.translation.vector))
-            + 0.5 * a.cross(&(p - frame.translation.vector));
+        let lin =
+            ae.cross(&(p - fe.translation.vector)) + 0.5 * a.cross(&(p - frame.translation.vector));
         let ang = ae + 0.5 * a;
         for r in 0..3 {
             assert!((jr[(r, 5)] - lin[r]).abs() < 1e-12);
@@ -330,8 +355,13 @@ fn torso_column_by_hand_at_zero() {
 fn kinematics_input_errors_are_results() {
     let m = load("ur5e.urdf");
     let e = m.forward_kinematics(&[0.0; 5]).unwrap_err();
-    assert_eq!(e.to_string(), "expected 6 joint values (one per independent joint), got 5");
-    let e = m.jacobian(&[0.0, 0.0, f64::NAN, 0.0, 0.0, 0.0], 3).unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        "expected 6 joint values (one per independent joint), got 5"
+    );
+    let e = m
+        .jacobian(&[0.0, 0.0, f64::NAN, 0.0, 0.0, 0.0], 3)
+        .unwrap_err();
     assert!(e.to_string().contains("'elbow_joint'"), "{e}");
     let e = m.jacobian(&[0.0; 6], 99).unwrap_err();
     assert!(e.to_string().contains("out of range"), "{e}");

@@ -4,7 +4,10 @@ use tasl::robot::{JointKind, KinematicsError, RobotModel, UrdfError};
 const FILE: &str = "bad.urdf";
 
 fn links(names: &[&str]) -> String {
-    names.iter().map(|n| format!("<link name=\"{n}\"/>")).collect()
+    names
+        .iter()
+        .map(|n| format!("<link name=\"{n}\"/>"))
+        .collect()
 }
 
 fn revolute(name: &str, parent: &str, child: &str, extra: &str) -> String {
@@ -44,15 +47,25 @@ fn xml_syntax_error_names_the_file() {
 #[test]
 fn unreadable_file_names_the_file() {
     let e = RobotModel::from_file("tests/data/urdf_bad/does_not_exist.urdf").unwrap_err();
-    assert!(e.to_string().contains("tests/data/urdf_bad/does_not_exist.urdf"), "{e}");
+    assert!(
+        e.to_string()
+            .contains("tests/data/urdf_bad/does_not_exist.urdf"),
+        "{e}"
+    );
 }
 
 #[test]
 fn fixture_file_error_names_the_file() {
     let e = RobotModel::from_file("tests/data/urdf_bad/missing_limit.urdf").unwrap_err();
     let s = e.to_string();
-    assert!(s.starts_with("tests/data/urdf_bad/missing_limit.urdf"), "{s}");
-    assert!(s.contains("'elbow'") && s.contains("no <limit> element"), "{s}");
+    assert!(
+        s.starts_with("tests/data/urdf_bad/missing_limit.urdf"),
+        "{s}"
+    );
+    assert!(
+        s.contains("'elbow'") && s.contains("no <limit> element"),
+        "{s}"
+    );
 }
 
 #[test]
@@ -68,14 +81,21 @@ fn no_links() {
 
 #[test]
 fn unknown_parent_with_suggestion() {
-    let e = err(&robot(&(links(&["base", "arm"]) + &revolute("j1", "bsae", "arm", ""))));
+    let e = err(&robot(
+        &(links(&["base", "arm"]) + &revolute("j1", "bsae", "arm", "")),
+    ));
     assert!(matches!(e, UrdfError::UnknownParent { .. }), "{e:?}");
-    assert_msg(&e, &["joint 'j1'", "parent link 'bsae'", "did you mean 'base'?"]);
+    assert_msg(
+        &e,
+        &["joint 'j1'", "parent link 'bsae'", "did you mean 'base'?"],
+    );
 }
 
 #[test]
 fn unknown_child() {
-    let e = err(&robot(&(links(&["base", "arm"]) + &revolute("j1", "base", "hand", ""))));
+    let e = err(&robot(
+        &(links(&["base", "arm"]) + &revolute("j1", "base", "hand", "")),
+    ));
     assert!(matches!(e, UrdfError::UnknownChild { .. }), "{e:?}");
     assert_msg(&e, &["joint 'j1'", "child link 'hand'"]);
 }
@@ -108,7 +128,9 @@ fn cycle() {
 
 #[test]
 fn self_loop_is_a_cycle() {
-    let e = err(&robot(&(links(&["base"]) + &revolute("j1", "base", "base", ""))));
+    let e = err(&robot(
+        &(links(&["base"]) + &revolute("j1", "base", "base", "")),
+    ));
     assert!(matches!(e, UrdfError::Cycle { .. }), "{e:?}");
     assert_msg(&e, &["'base'"]);
 }
@@ -171,10 +193,20 @@ fn continuous_needs_no_limits() {
     let joint = &m.joints()[0];
     assert_eq!(joint.kind, JointKind::Continuous);
     assert_eq!((joint.limits.lower, joint.limits.upper), (None, None));
-    assert_eq!(joint.axis, nalgebra::Vector3::new(0.0, 1.0, 0.0), "axis is normalized");
+    assert_eq!(
+        joint.axis,
+        nalgebra::Vector3::new(0.0, 1.0, 0.0),
+        "axis is normalized"
+    );
     assert_eq!(joint.limits.velocity, None);
-    assert!(m.warnings().iter().any(|w| w.contains("'wheel'") && w.contains("no velocity limit")));
-    assert!(m.warnings().iter().any(|w| w.contains("'wheel'") && w.contains("normalized")));
+    assert!(m
+        .warnings()
+        .iter()
+        .any(|w| w.contains("'wheel'") && w.contains("no velocity limit")));
+    assert!(m
+        .warnings()
+        .iter()
+        .any(|w| w.contains("'wheel'") && w.contains("normalized")));
 }
 
 #[test]
@@ -183,7 +215,10 @@ fn zero_velocity_limit_means_none_with_a_warning() {
         <axis xyz="0 0 1"/><limit lower="-1" upper="1" velocity="0" effort="1"/></joint>"#;
     let m = RobotModel::from_str(&robot(&(links(&["base", "arm"]) + j)), FILE).unwrap();
     assert_eq!(m.joints()[0].limits.velocity, None);
-    assert!(m.warnings().iter().any(|w| w.contains("'j1'") && w.contains("velocity limit 0")));
+    assert!(m
+        .warnings()
+        .iter()
+        .any(|w| w.contains("'j1'") && w.contains("velocity limit 0")));
 }
 
 #[test]
@@ -192,7 +227,10 @@ fn missing_velocity_attribute_is_accepted_with_a_warning() {
         <axis xyz="0 0 1"/><limit lower="-1" upper="2" effort="1"/></joint>"#;
     let m = RobotModel::from_str(&robot(&(links(&["base", "arm"]) + j)), FILE).unwrap();
     let l = &m.joints()[0].limits;
-    assert_eq!((l.lower, l.upper, l.velocity, l.effort), (Some(-1.0), Some(2.0), None, Some(1.0)));
+    assert_eq!(
+        (l.lower, l.upper, l.velocity, l.effort),
+        (Some(-1.0), Some(2.0), None, Some(1.0))
+    );
     assert!(m.warnings().iter().any(|w| w.contains("'j1'")));
 }
 
@@ -261,15 +299,21 @@ fn non_finite_numbers_are_rejected_everywhere() {
     };
     let cases = [
         (
-            inertial(r#"<mass value="nan"/><inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/>"#),
+            inertial(
+                r#"<mass value="nan"/><inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/>"#,
+            ),
             "mass of link 'arm'",
         ),
         (
-            inertial(r#"<mass value="1"/><inertia ixx="1" ixy="inf" ixz="0" iyy="1" iyz="0" izz="1"/>"#),
+            inertial(
+                r#"<mass value="1"/><inertia ixx="1" ixy="inf" ixz="0" iyy="1" iyz="0" izz="1"/>"#,
+            ),
             "inertia ixy of link 'arm'",
         ),
         (
-            inertial(r#"<origin xyz="0 0 nan"/><mass value="1"/><inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/>"#),
+            inertial(
+                r#"<origin xyz="0 0 nan"/><mass value="1"/><inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/>"#,
+            ),
             "inertial of link 'arm'",
         ),
     ];
@@ -308,7 +352,10 @@ fn mimic_of_unknown_joint() {
         + &revolute("finger2", "a", "b", r#"<mimic joint="fingr"/>"#);
     let e = err(&robot(&body));
     assert!(matches!(e, UrdfError::UnknownMimicLeader { .. }), "{e:?}");
-    assert_msg(&e, &["joint 'finger2'", "'fingr'", "did you mean 'finger'?"]);
+    assert_msg(
+        &e,
+        &["joint 'finger2'", "'fingr'", "did you mean 'finger'?"],
+    );
 }
 
 #[test]
@@ -331,7 +378,10 @@ fn mimic_cycle() {
     assert!(matches!(e, UrdfError::MimicCycle { .. }), "{e:?}");
     assert_msg(&e, &["'j2'", "'j3'"]);
     let selfie = links(&["base", "a"]) + &revolute("j1", "base", "a", r#"<mimic joint="j1"/>"#);
-    assert_msg(&err(&robot(&selfie)), &["mimic joints form a cycle", "'j1'"]);
+    assert_msg(
+        &err(&robot(&selfie)),
+        &["mimic joints form a cycle", "'j1'"],
+    );
 }
 
 #[test]
@@ -339,8 +389,18 @@ fn mimic_chain_is_resolved_to_the_independent_leader() {
     // θ2 = 2 θ1 + 0.5 and θ3 = -1 θ2 + 0.25, so θ3 = -2 θ1 - 0.25.
     let body = links(&["base", "a", "b", "c"])
         + &revolute("j1", "base", "a", "")
-        + &revolute("j2", "a", "b", r#"<mimic joint="j1" multiplier="2" offset="0.5"/>"#)
-        + &revolute("j3", "b", "c", r#"<mimic joint="j2" multiplier="-1" offset="0.25"/>"#);
+        + &revolute(
+            "j2",
+            "a",
+            "b",
+            r#"<mimic joint="j1" multiplier="2" offset="0.5"/>"#,
+        )
+        + &revolute(
+            "j3",
+            "b",
+            "c",
+            r#"<mimic joint="j2" multiplier="-1" offset="0.25"/>"#,
+        );
     let m = RobotModel::from_str(&robot(&body), FILE).unwrap();
     assert_eq!(m.dof(), 1);
     let j3 = &m.joints()[m.joint_index("j3").unwrap()];
@@ -367,24 +427,64 @@ fn floating_joint_loads_but_kinematics_rejects_it() {
             kind: "floating".into()
         }
     );
-    assert_eq!(e.to_string(), "floating joint 'free' is not supported by the kinematics");
+    assert_eq!(
+        e.to_string(),
+        "floating joint 'free' is not supported by the kinematics"
+    );
     let planar = links(&["world", "body"])
         + r#"<joint name="slide" type="planar"><parent link="world"/><child link="body"/></joint>"#;
     let m = RobotModel::from_str(&robot(&planar), FILE).unwrap();
-    assert!(m.jacobian(&[], 1).unwrap_err().to_string().contains("planar joint 'slide'"));
+    assert!(m
+        .jacobian(&[], 1)
+        .unwrap_err()
+        .to_string()
+        .contains("planar joint 'slide'"));
 }
 
 #[test]
 fn structural_errors_name_the_element() {
     let cases = [
         (robot("<link/>"), "a <link> has no name"),
-        (robot(&(links(&["a", "b"]) + r#"<joint name="j" type="revolute"><child link="b"/></joint>"#)), "joint 'j' has no <parent"),
-        (robot(&(links(&["a", "b"]) + r#"<joint name="j" type="hinge"><parent link="a"/><child link="b"/></joint>"#)), "joint 'j' has type 'hinge'"),
-        (robot(&(links(&["a", "b"]) + r#"<joint name="j"><parent link="a"/><child link="b"/></joint>"#)), "joint 'j' has no type"),
-        (robot(r#"<link name="a"><inertial><mass value="1"/></inertial></link>"#), "<inertial> of link 'a' has no <inertia>"),
-        (robot(r#"<link name="a"><collision><origin xyz="0 0 0"/></collision></link>"#), "<collision> of link 'a' has no <geometry>"),
-        (robot(&(links(&["a", "b"]) + &revolute("j", "a", "b", "<mimic/>"))), "<mimic> of joint 'j' has no joint"),
-        (robot(&(links(&["a", "b"]) + r#"<joint name="j" type="fixed"><parent link="a"/><child link="b"/><origin xyz="1 2"/></joint>"#)), "cannot parse URDF"),
+        (
+            robot(
+                &(links(&["a", "b"])
+                    + r#"<joint name="j" type="revolute"><child link="b"/></joint>"#),
+            ),
+            "joint 'j' has no <parent",
+        ),
+        (
+            robot(
+                &(links(&["a", "b"])
+                    + r#"<joint name="j" type="hinge"><parent link="a"/><child link="b"/></joint>"#),
+            ),
+            "joint 'j' has type 'hinge'",
+        ),
+        (
+            robot(
+                &(links(&["a", "b"])
+                    + r#"<joint name="j"><parent link="a"/><child link="b"/></joint>"#),
+            ),
+            "joint 'j' has no type",
+        ),
+        (
+            robot(r#"<link name="a"><inertial><mass value="1"/></inertial></link>"#),
+            "<inertial> of link 'a' has no <inertia>",
+        ),
+        (
+            robot(r#"<link name="a"><collision><origin xyz="0 0 0"/></collision></link>"#),
+            "<collision> of link 'a' has no <geometry>",
+        ),
+        (
+            robot(&(links(&["a", "b"]) + &revolute("j", "a", "b", "<mimic/>"))),
+            "<mimic> of joint 'j' has no joint",
+        ),
+        (
+            robot(
+                &(links(&["a", "b"])
+                    + r#"<joint name="j" type="fixed"><parent link="a"/><child link="b"/><origin xyz="1 2"/></joint>"#),
+            ),
+            "cannot parse URDF",
+        ),
     ];
     for (text, part) in cases {
         let e = err(&text);

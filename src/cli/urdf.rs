@@ -171,12 +171,16 @@ pub fn parse_q(model: &RobotModel, spec: &str) -> Result<Vec<f64>, String> {
             .split_once('=')
             .ok_or_else(|| format!("--q item '{item}' is not of the form name=value"))?;
         let name = name.trim();
-        let value: f64 = value
-            .trim()
-            .parse()
-            .map_err(|_| format!("--q value '{}' for joint '{name}' is not a number", value.trim()))?;
+        let value: f64 = value.trim().parse().map_err(|_| {
+            format!(
+                "--q value '{}' for joint '{name}' is not a number",
+                value.trim()
+            )
+        })?;
         if !value.is_finite() {
-            return Err(format!("--q value for joint '{name}' is not finite ({value})"));
+            return Err(format!(
+                "--q value for joint '{name}' is not finite ({value})"
+            ));
         }
         let Some(k) = model.joint_index(name) else {
             let names = model
@@ -232,7 +236,9 @@ fn fk(model: &RobotModel, frame: &str, spec: &str, as_json: bool) -> Result<Stri
         .map(|&k| model.joints()[k].name.as_str())
         .collect();
     if as_json {
-        let rot: Vec<Vec<f64>> = (0..3).map(|i| (0..3).map(|k| r[(i, k)]).collect()).collect();
+        let rot: Vec<Vec<f64>> = (0..3)
+            .map(|i| (0..3).map(|k| r[(i, k)]).collect())
+            .collect();
         let jrows: Vec<Vec<f64>> = (0..6)
             .map(|i| (0..jac.ncols()).map(|k| jac[(i, k)]).collect())
             .collect();

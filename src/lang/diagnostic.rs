@@ -276,9 +276,15 @@ where
     I: IntoIterator<Item = &'a str>,
 {
     let limit = (name.chars().count() / 3).max(1) + 1;
+    let candidates: Vec<&str> = candidates.into_iter().filter(|c| *c != name).collect();
+    // A name written without its suffix (`shoulder_pan` for `shoulder_pan_joint`).
+    if name.len() >= 3 {
+        if let Some(c) = candidates.iter().filter(|c| c.starts_with(name)).min() {
+            return Some(format!("did you mean '{c}'?"));
+        }
+    }
     candidates
         .into_iter()
-        .filter(|c| *c != name)
         .map(|c| (edit_distance(name, c), c))
         .filter(|(d, _)| *d <= limit)
         .min_by_key(|(d, c)| (*d, c.to_string()))

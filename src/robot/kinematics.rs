@@ -1,14 +1,16 @@
 //! Numeric forward kinematics and geometric Jacobians on a [`RobotModel`].
 use super::error::KinematicsError;
 use super::model::{JointKind, RobotModel};
-use nalgebra::{Isometry3, Matrix6xX, Translation3, UnitQuaternion, Unit, Vector3};
+use nalgebra::{Isometry3, Matrix6xX, Translation3, Unit, UnitQuaternion, Vector3};
 
 impl RobotModel {
     /// Fails if the model has a joint the kinematics cannot handle (floating, planar).
     pub fn check_kinematics(&self) -> Result<(), KinematicsError> {
-        match self.joints.iter().find(|j| {
-            matches!(j.kind, JointKind::Floating | JointKind::Planar)
-        }) {
+        match self
+            .joints
+            .iter()
+            .find(|j| matches!(j.kind, JointKind::Floating | JointKind::Planar))
+        {
             Some(j) => Err(KinematicsError::Unsupported {
                 joint: j.name.clone(),
                 kind: j.kind.to_string(),

@@ -289,10 +289,12 @@ impl Loader {
     /// urdf-rs loses. Also patches `<limit>` without `velocity` (which urdf-rs rejects with
     /// an anonymous "missing field" error) to `velocity="0"`, which we read as "no limit".
     fn prescan(&self, text: &str) -> Result<Scan, UrdfError> {
-        let mut root: xml::Element = text.parse().map_err(|e: xml::BuilderError| UrdfError::Xml {
-            file: self.file.clone(),
-            message: e.to_string(),
-        })?;
+        let mut root: xml::Element =
+            text.parse()
+                .map_err(|e: xml::BuilderError| UrdfError::Xml {
+                    file: self.file.clone(),
+                    message: e.to_string(),
+                })?;
         if root.name != "robot" {
             return Err(self.malformed(format!(
                 "the top-level element is <{}>, expected <robot>",
@@ -553,22 +555,24 @@ impl Loader {
                 .map(|s| format!("; did you mean '{s}'?"))
                 .unwrap_or_default()
         };
-        let parent = *link_index
-            .get(j.parent.link.as_str())
-            .ok_or_else(|| UrdfError::UnknownParent {
-                file: file.clone(),
-                joint: name.clone(),
-                link: j.parent.link.clone(),
-                hint: hint(&j.parent.link),
-            })?;
-        let child = *link_index
-            .get(j.child.link.as_str())
-            .ok_or_else(|| UrdfError::UnknownChild {
-                file: file.clone(),
-                joint: name.clone(),
-                link: j.child.link.clone(),
-                hint: hint(&j.child.link),
-            })?;
+        let parent =
+            *link_index
+                .get(j.parent.link.as_str())
+                .ok_or_else(|| UrdfError::UnknownParent {
+                    file: file.clone(),
+                    joint: name.clone(),
+                    link: j.parent.link.clone(),
+                    hint: hint(&j.parent.link),
+                })?;
+        let child =
+            *link_index
+                .get(j.child.link.as_str())
+                .ok_or_else(|| UrdfError::UnknownChild {
+                    file: file.clone(),
+                    joint: name.clone(),
+                    link: j.child.link.clone(),
+                    hint: hint(&j.child.link),
+                })?;
         let origin = self.pose(&j.origin, &format!("joint '{name}'"))?;
         let mut axis = Vector3::from_row_slice(&j.axis.xyz[..]);
         for (i, v) in axis.iter().enumerate() {
@@ -584,9 +588,8 @@ impl Loader {
                 });
             }
             if (n - 1.0).abs() > 1e-12 {
-                self.warnings.push(format!(
-                    "axis of joint '{name}' has length {n}; normalized"
-                ));
+                self.warnings
+                    .push(format!("axis of joint '{name}' has length {n}; normalized"));
                 axis /= n;
             }
         }
@@ -626,7 +629,8 @@ impl Loader {
         }
         if kind.is_single_dof() {
             if scan.has_velocity {
-                let v = self.finite(|| format!("velocity limit of joint '{name}'"), lim.velocity)?;
+                let v =
+                    self.finite(|| format!("velocity limit of joint '{name}'"), lim.velocity)?;
                 if v < 0.0 {
                     return Err(UrdfError::NegativeLimit {
                         file,
@@ -679,9 +683,8 @@ impl Loader {
                         None
                     }
                     JointKind::Floating | JointKind::Planar => {
-                        return Err(self.malformed(format!(
-                            "{kind} joint '{name}' cannot be a mimic joint"
-                        )))
+                        return Err(self
+                            .malformed(format!("{kind} joint '{name}' cannot be a mimic joint")))
                     }
                     _ => Some((m.joint.clone(), mult, off)),
                 }
