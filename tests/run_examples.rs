@@ -77,7 +77,19 @@ fn move_to_pose_reaches_the_goal() {
         assert!((po - p).norm() < 1e-9, "row {i}: {po} vs {p}");
         let rv = Vector3::new(row("tcp_pose.rx"), row("tcp_pose.ry"), row("tcp_pose.rz"));
         let ro = nalgebra::Rotation3::from_scaled_axis(rv);
-        assert!(rotation_angle(ro.matrix(), &r) < 1e-9, "row {i}");
+        // The start pose is a rotation by almost exactly π, where the log map (main's
+        // so3::log) recovers the axis only to O(π − θ); elsewhere agreement is to 1e-9.
+        let tol = if rv.norm() > std::f64::consts::PI - 1e-3 {
+            1e-4
+        } else {
+            1e-9
+        };
+        let err = rotation_angle(ro.matrix(), &r);
+        assert!(
+            err < tol,
+            "row {i}: rotation differs by {err} rad (|rv| = {})",
+            rv.norm()
+        );
     }
 }
 
@@ -100,7 +112,7 @@ fn circle_is_tracked_while_s_advances() {
             "--set",
             "omega=1.0",
             "--duration",
-            "6",
+            "7",
         ],
     );
     assert_eq!(s["stop_reason"], "duration");
