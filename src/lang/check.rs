@@ -1386,7 +1386,15 @@ impl<'a> Checker<'a> {
                     return Err(());
                 };
                 let i = self.const_finite(index, "an array index")?;
-                if i < 0.0 || i.fract() != 0.0 || i >= items.len() as f64 {
+                if i.fract() != 0.0 {
+                    self.err(Diagnostic::new(
+                        format!("an array index must be a whole number, found {i}"),
+                        index.span,
+                        "not a whole number",
+                    ));
+                    return Err(());
+                }
+                if i < 0.0 || i >= items.len() as f64 {
                     self.err(
                         Diagnostic::new(
                             format!(

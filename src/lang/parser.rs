@@ -511,9 +511,8 @@ fn syntax_error(source: &str, e: pest::error::Error<Rule>) -> Diagnostic {
         pest::error::InputLocation::Span((s, _)) => s,
     };
     let mut wanted: BTreeSet<String> = BTreeSet::new();
-    let mut pos_at = pos;
-    if let Some(attempts) = e.parse_attempts() {
-        pos_at = attempts.max_position.max(pos);
+    let pos_at = pos;
+    if let Some(attempts) = e.parse_attempts().filter(|a| a.max_position == pos) {
         for t in attempts.expected_tokens() {
             // Only punctuation tokens: keywords are covered by the rule names.
             let token = t.to_string();
@@ -538,6 +537,10 @@ fn syntax_error(source: &str, e: pest::error::Error<Rule>) -> Diagnostic {
     }
     if wanted.len() > 1 {
         wanted.remove("an operator");
+    }
+    if wanted.iter().any(|w| w.starts_with("a constraint clause")) {
+        wanted.remove("`=`");
+        wanted.remove("`;`");
     }
     if wanted.contains("an expression") {
         for t in [
@@ -577,7 +580,7 @@ fn syntax_error(source: &str, e: pest::error::Error<Rule>) -> Diagnostic {
     // When the offending token is on a later line, point just after the last good token:
     // that is where the missing piece belongs.
     let prev_end = source[..at].trim_end().len();
-    let mut d = if source[prev_end..at].contains('\n') {
+    let mut d = if source[prev_end..at].contains('\n') && !expected.starts_with("a declaration") {
         Diagnostic::new(
             format!("syntax error: expected {expected}, found {found_msg}"),
             Span::new(prev_end, prev_end),
@@ -591,6 +594,23 @@ fn syntax_error(source: &str, e: pest::error::Error<Rule>) -> Diagnostic {
             format!("found {found_msg}"),
         )
     };
+    let line_start = source[..at].rfind('\n').map_or(0, |i| i + 1);
+    let line_end = source[at..].find('\n').map_or(source.len(), |i| at + i);
+    let quotes_before = source[line_start..at].matches('"').count();
+    let unterminated = quotes_before % 2 == 1
+        || (source[at..].starts_with('"') && !source[at + 1..line_end].contains('"'));
+    if unterminated {
+        let q = if quotes_before % 2 == 1 {
+            line_start + source[line_start..at].rfind('"').unwrap_or(0)
+        } else {
+            at
+        };
+        d = Diagnostic::new(
+            "syntax error: unterminated string",
+            Span::new(q, at.max(q + 1)),
+            "this string has no closing `\"`",
+        );
+    }
     if let Some(h) = syntax_hint(source, at) {
         d = d.with_help(h);
     }
@@ -650,6 +670,35 @@ fn syntax_hint(source: &str, at: usize) -> Option<String> {
             || before.ends_with("monitor")
         {
             return Some(format!("`{word}` is a reserved word; choose another name"));
+        }
+    }
+    if !reserved.contains(&word.as_str()) && source[..at].trim_end().is_empty()
+        || source[..at]
+            .trim_end()
+            .ends_with(|c: char| c.is_ascii_alphanumeric() || c == ')' || c == ']')
+    {
+        let clause_words = [
+            "gain",
+            "weight",
+            "target_lower",
+            "target_upper",
+            "hard",
+            "soft",
+            "velocity",
+            "error",
+            "measured",
+            "position",
+            "margin",
+            "exit",
+            "event",
+            "initial",
+            "outside",
+        ];
+        let all = reserved.iter().chain(clause_words.iter()).copied();
+        if let Some(h) = super::diagnostic::did_you_mean(&word, all) {
+            if word.len() >= 3 {
+                return Some(h);
+            }
         }
     }
     if rest.starts_with("==") {

@@ -1,0 +1,222 @@
+//! Snapshots of rendered diagnostics: every case must show the right message and span.
+
+use std::path::Path;
+use tasl::lang::load_source;
+
+/// Renders the diagnostics of `src` (miette, no color); panics if it loads.
+fn diag(src: &str, overrides: &[(String, f64)]) -> String {
+    match load_source(
+        Path::new("case.task"),
+        src,
+        Path::new("tests/lang_fixtures"),
+        overrides,
+    ) {
+        Ok(_) => panic!("expected diagnostics for:\n{src}"),
+        Err(d) => {
+            assert!(!d.is_empty());
+            d.render(false)
+        }
+    }
+}
+
+macro_rules! case {
+    ($name:ident, $src:expr) => {
+        #[test]
+        fn $name() {
+            insta::assert_snapshot!(stringify!($name), diag($src, &[]));
+        }
+    };
+}
+
+const ROBOT: &str = "robot arm = urdf(\"../../urdf/ur5e.urdf\")\n";
+
+// ---- syntax errors
+case!(syntax_missing_paren, "let a = sin(1\nlet b = 2\n");
+case!(syntax_missing_expression, "param k = \nlet b = 2\n");
+case!(
+    syntax_unknown_statement,
+    "let a = 1\nconstrain c: error a gain 1\n"
+);
+case!(syntax_reserved_word, "let output = 3\n");
+case!(
+    syntax_bad_clause,
+    "feature s = 0\nconstraint c: error s gain 2 wieght 3\n"
+);
+case!(
+    syntax_unterminated_string,
+    "robot arm = urdf(\"ur5e.urdf)\n"
+);
+case!(
+    syntax_monitor_action,
+    "feature s = 0\nmonitor m: s > 1 => stop\n"
+);
+case!(
+    syntax_double_equals,
+    "feature s = 0\nconstraint c: error s == 1 gain 2\n"
+);
+// ---- names
+case!(
+    unknown_variable,
+    "feature speed = 0\nconstraint c: velocity sped = 1\n"
+);
+case!(unknown_function, "let a = sine(1)\n");
+case!(function_used_as_value, "let a = sin + 1\n");
+case!(
+    unknown_link,
+    &format!("{ROBOT}let tcp = arm.frame(\"tool_0\")\n")
+);
+case!(
+    unknown_joint,
+    &format!("{ROBOT}let q = arm.joint(\"shoulder_pan\")\n")
+);
+case!(
+    fixed_joint_has_no_variable,
+    &format!("{ROBOT}let q = arm.joint(\"wrist_3_link-tool0_fixed_joint\")\n")
+);
+case!(unknown_field, "let p = vector(1, 2, 3)\nlet a = p.w\n");
+case!(
+    unknown_method,
+    &format!("{ROBOT}let f = arm.link(\"tool0\")\n")
+);
+// ---- types
+case!(type_vector_expected, "let a = norm(rot_x(1))\n");
+case!(
+    type_bad_multiplication,
+    "let a = vector(1, 0, 0) * rot_z(1)\n"
+);
+case!(
+    type_frame_minus_frame,
+    "let a = frame(rot_x(0), vector(0,0,0))\nlet b = a - a\n"
+);
+case!(
+    type_target_mismatch,
+    "feature s = 0\nconstraint c: error vector(s, 0, 0) = 1 gain 2\n"
+);
+case!(
+    type_weight_not_scalar,
+    "feature s = 0\nconstraint c: error s gain 2 weight vector(1, 1, 1)\n"
+);
+case!(
+    type_monitor_not_scalar,
+    "feature s = 0\nmonitor m: vector(s, 0, 0) > 1 => exit\n"
+);
+case!(type_input_default, "input f: wrench = vector(0, 0, 0)\n");
+case!(
+    type_conditional_branches,
+    "feature s = 0\nlet a = conditional(s, 1, vector(0,0,0))\n"
+);
+case!(wrong_arity, "let a = atan2(1)\n");
+case!(
+    array_used_as_value,
+    "feature chi[3] = 0\nconstraint c: error chi gain 1\n"
+);
+// ---- definitions
+case!(duplicate_let, "let a = 1\nlet b = 2\nlet a = 3\n");
+case!(
+    duplicate_constraint,
+    "feature s = 0\nconstraint c: error s gain 1\nconstraint c: error s gain 2\n"
+);
+case!(builtin_redefined, "let pi = 3\n");
+case!(
+    duplicate_clause,
+    "feature s = 0\nconstraint c: error s gain 1 gain 2\n"
+);
+// ---- files
+case!(missing_urdf, "robot arm = urdf(\"no_such.urdf\")\n");
+case!(bad_urdf, "robot arm = urdf(\"bad.urdf\")\n");
+case!(
+    two_robots,
+    &format!("{ROBOT}robot other = urdf(\"../../urdf/ur5e.urdf\")\n")
+);
+case!(
+    initial_wrong_length,
+    "robot arm = urdf(\"../../urdf/ur5e.urdf\") initial [0, 1]\n"
+);
+// ---- values
+case!(
+    gain_not_positive,
+    "feature s = 0\nconstraint c: error s gain -2\n"
+);
+case!(
+    gain_missing,
+    "feature s = 0\nconstraint c: error s weight 1\n"
+);
+case!(
+    gain_on_velocity,
+    "feature s = 0\nconstraint c: velocity s = 1 gain 3\n"
+);
+case!(
+    gain_not_constant,
+    "feature s = 0\nconstraint c: error s gain s\n"
+);
+case!(
+    empty_band,
+    "feature s = 0\nconstraint c: error s target_lower 2 target_upper 1 gain 1\n"
+);
+case!(empty_band_row, "feature s = 0\nconstraint c: error vector(s, s, s) target_lower [0, 3, 0] target_upper 1 gain 1\n");
+case!(
+    band_wrong_length,
+    "feature s = 0\nconstraint c: error vector(s, s, s) target_lower [0, 0] gain 1\n"
+);
+case!(
+    band_and_target,
+    "feature s = 0\nconstraint c: error s = 1 target_lower 0 gain 1\n"
+);
+case!(
+    weight_on_hard,
+    "feature s = 0\nconstraint c: error s gain 1 weight 2 hard\n"
+);
+case!(
+    negative_weight,
+    "feature s = 0\nconstraint c: error s gain 1 weight -1\n"
+);
+case!(index_out_of_range, "feature chi[4] = 0\nlet a = chi[4]\n");
+case!(index_not_integer, "feature chi[4] = 0\nlet a = chi[1.5]\n");
+case!(index_not_array, "feature s = 0\nlet a = s[0]\n");
+case!(array_size_zero, "feature chi[0] = 0\n");
+case!(feature_init_length, "feature chi[3] = [1, 2]\n");
+case!(
+    bound_not_variable,
+    "feature s = 0\nbound velocity 2 * s in [-1, 1]\n"
+);
+case!(bound_empty, "feature s = 0\nbound velocity s in [1, -1]\n");
+case!(param_not_constant, "feature s = 0\nparam k = s\n");
+case!(duration_twice, "duration 3\nduration 4\n");
+case!(negate_rotation, "let r = -rot_x(1)\n");
+case!(
+    several_errors,
+    "let a = foo(1)\nlet b = norm(3)\nlet c = vector(1, 2) + a\n"
+);
+
+#[test]
+fn set_unknown_parameter() {
+    let out = diag("param gain_k = 4\n", &[("gain_kk".to_string(), 2.0)]);
+    insta::assert_snapshot!("set_unknown_parameter", out);
+}
+
+#[test]
+fn plain_rendering_has_file_line_col() {
+    let d = load_source(
+        Path::new("case.task"),
+        "let a = 1\nlet b = norm(a)\n",
+        Path::new("."),
+        &[],
+    )
+    .unwrap_err();
+    let plain = d.to_string();
+    assert!(plain.contains("case.task:2:14"), "{plain}");
+    assert!(
+        plain.contains("expected a vector, found a scalar"),
+        "{plain}"
+    );
+    assert!(plain.contains("^ this is a scalar"), "{plain}");
+}
+
+#[test]
+fn ast_snapshot_of_small_example() {
+    let src = "param k = 2\nfeature chi[2] = [0, 1]\nlet p = vector(chi[0], -chi[1] * k, 1)\n\
+               constraint c: error p.x target_upper 0.5 gain k weight 1 + time hard\n\
+               monitor m: norm(p) > 3 => event far\n";
+    let ast = tasl::lang::parse_source(Path::new("ast.task"), src).unwrap();
+    insta::assert_debug_snapshot!("ast_small_example", ast);
+}
