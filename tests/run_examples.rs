@@ -244,3 +244,20 @@ fn joint_limits_hold_on_every_tick() {
     assert!(hi4 - q4.last().unwrap() < 1e-3, "{:?}", q4.last());
     assert!(q6.last().unwrap() - lo6 < 1e-3, "{:?}", q6.last());
 }
+
+#[test]
+fn litmus_seed002_runs_to_its_exit_monitor() {
+    let dir = tempfile::tempdir().unwrap();
+    // The file declares `duration 10`, but ξ only reaches 0.999 at about 11.6 s; give it 20.
+    let (t, s) = run_ok("litmus_seed002.task", dir.path(), &["--duration", "20"]);
+    assert_eq!(s["stop_reason"], "monitor:finished");
+    let xi = t.series("xi");
+    assert!(*xi.last().unwrap() > 0.999, "xi = {:?}", xi.last());
+    assert!(xi[0].abs() < 1e-12);
+    // ξ never decreases (its velocity is bounded to [0, 0.5]).
+    for w in xi.windows(2) {
+        assert!(w[1] >= w[0] - 1e-12);
+    }
+    // The output copy of ξ is written under its prefixed name.
+    assert_eq!(t.series("out.xi"), xi);
+}

@@ -173,7 +173,8 @@ pub struct Outcome {
 }
 
 /// Trace columns for a run: `q.<joint>` for every joint, then `qdot.<joint>`, then every
-/// feature's value, then every feature's `.dot`, then the outputs (expanded by type).
+/// feature's value, then every feature's `.dot`, then the outputs (expanded by type; an output
+/// whose column would clash with an earlier one is written as `out.<name>`).
 pub fn trace_columns(
     ctrl: &Controller,
     joints: &[(String, VarId)],
@@ -184,8 +185,18 @@ pub fn trace_columns(
     cols.extend(joints.iter().map(|(n, _)| format!("qdot.{n}")));
     cols.extend(features.iter().map(|(n, _)| n.clone()));
     cols.extend(features.iter().map(|(n, _)| format!("{n}.dot")));
+    // An output named like a joint/feature column (e.g. `output xi = xi`) gets an `out.`
+    // prefix instead of failing the run.
+    let taken: std::collections::HashSet<String> = cols.iter().cloned().collect();
     for o in &ctrl.task().outputs {
-        cols.extend(value_columns(&o.name, o.expr.ty()));
+        let c = value_columns(&o.name, o.expr.ty());
+        if c.iter()
+            .any(|c| taken.contains(c) || c == "time" || c == "event")
+        {
+            cols.extend(value_columns(&format!("out.{}", o.name), o.expr.ty()));
+        } else {
+            cols.extend(c);
+        }
     }
     cols
 }
