@@ -6,6 +6,8 @@
 pub mod cli;
 pub mod control;
 pub mod expr;
+pub mod lang;
 pub mod robot;
+pub mod sim;
 pub mod solver;
 pub mod task;

@@ -1,2 +1,4 @@
 //! Command-line subcommands.
+pub mod check;
+pub mod run;
 pub mod urdf;
