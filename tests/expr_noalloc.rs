@@ -1,0 +1,154 @@
+//! A control tick must not allocate: after the evaluator is built, `evaluate` runs on the
+//! buffers it allocated up front. Checked with a counting global allocator, in its own test
+//! binary so other tests cannot disturb the count.
+
+use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use tasl::expr::{AnyExpr, Evaluator, ExprGraph, ExprId, VarInfo, VarKind};
+
+/// Counts allocations made by threads that switched counting on.
+struct Counting;
+
+static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+
+thread_local! {
+    // const-initialized and without destructor, so reading it never allocates
+    static COUNTING: Cell<bool> = const { Cell::new(false) };
+}
+
+fn note() {
+    if COUNTING.with(|c| c.get()) {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+    }
+}
+
+#[allow(unsafe_code)]
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        note();
+        // SAFETY: forwarded unchanged to the system allocator.
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+        note();
+        // SAFETY: forwarded unchanged to the system allocator.
+        unsafe { System.alloc_zeroed(layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        note();
+        // SAFETY: forwarded unchanged to the system allocator.
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: forwarded unchanged to the system allocator.
+        unsafe { System.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+/// Allocations made by the current thread while running `f`.
+fn allocations_in(f: impl FnOnce()) -> usize {
+    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    COUNTING.with(|c| c.set(true));
+    f();
+    COUNTING.with(|c| c.set(false));
+    ALLOCATIONS.load(Ordering::Relaxed) - before
+}
+
+/// A 7-joint serial chain (constant link offsets, revolute joints about constant axes) and the
+/// pose error of its end effector against a constant target: origin difference and the
+/// rotation vector of R_ee R_targetᵀ.
+fn seven_joint_chain() -> (ExprGraph, Vec<ExprId>) {
+    let axes = [
+        Vector3::z(),
+        Vector3::y(),
+        Vector3::z(),
+        Vector3::y(),
+        Vector3::z(),
+        Vector3::y(),
+        Vector3::new(1.0, 1.0, 0.0),
+    ];
+    let mut g = ExprGraph::new();
+    let zero = g.const_vector(Vector3::zeros());
+    let mut ee = g.const_frame(&Isometry3::identity());
+    for (i, axis) in axes.iter().enumerate() {
+        let (_, q) = g.add_variable(VarInfo::new(
+            format!("j{i}"),
+            VarKind::Joint,
+            0.1 * i as f64,
+        ));
+        let link = Isometry3::from_parts(
+            Translation3::new(0.05 * i as f64, 0.0, 0.3),
+            UnitQuaternion::from_euler_angles(0.1, 0.0, 0.2 * i as f64),
+        );
+        let link = g.const_frame(&link);
+        let r = g.rot_axis_const(*axis, q);
+        let joint = g.frame(r, zero);
+        let step = g.frame_compose(link, joint);
+        ee = g.frame_compose(ee, step);
+    }
+    let target = g.const_frame(&Isometry3::from_parts(
+        Translation3::new(0.2, 0.1, 1.5),
+        UnitQuaternion::from_euler_angles(0.3, -0.2, 0.5),
+    ));
+    let diff = g
+        .difference(ee.into(), target.into())
+        .expect("frames of one type");
+    let rows = g.error_rows(diff);
+    let pose = match diff {
+        AnyExpr::Frame(f) => f,
+        other => panic!("difference of frames is a {}", other.ty()),
+    };
+    let rot = g.frame_rotation(pose);
+    let rotvec = g.rotvec(rot);
+    let mut roots: Vec<ExprId> = rows.iter().map(|s| s.id()).collect();
+    roots.push(rotvec.id());
+    roots.push(ee.id());
+    (g, roots)
+}
+
+#[test]
+fn evaluate_does_not_allocate() {
+    let (g, roots) = seven_joint_chain();
+    let mut ev = Evaluator::new(&g, &roots);
+    ev.evaluate(&g, 0.0);
+    let n = ev.num_variables();
+    assert_eq!(n, 7);
+    let mut x = vec![0.0; n];
+    let mut checksum = 0.0;
+    let count = allocations_in(|| {
+        for tick in 0..100 {
+            for (i, xi) in x.iter_mut().enumerate() {
+                *xi = 0.3 * ((tick as f64) * 0.05 + i as f64).sin();
+            }
+            ev.set_positions(&x);
+            ev.evaluate(&g, tick as f64 * 0.01);
+            // read results the way a controller would, without copying into new buffers
+            for r in &roots {
+                checksum += ev.tangent(*r, g.type_of(*r), 0)[0];
+            }
+        }
+    });
+    assert!(checksum.is_finite());
+    assert_eq!(count, 0, "evaluate() allocated {count} times in 100 ticks");
+}
+
+/// The counter works: the same window around an allocating operation counts it.
+#[test]
+fn the_counter_sees_allocations() {
+    let count = allocations_in(|| {
+        let v: Vec<f64> = std::hint::black_box(vec![1.0; 16]);
+        std::hint::black_box(&v);
+    });
+    assert!(count >= 1, "allocation not counted");
+    let (g, roots) = seven_joint_chain();
+    // Building an evaluator allocates (that is where its buffers come from).
+    let count = allocations_in(|| {
+        std::hint::black_box(Evaluator::new(&g, &roots));
+    });
+    assert!(count > 0);
+}
