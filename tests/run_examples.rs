@@ -77,13 +77,9 @@ fn move_to_pose_reaches_the_goal() {
         assert!((po - p).norm() < 1e-9, "row {i}: {po} vs {p}");
         let rv = Vector3::new(row("tcp_pose.rx"), row("tcp_pose.ry"), row("tcp_pose.rz"));
         let ro = nalgebra::Rotation3::from_scaled_axis(rv);
-        // The start pose is a rotation by almost exactly π, where the log map (main's
-        // so3::log) recovers the axis only to O(π − θ); elsewhere agreement is to 1e-9.
-        let tol = if rv.norm() > std::f64::consts::PI - 1e-3 {
-            1e-4
-        } else {
-            1e-9
-        };
+        // Includes the start pose, a rotation by almost exactly π, where the log map must
+        // take the axis from the symmetric part.
+        let tol = 1e-9;
         let err = rotation_angle(ro.matrix(), &r);
         assert!(
             err < tol,

@@ -151,12 +151,12 @@ impl Evaluator {
                 Op::MakeConstant(_) | Op::InitialValue(_) | Op::Const(_) => {}
                 op => {
                     let mut acc: Vec<u32> = Vec::new();
-                    for c in op.children() {
-                        // Only the condition's branch values matter for a conditional.
-                        if let Op::Conditional(cond, _, _) = op {
-                            if c == *cond {
-                                continue;
-                            }
+                    // A conditional's value depends on its branches only (the condition is
+                    // its first operand, which may also be a branch).
+                    let skip_first = matches!(op, Op::Conditional(..));
+                    for (k, c) in op.children().into_iter().enumerate() {
+                        if skip_first && k == 0 {
+                            continue;
                         }
                         let r: Range<usize> = dep_range[c.index()].clone();
                         let mut merged = Vec::with_capacity(acc.len() + r.len());

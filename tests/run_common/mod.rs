@@ -130,5 +130,7 @@ pub fn ur5e_tcp(q: &[f64]) -> (Matrix3<f64>, Vector3<f64>) {
 
 /// Angle (rad) of the rotation taking `a` to `b`.
 pub fn rotation_angle(a: &Matrix3<f64>, b: &Matrix3<f64>) -> f64 {
-    Rotation3::from_matrix_unchecked(a.transpose() * b).angle()
+    // ‖A − B‖_F = 2√2 sin(θ/2): unlike acos of the trace, exact to rounding near θ = 0.
+    let chord = (a - b).norm() / (2.0 * std::f64::consts::SQRT_2);
+    2.0 * chord.min(1.0).asin()
 }
