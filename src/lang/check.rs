@@ -892,10 +892,7 @@ impl<'a> Checker<'a> {
             }
         };
         let main_tv = self.eval_tv(main);
-        let model_tv = match model {
-            Some(m) => Some(self.eval_tv(m)),
-            None => None,
-        };
+        let model_tv = model.map(|m| self.eval_tv(m));
         let main_tv = main_tv?;
         let ty = main_tv.e.ty();
         let model_tv = match model_tv {

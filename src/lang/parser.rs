@@ -116,13 +116,11 @@ fn stmt(p: Pair<Rule>) -> Stmt {
     let span = span_of(&p);
     let rule = p.as_rule();
     let mut it = significant(p);
-    let mut next = || it.next().expect("grammar guarantees this child");
     let kind = match rule {
         Rule::robot_decl | Rule::model_decl => {
-            let name = ident(next());
-            let (path, path_span) = string_lit(next());
+            let name = ident(take(&mut it));
+            let (path, path_span) = string_lit(take(&mut it));
             if rule == Rule::robot_decl {
-                drop(next);
                 let initial = it.next().and_then(|q| significant(q).next()).map(expr);
                 StmtKind::Robot {
                     name,
@@ -139,27 +137,27 @@ fn stmt(p: Pair<Rule>) -> Stmt {
             }
         }
         Rule::param_decl => StmtKind::Param {
-            name: ident(next()),
-            value: expr(next()),
+            name: ident(take(&mut it)),
+            value: expr(take(&mut it)),
         },
         Rule::const_decl => StmtKind::Const {
-            name: ident(next()),
-            value: expr(next()),
+            name: ident(take(&mut it)),
+            value: expr(take(&mut it)),
         },
         Rule::let_decl => StmtKind::Let {
-            name: ident(next()),
-            value: expr(next()),
+            name: ident(take(&mut it)),
+            value: expr(take(&mut it)),
         },
         Rule::output_decl => StmtKind::Output {
-            name: ident(next()),
-            value: expr(next()),
+            name: ident(take(&mut it)),
+            value: expr(take(&mut it)),
         },
         Rule::duration_decl => StmtKind::Duration {
-            value: expr(next()),
+            value: expr(take(&mut it)),
         },
         Rule::input_decl => {
-            let name = ident(next());
-            let t = next();
+            let name = ident(take(&mut it));
+            let t = take(&mut it);
             let ty_span = span_of(&t);
             let ty = match t.as_str() {
                 "scalar" => TypeName::Scalar,
@@ -169,7 +167,6 @@ fn stmt(p: Pair<Rule>) -> Stmt {
                 "twist" => TypeName::Twist,
                 _ => TypeName::Wrench,
             };
-            drop(next);
             let default = it.next().map(expr);
             StmtKind::Input {
                 name,
@@ -179,8 +176,7 @@ fn stmt(p: Pair<Rule>) -> Stmt {
             }
         }
         Rule::feature_decl => {
-            let name = ident(next());
-            drop(next);
+            let name = ident(take(&mut it));
             let (mut size, mut init, mut weight) = (None, None, None);
             for q in it {
                 match q.as_rule() {
@@ -197,8 +193,8 @@ fn stmt(p: Pair<Rule>) -> Stmt {
             }
         }
         Rule::constraint_decl => {
-            let name = ident(next());
-            let k = next();
+            let name = ident(take(&mut it));
+            let k = take(&mut it);
             let kind_span = span_of(&k);
             let krule = k.as_rule();
             let mut kit = significant(k);
@@ -210,7 +206,6 @@ fn stmt(p: Pair<Rule>) -> Stmt {
                     measured: expr(kit.next().expect("measured expr")),
                 },
             };
-            drop(next);
             let clauses = it.map(clause).collect();
             StmtKind::Constraint {
                 name,
@@ -220,8 +215,8 @@ fn stmt(p: Pair<Rule>) -> Stmt {
             }
         }
         Rule::bound_decl => {
-            let target = expr(next());
-            let iv = next();
+            let target = expr(take(&mut it));
+            let iv = take(&mut it);
             let mut ii = iv.into_inner();
             StmtKind::Bound {
                 target,
@@ -230,7 +225,6 @@ fn stmt(p: Pair<Rule>) -> Stmt {
             }
         }
         Rule::limits_decl => {
-            drop(next);
             let clauses = it
                 .map(|q| {
                     let span = span_of(&q);
@@ -248,9 +242,9 @@ fn stmt(p: Pair<Rule>) -> Stmt {
             StmtKind::Limits { clauses }
         }
         Rule::monitor_decl => {
-            let name = ident(next());
-            let e = expr(next());
-            let c = next();
+            let name = ident(take(&mut it));
+            let e = expr(take(&mut it));
+            let c = take(&mut it);
             let crule = c.as_rule();
             let cond = match crule {
                 Rule::cond_lt => MonitorCond::Below(expr(c.into_inner().next().expect("e"))),
@@ -264,7 +258,7 @@ fn stmt(p: Pair<Rule>) -> Stmt {
                     )
                 }
             };
-            let a = next();
+            let a = take(&mut it);
             let action = match a.as_rule() {
                 Rule::exit_action => MonitorActionAst::Exit,
                 _ => MonitorActionAst::Event(significant(a).next().map(ident)),
@@ -279,6 +273,10 @@ fn stmt(p: Pair<Rule>) -> Stmt {
         r => unreachable!("not a statement rule: {r:?}"),
     };
     Stmt { kind, span }
+}
+
+fn take<'i>(it: &mut impl Iterator<Item = Pair<'i, Rule>>) -> Pair<'i, Rule> {
+    it.next().expect("grammar guarantees this child")
 }
 
 fn clause(p: Pair<Rule>) -> Spanned<Clause> {
