@@ -1,11 +1,9 @@
 //! The checker's view of a robot: its joint variables and link frames as expressions in the
-//! task's graph, built from a [`RobotModel`] (URDF) by composing each joint's constant origin
-//! with its motion along the tree.
+//! task's graph ([`RobotExpressions`]), with the names the checker resolves and suggests.
 
-use crate::expr::{ExprGraph, Frame, Scalar, VarId, VarInfo, VarKind};
-use crate::robot::JointKind;
+use crate::expr::{ExprGraph, Frame, Scalar, VarId};
+use crate::robot::RobotExpressions;
 pub use crate::robot::RobotModel;
-use nalgebra::Vector3;
 use std::path::Path;
 
 pub(crate) struct RobotBinding {
@@ -34,63 +32,24 @@ impl RobotBinding {
                 strip_file(&other.to_string(), full),
             ),
         })?;
-        model
-            .check_kinematics()
-            .map_err(|e| (format!("unsupported robot in '{path}'"), e.to_string()))?;
+        let robot = RobotExpressions::build(&model, graph).map_err(|e| {
+            (
+                format!("unsupported robot in '{path}'"),
+                strip_file(&e.to_string(), full),
+            )
+        })?;
         let mut vars = Vec::new();
-        let mut column_expr = Vec::new();
-        for &j in model.independent_joints() {
-            let joint = &model.joints()[j];
-            let mut info = VarInfo::new(joint.name.clone(), VarKind::Joint, 0.0);
-            if joint.kind != JointKind::Continuous {
-                if let (Some(lo), Some(hi)) = (joint.limits.lower, joint.limits.upper) {
-                    info.position_limits = Some((lo, hi));
-                    // Start inside the limits when 0 is outside them.
-                    if !(lo..=hi).contains(&0.0) {
-                        info.initial = 0.5 * (lo + hi);
-                    }
+        for (k, &(v, s)) in robot.joint_vars().iter().enumerate() {
+            let joint = &model.joints()[model.independent_joints()[k]];
+            // Start inside the limits when 0 is outside them.
+            if let Some((lo, hi)) = graph.variables()[v.index()].position_limits {
+                if !(lo..=hi).contains(&0.0) {
+                    graph.variable_info_mut(v).initial = 0.5 * (lo + hi);
                 }
             }
-            info.velocity_limit = joint.limits.velocity;
-            let (v, s) = graph.add_variable(info);
             vars.push((joint.name.clone(), v, s));
-            column_expr.push(s);
         }
-        let identity = graph.const_frame(&nalgebra::Isometry3::identity());
-        let mut frames = vec![identity; model.links().len()];
-        for (k, joint) in model.joints().iter().enumerate() {
-            let parent = frames[joint.parent];
-            let origin = graph.const_frame(&joint.origin);
-            let placed = graph.frame_compose(parent, origin);
-            // The joint's coordinate: its own column, or an affine function of its leader's.
-            let q = match (&joint.mimic, model.column(k)) {
-                (Some(m), _) => model.column(m.leader).map(|c| {
-                    let a = graph.constant(m.multiplier);
-                    let b = graph.constant(m.offset);
-                    let aq = graph.mul(a, column_expr[c]);
-                    graph.add(aq, b)
-                }),
-                (None, Some(c)) => Some(column_expr[c]),
-                (None, None) => None,
-            };
-            let frame = match (joint.kind, q) {
-                (JointKind::Revolute | JointKind::Continuous, Some(q)) => {
-                    let r = graph.rot_axis_const(joint.axis, q);
-                    let zero = graph.const_vector(Vector3::zeros());
-                    let m = graph.frame(r, zero);
-                    graph.frame_compose(placed, m)
-                }
-                (JointKind::Prismatic, Some(q)) => {
-                    let axis = graph.const_vector(joint.axis);
-                    let d = graph.vscale(q, axis);
-                    let id = graph.const_rotation(nalgebra::Matrix3::identity());
-                    let m = graph.frame(id, d);
-                    graph.frame_compose(placed, m)
-                }
-                _ => placed,
-            };
-            frames[joint.child] = frame;
-        }
+        let frames = robot.frames().to_vec();
         Ok(RobotBinding {
             model,
             frames,
