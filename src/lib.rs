@@ -4,3 +4,5 @@
 #![deny(unsafe_code)]
 
 pub mod expr;
+pub mod cli;
+pub mod lfd;

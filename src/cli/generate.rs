@@ -1,0 +1,108 @@
+//! `tasl generate`: sample a learned model into a CSV.
+
+use crate::lfd::model::SIGNALS;
+use crate::lfd::{LearnedModel, LfdError};
+use clap::Args;
+use nalgebra::Vector3;
+use std::fmt::Write;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// Arguments of `tasl generate`.
+#[derive(Args, Debug)]
+pub struct GenerateArgs {
+    /// The model file (JSON from `tasl learn`).
+    pub model: PathBuf,
+    /// Condition at this degree of advancement (with --position).
+    #[arg(long, requires = "position", allow_hyphen_values = true)]
+    pub at: Option<f64>,
+    /// Required position p_f(XI) = x,y,z (m, relative to the initial pose).
+    #[arg(long, requires = "at", value_delimiter = ',', num_args = 3, allow_hyphen_values = true)]
+    pub position: Option<Vec<f64>>,
+    /// Observation-noise variance (m²) for conditioning; default: the model's σ² in position
+    /// units.
+    #[arg(long)]
+    pub noise: Option<f64>,
+    /// Number of equally spaced ξ samples over the model's range.
+    #[arg(long, default_value_t = 201)]
+    pub samples: usize,
+    /// Output CSV.
+    #[arg(short, long)]
+    pub output: PathBuf,
+}
+
+fn run_inner(args: &GenerateArgs) -> Result<(), LfdError> {
+    let model = LearnedModel::load(&args.model)?;
+    if args.samples < 2 {
+        return Err(LfdError::InvalidOption(format!(
+            "--samples must be at least 2, got {}",
+            args.samples
+        )));
+    }
+    let chi = match (args.at, &args.position) {
+        (Some(xi), Some(p)) => {
+            let (lo, hi) = model.xi_range();
+            if !xi.is_finite() || xi < lo || xi > hi {
+                return Err(LfdError::InvalidOption(format!(
+                    "--at {xi} is outside the model's range [{lo}, {hi}]"
+                )));
+            }
+            if p.len() != 3 || p.iter().any(|v| !v.is_finite()) {
+                return Err(LfdError::InvalidOption(
+                    "--position needs three finite numbers x,y,z".into(),
+                ));
+            }
+            let noise = args.noise.unwrap_or_else(|| model.position_noise());
+            if !(noise.is_finite() && noise >= 0.0) {
+                return Err(LfdError::InvalidOption(format!(
+                    "--noise must be finite and >= 0, got {noise}"
+                )));
+            }
+            let chi = model.condition_on_position(xi, &Vector3::new(p[0], p[1], p[2]), noise);
+            let g = model.generate(xi, &chi);
+            let lat: Vec<String> = chi.iter().map(|v| format!("{v:.6}")).collect();
+            println!(
+                "latent [{}]; p_f({xi}) = ({:.5}, {:.5}, {:.5}) m (noise variance {noise:.3e} m²)",
+                lat.join(", "),
+                g.position.x,
+                g.position.y,
+                g.position.z
+            );
+            chi
+        }
+        _ => vec![0.0; model.latent_dim()],
+    };
+    let (lo, hi) = model.xi_range();
+    let mut s = String::new();
+    s.push_str("xi,");
+    s.push_str(&SIGNALS.join(","));
+    s.push('\n');
+    for k in 0..args.samples {
+        let xi = lo + (hi - lo) * k as f64 / (args.samples - 1) as f64;
+        let g = model.generate(xi, &chi);
+        let q = g.orientation.quaternion().coords;
+        let _ = writeln!(
+            s,
+            "{xi:.6},{:.8},{:.8},{:.8},{:.8},{:.8},{:.8},{:.8},{:.6},{:.6},{:.6},{:.7},{:.7},{:.7},{:.7}",
+            g.position.x, g.position.y, g.position.z, q[0], q[1], q[2], q[3], g.force.x,
+            g.force.y, g.force.z, g.moment.x, g.moment.y, g.moment.z, g.xidot
+        );
+    }
+    std::fs::write(&args.output, s).map_err(|source| LfdError::Io {
+        file: args.output.display().to_string(),
+        source,
+    })?;
+    println!("wrote {} samples to {}", args.samples, args.output.display());
+    Ok(())
+}
+
+/// Run `tasl generate`; errors are printed as `error: ...` and give exit code 1.
+pub fn run(args: GenerateArgs) -> ExitCode {
+    match run_inner(&args) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(1)
+        }
+    }
+}

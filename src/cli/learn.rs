@@ -1,0 +1,152 @@
+//! `tasl learn`: learn a traPPCA model from demonstration CSV files.
+
+use crate::lfd::{
+    learn, load_demonstrations, LatentChoice, LearnOptions, LfdError, PreprocessOptions,
+    ScalingMode,
+};
+use clap::{Args, ValueEnum};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// Signal weighting before PPCA.
+#[derive(Clone, Copy, Debug, ValueEnum)]
+pub enum ScalingArg {
+    /// Divide each signal group by the RMS of its deviations from the mean.
+    Std,
+    /// Raw SI units.
+    None,
+}
+
+/// Arguments of `tasl learn`.
+#[derive(Args, Debug)]
+pub struct LearnArgs {
+    /// Demonstration CSV files or directories (their *.csv files, sorted by name).
+    #[arg(required = true)]
+    pub demos: Vec<PathBuf>,
+    /// Output model file (JSON).
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Latent dimension M (at most N − 1).
+    #[arg(long, conflicts_with = "variance")]
+    pub latent: Option<usize>,
+    /// Choose M as the smallest explaining this fraction of the variance (default 0.95).
+    #[arg(long)]
+    pub variance: Option<f64>,
+    /// Samples per segment T on the ξ grid.
+    #[arg(long, default_value_t = 50)]
+    pub samples: usize,
+    /// Segments A: 1 (whole demonstration) or 2 (approach, contact).
+    #[arg(long, default_value_t = 2)]
+    pub segments: usize,
+    /// Contact when the force norm exceeds this (N)...
+    #[arg(long, default_value_t = 0.9)]
+    pub force_threshold: f64,
+    /// ...or the moment norm exceeds this (Nm).
+    #[arg(long, default_value_t = 0.01)]
+    pub moment_threshold: f64,
+    /// ...on this many consecutive samples.
+    #[arg(long, default_value_t = 5)]
+    pub debounce: usize,
+    /// Weight w of translation vs rotation in the degree of advancement (eq. 1).
+    #[arg(long, default_value_t = 0.5)]
+    pub xi_weight: f64,
+    /// Moving-average window (s) applied to the pose before computing ξ (0 = off).
+    #[arg(long, default_value_t = 0.2)]
+    pub smooth: f64,
+    /// Signal weighting before PPCA.
+    #[arg(long, value_enum, default_value_t = ScalingArg::Std)]
+    pub scaling: ScalingArg,
+    /// Also write the report as JSON here.
+    #[arg(long)]
+    pub report: Option<PathBuf>,
+}
+
+fn run_inner(args: &LearnArgs) -> Result<(), LfdError> {
+    let preprocess = PreprocessOptions {
+        segments: args.segments,
+        force_threshold: args.force_threshold,
+        moment_threshold: args.moment_threshold,
+        debounce: args.debounce,
+        xi_weight: args.xi_weight,
+        smooth_window: args.smooth,
+        samples: args.samples,
+        ..PreprocessOptions::default()
+    };
+    let latent = match (args.latent, args.variance) {
+        (Some(m), _) => LatentChoice::Fixed(m),
+        (None, Some(v)) => LatentChoice::Variance(v),
+        (None, None) => LatentChoice::Variance(0.95),
+    };
+    let options = LearnOptions {
+        preprocess,
+        latent,
+        scaling: match args.scaling {
+            ScalingArg::Std => ScalingMode::Std,
+            ScalingArg::None => ScalingMode::None,
+        },
+    };
+    let demos = load_demonstrations(&args.demos)?;
+    let (model, report) = learn(&demos, &options)?;
+    model.save(&args.output)?;
+    println!(
+        "learned {} demonstrations: M = {}, sigma2 = {:.4e} (scaled), wrote {}",
+        report.demonstrations.len(),
+        report.latent_dim,
+        report.sigma2,
+        args.output.display()
+    );
+    for d in &report.demonstrations {
+        let segs: Vec<String> = d
+            .segments
+            .iter()
+            .map(|s| {
+                format!(
+                    "{} rows {}-{} (t {:.3}-{:.3} s)",
+                    s.name, s.start_row, s.end_row, s.start_time, s.end_time
+                )
+            })
+            .collect();
+        let lat: Vec<String> = d.latent.iter().map(|v| format!("{v:.4}")).collect();
+        println!(
+            "  {}: {} samples; {}; latent [{}]",
+            d.source,
+            d.samples,
+            segs.join(", "),
+            lat.join(", ")
+        );
+    }
+    println!("  variance explained per component:");
+    for (i, (v, c)) in report
+        .variance_explained
+        .iter()
+        .zip(&report.cumulative_variance)
+        .enumerate()
+    {
+        let mark = if i < report.latent_dim { "*" } else { " " };
+        println!("   {mark}{:>3}: {:7.3}%  (cumulative {:7.3}%)", i + 1, v * 100.0, c * 100.0);
+    }
+    let r = &report.rmse;
+    println!(
+        "  reconstruction RMSE: position {:.3e} m, orientation {:.3e} rad, force {:.3e} N, moment {:.3e} Nm, xidot {:.3e} 1/s",
+        r.position_m, r.orientation_rad, r.force_n, r.moment_nm, r.xidot_per_s
+    );
+    if let Some(path) = &args.report {
+        let text = serde_json::to_string_pretty(&report).expect("report always serializes");
+        std::fs::write(path, text).map_err(|source| LfdError::Io {
+            file: path.display().to_string(),
+            source,
+        })?;
+    }
+    Ok(())
+}
+
+/// Run `tasl learn`; errors are printed as `error: ...` and give exit code 1.
+pub fn run(args: LearnArgs) -> ExitCode {
+    match run_inner(&args) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(1)
+        }
+    }
+}

@@ -1,0 +1,277 @@
+//! The whole learning pipeline: demonstrations → F̄ → PPCA → [`LearnedModel`], plus a report.
+
+use super::demo::Demonstration;
+use super::error::LfdError;
+use super::model::{
+    LearnedModel, ModelData, Scaling, ScalingMode, Thresholds, FORMAT, GROUPS, SIGNALS, UNITS,
+};
+use super::ppca::{self, LatentChoice};
+use super::preprocess::{preprocess, xi_grid, PreprocessOptions, Processed, SegmentInfo};
+use super::D;
+use nalgebra::{DMatrix, Quaternion, UnitQuaternion};
+use serde::{Deserialize, Serialize};
+
+/// All learning options.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LearnOptions {
+    /// Steps 1–5.
+    pub preprocess: PreprocessOptions,
+    /// Choice of M.
+    pub latent: LatentChoice,
+    /// Signal weighting before PPCA.
+    pub scaling: ScalingMode,
+}
+
+impl Default for LearnOptions {
+    fn default() -> Self {
+        LearnOptions {
+            preprocess: PreprocessOptions::default(),
+            latent: LatentChoice::Variance(0.95),
+            scaling: ScalingMode::Std,
+        }
+    }
+}
+
+/// Reconstruction RMSE of the training demonstrations on the ξ grid, per signal group.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct GroupRmse {
+    /// Position (m).
+    pub position_m: f64,
+    /// Orientation: angle between data and reconstructed (normalized) quaternion (rad).
+    pub orientation_rad: f64,
+    /// Force (N).
+    pub force_n: f64,
+    /// Moment (Nm).
+    pub moment_nm: f64,
+    /// ξ̇ (1/s).
+    pub xidot_per_s: f64,
+}
+
+/// Per-demonstration part of the report.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DemoReport {
+    /// Source file.
+    pub source: String,
+    /// Samples in the file.
+    pub samples: usize,
+    /// Segment boundaries.
+    pub segments: Vec<SegmentInfo>,
+    /// Latent coordinates (posterior mean).
+    pub latent: Vec<f64>,
+}
+
+/// What `tasl learn` prints and writes with `--report`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LearnReport {
+    /// The demonstrations.
+    pub demonstrations: Vec<DemoReport>,
+    /// M.
+    pub latent_dim: usize,
+    /// σ² (scaled space).
+    pub sigma2: f64,
+    /// Eigenvalues (scaled space).
+    pub eigenvalues: Vec<f64>,
+    /// Variance explained per component.
+    pub variance_explained: Vec<f64>,
+    /// Cumulative variance explained.
+    pub cumulative_variance: Vec<f64>,
+    /// Reconstruction RMSE from the latent coordinates.
+    pub rmse: GroupRmse,
+}
+
+/// Assemble F̄ (eq. 3): row n, column `T·A·d + j` = signal d of demonstration n at grid point j.
+pub fn assemble(processed: &[Processed]) -> DMatrix<f64> {
+    let ta = processed.first().map_or(0, |p| p.resampled.len());
+    DMatrix::from_fn(processed.len(), ta * D, |n, col| {
+        let (d, j) = (col / ta, col % ta);
+        processed[n].resampled[j][d]
+    })
+}
+
+/// Per-signal divisors for `mode`, computed from the rows of F̄.
+fn scaling_factors(f: &DMatrix<f64>, ta: usize, mode: ScalingMode) -> Vec<f64> {
+    let mut out = vec![1.0; D];
+    if mode == ScalingMode::None {
+        return out;
+    }
+    let n = f.nrows();
+    for &(_, lo, hi) in GROUPS.iter() {
+        let mut ss = 0.0;
+        let mut count = 0usize;
+        for d in lo..hi {
+            for j in 0..ta {
+                let col = f.column(d * ta + j);
+                let mean = col.sum() / n as f64;
+                ss += col.iter().map(|v| (v - mean).powi(2)).sum::<f64>();
+                count += n;
+            }
+        }
+        let rms = (ss / count as f64).sqrt();
+        // A group without variability keeps unit scale instead of amplifying rounding noise.
+        let factor = if rms > 1e-9 { rms } else { 1.0 };
+        out[lo..hi].iter_mut().for_each(|v| *v = factor);
+    }
+    out
+}
+
+/// Learn a model from already-parsed demonstrations.
+pub fn learn(
+    demos: &[Demonstration],
+    options: &LearnOptions,
+) -> Result<(LearnedModel, LearnReport), LfdError> {
+    let o = &options.preprocess;
+    o.validate()?;
+    if let LatentChoice::Fixed(m) = options.latent {
+        if m == 0 {
+            return Err(LfdError::InvalidOption("--latent must be at least 1".into()));
+        }
+        if demos.len() < m + 1 {
+            return Err(LfdError::TooFewDemonstrations {
+                found: demos.len(),
+                latent: m,
+                needed: m + 1,
+            });
+        }
+    }
+    if demos.len() < 2 {
+        return Err(LfdError::TooFewDemonstrations {
+            found: demos.len(),
+            latent: 1,
+            needed: 2,
+        });
+    }
+    let processed: Vec<Processed> = demos
+        .iter()
+        .map(|d| preprocess(d, o))
+        .collect::<Result<_, _>>()?;
+    let ta = o.samples * o.segments;
+    let f = assemble(&processed);
+    let factors = scaling_factors(&f, ta, options.scaling);
+    let scaled = DMatrix::from_fn(f.nrows(), f.ncols(), |n, col| f[(n, col)] / factors[col / ta]);
+    let fit = ppca::fit(&scaled, options.latent)?;
+    let m = fit.w.ncols();
+    let xi = xi_grid(o.samples, o.segments);
+    let mean: Vec<Vec<f64>> = (0..ta)
+        .map(|j| (0..D).map(|d| fit.mean[d * ta + j] * factors[d]).collect())
+        .collect();
+    let basis: Vec<Vec<Vec<f64>>> = (0..ta)
+        .map(|j| {
+            (0..D)
+                .map(|d| (0..m).map(|c| fit.w[(d * ta + j, c)] * factors[d]).collect())
+                .collect()
+        })
+        .collect();
+    let training_latent: Vec<Vec<f64>> = (0..demos.len())
+        .map(|n| fit.latent.row(n).iter().cloned().collect())
+        .collect();
+    let data = ModelData {
+        format: FORMAT.into(),
+        version: 1,
+        signals: SIGNALS.iter().map(|s| s.to_string()).collect(),
+        units: UNITS.iter().map(|s| s.to_string()).collect(),
+        segments: o.segments,
+        samples_per_segment: o.samples,
+        xi,
+        mean,
+        basis,
+        latent_dim: m,
+        sigma2: fit.sigma2,
+        eigenvalues: fit.eigenvalues.clone(),
+        variance_explained: fit.variance_explained.clone(),
+        thresholds: Thresholds {
+            force: o.force_threshold,
+            moment: o.moment_threshold,
+            debounce: o.debounce,
+        },
+        scaling: Scaling {
+            mode: options.scaling,
+            factors,
+        },
+        options: o.clone(),
+        sources: demos.iter().map(|d| d.source.clone()).collect(),
+        training_latent: training_latent.clone(),
+    };
+    let model = LearnedModel::from_data("<learned model>", data)?;
+    let rmse = reconstruction_rmse(&model, &f, &training_latent, ta);
+    let mut cum = 0.0;
+    let cumulative_variance = fit
+        .variance_explained
+        .iter()
+        .map(|v| {
+            cum += v;
+            cum
+        })
+        .collect();
+    let report = LearnReport {
+        demonstrations: processed
+            .iter()
+            .zip(demos)
+            .zip(&training_latent)
+            .map(|((p, d), l)| DemoReport {
+                source: p.source.clone(),
+                samples: d.len(),
+                segments: p.segments.clone(),
+                latent: l.clone(),
+            })
+            .collect(),
+        latent_dim: m,
+        sigma2: fit.sigma2,
+        eigenvalues: fit.eigenvalues,
+        variance_explained: fit.variance_explained,
+        cumulative_variance,
+        rmse,
+    };
+    Ok((model, report))
+}
+
+/// RMSE of `W χ_n + b` against F̄ on the grid, per group.
+fn reconstruction_rmse(
+    model: &LearnedModel,
+    f: &DMatrix<f64>,
+    latent: &[Vec<f64>],
+    ta: usize,
+) -> GroupRmse {
+    let data = model.data();
+    let mut sums = [0.0f64; 5];
+    let mut counts = [0usize; 5];
+    for (n, chi) in latent.iter().enumerate() {
+        for j in 0..ta {
+            let rec: Vec<f64> = (0..D)
+                .map(|d| {
+                    data.mean[j][d]
+                        + data.basis[j][d]
+                            .iter()
+                            .zip(chi)
+                            .map(|(w, c)| w * c)
+                            .sum::<f64>()
+                })
+                .collect();
+            let orig: Vec<f64> = (0..D).map(|d| f[(n, d * ta + j)]).collect();
+            for (g, &(_, lo, hi)) in GROUPS.iter().enumerate() {
+                if g == 1 {
+                    let qa = UnitQuaternion::from_quaternion(Quaternion::new(
+                        orig[6], orig[3], orig[4], orig[5],
+                    ));
+                    let qb = UnitQuaternion::from_quaternion(Quaternion::new(
+                        rec[6], rec[3], rec[4], rec[5],
+                    ));
+                    sums[g] += qa.angle_to(&qb).powi(2);
+                    counts[g] += 1;
+                } else {
+                    for d in lo..hi {
+                        sums[g] += (orig[d] - rec[d]).powi(2);
+                        counts[g] += 1;
+                    }
+                }
+            }
+        }
+    }
+    let r = |g: usize| (sums[g] / counts[g].max(1) as f64).sqrt();
+    GroupRmse {
+        position_m: r(0),
+        orientation_rad: r(1),
+        force_n: r(2),
+        moment_nm: r(3),
+        xidot_per_s: r(4),
+    }
+}

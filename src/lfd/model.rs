@@ -1,0 +1,438 @@
+//! The learned traPPCA model: JSON file format, continuous evaluation (eq. 9) and conditioning.
+
+use super::error::LfdError;
+use super::preprocess::PreprocessOptions;
+use super::spline::{CubicSpline, SplineKnots};
+use super::D;
+use nalgebra::{DMatrix, DVector, Quaternion, UnitQuaternion, Vector3};
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// Signal names in model order (the `signals` key).
+pub const SIGNALS: [&str; D] = [
+    "px", "py", "pz", "qx", "qy", "qz", "qw", "fx", "fy", "fz", "mx", "my", "mz", "xidot",
+];
+
+/// Units of the signals (the `units` key).
+pub const UNITS: [&str; D] = [
+    "m", "m", "m", "1", "1", "1", "1", "N", "N", "N", "Nm", "Nm", "Nm", "1/s",
+];
+
+/// Signal groups: (name, first signal, one past the last).
+pub const GROUPS: [(&str, usize, usize); 5] = [
+    ("position", 0, 3),
+    ("orientation", 3, 7),
+    ("force", 7, 10),
+    ("moment", 10, 13),
+    ("xidot", 13, 14),
+];
+
+/// Identifier written in the `format` key.
+pub const FORMAT: &str = "tasl-trappca";
+
+/// Contact-detection settings used for learning (the `thresholds` key).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Thresholds {
+    /// Force-norm threshold (N).
+    pub force: f64,
+    /// Moment-norm threshold (Nm).
+    pub moment: f64,
+    /// Consecutive samples required.
+    pub debounce: usize,
+}
+
+/// How signals were weighed against each other before PPCA.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ScalingMode {
+    /// Each signal group divided by the RMS of its deviations from the mean.
+    Std,
+    /// No scaling (raw SI units).
+    None,
+}
+
+/// The `scaling` key: per-signal divisors applied before PPCA. `mean` and `basis` in the file
+/// are in physical units (the scaling is already undone); `eigenvalues` and `sigma2` are in
+/// the scaled space (physical noise variance of signal d is `sigma2 * factors[d]²`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Scaling {
+    /// The mode.
+    pub mode: ScalingMode,
+    /// One divisor per signal.
+    pub factors: Vec<f64>,
+}
+
+/// The serialized model (the JSON object).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ModelData {
+    /// Always [`FORMAT`].
+    pub format: String,
+    /// File format version (1).
+    pub version: u32,
+    /// The D signal names, [`SIGNALS`].
+    pub signals: Vec<String>,
+    /// Units per signal, [`UNITS`].
+    pub units: Vec<String>,
+    /// Number of segments A.
+    pub segments: usize,
+    /// Samples per segment T.
+    pub samples_per_segment: usize,
+    /// The T·A grid values of ξ (the boundary value appears twice, once per segment).
+    pub xi: Vec<f64>,
+    /// b: T·A rows × D.
+    pub mean: Vec<Vec<f64>>,
+    /// W: T·A × D × M.
+    pub basis: Vec<Vec<Vec<f64>>>,
+    /// M.
+    pub latent_dim: usize,
+    /// σ² (scaled space).
+    pub sigma2: f64,
+    /// Non-zero eigenvalues of the (scaled) sample covariance.
+    pub eigenvalues: Vec<f64>,
+    /// Fraction of variance per eigenvalue.
+    pub variance_explained: Vec<f64>,
+    /// Contact thresholds used.
+    pub thresholds: Thresholds,
+    /// Scaling.
+    pub scaling: Scaling,
+    /// All preprocessing options used.
+    pub options: PreprocessOptions,
+    /// Source files of the demonstrations.
+    pub sources: Vec<String>,
+    /// Latent coordinates (posterior means) of the training demonstrations, N × M.
+    pub training_latent: Vec<Vec<f64>>,
+}
+
+#[derive(Clone, Debug)]
+struct SegmentSplines {
+    lo: f64,
+    hi: f64,
+    mean: Vec<CubicSpline>,
+    /// `basis[d][m]`.
+    basis: Vec<Vec<CubicSpline>>,
+}
+
+/// A learned traPPCA model with its continuous splines W(ξ), b(ξ).
+///
+/// Continuity: each segment has its own not-a-knot splines over its T samples; ξ = 1 (the
+/// segment boundary) is a break point where the model is continuous in value (both segments
+/// are resampled from the same boundary sample) but not in derivative — the contact is a kink in
+/// the motion and the start of the wrench ramp, and one C² spline across it would ring. At a
+/// boundary the earlier segment is used (ξ ≤ 1 is the approach). Outside `[xi[0], xi[last]]`
+/// ξ is clamped, with zero ξ-derivative.
+#[derive(Clone, Debug)]
+pub struct LearnedModel {
+    data: ModelData,
+    splines: Vec<SegmentSplines>,
+}
+
+/// Generated signals at one (ξ, χ).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Generated {
+    /// p_f (m), relative to the initial pose.
+    pub position: Vector3<f64>,
+    /// R_f as a normalized quaternion (LERP + normalize).
+    pub orientation: UnitQuaternion<f64>,
+    /// Force (N), task frame.
+    pub force: Vector3<f64>,
+    /// Moment (Nm), task frame.
+    pub moment: Vector3<f64>,
+    /// ξ̇_f (1/s).
+    pub xidot: f64,
+}
+
+fn model_err(file: &str, key: &str, message: impl Into<String>) -> LfdError {
+    LfdError::Model {
+        file: file.to_string(),
+        key: key.to_string(),
+        message: message.into(),
+    }
+}
+
+impl LearnedModel {
+    /// Build from data, validating it (`file` names the source in errors).
+    pub fn from_data(file: &str, data: ModelData) -> Result<Self, LfdError> {
+        let e = |k: &str, m: String| model_err(file, k, m);
+        if data.format != FORMAT {
+            return Err(e("format", format!("expected \"{FORMAT}\", got {:?}", data.format)));
+        }
+        if data.version != 1 {
+            return Err(e("version", format!("unsupported version {}", data.version)));
+        }
+        if data.signals.len() != D || data.signals.iter().zip(SIGNALS).any(|(a, b)| a != b) {
+            return Err(e(
+                "signals",
+                format!("expected {:?}, got {:?}", SIGNALS, data.signals),
+            ));
+        }
+        if data.units.len() != D {
+            return Err(e("units", format!("expected {D} entries, got {}", data.units.len())));
+        }
+        let (a, t) = (data.segments, data.samples_per_segment);
+        if a == 0 {
+            return Err(e("segments", "must be at least 1".into()));
+        }
+        if t < 2 {
+            return Err(e("samples_per_segment", "must be at least 2".into()));
+        }
+        let ta = a * t;
+        if data.xi.len() != ta {
+            return Err(e(
+                "xi",
+                format!("expected {ta} values (segments × samples_per_segment), got {}", data.xi.len()),
+            ));
+        }
+        if let Some(i) = data.xi.iter().position(|v| !v.is_finite()) {
+            return Err(e("xi", format!("entry {i} is not finite")));
+        }
+        for s in 0..a {
+            let blk = &data.xi[s * t..(s + 1) * t];
+            if blk.windows(2).any(|w| w[1] <= w[0]) {
+                return Err(e("xi", format!("segment {s} is not strictly increasing")));
+            }
+            if s > 0 && blk[0] < data.xi[s * t - 1] {
+                return Err(e("xi", format!("segment {s} starts before segment {} ends", s - 1)));
+            }
+        }
+        if data.mean.len() != ta {
+            return Err(e("mean", format!("expected {ta} rows, got {}", data.mean.len())));
+        }
+        for (j, row) in data.mean.iter().enumerate() {
+            if row.len() != D {
+                return Err(e("mean", format!("row {j} has {} values, expected {D}", row.len())));
+            }
+            if let Some(d) = row.iter().position(|v| !v.is_finite()) {
+                return Err(e("mean", format!("row {j}, signal {} is not finite", SIGNALS[d])));
+            }
+        }
+        let m = data.latent_dim;
+        if data.basis.len() != ta {
+            return Err(e("basis", format!("expected {ta} rows, got {}", data.basis.len())));
+        }
+        for (j, row) in data.basis.iter().enumerate() {
+            if row.len() != D {
+                return Err(e("basis", format!("row {j} has {} signals, expected {D}", row.len())));
+            }
+            for (d, col) in row.iter().enumerate() {
+                if col.len() != m {
+                    return Err(e(
+                        "basis",
+                        format!(
+                            "row {j}, signal {} has {} components, expected latent_dim = {m}",
+                            SIGNALS[d],
+                            col.len()
+                        ),
+                    ));
+                }
+                if col.iter().any(|v| !v.is_finite()) {
+                    return Err(e("basis", format!("row {j}, signal {} is not finite", SIGNALS[d])));
+                }
+            }
+        }
+        if !(data.sigma2.is_finite() && data.sigma2 >= 0.0) {
+            return Err(e("sigma2", format!("must be finite and >= 0, got {}", data.sigma2)));
+        }
+        if data.eigenvalues.iter().any(|v| !v.is_finite()) {
+            return Err(e("eigenvalues", "contains a non-finite value".into()));
+        }
+        if data.variance_explained.iter().any(|v| !v.is_finite()) {
+            return Err(e("variance_explained", "contains a non-finite value".into()));
+        }
+        if data.scaling.factors.len() != D
+            || data.scaling.factors.iter().any(|v| !(v.is_finite() && *v > 0.0))
+        {
+            return Err(e("scaling", format!("`factors` must be {D} finite positive values")));
+        }
+        if data.training_latent.iter().any(|r| r.len() != m || r.iter().any(|v| !v.is_finite())) {
+            return Err(e("training_latent", format!("every row must have {m} finite values")));
+        }
+        let mut splines = Vec::with_capacity(a);
+        for s in 0..a {
+            let rows = s * t..(s + 1) * t;
+            let knots = SplineKnots::new(&data.xi[rows.clone()])
+                .ok_or_else(|| e("xi", format!("segment {s} is not a valid knot vector")))?;
+            let mean = (0..D)
+                .map(|d| {
+                    let y: Vec<f64> = rows.clone().map(|j| data.mean[j][d]).collect();
+                    knots.fit(&y)
+                })
+                .collect();
+            let basis = (0..D)
+                .map(|d| {
+                    (0..m)
+                        .map(|c| {
+                            let y: Vec<f64> = rows.clone().map(|j| data.basis[j][d][c]).collect();
+                            knots.fit(&y)
+                        })
+                        .collect()
+                })
+                .collect();
+            splines.push(SegmentSplines {
+                lo: data.xi[s * t],
+                hi: data.xi[(s + 1) * t - 1],
+                mean,
+                basis,
+            });
+        }
+        Ok(LearnedModel { data, splines })
+    }
+
+    /// Parse and validate JSON text.
+    pub fn from_json_str(file: &str, text: &str) -> Result<Self, LfdError> {
+        let data: ModelData = serde_json::from_str(text).map_err(|source| LfdError::Json {
+            file: file.to_string(),
+            source,
+        })?;
+        Self::from_data(file, data)
+    }
+
+    /// Load a model file.
+    pub fn load(path: &Path) -> Result<Self, LfdError> {
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|source| LfdError::Io {
+            file: file.clone(),
+            source,
+        })?;
+        Self::from_json_str(&file, &text)
+    }
+
+    /// Serialize to pretty JSON.
+    pub fn to_json(&self) -> String {
+        serde_json::to_string_pretty(&self.data).expect("model data always serializes")
+    }
+
+    /// Write the model file.
+    pub fn save(&self, path: &Path) -> Result<(), LfdError> {
+        std::fs::write(path, self.to_json()).map_err(|source| LfdError::Io {
+            file: path.display().to_string(),
+            source,
+        })
+    }
+
+    /// The serialized data.
+    pub fn data(&self) -> &ModelData {
+        &self.data
+    }
+
+    /// Latent dimension M.
+    pub fn latent_dim(&self) -> usize {
+        self.data.latent_dim
+    }
+
+    /// The ξ range `[lo, hi]` covered by the model.
+    pub fn xi_range(&self) -> (f64, f64) {
+        (self.data.xi[0], *self.data.xi.last().unwrap_or(&0.0))
+    }
+
+    /// Segment index and clamped ξ; `inside` is false when ξ was clamped.
+    fn locate(&self, xi: f64) -> (usize, f64, bool) {
+        let (lo, hi) = self.xi_range();
+        let inside = xi >= lo && xi <= hi;
+        let x = xi.clamp(lo, hi);
+        let s = self
+            .splines
+            .iter()
+            .position(|sp| x <= sp.hi)
+            .unwrap_or(self.splines.len() - 1);
+        (s, x.max(self.splines[s].lo), inside)
+    }
+
+    /// Signal `d` of eq. (9), `f_d(ξ, χ) = b_d(ξ) + Σ_m W_dm(ξ) χ_m`, with its gradient:
+    /// `grad[0] = ∂f_d/∂ξ`, `grad[1 + m] = W_dm(ξ)`. `grad` must have length 1 + M.
+    /// Outside the ξ range, ξ is clamped and `grad[0] = 0`.
+    pub fn signal_with_gradient(&self, d: usize, xi: f64, chi: &[f64], grad: &mut [f64]) -> f64 {
+        let (s, x, inside) = self.locate(xi);
+        let sp = &self.splines[s];
+        let (mut v, mut dv) = sp.mean[d].eval_d(x);
+        for (m, c) in chi.iter().enumerate() {
+            let (w, dw) = sp.basis[d][m].eval_d(x);
+            v += w * c;
+            dv += dw * c;
+            grad[1 + m] = w;
+        }
+        grad[0] = if inside { dv } else { 0.0 };
+        v
+    }
+
+    /// Signal `d` of eq. (9) at (ξ, χ).
+    pub fn signal(&self, d: usize, xi: f64, chi: &[f64]) -> f64 {
+        let (s, x, _) = self.locate(xi);
+        let sp = &self.splines[s];
+        sp.mean[d].eval(x)
+            + chi
+                .iter()
+                .enumerate()
+                .map(|(m, c)| sp.basis[d][m].eval(x) * c)
+                .sum::<f64>()
+    }
+
+    /// All D raw signals of eq. (9) (the quaternion not yet normalized).
+    pub fn raw(&self, xi: f64, chi: &[f64]) -> [f64; D] {
+        let mut out = [0.0; D];
+        for (d, o) in out.iter_mut().enumerate() {
+            *o = self.signal(d, xi, chi);
+        }
+        out
+    }
+
+    /// W(ξ) (D × M) and b(ξ) (D).
+    pub fn basis_at(&self, xi: f64) -> (DMatrix<f64>, DVector<f64>) {
+        let (s, x, _) = self.locate(xi);
+        let sp = &self.splines[s];
+        let m = self.latent_dim();
+        let w = DMatrix::from_fn(D, m, |d, c| sp.basis[d][c].eval(x));
+        let b = DVector::from_fn(D, |d, _| sp.mean[d].eval(x));
+        (w, b)
+    }
+
+    /// Generated signals mapped to their representations (section III, end).
+    pub fn generate(&self, xi: f64, chi: &[f64]) -> Generated {
+        let r = self.raw(xi, chi);
+        let q = Quaternion::new(r[6], r[3], r[4], r[5]);
+        Generated {
+            position: Vector3::new(r[0], r[1], r[2]),
+            orientation: UnitQuaternion::from_quaternion(q),
+            force: Vector3::new(r[7], r[8], r[9]),
+            moment: Vector3::new(r[10], r[11], r[12]),
+            xidot: r[13],
+        }
+    }
+
+    /// Physical observation-noise variance of the position signals implied by the model:
+    /// `σ² · s_p²` with `s_p` the position scaling factor (the mean over px, py, pz).
+    pub fn position_noise(&self) -> f64 {
+        let f = &self.data.scaling.factors;
+        let sp2 = (f[0] * f[0] + f[1] * f[1] + f[2] * f[2]) / 3.0;
+        self.data.sigma2 * sp2
+    }
+
+    /// MAP latent vector given `p_f(ξ) = position` under the prior χ ~ N(0, I) and isotropic
+    /// observation noise `noise` (m²):
+    /// `χ = (W_pᵀ W_p + noise · I)⁻¹ W_pᵀ (p − b_p)`. With `noise = 0` this is the minimum-norm
+    /// exact solution (the limit), computed through the SVD of W_p.
+    pub fn condition_on_position(&self, xi: f64, position: &Vector3<f64>, noise: f64) -> Vec<f64> {
+        let m = self.latent_dim();
+        if m == 0 {
+            return Vec::new();
+        }
+        let (w, b) = self.basis_at(xi);
+        let wp = w.rows(0, 3).into_owned();
+        let r = position - Vector3::new(b[0], b[1], b[2]);
+        let svd = wp.clone().svd(true, true);
+        let (u, vt) = (svd.u.as_ref(), svd.v_t.as_ref());
+        let (Some(u), Some(vt)) = (u, vt) else {
+            return vec![0.0; m];
+        };
+        let smax = svd.singular_values.iter().cloned().fold(0.0, f64::max);
+        let mut chi = DVector::<f64>::zeros(m);
+        for (k, &s) in svd.singular_values.iter().enumerate() {
+            let denom = s * s + noise;
+            if s <= 1e-12 * smax.max(f64::MIN_POSITIVE) || denom <= 0.0 {
+                continue;
+            }
+            let coef = s / denom * u.column(k).dot(&r);
+            chi += vt.row(k).transpose() * coef;
+        }
+        chi.iter().cloned().collect()
+    }
+}

@@ -1,0 +1,443 @@
+//! Steps 1–5 of the pipeline: relative poses, quaternion hemispheres, segmentation, degree of
+//! advancement ξ and its speed ξ̇, and resampling on the ξ grid.
+
+use super::demo::Demonstration;
+use super::error::LfdError;
+use super::spline::SplineKnots;
+use super::D;
+use nalgebra::{UnitQuaternion, Vector3};
+use serde::{Deserialize, Serialize};
+
+/// Minimum number of distinct-ξ samples in a segment (a not-a-knot cubic needs 4).
+pub const MIN_SEGMENT_SAMPLES: usize = 4;
+
+/// Samples whose ξ exceeds the previously kept one by no more than this are dropped before
+/// resampling (plateaus where the tool does not move).
+pub const XI_PLATEAU_TOLERANCE: f64 = 1e-9;
+
+/// Options for preprocessing (see the module docs of [`crate::lfd`] for their meaning).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PreprocessOptions {
+    /// Number of segments A: 1 (whole demonstration) or 2 (approach, contact).
+    pub segments: usize,
+    /// Contact when ‖f‖ exceeds this (N) ...
+    pub force_threshold: f64,
+    /// ... or ‖m‖ exceeds this (Nm).
+    pub moment_threshold: f64,
+    /// ... on this many consecutive samples (the first of them starts the contact segment).
+    pub debounce: usize,
+    /// Weight w of translation against rotation in eq. (1).
+    pub xi_weight: f64,
+    /// Width in seconds of the centred moving average applied to the pose before computing ξ
+    /// (only for ξ; the signals themselves are not filtered). 0 disables it.
+    pub smooth_window: f64,
+    /// A segment whose (smoothed) position never gets further than this from its start (m)
+    /// counts as "no translation" in eq. (1).
+    pub min_translation: f64,
+    /// A segment whose (smoothed) orientation never gets further than this angle from its start
+    /// (rad) counts as "no rotation" in eq. (1).
+    pub min_rotation: f64,
+    /// Samples per segment T on the ξ grid.
+    pub samples: usize,
+}
+
+impl Default for PreprocessOptions {
+    fn default() -> Self {
+        PreprocessOptions {
+            segments: 2,
+            force_threshold: 0.9,
+            moment_threshold: 0.01,
+            debounce: 5,
+            xi_weight: 0.5,
+            smooth_window: 0.2,
+            min_translation: 1e-3,
+            min_rotation: 0.01,
+            samples: 50,
+        }
+    }
+}
+
+impl PreprocessOptions {
+    /// Check the option values.
+    pub fn validate(&self) -> Result<(), LfdError> {
+        let bad = |m: String| Err(LfdError::InvalidOption(m));
+        if self.segments != 1 && self.segments != 2 {
+            return bad(format!("--segments must be 1 or 2, got {}", self.segments));
+        }
+        if !(self.force_threshold.is_finite() && self.force_threshold >= 0.0) {
+            return bad(format!(
+                "--force-threshold must be finite and >= 0, got {}",
+                self.force_threshold
+            ));
+        }
+        if !(self.moment_threshold.is_finite() && self.moment_threshold >= 0.0) {
+            return bad(format!(
+                "--moment-threshold must be finite and >= 0, got {}",
+                self.moment_threshold
+            ));
+        }
+        if self.debounce == 0 {
+            return bad("--debounce must be at least 1".into());
+        }
+        if !(0.0..=1.0).contains(&self.xi_weight) {
+            return bad(format!("--xi-weight must be in [0, 1], got {}", self.xi_weight));
+        }
+        if !(self.smooth_window.is_finite() && self.smooth_window >= 0.0) {
+            return bad(format!(
+                "--smooth must be finite and >= 0, got {}",
+                self.smooth_window
+            ));
+        }
+        if !(self.min_translation.is_finite() && self.min_translation >= 0.0)
+            || !(self.min_rotation.is_finite() && self.min_rotation >= 0.0)
+        {
+            return bad("minimum translation/rotation must be finite and >= 0".into());
+        }
+        if self.samples < MIN_SEGMENT_SAMPLES {
+            return bad(format!(
+                "--samples must be at least {MIN_SEGMENT_SAMPLES}, got {}",
+                self.samples
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// Which terms of eq. (1) a segment used.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum XiMode {
+    /// w · translation + (1 − w) · rotation.
+    TranslationAndRotation,
+    /// No rotation in the segment: translation with weight 1.
+    Translation,
+    /// No translation in the segment: rotation with weight 1.
+    Rotation,
+    /// Neither: normalized time.
+    Time,
+}
+
+/// One segment of one demonstration.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SegmentInfo {
+    /// "approach", "contact" or "whole".
+    pub name: String,
+    /// First sample (0-based index).
+    pub start_index: usize,
+    /// Last sample (0-based index, inclusive). Consecutive segments share the boundary sample.
+    pub end_index: usize,
+    /// First data row (1-based, as in error messages).
+    pub start_row: usize,
+    /// Last data row (1-based).
+    pub end_row: usize,
+    /// Time of the first sample (s).
+    pub start_time: f64,
+    /// Time of the last sample (s).
+    pub end_time: f64,
+    /// Samples kept after dropping ξ plateaus.
+    pub distinct_samples: usize,
+    /// Terms of eq. (1) used.
+    pub xi_mode: XiMode,
+}
+
+/// A demonstration after steps 1–5.
+#[derive(Clone, Debug)]
+pub struct Processed {
+    /// Source name.
+    pub source: String,
+    /// The segments.
+    pub segments: Vec<SegmentInfo>,
+    /// ξ at every sample (boundary samples carry the value at the end of the earlier segment).
+    pub xi: Vec<f64>,
+    /// The D signals at every sample (relative pose, aligned quaternion, wrench, ξ̇); the boundary
+    /// sample carries the earlier segment's ξ̇.
+    pub signals: Vec<[f64; D]>,
+    /// Resampled signals: `samples × segments` rows of D values on the ξ grid.
+    pub resampled: Vec<[f64; D]>,
+}
+
+/// The ξ grid: T samples per segment, segment a (0-based) covering `[a, a+1]`; the boundary
+/// value appears in both segments.
+pub fn xi_grid(samples: usize, segments: usize) -> Vec<f64> {
+    let mut g = Vec::with_capacity(samples * segments);
+    for a in 0..segments {
+        for j in 0..samples {
+            let x = if j + 1 == samples {
+                (a + 1) as f64
+            } else {
+                a as f64 + j as f64 / (samples - 1) as f64
+            };
+            g.push(x);
+        }
+    }
+    g
+}
+
+/// Quaternion as `[x, y, z, w]`.
+fn coords(q: &UnitQuaternion<f64>) -> [f64; 4] {
+    let c = q.quaternion().coords;
+    [c[0], c[1], c[2], c[3]]
+}
+
+fn dot4(a: &[f64; 4], b: &[f64; 4]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3]
+}
+
+/// Angle between two unit quaternions given as coordinates (sign-invariant).
+fn quat_angle(a: &[f64; 4], b: &[f64; 4]) -> f64 {
+    // 2 acos(|<a,b>|) is ill-conditioned near 0; use atan2 of the relative vector part.
+    let qa = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(a[3], a[0], a[1], a[2]));
+    let qb = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(b[3], b[0], b[1], b[2]));
+    let r = qa.inverse() * qb;
+    let v = r.quaternion().imag().norm();
+    2.0 * v.atan2(r.quaternion().w.abs())
+}
+
+/// Relative pose (step 1) and hemisphere alignment (step 5).
+///
+/// `p_rel = R0ᵀ (p − p0)`, `q_rel = q0⁻¹ ⊗ q` (so `R_rel = R0ᵀ R`): the pose of the task frame
+/// expressed in the demonstration's initial task frame. Quaternion signs: the first relative
+/// quaternion is the identity with w = +1; each later sample is negated if its dot product with
+/// the previous (already aligned) one is negative. Since every demonstration starts at +identity,
+/// this also aligns every demonstration to the first demonstration's first sample.
+pub fn relative_pose(demo: &Demonstration) -> (Vec<Vector3<f64>>, Vec<[f64; 4]>) {
+    let p0 = demo.position[0];
+    let q0inv = demo.orientation[0].inverse();
+    let pos: Vec<Vector3<f64>> = demo.position.iter().map(|p| q0inv * (p - p0)).collect();
+    let mut quats: Vec<[f64; 4]> = Vec::with_capacity(demo.len());
+    for q in &demo.orientation {
+        let mut c = coords(&(q0inv * q));
+        let flip = match quats.last() {
+            None => c[3] < 0.0,
+            Some(prev) => dot4(prev, &c) < 0.0,
+        };
+        if flip {
+            c.iter_mut().for_each(|v| *v = -*v);
+        }
+        quats.push(c);
+    }
+    (pos, quats)
+}
+
+/// Index of the first contact sample (step 2), or the `NoContact` error.
+pub fn detect_contact(demo: &Demonstration, o: &PreprocessOptions) -> Result<usize, LfdError> {
+    let n = demo.len();
+    let mut run = 0usize;
+    for i in 0..n {
+        let contact =
+            demo.force[i].norm() > o.force_threshold || demo.moment[i].norm() > o.moment_threshold;
+        run = if contact { run + 1 } else { 0 };
+        if run == o.debounce {
+            return Ok(i + 1 - o.debounce);
+        }
+    }
+    let argmax = |v: &[Vector3<f64>]| {
+        v.iter()
+            .enumerate()
+            .map(|(i, x)| (i, x.norm()))
+            .fold((0, f64::NEG_INFINITY), |a, b| if b.1 > a.1 { b } else { a })
+    };
+    let (fi, fmax) = argmax(&demo.force);
+    let (mi, mmax) = argmax(&demo.moment);
+    Err(LfdError::NoContact {
+        file: demo.source.clone(),
+        rows: n,
+        force_threshold: o.force_threshold,
+        moment_threshold: o.moment_threshold,
+        debounce: o.debounce,
+        max_force: fmax,
+        max_force_row: fi + 1,
+        max_moment: mmax,
+        max_moment_row: mi + 1,
+    })
+}
+
+/// Centred moving average over `[s, e]` with half-width `k`, truncated symmetrically at the
+/// segment ends (so a path that is linear in the sample index is left unchanged).
+fn smooth<const K: usize>(x: &[[f64; K]], k: usize) -> Vec<[f64; K]> {
+    let n = x.len();
+    let mut prefix = vec![[0.0; K]; n + 1];
+    for i in 0..n {
+        for c in 0..K {
+            prefix[i + 1][c] = prefix[i][c] + x[i][c];
+        }
+    }
+    (0..n)
+        .map(|i| {
+            let h = k.min(i).min(n - 1 - i);
+            let (a, b) = (i - h, i + h + 1);
+            let mut out = [0.0; K];
+            for c in 0..K {
+                out[c] = (prefix[b][c] - prefix[a][c]) / (b - a) as f64;
+            }
+            out
+        })
+        .collect()
+}
+
+/// Steps 1–5 for one demonstration.
+pub fn preprocess(demo: &Demonstration, o: &PreprocessOptions) -> Result<Processed, LfdError> {
+    o.validate()?;
+    let n = demo.len();
+    let (pos, quats) = relative_pose(demo);
+    let bounds: Vec<(usize, usize, &str)> = if o.segments == 1 {
+        vec![(0, n - 1, "whole")]
+    } else {
+        let c = detect_contact(demo, o)?;
+        vec![(0, c, "approach"), (c, n - 1, "contact")]
+    };
+    // Smoothing half-width from the median sampling period.
+    let mut dts: Vec<f64> = demo.t.windows(2).map(|w| w[1] - w[0]).collect();
+    dts.sort_by(|a, b| a.total_cmp(b));
+    let dt = dts[dts.len() / 2];
+    let half = ((o.smooth_window / 2.0) / dt).round().max(0.0) as usize;
+
+    let mut xi = vec![0.0; n];
+    let mut xidot = vec![0.0; n];
+    let mut segments = Vec::new();
+    let mut resampled = Vec::with_capacity(o.samples * o.segments);
+    let grid = xi_grid(o.samples, o.segments);
+    let mut signals: Vec<[f64; D]> = (0..n)
+        .map(|i| {
+            let mut s = [0.0; D];
+            s[0..3].copy_from_slice(pos[i].as_slice());
+            s[3..7].copy_from_slice(&quats[i]);
+            s[7..10].copy_from_slice(demo.force[i].as_slice());
+            s[10..13].copy_from_slice(demo.moment[i].as_slice());
+            s
+        })
+        .collect();
+
+    for (a, &(s, e, name)) in bounds.iter().enumerate() {
+        let seg_err = |samples: usize, hint: &str| LfdError::SegmentTooShort {
+            file: demo.source.clone(),
+            name: name.to_string(),
+            start_row: s + 1,
+            end_row: e + 1,
+            samples,
+            min: MIN_SEGMENT_SAMPLES,
+            hint: hint.to_string(),
+        };
+        if e + 1 - s < MIN_SEGMENT_SAMPLES {
+            let hint = if name == "approach" {
+                "; contact was detected at the start of the recording (start recording before touching, or raise the thresholds)"
+            } else {
+                ""
+            };
+            return Err(seg_err(e + 1 - s, hint));
+        }
+        let pts: Vec<[f64; 3]> = (s..=e).map(|i| [pos[i].x, pos[i].y, pos[i].z]).collect();
+        let qts: Vec<[f64; 4]> = quats[s..=e].to_vec();
+        let ps = smooth(&pts, half);
+        let qs: Vec<[f64; 4]> = smooth(&qts, half)
+            .into_iter()
+            .map(|q| {
+                let nq = dot4(&q, &q).sqrt();
+                [q[0] / nq, q[1] / nq, q[2] / nq, q[3] / nq]
+            })
+            .collect();
+        let m = ps.len();
+        let mut cum_l = vec![0.0; m];
+        let mut cum_r = vec![0.0; m];
+        let mut span_l: f64 = 0.0;
+        let mut span_r: f64 = 0.0;
+        let p_start = Vector3::from(ps[0]);
+        for i in 1..m {
+            let dp = Vector3::from(ps[i]) - Vector3::from(ps[i - 1]);
+            cum_l[i] = cum_l[i - 1] + dp.norm();
+            cum_r[i] = cum_r[i - 1] + quat_angle(&qs[i - 1], &qs[i]);
+            span_l = span_l.max((Vector3::from(ps[i]) - p_start).norm());
+            span_r = span_r.max(quat_angle(&qs[0], &qs[i]));
+        }
+        let (total_l, total_r) = (cum_l[m - 1], cum_r[m - 1]);
+        let has_l = span_l >= o.min_translation && total_l > 0.0;
+        let has_r = span_r >= o.min_rotation && total_r > 0.0;
+        let mode = match (has_l, has_r) {
+            (true, true) => XiMode::TranslationAndRotation,
+            (true, false) => XiMode::Translation,
+            (false, true) => XiMode::Rotation,
+            (false, false) => XiMode::Time,
+        };
+        let (t_s, t_e) = (demo.t[s], demo.t[e]);
+        let w = o.xi_weight;
+        let local: Vec<f64> = (0..m)
+            .map(|i| match mode {
+                XiMode::TranslationAndRotation => {
+                    w * cum_l[i] / total_l + (1.0 - w) * cum_r[i] / total_r
+                }
+                XiMode::Translation => cum_l[i] / total_l,
+                XiMode::Rotation => cum_r[i] / total_r,
+                XiMode::Time => (demo.t[s + i] - t_s) / (t_e - t_s),
+            })
+            .collect();
+        // ξ̇ by Euler differences inside the segment: forward, backward at the last sample.
+        let mut seg_xidot = vec![0.0; m];
+        for i in 0..m {
+            let (i0, i1) = if i + 1 < m { (i, i + 1) } else { (i - 1, i) };
+            seg_xidot[i] = (local[i1] - local[i0]) / (demo.t[s + i1] - demo.t[s + i0]);
+        }
+        for i in 0..m {
+            // The boundary sample keeps the earlier segment's ξ and ξ̇ in the per-sample arrays.
+            if a > 0 && i == 0 {
+                continue;
+            }
+            xi[s + i] = a as f64 + local[i];
+            xidot[s + i] = seg_xidot[i];
+        }
+        // Drop plateaus so ξ is strictly increasing.
+        let mut keep: Vec<usize> = vec![0];
+        for i in 1..m {
+            if local[i] > local[*keep.last().unwrap_or(&0)] + XI_PLATEAU_TOLERANCE {
+                keep.push(i);
+            }
+        }
+        if keep.len() < MIN_SEGMENT_SAMPLES {
+            return Err(seg_err(
+                keep.len(),
+                "; the tool barely moves in this segment",
+            ));
+        }
+        let knots_x: Vec<f64> = keep.iter().map(|&i| a as f64 + local[i]).collect();
+        let knots = SplineKnots::new(&knots_x).ok_or_else(|| seg_err(keep.len(), ""))?;
+        let grid_a = &grid[a * o.samples..(a + 1) * o.samples];
+        let mut block = vec![[0.0; D]; o.samples];
+        for d in 0..D {
+            let y: Vec<f64> = keep
+                .iter()
+                .map(|&i| {
+                    if d == D - 1 {
+                        seg_xidot[i]
+                    } else {
+                        signals[s + i][d]
+                    }
+                })
+                .collect();
+            let sp = knots.fit(&y);
+            for (j, &g) in grid_a.iter().enumerate() {
+                block[j][d] = sp.eval(g);
+            }
+        }
+        resampled.extend(block);
+        segments.push(SegmentInfo {
+            name: name.to_string(),
+            start_index: s,
+            end_index: e,
+            start_row: s + 1,
+            end_row: e + 1,
+            start_time: t_s,
+            end_time: t_e,
+            distinct_samples: keep.len(),
+            xi_mode: mode,
+        });
+    }
+    for (sig, xd) in signals.iter_mut().zip(&xidot) {
+        sig[D - 1] = *xd;
+    }
+    Ok(Processed {
+        source: demo.source.clone(),
+        segments,
+        xi,
+        signals,
+        resampled,
+    })
+}
