@@ -33,7 +33,8 @@ fn matches_em_ppca() {
     let mut w = DMatrix::from_fn(d, m, |_, _| rng.normal());
     let mut sigma2 = 1.0;
     let eye = DMatrix::<f64>::identity(m, m);
-    for _ in 0..20000 {
+    // EM converges linearly; 80k iterations reach ~1e-12 here (20k leave ~1e-3).
+    for _ in 0..80000 {
         let mm = w.transpose() * &w + &eye * sigma2;
         let minv = mm.try_inverse().unwrap();
         let sw = &s * &w;

@@ -68,6 +68,7 @@
 
 pub mod demo;
 pub mod error;
+pub mod generator;
 pub mod learn;
 pub mod model;
 pub mod ppca;

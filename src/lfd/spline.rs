@@ -170,17 +170,17 @@ impl CubicSpline {
         }
     }
 
-    /// Value, first and second derivative at `t`. Outside `[x0, x_{n-1}]`: end value, zero
-    /// derivatives (clamped).
+    /// Value, first and second derivative at `t`. At the end knots the one-sided derivatives
+    /// of the end pieces; strictly outside `[x0, x_{n-1}]`: end value, zero derivatives.
     pub fn eval_all(&self, t: f64) -> (f64, f64, f64) {
         let n = self.x.len();
         if n == 1 {
             return (self.y[0], 0.0, 0.0);
         }
-        if t <= self.x[0] {
+        if t < self.x[0] {
             return (self.y[0], 0.0, 0.0);
         }
-        if t >= self.x[n - 1] {
+        if t > self.x[n - 1] {
             return (self.y[n - 1], 0.0, 0.0);
         }
         let i = self.interval(t);

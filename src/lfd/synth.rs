@@ -311,7 +311,7 @@ impl Default for LinearSynthConfig {
 /// world pose (so the relative-pose step is exercised).
 pub fn synthesize_linear(cfg: &LinearSynthConfig) -> (Vec<Demonstration>, GroundTruth) {
     let mut rng = Rng::new(cfg.seed);
-    let mut rand_m = |rng: &mut Rng, s: f64| Matrix3::from_fn(|_, _| rng.normal() * s);
+    let rand_m = |rng: &mut Rng, s: f64| Matrix3::from_fn(|_, _| rng.normal() * s);
     let c = Matrix3::from_diagonal(&Vector3::new(0.04, 0.035, 0.03)) + rand_m(&mut rng, 0.008);
     let truth = GroundTruth {
         c0: Vector3::new(0.12, 0.2, -0.25),

@@ -1,0 +1,143 @@
+//! Generator expressions: graph values and Jacobians against the model and central finite
+//! differences; and a controller driving χ with a (11) constraint to a held-out contact point.
+use nalgebra::{Matrix3, Vector3};
+use std::sync::Arc;
+use tasl::control::{Controller, ControllerSettings};
+use tasl::expr::so3;
+use tasl::expr::{AnyExpr, Evaluator, ExprGraph, Value, VarInfo, VarKind};
+use tasl::lfd::generator::Generator;
+use tasl::lfd::preprocess::preprocess;
+use tasl::lfd::synth::{synthesize, SynthConfig};
+use tasl::lfd::{learn, LatentChoice, LearnOptions, LearnedModel};
+use tasl::task::{Constraint, ConstraintKind, Priority, Target, Task};
+
+fn model(n: usize, m: usize, seed: u64) -> Arc<LearnedModel> {
+    let demos = synthesize(&SynthConfig { demos: n, seed, ..SynthConfig::default() });
+    let o = LearnOptions { latent: LatentChoice::Fixed(m), ..LearnOptions::default() };
+    Arc::new(learn(&demos, &o).unwrap().0)
+}
+
+fn rotation_of(v: Value) -> Matrix3<f64> {
+    match v {
+        Value::Rotation(r) => r,
+        _ => panic!("not a rotation"),
+    }
+}
+
+fn vector_of(v: Value) -> Vector3<f64> {
+    match v {
+        Value::Vector(r) => r,
+        _ => panic!("not a vector"),
+    }
+}
+
+#[test]
+fn generator_values_and_gradients() {
+    let model = model(5, 4, 21);
+    let gen = Generator::new(model.clone(), "demo");
+    let mut g = ExprGraph::new();
+    let (_, xi) = g.add_variable(VarInfo::new("xi", VarKind::Feature, 0.7));
+    let chi: Vec<_> = (0..4)
+        .map(|k| g.add_variable(VarInfo::new(format!("chi{k}"), VarKind::Feature, 0.2 * k as f64 - 0.3)).1)
+        .collect();
+    let out = gen.generate(&mut g, xi, &chi).unwrap();
+    assert!(gen.generate(&mut g, xi, &chi[..3]).is_err());
+    let roots: Vec<_> = [AnyExpr::from(out.position), out.orientation.into(), out.wrench.into(), out.xidot.into()]
+        .iter()
+        .map(|e| e.id())
+        .collect();
+    let mut ev = Evaluator::new(&g, &roots);
+    for &x in &[0.05, 0.5, 0.93, 1.2, 1.75] {
+        let mut pos = vec![x, -0.3, -0.1, 0.1, 0.3];
+        ev.set_positions(&pos);
+        ev.evaluate(&g, 0.0);
+        let want = model.generate(x, &pos[1..]);
+        let p = vector_of(ev.value(out.position.into()));
+        assert!((p - want.position).norm() < 1e-12);
+        let r = rotation_of(ev.value(out.orientation.into()));
+        assert!((r - want.orientation.to_rotation_matrix().into_inner()).norm() < 1e-12);
+        assert!((ev.scalar(out.xidot) - want.xidot).abs() < 1e-12);
+        let jp = ev.jacobian(out.position.into());
+        let jr = ev.jacobian(out.orientation.into());
+        let jx = ev.jacobian(out.xidot.into());
+        let h = 1e-6;
+        for col in 0..5 {
+            let mut a = pos.clone();
+            let mut b = pos.clone();
+            a[col] += h;
+            b[col] -= h;
+            let (ga, gb) = (model.generate(a[0], &a[1..]), model.generate(b[0], &b[1..]));
+            let dp = (ga.position - gb.position) / (2.0 * h);
+            for i in 0..3 {
+                assert!((jp[(i, col)] - dp[i]).abs() < 1e-5 * (1.0 + dp[i].abs()), "p ξ={x} col {col}");
+            }
+            // Angular velocity in the base frame: log(R(a) R(b)ᵀ) / 2h.
+            let ra = ga.orientation.to_rotation_matrix().into_inner();
+            let rb = gb.orientation.to_rotation_matrix().into_inner();
+            let w = so3::log(&(ra * rb.transpose())) / (2.0 * h);
+            for i in 0..3 {
+                assert!((jr[(i, col)] - w[i]).abs() < 1e-5 * (1.0 + w[i].abs()), "R ξ={x} col {col}: {} vs {}", jr[(i, col)], w[i]);
+            }
+            let dx = (ga.xidot - gb.xidot) / (2.0 * h);
+            assert!((jx[(0, col)] - dx).abs() < 1e-5 * (1.0 + dx.abs()), "xidot ξ={x} col {col}");
+        }
+        pos[0] = 2.6; // beyond the range: clamped, zero ξ-derivative
+        ev.set_positions(&pos);
+        ev.evaluate(&g, 0.0);
+        assert_eq!(ev.jacobian(out.position.into()).column(0).norm(), 0.0);
+        let p = vector_of(ev.value(out.position.into()));
+        assert!((p - model.generate(2.0, &pos[1..]).position).norm() < 1e-12);
+    }
+}
+
+#[test]
+fn controller_drives_latents_to_held_out_contact_point() {
+    // Constraint 1 of the paper: e1 = p_f(1, χ) − p*, a (11) constraint on the feature
+    // variables χ; the result must agree with the offline MAP solution's contact point.
+    let all = synthesize(&SynthConfig { demos: 8, seed: 42, ..SynthConfig::default() });
+    let (train, held) = all.split_at(7);
+    let o = LearnOptions { latent: LatentChoice::Fixed(5), ..LearnOptions::default() };
+    let model = Arc::new(learn(train, &o).unwrap().0);
+    let pre = preprocess(&held[0], &o.preprocess).unwrap();
+    let t = o.preprocess.samples;
+    let target = Vector3::new(pre.resampled[t - 1][0], pre.resampled[t - 1][1], pre.resampled[t - 1][2]);
+    let gen = Generator::new(model.clone(), "m");
+    let mut g = ExprGraph::new();
+    let chi: Vec<_> = (0..5)
+        .map(|k| g.add_variable(VarInfo::new(format!("chi{k}"), VarKind::Feature, 0.0)).1)
+        .collect();
+    let one = g.constant(1.0);
+    let out = gen.generate(&mut g, one, &chi).unwrap();
+    let goal = g.const_vector(target);
+    let e = g.vsub(out.position, goal);
+    let w = g.constant(1.0);
+    let mut task = Task::new(g);
+    task.constraints.push(Constraint {
+        name: "contact".into(),
+        kind: ConstraintKind::Error { expr: e.into(), gain: 15.0 },
+        weight: w,
+        priority: Priority::Soft,
+        target: Target::Zero,
+    });
+    let mut ctl = Controller::new(task, &ControllerSettings::default()).unwrap();
+    let dt = 0.01;
+    for k in 0..300 {
+        ctl.tick(k as f64 * dt).unwrap();
+        ctl.integrate(dt);
+    }
+    ctl.tick(3.0).unwrap();
+    let reached = vector_of(ctl.value(out.position.into()));
+    assert!((reached - target).norm() < 1e-3, "controller reached {reached:?}, target {target:?}");
+    // The approach path it generates stays within the held-out bound (see lfd_pipeline).
+    let chi_v: Vec<f64> = ctl.positions().to_vec();
+    let grid = tasl::lfd::preprocess::xi_grid(t, 2);
+    let s: f64 = (0..t)
+        .map(|j| {
+            let p = model.generate(grid[j], &chi_v).position;
+            let h = &pre.resampled[j];
+            (p - Vector3::new(h[0], h[1], h[2])).norm_squared()
+        })
+        .sum();
+    let rmse = (s / t as f64).sqrt();
+    assert!(rmse < 0.015, "approach RMSE {rmse} m");
+}
