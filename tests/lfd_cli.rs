@@ -35,9 +35,19 @@ fn learn_then_generate() {
         .output()
         .unwrap();
     let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(out.status.success(), "{stdout}\n{}", String::from_utf8_lossy(&out.stderr));
-    assert!(stdout.contains("M = 4") && stdout.contains("demo_01.csv") && stdout.contains("reconstruction RMSE"), "{stdout}");
-    let r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    assert!(
+        out.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        stdout.contains("M = 4")
+            && stdout.contains("demo_01.csv")
+            && stdout.contains("reconstruction RMSE"),
+        "{stdout}"
+    );
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
     let demos = r["demonstrations"].as_array().unwrap();
     assert_eq!(demos.len(), 5);
     for d in demos {
@@ -47,15 +57,31 @@ fn learn_then_generate() {
         assert!(segs[0]["end_time"].as_f64().unwrap() > 2.0);
         assert_eq!(d["latent"].as_array().unwrap().len(), 4);
     }
-    assert!(r["rmse"]["position_m"].as_f64().unwrap() < 1e-6, "M = N-1 reproduces the training set");
+    assert!(
+        r["rmse"]["position_m"].as_f64().unwrap() < 1e-6,
+        "M = N-1 reproduces the training set"
+    );
     assert_eq!(r["variance_explained"].as_array().unwrap().len(), 5);
 
     // Mean trajectory.
     let mean_csv = dir.path().join("mean.csv");
-    let out = tasl().arg("generate").arg(&model).args(["--samples", "101", "-o"]).arg(&mean_csv).output().unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = tasl()
+        .arg("generate")
+        .arg(&model)
+        .args(["--samples", "101", "-o"])
+        .arg(&mean_csv)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let (header, rows) = read_csv(&mean_csv);
-    assert_eq!(header.join(","), "xi,px,py,pz,qx,qy,qz,qw,fx,fy,fz,mx,my,mz,xidot");
+    assert_eq!(
+        header.join(","),
+        "xi,px,py,pz,qx,qy,qz,qw,fx,fy,fz,mx,my,mz,xidot"
+    );
     assert_eq!(rows.len(), 101);
     assert_eq!(rows[0][0], 0.0);
     assert_eq!(rows[100][0], 2.0);
@@ -68,11 +94,23 @@ fn learn_then_generate() {
     let out = tasl()
         .arg("generate")
         .arg(&model)
-        .args(["--at", "1", "--position", "0.14,-0.12,0.29", "--samples", "101", "-o"])
+        .args([
+            "--at",
+            "1",
+            "--position",
+            "0.14,-0.12,0.29",
+            "--samples",
+            "101",
+            "-o",
+        ])
         .arg(&cond_csv)
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let (_, rows) = read_csv(&cond_csv);
     let at1 = &rows[50];
     assert_eq!(at1[0], 1.0);
@@ -100,18 +138,35 @@ fn errors_name_file_and_row_and_exit_1() {
         .unwrap();
     assert_eq!(out.status.code(), Some(1));
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.starts_with("error: ") && err.contains("bad.csv: row 10 (line 11)") && err.contains("`fy`"), "{err}");
+    assert!(
+        err.starts_with("error: ")
+            && err.contains("bad.csv: row 10 (line 11)")
+            && err.contains("`fy`"),
+        "{err}"
+    );
     assert!(!err.contains("panicked"));
 
     // Too many latent dimensions for 5 demonstrations.
-    let out = tasl().arg("learn").arg(demos_dir()).args(["--latent", "5", "-o"]).arg(dir.path().join("m.json")).output().unwrap();
+    let out = tasl()
+        .arg("learn")
+        .arg(demos_dir())
+        .args(["--latent", "5", "-o"])
+        .arg(dir.path().join("m.json"))
+        .output()
+        .unwrap();
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stderr).contains("at least 6"));
 
     // A broken model file.
     let m = dir.path().join("broken.json");
     std::fs::write(&m, "{\"format\": 3}").unwrap();
-    let out = tasl().arg("generate").arg(&m).args(["-o"]).arg(dir.path().join("x.csv")).output().unwrap();
+    let out = tasl()
+        .arg("generate")
+        .arg(&m)
+        .args(["-o"])
+        .arg(dir.path().join("x.csv"))
+        .output()
+        .unwrap();
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stderr).contains("broken.json"));
 }

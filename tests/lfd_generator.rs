@@ -12,8 +12,15 @@ use tasl::lfd::{learn, LatentChoice, LearnOptions, LearnedModel};
 use tasl::task::{Constraint, ConstraintKind, Priority, Target, Task};
 
 fn model(n: usize, m: usize, seed: u64) -> Arc<LearnedModel> {
-    let demos = synthesize(&SynthConfig { demos: n, seed, ..SynthConfig::default() });
-    let o = LearnOptions { latent: LatentChoice::Fixed(m), ..LearnOptions::default() };
+    let demos = synthesize(&SynthConfig {
+        demos: n,
+        seed,
+        ..SynthConfig::default()
+    });
+    let o = LearnOptions {
+        latent: LatentChoice::Fixed(m),
+        ..LearnOptions::default()
+    };
     Arc::new(learn(&demos, &o).unwrap().0)
 }
 
@@ -38,14 +45,26 @@ fn generator_values_and_gradients() {
     let mut g = ExprGraph::new();
     let (_, xi) = g.add_variable(VarInfo::new("xi", VarKind::Feature, 0.7));
     let chi: Vec<_> = (0..4)
-        .map(|k| g.add_variable(VarInfo::new(format!("chi{k}"), VarKind::Feature, 0.2 * k as f64 - 0.3)).1)
+        .map(|k| {
+            g.add_variable(VarInfo::new(
+                format!("chi{k}"),
+                VarKind::Feature,
+                0.2 * k as f64 - 0.3,
+            ))
+            .1
+        })
         .collect();
     let out = gen.generate(&mut g, xi, &chi).unwrap();
     assert!(gen.generate(&mut g, xi, &chi[..3]).is_err());
-    let roots: Vec<_> = [AnyExpr::from(out.position), out.orientation.into(), out.wrench.into(), out.xidot.into()]
-        .iter()
-        .map(|e| e.id())
-        .collect();
+    let roots: Vec<_> = [
+        AnyExpr::from(out.position),
+        out.orientation.into(),
+        out.wrench.into(),
+        out.xidot.into(),
+    ]
+    .iter()
+    .map(|e| e.id())
+    .collect();
     let mut ev = Evaluator::new(&g, &roots);
     for &x in &[0.05, 0.5, 0.93, 1.2, 1.75] {
         let mut pos = vec![x, -0.3, -0.1, 0.1, 0.3];
@@ -69,17 +88,28 @@ fn generator_values_and_gradients() {
             let (ga, gb) = (model.generate(a[0], &a[1..]), model.generate(b[0], &b[1..]));
             let dp = (ga.position - gb.position) / (2.0 * h);
             for i in 0..3 {
-                assert!((jp[(i, col)] - dp[i]).abs() < 1e-5 * (1.0 + dp[i].abs()), "p ξ={x} col {col}");
+                assert!(
+                    (jp[(i, col)] - dp[i]).abs() < 1e-5 * (1.0 + dp[i].abs()),
+                    "p ξ={x} col {col}"
+                );
             }
             // Angular velocity in the base frame: log(R(a) R(b)ᵀ) / 2h.
             let ra = ga.orientation.to_rotation_matrix().into_inner();
             let rb = gb.orientation.to_rotation_matrix().into_inner();
             let w = so3::log(&(ra * rb.transpose())) / (2.0 * h);
             for i in 0..3 {
-                assert!((jr[(i, col)] - w[i]).abs() < 1e-5 * (1.0 + w[i].abs()), "R ξ={x} col {col}: {} vs {}", jr[(i, col)], w[i]);
+                assert!(
+                    (jr[(i, col)] - w[i]).abs() < 1e-5 * (1.0 + w[i].abs()),
+                    "R ξ={x} col {col}: {} vs {}",
+                    jr[(i, col)],
+                    w[i]
+                );
             }
             let dx = (ga.xidot - gb.xidot) / (2.0 * h);
-            assert!((jx[(0, col)] - dx).abs() < 1e-5 * (1.0 + dx.abs()), "xidot ξ={x} col {col}");
+            assert!(
+                (jx[(0, col)] - dx).abs() < 1e-5 * (1.0 + dx.abs()),
+                "xidot ξ={x} col {col}"
+            );
         }
         pos[0] = 2.6; // beyond the range: clamped, zero ξ-derivative
         ev.set_positions(&pos);
@@ -94,17 +124,31 @@ fn generator_values_and_gradients() {
 fn controller_drives_latents_to_held_out_contact_point() {
     // Constraint 1 of the paper: e1 = p_f(1, χ) − p*, a (11) constraint on the feature
     // variables χ; the result must agree with the offline MAP solution's contact point.
-    let all = synthesize(&SynthConfig { demos: 8, seed: 42, ..SynthConfig::default() });
+    let all = synthesize(&SynthConfig {
+        demos: 8,
+        seed: 42,
+        ..SynthConfig::default()
+    });
     let (train, held) = all.split_at(7);
-    let o = LearnOptions { latent: LatentChoice::Fixed(5), ..LearnOptions::default() };
+    let o = LearnOptions {
+        latent: LatentChoice::Fixed(5),
+        ..LearnOptions::default()
+    };
     let model = Arc::new(learn(train, &o).unwrap().0);
     let pre = preprocess(&held[0], &o.preprocess).unwrap();
     let t = o.preprocess.samples;
-    let target = Vector3::new(pre.resampled[t - 1][0], pre.resampled[t - 1][1], pre.resampled[t - 1][2]);
+    let target = Vector3::new(
+        pre.resampled[t - 1][0],
+        pre.resampled[t - 1][1],
+        pre.resampled[t - 1][2],
+    );
     let gen = Generator::new(model.clone(), "m");
     let mut g = ExprGraph::new();
     let chi: Vec<_> = (0..5)
-        .map(|k| g.add_variable(VarInfo::new(format!("chi{k}"), VarKind::Feature, 0.0)).1)
+        .map(|k| {
+            g.add_variable(VarInfo::new(format!("chi{k}"), VarKind::Feature, 0.0))
+                .1
+        })
         .collect();
     let one = g.constant(1.0);
     let out = gen.generate(&mut g, one, &chi).unwrap();
@@ -114,7 +158,10 @@ fn controller_drives_latents_to_held_out_contact_point() {
     let mut task = Task::new(g);
     task.constraints.push(Constraint {
         name: "contact".into(),
-        kind: ConstraintKind::Error { expr: e.into(), gain: 15.0 },
+        kind: ConstraintKind::Error {
+            expr: e.into(),
+            gain: 15.0,
+        },
         weight: w,
         priority: Priority::Soft,
         target: Target::Zero,
@@ -127,7 +174,10 @@ fn controller_drives_latents_to_held_out_contact_point() {
     }
     ctl.tick(3.0).unwrap();
     let reached = vector_of(ctl.value(out.position.into()));
-    assert!((reached - target).norm() < 1e-3, "controller reached {reached:?}, target {target:?}");
+    assert!(
+        (reached - target).norm() < 1e-3,
+        "controller reached {reached:?}, target {target:?}"
+    );
     // The approach path it generates stays within the held-out bound (see lfd_pipeline).
     let chi_v: Vec<f64> = ctl.positions().to_vec();
     let grid = tasl::lfd::preprocess::xi_grid(t, 2);

@@ -5,25 +5,55 @@ use tasl::lfd::preprocess::{preprocess, relative_pose, XiMode};
 use tasl::lfd::synth::{synthesize, SynthConfig};
 use tasl::lfd::{learn, LatentChoice, LearnOptions, PreprocessOptions};
 
-fn trained(n: usize, m: usize, seed: u64) -> (Vec<tasl::lfd::Demonstration>, LearnedModel, tasl::lfd::LearnReport) {
-    let demos = synthesize(&SynthConfig { demos: n, seed, ..SynthConfig::default() });
-    let o = LearnOptions { latent: LatentChoice::Fixed(m), ..LearnOptions::default() };
+fn trained(
+    n: usize,
+    m: usize,
+    seed: u64,
+) -> (
+    Vec<tasl::lfd::Demonstration>,
+    LearnedModel,
+    tasl::lfd::LearnReport,
+) {
+    let demos = synthesize(&SynthConfig {
+        demos: n,
+        seed,
+        ..SynthConfig::default()
+    });
+    let o = LearnOptions {
+        latent: LatentChoice::Fixed(m),
+        ..LearnOptions::default()
+    };
     let (model, report) = learn(&demos, &o).unwrap();
     (demos, model, report)
 }
 
 #[test]
 fn held_out_generalization() {
-    let all = synthesize(&SynthConfig { demos: 8, seed: 42, ..SynthConfig::default() });
+    let all = synthesize(&SynthConfig {
+        demos: 8,
+        seed: 42,
+        ..SynthConfig::default()
+    });
     let (train, held) = all.split_at(7);
-    let o = LearnOptions { latent: LatentChoice::Fixed(5), ..LearnOptions::default() };
+    let o = LearnOptions {
+        latent: LatentChoice::Fixed(5),
+        ..LearnOptions::default()
+    };
     let (model, _) = learn(train, &o).unwrap();
     let pre = preprocess(&held[0], &o.preprocess).unwrap();
     let t = o.preprocess.samples;
-    let target = Vector3::new(pre.resampled[t - 1][0], pre.resampled[t - 1][1], pre.resampled[t - 1][2]);
+    let target = Vector3::new(
+        pre.resampled[t - 1][0],
+        pre.resampled[t - 1][1],
+        pre.resampled[t - 1][2],
+    );
     let chi = model.condition_on_position(1.0, &target, model.position_noise());
     let reached = model.generate(1.0, &chi).position;
-    assert!((reached - target).norm() < 1e-3, "contact point missed by {} m", (reached - target).norm());
+    assert!(
+        (reached - target).norm() < 1e-3,
+        "contact point missed by {} m",
+        (reached - target).norm()
+    );
     let grid = tasl::lfd::preprocess::xi_grid(t, 2);
     let rmse = |chi: &[f64]| {
         let s: f64 = (0..t)
@@ -40,8 +70,14 @@ fn held_out_generalization() {
     // Bound: what the contact point cannot explain is the arc height (uniform over 2 cm, std
     // 5.8 mm, RMS of sin(πs) 0.71: ~4 mm) and the tilt of the arc plane from the ±0.05 rad
     // initial-orientation spread (~3 mm); 15 mm is ~3× their combined ~5 mm.
-    assert!(conditioned < 0.015, "approach RMSE {conditioned} m (mean path: {mean_only} m)");
-    assert!(conditioned < mean_only, "conditioning must help: {conditioned} vs {mean_only}");
+    assert!(
+        conditioned < 0.015,
+        "approach RMSE {conditioned} m (mean path: {mean_only} m)"
+    );
+    assert!(
+        conditioned < mean_only,
+        "conditioning must help: {conditioned} vs {mean_only}"
+    );
 }
 
 #[test]
@@ -54,7 +90,9 @@ fn map_matches_direct_minimization_of_the_posterior() {
         // gradient descent with central-difference gradients.
         let m = model.latent_dim();
         let nlp = |c: &[f64]| {
-            let r: f64 = (0..3).map(|d| (model.signal(d, xi, c) - p[d]).powi(2)).sum();
+            let r: f64 = (0..3)
+                .map(|d| (model.signal(d, xi, c) - p[d]).powi(2))
+                .sum();
             r / (2.0 * noise) + c.iter().map(|v| v * v).sum::<f64>() / 2.0
         };
         let mut c = vec![0.0; m];
@@ -73,7 +111,10 @@ fn map_matches_direct_minimization_of_the_posterior() {
             }
         }
         let diff = (DVector::from_vec(c.clone()) - DVector::from_vec(chi.clone())).norm();
-        assert!(diff < 1e-4 * (1.0 + DVector::from_vec(chi.clone()).norm()), "ξ={xi}: {c:?} vs {chi:?}");
+        assert!(
+            diff < 1e-4 * (1.0 + DVector::from_vec(chi.clone()).norm()),
+            "ξ={xi}: {c:?} vs {chi:?}"
+        );
         assert!(nlp(&chi) <= nlp(&c) + 1e-9);
     }
 }
@@ -81,7 +122,11 @@ fn map_matches_direct_minimization_of_the_posterior() {
 #[test]
 fn generated_outputs_are_sane() {
     let (_, model, report) = trained(5, 4, 8);
-    let mut latents: Vec<Vec<f64>> = report.demonstrations.iter().map(|d| d.latent.clone()).collect();
+    let mut latents: Vec<Vec<f64>> = report
+        .demonstrations
+        .iter()
+        .map(|d| d.latent.clone())
+        .collect();
     latents.push(vec![0.0; 4]);
     for chi in &latents {
         for k in 0..=400 {
@@ -100,7 +145,20 @@ fn model_json_round_trips() {
     let back = LearnedModel::from_json_str("m.json", &text).unwrap();
     assert_eq!(back.data(), model.data());
     let v: serde_json::Value = serde_json::from_str(&text).unwrap();
-    for key in ["signals", "xi", "mean", "basis", "latent_dim", "sigma2", "eigenvalues", "variance_explained", "thresholds", "scaling", "units", "sources"] {
+    for key in [
+        "signals",
+        "xi",
+        "mean",
+        "basis",
+        "latent_dim",
+        "sigma2",
+        "eigenvalues",
+        "variance_explained",
+        "thresholds",
+        "scaling",
+        "units",
+        "sources",
+    ] {
         assert!(v.get(key).is_some(), "missing key {key}");
     }
     assert_eq!(v["xi"].as_array().unwrap().len(), 100);
@@ -123,7 +181,11 @@ fn signal_gradient_matches_finite_differences_and_clamps() {
             assert!((v - model.signal(d, xi, &chi)).abs() < 1e-12);
             let h = 1e-6;
             let fd = (model.signal(d, xi + h, &chi) - model.signal(d, xi - h, &chi)) / (2.0 * h);
-            assert!((fd - g[0]).abs() < 1e-4 * (1.0 + g[0].abs()), "d={d} ξ={xi}: {} vs {fd}", g[0]);
+            assert!(
+                (fd - g[0]).abs() < 1e-4 * (1.0 + g[0].abs()),
+                "d={d} ξ={xi}: {} vs {fd}",
+                g[0]
+            );
             for m in 0..4 {
                 let mut c = chi;
                 c[m] += 1.0;
@@ -134,13 +196,17 @@ fn signal_gradient_matches_finite_differences_and_clamps() {
         let mut g = [0.0; 5];
         let v = model.signal_with_gradient(d, 2.5, &chi, &mut g);
         assert_eq!(g[0], 0.0);
-        assert_eq!(v, model.signal(d, 2.0, &chi));
+        assert!((v - model.signal(d, 2.0, &chi)).abs() < 1e-12 * (1.0 + v.abs()));
     }
 }
 
 #[test]
 fn quaternion_hemispheres_are_aligned() {
-    let demos = synthesize(&SynthConfig { demos: 2, flip_quaternion_signs: true, ..SynthConfig::default() });
+    let demos = synthesize(&SynthConfig {
+        demos: 2,
+        flip_quaternion_signs: true,
+        ..SynthConfig::default()
+    });
     let flips = demos[0]
         .orientation
         .windows(2)
@@ -152,7 +218,10 @@ fn quaternion_hemispheres_are_aligned() {
         assert!(q[0][3] > 0.999999);
         for w in q.windows(2) {
             let dot: f64 = (0..4).map(|i| w[0][i] * w[1][i]).sum();
-            assert!(dot > 0.9, "consecutive relative quaternions must be in one hemisphere");
+            assert!(
+                dot > 0.9,
+                "consecutive relative quaternions must be in one hemisphere"
+            );
         }
     }
 }
@@ -160,11 +229,18 @@ fn quaternion_hemispheres_are_aligned() {
 #[test]
 fn degenerate_segments_use_the_remaining_term() {
     // A demonstration that only rotates (no translation), then one that does neither.
-    let mut demos = synthesize(&SynthConfig { demos: 1, position_noise: 0.0, ..SynthConfig::default() });
+    let mut demos = synthesize(&SynthConfig {
+        demos: 1,
+        position_noise: 0.0,
+        ..SynthConfig::default()
+    });
     let d = &mut demos[0];
     let p0 = d.position[0];
     d.position.iter_mut().for_each(|p| *p = p0);
-    let o = PreprocessOptions { segments: 1, ..PreprocessOptions::default() };
+    let o = PreprocessOptions {
+        segments: 1,
+        ..PreprocessOptions::default()
+    };
     let pre = preprocess(d, &o).unwrap();
     assert_eq!(pre.segments[0].xi_mode, XiMode::Rotation);
     assert!(pre.xi.windows(2).all(|w| w[1] >= w[0]) && (pre.xi[d.len() - 1] - 1.0).abs() < 1e-12);

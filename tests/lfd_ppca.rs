@@ -47,7 +47,12 @@ fn matches_em_ppca() {
     let wwt = &ours.w * ours.w.transpose();
     let err = (&wwt - &wwt_em).abs().max();
     assert!(err < 1e-6 * wwt_em.abs().max(), "W Wᵀ differs by {err}");
-    assert!((ours.sigma2 - sigma2).abs() < 1e-8 * sigma2, "σ² {} vs EM {}", ours.sigma2, sigma2);
+    assert!(
+        (ours.sigma2 - sigma2).abs() < 1e-8 * sigma2,
+        "σ² {} vs EM {}",
+        ours.sigma2,
+        sigma2
+    );
     for j in 0..d {
         assert!((ours.mean[j] - mean[j]).abs() < 1e-12 * (1.0 + mean[j].abs()));
     }
@@ -64,16 +69,25 @@ fn matches_covariance_eigendecomposition() {
     for m in 1..n {
         let ours = fit(&x, LatentChoice::Fixed(m)).unwrap();
         let sigma2 = lam[m..].iter().map(|v| v.max(0.0)).sum::<f64>() / (d - m) as f64;
-        assert!((ours.sigma2 - sigma2).abs() < 1e-10 * (1.0 + sigma2), "m={m}");
+        assert!(
+            (ours.sigma2 - sigma2).abs() < 1e-10 * (1.0 + sigma2),
+            "m={m}"
+        );
         for k in 0..n {
-            assert!((ours.eigenvalues[k] - lam[k].max(0.0)).abs() < 1e-9 * (1.0 + lam[0]), "k={k}");
+            assert!(
+                (ours.eigenvalues[k] - lam[k].max(0.0)).abs() < 1e-9 * (1.0 + lam[0]),
+                "k={k}"
+            );
         }
         // Columns of W: norm² = λ_k − σ², mutually orthogonal.
         let wtw = ours.w.transpose() * &ours.w;
         for a in 0..m {
             for b in 0..m {
                 let expect = if a == b { lam[a] - sigma2 } else { 0.0 };
-                assert!((wtw[(a, b)] - expect).abs() < 1e-8 * lam[0], "m={m} ({a},{b})");
+                assert!(
+                    (wtw[(a, b)] - expect).abs() < 1e-8 * lam[0],
+                    "m={m} ({a},{b})"
+                );
             }
         }
     }
@@ -82,7 +96,10 @@ fn matches_covariance_eigendecomposition() {
     let ours = fit(&x, LatentChoice::Variance(0.9)).unwrap();
     let m = ours.w.ncols();
     let cum = |k: usize| lam[..k].iter().sum::<f64>() / total;
-    assert!(cum(m) >= 0.9 - 1e-12 && (m == 1 || cum(m - 1) < 0.9), "m={m}");
+    assert!(
+        cum(m) >= 0.9 - 1e-12 && (m == 1 || cum(m - 1) < 0.9),
+        "m={m}"
+    );
 }
 
 #[test]
@@ -96,7 +113,10 @@ fn latent_coordinates_are_posterior_means() {
         let c = DMatrix::from_fn(d, 1, |j, _| x[(i, j)] - ours.mean[j]);
         let z = &minv * ours.w.transpose() * c;
         for k in 0..m {
-            assert!((z[(k, 0)] - ours.latent[(i, k)]).abs() < 1e-9, "row {i} comp {k}");
+            assert!(
+                (z[(k, 0)] - ours.latent[(i, k)]).abs() < 1e-9,
+                "row {i} comp {k}"
+            );
         }
     }
 }

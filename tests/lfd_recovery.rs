@@ -21,14 +21,24 @@ fn recovers_ground_truth_subspace_and_mean() {
     let t = 50;
     let o = LearnOptions {
         latent: LatentChoice::Fixed(3),
-        preprocess: PreprocessOptions { samples: t, ..PreprocessOptions::default() },
+        preprocess: PreprocessOptions {
+            samples: t,
+            ..PreprocessOptions::default()
+        },
         ..LearnOptions::default()
     };
     let (model, report) = learn(&demos, &o).unwrap();
     for d in &report.demonstrations {
         // No rotation in these demonstrations: ξ from translation alone (weight 1).
-        assert!(d.segments.iter().all(|s| s.xi_mode == XiMode::Translation), "{:?}", d.segments);
-        assert_eq!(d.segments[1].start_index, cfg.samples_per_segment, "contact at the ξ = 1 sample");
+        assert!(
+            d.segments.iter().all(|s| s.xi_mode == XiMode::Translation),
+            "{:?}",
+            d.segments
+        );
+        assert_eq!(
+            d.segments[1].start_index, cfg.samples_per_segment,
+            "contact at the ξ = 1 sample"
+        );
     }
     let data = model.data();
     let ta = 2 * t;
@@ -42,24 +52,33 @@ fn recovers_ground_truth_subspace_and_mean() {
 
     // Mean: compare with the truth at the sample mean of the latent vectors.
     let n = demos.len() as f64;
-    let chibar = truth.latent.iter().fold(nalgebra::Vector3::zeros(), |a, c| a + c) / n;
+    let chibar = truth
+        .latent
+        .iter()
+        .fold(nalgebra::Vector3::zeros(), |a, c| a + c)
+        / n;
     let (wt_phys, _) = truth.on_grid(t);
     let expected = &bt + &wt_phys * chibar;
     // Bounds: per-entry noise of the mean is σ/√N per sample plus the noise of the relative
     // origin (also σ/√N); the largest of ~150 entries stays below 2σ. ξ̇ noise comes from
-    // differentiating ξ of noisy positions: σ·√2/21 per step over a step of ~0.8 mm gives a
-    // relative error ~1e-3 of ξ̇ ≈ 0.3 per sample; 1e-3 absolute bounds its mean.
+    // differentiating ξ of noisy positions: the local-linear smoother's slope noise
+    // σ·√(12/m³) (m = 21 samples) ≈ 3.6e-7 m over a contact step of ~2e-4 m is ~0.2% of
+    // ξ̇ ≈ 0.45, i.e. ~1e-3 per demonstration, ~3e-4 for the mean of 12; 3e-3 bounds the
+    // largest of 100 grid entries with margin.
     let bounds = [
         (0usize, 3usize, 2.0 * cfg.position_noise),
         (7, 10, 2.0 * cfg.force_noise),
         (10, 13, 2.0 * cfg.moment_noise),
-        (13, 14, 1e-3),
+        (13, 14, 3e-3),
     ];
     for (lo, hi, bound) in bounds {
         for d in lo..hi {
             for j in 0..ta {
                 let err = (data.mean[j][d] - expected[d * ta + j]).abs();
-                assert!(err < bound, "signal {d} grid {j}: mean error {err} > {bound}");
+                assert!(
+                    err < bound,
+                    "signal {d} grid {j}: mean error {err} > {bound}"
+                );
             }
         }
     }
@@ -80,10 +99,17 @@ fn full_rank_reproduces_training_demonstrations() {
         ..SynthConfig::default()
     };
     let demos = synthesize(&cfg);
-    let o = LearnOptions { latent: LatentChoice::Fixed(4), ..LearnOptions::default() };
+    let o = LearnOptions {
+        latent: LatentChoice::Fixed(4),
+        ..LearnOptions::default()
+    };
     let (model, report) = learn(&demos, &o).unwrap();
     assert!(report.rmse.position_m < 1e-9, "{:?}", report.rmse);
-    assert!(report.rmse.force_n < 1e-8 && report.rmse.orientation_rad < 1e-8, "{:?}", report.rmse);
+    assert!(
+        report.rmse.force_n < 1e-8 && report.rmse.orientation_rad < 1e-8,
+        "{:?}",
+        report.rmse
+    );
     let t = o.preprocess.samples;
     let grid = tasl::lfd::preprocess::xi_grid(t, 2);
     for (n, demo) in demos.iter().enumerate() {
@@ -100,7 +126,10 @@ fn full_rank_reproduces_training_demonstrations() {
                     let xi = pre.xi[i];
                     let got = model.signal(d, xi, chi);
                     let want = reference.eval(xi);
-                    assert!((got - want).abs() < 1e-8 * (1.0 + want.abs()), "demo {n} seg {a} signal {d} ξ={xi}: {got} vs {want}");
+                    assert!(
+                        (got - want).abs() < 1e-8 * (1.0 + want.abs()),
+                        "demo {n} seg {a} signal {d} ξ={xi}: {got} vs {want}"
+                    );
                 }
             }
             // And the spline model is close to the raw samples (interpolation accuracy of a
@@ -108,7 +137,8 @@ fn full_rank_reproduces_training_demonstrations() {
             for i in seg.start_index..=seg.end_index {
                 let p = model.generate(pre.xi[i].max(a as f64), chi).position;
                 let s = &pre.signals[i];
-                let err = ((p.x - s[0]).powi(2) + (p.y - s[1]).powi(2) + (p.z - s[2]).powi(2)).sqrt();
+                let err =
+                    ((p.x - s[0]).powi(2) + (p.y - s[1]).powi(2) + (p.z - s[2]).powi(2)).sqrt();
                 assert!(err < 1e-3, "demo {n} sample {i}: position off by {err} m");
             }
         }

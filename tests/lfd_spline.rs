@@ -19,19 +19,34 @@ fn exact_at_knots_and_c2_across_them() {
         let (x, y) = random_knots(&mut rng, n);
         let s = CubicSpline::new(&x, &y).unwrap();
         for i in 0..n {
-            assert!((s.eval(x[i]) - y[i]).abs() < 1e-12 * (1.0 + y[i].abs()), "n={n} i={i}");
+            assert!(
+                (s.eval(x[i]) - y[i]).abs() < 1e-12 * (1.0 + y[i].abs()),
+                "n={n} i={i}"
+            );
         }
         let scale = y.iter().map(|v| v.abs()).fold(1.0, f64::max);
         for i in 1..n - 1 {
             let ((d1l, d2l), (d1r, d2r)) = s.knot_derivatives(i);
-            assert!((d1l - d1r).abs() < 1e-9 * scale * (1.0 + d1l.abs()), "C1 n={n} i={i}: {d1l} vs {d1r}");
-            assert!((d2l - d2r).abs() < 1e-8 * scale * (1.0 + d2l.abs()), "C2 n={n} i={i}: {d2l} vs {d2r}");
+            assert!(
+                (d1l - d1r).abs() < 1e-9 * scale * (1.0 + d1l.abs()),
+                "C1 n={n} i={i}: {d1l} vs {d1r}"
+            );
+            assert!(
+                (d2l - d2r).abs() < 1e-8 * scale * (1.0 + d2l.abs()),
+                "C2 n={n} i={i}: {d2l} vs {d2r}"
+            );
         }
         // Not-a-knot: third derivative continuous at the second and second-to-last knots.
         let (a, b) = (s.third_derivative(0), s.third_derivative(1));
-        assert!((a - b).abs() < 1e-7 * (1.0 + a.abs()), "not-a-knot left n={n}: {a} vs {b}");
+        assert!(
+            (a - b).abs() < 1e-7 * (1.0 + a.abs()),
+            "not-a-knot left n={n}: {a} vs {b}"
+        );
         let (a, b) = (s.third_derivative(n - 3), s.third_derivative(n - 2));
-        assert!((a - b).abs() < 1e-7 * (1.0 + a.abs()), "not-a-knot right n={n}: {a} vs {b}");
+        assert!(
+            (a - b).abs() < 1e-7 * (1.0 + a.abs()),
+            "not-a-knot right n={n}: {a} vs {b}"
+        );
     }
 }
 
@@ -48,7 +63,11 @@ fn reproduces_cubic_polynomials_and_derivatives() {
         let t = hi * k as f64 / 200.0;
         let (v, d) = s.eval_d(t.min(hi - 1e-12));
         assert!((v - f(t)).abs() < 1e-9 * (1.0 + f(t).abs()), "t={t}");
-        assert!((d - df(t)).abs() < 1e-8 * (1.0 + df(t).abs()), "t={t}: {d} vs {}", df(t));
+        assert!(
+            (d - df(t)).abs() < 1e-8 * (1.0 + df(t).abs()),
+            "t={t}: {d} vs {}",
+            df(t)
+        );
     }
 }
 
@@ -62,7 +81,10 @@ fn derivative_matches_finite_differences() {
         let h = 1e-6;
         let fd = (s.eval(t + h) - s.eval(t - h)) / (2.0 * h);
         let (_, d) = s.eval_d(t);
-        assert!((fd - d).abs() < 1e-5 * (1.0 + d.abs()), "t={t}: {d} vs {fd}");
+        assert!(
+            (fd - d).abs() < 1e-5 * (1.0 + d.abs()),
+            "t={t}: {d} vs {fd}"
+        );
     }
 }
 

@@ -7,7 +7,13 @@ const HEADER: &str = "t,px,py,pz,qx,qy,qz,qw,fx,fy,fz,mx,my,mz";
 
 fn rows(n: usize) -> Vec<String> {
     (0..n)
-        .map(|i| format!("{},{},0,0,0,0,0,1,0,0,0,0,0,0", i as f64 * 0.01, i as f64 * 0.001))
+        .map(|i| {
+            format!(
+                "{},{},0,0,0,0,0,1,0,0,0,0,0,0",
+                i as f64 * 0.01,
+                i as f64 * 0.001
+            )
+        })
         .collect()
 }
 
@@ -48,15 +54,27 @@ fn valid_file_parses_with_columns_in_any_order() {
 #[test]
 fn missing_column() {
     let e = err(&csv("t,px,py,pz,qx,qy,qz,qw,fx,fy,mx,my,mz", &rows(20)));
-    assert!(e.contains("demo_x.csv") && e.contains("line 1") && e.contains("`fz`"), "{e}");
+    assert!(
+        e.contains("demo_x.csv") && e.contains("line 1") && e.contains("`fz`"),
+        "{e}"
+    );
 }
 
 #[test]
 fn unknown_and_duplicate_columns() {
     let e = err(&csv(&format!("{HEADER},temp"), &rows(20)));
-    assert!(e.contains("demo_x.csv") && e.contains("line 1") && e.contains("`temp`"), "{e}");
-    let e = err(&csv("t,px,py,pz,qx,qy,qz,qw,fx,fy,fz,mx,my,mz,px", &rows(20)));
-    assert!(e.contains("demo_x.csv") && e.contains("more than once"), "{e}");
+    assert!(
+        e.contains("demo_x.csv") && e.contains("line 1") && e.contains("`temp`"),
+        "{e}"
+    );
+    let e = err(&csv(
+        "t,px,py,pz,qx,qy,qz,qw,fx,fy,fz,mx,my,mz,px",
+        &rows(20),
+    ));
+    assert!(
+        e.contains("demo_x.csv") && e.contains("more than once"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -64,16 +82,31 @@ fn time_not_increasing() {
     let mut r = rows(20);
     r[6] = "0.05,0,0,0,0,0,0,1,0,0,0,0,0,0".into(); // row 7 repeats row 6's time
     let e = err(&csv(HEADER, &r));
-    assert!(e.contains("demo_x.csv") && e.contains("row 7 (line 8)") && e.contains("does not increase"), "{e}");
+    assert!(
+        e.contains("demo_x.csv") && e.contains("row 7 (line 8)") && e.contains("does not increase"),
+        "{e}"
+    );
 }
 
 #[test]
 fn nan_inf_and_garbage() {
-    for (bad, what) in [("NaN", "not finite"), ("inf", "not finite"), ("-inf", "not finite"), ("1.2.3", "cannot parse"), ("", "cannot parse")] {
+    for (bad, what) in [
+        ("NaN", "not finite"),
+        ("inf", "not finite"),
+        ("-inf", "not finite"),
+        ("1.2.3", "cannot parse"),
+        ("", "cannot parse"),
+    ] {
         let mut r = rows(20);
         r[11] = format!("0.11,0,0,0,0,0,0,1,0,{bad},0,0,0,0");
         let e = err(&csv(HEADER, &r));
-        assert!(e.contains("demo_x.csv") && e.contains("row 12 (line 13)") && e.contains("`fy`") && e.contains(what), "{bad}: {e}");
+        assert!(
+            e.contains("demo_x.csv")
+                && e.contains("row 12 (line 13)")
+                && e.contains("`fy`")
+                && e.contains(what),
+            "{bad}: {e}"
+        );
     }
 }
 
@@ -82,7 +115,10 @@ fn wrong_field_count() {
     let mut r = rows(20);
     r[2] = "0.02,0,0,0,0,0,0,1,0,0,0,0,0".into();
     let e = err(&csv(HEADER, &r));
-    assert!(e.contains("demo_x.csv") && e.contains("row 3 (line 4)") && e.contains("13 fields"), "{e}");
+    assert!(
+        e.contains("demo_x.csv") && e.contains("row 3 (line 4)") && e.contains("13 fields"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -90,7 +126,10 @@ fn quaternion_norm() {
     let mut r = rows(20);
     r[4] = "0.04,0,0,0,0,0,0,1.02,0,0,0,0,0,0".into();
     let e = err(&csv(HEADER, &r));
-    assert!(e.contains("demo_x.csv") && e.contains("row 5 (line 6)") && e.contains("norm 1.02"), "{e}");
+    assert!(
+        e.contains("demo_x.csv") && e.contains("row 5 (line 6)") && e.contains("norm 1.02"),
+        "{e}"
+    );
     // Within tolerance: normalized.
     let mut r = rows(20);
     r[4] = "0.04,0,0,0,0,0,0,1.005,0,0,0,0,0,0".into();
@@ -101,7 +140,10 @@ fn quaternion_norm() {
 #[test]
 fn too_few_samples_and_empty() {
     let e = err(&csv(HEADER, &rows(5)));
-    assert!(e.contains("demo_x.csv") && e.contains("row 5") && e.contains("at least 10"), "{e}");
+    assert!(
+        e.contains("demo_x.csv") && e.contains("row 5") && e.contains("at least 10"),
+        "{e}"
+    );
     let e = err("");
     assert!(e.contains("demo_x.csv") && e.contains("line 1"), "{e}");
 }
@@ -119,24 +161,43 @@ fn blank_lines_keep_line_numbers() {
 #[test]
 fn no_contact_names_file_and_rows() {
     let d = Demonstration::from_csv_str("free.csv", &csv(HEADER, &rows(40))).unwrap();
-    let e = learn(&[d.clone(), d], &LearnOptions::default()).unwrap_err().to_string();
-    assert!(e.contains("free.csv") && e.contains("rows 1-40") && e.contains("no contact"), "{e}");
+    let e = learn(&[d.clone(), d], &LearnOptions::default())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("free.csv") && e.contains("rows 1-40") && e.contains("no contact"),
+        "{e}"
+    );
 }
 
 #[test]
 fn contact_at_start_names_rows() {
     let r: Vec<String> = (0..40)
-        .map(|i| format!("{},{},0,0,0,0,0,1,0,0,5,0,0,0", i as f64 * 0.01, i as f64 * 0.001))
+        .map(|i| {
+            format!(
+                "{},{},0,0,0,0,0,1,0,0,5,0,0,0",
+                i as f64 * 0.01,
+                i as f64 * 0.001
+            )
+        })
         .collect();
     let d = Demonstration::from_csv_str("pressed.csv", &csv(HEADER, &r)).unwrap();
-    let e = learn(&[d.clone(), d], &LearnOptions::default()).unwrap_err().to_string();
-    assert!(e.contains("pressed.csv") && e.contains("rows 1-1") && e.contains("approach"), "{e}");
+    let e = learn(&[d.clone(), d], &LearnOptions::default())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("pressed.csv") && e.contains("rows 1-1") && e.contains("approach"),
+        "{e}"
+    );
 }
 
 #[test]
 fn single_noisy_sample_does_not_start_contact() {
     // A spike of 3 samples above the threshold in free space is debounced (k = 5).
-    let mut demos = synthesize(&SynthConfig { demos: 3, ..SynthConfig::default() });
+    let mut demos = synthesize(&SynthConfig {
+        demos: 3,
+        ..SynthConfig::default()
+    });
     let d = &mut demos[0];
     for i in 50..53 {
         d.force[i].z = 3.0;
@@ -144,42 +205,104 @@ fn single_noisy_sample_does_not_start_contact() {
     let pre = tasl::lfd::preprocess::preprocess(d, &PreprocessOptions::default()).unwrap();
     assert!(pre.segments[1].start_index > 100, "{:?}", pre.segments[1]);
     // With debounce 1 the spike splits the approach.
-    let o = PreprocessOptions { debounce: 1, ..PreprocessOptions::default() };
+    let o = PreprocessOptions {
+        debounce: 1,
+        ..PreprocessOptions::default()
+    };
     let pre = tasl::lfd::preprocess::preprocess(d, &o).unwrap();
     assert_eq!(pre.segments[1].start_index, 50);
 }
 
 #[test]
 fn fewer_demonstrations_than_latent_plus_one() {
-    let demos = synthesize(&SynthConfig { demos: 4, ..SynthConfig::default() });
-    let o = LearnOptions { latent: LatentChoice::Fixed(4), ..LearnOptions::default() };
+    let demos = synthesize(&SynthConfig {
+        demos: 4,
+        ..SynthConfig::default()
+    });
+    let o = LearnOptions {
+        latent: LatentChoice::Fixed(4),
+        ..LearnOptions::default()
+    };
     let e = learn(&demos, &o).unwrap_err();
-    assert!(matches!(e, LfdError::TooFewDemonstrations { found: 4, latent: 4, needed: 5 }), "{e}");
+    assert!(
+        matches!(
+            e,
+            LfdError::TooFewDemonstrations {
+                found: 4,
+                latent: 4,
+                needed: 5
+            }
+        ),
+        "{e}"
+    );
     assert!(e.to_string().contains("at least 5"));
 }
 
 #[test]
 fn model_loading_names_the_key() {
-    let demos = synthesize(&SynthConfig { demos: 4, ..SynthConfig::default() });
-    let o = LearnOptions { latent: LatentChoice::Fixed(2), ..LearnOptions::default() };
+    let demos = synthesize(&SynthConfig {
+        demos: 4,
+        ..SynthConfig::default()
+    });
+    let o = LearnOptions {
+        latent: LatentChoice::Fixed(2),
+        ..LearnOptions::default()
+    };
     let (model, _) = learn(&demos, &o).unwrap();
     let json: serde_json::Value = serde_json::from_str(&model.to_json()).unwrap();
     let cases: Vec<(&str, Box<dyn Fn(&mut serde_json::Value)>)> = vec![
-        ("mean", Box::new(|v| { v["mean"].as_array_mut().unwrap().pop(); })),
-        ("basis", Box::new(|v| { v["basis"][3][2].as_array_mut().unwrap().pop(); })),
-        ("xi", Box::new(|v| { v["xi"][5] = serde_json::json!(0.0); })),
-        ("signals", Box::new(|v| { v["signals"][0] = serde_json::json!("x"); })),
-        ("sigma2", Box::new(|v| { v["sigma2"] = serde_json::json!(-1.0); })),
-        ("scaling", Box::new(|v| { v["scaling"]["factors"][2] = serde_json::json!(0.0); })),
+        (
+            "mean",
+            Box::new(|v| {
+                v["mean"].as_array_mut().unwrap().pop();
+            }),
+        ),
+        (
+            "basis",
+            Box::new(|v| {
+                v["basis"][3][2].as_array_mut().unwrap().pop();
+            }),
+        ),
+        (
+            "xi",
+            Box::new(|v| {
+                v["xi"][5] = serde_json::json!(0.0);
+            }),
+        ),
+        (
+            "signals",
+            Box::new(|v| {
+                v["signals"][0] = serde_json::json!("x");
+            }),
+        ),
+        (
+            "sigma2",
+            Box::new(|v| {
+                v["sigma2"] = serde_json::json!(-1.0);
+            }),
+        ),
+        (
+            "scaling",
+            Box::new(|v| {
+                v["scaling"]["factors"][2] = serde_json::json!(0.0);
+            }),
+        ),
     ];
     for (key, edit) in cases {
         let mut v = json.clone();
         edit(&mut v);
-        let e = LearnedModel::from_json_str("m.json", &v.to_string()).unwrap_err().to_string();
-        assert!(e.contains("m.json") && e.contains(&format!("key `{key}`")), "{key}: {e}");
+        let e = LearnedModel::from_json_str("m.json", &v.to_string())
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("m.json") && e.contains(&format!("key `{key}`")),
+            "{key}: {e}"
+        );
     }
     // Non-finite numbers cannot be written in JSON; a huge literal overflows to inf in parsing
     // and is rejected as JSON or as a non-finite value.
-    let text = model.to_json().replacen("\"sigma2\": ", "\"sigma2\": 1e999", 1);
+    let text = model
+        .to_json()
+        .replacen("\"sigma2\": ", "\"sigma2\": 1e999", 1);
     assert!(LearnedModel::from_json_str("m.json", &text).is_err());
 }

@@ -17,7 +17,12 @@ pub struct GenerateArgs {
     #[arg(long, requires = "position", allow_hyphen_values = true)]
     pub at: Option<f64>,
     /// Required position p_f(XI) = x,y,z (m, relative to the initial pose).
-    #[arg(long, requires = "at", value_delimiter = ',', num_args = 3, allow_hyphen_values = true)]
+    #[arg(
+        long,
+        requires = "at",
+        value_delimiter = ',',
+        allow_hyphen_values = true
+    )]
     pub position: Option<Vec<f64>>,
     /// Observation-noise variance (m²) for conditioning; default: the model's σ² in position
     /// units.
@@ -92,7 +97,11 @@ fn run_inner(args: &GenerateArgs) -> Result<(), LfdError> {
         file: args.output.display().to_string(),
         source,
     })?;
-    println!("wrote {} samples to {}", args.samples, args.output.display());
+    println!(
+        "wrote {} samples to {}",
+        args.samples,
+        args.output.display()
+    );
     Ok(())
 }
 

@@ -123,7 +123,12 @@ fn run_inner(args: &LearnArgs) -> Result<(), LfdError> {
         .enumerate()
     {
         let mark = if i < report.latent_dim { "*" } else { " " };
-        println!("   {mark}{:>3}: {:7.3}%  (cumulative {:7.3}%)", i + 1, v * 100.0, c * 100.0);
+        println!(
+            "   {mark}{:>3}: {:7.3}%  (cumulative {:7.3}%)",
+            i + 1,
+            v * 100.0,
+            c * 100.0
+        );
     }
     let r = &report.rmse;
     println!(

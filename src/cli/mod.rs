@@ -1,2 +1,2 @@
-pub mod learn;
 pub mod generate;
+pub mod learn;

@@ -18,7 +18,9 @@ pub enum LfdError {
         source: std::io::Error,
     },
     /// The file has no header line.
-    #[error("{file}: line 1: empty file, expected a header `t,px,py,pz,qx,qy,qz,qw,fx,fy,fz,mx,my,mz`")]
+    #[error(
+        "{file}: line 1: empty file, expected a header `t,px,py,pz,qx,qy,qz,qw,fx,fy,fz,mx,my,mz`"
+    )]
     EmptyFile {
         /// The file.
         file: String,
@@ -62,7 +64,9 @@ pub enum LfdError {
         expected: usize,
     },
     /// A field that is not a number.
-    #[error("{file}: row {row} (line {line}): column `{column}`: cannot parse `{text}` as a number")]
+    #[error(
+        "{file}: row {row} (line {line}): column `{column}`: cannot parse `{text}` as a number"
+    )]
     BadNumber {
         /// The file.
         file: String,
@@ -184,7 +188,9 @@ pub enum LfdError {
         what: String,
     },
     /// The demonstrations do not vary at all after resampling.
-    #[error("the demonstrations are identical after resampling (total variance 0); nothing to learn")]
+    #[error(
+        "the demonstrations are identical after resampling (total variance 0); nothing to learn"
+    )]
     NoVariability,
     /// An option value out of range.
     #[error("invalid option: {0}")]

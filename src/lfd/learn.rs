@@ -123,7 +123,9 @@ pub fn learn(
     o.validate()?;
     if let LatentChoice::Fixed(m) = options.latent {
         if m == 0 {
-            return Err(LfdError::InvalidOption("--latent must be at least 1".into()));
+            return Err(LfdError::InvalidOption(
+                "--latent must be at least 1".into(),
+            ));
         }
         if demos.len() < m + 1 {
             return Err(LfdError::TooFewDemonstrations {
@@ -147,7 +149,9 @@ pub fn learn(
     let ta = o.samples * o.segments;
     let f = assemble(&processed);
     let factors = scaling_factors(&f, ta, options.scaling);
-    let scaled = DMatrix::from_fn(f.nrows(), f.ncols(), |n, col| f[(n, col)] / factors[col / ta]);
+    let scaled = DMatrix::from_fn(f.nrows(), f.ncols(), |n, col| {
+        f[(n, col)] / factors[col / ta]
+    });
     let fit = ppca::fit(&scaled, options.latent)?;
     let m = fit.w.ncols();
     let xi = xi_grid(o.samples, o.segments);
@@ -157,7 +161,11 @@ pub fn learn(
     let basis: Vec<Vec<Vec<f64>>> = (0..ta)
         .map(|j| {
             (0..D)
-                .map(|d| (0..m).map(|c| fit.w[(d * ta + j, c)] * factors[d]).collect())
+                .map(|d| {
+                    (0..m)
+                        .map(|c| fit.w[(d * ta + j, c)] * factors[d])
+                        .collect()
+                })
                 .collect()
         })
         .collect();

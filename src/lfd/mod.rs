@@ -28,8 +28,9 @@
 //!    position continuous at ξ = 1. There is no return to free space (assumption 1). With
 //!    `segments = 1` the whole demonstration is one segment, ξ ∈ [0, 1].
 //! 3. **Degree of advancement** (eqs. 1–2, w = 0.5): path length and rotation angle are summed
-//!    over Euler increments of a *smoothed copy* of the pose (centred moving average of width
-//!    `smooth_window` = 0.2 s, truncated symmetrically at segment ends, computed per segment);
+//!    over Euler increments of a *smoothed copy* of the pose (local linear regression over a
+//!    window of `smooth_window` = 0.2 s, shifted rather than shrunk at the segment ends,
+//!    computed per segment, exact for paths linear in time);
 //!    without it tracker noise (sub-millimetre per sample, summed over hundreds of samples)
 //!    dominates the path length. The signals themselves are not filtered. A segment whose
 //!    smoothed position stays within 1 mm of its start has "no translation", one whose

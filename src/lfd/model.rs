@@ -154,10 +154,16 @@ impl LearnedModel {
     pub fn from_data(file: &str, data: ModelData) -> Result<Self, LfdError> {
         let e = |k: &str, m: String| model_err(file, k, m);
         if data.format != FORMAT {
-            return Err(e("format", format!("expected \"{FORMAT}\", got {:?}", data.format)));
+            return Err(e(
+                "format",
+                format!("expected \"{FORMAT}\", got {:?}", data.format),
+            ));
         }
         if data.version != 1 {
-            return Err(e("version", format!("unsupported version {}", data.version)));
+            return Err(e(
+                "version",
+                format!("unsupported version {}", data.version),
+            ));
         }
         if data.signals.len() != D || data.signals.iter().zip(SIGNALS).any(|(a, b)| a != b) {
             return Err(e(
@@ -166,7 +172,10 @@ impl LearnedModel {
             ));
         }
         if data.units.len() != D {
-            return Err(e("units", format!("expected {D} entries, got {}", data.units.len())));
+            return Err(e(
+                "units",
+                format!("expected {D} entries, got {}", data.units.len()),
+            ));
         }
         let (a, t) = (data.segments, data.samples_per_segment);
         if a == 0 {
@@ -179,7 +188,10 @@ impl LearnedModel {
         if data.xi.len() != ta {
             return Err(e(
                 "xi",
-                format!("expected {ta} values (segments × samples_per_segment), got {}", data.xi.len()),
+                format!(
+                    "expected {ta} values (segments × samples_per_segment), got {}",
+                    data.xi.len()
+                ),
             ));
         }
         if let Some(i) = data.xi.iter().position(|v| !v.is_finite()) {
@@ -191,27 +203,45 @@ impl LearnedModel {
                 return Err(e("xi", format!("segment {s} is not strictly increasing")));
             }
             if s > 0 && blk[0] < data.xi[s * t - 1] {
-                return Err(e("xi", format!("segment {s} starts before segment {} ends", s - 1)));
+                return Err(e(
+                    "xi",
+                    format!("segment {s} starts before segment {} ends", s - 1),
+                ));
             }
         }
         if data.mean.len() != ta {
-            return Err(e("mean", format!("expected {ta} rows, got {}", data.mean.len())));
+            return Err(e(
+                "mean",
+                format!("expected {ta} rows, got {}", data.mean.len()),
+            ));
         }
         for (j, row) in data.mean.iter().enumerate() {
             if row.len() != D {
-                return Err(e("mean", format!("row {j} has {} values, expected {D}", row.len())));
+                return Err(e(
+                    "mean",
+                    format!("row {j} has {} values, expected {D}", row.len()),
+                ));
             }
             if let Some(d) = row.iter().position(|v| !v.is_finite()) {
-                return Err(e("mean", format!("row {j}, signal {} is not finite", SIGNALS[d])));
+                return Err(e(
+                    "mean",
+                    format!("row {j}, signal {} is not finite", SIGNALS[d]),
+                ));
             }
         }
         let m = data.latent_dim;
         if data.basis.len() != ta {
-            return Err(e("basis", format!("expected {ta} rows, got {}", data.basis.len())));
+            return Err(e(
+                "basis",
+                format!("expected {ta} rows, got {}", data.basis.len()),
+            ));
         }
         for (j, row) in data.basis.iter().enumerate() {
             if row.len() != D {
-                return Err(e("basis", format!("row {j} has {} signals, expected {D}", row.len())));
+                return Err(e(
+                    "basis",
+                    format!("row {j} has {} signals, expected {D}", row.len()),
+                ));
             }
             for (d, col) in row.iter().enumerate() {
                 if col.len() != m {
@@ -225,26 +255,49 @@ impl LearnedModel {
                     ));
                 }
                 if col.iter().any(|v| !v.is_finite()) {
-                    return Err(e("basis", format!("row {j}, signal {} is not finite", SIGNALS[d])));
+                    return Err(e(
+                        "basis",
+                        format!("row {j}, signal {} is not finite", SIGNALS[d]),
+                    ));
                 }
             }
         }
         if !(data.sigma2.is_finite() && data.sigma2 >= 0.0) {
-            return Err(e("sigma2", format!("must be finite and >= 0, got {}", data.sigma2)));
+            return Err(e(
+                "sigma2",
+                format!("must be finite and >= 0, got {}", data.sigma2),
+            ));
         }
         if data.eigenvalues.iter().any(|v| !v.is_finite()) {
             return Err(e("eigenvalues", "contains a non-finite value".into()));
         }
         if data.variance_explained.iter().any(|v| !v.is_finite()) {
-            return Err(e("variance_explained", "contains a non-finite value".into()));
+            return Err(e(
+                "variance_explained",
+                "contains a non-finite value".into(),
+            ));
         }
         if data.scaling.factors.len() != D
-            || data.scaling.factors.iter().any(|v| !(v.is_finite() && *v > 0.0))
+            || data
+                .scaling
+                .factors
+                .iter()
+                .any(|v| !(v.is_finite() && *v > 0.0))
         {
-            return Err(e("scaling", format!("`factors` must be {D} finite positive values")));
+            return Err(e(
+                "scaling",
+                format!("`factors` must be {D} finite positive values"),
+            ));
         }
-        if data.training_latent.iter().any(|r| r.len() != m || r.iter().any(|v| !v.is_finite())) {
-            return Err(e("training_latent", format!("every row must have {m} finite values")));
+        if data
+            .training_latent
+            .iter()
+            .any(|r| r.len() != m || r.iter().any(|v| !v.is_finite()))
+        {
+            return Err(e(
+                "training_latent",
+                format!("every row must have {m} finite values"),
+            ));
         }
         let mut splines = Vec::with_capacity(a);
         for s in 0..a {

@@ -28,8 +28,8 @@ pub struct PreprocessOptions {
     pub debounce: usize,
     /// Weight w of translation against rotation in eq. (1).
     pub xi_weight: f64,
-    /// Width in seconds of the centred moving average applied to the pose before computing ξ
-    /// (only for ξ; the signals themselves are not filtered). 0 disables it.
+    /// Width in seconds of the local-linear smoothing window applied to the pose before
+    /// computing ξ (only for ξ; the signals themselves are not filtered). 0 disables it.
     pub smooth_window: f64,
     /// A segment whose (smoothed) position never gets further than this from its start (m)
     /// counts as "no translation" in eq. (1).
@@ -80,7 +80,10 @@ impl PreprocessOptions {
             return bad("--debounce must be at least 1".into());
         }
         if !(0.0..=1.0).contains(&self.xi_weight) {
-            return bad(format!("--xi-weight must be in [0, 1], got {}", self.xi_weight));
+            return bad(format!(
+                "--xi-weight must be in [0, 1], got {}",
+                self.xi_weight
+            ));
         }
         if !(self.smooth_window.is_finite() && self.smooth_window >= 0.0) {
             return bad(format!(
@@ -252,23 +255,40 @@ pub fn detect_contact(demo: &Demonstration, o: &PreprocessOptions) -> Result<usi
     })
 }
 
-/// Centred moving average over `[s, e]` with half-width `k`, truncated symmetrically at the
-/// segment ends (so a path that is linear in the sample index is left unchanged).
+/// Local linear regression smoother: each sample is replaced by the value at that sample of
+/// the least-squares line through a window of `2k + 1` samples, centred where possible and
+/// shifted (not shrunk) at the segment ends. A path linear in the sample index is reproduced
+/// exactly, and — unlike a truncated moving average — the ends are smoothed as much as the
+/// interior, which keeps ξ̇ at the start of a segment from being dominated by tracker noise.
 fn smooth<const K: usize>(x: &[[f64; K]], k: usize) -> Vec<[f64; K]> {
     let n = x.len();
-    let mut prefix = vec![[0.0; K]; n + 1];
-    for i in 0..n {
-        for c in 0..K {
-            prefix[i + 1][c] = prefix[i][c] + x[i][c];
-        }
+    let width = (2 * k + 1).min(n);
+    if width < 3 {
+        return x.to_vec();
     }
     (0..n)
         .map(|i| {
-            let h = k.min(i).min(n - 1 - i);
-            let (a, b) = (i - h, i + h + 1);
+            let a = i.saturating_sub(k).min(n - width);
+            let b = a + width;
+            // Offsets u = j − i; fit x ≈ c0 + c1 u; the smoothed value is c0.
+            let (mut s1, mut s2) = (0.0, 0.0);
+            let mut sx = [0.0; K];
+            let mut sux = [0.0; K];
+            for (j, xj) in x.iter().enumerate().take(b).skip(a) {
+                let u = j as f64 - i as f64;
+                s1 += u;
+                s2 += u * u;
+                for c in 0..K {
+                    sx[c] += xj[c];
+                    sux[c] += u * xj[c];
+                }
+            }
+            let m = width as f64;
+            let det = m * s2 - s1 * s1;
             let mut out = [0.0; K];
             for c in 0..K {
-                out[c] = (prefix[b][c] - prefix[a][c]) / (b - a) as f64;
+                let c1 = (m * sux[c] - s1 * sx[c]) / det;
+                out[c] = (sx[c] - c1 * s1) / m;
             }
             out
         })

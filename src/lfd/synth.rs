@@ -181,7 +181,11 @@ pub fn synthesize(cfg: &SynthConfig) -> Vec<Demonstration> {
                     let r = r_app_end * Rotation3::from_axis_angle(&Vector3::y_axis(), pry * s);
                     let fz = f_plateau * ramp;
                     let f = Vector3::new(-0.3 * fz, 0.05 * fz, fz);
-                    let m = Vector3::new(0.1 * m_plateau * ramp, m_plateau * ramp * (0.6 + 0.4 * s), 0.0);
+                    let m = Vector3::new(
+                        0.1 * m_plateau * ramp,
+                        m_plateau * ramp * (0.6 + 0.4 * s),
+                        0.0,
+                    );
                     (p, r, f, m)
                 };
                 let noise_rot = Rotation3::new(rng.normal3(cfg.orientation_noise));
@@ -316,7 +320,7 @@ pub fn synthesize_linear(cfg: &LinearSynthConfig) -> (Vec<Demonstration>, Ground
     let truth = GroundTruth {
         c0: Vector3::new(0.12, 0.2, -0.25),
         c,
-        e0: Vector3::new(0.03, 0.005, -0.002),
+        e0: Vector3::new(0.08, 0.01, -0.004),
         e: rand_m(&mut rng, 0.004),
         g0: Vector3::new(-1.5, 0.3, 6.0),
         g: rand_m(&mut rng, 0.5),
@@ -324,8 +328,8 @@ pub fn synthesize_linear(cfg: &LinearSynthConfig) -> (Vec<Demonstration>, Ground
         h: rand_m(&mut rng, 0.3),
         k0: Vector3::new(0.02, 0.25, 0.0),
         k: rand_m(&mut rng, 0.02),
-        ra: (0.3, Vector3::new(0.01, -0.008, 0.005)),
-        rc: (0.45, Vector3::new(-0.01, 0.006, 0.012)),
+        ra: (0.3, Vector3::new(0.02, -0.016, 0.01)),
+        rc: (0.45, Vector3::new(-0.02, 0.012, 0.024)),
         latent: Vec::new(),
     };
     let mut truth = truth;
@@ -334,7 +338,11 @@ pub fn synthesize_linear(cfg: &LinearSynthConfig) -> (Vec<Demonstration>, Ground
         .map(|k| {
             let chi = Vector3::new(rng.normal(), rng.normal(), rng.normal());
             truth.latent.push(chi);
-            let p0 = Vector3::new(rng.range(-0.5, 0.5), rng.range(-0.5, 0.5), rng.range(0.0, 0.5));
+            let p0 = Vector3::new(
+                rng.range(-0.5, 0.5),
+                rng.range(-0.5, 0.5),
+                rng.range(0.0, 0.5),
+            );
             let r0 = UnitQuaternion::from_euler_angles(
                 rng.range(-PI, PI),
                 rng.range(-1.0, 1.0),
@@ -365,7 +373,8 @@ pub fn synthesize_linear(cfg: &LinearSynthConfig) -> (Vec<Demonstration>, Ground
                     demo.t.push(t);
                     demo.position.push(p0 + r0 * p);
                     demo.orientation.push(r0);
-                    demo.force.push(Vector3::new(f[7], f[8], f[9]) + rng.normal3(cfg.force_noise));
+                    demo.force
+                        .push(Vector3::new(f[7], f[8], f[9]) + rng.normal3(cfg.force_noise));
                     demo.moment
                         .push(Vector3::new(f[10], f[11], f[12]) + rng.normal3(cfg.moment_noise));
                 }
