@@ -53,8 +53,8 @@ fn matches_em_ppca() {
         ours.sigma2,
         sigma2
     );
-    for j in 0..d {
-        assert!((ours.mean[j] - mean[j]).abs() < 1e-12 * (1.0 + mean[j].abs()));
+    for (a, b) in ours.mean.iter().zip(&mean) {
+        assert!((a - b).abs() < 1e-12 * (1.0 + b.abs()));
     }
 }
 

@@ -1,5 +1,7 @@
 //! Every demonstration-validation error names the file and the row.
 use tasl::lfd::model::LearnedModel;
+
+type Edit = Box<dyn Fn(&mut serde_json::Value)>;
 use tasl::lfd::synth::{synthesize, SynthConfig};
 use tasl::lfd::{learn, Demonstration, LatentChoice, LearnOptions, LfdError, PreprocessOptions};
 
@@ -250,7 +252,7 @@ fn model_loading_names_the_key() {
     };
     let (model, _) = learn(&demos, &o).unwrap();
     let json: serde_json::Value = serde_json::from_str(&model.to_json()).unwrap();
-    let cases: Vec<(&str, Box<dyn Fn(&mut serde_json::Value)>)> = vec![
+    let cases: Vec<(&str, Edit)> = vec![
         (
             "mean",
             Box::new(|v| {

@@ -56,7 +56,8 @@ pub fn fit(x: &DMatrix<f64>, choice: LatentChoice) -> Result<PpcaFit, LfdError> 
     let s = svd.S().column_vector();
     let eigenvalues: Vec<f64> = (0..k).map(|i| s[i] * s[i] / n as f64).collect();
     let total: f64 = eigenvalues.iter().sum();
-    if !(total > 0.0) {
+    // Written so that a NaN total is rejected too.
+    if total.is_nan() || total <= 0.0 {
         return Err(LfdError::NoVariability);
     }
     let variance_explained: Vec<f64> = eigenvalues.iter().map(|l| l / total).collect();

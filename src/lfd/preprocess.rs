@@ -91,9 +91,8 @@ impl PreprocessOptions {
                 self.smooth_window
             ));
         }
-        if !(self.min_translation.is_finite() && self.min_translation >= 0.0)
-            || !(self.min_rotation.is_finite() && self.min_rotation >= 0.0)
-        {
+        let nonneg = |v: f64| v.is_finite() && v >= 0.0;
+        if !nonneg(self.min_translation) || !nonneg(self.min_rotation) {
             return bad("minimum translation/rotation must be finite and >= 0".into());
         }
         if self.samples < MIN_SEGMENT_SAMPLES {
@@ -391,11 +390,12 @@ pub fn preprocess(demo: &Demonstration, o: &PreprocessOptions) -> Result<Process
             })
             .collect();
         // ξ̇ by Euler differences inside the segment: forward, backward at the last sample.
-        let mut seg_xidot = vec![0.0; m];
-        for i in 0..m {
-            let (i0, i1) = if i + 1 < m { (i, i + 1) } else { (i - 1, i) };
-            seg_xidot[i] = (local[i1] - local[i0]) / (demo.t[s + i1] - demo.t[s + i0]);
-        }
+        let seg_xidot: Vec<f64> = (0..m)
+            .map(|i| {
+                let (i0, i1) = if i + 1 < m { (i, i + 1) } else { (i - 1, i) };
+                (local[i1] - local[i0]) / (demo.t[s + i1] - demo.t[s + i0])
+            })
+            .collect();
         for i in 0..m {
             // The boundary sample keeps the earlier segment's ξ and ξ̇ in the per-sample arrays.
             if a > 0 && i == 0 {
