@@ -7,6 +7,7 @@ pub mod cli;
 pub mod control;
 pub mod expr;
 pub mod lang;
+pub mod lfd;
 pub mod robot;
 pub mod sim;
 pub mod solver;

@@ -21,6 +21,10 @@ enum Command {
     Urdf(tasl::cli::urdf::UrdfArgs),
     /// Run a task on the built-in simulated arm; writes trace.csv and summary.json.
     Run(tasl::cli::run::RunArgs),
+    /// Learn a traPPCA model from demonstration CSV files.
+    Learn(tasl::cli::learn::LearnArgs),
+    /// Sample a learned model (optionally conditioned on a position) into a CSV.
+    Generate(tasl::cli::generate::GenerateArgs),
 }
 
 fn main() -> ExitCode {
@@ -29,5 +33,7 @@ fn main() -> ExitCode {
         Command::Check(args) => tasl::cli::check::run(&args),
         Command::Urdf(a) => tasl::cli::urdf::run(a),
         Command::Run(args) => tasl::cli::run::run(&args),
+        Command::Learn(args) => tasl::cli::learn::run(args),
+        Command::Generate(args) => tasl::cli::generate::run(args),
     }
 }

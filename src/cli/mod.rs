@@ -1,4 +1,6 @@
-//! Command-line subcommands.
+//! Command-line subcommands: each module owns one `tasl` subcommand.
 pub mod check;
+pub mod generate;
+pub mod learn;
 pub mod run;
 pub mod urdf;
