@@ -220,3 +220,22 @@ fn ast_snapshot_of_small_example() {
     let ast = tasl::lang::parse_source(Path::new("ast.task"), src).unwrap();
     insta::assert_debug_snapshot!("ast_small_example", ast);
 }
+
+// ---- learned models
+const MODEL: &str = "model demo = load(\"../../tasks/demos/model.json\")\n";
+case!(
+    model_missing_file,
+    "model demo = load(\"no_such_model.json\")\n"
+);
+case!(
+    model_wrong_latent_count,
+    &format!("{MODEL}feature xi = 0\nfeature chi[3] = 0\nlet p = demo.position(xi, chi)\n")
+);
+case!(
+    model_unknown_method,
+    &format!("{MODEL}feature xi = 0\nfeature chi[4] = 0\nlet p = demo.positon(xi, chi)\n")
+);
+case!(
+    model_xi_not_scalar,
+    &format!("{MODEL}feature chi[4] = 0\nlet p = demo.xidot(vector(1, 0, 0), chi)\n")
+);

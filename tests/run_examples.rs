@@ -244,8 +244,7 @@ fn joint_limits_hold_on_every_tick() {
 #[test]
 fn litmus_seed002_runs_to_its_exit_monitor() {
     let dir = tempfile::tempdir().unwrap();
-    // The file declares `duration 10`, but ξ only reaches 0.999 at about 11.6 s; give it 20.
-    let (t, s) = run_ok("litmus_seed002.task", dir.path(), &["--duration", "20"]);
+    let (t, s) = run_ok("litmus_seed002.task", dir.path(), &[]);
     assert_eq!(s["stop_reason"], "monitor:finished");
     let xi = t.series("xi");
     assert!(*xi.last().unwrap() > 0.999, "xi = {:?}", xi.last());
@@ -256,4 +255,37 @@ fn litmus_seed002_runs_to_its_exit_monitor() {
     }
     // The output copy of ξ is written under its prefixed name.
     assert_eq!(t.series("out.xi"), xi);
+}
+
+#[test]
+fn litmus_with_learned_model_reaches_the_vision_contact_point() {
+    // Constraints 1-3 and 5 of seed 002 with the traPPCA model learned from tasks/demos:
+    // constraint 1 moves the latent variables until p_f(1, χ) is the contact point p*, and
+    // constraint 3 makes the tcp follow p_f(ξ, χ), so at ξ = 1 the tcp is at p* (world frame,
+    // checked with the independent DH kinematics).
+    let dir = tempfile::tempdir().unwrap();
+    let (t, s) = run_ok("litmus_learned.task", dir.path(), &[]);
+    assert_eq!(s["stop_reason"], "monitor:finished");
+    assert_eq!(s["solver_failures"], 0);
+    let xi = t.series("xi");
+    assert!(*xi.last().unwrap() > 0.999);
+    for w in xi.windows(2) {
+        assert!(w[1] >= w[0] - 1e-12, "ξ decreased");
+    }
+    let last = t.rows.len() - 1;
+    let (_, p) = ur5e_tcp(&t.q(last, &UR5E_JOINTS));
+    let p_star = Vector3::new(-0.62, 0.0, 0.12);
+    // Tracking lags the generator by K3⁻¹·ṗ_f (a few mm at most at ξ̇ ≈ 0.25/s); 5 mm bound.
+    assert!((p - p_star).norm() < 5e-3, "tcp ends at {p}, p* = {p_star}");
+    // The latent variables moved: the mean demonstration does not end at p*.
+    let chi0 = t.series("chi[0]");
+    assert!(chi0.last().unwrap().abs() > 1e-3);
+    // The generated contact point converged (time constant 1/k1 = 67 ms).
+    let ce = t.series("contact_error");
+    assert!(
+        ce[0] > 1e-2 && *ce.last().unwrap() < 1e-4,
+        "{} -> {}",
+        ce[0],
+        ce.last().unwrap()
+    );
 }

@@ -9,12 +9,15 @@ use super::robot_bind::{RobotBinding, RobotModel};
 use crate::expr::{
     AnyExpr, Evaluator, ExprGraph, InputId, Scalar, Type, Value, VarId, VarInfo, VarKind,
 };
+use crate::lfd::generator::Generator;
+use crate::lfd::model::LearnedModel;
 use crate::task::{
     Constraint, ConstraintKind, LimitSettings, Monitor, MonitorAction, Output, Priority, Target,
     Task, VelocityBound,
 };
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 /// Largest feature array accepted (a guard against typos like `feature chi[40000]`).
 const MAX_ARRAY: usize = 1000;
@@ -89,6 +92,8 @@ enum Val {
     Array(Vec<Tv>),
     Str,
     Robot,
+    /// A learned traPPCA model: index into the checker's models.
+    Model(usize),
     /// A name whose definition failed; uses are silently errors.
     Poison,
 }
@@ -100,6 +105,7 @@ impl Val {
             Val::Array(a) => format!("an array of {} scalars", a.len()),
             Val::Str => "a string".into(),
             Val::Robot => "a robot".into(),
+            Val::Model(_) => "a learned model".into(),
             Val::Poison => "an erroneous value".into(),
         }
     }
@@ -131,6 +137,7 @@ pub(crate) struct Checker<'a> {
     diags: Vec<Diagnostic>,
     env: HashMap<String, Binding>,
     robot: Option<RobotState>,
+    models: Vec<Generator>,
     joints: Vec<(String, VarId)>,
     features: Vec<(String, VarId)>,
     inputs: Vec<(String, InputId)>,
@@ -164,6 +171,7 @@ impl<'a> Checker<'a> {
             diags: Vec::new(),
             env: HashMap::new(),
             robot: None,
+            models: Vec::new(),
             joints: Vec::new(),
             features: Vec::new(),
             inputs: Vec::new(),
@@ -371,18 +379,10 @@ impl<'a> Checker<'a> {
                 initial,
             } => self.robot_decl(s.span, name, path, *path_span, initial.as_ref()),
             StmtKind::Model {
-                name, path_span, ..
-            } => {
-                self.err(
-                    Diagnostic::new(
-                        "learned models are not available in this build",
-                        *path_span,
-                        "model file",
-                    )
-                    .with_note("`model m = load(\"model.json\")` is reserved for traPPCA models"),
-                );
-                self.define(name, Val::Poison);
-            }
+                name,
+                path,
+                path_span,
+            } => self.model_decl(name, path, *path_span),
             StmtKind::Param { name, value } => {
                 let v = match self.const_finite(value, "a parameter's value") {
                     Ok(mut x) => {
@@ -561,6 +561,98 @@ impl<'a> Checker<'a> {
                 }
             }
         }
+    }
+
+    fn model_decl(&mut self, name: &Ident, path: &str, path_span: Span) {
+        let full = self.base_dir.join(path);
+        match LearnedModel::load(&full) {
+            Ok(model) => {
+                self.models
+                    .push(Generator::new(Arc::new(model), &name.name));
+                self.define(name, Val::Model(self.models.len() - 1));
+            }
+            Err(e) => {
+                self.err(
+                    Diagnostic::new(
+                        format!("cannot load learned model '{path}'"),
+                        path_span,
+                        e.to_string(),
+                    )
+                    .with_note(format!(
+                        "paths are relative to the task file's folder ({}); make one with `tasl learn`",
+                        self.base_dir.display()
+                    )),
+                );
+                self.define(name, Val::Poison);
+            }
+        }
+    }
+
+    /// `m.position(xi, chi)`, `m.rotation(xi, chi)`, `m.wrench(xi, chi)`, `m.xidot(xi, chi)`:
+    /// the generated signals of seed 002 eq. (9) as expressions of ξ and the latent array χ.
+    fn model_method(&mut self, index: usize, method: &Ident, args: &[Expr]) -> R<Val> {
+        const METHODS: [&str; 4] = ["position", "rotation", "wrench", "xidot"];
+        let m = method.name.as_str();
+        if !METHODS.contains(&m) {
+            self.err(
+                Diagnostic::new(
+                    format!("a learned model has no method '{m}'"),
+                    method.span,
+                    "unknown method",
+                )
+                .with_note("a model has position(xi, chi), rotation(xi, chi), wrench(xi, chi) and xidot(xi, chi)")
+                .with_help_opt(did_you_mean(m, METHODS)),
+            );
+            return Err(());
+        }
+        let latent = self.models[index].model().latent_dim();
+        if args.len() != 2 {
+            self.err(Diagnostic::new(
+                format!(
+                    "{m}(...) takes 2 arguments (xi and the {latent} latent variables), found {}",
+                    args.len()
+                ),
+                method.span,
+                "wrong number of arguments",
+            ));
+            return Err(());
+        }
+        let (xi, _) = self.scalar(&args[0])?;
+        let chi: Vec<Scalar> = match self.eval(&args[1])? {
+            Val::Array(a) if a.len() == latent => {
+                a.iter().filter_map(|t| t.e.as_scalar()).collect()
+            }
+            Val::Poison => return Err(()),
+            other => {
+                self.err(
+                    Diagnostic::new(
+                        format!("expected an array of {latent} scalars (the model's latent variables), found {}", other.describe()),
+                        args[1].span,
+                        format!("this is {}", other.describe()),
+                    )
+                    .with_help(format!("declare them with `feature chi[{latent}] = 0`")),
+                );
+                return Err(());
+            }
+        };
+        let generated = match self.models[index].generate(&mut self.graph, xi, &chi) {
+            Ok(g) => g,
+            Err(e) => {
+                self.err(Diagnostic::new(e.to_string(), method.span, "here"));
+                return Err(());
+            }
+        };
+        let e: AnyExpr = match m {
+            "position" => generated.position.into(),
+            "rotation" => generated.orientation.into(),
+            "wrench" => generated.wrench.into(),
+            _ => generated.xidot.into(),
+        };
+        Ok(Val::Expr(Tv {
+            e,
+            konst: false,
+            var: None,
+        }))
     }
 
     fn robot_decl(
@@ -1638,6 +1730,9 @@ impl<'a> Checker<'a> {
 
     fn method(&mut self, recv: &Expr, method: &Ident, args: &[Expr]) -> R<Val> {
         let rv = self.eval(recv)?;
+        if let Val::Model(index) = rv {
+            return self.model_method(index, method, args);
+        }
         if !matches!(rv, Val::Robot) {
             self.err(
                 Diagnostic::new(

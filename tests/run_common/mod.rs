@@ -2,7 +2,7 @@
 //! independent UR5e forward kinematics from the published DH parameters.
 #![allow(dead_code)]
 
-use nalgebra::{Matrix3, Matrix4, Rotation3, Vector3};
+use nalgebra::{Matrix3, Matrix4, Vector3};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
