@@ -149,14 +149,13 @@ fn laser_distance_stays_in_its_band() {
     assert_eq!(s["stop_reason"], "duration");
     let out = t.series("distance");
     let mut d = Vec::new();
-    for i in 0..t.rows.len() {
+    for (i, out_i) in out.iter().enumerate() {
         let (r, p) = ur5e_tcp(&t.q(i, &UR5E_JOINTS));
         let beam = r * Vector3::z();
         let di = (p.z - h) / (-beam.z);
         assert!(
-            (di - out[i]).abs() < 1e-9,
-            "row {i}: output {} vs DH {di}",
-            out[i]
+            (di - out_i).abs() < 1e-9,
+            "row {i}: output {out_i} vs DH {di}"
         );
         d.push(di);
     }
