@@ -5,7 +5,8 @@
 
 use super::ast::*;
 use super::diagnostic::{did_you_mean, Diagnostic};
-use super::robot_bind::{RobotBinding, RobotModel};
+use super::robot_bind::RobotBinding;
+use super::LoadedTask;
 use crate::expr::{
     AnyExpr, Evaluator, ExprGraph, InputId, Scalar, Type, Value, VarId, VarInfo, VarKind,
 };
@@ -116,17 +117,6 @@ struct Binding {
     span: Span,
 }
 
-/// What the checker produces.
-pub(crate) struct Checked {
-    pub task: Task,
-    pub robot: Option<RobotModel>,
-    pub joints: Vec<(String, VarId)>,
-    pub features: Vec<(String, VarId)>,
-    pub inputs: Vec<(String, InputId)>,
-    pub params: Vec<(String, f64)>,
-    pub duration: Option<f64>,
-}
-
 type R<T> = Result<T, ()>;
 
 pub(crate) struct Checker<'a> {
@@ -198,8 +188,12 @@ impl<'a> Checker<'a> {
         super::diagnostic::line_col(self.source, span.start).0
     }
 
-    /// Checks and elaborates the whole file.
-    pub(crate) fn run(mut self, file: &TaskFile) -> Result<Checked, Vec<Diagnostic>> {
+    /// Checks and elaborates the whole file; `path` names it in the result.
+    pub(crate) fn run(
+        mut self,
+        file: &TaskFile,
+        path: &Path,
+    ) -> Result<LoadedTask, Vec<Diagnostic>> {
         for s in &file.stmts {
             self.stmt(s);
         }
@@ -213,8 +207,9 @@ impl<'a> Checker<'a> {
         task.limits = self.limits;
         task.monitors = self.monitors;
         task.outputs = self.outputs;
-        Ok(Checked {
+        Ok(LoadedTask {
             task,
+            path: path.to_path_buf(),
             robot: self.robot.and_then(|r| r.binding.into_model()),
             joints: self.joints,
             features: self.features,

@@ -64,22 +64,12 @@ pub fn load_source(
 ) -> Result<LoadedTask, Diagnostics> {
     let fail = |items| Diagnostics::new(path, source, items);
     let file = parser::parse(source).map_err(fail)?;
-    let checked = check::Checker::new(base_dir, source, overrides)
-        .run(&file)
+    check::Checker::new(base_dir, source, overrides)
+        .run(&file, path)
         .map_err(|mut items| {
             items.sort_by_key(|d: &Diagnostic| d.span.map_or(usize::MAX, |s| s.start));
             fail(items)
-        })?;
-    Ok(LoadedTask {
-        task: checked.task,
-        path: path.to_path_buf(),
-        robot: checked.robot,
-        joints: checked.joints,
-        features: checked.features,
-        inputs: checked.inputs,
-        params: checked.params,
-        duration: checked.duration,
-    })
+        })
 }
 
 /// Parses only (no checking): the syntax tree, or the syntax error.

@@ -348,9 +348,7 @@ impl Loader {
                                     }
                                 }
                             }
-                            "visual" | "collision"
-                                if sub.get_child("geometry", None).is_none() =>
-                            {
+                            "visual" | "collision" if sub.get_child("geometry", None).is_none() => {
                                 return Err(self.malformed(format!(
                                     "<{}> of link '{name}' has no <geometry>",
                                     sub.name
