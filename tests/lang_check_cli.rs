@@ -111,3 +111,32 @@ fn check_malformed_set_is_a_usage_error() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("NAME=VALUE"));
 }
+
+#[test]
+fn check_reports_urdf_warnings_without_failing() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("one.urdf"),
+        r#"<robot name="one">
+  <link name="base"/><link name="arm"/>
+  <joint name="swing" type="revolute">
+    <parent link="base"/><child link="arm"/><axis xyz="0 0 1"/>
+    <limit lower="-1" upper="1" velocity="0" effort="1"/>
+  </joint>
+</robot>"#,
+    )
+    .unwrap();
+    let task = dir.path().join("t.task");
+    std::fs::write(
+        &task,
+        "robot r = urdf(\"one.urdf\")\nconstraint c: error r.joint(\"swing\") = 0.5 gain 1 weight 1 soft\n",
+    )
+    .unwrap();
+    let out = tasl().arg("check").arg(&task).output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("warning:") && stderr.contains("swing"),
+        "the missing velocity limit of 'swing' is reported: {stderr}"
+    );
+}

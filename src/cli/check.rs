@@ -41,6 +41,9 @@ pub fn parse_set(s: &str) -> Result<(String, f64), String> {
 pub fn run(args: &CheckArgs) -> ExitCode {
     match load_task(&args.file, &args.set) {
         Ok(t) => {
+            for w in t.warnings() {
+                eprintln!("warning: {w}");
+            }
             print!("{}", summary(&t));
             ExitCode::SUCCESS
         }

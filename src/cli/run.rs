@@ -449,6 +449,9 @@ pub fn run(args: &RunArgs) -> ExitCode {
 pub fn execute(args: &RunArgs) -> Result<Outcome, RunError> {
     let color = std::io::stderr().is_terminal();
     let loaded = load_task(&args.file, &args.set).map_err(|d| RunError::Task(d.render(color)))?;
+    for w in loaded.warnings() {
+        eprintln!("warning: {w}");
+    }
     let duration = args
         .duration
         .or(loaded.duration)

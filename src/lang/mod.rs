@@ -37,6 +37,13 @@ pub struct LoadedTask {
     pub duration: Option<f64>,
 }
 
+impl LoadedTask {
+    /// Non-fatal remarks about the task's inputs, e.g. URDF joints without a velocity limit.
+    pub fn warnings(&self) -> &[String] {
+        self.robot.as_ref().map_or(&[], |r| r.warnings())
+    }
+}
+
 /// Parse, check and elaborate a .task file. `overrides` are `--set name=value` parameter
 /// overrides. Relative paths in the file (URDFs, models) are relative to its folder.
 pub fn load_task(path: &Path, overrides: &[(String, f64)]) -> Result<LoadedTask, Diagnostics> {
