@@ -148,7 +148,7 @@ pub fn tree_text(model: &RobotModel) -> String {
         }
         if let Some(m) = &j.mimic {
             desc += &format!(
-                ", mimics {} (x{} + {})",
+                ", mimics {} (multiplier {}, offset {})",
                 model.joints()[m.leader].name,
                 num(m.multiplier),
                 num(m.offset)

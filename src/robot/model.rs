@@ -348,13 +348,11 @@ impl Loader {
                                     }
                                 }
                             }
-                            "visual" | "collision" => {
-                                if sub.get_child("geometry", None).is_none() {
-                                    return Err(self.malformed(format!(
-                                        "<{}> of link '{name}' has no <geometry>",
-                                        sub.name
-                                    )));
-                                }
+                            "visual" | "collision" if sub.get_child("geometry", None).is_none() => {
+                                return Err(self.malformed(format!(
+                                    "<{}> of link '{name}' has no <geometry>",
+                                    sub.name
+                                )));
                             }
                             _ => {}
                         }
