@@ -13,8 +13,9 @@ use proptest::prelude::*;
 use tasl::expr::{AnyExpr, Evaluator, ExprGraph};
 
 /// Step of the central differences. The truncation error is h²/6 · |f'''| ≈ 2e-13 · |f'''| and
-/// the rounding error about ε|f|/h ≈ 2e-10 · |f|; with node values bounded by `MAX_ABS` = 1e3
-/// (larger cases are discarded) both stay well below the 1e-6 relative tolerance.
+/// the rounding error about ε|f|/h ≈ 2e-10 · |f|; with node values and slopes bounded by
+/// `MAX_ABS` = 1e3 (larger cases are discarded) both stay well below the 1e-6 relative
+/// tolerance.
 const H: f64 = 1e-6;
 /// Relative tolerance (with an absolute floor of the same size) of AD against differences.
 const FD_TOL: f64 = 1e-6;
@@ -131,6 +132,10 @@ proptest! {
         let ad: Vec<Vec<Vec<f64>>> = (0..4)
             .map(|k| nodes.iter().map(|e| engine_tangent(&eng.ev, e, k)).collect())
             .collect();
+        // A rotation's central difference is off by (h·|ω|)²/6 relative; keeping every slope
+        // below MAX_ABS keeps that below 2e-7, under the tolerance, as for the values.
+        let max_slope = ad.iter().flatten().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
+        prop_assume!(max_slope < MAX_ABS);
         let mid: Vec<Vec<f64>> = nodes.iter().map(|e| raw(&eng.ev, e)).collect();
         for (k, ad_k) in ad.iter().enumerate() {
             let mut at = |d: f64| {
