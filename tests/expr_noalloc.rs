@@ -5,22 +5,21 @@
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
-use std::sync::atomic::{AtomicUsize, Ordering};
 use tasl::expr::{AnyExpr, Evaluator, ExprGraph, ExprId, VarInfo, VarKind};
 
 /// Counts allocations made by threads that switched counting on.
 struct Counting;
 
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
-
 thread_local! {
-    // const-initialized and without destructor, so reading it never allocates
+    // const-initialized and without destructor, so reading them never allocates; both are
+    // per thread, so tests running in parallel cannot add to each other's count.
     static COUNTING: Cell<bool> = const { Cell::new(false) };
+    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
 }
 
 fn note() {
     if COUNTING.with(|c| c.get()) {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        ALLOCATIONS.with(|n| n.set(n.get() + 1));
     }
 }
 
@@ -52,11 +51,11 @@ static GLOBAL: Counting = Counting;
 
 /// Allocations made by the current thread while running `f`.
 fn allocations_in(f: impl FnOnce()) -> usize {
-    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    let before = ALLOCATIONS.with(|n| n.get());
     COUNTING.with(|c| c.set(true));
     f();
     COUNTING.with(|c| c.set(false));
-    ALLOCATIONS.load(Ordering::Relaxed) - before
+    ALLOCATIONS.with(|n| n.get()) - before
 }
 
 /// A 7-joint serial chain (constant link offsets, revolute joints about constant axes) and the
