@@ -7,29 +7,34 @@
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::cell::Cell;
 use tasl::control::{Controller, ControllerSettings};
 use tasl::expr::{ExprGraph, VarInfo, VarKind};
 use tasl::task::{Constraint, ConstraintKind, Priority, Target, Task};
 
 struct Counting;
-static COUNTING: AtomicBool = AtomicBool::new(false);
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+thread_local! {
+    // Per thread: the test harness's own threads may allocate meanwhile.
+    static COUNTING: Cell<bool> = const { Cell::new(false) };
+    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
+}
+
+fn note() {
+    if COUNTING.with(|c| c.get()) {
+        ALLOCATIONS.with(|n| n.set(n.get() + 1));
+    }
+}
 
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        if COUNTING.load(Ordering::Relaxed) {
-            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        }
+        note();
         unsafe { System.alloc(layout) }
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
         unsafe { System.dealloc(ptr, layout) }
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        if COUNTING.load(Ordering::Relaxed) {
-            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        }
+        note();
         unsafe { System.realloc(ptr, layout, new_size) }
     }
 }
@@ -99,13 +104,13 @@ fn tick_does_not_allocate_after_the_first() {
     let mut ctl = Controller::new(task, &ControllerSettings::default()).unwrap();
     ctl.tick(0.0).unwrap();
     ctl.integrate(1e-3);
-    COUNTING.store(true, Ordering::SeqCst);
+    COUNTING.with(|c| c.set(true));
     for k in 1..100 {
         ctl.tick(k as f64 * 1e-3).unwrap();
         ctl.integrate(1e-3);
     }
-    COUNTING.store(false, Ordering::SeqCst);
-    let n = ALLOCATIONS.load(Ordering::SeqCst);
+    COUNTING.with(|c| c.set(false));
+    let n = ALLOCATIONS.with(|n| n.get());
     assert!(
         n <= 99,
         "{n} allocations in 99 ticks: more than Clarabel's one per solve"
