@@ -71,7 +71,8 @@ fn significant(p: Pair<Rule>) -> impl Iterator<Item = Pair<Rule>> {
     p.into_inner().filter(|q| !is_keyword_rule(q.as_rule()))
 }
 
-fn is_keyword_rule(r: Rule) -> bool {
+/// The keywords that start a declaration.
+fn is_declaration_keyword(r: Rule) -> bool {
     matches!(
         r,
         Rule::kw_robot
@@ -87,23 +88,30 @@ fn is_keyword_rule(r: Rule) -> bool {
             | Rule::kw_monitor
             | Rule::kw_output
             | Rule::kw_duration
-            | Rule::kw_urdf
-            | Rule::kw_load
-            | Rule::kw_error
-            | Rule::kw_velocity
-            | Rule::kw_measured
-            | Rule::kw_gain
-            | Rule::kw_weight
-            | Rule::kw_lower
-            | Rule::kw_upper
-            | Rule::kw_position
-            | Rule::kw_margin
-            | Rule::kw_in
-            | Rule::kw_outside
-            | Rule::kw_exit
-            | Rule::kw_event
-            | Rule::kw_initial
     )
+}
+
+fn is_keyword_rule(r: Rule) -> bool {
+    is_declaration_keyword(r)
+        || matches!(
+            r,
+            Rule::kw_urdf
+                | Rule::kw_load
+                | Rule::kw_error
+                | Rule::kw_velocity
+                | Rule::kw_measured
+                | Rule::kw_gain
+                | Rule::kw_weight
+                | Rule::kw_lower
+                | Rule::kw_upper
+                | Rule::kw_position
+                | Rule::kw_margin
+                | Rule::kw_in
+                | Rule::kw_outside
+                | Rule::kw_exit
+                | Rule::kw_event
+                | Rule::kw_initial
+        )
 }
 
 fn string_lit(p: Pair<Rule>) -> (String, Span) {
@@ -450,19 +458,7 @@ fn rule_name(r: Rule) -> Option<&'static str> {
         Rule::add_op | Rule::mul_op => "an operator",
         Rule::neg => "`-`",
         Rule::type_name => "a type (scalar, vector, rotation, frame, twist, wrench)",
-        Rule::kw_robot
-        | Rule::kw_model
-        | Rule::kw_param
-        | Rule::kw_const
-        | Rule::kw_input
-        | Rule::kw_feature
-        | Rule::kw_let
-        | Rule::kw_constraint
-        | Rule::kw_bound
-        | Rule::kw_limits
-        | Rule::kw_monitor
-        | Rule::kw_output
-        | Rule::kw_duration => "a declaration (let, constraint, feature, ...)",
+        r if is_declaration_keyword(r) => "a declaration (let, constraint, feature, ...)",
         Rule::EOI => "the end of the file",
         Rule::constraint_kind | Rule::error_kind | Rule::velocity_kind | Rule::measure_kind => {
             "a constraint kind (error, velocity or model ... measured ...)"
