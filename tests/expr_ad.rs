@@ -12,11 +12,10 @@ use num_dual::Dual64;
 use proptest::prelude::*;
 use tasl::expr::{AnyExpr, Evaluator, ExprGraph};
 
-/// Step of the central differences. The truncation error is h²/6 · |f'''| ≈ 2e-13 · |f'''| and
-/// the rounding error about ε|f|/h ≈ 2e-10 · |f|; with node values and slopes bounded by
-/// `MAX_ABS` = 1e3 (larger cases are discarded) both stay well below the 1e-6 relative
-/// tolerance.
-const H: f64 = 1e-6;
+/// Step of the central differences (a second set is taken at H/2 for the Richardson step).
+/// Rounding contributes about ε|f|/(H/2) ≈ 5e-8 for values up to `MAX_ABS`; the truncation
+/// error is estimated per case (see `check_differences`) rather than bounded a priori.
+const H: f64 = 1e-5;
 /// Relative tolerance (with an absolute floor of the same size) of AD against differences.
 const FD_TOL: f64 = 1e-6;
 /// Relative tolerance (with absolute floor) of AD against dual numbers: both are exact up to
@@ -88,18 +87,152 @@ fn describe(b: &Builder, i: usize) -> String {
     format!("node {i} ({}) = {short}", b.nodes[i].ty())
 }
 
-/// Values of the engine against the reference interpreter.
-fn check_values(eng: &Engine, r: &Reference) -> Result<(), TestCaseError> {
+/// How much of a random case the difference check could compare.
+#[derive(Debug, Clone, Copy, Default)]
+struct Checked {
+    /// (node, direction) pairs compared against the differences.
+    compared: usize,
+    /// Pairs skipped because the differences themselves were not accurate enough there.
+    inaccurate: usize,
+}
+
+/// Compares every node's AD tangents with finite differences of the engine's values.
+///
+/// `Ok(None)`: the case is outside the region where differences mean anything (overflow,
+/// kinks, the log map near π). Per (node, direction), the reference is the Richardson
+/// extrapolation `D(h/2) + (D(h/2) − D(h))/3` of central differences at `H` and `H/2`, and
+/// `|D(h) − D(h/2)|` estimates its error. Where that estimate exceeds half the tolerance (large
+/// third derivatives, such as tan near its poles, or a rotation turning fast, where the
+/// difference of R is off by (h·|ω|)²/6) the pair is skipped and counted as inaccurate. The
+/// estimate uses only the engine's values, never its derivatives, so skipping cannot hide a
+/// wrong derivative; a pair that is compared has a reference accurate well within the
+/// tolerance, which stays fixed.
+fn check_differences(tree: &Tree, x: [f64; 3], t: f64) -> Result<Option<Checked>, TestCaseError> {
+    let r = reference(tree, x, t);
+    // Away from kinks (relative margin 1e-3 ≫ h), singularities and overflow only.
+    if !(r.margins.finite && r.margins.max_abs < MAX_ABS)
+        || !(r.margins.kink > 1e-3 && r.margins.pi_gap > 5e-2)
+    {
+        return Ok(None);
+    }
+    // The values themselves are compared with the reference in `check_duals`.
+    let mut eng = engine(tree, x, t);
+    let nodes = eng.b.nodes.clone();
+    let mid: Vec<Vec<f64>> = nodes.iter().map(|e| raw(&eng.ev, e)).collect();
+    // All tangents at (x, t) first: the differences below re-evaluate the engine elsewhere.
+    let ad: Vec<Vec<Vec<f64>>> = (0..COLS.len())
+        .map(|k| {
+            nodes
+                .iter()
+                .map(|e| engine_tangent(&eng.ev, e, k))
+                .collect()
+        })
+        .collect();
+    let mut checked = Checked::default();
+    for (k, (col, ad)) in COLS.iter().zip(&ad).enumerate() {
+        let mut at = |d: f64| {
+            let mut xs = x;
+            let mut ts = t;
+            if k < 3 {
+                xs[k] += d
+            } else {
+                ts += d
+            }
+            eng.ev.set_positions(&xs);
+            eng.ev.evaluate(&eng.b.g, ts);
+            nodes.iter().map(|e| raw(&eng.ev, e)).collect::<Vec<_>>()
+        };
+        let (plus, minus) = (at(H), at(-H));
+        let (plus2, minus2) = (at(H / 2.0), at(-H / 2.0));
+        for (i, e) in nodes.iter().enumerate() {
+            let d1 = fd_tangent(e.ty(), &plus[i], &minus[i], &mid[i], H);
+            let d2 = fd_tangent(e.ty(), &plus2[i], &minus2[i], &mid[i], H / 2.0);
+            let fd: Vec<f64> = d1.iter().zip(&d2).map(|(a, b)| b + (b - a) / 3.0).collect();
+            let accurate = d1
+                .iter()
+                .zip(&d2)
+                .all(|(a, b)| (a - b).abs() <= 0.5 * FD_TOL * 1f64.max(a.abs()).max(b.abs()));
+            if !accurate {
+                checked.inaccurate += 1;
+                continue;
+            }
+            checked.compared += 1;
+            if let Err(msg) = close(&ad[i], &fd, FD_TOL) {
+                return Err(TestCaseError::fail(format!(
+                    "d/d{col} of {}: AD vs central difference: {msg}\nx = {x:?}, t = {t}",
+                    describe(&eng.b, i)
+                )));
+            }
+        }
+    }
+    Ok(Some(checked))
+}
+
+/// Relative size of the input perturbation that measures how sensitive a node is to rounding.
+const PROBE: f64 = 1e-12;
+
+/// Compares every node's value and AD tangents with the num-dual interpreter.
+///
+/// `Ok(None)`: exact ties at a kink (the two sides may pick different one-sided derivatives)
+/// or the log map near π (its derivative blows up there). Two implementations that are exact
+/// up to rounding can still differ by more than `DUAL_TOL` where the computation is
+/// ill-conditioned (cos of exp of a large argument, for instance). So the reference is also
+/// evaluated at inputs moved by `PROBE` (about 4500 ulps); a node whose value or tangent moves
+/// by more than `PROBE_LIMIT` relative has a condition number above ~10⁴, where a few ulps of
+/// rounding exceed the tolerance, and is skipped and counted. The probe uses only the reference,
+/// never the engine, so skipping cannot hide an engine error; the tolerance stays fixed.
+fn check_duals(tree: &Tree, x: [f64; 3], t: f64) -> Result<Option<Checked>, TestCaseError> {
+    /// A change this large under a `PROBE` move means a condition number of ~2·10³ or more.
+    const PROBE_LIMIT: f64 = 2e-9;
+    let r = reference(tree, x, t);
+    if !(r.margins.finite && r.margins.max_abs < MAX_ABS)
+        || !(r.margins.kink > 1e-9 && r.margins.pi_gap > 1e-2)
+    {
+        return Ok(None);
+    }
+    // Moves of different sizes and signs, so that sensitivities cannot cancel.
+    let moved = |v: f64, c: f64| v + c * PROBE * 1f64.max(v.abs());
+    let xp = [moved(x[0], 1.0), moved(x[1], -0.7), moved(x[2], 1.3)];
+    let rp = reference(tree, xp, moved(t, 0.9));
+    let steady = |a: &[f64], b: &[f64]| {
+        a.iter()
+            .zip(b)
+            .all(|(u, v)| (u - v).abs() <= PROBE_LIMIT * 1f64.max(u.abs()).max(v.abs()))
+    };
+    let eng = engine(tree, x, t);
     prop_assert_eq!(eng.b.nodes.len(), r.values.len());
+    let mut checked = Checked::default();
     for (i, e) in eng.b.nodes.iter().enumerate() {
+        if !steady(&r.values[i], &rp.values[i]) {
+            checked.inaccurate += 1;
+            continue;
+        }
+        checked.compared += 1;
         if let Err(msg) = close(&raw(&eng.ev, e), &r.values[i], DUAL_TOL) {
             return Err(TestCaseError::fail(format!(
-                "value of {}: engine vs reference: {msg}",
+                "value of {}: engine vs reference: {msg}\nx = {x:?}, t = {t}",
                 describe(&eng.b, i)
             )));
         }
     }
-    Ok(())
+    for (k, col) in COLS.iter().enumerate() {
+        for (i, e) in eng.b.nodes.iter().enumerate() {
+            let (want, probe) = (&r.tangents[k][i], &rp.tangents[k][i]);
+            if !steady(want, probe) {
+                checked.inaccurate += 1;
+                continue;
+            }
+            checked.compared += 1;
+            let ad = engine_tangent(&eng.ev, e, k);
+            if let Err(msg) = close(&ad, want, DUAL_TOL) {
+                return Err(TestCaseError::fail(format!(
+                    "d/d{col} of {}: engine vs dual numbers: {msg}\nx = {x:?}, t = {t}",
+                    describe(&eng.b, i)
+                )));
+            }
+        }
+    }
+    Ok(Some(checked))
 }
 
 fn inputs() -> impl Strategy<Value = (Vec<u32>, [f64; 3], f64)> {
@@ -117,46 +250,13 @@ proptest! {
         ..ProptestConfig::default()
     })]
 
-    /// The Jacobian and ∂/∂t of every node of a random expression match central differences
-    /// of the engine's own values (for rotations: ω = vee(ΔR/2h · Rᵀ)).
+    /// The Jacobian and ∂/∂t of every node of a random expression match Richardson-extrapolated
+    /// central differences of the engine's own values (for rotations: ω = vee(ΔR/2h · Rᵀ)).
     #[test]
     fn random_graphs_match_central_differences((stream, x, t) in inputs()) {
         let tree = Gen::new(&stream, false).tree(DEPTH);
-        let r = reference(&tree, x, t);
-        // Away from kinks (relative margin 1e-3 ≫ h), singularities and overflow only.
-        prop_assume!(r.margins.finite && r.margins.max_abs < MAX_ABS);
-        prop_assume!(r.margins.kink > 1e-3 && r.margins.pi_gap > 5e-2);
-        let mut eng = engine(&tree, x, t);
-        check_values(&eng, &r)?;
-        let nodes = eng.b.nodes.clone();
-        let ad: Vec<Vec<Vec<f64>>> = (0..4)
-            .map(|k| nodes.iter().map(|e| engine_tangent(&eng.ev, e, k)).collect())
-            .collect();
-        // A rotation's central difference is off by (h·|ω|)²/6 relative; keeping every slope
-        // below MAX_ABS keeps that below 2e-7, under the tolerance, as for the values.
-        let max_slope = ad.iter().flatten().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
-        prop_assume!(max_slope < MAX_ABS);
-        let mid: Vec<Vec<f64>> = nodes.iter().map(|e| raw(&eng.ev, e)).collect();
-        for (k, ad_k) in ad.iter().enumerate() {
-            let mut at = |d: f64| {
-                let mut xs = x;
-                let mut ts = t;
-                if k < 3 { xs[k] += d } else { ts += d }
-                eng.ev.set_positions(&xs);
-                eng.ev.evaluate(&eng.b.g, ts);
-                nodes.iter().map(|e| raw(&eng.ev, e)).collect::<Vec<_>>()
-            };
-            let (plus, minus) = (at(H), at(-H));
-            for (i, e) in nodes.iter().enumerate() {
-                let fd = fd_tangent(e.ty(), &plus[i], &minus[i], &mid[i], H);
-                if let Err(msg) = close(&ad_k[i], &fd, FD_TOL) {
-                    return Err(TestCaseError::fail(format!(
-                        "d/d{} of {}: AD vs central difference: {msg}\nx = {x:?}, t = {t}",
-                        COLS[k], describe(&eng.b, i)
-                    )));
-                }
-            }
-        }
+        let checked = check_differences(&tree, x, t)?;
+        prop_assume!(checked.is_some());
     }
 
     /// The Jacobian and ∂/∂t of every node match a second, independent implementation of the
@@ -165,24 +265,8 @@ proptest! {
     #[test]
     fn random_graphs_match_dual_numbers((stream, x, t) in inputs()) {
         let tree = Gen::new(&stream, true).tree(DEPTH);
-        let r = reference(&tree, x, t);
-        // Exact ties at a kink would let the two sides pick different one-sided derivatives;
-        // the derivative of the log map blows up at π.
-        prop_assume!(r.margins.finite && r.margins.max_abs < MAX_ABS);
-        prop_assume!(r.margins.kink > 1e-9 && r.margins.pi_gap > 1e-2);
-        let eng = engine(&tree, x, t);
-        check_values(&eng, &r)?;
-        for (k, col) in COLS.iter().enumerate() {
-            for (i, e) in eng.b.nodes.iter().enumerate() {
-                let ad = engine_tangent(&eng.ev, e, k);
-                if let Err(msg) = close(&ad, &r.tangents[k][i], DUAL_TOL) {
-                    return Err(TestCaseError::fail(format!(
-                        "d/d{col} of {}: engine vs dual numbers: {msg}\nx = {x:?}, t = {t}",
-                        describe(&eng.b, i)
-                    )));
-                }
-            }
-        }
+        let checked = check_duals(&tree, x, t)?;
+        prop_assume!(checked.is_some());
     }
 }
 
@@ -221,31 +305,44 @@ fn generator_reaches_every_operator() {
 }
 
 /// Enough random cases survive the smoothness filters for the property tests to mean
-/// something (at least half of them).
+/// something (at least half of them), and within the kept cases the differences are accurate
+/// enough to be compared for nearly every node and direction.
 #[test]
 fn most_random_cases_are_checked() {
     let all = streams(300, 400);
     let mut kept_fd = 0;
     let mut kept_dual = 0;
+    let mut pairs = Checked::default();
+    let mut dual_pairs = Checked::default();
     for (n, s) in all.iter().enumerate() {
         let x = [
             -1.2 + 0.01 * n as f64 % 2.4,
             0.7 - 0.013 * n as f64 % 1.4,
             0.3,
         ];
-        for (frozen, kept, kink, gap) in [
-            (false, &mut kept_fd, 1e-3, 5e-2),
-            (true, &mut kept_dual, 1e-9, 1e-2),
-        ] {
-            let tree = Gen::new(s, frozen).tree(DEPTH);
-            let m = reference(&tree, x, 0.5).margins;
-            if m.finite && m.max_abs < MAX_ABS && m.kink > kink && m.pi_gap > gap {
-                *kept += 1;
+        let tree = Gen::new(s, false).tree(DEPTH);
+        match check_differences(&tree, x, 0.5) {
+            Ok(Some(c)) => {
+                kept_fd += 1;
+                pairs.compared += c.compared;
+                pairs.inaccurate += c.inaccurate;
             }
+            Ok(None) => {}
+            Err(e) => panic!("stream {n}: {e}"),
+        }
+        let tree = Gen::new(s, true).tree(DEPTH);
+        match check_duals(&tree, x, 0.5) {
+            Ok(Some(c)) => {
+                kept_dual += 1;
+                dual_pairs.compared += c.compared;
+                dual_pairs.inaccurate += c.inaccurate;
+            }
+            Ok(None) => {}
+            Err(e) => panic!("stream {n}: {e}"),
         }
     }
     eprintln!(
-        "kept {kept_fd} (differences) and {kept_dual} (duals) of {}",
+        "kept {kept_fd} (differences) and {kept_dual} (duals) of {}; {pairs:?}, {dual_pairs:?}",
         all.len()
     );
     assert!(kept_fd * 2 > all.len(), "kept {kept_fd} of {}", all.len());
@@ -253,6 +350,14 @@ fn most_random_cases_are_checked() {
         kept_dual * 2 > all.len(),
         "kept {kept_dual} of {}",
         all.len()
+    );
+    assert!(
+        pairs.inaccurate * 10 < pairs.compared,
+        "differences too inaccurate to compare too often: {pairs:?}"
+    );
+    assert!(
+        dual_pairs.inaccurate * 10 < dual_pairs.compared,
+        "reference too ill-conditioned to compare too often: {dual_pairs:?}"
     );
 }
 
