@@ -63,20 +63,109 @@ fn missing_column() {
 }
 
 #[test]
-fn unknown_and_duplicate_columns() {
-    let e = err(&csv(&format!("{HEADER},temp"), &rows(20)));
+fn extra_columns_are_ignored_and_listed() {
+    let plain = Demonstration::from_csv_str("ok.csv", &csv(HEADER, &rows(20))).unwrap();
+    assert!(plain.ignored_columns.is_empty());
+    // A logger's sequence number in front, a frame id at the end; pandas' unnamed index column.
+    let extended: Vec<String> = rows(20)
+        .iter()
+        .enumerate()
+        .map(|(i, r)| format!("{i},{r},world,{}", 2 * i))
+        .collect();
+    let d = Demonstration::from_csv_str("x.csv", &csv(&format!("seq,{HEADER},frame,"), &extended))
+        .unwrap();
+    assert_eq!(d.ignored_columns, ["seq", "frame", ""]);
+    assert_eq!(d.t, plain.t);
+    assert_eq!(d.position, plain.position);
+    assert_eq!(d.force, plain.force);
+}
+
+#[test]
+fn misspelt_column_is_reported_missing_with_a_hint() {
+    let e = err(&csv("t,px,py,pz,qx,qy,qz,qw,fxx,fy,fz,mx,my,mz", &rows(20)));
     assert!(
-        e.contains("demo_x.csv") && e.contains("line 1") && e.contains("`temp`"),
+        e.contains("demo_x.csv")
+            && e.contains("line 1")
+            && e.contains("missing column `fx`")
+            && e.contains("`fxx`"),
         "{e}"
     );
+    let e = err(&csv("t,px,py,pz,qx,qy,qz,qw,f_x,fy,fz,mx,my,mz", &rows(20)));
+    assert!(e.contains("`f_x` meant to be `fx`"), "{e}");
+    // Nothing similar: no hint.
+    let e = err(&csv(
+        "t,px,py,pz,qx,qy,qz,qw,temp,fy,fz,mx,my,mz",
+        &rows(20),
+    ));
+    assert!(
+        e.contains("missing column `fx`") && !e.contains("meant"),
+        "{e}"
+    );
+}
+
+#[test]
+fn duplicate_columns() {
     let e = err(&csv(
         "t,px,py,pz,qx,qy,qz,qw,fx,fy,fz,mx,my,mz,px",
         &rows(20),
     ));
     assert!(
-        e.contains("demo_x.csv") && e.contains("more than once"),
+        e.contains("demo_x.csv") && e.contains("more than once") && e.contains("`px`"),
         "{e}"
     );
+    // Case-insensitive names: `PX` is `px` again.
+    let e = err(&csv(&format!("{HEADER},PX"), &rows(20)));
+    assert!(e.contains("more than once"), "{e}");
+}
+
+#[test]
+fn exports_from_other_tools_parse_to_the_same_data() {
+    let plain = Demonstration::from_csv_str("ok.csv", &csv(HEADER, &rows(20))).unwrap();
+    let variants: Vec<(&str, String)> = vec![
+        ("crlf", csv(HEADER, &rows(20)).replace('\n', "\r\n")),
+        ("bom", format!("\u{feff}{}", csv(HEADER, &rows(20)))),
+        (
+            "tabs",
+            csv(&HEADER.replace(',', "\t"), &rows(20)).replace(',', "\t"),
+        ),
+        (
+            "semicolons",
+            csv(&HEADER.replace(',', ";"), &rows(20)).replace(',', ";"),
+        ),
+        (
+            "quoted header",
+            csv(
+                &HEADER
+                    .split(',')
+                    .map(|c| format!("\"{c}\""))
+                    .collect::<Vec<_>>()
+                    .join(","),
+                &rows(20),
+            ),
+        ),
+        ("upper case", csv(&HEADER.to_uppercase(), &rows(20))),
+        (
+            "spaces",
+            csv(&HEADER.replace(',', ", "), &rows(20)).replace(',', " , "),
+        ),
+    ];
+    for (what, text) in variants {
+        let d = Demonstration::from_csv_str(what, &text).unwrap_or_else(|e| panic!("{what}: {e}"));
+        assert_eq!(d.t, plain.t, "{what}");
+        assert_eq!(d.position, plain.position, "{what}");
+        assert_eq!(d.orientation, plain.orientation, "{what}");
+        assert!(
+            d.ignored_columns.is_empty(),
+            "{what}: {:?}",
+            d.ignored_columns
+        );
+    }
+    // Decimal commas with semicolons are not numbers: the row and column are named.
+    let text = csv(&HEADER.replace(',', ";"), &rows(20))
+        .replace(',', ";")
+        .replace("0.01", "0,01");
+    let e = err(&text);
+    assert!(e.contains("row 2") && e.contains("`t`"), "{e}");
 }
 
 #[test]

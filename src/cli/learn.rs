@@ -86,6 +86,24 @@ fn run_inner(args: &LearnArgs) -> Result<(), LfdError> {
         },
     };
     let demos = load_demonstrations(&args.demos)?;
+    for d in demos.iter().filter(|d| !d.ignored_columns.is_empty()) {
+        let names: Vec<String> = d
+            .ignored_columns
+            .iter()
+            .map(|c| {
+                if c.is_empty() {
+                    "(unnamed)".to_string()
+                } else {
+                    format!("`{c}`")
+                }
+            })
+            .collect();
+        eprintln!(
+            "warning: {}: ignoring column(s) {}",
+            d.source,
+            names.join(", ")
+        );
+    }
     let (model, report) = learn(&demos, &options)?;
     model.save(&args.output)?;
     println!(

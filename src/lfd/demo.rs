@@ -31,6 +31,8 @@ pub struct Demonstration {
     pub force: Vec<Vector3<f64>>,
     /// Moment in the task frame, newton metres.
     pub moment: Vec<Vector3<f64>>,
+    /// Header columns that are not among the 14 and were skipped.
+    pub ignored_columns: Vec<String>,
 }
 
 impl Demonstration {
@@ -46,10 +48,17 @@ impl Demonstration {
 
     /// Parse CSV text. `source` names the file in errors.
     ///
-    /// Rules: the first line is a header naming all 14 columns in any order (whitespace around
-    /// names is trimmed); unknown or repeated columns are errors (a misspelt name is more likely
-    /// than deliberate extra data, and silently ignoring it would hide the typo). Blank lines are
-    /// skipped (they still count for line numbers). Every field must parse as a finite `f64`.
+    /// Rules:
+    /// - the first non-blank line is a header naming all 14 columns, in any order; names are
+    ///   trimmed, may be double-quoted, and match case-insensitively (`Fx` is `fx`);
+    /// - fields are separated by commas; a header without commas but with tabs or semicolons
+    ///   selects that separator instead (spreadsheet and logger exports);
+    /// - other columns (a sequence number, a frame id, joint angles) are ignored and listed in
+    ///   [`ignored_columns`](Self::ignored_columns), so that the caller can warn; a misspelt
+    ///   required name still fails, as that column is then missing, and the error names the
+    ///   ignored column it most resembles;
+    /// - blank lines are skipped (they still count for line numbers);
+    /// - every required field must parse as a finite `f64`.
     pub fn from_csv_str(source: &str, text: &str) -> Result<Self, LfdError> {
         let file = source.to_string();
         let mut lines = text.lines().enumerate();
@@ -57,36 +66,45 @@ impl Demonstration {
             match lines.next() {
                 None => return Err(LfdError::EmptyFile { file }),
                 Some((_, l)) if l.trim().is_empty() => continue,
-                Some((_, l)) => break l,
+                Some((_, l)) => break l.trim_start_matches('\u{feff}'),
             }
         };
-        let names: Vec<String> = header
-            .trim_start_matches('\u{feff}')
-            .split(',')
-            .map(|s| s.trim().to_string())
-            .collect();
+        let separator = if header.contains(',') {
+            ','
+        } else if header.contains('\t') {
+            '\t'
+        } else if header.contains(';') {
+            ';'
+        } else {
+            ','
+        };
+        let names: Vec<&str> = header.split(separator).map(unquote).collect();
         let mut index = [usize::MAX; 14];
+        let mut ignored = Vec::new();
         for (i, name) in names.iter().enumerate() {
-            match CSV_COLUMNS.iter().position(|c| c == name) {
-                None => {
-                    return Err(LfdError::UnknownColumn {
-                        file,
-                        column: name.clone(),
-                    })
-                }
+            match CSV_COLUMNS
+                .iter()
+                .position(|c| c.eq_ignore_ascii_case(name))
+            {
+                None => ignored.push(name.to_string()),
                 Some(k) if index[k] != usize::MAX => {
                     return Err(LfdError::DuplicateColumn {
                         file,
-                        column: name.clone(),
+                        column: name.to_string(),
                     })
                 }
                 Some(k) => index[k] = i,
             }
         }
         if let Some(k) = index.iter().position(|&i| i == usize::MAX) {
+            let column = CSV_COLUMNS[k];
+            let hint = closest(column, &ignored)
+                .map(|c| format!("; is `{c}` meant to be `{column}`?"))
+                .unwrap_or_default();
             return Err(LfdError::MissingColumn {
                 file,
-                column: CSV_COLUMNS[k].to_string(),
+                column: column.to_string(),
+                hint,
             });
         }
         let mut demo = Demonstration {
@@ -96,6 +114,7 @@ impl Demonstration {
             orientation: Vec::new(),
             force: Vec::new(),
             moment: Vec::new(),
+            ignored_columns: ignored,
         };
         let mut row = 0usize;
         let mut fields: Vec<&str> = Vec::with_capacity(14);
@@ -106,7 +125,7 @@ impl Demonstration {
             row += 1;
             let line = li + 1;
             fields.clear();
-            fields.extend(l.split(','));
+            fields.extend(l.split(separator));
             if fields.len() != names.len() {
                 return Err(LfdError::FieldCount {
                     file,
@@ -118,7 +137,7 @@ impl Demonstration {
             }
             let mut v = [0.0f64; 14];
             for k in 0..14 {
-                let text = fields[index[k]].trim();
+                let text = unquote(fields[index[k]]);
                 let x: f64 = text.parse().map_err(|_| LfdError::BadNumber {
                     file: file.clone(),
                     row,
@@ -206,6 +225,47 @@ impl Demonstration {
         }
         s
     }
+}
+
+/// A field without surrounding whitespace and one pair of surrounding double quotes.
+fn unquote(field: &str) -> &str {
+    let f = field.trim();
+    f.strip_prefix('"')
+        .and_then(|f| f.strip_suffix('"'))
+        .map_or(f, str::trim)
+}
+
+/// The ignored column most like the missing `column`: same name up to case, punctuation and
+/// spacing (`f_x`, `F x`), or one edit away (`fxx`, `pz_`).
+fn closest<'a>(column: &str, ignored: &'a [String]) -> Option<&'a str> {
+    let norm = |s: &str| -> String {
+        s.chars()
+            .filter(|c| c.is_ascii_alphanumeric())
+            .map(|c| c.to_ascii_lowercase())
+            .collect()
+    };
+    let want = norm(column);
+    ignored
+        .iter()
+        .map(|c| (c, edit_distance(&norm(c), &want)))
+        .filter(|(_, d)| *d <= 1)
+        .min_by_key(|(_, d)| *d)
+        .map(|(c, _)| c.as_str())
+}
+
+/// Levenshtein distance (column names are a few characters; no crate needed for this).
+fn edit_distance(a: &str, b: &str) -> usize {
+    let b: Vec<char> = b.chars().collect();
+    let mut prev: Vec<usize> = (0..=b.len()).collect();
+    for (i, ca) in a.chars().enumerate() {
+        let mut cur = vec![i + 1; b.len() + 1];
+        for (j, cb) in b.iter().enumerate() {
+            let sub = prev[j] + usize::from(ca != *cb);
+            cur[j + 1] = sub.min(prev[j + 1] + 1).min(cur[j] + 1);
+        }
+        prev = cur;
+    }
+    prev[b.len()]
 }
 
 /// Expand arguments into CSV files: files as given, directories to their `*.csv` entries sorted

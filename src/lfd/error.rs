@@ -26,20 +26,14 @@ pub enum LfdError {
         file: String,
     },
     /// A required column is absent from the header.
-    #[error("{file}: line 1: missing column `{column}` (header must contain t,px,py,pz,qx,qy,qz,qw,fx,fy,fz,mx,my,mz)")]
+    #[error("{file}: line 1: missing column `{column}` (header must contain t,px,py,pz,qx,qy,qz,qw,fx,fy,fz,mx,my,mz){hint}")]
     MissingColumn {
         /// The file.
         file: String,
         /// The column.
         column: String,
-    },
-    /// A header column that is not one of the 14 known names.
-    #[error("{file}: line 1: unknown column `{column}` (only t,px,py,pz,qx,qy,qz,qw,fx,fy,fz,mx,my,mz are allowed)")]
-    UnknownColumn {
-        /// The file.
-        file: String,
-        /// The column.
-        column: String,
+        /// Empty, or a suggestion naming an ignored column that looks like a misspelling.
+        hint: String,
     },
     /// A column appears twice in the header.
     #[error("{file}: line 1: column `{column}` appears more than once")]

@@ -163,6 +163,7 @@ pub fn synthesize(cfg: &SynthConfig) -> Vec<Demonstration> {
                 orientation: Vec::with_capacity(n),
                 force: Vec::with_capacity(n),
                 moment: Vec::with_capacity(n),
+                ignored_columns: Vec::new(),
             };
             for i in 0..n {
                 let t = i as f64 / rate;
@@ -355,6 +356,7 @@ pub fn synthesize_linear(cfg: &LinearSynthConfig) -> (Vec<Demonstration>, Ground
                 orientation: Vec::new(),
                 force: Vec::new(),
                 moment: Vec::new(),
+                ignored_columns: Vec::new(),
             };
             let mut t = 0.0;
             for seg in 0..2 {
