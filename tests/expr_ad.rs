@@ -110,9 +110,9 @@ struct Checked {
 fn check_differences(tree: &Tree, x: [f64; 3], t: f64) -> Result<Option<Checked>, TestCaseError> {
     let r = reference(tree, x, t);
     // Away from kinks (relative margin 1e-3 ≫ h), singularities and overflow only.
-    if !(r.margins.finite && r.margins.max_abs < MAX_ABS)
-        || !(r.margins.kink > 1e-3 && r.margins.pi_gap > 5e-2)
-    {
+    let m = &r.margins;
+    let usable = m.finite && m.max_abs < MAX_ABS && m.kink > 1e-3 && m.pi_gap > 5e-2;
+    if !usable {
         return Ok(None);
     }
     // The values themselves are compared with the reference in `check_duals`.
@@ -185,9 +185,9 @@ fn check_duals(tree: &Tree, x: [f64; 3], t: f64) -> Result<Option<Checked>, Test
     /// A change this large under a `PROBE` move means a condition number of ~2·10³ or more.
     const PROBE_LIMIT: f64 = 2e-9;
     let r = reference(tree, x, t);
-    if !(r.margins.finite && r.margins.max_abs < MAX_ABS)
-        || !(r.margins.kink > 1e-9 && r.margins.pi_gap > 1e-2)
-    {
+    let m = &r.margins;
+    let usable = m.finite && m.max_abs < MAX_ABS && m.kink > 1e-9 && m.pi_gap > 1e-2;
+    if !usable {
         return Ok(None);
     }
     // Moves of different sizes and signs, so that sensitivities cannot cancel.
