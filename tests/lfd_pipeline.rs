@@ -253,3 +253,71 @@ fn degenerate_segments_use_the_remaining_term() {
     let expect = (d.t[mid] - d.t[0]) / (d.t[n - 1] - d.t[0]);
     assert!((pre.xi[mid] - expect).abs() < 1e-12);
 }
+
+/// `tare_window`: a constant wrench offset (an unbalanced F/T sensor) makes every sample look
+/// like contact; subtracting the mean of a free-space window restores the segmentation of the
+/// balanced recording, and the subtracted offset is the added one to within the noise of the
+/// window mean.
+#[test]
+fn tare_removes_an_unbalanced_sensor_offset() {
+    let cfg = SynthConfig {
+        demos: 4,
+        seed: 11,
+        ..SynthConfig::default()
+    };
+    let clean = synthesize(&cfg);
+    let (f0, m0) = (Vector3::new(0.4, -1.1, 1.6), Vector3::new(0.03, 0.0, -0.02));
+    let biased: Vec<_> = clean
+        .iter()
+        .map(|d| {
+            let mut d = d.clone();
+            d.force.iter_mut().for_each(|f| *f += f0);
+            d.moment.iter_mut().for_each(|m| *m += m0);
+            d
+        })
+        .collect();
+    let window = 0.25;
+    let plain = PreprocessOptions::default();
+    let tare = PreprocessOptions {
+        tare_window: window,
+        ..PreprocessOptions::default()
+    };
+    for (c, b) in clean.iter().zip(&biased) {
+        let reference = preprocess(c, &plain).unwrap();
+        let err = preprocess(b, &plain).expect_err("offset looks like contact from the start");
+        assert!(err.to_string().contains("start of the recording"), "{err}");
+        let tared = preprocess(b, &tare).unwrap();
+        let (rs, ts) = (&reference.segments[1], &tared.segments[1]);
+        assert!(
+            rs.start_index.abs_diff(ts.start_index) <= 2,
+            "contact starts at {} balanced, {} tared",
+            rs.start_index,
+            ts.start_index
+        );
+        // Window mean of n samples of noise σ: 5σ/√n bounds it with overwhelming probability.
+        let n = c.t.iter().take_while(|&&t| t - c.t[0] <= window).count() as f64;
+        let off = tared.wrench_offset.unwrap();
+        for k in 0..3 {
+            let fb = 5.0 * cfg.force_noise / n.sqrt();
+            let mb = 5.0 * cfg.moment_noise / n.sqrt();
+            assert!(
+                (off[k] - f0[k]).abs() < fb,
+                "force {k}: {} vs {}",
+                off[k],
+                f0[k]
+            );
+            assert!(
+                (off[3 + k] - m0[k]).abs() < mb,
+                "moment {k}: {} vs {}",
+                off[3 + k],
+                m0[k]
+            );
+        }
+    }
+    let bad = PreprocessOptions {
+        tare_window: -1.0,
+        ..PreprocessOptions::default()
+    };
+    let e = preprocess(&clean[0], &bad).unwrap_err().to_string();
+    assert!(e.contains("--tare"), "{e}");
+}

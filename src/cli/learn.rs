@@ -47,10 +47,14 @@ pub struct LearnArgs {
     /// ...on this many consecutive samples.
     #[arg(long, default_value_t = 5)]
     pub debounce: usize,
+    /// Subtract the mean wrench of the first S seconds (free space) from each demonstration,
+    /// for F/T recordings that were not balanced before the demonstration (0 = off).
+    #[arg(long, default_value_t = 0.0, value_name = "S")]
+    pub tare: f64,
     /// Weight w of translation vs rotation in the degree of advancement (eq. 1).
     #[arg(long, default_value_t = 0.5)]
     pub xi_weight: f64,
-    /// Moving-average window (s) applied to the pose before computing ξ (0 = off).
+    /// Local-linear smoothing window (s) applied to the pose before computing ξ (0 = off).
     #[arg(long, default_value_t = 0.2)]
     pub smooth: f64,
     /// Signal weighting before PPCA.
@@ -67,6 +71,7 @@ fn run_inner(args: &LearnArgs) -> Result<(), LfdError> {
         force_threshold: args.force_threshold,
         moment_threshold: args.moment_threshold,
         debounce: args.debounce,
+        tare_window: args.tare,
         xi_weight: args.xi_weight,
         smooth_window: args.smooth,
         samples: args.samples,
@@ -132,6 +137,12 @@ fn run_inner(args: &LearnArgs) -> Result<(), LfdError> {
             segs.join(", "),
             lat.join(", ")
         );
+        if let Some(w) = d.wrench_offset {
+            println!(
+                "    tare: f [{:.3}, {:.3}, {:.3}] N, m [{:.4}, {:.4}, {:.4}] Nm subtracted",
+                w[0], w[1], w[2], w[3], w[4], w[5]
+            );
+        }
     }
     println!("  variance explained per component:");
     for (i, (v, c)) in report

@@ -56,6 +56,9 @@ pub struct DemoReport {
     pub samples: usize,
     /// Segment boundaries.
     pub segments: Vec<SegmentInfo>,
+    /// The wrench subtracted by `--tare` (`[fx, fy, fz, mx, my, mz]`), if it was used.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub wrench_offset: Option<[f64; 6]>,
     /// Latent coordinates (posterior mean).
     pub latent: Vec<f64>,
 }
@@ -219,6 +222,7 @@ pub fn learn(
                 source: p.source.clone(),
                 samples: d.len(),
                 segments: p.segments.clone(),
+                wrench_offset: p.wrench_offset,
                 latent: l.clone(),
             })
             .collect(),

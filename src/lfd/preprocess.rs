@@ -39,6 +39,12 @@ pub struct PreprocessOptions {
     pub min_rotation: f64,
     /// Samples per segment T on the ξ grid.
     pub samples: usize,
+    /// Length (s) of an initial window whose mean wrench is subtracted from the whole
+    /// demonstration before segmentation, for recordings whose F/T sensor was not balanced
+    /// (seed 002 balances it before every demonstration). 0 disables it. The window must lie in
+    /// free space.
+    #[serde(default)]
+    pub tare_window: f64,
 }
 
 impl Default for PreprocessOptions {
@@ -53,6 +59,7 @@ impl Default for PreprocessOptions {
             min_translation: 1e-3,
             min_rotation: 0.01,
             samples: 50,
+            tare_window: 0.0,
         }
     }
 }
@@ -89,6 +96,12 @@ impl PreprocessOptions {
             return bad(format!(
                 "--smooth must be finite and >= 0, got {}",
                 self.smooth_window
+            ));
+        }
+        if !(self.tare_window.is_finite() && self.tare_window >= 0.0) {
+            return bad(format!(
+                "--tare must be finite and >= 0, got {}",
+                self.tare_window
             ));
         }
         let nonneg = |v: f64| v.is_finite() && v >= 0.0;
@@ -147,6 +160,8 @@ pub struct SegmentInfo {
 pub struct Processed {
     /// Source name.
     pub source: String,
+    /// The wrench subtracted by the tare option, `[fx, fy, fz, mx, my, mz]`.
+    pub wrench_offset: Option<[f64; 6]>,
     /// The segments.
     pub segments: Vec<SegmentInfo>,
     /// ξ at every sample (boundary samples carry the value at the end of the earlier segment).
@@ -219,6 +234,20 @@ pub fn relative_pose(demo: &Demonstration) -> (Vec<Vector3<f64>>, Vec<[f64; 4]>)
         quats.push(c);
     }
     (pos, quats)
+}
+
+/// The mean force and moment over the samples with `t − t₀ ≤ window` (at least the first).
+pub fn wrench_offset(demo: &Demonstration, window: f64) -> (Vector3<f64>, Vector3<f64>) {
+    let t0 = demo.t[0];
+    let n = demo
+        .t
+        .iter()
+        .take_while(|&&t| t - t0 <= window)
+        .count()
+        .max(1);
+    let f = demo.force[..n].iter().sum::<Vector3<f64>>() / n as f64;
+    let m = demo.moment[..n].iter().sum::<Vector3<f64>>() / n as f64;
+    (f, m)
 }
 
 /// Index of the first contact sample (step 2), or the `NoContact` error.
@@ -297,6 +326,18 @@ fn smooth<const K: usize>(x: &[[f64; K]], k: usize) -> Vec<[f64; K]> {
 /// Steps 1–5 for one demonstration.
 pub fn preprocess(demo: &Demonstration, o: &PreprocessOptions) -> Result<Processed, LfdError> {
     o.validate()?;
+    let tared;
+    let offset = (o.tare_window > 0.0).then(|| wrench_offset(demo, o.tare_window));
+    let demo = match offset {
+        Some((f0, m0)) => {
+            let mut d = demo.clone();
+            d.force.iter_mut().for_each(|f| *f -= f0);
+            d.moment.iter_mut().for_each(|m| *m -= m0);
+            tared = d;
+            &tared
+        }
+        None => demo,
+    };
     let n = demo.len();
     let (pos, quats) = relative_pose(demo);
     let bounds: Vec<(usize, usize, &str)> = if o.segments == 1 {
@@ -455,6 +496,7 @@ pub fn preprocess(demo: &Demonstration, o: &PreprocessOptions) -> Result<Process
     }
     Ok(Processed {
         source: demo.source.clone(),
+        wrench_offset: offset.map(|(f, m)| [f.x, f.y, f.z, m.x, m.y, m.z]),
         segments,
         xi,
         signals,
