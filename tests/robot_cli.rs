@@ -216,3 +216,31 @@ fn fk_errors() {
         assert!(!err.contains("panicked"));
     }
 }
+
+#[test]
+fn closed_output_pipe_is_not_a_panic() {
+    // `tasl urdf big.urdf | head -1`: the reader goes away before the output is written.
+    // The tree text of 3000 links exceeds any pipe buffer, so the write must meet EPIPE.
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("long_chain.urdf");
+    let mut text = String::from("<robot name=\"chain\"><link name=\"l0\"/>");
+    for i in 1..3000 {
+        text += &format!(
+            "<link name=\"l{i}\"/><joint name=\"j{i}\" type=\"fixed\"><parent link=\"l{}\"/><child link=\"l{i}\"/></joint>",
+            i - 1
+        );
+    }
+    text += "</robot>";
+    std::fs::write(&path, text).unwrap();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_tasl"))
+        .args(["urdf", path.to_str().unwrap()])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("run tasl");
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!err.contains("panicked"), "{err}");
+    assert_eq!(out.status.code(), Some(0), "{err}");
+}

@@ -93,9 +93,11 @@ fn floating_joint_is_rejected_by_the_builder() {
     let mut graph = ExprGraph::new();
     let e = RobotExpressions::build(&model, &mut graph).unwrap_err();
     assert!(matches!(e, UrdfError::Unsupported { .. }));
-    assert_eq!(
-        e.to_string(),
-        "floating joint 'free' is not supported by the kinematics"
+    let s = e.to_string();
+    assert!(
+        s.starts_with("floating joint 'free' is not supported by the kinematics")
+            && s.contains("make the joint fixed"),
+        "{s}"
     );
 }
 

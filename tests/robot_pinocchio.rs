@@ -1,8 +1,17 @@
 //! Opt-in cross-check against Pinocchio (`pip install pin`): link poses and geometric Jacobians
-//! (LOCAL_WORLD_ALIGNED) of the shipped arms at random configurations. Runs only when
-//! `TASL_PINOCCHIO=1`; the default `cargo test` needs no Python.
+//! (LOCAL_WORLD_ALIGNED) at random configurations. Runs only when `TASL_PINOCCHIO=1`; the
+//! default `cargo test` needs no Python.
+//!
+//! Besides the shipped arms, every `*.urdf` in the directory named by `TASL_URDF_DIR` is
+//! checked (all links of every file); the worst errors per robot are printed (run with
+//! `--nocapture` to see them).
+//!
+//! Pinocchio (3.x and later) reads a `<mimic>` joint as an independent joint unless asked
+//! otherwise, so the script sets it to `multiplier·q_leader + offset` and adds
+//! `multiplier ×` its column to the leader's column: the same chain rule tasl applies.
 
 use std::io::Write;
+use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use tasl::robot::RobotModel;
 
@@ -13,27 +22,37 @@ import pinocchio as pin
 req = json.load(sys.stdin)
 m = pin.buildModelFromUrdf(req["urdf"])
 d = m.createData()
+def set_q(q, name, v):
+    j = m.joints[m.getJointId(name)]
+    if j.nq == 2:
+        q[j.idx_q], q[j.idx_q + 1] = np.cos(v), np.sin(v)
+    else:
+        q[j.idx_q] = v
 out = []
 for qs in req["configs"]:
     q = pin.neutral(m)
-    for name, v in zip(req["joints"], qs):
-        j = m.joints[m.getJointId(name)]
-        if j.nq == 2:
-            q[j.idx_q], q[j.idx_q + 1] = np.cos(v), np.sin(v)
-        else:
-            q[j.idx_q] = v
+    val = dict(zip(req["joints"], qs))
+    for name, v in val.items():
+        set_q(q, name, v)
+    for mim in req["mimics"]:
+        set_q(q, mim["joint"], mim["multiplier"] * val[mim["leader"]] + mim["offset"])
     pin.forwardKinematics(m, d, q)
     pin.updateFramePlacements(m, d)
     pin.computeJointJacobians(m, d, q)
     frames = {}
     for link in req["links"]:
-        fid = m.getFrameId(link)
+        # BODY: a joint may share its child link's name.
+        fid = m.getFrameId(link, pin.BODY)
         J = pin.getFrameJacobian(m, d, fid, pin.LOCAL_WORLD_ALIGNED)
-        cols = [m.joints[m.getJointId(n)].idx_v for n in req["joints"]]
+        cols = [J[:, m.joints[m.getJointId(n)].idx_v] for n in req["joints"]]
+        for mim in req["mimics"]:
+            c = req["joints"].index(mim["leader"])
+            cols[c] = cols[c] + mim["multiplier"] * J[:, m.joints[m.getJointId(mim["joint"])].idx_v]
+        Jc = np.stack(cols, axis=1) if cols else np.zeros((6, 0))
         frames[link] = {
             "p": d.oMf[fid].translation.tolist(),
             "R": d.oMf[fid].rotation.tolist(),
-            "J": J[:, cols].tolist(),
+            "J": Jc.tolist(),
         }
     out.append(frames)
 json.dump(out, sys.stdout)
@@ -46,6 +65,113 @@ fn lcg(seed: &mut u64) -> f64 {
     (*seed >> 11) as f64 / (1u64 << 53) as f64
 }
 
+/// Largest absolute differences of one robot.
+#[derive(Default, Debug)]
+struct Worst {
+    position: f64,
+    rotation: f64,
+    jacobian: f64,
+    links: usize,
+    configs: usize,
+}
+
+/// Compares every link of `urdf` at `n_configs` random configurations.
+fn compare(urdf: &Path, n_configs: usize, seed: &mut u64) -> Worst {
+    let model = RobotModel::from_file(urdf).unwrap_or_else(|e| panic!("{e}"));
+    let joints: Vec<String> = model
+        .independent_joints()
+        .iter()
+        .map(|&j| model.joints()[j].name.clone())
+        .collect();
+    let mimics: Vec<serde_json::Value> = model
+        .joints()
+        .iter()
+        .filter_map(|j| {
+            j.mimic.as_ref().map(|m| {
+                serde_json::json!({
+                    "joint": j.name,
+                    "leader": model.joints()[m.leader].name,
+                    "multiplier": m.multiplier,
+                    "offset": m.offset,
+                })
+            })
+        })
+        .collect();
+    let links: Vec<String> = model.links().iter().map(|l| l.name.clone()).collect();
+    let configs: Vec<Vec<f64>> = (0..n_configs)
+        .map(|_| {
+            model
+                .independent_joints()
+                .iter()
+                .map(|&j| {
+                    let l = &model.joints()[j].limits;
+                    let (lo, hi) = (l.lower.unwrap_or(-3.0), l.upper.unwrap_or(3.0));
+                    lo + (hi - lo) * lcg(seed)
+                })
+                .collect()
+        })
+        .collect();
+    let request = serde_json::json!({
+        "urdf": urdf, "joints": joints, "mimics": mimics, "links": links, "configs": configs,
+    });
+    let mut child = Command::new("python3")
+        .args(["-c", SCRIPT])
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .spawn()
+        .expect("python3");
+    child
+        .stdin
+        .take()
+        .unwrap()
+        .write_all(request.to_string().as_bytes())
+        .unwrap();
+    let out = child.wait_with_output().unwrap();
+    assert!(
+        out.status.success(),
+        "pinocchio script failed for {}",
+        urdf.display()
+    );
+    let reference: Vec<serde_json::Value> = serde_json::from_slice(&out.stdout).unwrap();
+    let mut worst = Worst {
+        links: links.len(),
+        configs: n_configs,
+        ..Worst::default()
+    };
+    let name = urdf.display();
+    for (q, frames) in configs.iter().zip(&reference) {
+        let poses = model.forward_kinematics(q).unwrap();
+        for (li, link) in links.iter().enumerate() {
+            let f = &frames[link];
+            let p = poses[li].translation.vector;
+            let r = poses[li].rotation.to_rotation_matrix();
+            for k in 0..3 {
+                let pk = f["p"][k].as_f64().unwrap();
+                worst.position = worst.position.max((p[k] - pk).abs());
+                assert!((p[k] - pk).abs() < 1e-9, "{name} {link} p[{k}]");
+                for c in 0..3 {
+                    let rkc = f["R"][k][c].as_f64().unwrap();
+                    worst.rotation = worst.rotation.max((r[(k, c)] - rkc).abs());
+                    assert!((r[(k, c)] - rkc).abs() < 1e-9, "{name} {link} R");
+                }
+            }
+            let jac = model.jacobian(q, li).unwrap();
+            for row in 0..6 {
+                for col in 0..joints.len() {
+                    let jr = f["J"][row][col].as_f64().unwrap();
+                    worst.jacobian = worst.jacobian.max((jac[(row, col)] - jr).abs());
+                    assert!(
+                        (jac[(row, col)] - jr).abs() < 1e-9,
+                        "{name} {link} J[{row}][{col}]: {} vs {jr}",
+                        jac[(row, col)]
+                    );
+                }
+            }
+        }
+    }
+    worst
+}
+
 #[test]
 fn link_poses_and_jacobians_match_pinocchio() {
     if std::env::var("TASL_PINOCCHIO").as_deref() != Ok("1") {
@@ -53,71 +179,31 @@ fn link_poses_and_jacobians_match_pinocchio() {
         return;
     }
     let mut seed = 7;
-    for urdf in ["urdf/ur5e.urdf", "urdf/panda.urdf", "urdf/planar_2r.urdf"] {
-        let model = RobotModel::from_file(urdf).unwrap();
-        let joints: Vec<String> = model
-            .independent_joints()
-            .iter()
-            .map(|&j| model.joints()[j].name.clone())
+    let mut files: Vec<PathBuf> = ["urdf/ur5e.urdf", "urdf/panda.urdf", "urdf/planar_2r.urdf"]
+        .iter()
+        .map(PathBuf::from)
+        .collect();
+    if let Ok(dir) = std::env::var("TASL_URDF_DIR") {
+        let mut extra: Vec<PathBuf> = std::fs::read_dir(&dir)
+            .unwrap_or_else(|e| panic!("TASL_URDF_DIR={dir}: {e}"))
+            .map(|e| e.unwrap().path())
+            .filter(|p| p.extension().is_some_and(|x| x == "urdf"))
             .collect();
-        let links: Vec<String> = model.links().iter().map(|l| l.name.clone()).collect();
-        let configs: Vec<Vec<f64>> = (0..20)
-            .map(|_| {
-                model
-                    .independent_joints()
-                    .iter()
-                    .map(|&j| {
-                        let l = &model.joints()[j].limits;
-                        let (lo, hi) = (l.lower.unwrap_or(-3.0), l.upper.unwrap_or(3.0));
-                        lo + (hi - lo) * lcg(&mut seed)
-                    })
-                    .collect()
-            })
-            .collect();
-        let request = serde_json::json!({
-            "urdf": urdf, "joints": joints, "links": links, "configs": configs,
-        });
-        let mut child = Command::new("python3")
-            .args(["-c", SCRIPT])
-            .stdin(Stdio::piped())
-            .stdout(Stdio::piped())
-            .spawn()
-            .expect("python3");
-        child
-            .stdin
-            .take()
-            .unwrap()
-            .write_all(request.to_string().as_bytes())
-            .unwrap();
-        let out = child.wait_with_output().unwrap();
-        assert!(out.status.success(), "pinocchio script failed for {urdf}");
-        let reference: Vec<serde_json::Value> = serde_json::from_slice(&out.stdout).unwrap();
-        for (q, frames) in configs.iter().zip(&reference) {
-            let poses = model.forward_kinematics(q).unwrap();
-            for (li, link) in links.iter().enumerate() {
-                let f = &frames[link];
-                let p = poses[li].translation.vector;
-                let r = poses[li].rotation.to_rotation_matrix();
-                for k in 0..3 {
-                    let pk = f["p"][k].as_f64().unwrap();
-                    assert!((p[k] - pk).abs() < 1e-9, "{urdf} {link} p[{k}]");
-                    for c in 0..3 {
-                        let rkc = f["R"][k][c].as_f64().unwrap();
-                        assert!((r[(k, c)] - rkc).abs() < 1e-9, "{urdf} {link} R");
-                    }
-                }
-                let jac = model.jacobian(q, li).unwrap();
-                for row in 0..6 {
-                    for col in 0..joints.len() {
-                        let jr = f["J"][row][col].as_f64().unwrap();
-                        assert!(
-                            (jac[(row, col)] - jr).abs() < 1e-9,
-                            "{urdf} {link} J[{row}][{col}]: {} vs {jr}",
-                            jac[(row, col)]
-                        );
-                    }
-                }
-            }
-        }
+        extra.sort();
+        assert!(!extra.is_empty(), "TASL_URDF_DIR={dir} holds no .urdf file");
+        files.extend(extra);
+    }
+    println!("robot: links x configs, worst |Δp| (m), |ΔR|, |ΔJ| vs Pinocchio");
+    for urdf in &files {
+        let w = compare(urdf, 20, &mut seed);
+        println!(
+            "{}: {} x {}, {:.2e}, {:.2e}, {:.2e}",
+            urdf.display(),
+            w.links,
+            w.configs,
+            w.position,
+            w.rotation,
+            w.jacobian
+        );
     }
 }

@@ -427,9 +427,11 @@ fn floating_joint_loads_but_kinematics_rejects_it() {
             kind: "floating".into()
         }
     );
-    assert_eq!(
-        e.to_string(),
-        "floating joint 'free' is not supported by the kinematics"
+    let s = e.to_string();
+    assert!(
+        s.starts_with("floating joint 'free' is not supported by the kinematics")
+            && s.contains("make the joint fixed"),
+        "{s}"
     );
     let planar = links(&["world", "body"])
         + r#"<joint name="slide" type="planar"><parent link="world"/><child link="body"/></joint>"#;
@@ -483,7 +485,7 @@ fn structural_errors_name_the_element() {
                 &(links(&["a", "b"])
                     + r#"<joint name="j" type="fixed"><parent link="a"/><child link="b"/><origin xyz="1 2"/></joint>"#),
             ),
-            "cannot parse URDF",
+            "<origin xyz=\"1 2\"> of joint 'j': expected 3 numbers, found 2",
         ),
     ];
     for (text, part) in cases {

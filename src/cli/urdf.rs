@@ -27,8 +27,16 @@ pub struct UrdfArgs {
 pub fn run(args: UrdfArgs) -> ExitCode {
     match execute(&args) {
         Ok(text) => {
-            println!("{text}");
-            ExitCode::SUCCESS
+            // `println!` panics when the reader has gone (`tasl urdf big.urdf | head`);
+            // a closed pipe is not an error of ours.
+            use std::io::Write;
+            match writeln!(std::io::stdout().lock(), "{text}") {
+                Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => {
+                    eprintln!("error: cannot write the output: {e}");
+                    ExitCode::FAILURE
+                }
+                _ => ExitCode::SUCCESS,
+            }
         }
         Err(e) => {
             eprintln!("error: {e}");

@@ -117,7 +117,7 @@ pub enum UrdfError {
     #[error("{file}: mimic joints form a cycle: {}", quoted(.joints))]
     MimicCycle { file: String, joints: Vec<String> },
     /// The expression builder cannot represent this joint.
-    #[error("{kind} joint '{joint}' is not supported by the kinematics")]
+    #[error("{kind} joint '{joint}' is not supported by the kinematics (it handles revolute, continuous, prismatic and fixed joints); model a mobile or floating base as a chain of prismatic and revolute joints, or make the joint fixed")]
     Unsupported { joint: String, kind: String },
 }
 
@@ -131,7 +131,7 @@ pub enum KinematicsError {
     #[error("joint value for '{joint}' is not a finite number ({value})")]
     NonFinite { joint: String, value: f64 },
     /// The model has a joint the kinematics cannot handle.
-    #[error("{kind} joint '{joint}' is not supported by the kinematics")]
+    #[error("{kind} joint '{joint}' is not supported by the kinematics (it handles revolute, continuous, prismatic and fixed joints); model a mobile or floating base as a chain of prismatic and revolute joints, or make the joint fixed")]
     Unsupported { joint: String, kind: String },
     /// The link index is out of range.
     #[error("link index {index} is out of range (the robot has {count} links)")]

@@ -1,6 +1,7 @@
 //! The robot model: URDF loading, validation and the kinematic tree.
 use super::error::UrdfError;
 use super::suggest;
+use super::xml_checks;
 use nalgebra::{Isometry3, Matrix3, Translation3, UnitQuaternion, Vector3};
 use std::collections::HashMap;
 use std::path::Path;
@@ -288,7 +289,9 @@ impl Loader {
     /// Structural checks on the raw XML with messages naming the element, plus the facts
     /// urdf-rs loses. Also patches `<limit>` without `velocity` (which urdf-rs rejects with
     /// an anonymous "missing field" error) to `velocity="0"`, which we read as "no limit".
-    fn prescan(&self, text: &str) -> Result<Scan, UrdfError> {
+    fn prescan(&mut self, text: &str) -> Result<Scan, UrdfError> {
+        // A UTF-8 byte-order mark (files saved by some Windows exporters) is not XML.
+        let text = text.strip_prefix('\u{feff}').unwrap_or(text);
         let mut root: xml::Element =
             text.parse()
                 .map_err(|e: xml::BuilderError| UrdfError::Xml {
@@ -301,6 +304,19 @@ impl Loader {
                 root.name
             )));
         }
+        xml_checks::normalize_whitespace(&mut root);
+        if let Some(x) = xml_checks::find_xacro_element(&root, "<robot>") {
+            return Err(self.malformed(format!(
+                "the file contains the xacro macro element {x}; it is an unexpanded xacro file: run `xacro` on it first and load the resulting URDF"
+            )));
+        }
+        // urdf-rs (like urdfdom) reads `quat_xyzw` only from URDF 1.1 on; say so rather than
+        // silently dropping a rotation.
+        let version_1_1 = root
+            .get_attribute("version", None)
+            .and_then(|v| v.trim().split_once('.'))
+            .and_then(|(a, b)| Some((a.parse::<u32>().ok()?, b.parse::<u32>().ok()?)))
+            .is_some_and(|v| v >= (1, 1));
         let mut joints = HashMap::new();
         let mut has_inertial = HashMap::new();
         for c in root.children.iter_mut() {
@@ -313,6 +329,12 @@ impl Loader {
                         return Err(self.malformed("a <link> has no name attribute".into()));
                     };
                     let name = name.to_string();
+                    xml_checks::at_most_one(e, "inertial", &format!("link '{name}'"))
+                        .and_then(|()| xml_checks::visuals_and_collisions(e, &name))
+                        .map_err(|m| self.malformed(m))?;
+                    if !version_1_1 {
+                        self.warn_quat(e, &format!("link '{name}'"));
+                    }
                     if has_inertial.contains_key(&name) {
                         return Err(UrdfError::DuplicateLink {
                             file: self.file.clone(),
@@ -347,12 +369,7 @@ impl Loader {
                                         }
                                     }
                                 }
-                            }
-                            "visual" | "collision" if sub.get_child("geometry", None).is_none() => {
-                                return Err(self.malformed(format!(
-                                    "<{}> of link '{name}' has no <geometry>",
-                                    sub.name
-                                )));
+                                xml_checks::inertial(sub, &name).map_err(|m| self.malformed(m))?;
                             }
                             _ => {}
                         }
@@ -404,11 +421,22 @@ impl Loader {
                             )));
                         }
                     }
+                    xml_checks::joint(e, &name).map_err(|m| self.malformed(m))?;
+                    if !version_1_1 {
+                        self.warn_quat(e, &format!("joint '{name}'"));
+                    }
                     let mut scan = JointScan::default();
                     for sub in e.children.iter_mut() {
                         let xml::Xml::ElementNode(l) = sub else {
                             continue;
                         };
+                        if l.name == "axis" && l.get_attribute("xyz", None).is_none() {
+                            // urdfdom's default; urdf-rs would reject the element.
+                            self.warnings.push(format!(
+                                "<axis> of joint '{name}' has no xyz attribute; using the default 1 0 0"
+                            ));
+                            l.set_attribute("xyz".into(), None, "1 0 0".into());
+                        }
                         if l.name != "limit" {
                             continue;
                         }
@@ -431,6 +459,22 @@ impl Loader {
             joints,
             has_inertial,
         })
+    }
+
+    /// Warns about `quat_xyzw` on `e`'s own `<origin>` or on that of its direct children
+    /// (`<inertial>`, `<visual>`, `<collision>`), which URDF before 1.1 ignores.
+    fn warn_quat(&mut self, e: &xml::Element, owner: &str) {
+        let mut holders = vec![e];
+        holders.extend(child_elements(e));
+        for h in holders {
+            if let Some(o) = h.get_child("origin", None) {
+                if o.get_attribute("quat_xyzw", None).is_some() {
+                    self.warnings.push(format!(
+                        "an <origin> of {owner} has quat_xyzw, which URDF before version 1.1 ignores (as urdfdom does); add version=\"1.1\" to <robot> to use it"
+                    ));
+                }
+            }
+        }
     }
 
     fn finite(&self, what: impl FnOnce() -> String, value: f64) -> Result<f64, UrdfError> {
