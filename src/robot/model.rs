@@ -343,35 +343,32 @@ impl Loader {
                     }
                     let mut inertial = false;
                     for sub in child_elements(e) {
-                        match sub.name.as_str() {
-                            "inertial" => {
-                                inertial = true;
-                                for (tag, attr) in [("mass", "value"), ("inertia", "ixx")] {
-                                    match sub.get_child(tag, None) {
-                                        None => {
-                                            return Err(self.malformed(format!(
-                                                "<inertial> of link '{name}' has no <{tag}>"
-                                            )))
-                                        }
-                                        Some(m) => {
-                                            let attrs: &[&str] = if tag == "mass" {
-                                                &[attr]
-                                            } else {
-                                                &["ixx", "ixy", "ixz", "iyy", "iyz", "izz"]
-                                            };
-                                            for a in attrs {
-                                                if m.get_attribute(a, None).is_none() {
-                                                    return Err(self.malformed(format!(
-                                                        "<{tag}> of link '{name}' has no {a} attribute"
-                                                    )));
-                                                }
+                        if sub.name == "inertial" {
+                            inertial = true;
+                            for (tag, attr) in [("mass", "value"), ("inertia", "ixx")] {
+                                match sub.get_child(tag, None) {
+                                    None => {
+                                        return Err(self.malformed(format!(
+                                            "<inertial> of link '{name}' has no <{tag}>"
+                                        )))
+                                    }
+                                    Some(m) => {
+                                        let attrs: &[&str] = if tag == "mass" {
+                                            &[attr]
+                                        } else {
+                                            &["ixx", "ixy", "ixz", "iyy", "iyz", "izz"]
+                                        };
+                                        for a in attrs {
+                                            if m.get_attribute(a, None).is_none() {
+                                                return Err(self.malformed(format!(
+                                                    "<{tag}> of link '{name}' has no {a} attribute"
+                                                )));
                                             }
                                         }
                                     }
                                 }
-                                xml_checks::inertial(sub, &name).map_err(|m| self.malformed(m))?;
                             }
-                            _ => {}
+                            xml_checks::inertial(sub, &name).map_err(|m| self.malformed(m))?;
                         }
                     }
                     has_inertial.insert(name, inertial);

@@ -104,6 +104,9 @@ pub(crate) fn origin(e: &Element, owner: &str) -> Result<(), String> {
     Ok(())
 }
 
+/// Attributes of a shape with the count of numbers each holds.
+type ShapeAttrs = &'static [(&'static str, usize)];
+
 /// Checks the `<geometry>` of a `<visual>` or `<collision>`: exactly one known shape with its
 /// required attributes, all numbers.
 pub(crate) fn geometry(g: &Element, owner: &str) -> Result<(), String> {
@@ -122,7 +125,7 @@ pub(crate) fn geometry(g: &Element, owner: &str) -> Result<(), String> {
             ))
         }
     };
-    let (required, optional): (&[(&str, usize)], &[(&str, usize)]) = match shape.name.as_str() {
+    let (required, optional): (ShapeAttrs, ShapeAttrs) = match shape.name.as_str() {
         "box" => (&[("size", 3)], &[]),
         "cylinder" | "capsule" => (&[("radius", 1), ("length", 1)], &[]),
         "sphere" => (&[("radius", 1)], &[]),
