@@ -264,3 +264,118 @@ fn litmus_task_runs_in_closed_loop() {
     assert!(e1 < 0.2 * e0, "contact error {e0} -> {e1}");
     assert!(last_xi > 0.1, "xi advanced only to {last_xi}");
 }
+
+/// A constraint on an array of scalars is one scalar constraint per element, `name[i]`, with
+/// the shared gain, weight and priority, per-element targets (an array, or one scalar for all)
+/// and per-element bands.
+#[test]
+fn array_constraints_expand_per_element() {
+    let t = load(
+        "feature chi[3] = [0.1, 0.2, 0.3]\n\
+         feature m[3] = 0\n\
+         constraint pin: error chi = [1, 2, 3] gain 2 weight 0.5\n\
+         constraint all: error chi = 4 gain 3 hard\n\
+         constraint band: error chi target_lower [0, -inf, 1] target_upper 2 gain 1\n\
+         constraint meas: model m measured chi = [7, 8, 9] gain 5\n\
+         constraint go: velocity chi = [0.1, 0.2, 0.3]\n",
+    );
+    let ev = eval_outputs(&t, 0.0);
+    let named = |prefix: &str| -> Vec<&tasl::task::Constraint> {
+        t.task
+            .constraints
+            .iter()
+            .filter(|c| c.name.starts_with(&format!("{prefix}[")))
+            .collect()
+    };
+    for prefix in ["pin", "all", "band", "meas", "go"] {
+        let cs = named(prefix);
+        let names: Vec<&str> = cs.iter().map(|c| c.name.as_str()).collect();
+        assert_eq!(
+            names,
+            [0, 1, 2].map(|i| format!("{prefix}[{i}]")),
+            "{prefix}"
+        );
+    }
+    for (i, c) in named("pin").iter().enumerate() {
+        let ConstraintKind::Error { expr, gain } = &c.kind else {
+            panic!("pin is an error constraint")
+        };
+        assert_eq!(*gain, 2.0);
+        assert_eq!(scalar(&ev, *expr), [0.1, 0.2, 0.3][i]);
+        let Target::Equal(target) = &c.target else {
+            panic!("equality target")
+        };
+        assert_eq!(scalar(&ev, *target), (i + 1) as f64);
+        assert_eq!(scalar(&ev, c.weight.into()), 0.5);
+        assert_eq!(c.priority, Priority::Soft);
+    }
+    for c in named("all") {
+        let Target::Equal(target) = &c.target else {
+            panic!("equality target")
+        };
+        assert_eq!(scalar(&ev, *target), 4.0);
+        assert_eq!(c.priority, Priority::Hard);
+    }
+    let bands: Vec<_> = named("band")
+        .iter()
+        .map(|c| match &c.target {
+            Target::Band { lower, upper } => (lower.clone(), upper.clone()),
+            other => panic!("band expected, got {other:?}"),
+        })
+        .collect();
+    assert_eq!(
+        bands,
+        [
+            (vec![Some(0.0)], vec![Some(2.0)]),
+            (vec![None], vec![Some(2.0)]),
+            (vec![Some(1.0)], vec![Some(2.0)]),
+        ]
+    );
+    for (i, c) in named("meas").iter().enumerate() {
+        let ConstraintKind::Measurement {
+            model,
+            measurement,
+            gain,
+        } = &c.kind
+        else {
+            panic!("meas is a measurement constraint")
+        };
+        assert_eq!(*gain, 5.0);
+        assert_eq!(scalar(&ev, *model), 0.0);
+        assert_eq!(scalar(&ev, *measurement), [0.1, 0.2, 0.3][i]);
+    }
+    assert!(named("go")
+        .iter()
+        .all(|c| matches!(c.kind, ConstraintKind::Velocity { .. })));
+}
+
+/// `arm.joints()` with array constraints, in closed loop on the Panda: a posture for every
+/// joint (weight 1, K = 4), and for the last joint a conflicting lower band (weight 10, K = 2).
+/// At rest the velocity QP balances 1·(q̇ + 4(q − 0.5)) + 10·(q̇ + 2(q − 0.6)) = 0 at q̇ = 0,
+/// so q₇ → (4·0.5 + 20·0.6)/24 = 7/12, while every other joint reaches its posture.
+#[test]
+fn joint_array_posture_settles_where_the_weights_predict() {
+    let t = load(
+        "robot arm = urdf(\"../../urdf/panda.urdf\") initial [0, 0, 0, -1.5, 0, 1.5, 0.7]\n\
+         let q = arm.joints()\n\
+         constraint posture: error q = [0.1, -0.2, 0.3, -1.2, 0.2, 1.3, 0.5] gain 4\n\
+         constraint wrist: error q[6] target_lower 0.6 gain 2 weight 10\n\
+         bound velocity q in [-0.5, 0.5]\n",
+    );
+    let goal = [0.1, -0.2, 0.3, -1.2, 0.2, 1.3, 7.0 / 12.0];
+    let mut ctl = Controller::new(t.task, &ControllerSettings::default()).unwrap();
+    let dt = 0.002;
+    for k in 0..4000 {
+        ctl.tick(k as f64 * dt).unwrap();
+        assert!(ctl.velocities().iter().all(|v| v.abs() <= 0.5 + 1e-9));
+        ctl.integrate(dt);
+    }
+    // The regularization (1e-4 per joint) shifts the balance by about 1e-4 relative.
+    for (i, (q, g)) in ctl.positions().iter().zip(goal).enumerate() {
+        assert!((q - g).abs() < 1e-3, "joint {}: {q} vs {g}", i + 1);
+    }
+    assert!(
+        (ctl.positions()[6] - 0.5).abs() > 0.05,
+        "the band must pull q7 off 0.5"
+    );
+}

@@ -108,7 +108,7 @@ case!(
 case!(wrong_arity, "let a = atan2(1)\n");
 case!(
     array_used_as_value,
-    "feature chi[3] = 0\nconstraint c: error chi gain 1\n"
+    "feature chi[3] = 0\nlet a = sin(chi)\n"
 );
 // ---- definitions
 case!(duplicate_let, "let a = 1\nlet b = 2\nlet a = 3\n");
@@ -186,6 +186,31 @@ case!(negate_rotation, "let r = -rot_x(1)\n");
 case!(
     several_errors,
     "let a = foo(1)\nlet b = norm(3)\nlet c = vector(1, 2) + a\n"
+);
+
+// ---- constraints on arrays
+case!(
+    array_target_wrong_length,
+    "feature chi[3] = 0\nconstraint c: error chi = [1, 2] gain 2\n"
+);
+case!(
+    array_target_wrong_type,
+    "feature chi[3] = 0\nconstraint c: error chi = vector(1, 2, 3) gain 2\n"
+);
+case!(
+    array_band_wrong_length,
+    "feature chi[3] = 0\nconstraint c: error chi target_lower [0, 0] gain 2\n"
+);
+case!(
+    array_model_measurement_mismatch,
+    "feature chi[3] = 0\nfeature s = 0\nconstraint c: model chi measured s gain 2\n"
+);
+case!(
+    robot_joints_with_argument,
+    concat!(
+        "robot arm = urdf(\"../../urdf/ur5e.urdf\")\n",
+        "constraint c: error arm.joints(\"x\") gain 2\n"
+    )
 );
 
 #[test]

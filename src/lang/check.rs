@@ -978,20 +978,31 @@ impl<'a> Checker<'a> {
                 ("measurement", measured, Some(model))
             }
         };
-        let main_tv = self.eval_tv(main);
-        let model_tv = model.map(|m| self.eval_tv(m));
-        let main_tv = main_tv?;
-        let ty = main_tv.e.ty();
-        let model_tv = match model_tv {
+        // An array of scalars constrains each element: one scalar constraint per element,
+        // named `name[i]`, sharing gain, weight and priority (eTaSL users write a loop).
+        let mains = self.eval_elements(main);
+        let models = model.map(|m| self.eval_elements(m));
+        let (mains, is_array) = mains?;
+        let n = mains.len();
+        let ty = mains[0].e.ty();
+        let models = match models {
             Some(m) => {
-                let m = m?;
-                if m.e.ty() != ty {
+                let (m, m_array) = m?;
+                let mty = m[0].e.ty();
+                if mty != ty || m_array != is_array || m.len() != n {
+                    let describe = |ty: Type, array: bool, len: usize| {
+                        if array {
+                            format!("an array of {len} scalars")
+                        } else {
+                            article(ty)
+                        }
+                    };
                     self.err(
                         Diagnostic::new(
                             format!(
                                 "the model is {} but the measurement is {}",
-                                article(m.e.ty()),
-                                article(ty)
+                                describe(mty, m_array, m.len()),
+                                describe(ty, is_array, n)
                             ),
                             kind_span,
                             "model and measurement differ in type",
@@ -1004,7 +1015,9 @@ impl<'a> Checker<'a> {
             }
             None => None,
         };
+        // Rows of each element, and of the whole constraint.
         let rows = ty.tangent_len();
+        let all_rows = rows * n;
 
         // Gain.
         let needs_gain = !matches!(kind, ConstraintKindAst::Velocity(_));
@@ -1117,7 +1130,7 @@ impl<'a> Checker<'a> {
         };
 
         // Target.
-        let target = match (eq, lo.is_some() || hi.is_some()) {
+        let targets: Vec<Target> = match (eq, lo.is_some() || hi.is_some()) {
             (Some(t), true) => {
                 self.err(
                     Diagnostic::new(
@@ -1132,6 +1145,7 @@ impl<'a> Checker<'a> {
                 );
                 return Err(());
             }
+            (Some(t), false) if is_array => self.array_targets(t, n)?,
             (Some(t), false) => {
                 let want = match (kind, ty) {
                     (ConstraintKindAst::Velocity(_), Type::Rotation) => Type::Vector,
@@ -1159,19 +1173,19 @@ impl<'a> Checker<'a> {
                     );
                     return Err(());
                 }
-                Target::Equal(tv.e)
+                vec![Target::Equal(tv.e)]
             }
             (None, true) => {
                 if ty == Type::Rotation || ty == Type::Frame {
                     // Bands on the rotation-vector rows are allowed; nothing extra to check.
                 }
                 let lower = match lo {
-                    Some(e) => self.band(e, rows, "target_lower")?,
-                    None => vec![None; rows],
+                    Some(e) => self.band(e, all_rows, "target_lower")?,
+                    None => vec![None; all_rows],
                 };
                 let upper = match hi {
-                    Some(e) => self.band(e, rows, "target_upper")?,
-                    None => vec![None; rows],
+                    Some(e) => self.band(e, all_rows, "target_upper")?,
+                    None => vec![None; all_rows],
                 };
                 for (i, (l, u)) in lower.iter().zip(&upper).enumerate() {
                     if let (Some(l), Some(u)) = (l, u) {
@@ -1179,7 +1193,7 @@ impl<'a> Checker<'a> {
                             let sp = lo
                                 .map_or(kind_span, |e| e.span)
                                 .join(hi.map_or(kind_span, |e| e.span));
-                            let row = if rows > 1 {
+                            let row = if all_rows > 1 {
                                 format!(" in row {i}")
                             } else {
                                 String::new()
@@ -1195,33 +1209,96 @@ impl<'a> Checker<'a> {
                         }
                     }
                 }
-                Target::Band { lower, upper }
+                // Each element takes its own slice of the rows.
+                (0..n)
+                    .map(|k| Target::Band {
+                        lower: lower[k * rows..(k + 1) * rows].to_vec(),
+                        upper: upper[k * rows..(k + 1) * rows].to_vec(),
+                    })
+                    .collect()
             }
-            (None, false) => Target::Zero,
+            (None, false) => vec![Target::Zero; n],
         };
         if !ok {
             return Err(());
         }
-        let ckind = match kind {
-            ConstraintKindAst::Error(_) => ConstraintKind::Error {
-                expr: main_tv.e,
-                gain: gain_value.ok_or(())?,
-            },
-            ConstraintKindAst::Velocity(_) => ConstraintKind::Velocity { expr: main_tv.e },
-            ConstraintKindAst::Measurement { .. } => ConstraintKind::Measurement {
-                model: model_tv.ok_or(())?.e,
-                measurement: main_tv.e,
-                gain: gain_value.ok_or(())?,
-            },
+        let gain = if needs_gain {
+            Some(gain_value.ok_or(())?)
+        } else {
+            None
         };
-        self.constraints.push(Constraint {
-            name: name.name.clone(),
-            kind: ckind,
-            weight: weight_expr,
-            priority,
-            target,
-        });
+        for (k, (main_tv, target)) in mains.iter().zip(targets).enumerate() {
+            let ckind = match (kind, gain) {
+                (ConstraintKindAst::Velocity(_), _) => ConstraintKind::Velocity { expr: main_tv.e },
+                (ConstraintKindAst::Error(_), Some(gain)) => ConstraintKind::Error {
+                    expr: main_tv.e,
+                    gain,
+                },
+                (ConstraintKindAst::Measurement { .. }, Some(gain)) => {
+                    ConstraintKind::Measurement {
+                        model: models.as_ref().ok_or(())?[k].e,
+                        measurement: main_tv.e,
+                        gain,
+                    }
+                }
+                _ => return Err(()),
+            };
+            self.constraints.push(Constraint {
+                name: if is_array {
+                    format!("{}[{k}]", name.name)
+                } else {
+                    name.name.clone()
+                },
+                kind: ckind,
+                weight: weight_expr,
+                priority,
+                target,
+            });
+        }
         Ok(())
+    }
+
+    /// The elements a constraint applies to: one value, or each scalar of an array (`true`).
+    fn eval_elements(&mut self, e: &Expr) -> R<(Vec<Tv>, bool)> {
+        match self.eval(e)? {
+            Val::Array(a) => Ok((a, true)),
+            Val::Expr(tv) => Ok((vec![tv], false)),
+            Val::Poison => Err(()),
+            other => {
+                self.err(Diagnostic::new(
+                    format!("expected a value, found {}", other.describe()),
+                    e.span,
+                    format!("this is {}", other.describe()),
+                ));
+                Err(())
+            }
+        }
+    }
+
+    /// Equality targets of an array constraint of `n` scalars: an array of `n` scalars, or one
+    /// scalar for every element.
+    fn array_targets(&mut self, t: &Expr, n: usize) -> R<Vec<Target>> {
+        match self.eval(t)? {
+            Val::Array(b) if b.len() == n => {
+                Ok(b.into_iter().map(|tv| Target::Equal(tv.e)).collect())
+            }
+            Val::Expr(tv) if tv.e.ty() == Type::Scalar => Ok(vec![Target::Equal(tv.e); n]),
+            Val::Poison => Err(()),
+            other => {
+                self.err(
+                    Diagnostic::new(
+                        format!(
+                            "expected an array of {n} scalars or one scalar as the target, found {}",
+                            other.describe()
+                        ),
+                        t.span,
+                        format!("this is {}", other.describe()),
+                    )
+                    .with_note(format!("the constrained expression is an array of {n} scalars")),
+                );
+                Err(())
+            }
+        }
     }
 
     fn bound_decl(&mut self, target: &Expr, lower: &Expr, upper: &Expr) -> R<()> {
@@ -1740,6 +1817,30 @@ impl<'a> Checker<'a> {
             return Err(());
         }
         let m = method.name.as_str();
+        if m == "joints" {
+            if !args.is_empty() {
+                self.err(Diagnostic::new(
+                    format!("joints() takes no arguments, found {}", args.len()),
+                    method.span,
+                    "wrong number of arguments",
+                ));
+                return Err(());
+            }
+            // Every joint variable, in the robot's column order (mimic and fixed joints have
+            // none).
+            let robot = self.robot.as_ref().ok_or(())?;
+            let items: Vec<Tv> = robot
+                .binding
+                .joint_scalars()
+                .into_iter()
+                .map(|(v, sc)| Tv {
+                    e: sc.into(),
+                    konst: false,
+                    var: Some(v),
+                })
+                .collect();
+            return Ok(Val::Array(items));
+        }
         if m != "frame" && m != "joint" {
             self.err(
                 Diagnostic::new(
@@ -1747,8 +1848,8 @@ impl<'a> Checker<'a> {
                     method.span,
                     "unknown method",
                 )
-                .with_note("a robot has the methods frame(\"link\") and joint(\"joint\")")
-                .with_help_opt(did_you_mean(m, ["frame", "joint"])),
+                .with_note("a robot has the methods frame(\"link\"), joint(\"joint\") and joints()")
+                .with_help_opt(did_you_mean(m, ["frame", "joint", "joints"])),
             );
             return Err(());
         }

@@ -62,6 +62,11 @@ impl RobotBinding {
         self.vars.iter().map(|(n, v, _)| (n.clone(), *v)).collect()
     }
 
+    /// Joint variables and their scalar expressions, in column order.
+    pub(crate) fn joint_scalars(&self) -> Vec<(VarId, Scalar)> {
+        self.vars.iter().map(|(_, v, s)| (*v, *s)).collect()
+    }
+
     /// The frame of link `name` in the robot's root frame.
     pub(crate) fn link_frame(&self, name: &str) -> Option<Frame> {
         self.model.link_index(name).map(|i| self.frames[i])
