@@ -379,3 +379,49 @@ fn joint_array_posture_settles_where_the_weights_predict() {
         "the band must pull q7 off 0.5"
     );
 }
+
+/// User functions are expanded at each call with their parameters bound to the arguments: one
+/// definition serves scalars and vectors, calls nest, and a parameter shadows a global of the
+/// same name only inside the body. `rpy` follows URDF (nalgebra's Euler angles are the same
+/// convention, an independent implementation), `unit_x/y/z` are the columns of R.
+#[test]
+fn user_functions_rpy_and_unit_axes() {
+    let t = load(
+        "feature s = 0.25\n\
+         let u = 100\n\
+         let lerp(a, b, u) = a + u * (b - a)\n\
+         let sq(x) = x * x\n\
+         let dist2(p, q) = sq(norm(p - q))\n\
+         output ls = lerp(1, 3, s)\n\
+         output lv = lerp(vector(0, 0, 0), vector(4, -8, 2), s)\n\
+         output d2 = dist2(vector(1, 2, 3), vector(0, 0, 0))\n\
+         output g = u\n\
+         let R = rpy(0.3, -0.4, 1.1)\n\
+         output R = R\n\
+         output ux = unit_x(R)\n\
+         output uy = unit_y(R)\n\
+         output uz = unit_z(R)\n",
+    );
+    let ev = eval_outputs(&t, 0.0);
+    let vec = |n: &str| match ev.value(output(&t, n)) {
+        Value::Vector(v) => v,
+        v => panic!("{n} is not a vector: {v:?}"),
+    };
+    assert_eq!(scalar(&ev, output(&t, "ls")), 1.5);
+    assert_eq!(vec("lv"), Vector3::new(1.0, -2.0, 0.5));
+    assert!((scalar(&ev, output(&t, "d2")) - 14.0).abs() < 1e-12);
+    // The global `u` is untouched by the parameter `u` of lerp.
+    assert_eq!(scalar(&ev, output(&t, "g")), 100.0);
+    let r = match ev.value(output(&t, "R")) {
+        Value::Rotation(m) => m,
+        v => panic!("not a rotation: {v:?}"),
+    };
+    let want = nalgebra::Rotation3::from_euler_angles(0.3, -0.4, 1.1).into_inner();
+    assert!((r - want).norm() < 1e-14, "{r} vs {want}");
+    for (i, n) in ["ux", "uy", "uz"].iter().enumerate() {
+        assert!((vec(n) - want.column(i)).norm() < 1e-14, "{n}");
+    }
+    // The feature's derivative flows through the expansion: d lerp(1, 3, s)/ds = 2.
+    let j = ev.jacobian(output(&t, "ls"));
+    assert!((j[(0, 0)] - 2.0).abs() < 1e-14, "{j}");
+}

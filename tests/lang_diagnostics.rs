@@ -213,6 +213,37 @@ case!(
     )
 );
 
+// ---- user functions
+case!(
+    function_wrong_arity,
+    "let lerp(a, b, u) = a + u * (b - a)\noutput o = lerp(1, 2)\n"
+);
+case!(
+    function_recursive,
+    "let f(x) = g(x) + 1\nlet g(x) = f(x)\noutput o = f(1)\n"
+);
+case!(
+    function_body_error_names_the_call,
+    "let twice(v) = 2 * v\nlet r = rot_x(0.1)\noutput o = twice(r)\n"
+);
+case!(function_redefines_builtin, "let sin(x) = x\n");
+case!(function_duplicate_parameter, "let f(a, a) = a\n");
+case!(
+    user_function_used_as_value,
+    "let sq(x) = x * x\noutput o = sq + 1\n"
+);
+
+/// Doubling calls grow exponentially; expansion stops with an error instead of hanging.
+#[test]
+fn function_expansion_is_bounded() {
+    let mut src = String::from("let f0(x) = x + 1\n");
+    for i in 1..40 {
+        src.push_str(&format!("let f{i}(x) = f{}(x) * f{}(x)\n", i - 1, i - 1));
+    }
+    src.push_str("output o = f39(0.5)\n");
+    insta::assert_snapshot!("function_expansion_is_bounded", diag(&src, &[]));
+}
+
 #[test]
 fn set_unknown_parameter() {
     let out = diag("param gain_k = 4\n", &[("gain_kk".to_string(), 2.0)]);

@@ -288,3 +288,75 @@ fn litmus_with_learned_model_reaches_the_vision_contact_point() {
         ce.last().unwrap()
     );
 }
+
+const PANDA_JOINTS: [&str; 7] = [
+    "panda_joint1",
+    "panda_joint2",
+    "panda_joint3",
+    "panda_joint4",
+    "panda_joint5",
+    "panda_joint6",
+    "panda_joint7",
+];
+
+/// Geometric Jacobian of Franka's DH tool pose by central differences (linear rows, then the
+/// rotation vector of R(q + h)·R(q − h)ᵀ over 2h).
+fn panda_dh_jacobian(q: &[f64]) -> nalgebra::DMatrix<f64> {
+    let h = 1e-6;
+    let mut j = nalgebra::DMatrix::zeros(6, 7);
+    for k in 0..7 {
+        let (mut qp, mut qm) = (q.to_vec(), q.to_vec());
+        qp[k] += h;
+        qm[k] -= h;
+        let ((rp, pp), (rm, pm)) = (panda_tcp(&qp), panda_tcp(&qm));
+        let w = nalgebra::Rotation3::from_matrix_unchecked(rp * rm.transpose()).scaled_axis();
+        let col = (pp - pm) / (2.0 * h);
+        for r in 0..3 {
+            j[(r, k)] = col[r];
+            j[(3 + r, k)] = w[r] / (2.0 * h);
+        }
+    }
+    j
+}
+
+/// Redundancy resolution: the hard pose constraint keeps the tool where it started (checked
+/// with Franka's DH parameters, not the engine's kinematics) while the weak posture moves the
+/// arm along its self-motion. The run ends near the constrained optimum of the posture: the
+/// gradient q − home has almost no component along the self-motion direction (the null space
+/// of the DH Jacobian), though it started with a large one.
+#[test]
+fn redundancy_holds_the_tool_and_optimizes_the_posture() {
+    let dir = tempfile::tempdir().unwrap();
+    let (t, s) = run_ok("redundancy.task", dir.path(), &[]);
+    assert_eq!(s["stop_reason"], "duration");
+    let home = [0.8, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785];
+    let (r0, p0) = panda_tcp(&t.q(0, &PANDA_JOINTS));
+    for i in 0..t.rows.len() {
+        let (r, p) = panda_tcp(&t.q(i, &PANDA_JOINTS));
+        let (dp, dr) = ((p - p0).norm(), rotation_angle(&r, &r0));
+        assert!(
+            dp < 1e-5 && dr < 1e-5,
+            "row {i}: tool moved {dp} m, {dr} rad"
+        );
+    }
+    let along_self_motion = |q: &[f64]| {
+        let j = panda_dh_jacobian(q);
+        let eig = nalgebra::SymmetricEigen::new(j.transpose() * &j);
+        let k = eig.eigenvalues.imin();
+        let n = eig.eigenvectors.column(k);
+        let g = nalgebra::DVector::from_iterator(7, q.iter().zip(home).map(|(a, b)| a - b));
+        (n.dot(&g).abs(), g.norm())
+    };
+    let (start, g0) = along_self_motion(&t.q(0, &PANDA_JOINTS));
+    let (end, g1) = along_self_motion(&t.q(t.rows.len() - 1, &PANDA_JOINTS));
+    eprintln!("posture gradient along the self-motion: {start:.4} -> {end:.4}; |q - home| {g0:.4} -> {g1:.4}");
+    assert!(
+        start > 0.3 * g0,
+        "the posture must start off its optimum: {start} of {g0}"
+    );
+    assert!(
+        end < 0.02 * g1,
+        "not at the constrained optimum: {end} of {g1}"
+    );
+    assert!(g1 < 0.8 * g0, "the posture error must drop: {g0} -> {g1}");
+}

@@ -282,6 +282,15 @@ pub enum StmtKind {
         /// Value.
         value: Expr,
     },
+    /// `let f(a, b) = e`: a function, expanded where it is called.
+    Function {
+        /// Name.
+        name: Ident,
+        /// Parameter names.
+        params: Vec<Ident>,
+        /// Body, evaluated with the parameters bound to the arguments.
+        body: Expr,
+    },
     /// `constraint name: kind clauses...`
     Constraint {
         /// Name.

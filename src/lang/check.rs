@@ -54,6 +54,10 @@ const FUNCTIONS: &[(&str, usize, &str)] = &[
     ("rot_y", 1, "rot_y(angle)"),
     ("rot_z", 1, "rot_z(angle)"),
     ("rot_axis", 2, "rot_axis(axis, angle)"),
+    ("rpy", 3, "rpy(roll, pitch, yaw)"),
+    ("unit_x", 1, "unit_x(R)"),
+    ("unit_y", 1, "unit_y(R)"),
+    ("unit_z", 1, "unit_z(R)"),
     ("quaternion", 4, "quaternion(x, y, z, w)"),
     ("rotvec", 1, "rotvec(R)"),
     ("from_rotvec", 1, "from_rotvec(v)"),
@@ -95,6 +99,8 @@ enum Val {
     Robot,
     /// A learned traPPCA model: index into the checker's models.
     Model(usize),
+    /// A user function: index into the checker's functions.
+    Function(usize),
     /// A name whose definition failed; uses are silently errors.
     Poison,
 }
@@ -107,6 +113,7 @@ impl Val {
             Val::Str => "a string".into(),
             Val::Robot => "a robot".into(),
             Val::Model(_) => "a learned model".into(),
+            Val::Function(_) => "a function".into(),
             Val::Poison => "an erroneous value".into(),
         }
     }
@@ -143,6 +150,24 @@ pub(crate) struct Checker<'a> {
     monitor_names: HashMap<String, Span>,
     output_names: HashMap<String, Span>,
     bound_vars: HashMap<VarId, Span>,
+    functions: Vec<UserFunction>,
+    /// The user functions being expanded, innermost last (to refuse recursion).
+    call_stack: Vec<usize>,
+    /// Function expansions so far (nested calls can grow exponentially; see `MAX_EXPANSIONS`).
+    expansions: usize,
+}
+
+/// Function expansions allowed per task: far above any hand-written task, low enough that
+/// `f2(x) = f1(x) + f1(x)`-style doubling is refused in well under a second.
+const MAX_EXPANSIONS: usize = 100_000;
+
+/// `let f(a, b) = body`. Functions are expanded at each call, like Lua helper functions in
+/// eTaSL: the body is checked with the parameters bound to the argument values, so one
+/// function serves every argument type it makes sense for.
+struct UserFunction {
+    name: Ident,
+    params: Vec<Ident>,
+    body: Expr,
 }
 
 struct RobotState {
@@ -177,6 +202,9 @@ impl<'a> Checker<'a> {
             monitor_names: HashMap::new(),
             output_names: HashMap::new(),
             bound_vars: HashMap::new(),
+            functions: Vec::new(),
+            call_stack: Vec::new(),
+            expansions: 0,
         }
     }
 
@@ -458,6 +486,7 @@ impl<'a> Checker<'a> {
                 init,
                 weight,
             } => self.feature_decl(name, size.as_ref(), init.as_ref(), weight.as_ref()),
+            StmtKind::Function { name, params, body } => self.function_decl(name, params, body),
             StmtKind::Let { name, value } => {
                 let v = match self.eval(value) {
                     Ok(Val::Str) => {
@@ -702,6 +731,149 @@ impl<'a> Checker<'a> {
             binding,
         });
         self.define(name, Val::Robot);
+    }
+
+    fn function_decl(&mut self, name: &Ident, params: &[Ident], body: &Expr) {
+        if FUNCTIONS.iter().any(|f| f.0 == name.name) {
+            self.err(Diagnostic::new(
+                format!(
+                    "'{}' is a built-in function and cannot be redefined",
+                    name.name
+                ),
+                name.span,
+                "choose another name",
+            ));
+            return;
+        }
+        let mut seen: HashMap<&str, Span> = HashMap::new();
+        for p in params {
+            if BUILTIN_NAMES.contains(&p.name.as_str()) {
+                self.err(Diagnostic::new(
+                    format!("'{}' is a built-in name and cannot be a parameter", p.name),
+                    p.span,
+                    "choose another name",
+                ));
+                return;
+            }
+            if let Some(prev) = seen.insert(&p.name, p.span) {
+                let col = super::diagnostic::line_col(self.source, prev.start).1;
+                self.err(
+                    Diagnostic::new(
+                        format!("parameter '{}' of '{}' is named twice", p.name, name.name),
+                        p.span,
+                        "named again here",
+                    )
+                    .with_note(format!("first named at column {col}")),
+                );
+                return;
+            }
+        }
+        self.functions.push(UserFunction {
+            name: name.clone(),
+            params: params.to_vec(),
+            body: body.clone(),
+        });
+        self.define(name, Val::Function(self.functions.len() - 1));
+    }
+
+    /// Expands a call of user function `index`: the arguments are evaluated here, then the
+    /// body with each parameter bound to its argument (shadowing any global of that name).
+    fn call_user(&mut self, index: usize, span: Span, args: &[Expr]) -> R<Val> {
+        let (fname, arity) = {
+            let f = &self.functions[index];
+            (f.name.clone(), f.params.len())
+        };
+        if args.len() != arity {
+            let s = if arity == 1 { "" } else { "s" };
+            let line = self.line_of(fname.span);
+            self.err(
+                Diagnostic::new(
+                    format!(
+                        "{} takes {arity} argument{s}, found {}",
+                        fname.name,
+                        args.len()
+                    ),
+                    span,
+                    "wrong number of arguments",
+                )
+                .with_note(format!("'{}' is defined on line {line}", fname.name)),
+            );
+            return Err(());
+        }
+        if self.call_stack.contains(&index) {
+            self.err(
+                Diagnostic::new(
+                    format!("'{}' calls itself", fname.name),
+                    span,
+                    "recursive call",
+                )
+                .with_note("functions are expanded where they are called, so they cannot recurse"),
+            );
+            return Err(());
+        }
+        self.expansions += 1;
+        if self.expansions > MAX_EXPANSIONS {
+            if self.expansions == MAX_EXPANSIONS + 1 {
+                self.err(
+                    Diagnostic::new(
+                        format!(
+                            "more than {MAX_EXPANSIONS} function calls to expand; stopped at '{}'",
+                            fname.name
+                        ),
+                        span,
+                        "expanded too often",
+                    )
+                    .with_help("bind a repeated call to a name with `let` and reuse the name"),
+                );
+            }
+            return Err(());
+        }
+        let mut values = Vec::with_capacity(args.len());
+        for a in args {
+            values.push(self.eval(a));
+        }
+        let values: Vec<Val> = values.into_iter().collect::<R<_>>()?;
+        let params = self.functions[index].params.clone();
+        let body = self.functions[index].body.clone();
+        let saved: Vec<Option<Binding>> = params.iter().map(|p| self.env.remove(&p.name)).collect();
+        for (p, v) in params.iter().zip(values) {
+            self.env.insert(
+                p.name.clone(),
+                Binding {
+                    val: v,
+                    span: p.span,
+                },
+            );
+        }
+        self.call_stack.push(index);
+        let before = self.diags.len();
+        let result = self.eval(&body);
+        self.call_stack.pop();
+        for (p, old) in params.iter().zip(saved) {
+            self.env.remove(&p.name);
+            if let Some(old) = old {
+                self.env.insert(p.name.clone(), old);
+            }
+        }
+        if self.diags.len() > before {
+            let line = self.line_of(span);
+            // The innermost few calls say where; a deep chain would bury the message.
+            for d in &mut self.diags[before..] {
+                let depth = d
+                    .notes
+                    .iter()
+                    .filter(|n| n.starts_with("in the call") || n.starts_with("(and further"))
+                    .count();
+                match depth {
+                    0..=3 => d
+                        .notes
+                        .push(format!("in the call of '{}' on line {line}", fname.name)),
+                    4 => d.notes.push("(and further enclosing calls)".into()),
+                    _ => {}
+                }
+            }
+        }
+        result
     }
 
     /// A constant array of finite scalars (or one scalar, as a 1-array).
@@ -1475,6 +1647,11 @@ impl<'a> Checker<'a> {
                 if matches!(other, Val::Array(_)) {
                     d = d.with_help("pick an element with an index, e.g. chi[0]");
                 }
+                if let Val::Function(i) = other {
+                    let f = &self.functions[i];
+                    let params: Vec<&str> = f.params.iter().map(|p| p.name.as_str()).collect();
+                    d = d.with_help(format!("call it: {}({})", f.name.name, params.join(", ")));
+                }
                 self.err(d);
                 Err(())
             }
@@ -1925,6 +2102,13 @@ impl<'a> Checker<'a> {
 
     fn call(&mut self, span: Span, func: &Ident, args: &[Expr]) -> R<Val> {
         let name = func.name.as_str();
+        if let Some(Binding {
+            val: Val::Function(index),
+            ..
+        }) = self.env.get(name)
+        {
+            return self.call_user(*index, span, args);
+        }
         let Some(&(_, arity, sig)) = FUNCTIONS.iter().find(|f| f.0 == name) else {
             let mut d = Diagnostic::new(
                 format!("unknown function '{name}'"),
@@ -2036,7 +2220,8 @@ impl<'a> Checker<'a> {
             "sin" | "cos" | "tan" | "asin" | "acos" | "exp" | "log" | "sqrt" | "abs" | "rot_x"
             | "rot_y" | "rot_z" => &[Type::Scalar],
             "atan2" | "pow" | "min" | "max" => &[Type::Scalar, Type::Scalar],
-            "saturate" | "vector" => &[Type::Scalar, Type::Scalar, Type::Scalar],
+            "saturate" | "vector" | "rpy" => &[Type::Scalar, Type::Scalar, Type::Scalar],
+            "unit_x" | "unit_y" | "unit_z" => &[Type::Rotation],
             "quaternion" => &[Type::Scalar, Type::Scalar, Type::Scalar, Type::Scalar],
             "coord_x" | "coord_y" | "coord_z" | "norm" | "from_rotvec" => &[Type::Vector],
             "dot" | "cross" | "twist" | "wrench" => &[Type::Vector, Type::Vector],
@@ -2100,6 +2285,25 @@ impl<'a> Checker<'a> {
             "twist" => g.twist(v(0), v(1)).into(),
             "wrench" => g.wrench(v(0), v(1)).into(),
             "rot_axis" => g.rot_axis(v(0), s(1)).into(),
+            // URDF's fixed-axis roll-pitch-yaw: R = Rz(yaw)·Ry(pitch)·Rx(roll).
+            "rpy" => {
+                let (rx, ry, rz) = (g.rot_x(s(0)), g.rot_y(s(1)), g.rot_z(s(2)));
+                let zy = g.rot_compose(rz, ry);
+                g.rot_compose(zy, rx).into()
+            }
+            // The columns of R: the rotated frame's axes in the reference frame.
+            "unit_x" | "unit_y" | "unit_z" => match e[0] {
+                AnyExpr::Rotation(r) => {
+                    let (one, zero) = (g.constant(1.0), g.constant(0.0));
+                    let axis = match name {
+                        "unit_x" => g.vector(one, zero, zero),
+                        "unit_y" => g.vector(zero, one, zero),
+                        _ => g.vector(zero, zero, one),
+                    };
+                    g.rot_apply(r, axis).into()
+                }
+                _ => unreachable!("argument types were checked"),
+            },
             "rotvec" => match e[0] {
                 AnyExpr::Rotation(r) => g.rotvec(r).into(),
                 _ => unreachable!("argument types were checked"),

@@ -152,10 +152,22 @@ fn stmt(p: Pair<Rule>) -> Stmt {
             name: ident(take(&mut it)),
             value: expr(take(&mut it)),
         },
-        Rule::let_decl => StmtKind::Let {
-            name: ident(take(&mut it)),
-            value: expr(take(&mut it)),
-        },
+        Rule::let_decl => {
+            let name = ident(take(&mut it));
+            let next = take(&mut it);
+            if next.as_rule() == Rule::let_params {
+                StmtKind::Function {
+                    name,
+                    params: next.into_inner().map(ident).collect(),
+                    body: expr(take(&mut it)),
+                }
+            } else {
+                StmtKind::Let {
+                    name,
+                    value: expr(next),
+                }
+            }
+        }
         Rule::output_decl => StmtKind::Output {
             name: ident(take(&mut it)),
             value: expr(take(&mut it)),

@@ -134,3 +134,39 @@ pub fn rotation_angle(a: &Matrix3<f64>, b: &Matrix3<f64>) -> f64 {
     let chord = (a - b).norm() / (2.0 * std::f64::consts::SQRT_2);
     2.0 * chord.min(1.0).asin()
 }
+
+/// Panda `tcp` pose from Franka's published modified-DH parameters (Craig: each link is
+/// Rx(α)·Tx(a)·Rz(q)·Tz(d)), the 0.107 m flange offset, and the hand mounted at −π/4 about z
+/// with its TCP 0.1034 m along z, as urdf/panda.urdf declares. Independent of the URDF loader.
+pub fn panda_tcp(q: &[f64]) -> (Matrix3<f64>, Vector3<f64>) {
+    use nalgebra::{Isometry3, Translation3, UnitQuaternion};
+    use std::f64::consts::FRAC_PI_2;
+    let a = [0.0, 0.0, 0.0, 0.0825, -0.0825, 0.0, 0.088];
+    let d = [0.333, 0.0, 0.316, 0.0, 0.384, 0.0, 0.0];
+    let alpha = [
+        0.0, -FRAC_PI_2, FRAC_PI_2, FRAC_PI_2, -FRAC_PI_2, FRAC_PI_2, FRAC_PI_2,
+    ];
+    let rot = |axis: Vector3<f64>, angle: f64| {
+        Isometry3::from_parts(
+            Translation3::identity(),
+            UnitQuaternion::from_scaled_axis(axis * angle),
+        )
+    };
+    let shift = |v: Vector3<f64>| Isometry3::from_parts(v.into(), UnitQuaternion::identity());
+    let mut t = Isometry3::identity();
+    for i in 0..7 {
+        t = t
+            * rot(Vector3::x(), alpha[i])
+            * shift(Vector3::new(a[i], 0.0, 0.0))
+            * rot(Vector3::z(), q[i])
+            * shift(Vector3::new(0.0, 0.0, d[i]));
+    }
+    t = t
+        * shift(Vector3::new(0.0, 0.0, 0.107))
+        * rot(Vector3::z(), -std::f64::consts::FRAC_PI_4)
+        * shift(Vector3::new(0.0, 0.0, 0.1034));
+    (
+        t.rotation.to_rotation_matrix().into_inner(),
+        t.translation.vector,
+    )
+}
