@@ -213,6 +213,10 @@ case!(
     )
 );
 
+case!(
+    band_not_constant,
+    "feature s = 0\nconstraint c: error s target_lower sin(time) gain 2\n"
+);
 // ---- user functions
 case!(
     function_wrong_arity,

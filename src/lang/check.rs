@@ -1040,7 +1040,27 @@ impl<'a> Checker<'a> {
 
     /// A band value: a constant scalar for every row, or an array with one entry per row.
     fn band(&mut self, e: &Expr, rows: usize, what: &str) -> R<Vec<Option<f64>>> {
-        let vals: Vec<f64> = match self.eval(e)? {
+        let value = self.eval(e)?;
+        let moving = match &value {
+            Val::Expr(tv) => !tv.konst,
+            Val::Array(a) => a.iter().any(|tv| !tv.konst),
+            _ => false,
+        };
+        if moving {
+            // Bands are fixed at compile time; a moving bound is a band on a difference.
+            self.err(
+                Diagnostic::new(
+                    format!("{what} must be a constant"),
+                    e.span,
+                    "this depends on variables, inputs or time",
+                )
+                .with_help(format!(
+                    "for a bound that moves, constrain the difference: `error e - (bound) {what} 0`"
+                )),
+            );
+            return Err(());
+        }
+        let vals: Vec<f64> = match value {
             Val::Expr(tv) if tv.e.ty() == Type::Scalar => {
                 let v = self.const_value(tv, e.span, what)?;
                 vec![v.as_scalar().unwrap_or(f64::NAN); rows]
