@@ -11,4 +11,5 @@ pub mod lfd;
 pub mod robot;
 pub mod sim;
 pub mod solver;
+pub mod suggest;
 pub mod task;

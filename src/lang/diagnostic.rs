@@ -2,6 +2,7 @@
 //! rendered either plainly (files, CI) or graphically with miette.
 
 use super::ast::Span;
+use crate::suggest::edit_distance;
 use std::fmt;
 use std::path::{Path, PathBuf};
 
@@ -291,33 +292,9 @@ where
         .map(|(_, c)| format!("did you mean '{c}'?"))
 }
 
-/// Levenshtein distance (characters).
-pub fn edit_distance(a: &str, b: &str) -> usize {
-    let a: Vec<char> = a.chars().collect();
-    let b: Vec<char> = b.chars().collect();
-    let mut prev: Vec<usize> = (0..=b.len()).collect();
-    let mut cur = vec![0; b.len() + 1];
-    for i in 1..=a.len() {
-        cur[0] = i;
-        for j in 1..=b.len() {
-            let sub = prev[j - 1] + usize::from(a[i - 1] != b[j - 1]);
-            cur[j] = sub.min(prev[j] + 1).min(cur[j - 1] + 1);
-        }
-        std::mem::swap(&mut prev, &mut cur);
-    }
-    prev[b.len()]
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn edit_distance_known_values() {
-        assert_eq!(edit_distance("kitten", "sitting"), 3);
-        assert_eq!(edit_distance("", "abc"), 3);
-        assert_eq!(edit_distance("tool_0", "tool0"), 1);
-    }
 
     #[test]
     fn suggestion_picks_closest() {

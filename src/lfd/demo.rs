@@ -1,6 +1,7 @@
 //! Demonstration CSV files: parsing and validation.
 
 use super::error::LfdError;
+use crate::suggest::edit_distance;
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use std::path::{Path, PathBuf};
 
@@ -251,21 +252,6 @@ fn closest<'a>(column: &str, ignored: &'a [String]) -> Option<&'a str> {
         .filter(|(_, d)| *d <= 1)
         .min_by_key(|(_, d)| *d)
         .map(|(c, _)| c.as_str())
-}
-
-/// Levenshtein distance (column names are a few characters; no crate needed for this).
-fn edit_distance(a: &str, b: &str) -> usize {
-    let b: Vec<char> = b.chars().collect();
-    let mut prev: Vec<usize> = (0..=b.len()).collect();
-    for (i, ca) in a.chars().enumerate() {
-        let mut cur = vec![i + 1; b.len() + 1];
-        for (j, cb) in b.iter().enumerate() {
-            let sub = prev[j] + usize::from(ca != *cb);
-            cur[j + 1] = sub.min(prev[j + 1] + 1).min(cur[j] + 1);
-        }
-        prev = cur;
-    }
-    prev[b.len()]
 }
 
 /// Expand arguments into CSV files: files as given, directories to their `*.csv` entries sorted

@@ -16,27 +16,13 @@ mod kinematics;
 mod model;
 mod xml_checks;
 
+use crate::suggest::edit_distance;
 pub use error::{KinematicsError, UrdfError};
 pub use expressions::RobotExpressions;
 pub use model::{
     rpy_rotation, Collision, Geometry, Inertial, Joint, JointKind, JointLimits, Link, Mimic,
     RobotModel,
 };
-
-/// Levenshtein edit distance between two strings (by characters).
-pub fn edit_distance(a: &str, b: &str) -> usize {
-    let b: Vec<char> = b.chars().collect();
-    let mut prev: Vec<usize> = (0..=b.len()).collect();
-    for (i, ca) in a.chars().enumerate() {
-        let mut cur = vec![i + 1; b.len() + 1];
-        for (j, cb) in b.iter().enumerate() {
-            let sub = prev[j] + usize::from(ca != *cb);
-            cur[j + 1] = sub.min(prev[j + 1] + 1).min(cur[j] + 1);
-        }
-        prev = cur;
-    }
-    prev[b.len()]
-}
 
 /// The closest candidate to `name` by edit distance, if it is plausibly a typo
 /// (distance ≤ max(2, len/3)).
