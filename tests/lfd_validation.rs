@@ -397,3 +397,49 @@ fn model_loading_names_the_key() {
         .replacen("\"sigma2\": ", "\"sigma2\": 1e999", 1);
     assert!(LearnedModel::from_json_str("m.json", &text).is_err());
 }
+
+/// The debounce holds for a minimum time as well as a sample count: at 1 kHz with F/T noise
+/// whose norm exceeds the 0.9 N threshold on about a third of the free-space samples, five
+/// consecutive samples happen long before contact, while 20 ms of them do not.
+#[test]
+fn debounce_time_keeps_high_rate_noise_from_starting_contact() {
+    let config = |force_noise| SynthConfig {
+        demos: 3,
+        seed: 21,
+        rate_hz: 1000.0,
+        force_noise,
+        ..SynthConfig::default()
+    };
+    let clean = synthesize(&config(0.05));
+    let noisy = synthesize(&config(0.5));
+    let samples_only = PreprocessOptions {
+        debounce_time: 0.0,
+        ..PreprocessOptions::default()
+    };
+    let onset = |d: &Demonstration, o: &PreprocessOptions| {
+        tasl::lfd::preprocess::detect_contact(d, o).unwrap()
+    };
+    let mut early = 0;
+    for (c, n) in clean.iter().zip(&noisy) {
+        let truth = onset(c, &PreprocessOptions::default());
+        if onset(n, &samples_only) + 200 < truth {
+            early += 1;
+        }
+        let found = onset(n, &PreprocessOptions::default());
+        assert!(
+            found.abs_diff(truth) <= 50,
+            "contact at sample {found}, {truth} without noise (1 kHz)"
+        );
+    }
+    eprintln!("{early} of {} fooled a 5-sample debounce", noisy.len());
+    assert!(
+        early > 0,
+        "the noise must be strong enough to fool a 5-sample debounce"
+    );
+    let bad = PreprocessOptions {
+        debounce_time: f64::NAN,
+        ..PreprocessOptions::default()
+    };
+    let e = tasl::lfd::preprocess::preprocess(&clean[0], &bad).unwrap_err();
+    assert!(e.to_string().contains("--debounce-time"), "{e}");
+}

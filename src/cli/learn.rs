@@ -44,9 +44,12 @@ pub struct LearnArgs {
     /// ...or the moment norm exceeds this (Nm).
     #[arg(long, default_value_t = 0.01)]
     pub moment_threshold: f64,
-    /// ...on this many consecutive samples.
+    /// ...on this many consecutive samples...
     #[arg(long, default_value_t = 5)]
     pub debounce: usize,
+    /// ...lasting at least this long (s), whatever the sampling rate.
+    #[arg(long, default_value_t = 0.02, value_name = "S")]
+    pub debounce_time: f64,
     /// Subtract the mean wrench of the first S seconds (free space) from each demonstration,
     /// for F/T recordings that were not balanced before the demonstration (0 = off).
     #[arg(long, default_value_t = 0.0, value_name = "S")]
@@ -71,6 +74,7 @@ fn run_inner(args: &LearnArgs) -> Result<(), LfdError> {
         force_threshold: args.force_threshold,
         moment_threshold: args.moment_threshold,
         debounce: args.debounce,
+        debounce_time: args.debounce_time,
         tare_window: args.tare,
         xi_weight: args.xi_weight,
         smooth_window: args.smooth,

@@ -193,6 +193,7 @@ pub fn learn(
             force: o.force_threshold,
             moment: o.moment_threshold,
             debounce: o.debounce,
+            debounce_time: o.debounce_time,
         },
         scaling: Scaling {
             mode: options.scaling,

@@ -23,6 +23,7 @@
 //!    converted to `R0ᵀ (p* − p0)` before constraint 1. Wrenches stay in the task frame.
 //! 2. **Segmentation** (A = 2): contact starts at the first sample where `‖f‖ > 0.9 N` *or*
 //!    `‖m‖ > 0.01 Nm` (both configurable) holds on `debounce` (default 5) consecutive samples,
+//!    and for at least `debounce_time` (default 20 ms),
 //!    so a single noisy sample cannot split a segment. The approach is samples `0..=c`, the
 //!    contact `c..=n−1`: both segments contain the first contact sample, which makes the
 //!    position continuous at ξ = 1. There is no return to free space (assumption 1). With

@@ -39,6 +39,9 @@ pub struct Thresholds {
     pub moment: f64,
     /// Consecutive samples required.
     pub debounce: usize,
+    /// Minimum duration of the run (s); absent in files written before it existed.
+    #[serde(default)]
+    pub debounce_time: f64,
 }
 
 /// How signals were weighed against each other before PPCA.

@@ -24,8 +24,13 @@ pub struct PreprocessOptions {
     pub force_threshold: f64,
     /// ... or ‖m‖ exceeds this (Nm).
     pub moment_threshold: f64,
-    /// ... on this many consecutive samples (the first of them starts the contact segment).
+    /// ... on this many consecutive samples (the first of them starts the contact segment) ...
     pub debounce: usize,
+    /// ... and for at least this long (s), so that the debounce does not shrink with the
+    /// sampling rate: 5 samples are 42 ms at 120 Hz but 5 ms at 1 kHz, where runs of noisy
+    /// samples above the threshold are far more likely.
+    #[serde(default = "default_debounce_time")]
+    pub debounce_time: f64,
     /// Weight w of translation against rotation in eq. (1).
     pub xi_weight: f64,
     /// Width in seconds of the local-linear smoothing window applied to the pose before
@@ -47,6 +52,10 @@ pub struct PreprocessOptions {
     pub tare_window: f64,
 }
 
+fn default_debounce_time() -> f64 {
+    0.02
+}
+
 impl Default for PreprocessOptions {
     fn default() -> Self {
         PreprocessOptions {
@@ -54,6 +63,7 @@ impl Default for PreprocessOptions {
             force_threshold: 0.9,
             moment_threshold: 0.01,
             debounce: 5,
+            debounce_time: default_debounce_time(),
             xi_weight: 0.5,
             smooth_window: 0.2,
             min_translation: 1e-3,
@@ -85,6 +95,12 @@ impl PreprocessOptions {
         }
         if self.debounce == 0 {
             return bad("--debounce must be at least 1".into());
+        }
+        if !(self.debounce_time.is_finite() && self.debounce_time >= 0.0) {
+            return bad(format!(
+                "--debounce-time must be finite and >= 0, got {}",
+                self.debounce_time
+            ));
         }
         if !(0.0..=1.0).contains(&self.xi_weight) {
             return bad(format!(
@@ -250,16 +266,32 @@ pub fn wrench_offset(demo: &Demonstration, window: f64) -> (Vector3<f64>, Vector
     (f, m)
 }
 
+/// Median sampling period of a demonstration (s).
+fn median_period(demo: &Demonstration) -> f64 {
+    let mut dts: Vec<f64> = demo.t.windows(2).map(|w| w[1] - w[0]).collect();
+    dts.sort_by(|a, b| a.total_cmp(b));
+    dts[dts.len() / 2]
+}
+
+/// Consecutive samples the contact condition must hold on: `debounce`, or more if that is
+/// shorter than `debounce_time` at this demonstration's median sampling rate.
+pub fn debounce_samples(demo: &Demonstration, o: &PreprocessOptions) -> usize {
+    let by_time = (o.debounce_time / median_period(demo)).ceil();
+    // Bounded by the length: a longer run can never be found anyway.
+    o.debounce.max(by_time.min(demo.len() as f64) as usize)
+}
+
 /// Index of the first contact sample (step 2), or the `NoContact` error.
 pub fn detect_contact(demo: &Demonstration, o: &PreprocessOptions) -> Result<usize, LfdError> {
     let n = demo.len();
+    let needed = debounce_samples(demo, o);
     let mut run = 0usize;
     for i in 0..n {
         let contact =
             demo.force[i].norm() > o.force_threshold || demo.moment[i].norm() > o.moment_threshold;
         run = if contact { run + 1 } else { 0 };
-        if run == o.debounce {
-            return Ok(i + 1 - o.debounce);
+        if run == needed {
+            return Ok(i + 1 - needed);
         }
     }
     let argmax = |v: &[Vector3<f64>]| {
@@ -275,7 +307,7 @@ pub fn detect_contact(demo: &Demonstration, o: &PreprocessOptions) -> Result<usi
         rows: n,
         force_threshold: o.force_threshold,
         moment_threshold: o.moment_threshold,
-        debounce: o.debounce,
+        debounce: needed,
         max_force: fmax,
         max_force_row: fi + 1,
         max_moment: mmax,
@@ -347,9 +379,7 @@ pub fn preprocess(demo: &Demonstration, o: &PreprocessOptions) -> Result<Process
         vec![(0, c, "approach"), (c, n - 1, "contact")]
     };
     // Smoothing half-width from the median sampling period.
-    let mut dts: Vec<f64> = demo.t.windows(2).map(|w| w[1] - w[0]).collect();
-    dts.sort_by(|a, b| a.total_cmp(b));
-    let dt = dts[dts.len() / 2];
+    let dt = median_period(demo);
     let half = ((o.smooth_window / 2.0) / dt).round().max(0.0) as usize;
 
     let mut xi = vec![0.0; n];
