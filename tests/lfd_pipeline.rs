@@ -321,3 +321,52 @@ fn tare_removes_an_unbalanced_sensor_offset() {
     let e = preprocess(&clean[0], &bad).unwrap_err().to_string();
     assert!(e.contains("--tare"), "{e}");
 }
+
+/// Group weights: a heavier group is reconstructed better by the same M components, and
+/// weighting every group by the same factor changes nothing (PPCA is equivariant under a
+/// common scale, which the model undoes).
+#[test]
+fn group_weights_trade_reconstruction_between_groups() {
+    let demos = synthesize(&SynthConfig {
+        demos: 5,
+        seed: 4,
+        ..SynthConfig::default()
+    });
+    let fit = |weights: [f64; 5]| {
+        let o = LearnOptions {
+            latent: LatentChoice::Fixed(2),
+            group_weights: weights,
+            ..LearnOptions::default()
+        };
+        learn(&demos, &o).unwrap()
+    };
+    let rmse: Vec<f64> = [0.1, 1.0, 10.0]
+        .iter()
+        .map(|&w| fit([w, 1.0, 1.0, 1.0, 1.0]).1.rmse.position_m)
+        .collect();
+    assert!(
+        rmse[0] > rmse[1] && rmse[1] > rmse[2],
+        "position RMSE for weights 0.1, 1, 10: {rmse:?}"
+    );
+    let (base, _) = fit([1.0; 5]);
+    let (scaled, _) = fit([3.0; 5]);
+    let (b, s) = (base.data(), scaled.data());
+    for (rb, rs) in b.mean.iter().zip(&s.mean) {
+        for (x, y) in rb.iter().zip(rs) {
+            assert!((x - y).abs() <= 1e-9 * (1.0 + x.abs()), "mean {x} vs {y}");
+        }
+    }
+    let (wb, ws) = (
+        base.generate(0.7, &[0.4, -0.3]),
+        scaled.generate(0.7, &[0.4, -0.3]),
+    );
+    assert!((wb.position - ws.position).norm() < 1e-9);
+    assert!((wb.force - ws.force).norm() < 1e-9);
+    assert_eq!(s.scaling.group_weights, [3.0; 5]);
+    let bad = LearnOptions {
+        group_weights: [1.0, 1.0, 0.0, 1.0, 1.0],
+        ..LearnOptions::default()
+    };
+    let e = learn(&demos, &bad).unwrap_err().to_string();
+    assert!(e.contains("force weight"), "{e}");
+}

@@ -1,5 +1,6 @@
 //! `tasl learn`: learn a traPPCA model from demonstration CSV files.
 
+use crate::lfd::model::GROUPS;
 use crate::lfd::{
     learn, load_demonstrations, LatentChoice, LearnOptions, LfdError, PreprocessOptions,
     ScalingMode,
@@ -63,9 +64,46 @@ pub struct LearnArgs {
     /// Signal weighting before PPCA.
     #[arg(long, value_enum, default_value_t = ScalingArg::Std)]
     pub scaling: ScalingArg,
+    /// Relative group weights on top of --scaling, e.g. `position=2,xidot=0.5` (groups:
+    /// position, orientation, force, moment, xidot; unnamed groups keep 1).
+    #[arg(long, value_name = "GROUP=W,...", value_parser = parse_group_weights)]
+    pub weights: Option<[f64; 5]>,
     /// Also write the report as JSON here.
     #[arg(long)]
     pub report: Option<PathBuf>,
+}
+
+/// `position=2,xidot=0.5` → weights in the order of [`GROUPS`].
+fn parse_group_weights(text: &str) -> Result<[f64; 5], String> {
+    let mut w = [1.0; 5];
+    for item in text.split(',').map(str::trim).filter(|s| !s.is_empty()) {
+        let (name, value) = item
+            .split_once('=')
+            .ok_or_else(|| format!("`{item}`: expected GROUP=WEIGHT"))?;
+        let names: Vec<&str> = GROUPS.iter().map(|g| g.0).collect();
+        let g = names
+            .iter()
+            .position(|n| *n == name.trim())
+            .ok_or_else(|| {
+                format!(
+                    "unknown group `{}` (groups: {})",
+                    name.trim(),
+                    names.join(", ")
+                )
+            })?;
+        let v: f64 = value
+            .trim()
+            .parse()
+            .map_err(|_| format!("`{}` is not a number", value.trim()))?;
+        if !(v.is_finite() && v > 0.0) {
+            return Err(format!(
+                "the {} weight must be finite and > 0, got {v}",
+                names[g]
+            ));
+        }
+        w[g] = v;
+    }
+    Ok(w)
 }
 
 fn run_inner(args: &LearnArgs) -> Result<(), LfdError> {
@@ -93,6 +131,7 @@ fn run_inner(args: &LearnArgs) -> Result<(), LfdError> {
             ScalingArg::Std => ScalingMode::Std,
             ScalingArg::None => ScalingMode::None,
         },
+        group_weights: args.weights.unwrap_or([1.0; 5]),
     };
     let demos = load_demonstrations(&args.demos)?;
     for d in demos.iter().filter(|d| !d.ignored_columns.is_empty()) {

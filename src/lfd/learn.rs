@@ -20,6 +20,11 @@ pub struct LearnOptions {
     pub latent: LatentChoice,
     /// Signal weighting before PPCA.
     pub scaling: ScalingMode,
+    /// Relative weight of each signal group (position, orientation, force, moment, ξ̇) in the
+    /// fit, applied on top of `scaling`: a group's signals are multiplied by its weight before
+    /// PPCA (and divided again in W and b), so a heavier group is reconstructed better by the
+    /// M components. All 1 by default.
+    pub group_weights: [f64; 5],
 }
 
 impl Default for LearnOptions {
@@ -28,6 +33,7 @@ impl Default for LearnOptions {
             preprocess: PreprocessOptions::default(),
             latent: LatentChoice::Variance(0.95),
             scaling: ScalingMode::Std,
+            group_weights: [1.0; 5],
         }
     }
 }
@@ -91,14 +97,17 @@ pub fn assemble(processed: &[Processed]) -> DMatrix<f64> {
     })
 }
 
-/// Per-signal divisors for `mode`, computed from the rows of F̄.
-fn scaling_factors(f: &DMatrix<f64>, ta: usize, mode: ScalingMode) -> Vec<f64> {
+/// Per-signal divisors for `mode` and the group weights, computed from the rows of F̄.
+fn scaling_factors(f: &DMatrix<f64>, ta: usize, mode: ScalingMode, weights: &[f64; 5]) -> Vec<f64> {
     let mut out = vec![1.0; D];
     if mode == ScalingMode::None {
+        for (&(_, lo, hi), w) in GROUPS.iter().zip(weights) {
+            out[lo..hi].iter_mut().for_each(|v| *v = 1.0 / w);
+        }
         return out;
     }
     let n = f.nrows();
-    for &(_, lo, hi) in GROUPS.iter() {
+    for (&(_, lo, hi), w) in GROUPS.iter().zip(weights) {
         let mut ss = 0.0;
         let mut count = 0usize;
         for d in lo..hi {
@@ -112,7 +121,7 @@ fn scaling_factors(f: &DMatrix<f64>, ta: usize, mode: ScalingMode) -> Vec<f64> {
         let rms = (ss / count as f64).sqrt();
         // A group without variability keeps unit scale instead of amplifying rounding noise.
         let factor = if rms > 1e-9 { rms } else { 1.0 };
-        out[lo..hi].iter_mut().for_each(|v| *v = factor);
+        out[lo..hi].iter_mut().for_each(|v| *v = factor / w);
     }
     out
 }
@@ -124,6 +133,13 @@ pub fn learn(
 ) -> Result<(LearnedModel, LearnReport), LfdError> {
     let o = &options.preprocess;
     o.validate()?;
+    for (&(name, _, _), w) in GROUPS.iter().zip(&options.group_weights) {
+        if !(w.is_finite() && *w > 0.0) {
+            return Err(LfdError::InvalidOption(format!(
+                "the {name} weight must be finite and > 0, got {w}"
+            )));
+        }
+    }
     if let LatentChoice::Fixed(m) = options.latent {
         if m == 0 {
             return Err(LfdError::InvalidOption(
@@ -151,7 +167,7 @@ pub fn learn(
         .collect::<Result<_, _>>()?;
     let ta = o.samples * o.segments;
     let f = assemble(&processed);
-    let factors = scaling_factors(&f, ta, options.scaling);
+    let factors = scaling_factors(&f, ta, options.scaling, &options.group_weights);
     let scaled = DMatrix::from_fn(f.nrows(), f.ncols(), |n, col| {
         f[(n, col)] / factors[col / ta]
     });
@@ -198,6 +214,7 @@ pub fn learn(
         scaling: Scaling {
             mode: options.scaling,
             factors,
+            group_weights: options.group_weights,
         },
         options: o.clone(),
         sources: demos.iter().map(|d| d.source.clone()).collect(),

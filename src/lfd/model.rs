@@ -61,8 +61,15 @@ pub enum ScalingMode {
 pub struct Scaling {
     /// The mode.
     pub mode: ScalingMode,
-    /// One divisor per signal.
+    /// One divisor per signal (the group weights are folded in).
     pub factors: Vec<f64>,
+    /// The group weights used (position, orientation, force, moment, ξ̇).
+    #[serde(default = "unit_weights")]
+    pub group_weights: [f64; 5],
+}
+
+fn unit_weights() -> [f64; 5] {
+    [1.0; 5]
 }
 
 /// The serialized model (the JSON object).
