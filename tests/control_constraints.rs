@@ -495,6 +495,20 @@ fn non_finite_input_is_refused_and_commands_zero() {
     ctl.set_input(f_in, Value::Scalar(1.0)).unwrap();
     ctl.tick(0.002).unwrap();
     assert!(ctl.velocities()[vx.index()] > 1.0);
+    assert!(ctl.report().evaluated);
+    // A watchdog's invalidation (a stale sensor) acts the same, with its own reason, and the
+    // report says the tick never evaluated (so its values are not this tick's).
+    ctl.invalidate_input(f_in, "stale: last sample 0.3 s old");
+    let err = ctl.tick(0.003).unwrap_err();
+    assert!(
+        err.to_string().contains("force") && err.to_string().contains("0.3 s old"),
+        "{err}"
+    );
+    assert_eq!(ctl.velocities(), &[0.0]);
+    assert!(!ctl.report().evaluated);
+    ctl.set_input(f_in, Value::Scalar(1.0)).unwrap();
+    ctl.tick(0.004).unwrap();
+    assert!(ctl.velocities()[vx.index()] > 1.0);
 }
 
 #[test]

@@ -11,6 +11,7 @@
 use crate::control::{Controller, ControllerSettings};
 use crate::expr::{AnyExpr, VarId};
 use crate::lang::load_task;
+use crate::sim::inputs::{InputFileError, InputReplay};
 use crate::sim::stats::TimingStats;
 use crate::sim::summary::{StopReason, Summary};
 use crate::sim::trace::{push_value_cells, value_columns, TraceWriter};
@@ -58,6 +59,14 @@ pub struct RunArgs {
     /// Stop the run after this many consecutive failed ticks (0 = never stop for failures).
     #[arg(long, default_value_t = DEFAULT_MAX_FAILURES)]
     pub max_failures: u64,
+    /// Replay recorded input channels from this CSV (`time`, then the inputs' columns named
+    /// as in the trace; empty or `nan` cells are dropouts).
+    #[arg(long, value_name = "FILE.csv")]
+    pub inputs: Option<PathBuf>,
+    /// With --inputs: an input whose last sample is older than this (s) is stale, and the
+    /// tick commands zero velocity.
+    #[arg(long, value_name = "S", value_parser = parse_positive, requires = "inputs")]
+    pub input_timeout: Option<f64>,
     /// No progress bar even on a terminal.
     #[arg(long, short)]
     pub quiet: bool,
@@ -97,45 +106,7 @@ pub fn parse_assignment(s: &str) -> Result<(String, f64), String> {
     Ok((name.to_string(), x))
 }
 
-/// The closest of `candidates` to `name`, if any is plausibly what was meant.
-pub fn did_you_mean<'a>(
-    name: &str,
-    candidates: impl IntoIterator<Item = &'a str>,
-) -> Option<&'a str> {
-    let lower = name.to_lowercase();
-    let mut best: Option<(usize, &str)> = None;
-    for c in candidates {
-        let cl = c.to_lowercase();
-        // A prefix or containment match ("elbow" for "elbow_joint") counts as close.
-        let d = if cl == lower {
-            0
-        } else if !lower.is_empty() && (cl.contains(&lower) || lower.contains(&cl)) {
-            1
-        } else {
-            levenshtein(&lower, &cl)
-        };
-        if best.is_none_or(|(bd, _)| d < bd) {
-            best = Some((d, c));
-        }
-    }
-    let limit = (name.chars().count() / 3).max(2);
-    best.filter(|&(d, _)| d <= limit).map(|(_, c)| c)
-}
-
-fn levenshtein(a: &str, b: &str) -> usize {
-    let b: Vec<char> = b.chars().collect();
-    let mut prev: Vec<usize> = (0..=b.len()).collect();
-    let mut cur = vec![0; b.len() + 1];
-    for (i, ca) in a.chars().enumerate() {
-        cur[0] = i + 1;
-        for (j, &cb) in b.iter().enumerate() {
-            let sub = prev[j] + usize::from(ca != cb);
-            cur[j + 1] = sub.min(prev[j + 1] + 1).min(cur[j] + 1);
-        }
-        std::mem::swap(&mut prev, &mut cur);
-    }
-    prev[b.len()]
-}
+pub use crate::suggest::did_you_mean;
 
 /// Event name written in the trace's `event` column on a tick that failed.
 pub const FAILURE_EVENT: &str = "solver_failure";
@@ -151,6 +122,8 @@ pub struct LoopSettings {
     pub duration: f64,
     /// Stop after this many consecutive failed ticks (0: never).
     pub max_failures: u64,
+    /// Recorded inputs replayed before every tick.
+    pub inputs: Option<InputReplay>,
 }
 
 /// What happened in a run.
@@ -242,6 +215,9 @@ pub fn simulate<W: Write>(
         for ((_, v), &x) in joints.iter().zip(&q) {
             ctrl.set_position(*v, x);
         }
+        if let Some(inputs) = &settings.inputs {
+            inputs.apply(ctrl, t);
+        }
         let start = Instant::now();
         let result = ctrl.tick(t).map(|_| ()).map_err(|e| e.to_string());
         samples.push(start.elapsed().as_secs_f64() * 1e6);
@@ -251,6 +227,7 @@ pub fn simulate<W: Write>(
         let report = ctrl.report();
         let mut names: Vec<&str> = report.events.iter().map(String::as_str).collect();
         let exit = report.exit.clone();
+        let report_evaluated = report.evaluated;
         let failure = result.err();
         if failure.is_some() {
             names.push(FAILURE_EVENT);
@@ -267,7 +244,12 @@ pub fn simulate<W: Write>(
         cells.extend(features.iter().map(|(_, v)| pos[v.index()]));
         cells.extend(features.iter().map(|(_, v)| vel[v.index()]));
         for &o in &outputs {
+            let before = cells.len();
             push_value_cells(&ctrl.value(o), &mut cells);
+            // Not evaluated this tick: empty cells rather than the last tick's values.
+            if !report_evaluated {
+                cells[before..].iter_mut().for_each(|c| *c = f64::NAN);
+            }
         }
         trace.row(t, &cells, &names)?;
 
@@ -405,6 +387,9 @@ pub enum RunError {
     /// The run loop failed.
     #[error("run: {0}")]
     Loop(SimError),
+    /// The --inputs file is malformed or does not fit the task.
+    #[error("--inputs: {0}")]
+    Inputs(#[from] InputFileError),
 }
 
 /// `tasl run`: returns the process exit code (0 normal stop, 1 error, 2 solver failures).
@@ -527,10 +512,15 @@ pub fn execute(args: &RunArgs) -> Result<Outcome, RunError> {
                 source,
             }
         })?;
+    let inputs = match &args.inputs {
+        Some(path) => Some(InputReplay::from_file(path, &ctrl, args.input_timeout)?),
+        None => None,
+    };
     let settings = LoopSettings {
         dt: args.dt,
         duration,
         max_failures: args.max_failures,
+        inputs,
     };
     let progress = progress_bar(
         (duration / args.dt).round().min(MAX_TICKS) as u64 + 1,
@@ -662,6 +652,7 @@ mod tests {
                 dt: 0.01,
                 duration: 1.0,
                 max_failures: 10,
+                inputs: None,
             },
         );
         assert_eq!(out.stop, StopReason::Duration);
@@ -706,6 +697,7 @@ mod tests {
                 dt: 0.01,
                 duration: 10.0,
                 max_failures: 10,
+                inputs: None,
             },
         );
         // First k with 0.98^k < 0.5.
@@ -732,6 +724,7 @@ mod tests {
                 dt: 0.001,
                 duration: 1.0,
                 max_failures: 7,
+                inputs: None,
             },
         );
         assert!(
@@ -779,6 +772,7 @@ mod tests {
                 dt: 0.001,
                 duration: 3.0,
                 max_failures: 10,
+                inputs: None,
             },
         );
         assert_eq!(out.stop, StopReason::Duration);
@@ -836,8 +830,6 @@ mod tests {
             Some("shoulder_lift_joint")
         );
         assert_eq!(did_you_mean("gripper", joints), None);
-        assert_eq!(levenshtein("kitten", "sitting"), 3);
-        assert_eq!(levenshtein("", "abc"), 3);
     }
 
     #[test]

@@ -186,6 +186,10 @@ pub struct TickReport {
     pub exit: Option<String>,
     /// Phase timings.
     pub timing: TickTiming,
+    /// Whether this tick got as far as evaluating the expressions. When false (a non-finite
+    /// position or time, an invalid input), [`Controller::value`] still shows the last
+    /// evaluated tick, which a recorder should not present as this tick's.
+    pub evaluated: bool,
 }
 
 /// A scalar taken from a node: (node, its type, component).
@@ -742,6 +746,13 @@ impl Controller {
         }
     }
 
+    /// Marks an input channel as unusable (a watchdog saw no fresh sample, a driver lost the
+    /// sensor): every following tick fails with `reason`, commanding zero velocity, until
+    /// [`set_input`](Self::set_input) receives a valid value.
+    pub fn invalidate_input(&mut self, i: InputId, reason: impl Into<String>) {
+        self.invalid_inputs[i.index()] = Some(reason.into());
+    }
+
     /// Sets an input channel's Jacobian (see [`Evaluator::set_input_jacobian`]).
     pub fn set_input_jacobian(&mut self, i: InputId, jacobian: &[f64]) -> Result<(), TickError> {
         let name = self.task.graph.inputs()[i.index()].name.clone();
@@ -831,6 +842,7 @@ impl Controller {
     pub fn tick(&mut self, t: f64) -> Result<&TickReport, TickError> {
         self.report.events.clear();
         self.report.exit = None;
+        self.report.evaluated = false;
         match self.tick_inner(t) {
             Ok(()) => Ok(&self.report),
             Err(e) => {
@@ -873,6 +885,7 @@ impl Controller {
             });
         }
         self.eval.evaluate(&self.task.graph, t);
+        self.report.evaluated = true;
         let evaluated = Instant::now();
 
         // Monitors see this tick's values whatever the solver does.

@@ -3,9 +3,11 @@
 //! * [`Arm`] is the small interface a control loop needs from an arm: read joint positions,
 //!   command joint velocities for one period. [`SimArm`] implements it by integrating exactly
 //!   the commanded velocities (explicit Euler); a real arm driver can implement the same trait.
-//! * [`trace`] writes the per-tick CSV trace, [`stats`] computes tick-time statistics and
+//! * [`inputs`] replays recorded input channels (zero-order hold, dropouts, a staleness
+//!   timeout); [`trace`] writes the per-tick CSV trace, [`stats`] computes tick-time statistics and
 //!   [`summary`] is the `summary.json` record of a run.
 
+pub mod inputs;
 pub mod stats;
 pub mod summary;
 pub mod trace;

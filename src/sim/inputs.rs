@@ -1,0 +1,387 @@
+//! Recorded input channels replayed into a run (`tasl run --inputs FILE.csv`).
+//!
+//! The file has a `time` column and one column per component of each input it feeds, named as
+//! the trace names values: a scalar `name`, a vector `name.x/.y/.z`, a rotation as its rotation
+//! vector `name.rx/.ry/.rz`, a frame `name.x … name.rz`, a twist `name.vx … name.wz`, a wrench
+//! `name.fx … name.tz`. Inputs the file does not name keep their declared defaults.
+//!
+//! Replay is a zero-order hold: at tick time t every input takes the last row with
+//! `time ≤ t`; before the first row it keeps its default. A sensor dropout is written as an
+//! empty cell, `nan` or an infinity: the controller refuses the value and the tick commands
+//! zero velocity, saying which input. With a timeout, a row older than the timeout is stale:
+//! the input is invalidated with its age, so a dead sensor stops the arm instead of holding its
+//! last value forever.
+
+use crate::control::Controller;
+use crate::expr::{so3, InputId, Type, Value};
+use crate::sim::trace::value_columns;
+use nalgebra::Vector3;
+use thiserror::Error;
+
+/// Problems with an input file, each naming the file and, where it applies, the row.
+#[derive(Debug, Error, PartialEq)]
+pub enum InputFileError {
+    /// The file has no header line.
+    #[error("{file}: line 1: empty file, expected a header starting with `time`")]
+    Empty {
+        /// The file.
+        file: String,
+    },
+    /// The first column is not `time`.
+    #[error("{file}: line 1: the first column must be `time`, found `{found}`")]
+    NoTime {
+        /// The file.
+        file: String,
+        /// What the first column is called.
+        found: String,
+    },
+    /// A column that is no component of any input of the task.
+    #[error(
+        "{file}: line 1: column `{column}` is not an input of the task{hint}; inputs: {known}"
+    )]
+    UnknownColumn {
+        /// The file.
+        file: String,
+        /// The column.
+        column: String,
+        /// Empty, or a suggestion.
+        hint: String,
+        /// The task's input columns.
+        known: String,
+    },
+    /// Some but not all components of an input are present.
+    #[error(
+        "{file}: line 1: input `{input}` ({ty}) needs the columns {needed}; missing {missing}"
+    )]
+    PartialInput {
+        /// The file.
+        file: String,
+        /// The input.
+        input: String,
+        /// Its type.
+        ty: String,
+        /// All its columns.
+        needed: String,
+        /// Those absent.
+        missing: String,
+    },
+    /// A column appears twice.
+    #[error("{file}: line 1: column `{column}` appears more than once")]
+    DuplicateColumn {
+        /// The file.
+        file: String,
+        /// The column.
+        column: String,
+    },
+    /// A row with the wrong number of fields.
+    #[error("{file}: row {row} (line {line}): {found} fields, expected {expected}")]
+    FieldCount {
+        /// The file.
+        file: String,
+        /// 1-based data row.
+        row: usize,
+        /// 1-based line.
+        line: usize,
+        /// Fields found.
+        found: usize,
+        /// Fields expected.
+        expected: usize,
+    },
+    /// A cell that is not a number (and not a dropout).
+    #[error("{file}: row {row} (line {line}), column `{column}`: `{text}` is not a number")]
+    BadNumber {
+        /// The file.
+        file: String,
+        /// 1-based data row.
+        row: usize,
+        /// 1-based line.
+        line: usize,
+        /// The column.
+        column: String,
+        /// The cell.
+        text: String,
+    },
+    /// Time is missing, not finite or does not increase.
+    #[error("{file}: row {row} (line {line}): time {t} must be finite and after the previous row's {previous}")]
+    BadTime {
+        /// The file.
+        file: String,
+        /// 1-based data row.
+        row: usize,
+        /// 1-based line.
+        line: usize,
+        /// This row's time.
+        t: f64,
+        /// The previous row's time (−inf for the first row).
+        previous: f64,
+    },
+    /// Header only.
+    #[error("{file}: no data rows")]
+    NoRows {
+        /// The file.
+        file: String,
+    },
+    /// The file could not be read.
+    #[error("{file}: {message}")]
+    Io {
+        /// The file.
+        file: String,
+        /// The I/O error.
+        message: String,
+    },
+}
+
+/// One input fed from the file.
+#[derive(Debug, Clone)]
+struct Channel {
+    input: InputId,
+    name: String,
+    ty: Type,
+    /// File column of each component, in the order of [`value_columns`].
+    columns: Vec<usize>,
+}
+
+/// A recorded input file, ready to be replayed tick by tick.
+#[derive(Debug, Clone)]
+pub struct InputReplay {
+    channels: Vec<Channel>,
+    times: Vec<f64>,
+    /// Row-major cells, `width` per row (column 0 is time).
+    cells: Vec<f64>,
+    width: usize,
+    timeout: Option<f64>,
+}
+
+impl InputReplay {
+    /// Parses `text` (named `file` in errors) against the inputs of `ctrl`'s task.
+    /// `timeout` (s): a row older than this at a tick makes its inputs stale.
+    pub fn from_csv_str(
+        file: &str,
+        text: &str,
+        ctrl: &Controller,
+        timeout: Option<f64>,
+    ) -> Result<InputReplay, InputFileError> {
+        let f = || file.to_string();
+        let mut lines = text
+            .lines()
+            .enumerate()
+            .filter(|(_, l)| !l.trim().is_empty());
+        let Some((_, header)) = lines.next() else {
+            return Err(InputFileError::Empty { file: f() });
+        };
+        let names: Vec<&str> = header
+            .trim_start_matches('\u{feff}')
+            .split(',')
+            .map(str::trim)
+            .collect();
+        if names[0] != "time" {
+            return Err(InputFileError::NoTime {
+                file: f(),
+                found: names[0].to_string(),
+            });
+        }
+        for (i, n) in names.iter().enumerate() {
+            if names[..i].contains(n) {
+                return Err(InputFileError::DuplicateColumn {
+                    file: f(),
+                    column: n.to_string(),
+                });
+            }
+        }
+        // Every input's columns, to map the header onto.
+        let inputs = ctrl.task().graph.inputs();
+        let expected: Vec<(usize, Type, Vec<String>)> = inputs
+            .iter()
+            .enumerate()
+            .map(|(i, info)| {
+                let ty = info.default.ty();
+                (i, ty, value_columns(&info.name, ty))
+            })
+            .collect();
+        let all: Vec<&str> = expected
+            .iter()
+            .flat_map(|(_, _, c)| c.iter().map(String::as_str))
+            .collect();
+        for n in &names[1..] {
+            if !all.contains(n) {
+                let hint = crate::suggest::did_you_mean(n, all.iter().copied())
+                    .map(|s| format!(" (did you mean `{s}`?)"))
+                    .unwrap_or_default();
+                return Err(InputFileError::UnknownColumn {
+                    file: f(),
+                    column: n.to_string(),
+                    hint,
+                    known: if all.is_empty() {
+                        "none".into()
+                    } else {
+                        all.join(", ")
+                    },
+                });
+            }
+        }
+        let mut channels = Vec::new();
+        for (i, ty, cols) in &expected {
+            let found: Vec<Option<usize>> = cols
+                .iter()
+                .map(|c| names.iter().position(|n| n == c))
+                .collect();
+            if found.iter().all(Option::is_none) {
+                continue;
+            }
+            if found.iter().any(Option::is_none) {
+                let missing: Vec<&str> = cols
+                    .iter()
+                    .zip(&found)
+                    .filter(|(_, f)| f.is_none())
+                    .map(|(c, _)| c.as_str())
+                    .collect();
+                return Err(InputFileError::PartialInput {
+                    file: f(),
+                    input: inputs[*i].name.clone(),
+                    ty: ty.to_string(),
+                    needed: cols.join(", "),
+                    missing: missing.join(", "),
+                });
+            }
+            channels.push(Channel {
+                input: InputId(*i as u32),
+                name: inputs[*i].name.clone(),
+                ty: *ty,
+                columns: found.into_iter().flatten().collect(),
+            });
+        }
+        let width = names.len();
+        let mut times = Vec::new();
+        let mut cells = Vec::new();
+        for (row, (li, l)) in lines.enumerate() {
+            let (row, line) = (row + 1, li + 1);
+            let fields: Vec<&str> = l.split(',').map(str::trim).collect();
+            if fields.len() != width {
+                return Err(InputFileError::FieldCount {
+                    file: f(),
+                    row,
+                    line,
+                    found: fields.len(),
+                    expected: width,
+                });
+            }
+            for (c, text) in fields.iter().enumerate() {
+                let x = if text.is_empty() && c > 0 {
+                    f64::NAN
+                } else {
+                    text.parse::<f64>().map_err(|_| InputFileError::BadNumber {
+                        file: f(),
+                        row,
+                        line,
+                        column: names[c].to_string(),
+                        text: text.to_string(),
+                    })?
+                };
+                cells.push(x);
+            }
+            let t = cells[cells.len() - width];
+            let previous = times.last().copied().unwrap_or(f64::NEG_INFINITY);
+            if !(t.is_finite() && t > previous) {
+                return Err(InputFileError::BadTime {
+                    file: f(),
+                    row,
+                    line,
+                    t,
+                    previous,
+                });
+            }
+            times.push(t);
+        }
+        if times.is_empty() {
+            return Err(InputFileError::NoRows { file: f() });
+        }
+        Ok(InputReplay {
+            channels,
+            times,
+            cells,
+            width,
+            timeout,
+        })
+    }
+
+    /// Reads and parses a file.
+    pub fn from_file(
+        path: &std::path::Path,
+        ctrl: &Controller,
+        timeout: Option<f64>,
+    ) -> Result<InputReplay, InputFileError> {
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| InputFileError::Io {
+            file: file.clone(),
+            message: e.to_string(),
+        })?;
+        Self::from_csv_str(&file, &text, ctrl, timeout)
+    }
+
+    /// Names of the inputs the file feeds.
+    pub fn inputs(&self) -> Vec<&str> {
+        self.channels.iter().map(|c| c.name.as_str()).collect()
+    }
+
+    /// Sets every fed input for the tick at time `t` (call before `Controller::tick(t)`). A
+    /// dropout or stale row leaves the input invalid, which makes the tick fail with zero
+    /// velocity and the reason; that is the point, so it is not an error here.
+    pub fn apply(&self, ctrl: &mut Controller, t: f64) {
+        // The row in force: the last with time ≤ t; a tiny slack absorbs k·dt rounding
+        // against recorded times.
+        let slack = 1e-9 * t.abs().max(1.0);
+        let after = self.times.partition_point(|&x| x <= t + slack);
+        let Some(r) = after.checked_sub(1) else {
+            return;
+        };
+        let age = t - self.times[r];
+        let stale = self.timeout.filter(|&limit| age > limit + slack);
+        let row = &self.cells[r * self.width..(r + 1) * self.width];
+        for ch in &self.channels {
+            if let Some(limit) = stale {
+                ctrl.invalidate_input(
+                    ch.input,
+                    format!(
+                        "stale: the last sample (t = {}) is {age:.3} s old, more than the {limit} s timeout",
+                        self.times[r]
+                    ),
+                );
+                continue;
+            }
+            let c: Vec<f64> = ch.columns.iter().map(|&k| row[k]).collect();
+            // A refused value marks the input invalid inside the controller, with the reason.
+            let _ = ctrl.set_input(ch.input, value_of(ch.ty, &c));
+        }
+    }
+}
+
+/// The value of type `ty` from its trace components (see the module docs).
+fn value_of(ty: Type, c: &[f64]) -> Value {
+    let v = |i: usize| Vector3::new(c[i], c[i + 1], c[i + 2]);
+    // A non-finite rotation vector must stay non-finite so that the controller refuses it.
+    let rot = |i: usize| {
+        let phi = v(i);
+        if phi.iter().all(|x| x.is_finite()) {
+            so3::exp(&phi)
+        } else {
+            nalgebra::Matrix3::from_element(f64::NAN)
+        }
+    };
+    match ty {
+        Type::Scalar => Value::Scalar(c[0]),
+        Type::Vector => Value::Vector(v(0)),
+        Type::Rotation => Value::Rotation(rot(0)),
+        Type::Frame => Value::Frame {
+            rotation: rot(3),
+            origin: v(0),
+        },
+        Type::Twist => Value::Twist {
+            linear: v(0),
+            angular: v(3),
+        },
+        Type::Wrench => Value::Wrench {
+            force: v(0),
+            torque: v(3),
+        },
+    }
+}
