@@ -13,9 +13,8 @@
 //! last value forever.
 
 use crate::control::Controller;
-use crate::expr::{so3, InputId, Type, Value};
-use crate::sim::trace::value_columns;
-use nalgebra::Vector3;
+use crate::expr::{InputId, Type};
+use crate::sim::trace::{value_columns, value_from_cells};
 use thiserror::Error;
 
 /// Problems with an input file, each naming the file and, where it applies, the row.
@@ -350,38 +349,7 @@ impl InputReplay {
             }
             let c: Vec<f64> = ch.columns.iter().map(|&k| row[k]).collect();
             // A refused value marks the input invalid inside the controller, with the reason.
-            let _ = ctrl.set_input(ch.input, value_of(ch.ty, &c));
+            let _ = ctrl.set_input(ch.input, value_from_cells(ch.ty, &c));
         }
-    }
-}
-
-/// The value of type `ty` from its trace components (see the module docs).
-fn value_of(ty: Type, c: &[f64]) -> Value {
-    let v = |i: usize| Vector3::new(c[i], c[i + 1], c[i + 2]);
-    // A non-finite rotation vector must stay non-finite so that the controller refuses it.
-    let rot = |i: usize| {
-        let phi = v(i);
-        if phi.iter().all(|x| x.is_finite()) {
-            so3::exp(&phi)
-        } else {
-            nalgebra::Matrix3::from_element(f64::NAN)
-        }
-    };
-    match ty {
-        Type::Scalar => Value::Scalar(c[0]),
-        Type::Vector => Value::Vector(v(0)),
-        Type::Rotation => Value::Rotation(rot(0)),
-        Type::Frame => Value::Frame {
-            rotation: rot(3),
-            origin: v(0),
-        },
-        Type::Twist => Value::Twist {
-            linear: v(0),
-            angular: v(3),
-        },
-        Type::Wrench => Value::Wrench {
-            force: v(0),
-            torque: v(3),
-        },
     }
 }

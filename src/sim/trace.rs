@@ -91,6 +91,38 @@ pub fn push_value_cells(v: &Value, out: &mut Vec<f64>) {
     }
 }
 
+/// The inverse of [`push_value_cells`]: the value of type `ty` from its trace cells (a rotation
+/// from its rotation vector). Non-finite cells stay non-finite, so a consumer can refuse them.
+pub fn value_from_cells(ty: Type, c: &[f64]) -> Value {
+    let v = |i: usize| nalgebra::Vector3::new(c[i], c[i + 1], c[i + 2]);
+    // A non-finite rotation vector must stay non-finite so that the controller refuses it.
+    let rot = |i: usize| {
+        let phi = v(i);
+        if phi.iter().all(|x| x.is_finite()) {
+            so3::exp(&phi)
+        } else {
+            nalgebra::Matrix3::from_element(f64::NAN)
+        }
+    };
+    match ty {
+        Type::Scalar => Value::Scalar(c[0]),
+        Type::Vector => Value::Vector(v(0)),
+        Type::Rotation => Value::Rotation(rot(0)),
+        Type::Frame => Value::Frame {
+            rotation: rot(3),
+            origin: v(0),
+        },
+        Type::Twist => Value::Twist {
+            linear: v(0),
+            angular: v(3),
+        },
+        Type::Wrench => Value::Wrench {
+            force: v(0),
+            torque: v(3),
+        },
+    }
+}
+
 /// Format one number for the trace; non-finite numbers become the empty string.
 pub fn format_number(x: f64) -> String {
     if !x.is_finite() {
@@ -181,6 +213,43 @@ impl<W: Write> TraceWriter<W> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn cells_read_back_to_the_value() {
+        use nalgebra::Vector3;
+        let r = so3::exp(&Vector3::new(0.3, -1.2, 0.7));
+        let values = [
+            Value::Scalar(-2.5),
+            Value::Vector(Vector3::new(1.0, 2.0, 3.0)),
+            Value::Rotation(r),
+            Value::Frame {
+                rotation: r,
+                origin: Vector3::new(-0.1, 0.2, 0.3),
+            },
+            Value::Twist {
+                linear: Vector3::new(1.0, 0.0, -1.0),
+                angular: Vector3::new(0.5, 0.25, 0.125),
+            },
+            Value::Wrench {
+                force: Vector3::new(3.0, 2.0, 1.0),
+                torque: Vector3::new(-1.0, -2.0, -3.0),
+            },
+        ];
+        for v in values {
+            let mut cells = Vec::new();
+            push_value_cells(&v, &mut cells);
+            assert_eq!(cells.len(), suffixes(v.ty()).len().max(1));
+            let back = value_from_cells(v.ty(), &cells).to_flat();
+            let err = back
+                .iter()
+                .zip(v.to_flat())
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            assert!(err < 1e-14, "{v:?}: {err}");
+        }
+        let nan = value_from_cells(Type::Rotation, &[f64::NAN, 0.0, 0.0]);
+        assert!(!nan.is_finite());
+    }
 
     #[test]
     fn numbers_round_trip_and_never_nan() {
