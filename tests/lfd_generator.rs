@@ -122,72 +122,75 @@ fn generator_values_and_gradients() {
 
 #[test]
 fn controller_drives_latents_to_held_out_contact_point() {
-    // Constraint 1 of the paper: e1 = p_f(1, χ) − p*, a (11) constraint on the feature
-    // variables χ; the result must agree with the offline MAP solution's contact point.
-    let all = synthesize(&SynthConfig {
-        demos: 8,
-        seed: 42,
-        ..SynthConfig::default()
-    });
-    let (train, held) = all.split_at(7);
-    let o = LearnOptions {
-        latent: LatentChoice::Fixed(5),
-        ..LearnOptions::default()
-    };
-    let model = Arc::new(learn(train, &o).unwrap().0);
-    let pre = preprocess(&held[0], &o.preprocess).unwrap();
-    let t = o.preprocess.samples;
-    let target = Vector3::new(
-        pre.resampled[t - 1][0],
-        pre.resampled[t - 1][1],
-        pre.resampled[t - 1][2],
-    );
-    let gen = Generator::new(model.clone(), "m");
-    let mut g = ExprGraph::new();
-    let chi: Vec<_> = (0..5)
-        .map(|k| {
-            g.add_variable(VarInfo::new(format!("chi{k}"), VarKind::Feature, 0.0))
-                .1
-        })
-        .collect();
-    let one = g.constant(1.0);
-    let out = gen.generate(&mut g, one, &chi).unwrap();
-    let goal = g.const_vector(target);
-    let e = g.vsub(out.position, goal);
-    let w = g.constant(1.0);
-    let mut task = Task::new(g);
-    task.constraints.push(Constraint {
-        name: "contact".into(),
-        kind: ConstraintKind::Error {
-            expr: e.into(),
-            gain: 15.0,
-        },
-        weight: w,
-        priority: Priority::Soft,
-        target: Target::Zero,
-    });
-    let mut ctl = Controller::new(task, &ControllerSettings::default()).unwrap();
-    let dt = 0.01;
-    for k in 0..300 {
-        ctl.tick(k as f64 * dt).unwrap();
-        ctl.integrate(dt);
+    // Several seeds, so that the bounds are not tuned to one draw.
+    for seed in [42, 13, 25] {
+        // Constraint 1 of the paper: e1 = p_f(1, χ) − p*, a (11) constraint on the feature
+        // variables χ; the result must agree with the offline MAP solution's contact point.
+        let all = synthesize(&SynthConfig {
+            demos: 8,
+            seed,
+            ..SynthConfig::default()
+        });
+        let (train, held) = all.split_at(7);
+        let o = LearnOptions {
+            latent: LatentChoice::Fixed(5),
+            ..LearnOptions::default()
+        };
+        let model = Arc::new(learn(train, &o).unwrap().0);
+        let pre = preprocess(&held[0], &o.preprocess).unwrap();
+        let t = o.preprocess.samples;
+        let target = Vector3::new(
+            pre.resampled[t - 1][0],
+            pre.resampled[t - 1][1],
+            pre.resampled[t - 1][2],
+        );
+        let gen = Generator::new(model.clone(), "m");
+        let mut g = ExprGraph::new();
+        let chi: Vec<_> = (0..5)
+            .map(|k| {
+                g.add_variable(VarInfo::new(format!("chi{k}"), VarKind::Feature, 0.0))
+                    .1
+            })
+            .collect();
+        let one = g.constant(1.0);
+        let out = gen.generate(&mut g, one, &chi).unwrap();
+        let goal = g.const_vector(target);
+        let e = g.vsub(out.position, goal);
+        let w = g.constant(1.0);
+        let mut task = Task::new(g);
+        task.constraints.push(Constraint {
+            name: "contact".into(),
+            kind: ConstraintKind::Error {
+                expr: e.into(),
+                gain: 15.0,
+            },
+            weight: w,
+            priority: Priority::Soft,
+            target: Target::Zero,
+        });
+        let mut ctl = Controller::new(task, &ControllerSettings::default()).unwrap();
+        let dt = 0.01;
+        for k in 0..300 {
+            ctl.tick(k as f64 * dt).unwrap();
+            ctl.integrate(dt);
+        }
+        ctl.tick(3.0).unwrap();
+        let reached = vector_of(ctl.value(out.position.into()));
+        assert!(
+            (reached - target).norm() < 1e-3,
+            "seed {seed}: controller reached {reached:?}, target {target:?}"
+        );
+        // The approach path it generates stays within the held-out bound (see lfd_pipeline).
+        let chi_v: Vec<f64> = ctl.positions().to_vec();
+        let grid = tasl::lfd::preprocess::xi_grid(t, 2);
+        let s: f64 = (0..t)
+            .map(|j| {
+                let p = model.generate(grid[j], &chi_v).position;
+                let h = &pre.resampled[j];
+                (p - Vector3::new(h[0], h[1], h[2])).norm_squared()
+            })
+            .sum();
+        let rmse = (s / t as f64).sqrt();
+        assert!(rmse < 0.015, "seed {seed}: approach RMSE {rmse} m");
     }
-    ctl.tick(3.0).unwrap();
-    let reached = vector_of(ctl.value(out.position.into()));
-    assert!(
-        (reached - target).norm() < 1e-3,
-        "controller reached {reached:?}, target {target:?}"
-    );
-    // The approach path it generates stays within the held-out bound (see lfd_pipeline).
-    let chi_v: Vec<f64> = ctl.positions().to_vec();
-    let grid = tasl::lfd::preprocess::xi_grid(t, 2);
-    let s: f64 = (0..t)
-        .map(|j| {
-            let p = model.generate(grid[j], &chi_v).position;
-            let h = &pre.resampled[j];
-            (p - Vector3::new(h[0], h[1], h[2])).norm_squared()
-        })
-        .sum();
-    let rmse = (s / t as f64).sqrt();
-    assert!(rmse < 0.015, "approach RMSE {rmse} m");
 }

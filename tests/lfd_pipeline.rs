@@ -27,57 +27,64 @@ fn trained(
     (demos, model, report)
 }
 
+/// Held-out generalization, on several seeds so that no bound is tuned to one draw. Learn
+/// from N − 1 = 7 demonstrations (M = 5); condition χ so that p_f(1, χ) meets the held-out
+/// contact point, as constraint 1 does in closed loop (the limit of zero observation noise:
+/// the minimum-norm exact solution); compare the generated approach with the held-out one.
+/// The MAP estimate under the PPCA noise (what `tasl generate --at` does) trades the contact
+/// point against the prior, missing it by a few mm; its approach must still be within bound.
 #[test]
 fn held_out_generalization() {
-    let all = synthesize(&SynthConfig {
-        demos: 8,
-        seed: 42,
-        ..SynthConfig::default()
-    });
-    let (train, held) = all.split_at(7);
-    let o = LearnOptions {
-        latent: LatentChoice::Fixed(5),
-        ..LearnOptions::default()
-    };
-    let (model, _) = learn(train, &o).unwrap();
-    let pre = preprocess(&held[0], &o.preprocess).unwrap();
-    let t = o.preprocess.samples;
-    let target = Vector3::new(
-        pre.resampled[t - 1][0],
-        pre.resampled[t - 1][1],
-        pre.resampled[t - 1][2],
-    );
-    let chi = model.condition_on_position(1.0, &target, model.position_noise());
-    let reached = model.generate(1.0, &chi).position;
-    assert!(
-        (reached - target).norm() < 1e-3,
-        "contact point missed by {} m",
-        (reached - target).norm()
-    );
-    let grid = tasl::lfd::preprocess::xi_grid(t, 2);
-    let rmse = |chi: &[f64]| {
-        let s: f64 = (0..t)
-            .map(|j| {
-                let p = model.generate(grid[j], chi).position;
-                let h = &pre.resampled[j];
-                (p - Vector3::new(h[0], h[1], h[2])).norm_squared()
-            })
-            .sum();
-        (s / t as f64).sqrt()
-    };
-    let conditioned = rmse(&chi);
-    let mean_only = rmse(&vec![0.0; model.latent_dim()]);
-    // Bound: what the contact point cannot explain is the arc height (uniform over 2 cm, std
-    // 5.8 mm, RMS of sin(πs) 0.71: ~4 mm) and the tilt of the arc plane from the ±0.05 rad
-    // initial-orientation spread (~3 mm); 15 mm is ~3× their combined ~5 mm.
-    assert!(
-        conditioned < 0.015,
-        "approach RMSE {conditioned} m (mean path: {mean_only} m)"
-    );
-    assert!(
-        conditioned < mean_only,
-        "conditioning must help: {conditioned} vs {mean_only}"
-    );
+    for seed in [42, 1, 3, 9, 13, 25] {
+        let all = synthesize(&SynthConfig {
+            demos: 8,
+            seed,
+            ..SynthConfig::default()
+        });
+        let (train, held) = all.split_at(7);
+        let o = LearnOptions {
+            latent: LatentChoice::Fixed(5),
+            ..LearnOptions::default()
+        };
+        let (model, _) = learn(train, &o).unwrap();
+        let pre = preprocess(&held[0], &o.preprocess).unwrap();
+        let t = o.preprocess.samples;
+        let target = Vector3::new(
+            pre.resampled[t - 1][0],
+            pre.resampled[t - 1][1],
+            pre.resampled[t - 1][2],
+        );
+        let grid = tasl::lfd::preprocess::xi_grid(t, 2);
+        let rmse = |chi: &[f64]| {
+            let s: f64 = (0..t)
+                .map(|j| {
+                    let p = model.generate(grid[j], chi).position;
+                    let h = &pre.resampled[j];
+                    (p - Vector3::new(h[0], h[1], h[2])).norm_squared()
+                })
+                .sum();
+            (s / t as f64).sqrt()
+        };
+        let mean_only = rmse(&vec![0.0; model.latent_dim()]);
+        let exact = model.condition_on_position(1.0, &target, 0.0);
+        let miss = (model.generate(1.0, &exact).position - target).norm();
+        assert!(miss < 1e-9, "seed {seed}: contact point missed by {miss} m");
+        let map = model.condition_on_position(1.0, &target, model.position_noise());
+        // Bound: what the contact point cannot explain is the arc height (uniform over 2 cm,
+        // std 5.8 mm, RMS of sin(πs) 0.71: ~4 mm) and the tilt of the arc plane from the
+        // ±0.05 rad initial-orientation spread (~3 mm); 15 mm is ~3× their combined ~5 mm.
+        for (what, chi) in [("exact", &exact), ("MAP", &map)] {
+            let conditioned = rmse(chi);
+            assert!(
+                conditioned < 0.015,
+                "seed {seed}, {what}: approach RMSE {conditioned} m (mean path: {mean_only} m)"
+            );
+            assert!(
+                conditioned < mean_only,
+                "seed {seed}, {what}: conditioning must help: {conditioned} vs {mean_only}"
+            );
+        }
+    }
 }
 
 #[test]

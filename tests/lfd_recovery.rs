@@ -16,75 +16,85 @@ fn max_principal_angle_deg(a: &DMatrix<f64>, b: &DMatrix<f64>) -> f64 {
 
 #[test]
 fn recovers_ground_truth_subspace_and_mean() {
-    let cfg = LinearSynthConfig::default();
-    let (demos, truth) = synthesize_linear(&cfg);
-    let t = 50;
-    let o = LearnOptions {
-        latent: LatentChoice::Fixed(3),
-        preprocess: PreprocessOptions {
-            samples: t,
-            ..PreprocessOptions::default()
-        },
-        ..LearnOptions::default()
-    };
-    let (model, report) = learn(&demos, &o).unwrap();
-    for d in &report.demonstrations {
-        // No rotation in these demonstrations: ξ from translation alone (weight 1).
+    // Several ground truths, so that the bounds are not tuned to one draw (the largest angle
+    // over seeds 1–15 was 1.4°).
+    for seed in [7, 2, 12] {
+        let cfg = LinearSynthConfig {
+            seed,
+            ..LinearSynthConfig::default()
+        };
+        let (demos, truth) = synthesize_linear(&cfg);
+        let t = 50;
+        let o = LearnOptions {
+            latent: LatentChoice::Fixed(3),
+            preprocess: PreprocessOptions {
+                samples: t,
+                ..PreprocessOptions::default()
+            },
+            ..LearnOptions::default()
+        };
+        let (model, report) = learn(&demos, &o).unwrap();
+        for d in &report.demonstrations {
+            // No rotation in these demonstrations: ξ from translation alone (weight 1).
+            assert!(
+                d.segments.iter().all(|s| s.xi_mode == XiMode::Translation),
+                "{:?}",
+                d.segments
+            );
+            assert_eq!(
+                d.segments[1].start_index, cfg.samples_per_segment,
+                "contact at the ξ = 1 sample"
+            );
+        }
+        let data = model.data();
+        let ta = 2 * t;
+        let f = &data.scaling.factors;
+        // Compare in the scaled space PPCA works in.
+        let wl = DMatrix::from_fn(ta * D, 3, |r, m| data.basis[r % ta][r / ta][m] / f[r / ta]);
+        let (wt, bt) = truth.on_grid(t);
+        let wt = DMatrix::from_fn(ta * D, 3, |r, m| wt[(r, m)] / f[r / ta]);
+        let angle = max_principal_angle_deg(&wl, &wt);
         assert!(
-            d.segments.iter().all(|s| s.xi_mode == XiMode::Translation),
-            "{:?}",
-            d.segments
+            angle < 2.0,
+            "seed {seed}: principal subspace angle {angle}°"
         );
-        assert_eq!(
-            d.segments[1].start_index, cfg.samples_per_segment,
-            "contact at the ξ = 1 sample"
-        );
-    }
-    let data = model.data();
-    let ta = 2 * t;
-    let f = &data.scaling.factors;
-    // Compare in the scaled space PPCA works in.
-    let wl = DMatrix::from_fn(ta * D, 3, |r, m| data.basis[r % ta][r / ta][m] / f[r / ta]);
-    let (wt, bt) = truth.on_grid(t);
-    let wt = DMatrix::from_fn(ta * D, 3, |r, m| wt[(r, m)] / f[r / ta]);
-    let angle = max_principal_angle_deg(&wl, &wt);
-    assert!(angle < 2.0, "principal subspace angle {angle}°");
 
-    // Mean: compare with the truth at the sample mean of the latent vectors.
-    let n = demos.len() as f64;
-    let chibar = truth
-        .latent
-        .iter()
-        .fold(nalgebra::Vector3::zeros(), |a, c| a + c)
-        / n;
-    let (wt_phys, _) = truth.on_grid(t);
-    let expected = &bt + &wt_phys * chibar;
-    // Bounds: per-entry noise of the mean is σ/√N per sample plus the noise of the relative
-    // origin (also σ/√N); the largest of ~150 entries stays below 2σ. ξ̇ noise comes from
-    // differentiating ξ of noisy positions: the local-linear smoother's slope noise
-    // σ·√(12/m³) (m = 21 samples) ≈ 3.6e-7 m over a contact step of ~2e-4 m is ~0.2% of
-    // ξ̇ ≈ 0.45, i.e. ~1e-3 per demonstration, ~3e-4 for the mean of 12; 3e-3 bounds the
-    // largest of 100 grid entries with margin.
-    let bounds = [
-        (0usize, 3usize, 2.0 * cfg.position_noise),
-        (7, 10, 2.0 * cfg.force_noise),
-        (10, 13, 2.0 * cfg.moment_noise),
-        (13, 14, 3e-3),
-    ];
-    for (lo, hi, bound) in bounds {
-        for d in lo..hi {
-            for j in 0..ta {
-                let err = (data.mean[j][d] - expected[d * ta + j]).abs();
-                assert!(
-                    err < bound,
-                    "signal {d} grid {j}: mean error {err} > {bound}"
-                );
+        // Mean: compare with the truth at the sample mean of the latent vectors.
+        let n = demos.len() as f64;
+        let chibar = truth
+            .latent
+            .iter()
+            .fold(nalgebra::Vector3::zeros(), |a, c| a + c)
+            / n;
+        let (wt_phys, _) = truth.on_grid(t);
+        let expected = &bt + &wt_phys * chibar;
+        // Bounds: per-entry noise of the mean is σ/√N per sample plus the noise of the relative
+        // origin (also σ/√N); the largest of ~150 entries stays below 2σ. ξ̇ noise comes from
+        // differentiating ξ of noisy positions: the local-linear smoother's slope noise
+        // σ·√(12/m³) (m = 21 samples) ≈ 3.6e-7 m over a contact step of ~2e-4 m is ~0.2% of
+        // ξ̇ ≈ 0.45, i.e. ~1e-3 per demonstration, ~3e-4 for the mean of 12; 3e-3 bounds the
+        // largest of 100 grid entries with margin.
+        let bounds = [
+            (0usize, 3usize, 2.0 * cfg.position_noise),
+            (7, 10, 2.0 * cfg.force_noise),
+            (10, 13, 2.0 * cfg.moment_noise),
+            (13, 14, 3e-3),
+        ];
+        for (lo, hi, bound) in bounds {
+            for d in lo..hi {
+                for j in 0..ta {
+                    let err = (data.mean[j][d] - expected[d * ta + j]).abs();
+                    assert!(
+                        err < bound,
+                        "seed {seed}, signal {d} grid {j}: mean error {err} > {bound}"
+                    );
+                }
             }
         }
-    }
-    // Orientation is constant identity in the relative frame.
-    for j in 0..ta {
-        assert!((data.mean[j][6] - 1.0).abs() < 1e-9 && data.mean[j][3].abs() < 1e-9);
+        // Orientation is constant identity in the relative frame.
+        for j in 0..ta {
+            assert!((data.mean[j][6] - 1.0).abs() < 1e-9 && data.mean[j][3].abs() < 1e-9);
+        }
     }
 }
 
