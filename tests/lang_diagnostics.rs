@@ -217,6 +217,13 @@ case!(
     band_not_constant,
     "feature s = 0\nconstraint c: error s target_lower sin(time) gain 2\n"
 );
+case!(
+    robot_joints_without_call,
+    concat!(
+        "robot arm = urdf(\"../../urdf/ur5e.urdf\")\n",
+        "constraint c: error arm.joints = 0 gain 2\n"
+    )
+);
 // ---- user functions
 case!(
     function_wrong_arity,

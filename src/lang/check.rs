@@ -1947,6 +1947,33 @@ impl<'a> Checker<'a> {
     }
 
     fn field(&mut self, base: &Expr, field: &Ident) -> R<Val> {
+        // `arm.joints` (or `arm.frame`) without the call: say how to write it.
+        if let ExprKind::Name(id) = &base.kind {
+            if let Some(Binding {
+                val: Val::Robot, ..
+            }) = self.env.get(&id.name)
+            {
+                let f = field.name.as_str();
+                let how = match f {
+                    "joints" => format!("{}.joints()", id.name),
+                    "frame" => format!("{}.frame(\"link\")", id.name),
+                    "joint" => format!("{}.joint(\"joint\")", id.name),
+                    _ => format!(
+                        "{0}.frame(\"link\"), {0}.joint(\"joint\") or {0}.joints()",
+                        id.name
+                    ),
+                };
+                self.err(
+                    Diagnostic::new(
+                        format!("a robot has no field '{f}'"),
+                        field.span,
+                        "not a field",
+                    )
+                    .with_help(format!("write {how}")),
+                );
+                return Err(());
+            }
+        }
         let tv = self.eval_tv(base)?;
         let k = tv.konst;
         let g = &mut self.graph;
