@@ -164,6 +164,7 @@ const MAX_EXPANSIONS: usize = 100_000;
 /// `let f(a, b) = body`. Functions are expanded at each call, like Lua helper functions in
 /// eTaSL: the body is checked with the parameters bound to the argument values, so one
 /// function serves every argument type it makes sense for.
+#[derive(Clone)]
 struct UserFunction {
     name: Ident,
     params: Vec<Ident>,
@@ -779,10 +780,13 @@ impl<'a> Checker<'a> {
     /// Expands a call of user function `index`: the arguments are evaluated here, then the
     /// body with each parameter bound to its argument (shadowing any global of that name).
     fn call_user(&mut self, index: usize, span: Span, args: &[Expr]) -> R<Val> {
-        let (fname, arity) = {
-            let f = &self.functions[index];
-            (f.name.clone(), f.params.len())
-        };
+        // A copy, because evaluating the body needs `self` mutably.
+        let UserFunction {
+            name: fname,
+            params,
+            body,
+        } = self.functions[index].clone();
+        let arity = params.len();
         if args.len() != arity {
             let s = if arity == 1 { "" } else { "s" };
             let line = self.line_of(fname.span);
@@ -833,8 +837,6 @@ impl<'a> Checker<'a> {
             values.push(self.eval(a));
         }
         let values: Vec<Val> = values.into_iter().collect::<R<_>>()?;
-        let params = self.functions[index].params.clone();
-        let body = self.functions[index].body.clone();
         let saved: Vec<Option<Binding>> = params.iter().map(|p| self.env.remove(&p.name)).collect();
         for (p, v) in params.iter().zip(values) {
             self.env.insert(
@@ -1455,15 +1457,7 @@ impl<'a> Checker<'a> {
         match self.eval(e)? {
             Val::Array(a) => Ok((a, true)),
             Val::Expr(tv) => Ok((vec![tv], false)),
-            Val::Poison => Err(()),
-            other => {
-                self.err(Diagnostic::new(
-                    format!("expected a value, found {}", other.describe()),
-                    e.span,
-                    format!("this is {}", other.describe()),
-                ));
-                Err(())
-            }
+            other => self.not_a_value(&other, e.span),
         }
     }
 
@@ -1657,25 +1651,31 @@ impl<'a> Checker<'a> {
     fn eval_tv(&mut self, e: &Expr) -> R<Tv> {
         match self.eval(e)? {
             Val::Expr(tv) => Ok(tv),
-            Val::Poison => Err(()),
-            other => {
-                let mut d = Diagnostic::new(
-                    format!("expected a value, found {}", other.describe()),
-                    e.span,
-                    format!("this is {}", other.describe()),
-                );
-                if matches!(other, Val::Array(_)) {
-                    d = d.with_help("pick an element with an index, e.g. chi[0]");
-                }
-                if let Val::Function(i) = other {
-                    let f = &self.functions[i];
-                    let params: Vec<&str> = f.params.iter().map(|p| p.name.as_str()).collect();
-                    d = d.with_help(format!("call it: {}({})", f.name.name, params.join(", ")));
-                }
-                self.err(d);
-                Err(())
-            }
+            other => self.not_a_value(&other, e.span),
         }
+    }
+
+    /// The error for `found` where a single value is needed (nothing more for a poisoned name,
+    /// whose definition already failed).
+    fn not_a_value<T>(&mut self, found: &Val, span: Span) -> R<T> {
+        if matches!(found, Val::Poison) {
+            return Err(());
+        }
+        let mut d = Diagnostic::new(
+            format!("expected a value, found {}", found.describe()),
+            span,
+            format!("this is {}", found.describe()),
+        );
+        if matches!(found, Val::Array(_)) {
+            d = d.with_help("pick an element with an index, e.g. chi[0]");
+        }
+        if let Val::Function(i) = found {
+            let f = &self.functions[*i];
+            let params: Vec<&str> = f.params.iter().map(|p| p.name.as_str()).collect();
+            d = d.with_help(format!("call it: {}({})", f.name.name, params.join(", ")));
+        }
+        self.err(d);
+        Err(())
     }
 
     /// An expression of type `ty`.
@@ -2341,12 +2341,12 @@ impl<'a> Checker<'a> {
             // The columns of R: the rotated frame's axes in the reference frame.
             "unit_x" | "unit_y" | "unit_z" => match e[0] {
                 AnyExpr::Rotation(r) => {
-                    let (one, zero) = (g.constant(1.0), g.constant(0.0));
                     let axis = match name {
-                        "unit_x" => g.vector(one, zero, zero),
-                        "unit_y" => g.vector(zero, one, zero),
-                        _ => g.vector(zero, zero, one),
+                        "unit_x" => nalgebra::Vector3::x(),
+                        "unit_y" => nalgebra::Vector3::y(),
+                        _ => nalgebra::Vector3::z(),
                     };
+                    let axis = g.const_vector(axis);
                     g.rot_apply(r, axis).into()
                 }
                 _ => unreachable!("argument types were checked"),
