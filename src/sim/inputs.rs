@@ -136,8 +136,10 @@ struct Channel {
     input: InputId,
     name: String,
     ty: Type,
-    /// File column of each component, in the order of [`value_columns`].
-    columns: Vec<usize>,
+    /// Where its components start in a stored row (they follow [`value_columns`]' order).
+    offset: usize,
+    /// How many components it has.
+    len: usize,
 }
 
 /// A recorded input file, ready to be replayed tick by tick.
@@ -145,7 +147,8 @@ struct Channel {
 pub struct InputReplay {
     channels: Vec<Channel>,
     times: Vec<f64>,
-    /// Row-major cells, `width` per row (column 0 is time).
+    /// Row-major components, `width` per row, grouped by channel (see [`Channel::offset`]), so
+    /// that replaying a row reads contiguous slices.
     cells: Vec<f64>,
     width: usize,
     timeout: Option<f64>,
@@ -219,6 +222,8 @@ impl InputReplay {
             }
         }
         let mut channels = Vec::new();
+        // File column of every stored component, channel by channel.
+        let mut order = Vec::new();
         for (i, ty, cols) in &expected {
             let found: Vec<Option<usize>> = cols
                 .iter()
@@ -246,26 +251,28 @@ impl InputReplay {
                 input: InputId(*i as u32),
                 name: inputs[*i].name.clone(),
                 ty: *ty,
-                columns: found.into_iter().flatten().collect(),
+                offset: order.len(),
+                len: cols.len(),
             });
+            order.extend(found.into_iter().flatten());
         }
-        let width = names.len();
         let mut times = Vec::new();
         let mut cells = Vec::new();
+        let mut parsed = vec![0.0; names.len()];
         for (row, (li, l)) in lines.enumerate() {
             let (row, line) = (row + 1, li + 1);
             let fields: Vec<&str> = l.split(',').map(str::trim).collect();
-            if fields.len() != width {
+            if fields.len() != names.len() {
                 return Err(InputFileError::FieldCount {
                     file: f(),
                     row,
                     line,
                     found: fields.len(),
-                    expected: width,
+                    expected: names.len(),
                 });
             }
             for (c, text) in fields.iter().enumerate() {
-                let x = if text.is_empty() && c > 0 {
+                parsed[c] = if text.is_empty() && c > 0 {
                     f64::NAN
                 } else {
                     text.parse::<f64>().map_err(|_| InputFileError::BadNumber {
@@ -276,9 +283,8 @@ impl InputReplay {
                         text: text.to_string(),
                     })?
                 };
-                cells.push(x);
             }
-            let t = cells[cells.len() - width];
+            let t = parsed[0];
             let previous = times.last().copied().unwrap_or(f64::NEG_INFINITY);
             if !(t.is_finite() && t > previous) {
                 return Err(InputFileError::BadTime {
@@ -290,6 +296,7 @@ impl InputReplay {
                 });
             }
             times.push(t);
+            cells.extend(order.iter().map(|&c| parsed[c]));
         }
         if times.is_empty() {
             return Err(InputFileError::NoRows { file: f() });
@@ -298,7 +305,7 @@ impl InputReplay {
             channels,
             times,
             cells,
-            width,
+            width: order.len(),
             timeout,
         })
     }
@@ -347,9 +354,9 @@ impl InputReplay {
                 );
                 continue;
             }
-            let c: Vec<f64> = ch.columns.iter().map(|&k| row[k]).collect();
+            let c = &row[ch.offset..ch.offset + ch.len];
             // A refused value marks the input invalid inside the controller, with the reason.
-            let _ = ctrl.set_input(ch.input, value_from_cells(ch.ty, &c));
+            let _ = ctrl.set_input(ch.input, value_from_cells(ch.ty, c));
         }
     }
 }
