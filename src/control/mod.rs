@@ -726,23 +726,30 @@ impl Controller {
     /// Sets an input channel. A non-finite value (a sensor dropout) is refused and makes every
     /// following tick fail, commanding zero velocity, until a finite value arrives.
     pub fn set_input(&mut self, i: InputId, value: Value) -> Result<(), TickError> {
-        let name = self.task.graph.inputs()[i.index()].name.clone();
         if !value.is_finite() {
-            self.invalid_inputs[i.index()] = Some("value is not finite".into());
-            return Err(TickError::InvalidInput {
-                input: name,
-                reason: "value is not finite".into(),
-            });
+            return Err(self.refuse_input(i, "value is not finite"));
         }
         match self.eval.set_input(&self.task.graph, i, &value) {
             Ok(()) => {
                 self.invalid_inputs[i.index()] = None;
                 Ok(())
             }
-            Err(e) => Err(TickError::InvalidInput {
-                input: name,
-                reason: e.to_string(),
-            }),
+            Err(e) => Err(self.input_error(i, e.to_string())),
+        }
+    }
+
+    /// Marks input `i` invalid with `reason` and returns the matching error.
+    fn refuse_input(&mut self, i: InputId, reason: &str) -> TickError {
+        self.invalid_inputs[i.index()] = Some(reason.into());
+        self.input_error(i, reason.into())
+    }
+
+    /// The error for input `i`. Built only on failure: the name is copied, and drivers set
+    /// inputs every tick.
+    fn input_error(&self, i: InputId, reason: String) -> TickError {
+        TickError::InvalidInput {
+            input: self.task.graph.inputs()[i.index()].name.clone(),
+            reason,
         }
     }
 
@@ -755,20 +762,12 @@ impl Controller {
 
     /// Sets an input channel's Jacobian (see [`Evaluator::set_input_jacobian`]).
     pub fn set_input_jacobian(&mut self, i: InputId, jacobian: &[f64]) -> Result<(), TickError> {
-        let name = self.task.graph.inputs()[i.index()].name.clone();
         if jacobian.iter().any(|x| !x.is_finite()) {
-            self.invalid_inputs[i.index()] = Some("Jacobian is not finite".into());
-            return Err(TickError::InvalidInput {
-                input: name,
-                reason: "Jacobian is not finite".into(),
-            });
+            return Err(self.refuse_input(i, "Jacobian is not finite"));
         }
         self.eval
             .set_input_jacobian(&self.task.graph, i, jacobian)
-            .map_err(|e| TickError::InvalidInput {
-                input: name,
-                reason: e.to_string(),
-            })
+            .map_err(|e| self.input_error(i, e.to_string()))
     }
 
     /// Velocities commanded by the last tick, one per variable (all zero after a failed tick).
