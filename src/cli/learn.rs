@@ -75,12 +75,12 @@ pub struct LearnArgs {
 
 /// `position=2,xidot=0.5` → weights in the order of [`GROUPS`].
 fn parse_group_weights(text: &str) -> Result<[f64; 5], String> {
+    let names: Vec<&str> = GROUPS.iter().map(|g| g.0).collect();
     let mut w = [1.0; 5];
     for item in text.split(',').map(str::trim).filter(|s| !s.is_empty()) {
         let (name, value) = item
             .split_once('=')
             .ok_or_else(|| format!("`{item}`: expected GROUP=WEIGHT"))?;
-        let names: Vec<&str> = GROUPS.iter().map(|g| g.0).collect();
         let g = names
             .iter()
             .position(|n| *n == name.trim())
