@@ -5,42 +5,11 @@
 //! bookkeeping (`timers.rs`, `start_as_current`), which cannot be switched off from outside; the
 //! test allows exactly that one per tick and no more.
 
+use crate::alloc_count::{ALLOCATIONS, COUNTING};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
 use tasl::control::{Controller, ControllerSettings};
 use tasl::expr::{ExprGraph, VarInfo, VarKind};
 use tasl::task::{Constraint, ConstraintKind, Priority, Target, Task};
-
-struct Counting;
-thread_local! {
-    // Per thread: the test harness's own threads may allocate meanwhile.
-    static COUNTING: Cell<bool> = const { Cell::new(false) };
-    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
-}
-
-fn note() {
-    if COUNTING.with(|c| c.get()) {
-        ALLOCATIONS.with(|n| n.set(n.get() + 1));
-    }
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        note();
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        note();
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
 
 #[test]
 fn tick_does_not_allocate_after_the_first() {
@@ -104,13 +73,14 @@ fn tick_does_not_allocate_after_the_first() {
     let mut ctl = Controller::new(task, &ControllerSettings::default()).unwrap();
     ctl.tick(0.0).unwrap();
     ctl.integrate(1e-3);
+    let before = ALLOCATIONS.with(|n| n.get());
     COUNTING.with(|c| c.set(true));
     for k in 1..100 {
         ctl.tick(k as f64 * 1e-3).unwrap();
         ctl.integrate(1e-3);
     }
     COUNTING.with(|c| c.set(false));
-    let n = ALLOCATIONS.with(|n| n.get());
+    let n = ALLOCATIONS.with(|n| n.get()) - before;
     assert!(
         n <= 99,
         "{n} allocations in 99 ticks: more than Clarabel's one per solve"

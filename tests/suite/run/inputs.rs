@@ -3,9 +3,7 @@
 //! stale sensor must command exactly zero velocity on every affected tick and say why; a bad
 //! file is an error naming the file, row and column.
 
-mod run_common;
-
-use run_common::*;
+use crate::run_common::*;
 use std::path::Path;
 
 const TASK: &str = "\

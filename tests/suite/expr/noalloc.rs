@@ -1,53 +1,10 @@
 //! A control tick must not allocate: after the evaluator is built, `evaluate` runs on the
-//! buffers it allocated up front. Checked with a counting global allocator, in its own test
-//! binary so other tests cannot disturb the count.
+//! buffers it allocated up front. Checked with a counting global allocator, counted per
+//! thread, so other tests cannot disturb the count.
 
+use crate::alloc_count::{ALLOCATIONS, COUNTING};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
 use tasl::expr::{AnyExpr, Evaluator, ExprGraph, ExprId, VarInfo, VarKind};
-
-/// Counts allocations made by threads that switched counting on.
-struct Counting;
-
-thread_local! {
-    // const-initialized and without destructor, so reading them never allocates; both are
-    // per thread, so tests running in parallel cannot add to each other's count.
-    static COUNTING: Cell<bool> = const { Cell::new(false) };
-    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
-}
-
-fn note() {
-    if COUNTING.with(|c| c.get()) {
-        ALLOCATIONS.with(|n| n.set(n.get() + 1));
-    }
-}
-
-#[allow(unsafe_code)]
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        note();
-        // SAFETY: forwarded unchanged to the system allocator.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
-        note();
-        // SAFETY: forwarded unchanged to the system allocator.
-        unsafe { System.alloc_zeroed(layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        note();
-        // SAFETY: forwarded unchanged to the system allocator.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: forwarded unchanged to the system allocator.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
 
 /// Allocations made by the current thread while running `f`.
 fn allocations_in(f: impl FnOnce()) -> usize {

@@ -2,9 +2,7 @@
 //! conventions, hash-consing, time behaviour (`make_constant`, `initial_value`), inputs, user
 //! functions and structural sparsity.
 
-mod common;
-
-use common::{close, fd_tangent, Blend};
+use crate::common::{close, fd_tangent, Blend};
 use nalgebra::{Isometry3, Matrix3, Quaternion, Rotation3, Translation3, UnitQuaternion, Vector3};
 use std::f64::consts::PI;
 use std::sync::Arc;

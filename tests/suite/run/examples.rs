@@ -1,10 +1,8 @@
 //! `tasl run` on every example task, each outcome checked from trace.csv / summary.json, with
 //! the UR5e poses recomputed from the joint columns by an independent DH kinematics.
 
-mod run_common;
-
+use crate::run_common::*;
 use nalgebra::{Matrix3, Vector3};
-use run_common::*;
 use std::path::Path;
 
 fn task(name: &str) -> std::path::PathBuf {

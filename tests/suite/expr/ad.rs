@@ -5,9 +5,7 @@
 //! Every sub-expression of each random tree is checked, not only the root: an error in a node
 //! whose influence on the root happens to vanish would otherwise go unnoticed.
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use num_dual::Dual64;
 use proptest::prelude::*;
 use tasl::expr::{AnyExpr, Evaluator, ExprGraph};

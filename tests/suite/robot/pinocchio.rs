@@ -1,6 +1,7 @@
 //! Opt-in cross-check against Pinocchio (`pip install pin`): link poses and geometric Jacobians
-//! (LOCAL_WORLD_ALIGNED) at random configurations. Runs only when `TASL_PINOCCHIO=1`; the
-//! default `cargo test` needs no Python.
+//! (LOCAL_WORLD_ALIGNED) at random configurations. It is `#[ignore]`d, so the
+//! default `cargo test` needs no Python and reports it as ignored; run it with
+//! `cargo test -- --ignored pinocchio`.
 //!
 //! Besides the shipped arms, every `*.urdf` in the directory named by `TASL_URDF_DIR` is
 //! checked (all links of every file); the worst errors per robot are printed (run with
@@ -173,11 +174,8 @@ fn compare(urdf: &Path, n_configs: usize, seed: &mut u64) -> Worst {
 }
 
 #[test]
+#[ignore = "opt-in: needs Pinocchio (pip install pin); run with `cargo test -- --ignored pinocchio`"]
 fn link_poses_and_jacobians_match_pinocchio() {
-    if std::env::var("TASL_PINOCCHIO").as_deref() != Ok("1") {
-        eprintln!("skipped: set TASL_PINOCCHIO=1 (and pip install pin) to compare with Pinocchio");
-        return;
-    }
     let mut seed = 7;
     let mut files: Vec<PathBuf> = ["urdf/ur5e.urdf", "urdf/panda.urdf", "urdf/planar_2r.urdf"]
         .iter()

@@ -1,8 +1,6 @@
 //! `tasl run` error handling: exit codes and messages for bad input.
 
-mod run_common;
-
-use run_common::*;
+use crate::run_common::*;
 
 fn stderr_of(o: &std::process::Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()

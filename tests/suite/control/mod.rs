@@ -1,0 +1,4 @@
+//! Compiled controllers: constraint rows (eqs. 11–13), limits, allocation of the tick.
+
+mod constraints;
+mod noalloc;

@@ -1,0 +1,6 @@
+//! The task language: parser, checker, diagnostics (insta snapshots), `tasl check`.
+
+mod check_cli;
+mod checker;
+mod diagnostics;
+mod fuzz;

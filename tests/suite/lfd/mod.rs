@@ -1,0 +1,9 @@
+//! traPPCA learning from demonstration: splines, PPCA, the pipeline, generators, `tasl learn`/`generate`.
+
+mod cli;
+mod generator;
+mod pipeline;
+mod ppca;
+mod recovery;
+mod spline;
+mod validation;

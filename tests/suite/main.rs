@@ -1,0 +1,19 @@
+//! The integration tests of tasl, in one binary (one link of clarabel, faer and nalgebra
+//! instead of one per test file): a module per stage of the pipeline.
+//!
+//! `common` and `run_common` are shared helpers; `alloc_count` is the counting allocator
+//! the allocation tests read (counting is per thread).
+
+mod alloc_count;
+mod common;
+mod run_common;
+
+mod control;
+mod expr;
+mod lang;
+mod lfd;
+mod robot;
+mod run;
+
+#[global_allocator]
+static GLOBAL: alloc_count::Counting = alloc_count::Counting;

@@ -1,0 +1,8 @@
+//! URDF loading and validation, kinematics, kinematic expressions, the `tasl urdf` command.
+
+mod cli;
+mod expressions;
+mod kinematics;
+mod pinocchio;
+mod real_world;
+mod validation;

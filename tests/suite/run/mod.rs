@@ -1,0 +1,7 @@
+//! Running tasks: `tasl run`, the shipped examples, input replay, the README example.
+
+mod cli;
+mod examples;
+mod input_fuzz;
+mod inputs;
+mod readme_example;
