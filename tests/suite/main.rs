@@ -8,6 +8,7 @@ mod alloc_count;
 mod common;
 mod run_common;
 
+mod bridges;
 mod control;
 mod expr;
 mod lang;
