@@ -3,13 +3,13 @@
 //! Data flows one way: text → AST → checked task → compiled controller → tick.
 #![deny(unsafe_code)]
 
-pub mod cli;
 pub mod control;
 pub mod expr;
 pub mod lang;
 pub mod lfd;
 pub mod robot;
-pub mod sim;
+pub mod robots;
+pub mod runtime;
 pub mod solver;
 pub mod suggest;
 pub mod task;

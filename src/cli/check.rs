@@ -1,8 +1,8 @@
 //! `tasl check FILE.task [--set name=value]...`: parse, check and summarize a task.
 
-use crate::expr::VarKind;
-use crate::lang::{load_task, LoadedTask};
-use crate::task::{ConstraintKind, Priority};
+use tasl::expr::VarKind;
+use tasl::lang::{load_task, LoadedTask};
+use tasl::task::{ConstraintKind, Priority};
 use clap::Args;
 use std::io::IsTerminal;
 use std::path::PathBuf;

@@ -1,7 +1,7 @@
 //! `tasl generate`: sample a learned model into a CSV.
 
-use crate::lfd::model::SIGNALS;
-use crate::lfd::{LearnedModel, LfdError};
+use tasl::lfd::model::SIGNALS;
+use tasl::lfd::{LearnedModel, LfdError};
 use clap::Args;
 use nalgebra::Vector3;
 use std::fmt::Write;

@@ -1,7 +1,7 @@
 //! `tasl learn`: learn a traPPCA model from demonstration CSV files.
 
-use crate::lfd::model::GROUPS;
-use crate::lfd::{
+use tasl::lfd::model::GROUPS;
+use tasl::lfd::{
     learn, load_demonstrations, LatentChoice, LearnOptions, LfdError, PreprocessOptions,
     ScalingMode,
 };

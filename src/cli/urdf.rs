@@ -1,5 +1,5 @@
 //! `tasl urdf`: print a URDF's kinematic tree, or the forward kinematics and Jacobian of a link.
-use crate::robot::{suggest, JointKind, RobotModel};
+use tasl::robot::{suggest, JointKind, RobotModel};
 use serde_json::{json, Value as Json};
 use std::path::PathBuf;
 use std::process::ExitCode;

@@ -6,15 +6,17 @@
 //! `name.fx … name.tz`. Inputs the file does not name keep their declared defaults.
 //!
 //! Replay is a zero-order hold: at tick time t every input takes the last row with
-//! `time ≤ t`; before the first row it keeps its default. A sensor dropout is written as an
-//! empty cell, `nan` or an infinity: the controller refuses the value and the tick commands
-//! zero velocity, saying which input. With a timeout, a row older than the timeout is stale:
-//! the input is invalidated with its age, so a dead sensor stops the arm instead of holding its
-//! last value forever.
+//! `time ≤ t`, stamped with that row's time; before the first row it keeps its default. A
+//! sensor dropout is written as an empty cell, `nan` or an infinity. Dropouts and staleness are
+//! judged by the [`Stepper`]'s watchdog, as for any live source: a dropout makes the tick
+//! command zero velocity naming the input, and with a timeout on the channel a row older than
+//! the timeout is stale, so a dead sensor stops the arm instead of holding its last value.
 
+use super::robot::InputSource;
+use super::stepper::Stepper;
+use super::trace::{value_columns, value_from_cells};
 use crate::control::Controller;
 use crate::expr::{InputId, Type};
-use crate::sim::trace::{value_columns, value_from_cells};
 use thiserror::Error;
 
 /// Problems with an input file, each naming the file and, where it applies, the row.
@@ -151,17 +153,14 @@ pub struct InputReplay {
     /// that replaying a row reads contiguous slices.
     cells: Vec<f64>,
     width: usize,
-    timeout: Option<f64>,
 }
 
 impl InputReplay {
     /// Parses `text` (named `file` in errors) against the inputs of `ctrl`'s task.
-    /// `timeout` (s): a row older than this at a tick makes its inputs stale.
     pub fn from_csv_str(
         file: &str,
         text: &str,
         ctrl: &Controller,
-        timeout: Option<f64>,
     ) -> Result<InputReplay, InputFileError> {
         let f = || file.to_string();
         let mut lines = text
@@ -306,7 +305,6 @@ impl InputReplay {
             times,
             cells,
             width: order.len(),
-            timeout,
         })
     }
 
@@ -314,14 +312,13 @@ impl InputReplay {
     pub fn from_file(
         path: &std::path::Path,
         ctrl: &Controller,
-        timeout: Option<f64>,
     ) -> Result<InputReplay, InputFileError> {
         let file = path.display().to_string();
         let text = std::fs::read_to_string(path).map_err(|e| InputFileError::Io {
             file: file.clone(),
             message: e.to_string(),
         })?;
-        Self::from_csv_str(&file, &text, ctrl, timeout)
+        Self::from_csv_str(&file, &text, ctrl)
     }
 
     /// Names of the inputs the file feeds.
@@ -329,10 +326,15 @@ impl InputReplay {
         self.channels.iter().map(|c| c.name.as_str()).collect()
     }
 
-    /// Sets every fed input for the tick at time `t` (call before `Controller::tick(t)`). A
-    /// dropout or stale row leaves the input invalid, which makes the tick fail with zero
-    /// velocity and the reason; that is the point, so it is not an error here.
-    pub fn apply(&self, ctrl: &mut Controller, t: f64) {
+    /// The input channels the file feeds.
+    pub fn channels(&self) -> impl Iterator<Item = InputId> + '_ {
+        self.channels.iter().map(|c| c.input)
+    }
+}
+
+impl InputSource for InputReplay {
+    /// Gives every fed input the row in force at `t`, stamped with the row's time.
+    fn poll(&mut self, t: f64, inputs: &mut Stepper) {
         // The row in force: the last with time ≤ t; a tiny slack absorbs k·dt rounding
         // against recorded times.
         let slack = 1e-9 * t.abs().max(1.0);
@@ -340,23 +342,10 @@ impl InputReplay {
         let Some(r) = after.checked_sub(1) else {
             return;
         };
-        let age = t - self.times[r];
-        let stale = self.timeout.filter(|&limit| age > limit + slack);
         let row = &self.cells[r * self.width..(r + 1) * self.width];
         for ch in &self.channels {
-            if let Some(limit) = stale {
-                ctrl.invalidate_input(
-                    ch.input,
-                    format!(
-                        "stale: the last sample (t = {}) is {age:.3} s old, more than the {limit} s timeout",
-                        self.times[r]
-                    ),
-                );
-                continue;
-            }
             let c = &row[ch.offset..ch.offset + ch.len];
-            // A refused value marks the input invalid inside the controller, with the reason.
-            let _ = ctrl.set_input(ch.input, value_from_cells(ch.ty, c));
+            inputs.set_input(ch.input, self.times[r], value_from_cells(ch.ty, c));
         }
     }
 }

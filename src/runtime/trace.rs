@@ -5,7 +5,9 @@
 //! empty cell, so the file never contains `NaN` or `inf`. The last column, `event`, holds
 //! the names of the events of that tick separated by `;`.
 
-use crate::expr::{so3, Type, Value};
+use super::runner::{Observer, RecordError};
+use super::stepper::{Step, Stepper};
+use crate::expr::{so3, AnyExpr, Type, Value, VarId};
 use std::collections::HashSet;
 use std::io::{self, Write};
 use thiserror::Error;
@@ -207,6 +209,93 @@ impl<W: Write> TraceWriter<W> {
     pub fn finish(mut self) -> Result<W, TraceError> {
         self.out.flush()?;
         Ok(self.out)
+    }
+}
+
+/// Trace columns for a run: `q.<joint>` for every joint, then `qdot.<joint>`, then every
+/// feature's value, then every feature's `.dot`, then the outputs (expanded by type; an output
+/// whose column would clash with an earlier one is written as `out.<name>`).
+pub fn trace_columns(
+    task: &crate::task::Task,
+    joints: &[(String, VarId)],
+    features: &[(String, VarId)],
+) -> Vec<String> {
+    let mut cols = Vec::new();
+    cols.extend(joints.iter().map(|(n, _)| format!("q.{n}")));
+    cols.extend(joints.iter().map(|(n, _)| format!("qdot.{n}")));
+    cols.extend(features.iter().map(|(n, _)| n.clone()));
+    cols.extend(features.iter().map(|(n, _)| format!("{n}.dot")));
+    // An output named like a joint/feature column (e.g. `output xi = xi`) gets an `out.`
+    // prefix instead of failing the run.
+    let taken: HashSet<String> = cols.iter().cloned().collect();
+    for o in &task.outputs {
+        let c = value_columns(&o.name, o.expr.ty());
+        if c.iter()
+            .any(|c| taken.contains(c) || c == "time" || c == "event")
+        {
+            cols.extend(value_columns(&format!("out.{}", o.name), o.expr.ty()));
+        } else {
+            cols.extend(c);
+        }
+    }
+    cols
+}
+
+/// Observer writing one trace row per step: positions the step saw, velocities it commanded
+/// (zero after a failure), outputs (empty cells when not evaluated) and events.
+pub struct TraceRecorder<W: Write> {
+    writer: TraceWriter<W>,
+    joints: Vec<VarId>,
+    features: Vec<VarId>,
+    outputs: Vec<AnyExpr>,
+    cells: Vec<f64>,
+}
+
+impl<W: Write> TraceRecorder<W> {
+    /// Writes the header (see [`trace_columns`]) for the stepper's joints and `features`.
+    pub fn new(
+        out: W,
+        stepper: &Stepper,
+        features: &[(String, VarId)],
+    ) -> Result<TraceRecorder<W>, TraceError> {
+        let task = stepper.controller().task();
+        let columns = trace_columns(task, stepper.joints(), features);
+        Ok(TraceRecorder {
+            writer: TraceWriter::new(out, &columns)?,
+            joints: stepper.joints().iter().map(|(_, v)| *v).collect(),
+            features: features.iter().map(|(_, v)| *v).collect(),
+            outputs: task.outputs.iter().map(|o| o.expr).collect(),
+            cells: Vec::with_capacity(columns.len()),
+        })
+    }
+
+    /// Flushes and returns the writer.
+    pub fn finish(self) -> Result<W, TraceError> {
+        self.writer.finish()
+    }
+}
+
+impl<W: Write> Observer for TraceRecorder<W> {
+    fn step(&mut self, stepper: &Stepper, step: &Step) -> Result<(), RecordError> {
+        let pos = stepper.controller().positions();
+        let vel = stepper.velocities();
+        let evaluated = stepper.evaluated();
+        self.cells.clear();
+        self.cells.extend(self.joints.iter().map(|v| pos[v.index()]));
+        self.cells.extend(self.joints.iter().map(|v| vel[v.index()]));
+        self.cells.extend(self.features.iter().map(|v| pos[v.index()]));
+        self.cells.extend(self.features.iter().map(|v| vel[v.index()]));
+        for &o in &self.outputs {
+            let before = self.cells.len();
+            push_value_cells(&stepper.value(o), &mut self.cells);
+            // Not evaluated this tick: empty cells rather than the last tick's values.
+            if !evaluated {
+                self.cells[before..].iter_mut().for_each(|c| *c = f64::NAN);
+            }
+        }
+        let events: Vec<&str> = stepper.events().collect();
+        self.writer.row(step.time, &self.cells, &events)?;
+        Ok(())
     }
 }
 

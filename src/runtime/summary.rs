@@ -3,35 +3,6 @@
 use super::stats::TimingStats;
 use serde::Serialize;
 use std::collections::BTreeMap;
-use std::fmt;
-
-/// Why a run stopped.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub enum StopReason {
-    /// The requested duration elapsed.
-    Duration,
-    /// An exit monitor fired; holds the monitor name.
-    Monitor(String),
-    /// Too many consecutive tick failures; holds the last failure's message.
-    SolverFailures(String),
-}
-
-impl StopReason {
-    /// True for the stops that count as a normal end of the run (exit code 0).
-    pub fn is_normal(&self) -> bool {
-        !matches!(self, StopReason::SolverFailures(_))
-    }
-}
-
-impl fmt::Display for StopReason {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            StopReason::Duration => write!(f, "duration"),
-            StopReason::Monitor(m) => write!(f, "monitor:{m}"),
-            StopReason::SolverFailures(e) => write!(f, "error: {e}"),
-        }
-    }
-}
 
 /// Contents of `summary.json`.
 #[derive(Debug, Clone, Serialize)]
@@ -52,6 +23,8 @@ pub struct Summary {
     pub tick_us: Option<TimingStats>,
     /// Ticks whose QP (or evaluation) failed; the controller commanded zero velocity there.
     pub solver_failures: u64,
+    /// Failed ticks by reason code (see [`super::FailureReason::code`]); empty when none failed.
+    pub failures_by_reason: BTreeMap<String, u64>,
     /// Message of the first tick failure, if any.
     pub first_failure: Option<String>,
     /// How many ticks each monitor event fired on, by event name.
@@ -70,22 +43,7 @@ impl Summary {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn stop_reason_strings() {
-        assert_eq!(StopReason::Duration.to_string(), "duration");
-        assert_eq!(
-            StopReason::Monitor("done".into()).to_string(),
-            "monitor:done"
-        );
-        assert_eq!(
-            StopReason::SolverFailures("QP infeasible".into()).to_string(),
-            "error: QP infeasible"
-        );
-        assert!(StopReason::Duration.is_normal());
-        assert!(StopReason::Monitor("x".into()).is_normal());
-        assert!(!StopReason::SolverFailures("x".into()).is_normal());
-    }
+    use crate::runtime::StopReason;
 
     #[test]
     fn json_has_the_documented_keys() {
@@ -98,6 +56,7 @@ mod tests {
             duration_s: 10.0,
             tick_us: TimingStats::from_samples(&[1.0, 2.0, 3.0]),
             solver_failures: 0,
+            failures_by_reason: BTreeMap::from([("stale_input".to_string(), 4)]),
             first_failure: None,
             events: BTreeMap::from([("e".to_string(), 2)]),
         };
@@ -110,5 +69,6 @@ mod tests {
         assert_eq!(v["tick_us"]["max"], 3.0);
         assert_eq!(v["solver_failures"], 0);
         assert_eq!(v["events"]["e"], 2);
+        assert_eq!(v["failures_by_reason"]["stale_input"], 4);
     }
 }

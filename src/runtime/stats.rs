@@ -1,5 +1,7 @@
 //! Statistics of per-tick wall-clock times.
 
+use super::runner::{Observer, RecordError};
+use super::stepper::{Step, Stepper};
 use serde::Serialize;
 
 /// Median, 99th percentile and maximum of a set of durations, in microseconds.
@@ -44,6 +46,35 @@ impl TimingStats {
             p99: s[rank - 1],
             max: s[n - 1],
         })
+    }
+}
+
+/// Observer collecting the wall-clock time of every controller tick.
+#[derive(Debug, Clone, Default)]
+pub struct TickTimes {
+    samples_us: Vec<f64>,
+}
+
+impl TickTimes {
+    /// An empty collection with room for `ticks` samples.
+    pub fn with_capacity(ticks: usize) -> TickTimes {
+        TickTimes {
+            samples_us: Vec::with_capacity(ticks),
+        }
+    }
+
+    /// Statistics of the ticks seen so far.
+    pub fn stats(&self) -> Option<TimingStats> {
+        TimingStats::from_samples(&self.samples_us)
+    }
+}
+
+impl Observer for TickTimes {
+    fn step(&mut self, _: &Stepper, step: &Step) -> Result<(), RecordError> {
+        if let Some(d) = step.tick_time {
+            self.samples_us.push(d.as_secs_f64() * 1e6);
+        }
+        Ok(())
     }
 }
 

@@ -1,0 +1,150 @@
+//! What the runtime needs from a robot, a clock and an input source.
+
+use super::stepper::Stepper;
+use std::time::{Duration, Instant};
+use thiserror::Error;
+
+/// Errors a robot can report.
+#[derive(Debug, Error)]
+pub enum RobotError {
+    /// A buffer does not have one entry per joint.
+    #[error("robot has {expected} joints but {got} values were given")]
+    WrongLength {
+        /// Joints of the robot.
+        expected: usize,
+        /// Values supplied.
+        got: usize,
+    },
+    /// A commanded velocity is NaN or infinite.
+    #[error("commanded velocity for joint `{joint}` is not finite ({value})")]
+    NonFiniteVelocity {
+        /// Joint name.
+        joint: String,
+        /// The offending value.
+        value: f64,
+    },
+    /// The period is not a positive finite number.
+    #[error("time step must be positive and finite, got {0}")]
+    BadTimeStep(f64),
+    /// The robot's joints are not the stepper's.
+    #[error("robot joints [{robot}] do not match the task's joints [{task}]")]
+    JointMismatch {
+        /// The robot's joint names.
+        robot: String,
+        /// The stepper's joint names.
+        task: String,
+    },
+    /// A driver-specific failure (connection lost, controller fault).
+    #[error("robot driver: {0}")]
+    Driver(Box<dyn std::error::Error + Send + Sync>),
+}
+
+/// A robot: measured joint state and sensors in, joint velocity commands out.
+///
+/// Reading and commanding never wait: pacing is the [`Clock`]'s job, so the same robot serves a
+/// simulated run, a real-time run, and a driver whose own cycle calls the [`Stepper`].
+/// Every slice follows the order of [`Robot::joint_names`].
+pub trait Robot {
+    /// Joint names, in the order used by every other method.
+    fn joint_names(&self) -> &[String];
+    /// Current joint positions (rad or m), written into `q`.
+    fn read_positions(&mut self, q: &mut [f64]) -> Result<(), RobotError>;
+    /// Current joint velocities into `qdot`, if the robot measures them (returns whether it
+    /// did). The default measures none.
+    fn read_velocities(&mut self, _qdot: &mut [f64]) -> Result<bool, RobotError> {
+        Ok(false)
+    }
+    /// Gives the stepper the sensor samples taken since the last call (see
+    /// [`Stepper::set_input`]). The default has no sensors.
+    fn read_sensors(&mut self, _t: f64, _inputs: &mut Stepper) -> Result<(), RobotError> {
+        Ok(())
+    }
+    /// Sends a joint velocity command; it holds until the next command.
+    fn write_command(&mut self, qdot: &[f64]) -> Result<(), RobotError>;
+    /// Lets `dt` seconds of simulated time pass under the last command. A real robot moves by
+    /// itself, so the default does nothing.
+    fn advance(&mut self, _dt: f64) -> Result<(), RobotError> {
+        Ok(())
+    }
+}
+
+/// Where the time of a tick comes from, and how the loop waits for the next one.
+pub trait Clock {
+    /// The control period (s).
+    fn period(&self) -> f64;
+    /// Time of the current tick (s).
+    fn now(&mut self) -> f64;
+    /// Waits until the next tick (a simulated clock only counts it).
+    fn wait_next(&mut self);
+}
+
+/// Simulated time: tick k is at exactly `k·dt`, and waiting takes no time.
+#[derive(Debug, Clone)]
+pub struct SimClock {
+    dt: f64,
+    k: u64,
+}
+
+impl SimClock {
+    /// A clock at t = 0 with period `dt`.
+    pub fn new(dt: f64) -> SimClock {
+        SimClock { dt, k: 0 }
+    }
+}
+
+impl Clock for SimClock {
+    fn period(&self) -> f64 {
+        self.dt
+    }
+    fn now(&mut self) -> f64 {
+        self.k as f64 * self.dt
+    }
+    fn wait_next(&mut self) {
+        self.k += 1;
+    }
+}
+
+/// Monotonic wall-clock time since the clock was made; waiting sleeps until the next period
+/// boundary (late ticks are not made up for, the next boundary after now is used).
+#[derive(Debug, Clone)]
+pub struct WallClock {
+    start: Instant,
+    dt: f64,
+    k: u64,
+}
+
+impl WallClock {
+    /// A clock starting now with period `dt` (s).
+    pub fn new(dt: f64) -> WallClock {
+        WallClock {
+            start: Instant::now(),
+            dt,
+            k: 0,
+        }
+    }
+}
+
+impl Clock for WallClock {
+    fn period(&self) -> f64 {
+        self.dt
+    }
+    fn now(&mut self) -> f64 {
+        self.start.elapsed().as_secs_f64()
+    }
+    fn wait_next(&mut self) {
+        let now = self.start.elapsed().as_secs_f64();
+        self.k = (self.k + 1).max((now / self.dt).floor() as u64 + 1);
+        let due = Duration::from_secs_f64(self.k as f64 * self.dt);
+        if let Some(rest) = due.checked_sub(self.start.elapsed()) {
+            std::thread::sleep(rest);
+        }
+    }
+}
+
+/// A source of input-channel samples polled before every step (a replayed file, a network
+/// stream). It cannot fail: a source that has nothing fresh gives nothing, and the stepper's
+/// watchdog turns that into a stale channel.
+pub trait InputSource {
+    /// Gives `inputs` the samples available at time `t` (see [`Stepper::set_input`]).
+    fn poll(&mut self, t: f64, inputs: &mut Stepper);
+}

@@ -1,0 +1,163 @@
+//! The pull-style loop: every period the runner reads the robot, steps, records and commands.
+
+use super::failure::{Failure, StopReason};
+use super::robot::{Clock, InputSource, Robot, RobotError};
+use super::stepper::{JointState, Step, StepError, Stepper};
+use super::trace::TraceError;
+use std::collections::BTreeMap;
+use thiserror::Error;
+
+/// Largest number of ticks a run may have (guards against `--dt 1e-12`).
+pub const MAX_TICKS: f64 = 1e9;
+
+/// Errors of a recorder or observer.
+#[derive(Debug, Error)]
+pub enum RecordError {
+    /// Writing the trace failed.
+    #[error(transparent)]
+    Trace(#[from] TraceError),
+    /// Other I/O.
+    #[error(transparent)]
+    Io(#[from] std::io::Error),
+}
+
+/// Something that watches the run step by step: the trace, tick statistics, a progress bar.
+pub trait Observer {
+    /// Called after every step, before the command is sent.
+    fn step(&mut self, stepper: &Stepper, step: &Step) -> Result<(), RecordError>;
+}
+
+/// Errors that end a run early (as opposed to tick failures, which the policy handles).
+#[derive(Debug, Error)]
+pub enum RunnerError {
+    /// The robot rejected a read or command.
+    #[error("robot: {0}")]
+    Robot(#[from] RobotError),
+    /// The stepper was given the wrong state.
+    #[error(transparent)]
+    Step(#[from] StepError),
+    /// An observer failed.
+    #[error(transparent)]
+    Record(#[from] RecordError),
+    /// duration / dt is absurdly large.
+    #[error("duration / dt gives {0} ticks, more than the limit of 1e9")]
+    TooManyTicks(f64),
+    /// The clock's period is not positive and finite.
+    #[error("the clock period must be positive and finite, got {0}")]
+    BadPeriod(f64),
+}
+
+/// What happened in a run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Outcome {
+    /// Why it stopped.
+    pub stop: StopReason,
+    /// Ticks run (= trace rows).
+    pub ticks: u64,
+    /// Time of the last tick (s).
+    pub sim_time: f64,
+    /// Failed ticks.
+    pub failures: u64,
+    /// Failed ticks by reason code.
+    pub failures_by_reason: BTreeMap<String, u64>,
+    /// The first failure.
+    pub first_failure: Option<Failure>,
+    /// Ticks on which each event fired.
+    pub events: BTreeMap<String, u64>,
+}
+
+/// Drives a [`Stepper`] with a robot, a clock, input sources and observers.
+///
+/// Per period: read the robot's joints and sensors, poll the input sources, step, let the
+/// observers record, stop if the step asks to or the duration is reached, otherwise command
+/// the robot, wait for the clock, let the robot's time pass and advance the features. On a stop
+/// the robot is commanded zero velocity.
+#[derive(Debug, Clone)]
+pub struct Runner {
+    /// Stop once this much time has passed (s): ticks run for `k = 0 ..= round(duration/dt)`.
+    pub duration: f64,
+}
+
+impl Runner {
+    /// A runner for `duration` seconds.
+    pub fn new(duration: f64) -> Runner {
+        Runner { duration }
+    }
+
+    /// The number of ticks a run of this duration has with period `dt`, if it is sane.
+    pub fn ticks(&self, dt: f64) -> Result<u64, RunnerError> {
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(RunnerError::BadPeriod(dt));
+        }
+        let steps = (self.duration / dt).round();
+        if !(steps.is_finite() && steps <= MAX_TICKS) {
+            return Err(RunnerError::TooManyTicks(steps));
+        }
+        Ok(steps as u64 + 1)
+    }
+
+    /// Runs until a stop. `robot`'s joints must be the stepper's, in the same order.
+    pub fn run(
+        &self,
+        stepper: &mut Stepper,
+        robot: &mut dyn Robot,
+        clock: &mut dyn Clock,
+        inputs: &mut [&mut dyn InputSource],
+        observers: &mut [&mut dyn Observer],
+    ) -> Result<Outcome, RunnerError> {
+        let dt = clock.period();
+        let last_k = self.ticks(dt)? - 1;
+        let names: Vec<&str> = stepper.joints().iter().map(|(n, _)| n.as_str()).collect();
+        if robot.joint_names() != names.as_slice() {
+            return Err(RobotError::JointMismatch {
+                robot: robot.joint_names().join(", "),
+                task: names.join(", "),
+            }
+            .into());
+        }
+        let n = names.len();
+        let mut q = vec![0.0; n];
+        let mut qdot = vec![0.0; n];
+        let mut k = 0u64;
+        let mut t;
+        let stop = loop {
+            t = clock.now();
+            robot.read_positions(&mut q)?;
+            let measured = robot.read_velocities(&mut qdot)?;
+            robot.read_sensors(t, stepper)?;
+            for source in inputs.iter_mut() {
+                source.poll(t, stepper);
+            }
+            let state = JointState {
+                positions: &q,
+                velocities: measured.then_some(qdot.as_slice()),
+            };
+            let step = stepper.step(t, state)?;
+            for o in observers.iter_mut() {
+                o.step(stepper, &step)?;
+            }
+            if let Some(stop) = step.stop {
+                break stop;
+            }
+            if k >= last_k {
+                break StopReason::Duration;
+            }
+            robot.write_command(stepper.command())?;
+            clock.wait_next();
+            robot.advance(dt)?;
+            stepper.advance(dt);
+            k += 1;
+        };
+        robot.write_command(&vec![0.0; n])?;
+        let tally = stepper.tally();
+        Ok(Outcome {
+            stop,
+            ticks: tally.ticks,
+            sim_time: t,
+            failures: tally.failures,
+            failures_by_reason: tally.failures_by_reason.clone(),
+            first_failure: tally.first_failure.clone(),
+            events: tally.events.clone(),
+        })
+    }
+}
