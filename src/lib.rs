@@ -4,6 +4,7 @@
 #![deny(unsafe_code)]
 
 pub mod control;
+pub mod csv;
 pub mod expr;
 pub mod lang;
 pub mod lfd;

@@ -20,21 +20,7 @@ pub struct CheckArgs {
 
 /// Parses `name=value` of a `--set` option.
 pub fn parse_set(s: &str) -> Result<(String, f64), String> {
-    let (name, value) = s
-        .split_once('=')
-        .ok_or_else(|| format!("expected NAME=VALUE, found '{s}'"))?;
-    let name = name.trim();
-    if name.is_empty() {
-        return Err(format!("missing parameter name in '{s}'"));
-    }
-    let v: f64 = value
-        .trim()
-        .parse()
-        .map_err(|_| format!("'{}' is not a number (in --set {s})", value.trim()))?;
-    if !v.is_finite() {
-        return Err(format!("--set {s}: the value must be finite"));
-    }
-    Ok((name.to_string(), v))
+    super::assign::parse_owned(s).map_err(|e| format!("--set: {e}"))
 }
 
 /// Runs `tasl check`: the summary on stdout and exit 0, or diagnostics on stderr and exit 1.

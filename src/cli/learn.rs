@@ -77,25 +77,12 @@ pub struct LearnArgs {
 fn parse_group_weights(text: &str) -> Result<[f64; 5], String> {
     let names: Vec<&str> = GROUPS.iter().map(|g| g.0).collect();
     let mut w = [1.0; 5];
-    for item in text.split(',').map(str::trim).filter(|s| !s.is_empty()) {
-        let (name, value) = item
-            .split_once('=')
-            .ok_or_else(|| format!("`{item}`: expected GROUP=WEIGHT"))?;
-        let g = names
-            .iter()
-            .position(|n| *n == name.trim())
-            .ok_or_else(|| {
-                format!(
-                    "unknown group `{}` (groups: {})",
-                    name.trim(),
-                    names.join(", ")
-                )
-            })?;
-        let v: f64 = value
-            .trim()
-            .parse()
-            .map_err(|_| format!("`{}` is not a number", value.trim()))?;
-        if !(v.is_finite() && v > 0.0) {
+    let items = super::assign::parse_assignments(text).map_err(|e| e.to_string())?;
+    for (name, v) in items {
+        let g = names.iter().position(|n| *n == name).ok_or_else(|| {
+            format!("unknown group `{name}` (groups: {})", names.join(", "))
+        })?;
+        if v <= 0.0 {
             return Err(format!(
                 "the {} weight must be finite and > 0, got {v}",
                 names[g]

@@ -174,22 +174,8 @@ pub fn tree_text(model: &RobotModel) -> String {
 pub fn parse_q(model: &RobotModel, spec: &str) -> Result<Vec<f64>, String> {
     let mut q = vec![0.0; model.dof()];
     let mut given = vec![false; model.dof()];
-    for item in spec.split(',').map(str::trim).filter(|s| !s.is_empty()) {
-        let (name, value) = item
-            .split_once('=')
-            .ok_or_else(|| format!("--q item '{item}' is not of the form name=value"))?;
-        let name = name.trim();
-        let value: f64 = value.trim().parse().map_err(|_| {
-            format!(
-                "--q value '{}' for joint '{name}' is not a number",
-                value.trim()
-            )
-        })?;
-        if !value.is_finite() {
-            return Err(format!(
-                "--q value for joint '{name}' is not finite ({value})"
-            ));
-        }
+    let items = super::assign::parse_assignments(spec).map_err(|e| format!("--q: {e}"))?;
+    for (name, value) in items {
         let Some(k) = model.joint_index(name) else {
             let names = model
                 .independent_joints()

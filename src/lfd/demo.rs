@@ -1,6 +1,7 @@
 //! Demonstration CSV files: parsing and validation.
 
 use super::error::LfdError;
+use crate::csv::{Csv, Position};
 use crate::suggest::edit_distance;
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use std::path::{Path, PathBuf};
@@ -62,24 +63,10 @@ impl Demonstration {
     /// - every required field must parse as a finite `f64`.
     pub fn from_csv_str(source: &str, text: &str) -> Result<Self, LfdError> {
         let file = source.to_string();
-        let mut lines = text.lines().enumerate();
-        let header = loop {
-            match lines.next() {
-                None => return Err(LfdError::EmptyFile { file }),
-                Some((_, l)) if l.trim().is_empty() => continue,
-                Some((_, l)) => break l.trim_start_matches('\u{feff}'),
-            }
+        let Some(mut csv) = Csv::new(text) else {
+            return Err(LfdError::EmptyFile { file });
         };
-        let separator = if header.contains(',') {
-            ','
-        } else if header.contains('\t') {
-            '\t'
-        } else if header.contains(';') {
-            ';'
-        } else {
-            ','
-        };
-        let names: Vec<&str> = header.split(separator).map(unquote).collect();
+        let names: Vec<&str> = csv.header().to_vec();
         let mut index = [usize::MAX; 14];
         let mut ignored = Vec::new();
         for (i, name) in names.iter().enumerate() {
@@ -117,28 +104,18 @@ impl Demonstration {
             moment: Vec::new(),
             ignored_columns: ignored,
         };
-        let mut row = 0usize;
-        let mut fields: Vec<&str> = Vec::with_capacity(14);
-        for (li, l) in lines {
-            if l.trim().is_empty() {
-                continue;
-            }
-            row += 1;
-            let line = li + 1;
-            fields.clear();
-            fields.extend(l.split(separator));
-            if fields.len() != names.len() {
-                return Err(LfdError::FieldCount {
-                    file,
-                    row,
-                    line,
-                    found: fields.len(),
-                    expected: names.len(),
-                });
-            }
+        let mut fields: Vec<&str> = Vec::with_capacity(names.len());
+        while let Some(at) = csv.next_row(&mut fields) {
+            let Position { row, line } = at.map_err(|e| LfdError::FieldCount {
+                file: file.clone(),
+                row: e.row,
+                line: e.line,
+                found: e.found,
+                expected: e.expected,
+            })?;
             let mut v = [0.0f64; 14];
             for k in 0..14 {
-                let text = unquote(fields[index[k]]);
+                let text = fields[index[k]];
                 let x: f64 = text.parse().map_err(|_| LfdError::BadNumber {
                     file: file.clone(),
                     row,
@@ -226,14 +203,6 @@ impl Demonstration {
         }
         s
     }
-}
-
-/// A field without surrounding whitespace and one pair of surrounding double quotes.
-fn unquote(field: &str) -> &str {
-    let f = field.trim();
-    f.strip_prefix('"')
-        .and_then(|f| f.strip_suffix('"'))
-        .map_or(f, str::trim)
 }
 
 /// The ignored column most like the missing `column`: same name up to case, punctuation and

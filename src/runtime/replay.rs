@@ -1,6 +1,7 @@
 //! Recorded input channels replayed into a run (`tasl run --inputs FILE.csv`).
 //!
-//! The file has a `time` column and one column per component of each input it feeds, named as
+//! The file is read by [`crate::csv`] (comma, tab or semicolon separated, quotes allowed). It
+//! has a `time` column and one column per component of each input it feeds, named as
 //! the trace names values: a scalar `name`, a vector `name.x/.y/.z`, a rotation as its rotation
 //! vector `name.rx/.ry/.rz`, a frame `name.x … name.rz`, a twist `name.vx … name.wz`, a wrench
 //! `name.fx … name.tz`. Inputs the file does not name keep their declared defaults.
@@ -16,6 +17,7 @@ use super::robot::InputSource;
 use super::stepper::Stepper;
 use super::trace::{value_columns, value_from_cells};
 use crate::control::Controller;
+use crate::csv::{Csv, Position};
 use crate::expr::{InputId, Type};
 use thiserror::Error;
 
@@ -163,18 +165,10 @@ impl InputReplay {
         ctrl: &Controller,
     ) -> Result<InputReplay, InputFileError> {
         let f = || file.to_string();
-        let mut lines = text
-            .lines()
-            .enumerate()
-            .filter(|(_, l)| !l.trim().is_empty());
-        let Some((_, header)) = lines.next() else {
+        let Some(mut csv) = Csv::new(text) else {
             return Err(InputFileError::Empty { file: f() });
         };
-        let names: Vec<&str> = header
-            .trim_start_matches('\u{feff}')
-            .split(',')
-            .map(str::trim)
-            .collect();
+        let names: Vec<&str> = csv.header().to_vec();
         if names[0] != "time" {
             return Err(InputFileError::NoTime {
                 file: f(),
@@ -258,18 +252,15 @@ impl InputReplay {
         let mut times = Vec::new();
         let mut cells = Vec::new();
         let mut parsed = vec![0.0; names.len()];
-        for (row, (li, l)) in lines.enumerate() {
-            let (row, line) = (row + 1, li + 1);
-            let fields: Vec<&str> = l.split(',').map(str::trim).collect();
-            if fields.len() != names.len() {
-                return Err(InputFileError::FieldCount {
-                    file: f(),
-                    row,
-                    line,
-                    found: fields.len(),
-                    expected: names.len(),
-                });
-            }
+        let mut fields = Vec::with_capacity(names.len());
+        while let Some(at) = csv.next_row(&mut fields) {
+            let Position { row, line } = at.map_err(|e| InputFileError::FieldCount {
+                file: f(),
+                row: e.row,
+                line: e.line,
+                found: e.found,
+                expected: e.expected,
+            })?;
             for (c, text) in fields.iter().enumerate() {
                 parsed[c] = if text.is_empty() && c > 0 {
                     f64::NAN

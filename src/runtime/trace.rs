@@ -72,57 +72,47 @@ pub fn value_columns(name: &str, ty: Type) -> Vec<String> {
 }
 
 /// Append the trace cells of `v` (as many as [`value_columns`] gives for its type).
-/// Rotations are written as rotation vectors (log map, angle in [0, π]).
+///
+/// The cells are the expression layer's flat layout ([`Value::write_to`]) with two changes
+/// for readability: a rotation is written as its rotation vector (log map, angle in [0, π]),
+/// and a frame puts its origin before its rotation.
 pub fn push_value_cells(v: &Value, out: &mut Vec<f64>) {
-    match v {
-        Value::Scalar(x) => out.push(*x),
-        Value::Vector(p) => out.extend(p.iter()),
-        Value::Rotation(r) => out.extend(so3::log(r).iter()),
-        Value::Frame { rotation, origin } => {
-            out.extend(origin.iter());
-            out.extend(so3::log(rotation).iter());
+    let ty = v.ty();
+    let mut flat = [0.0; 12];
+    v.write_to(&mut flat);
+    let log = |m: &[f64]| so3::log(&nalgebra::Matrix3::from_column_slice(m));
+    match ty {
+        Type::Rotation => out.extend(log(&flat[..9]).iter()),
+        Type::Frame => {
+            out.extend_from_slice(&flat[9..12]);
+            out.extend(log(&flat[..9]).iter());
         }
-        Value::Twist { linear, angular } => {
-            out.extend(linear.iter());
-            out.extend(angular.iter());
-        }
-        Value::Wrench { force, torque } => {
-            out.extend(force.iter());
-            out.extend(torque.iter());
-        }
+        _ => out.extend_from_slice(&flat[..ty.value_len()]),
     }
 }
 
 /// The inverse of [`push_value_cells`]: the value of type `ty` from its trace cells (a rotation
 /// from its rotation vector). Non-finite cells stay non-finite, so a consumer can refuse them.
 pub fn value_from_cells(ty: Type, c: &[f64]) -> Value {
-    let v = |i: usize| nalgebra::Vector3::new(c[i], c[i + 1], c[i + 2]);
+    let mut flat = [0.0; 12];
     // A non-finite rotation vector must stay non-finite so that the controller refuses it.
-    let rot = |i: usize| {
-        let phi = v(i);
+    let rot = |phi: &[f64], out: &mut [f64]| {
+        let phi = nalgebra::Vector3::new(phi[0], phi[1], phi[2]);
         if phi.iter().all(|x| x.is_finite()) {
-            so3::exp(&phi)
+            out.copy_from_slice(so3::exp(&phi).as_slice());
         } else {
-            nalgebra::Matrix3::from_element(f64::NAN)
+            out.fill(f64::NAN);
         }
     };
     match ty {
-        Type::Scalar => Value::Scalar(c[0]),
-        Type::Vector => Value::Vector(v(0)),
-        Type::Rotation => Value::Rotation(rot(0)),
-        Type::Frame => Value::Frame {
-            rotation: rot(3),
-            origin: v(0),
-        },
-        Type::Twist => Value::Twist {
-            linear: v(0),
-            angular: v(3),
-        },
-        Type::Wrench => Value::Wrench {
-            force: v(0),
-            torque: v(3),
-        },
+        Type::Rotation => rot(&c[..3], &mut flat[..9]),
+        Type::Frame => {
+            rot(&c[3..6], &mut flat[..9]);
+            flat[9..12].copy_from_slice(&c[..3]);
+        }
+        _ => flat[..ty.value_len()].copy_from_slice(&c[..ty.value_len()]),
     }
+    Value::read_from(ty, &flat)
 }
 
 /// Format one number for the trace; non-finite numbers become the empty string.
