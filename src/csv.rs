@@ -82,10 +82,7 @@ impl<'a> Csv<'a> {
     }
 
     /// Reads the next data row's fields (trimmed, unquoted) into `fields`; `None` at the end.
-    pub fn next_row(
-        &mut self,
-        fields: &mut Vec<&'a str>,
-    ) -> Option<Result<Position, FieldCount>> {
+    pub fn next_row(&mut self, fields: &mut Vec<&'a str>) -> Option<Result<Position, FieldCount>> {
         let (li, l) = self.lines.by_ref().find(|(_, l)| !l.trim().is_empty())?;
         self.row += 1;
         let at = Position {
@@ -118,7 +115,12 @@ pub fn unquote(field: &str) -> &str {
 mod tests {
     use super::*;
 
-    fn all(text: &str) -> (Vec<String>, Vec<Result<(Position, Vec<String>), FieldCount>>) {
+    fn all(
+        text: &str,
+    ) -> (
+        Vec<String>,
+        Vec<Result<(Position, Vec<String>), FieldCount>>,
+    ) {
         let mut csv = Csv::new(text).unwrap();
         let header = csv.header().iter().map(|s| s.to_string()).collect();
         let mut rows = Vec::new();
@@ -140,7 +142,10 @@ mod tests {
             assert_eq!(h, ["a", "b"], "{text:?}");
             assert_eq!(
                 rows,
-                vec![Ok((Position { row: 1, line: 3 }, vec!["1".into(), "2".into()]))]
+                vec![Ok((
+                    Position { row: 1, line: 3 },
+                    vec!["1".into(), "2".into()]
+                ))]
             );
         }
         assert!(Csv::new("\n  \n").is_none());

@@ -1,12 +1,12 @@
 //! `tasl check FILE.task [--set name=value]...`: parse, check and summarize a task.
 
-use tasl::expr::VarKind;
-use tasl::lang::{load_task, LoadedTask};
-use tasl::task::{ConstraintKind, Priority};
 use clap::Args;
 use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;
+use tasl::expr::VarKind;
+use tasl::lang::{load_task, LoadedTask};
+use tasl::task::{ConstraintKind, Priority};
 
 /// Arguments of `tasl check`.
 #[derive(Args, Debug, Clone)]

@@ -1,12 +1,12 @@
 //! `tasl generate`: sample a learned model into a CSV.
 
-use tasl::lfd::model::SIGNALS;
-use tasl::lfd::{LearnedModel, LfdError};
 use clap::Args;
 use nalgebra::Vector3;
 use std::fmt::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
+use tasl::lfd::model::SIGNALS;
+use tasl::lfd::{LearnedModel, LfdError};
 
 /// Arguments of `tasl generate`.
 #[derive(Args, Debug)]

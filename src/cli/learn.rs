@@ -1,13 +1,13 @@
 //! `tasl learn`: learn a traPPCA model from demonstration CSV files.
 
+use clap::{Args, ValueEnum};
+use std::path::PathBuf;
+use std::process::ExitCode;
 use tasl::lfd::model::GROUPS;
 use tasl::lfd::{
     learn, load_demonstrations, LatentChoice, LearnOptions, LfdError, PreprocessOptions,
     ScalingMode,
 };
-use clap::{Args, ValueEnum};
-use std::path::PathBuf;
-use std::process::ExitCode;
 
 /// Signal weighting before PPCA.
 #[derive(Clone, Copy, Debug, ValueEnum)]
@@ -79,9 +79,10 @@ fn parse_group_weights(text: &str) -> Result<[f64; 5], String> {
     let mut w = [1.0; 5];
     let items = super::assign::parse_assignments(text).map_err(|e| e.to_string())?;
     for (name, v) in items {
-        let g = names.iter().position(|n| *n == name).ok_or_else(|| {
-            format!("unknown group `{name}` (groups: {})", names.join(", "))
-        })?;
+        let g = names
+            .iter()
+            .position(|n| *n == name)
+            .ok_or_else(|| format!("unknown group `{name}` (groups: {})", names.join(", ")))?;
         if v <= 0.0 {
             return Err(format!(
                 "the {} weight must be finite and > 0, got {v}",

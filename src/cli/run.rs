@@ -4,6 +4,11 @@
 //! [`Stepper`], a [`KinematicArm`], a [`SimClock`], the `--inputs` replay, and the trace,
 //! tick-time and progress observers; the loop itself is [`Runner::run`].
 
+use clap::Args;
+use indicatif::{ProgressBar, ProgressStyle};
+use std::io::IsTerminal;
+use std::path::PathBuf;
+use std::process::ExitCode;
 use tasl::control::{CompileError, Controller, ControllerSettings};
 use tasl::lang::load_task;
 use tasl::robots::KinematicArm;
@@ -15,11 +20,6 @@ use tasl::runtime::{
     Observer, Outcome, RecordError, Runner, RunnerError, SimClock, Step, StepError, Stepper,
     StepperSettings,
 };
-use clap::Args;
-use indicatif::{ProgressBar, ProgressStyle};
-use std::io::IsTerminal;
-use std::path::PathBuf;
-use std::process::ExitCode;
 use thiserror::Error;
 
 /// Default run length when neither `--duration` nor the task declares one (s).
@@ -183,7 +183,10 @@ pub enum RunError {
 /// `tasl run`: returns the process exit code (0 normal stop, 1 error, 2 solver failures).
 pub fn run(args: &RunArgs) -> ExitCode {
     match execute(args) {
-        Ok(Finished { outcome: out, tick_us }) => {
+        Ok(Finished {
+            outcome: out,
+            tick_us,
+        }) => {
             eprintln!(
                 "{}: {} after {} ticks ({:.3} s simulated){}{}",
                 args.file.display(),
@@ -266,12 +269,13 @@ pub fn execute(args: &RunArgs) -> Result<Finished, RunError> {
             }
         }
     }
-    let mut ctrl = Controller::new(loaded.task, &ControllerSettings::default()).map_err(
-        |source| RunError::Compile {
-            path: path.clone(),
-            source,
-        },
-    )?;
+    let mut ctrl =
+        Controller::new(loaded.task, &ControllerSettings::default()).map_err(|source| {
+            RunError::Compile {
+                path: path.clone(),
+                source,
+            }
+        })?;
     for (v, _, x) in &q0_over {
         ctrl.set_position(*v, *x);
     }

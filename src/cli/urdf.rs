@@ -1,8 +1,8 @@
 //! `tasl urdf`: print a URDF's kinematic tree, or the forward kinematics and Jacobian of a link.
-use tasl::robot::{suggest, JointKind, RobotModel};
 use serde_json::{json, Value as Json};
 use std::path::PathBuf;
 use std::process::ExitCode;
+use tasl::robot::{suggest, JointKind, RobotModel};
 
 /// Arguments of `tasl urdf`.
 #[derive(clap::Args, Debug)]

@@ -408,7 +408,10 @@ impl Stepper {
             let name = &self.ctrl.task().graph.variables()[i].name;
             return Err(Failure {
                 reason: FailureReason::NonFiniteCommand,
-                message: format!("variable '{name}': commanded velocity {} is not finite", vel[i]),
+                message: format!(
+                    "variable '{name}': commanded velocity {} is not finite",
+                    vel[i]
+                ),
             });
         }
         self.velocities.copy_from_slice(vel);

@@ -271,10 +271,14 @@ impl<W: Write> Observer for TraceRecorder<W> {
         let vel = stepper.velocities();
         let evaluated = stepper.evaluated();
         self.cells.clear();
-        self.cells.extend(self.joints.iter().map(|v| pos[v.index()]));
-        self.cells.extend(self.joints.iter().map(|v| vel[v.index()]));
-        self.cells.extend(self.features.iter().map(|v| pos[v.index()]));
-        self.cells.extend(self.features.iter().map(|v| vel[v.index()]));
+        self.cells
+            .extend(self.joints.iter().map(|v| pos[v.index()]));
+        self.cells
+            .extend(self.joints.iter().map(|v| vel[v.index()]));
+        self.cells
+            .extend(self.features.iter().map(|v| pos[v.index()]));
+        self.cells
+            .extend(self.features.iter().map(|v| vel[v.index()]));
         for &o in &self.outputs {
             let before = self.cells.len();
             push_value_cells(&stepper.value(o), &mut self.cells);
