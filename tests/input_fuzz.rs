@@ -187,3 +187,54 @@ fn model_file_truncations_and_mutations_never_panic() {
     eprintln!("{loaded} model variants loaded");
     assert!(loaded > 50, "only {loaded} variants loaded");
 }
+
+#[test]
+fn input_replay_csv_truncations_and_mutations_never_panic() {
+    use tasl::control::{Controller, ControllerSettings};
+    use tasl::runtime::replay::InputReplay;
+    use tasl::runtime::{InputSource, JointState, Stepper, StepperSettings};
+    const REPLACEMENTS: [char; 10] = [',', '-', '.', 'e', '9', ' ', '\n', 'n', '"', '\t'];
+    let task = "feature s = 0\ninput target: scalar = 0\ninput pose: frame\n\
+                constraint follow: error s - target gain 5\nduration 1\n";
+    let loaded = tasl::lang::load_source(
+        std::path::Path::new("fuzz.task"),
+        task,
+        std::path::Path::new("."),
+        &[],
+    )
+    .unwrap();
+    let ctrl = Controller::new(loaded.task, &ControllerSettings::default()).unwrap();
+    let mut stepper = Stepper::new(ctrl, vec![], StepperSettings::default()).unwrap();
+    let mut text = String::from("time,target,pose.x,pose.y,pose.z,pose.rx,pose.ry,pose.rz\n");
+    for k in 0..20 {
+        let t = k as f64 * 0.05;
+        text += &format!("{t},{},0.1,0.2,0.3,0.0,{},0.5\n", t.sin(), 0.1 * t);
+    }
+    let mut parsed = 0;
+    let mut variant = |what: &str, t: &str| {
+        no_panic(what, t, || {
+            let Ok(mut replay) = InputReplay::from_csv_str("fuzz.csv", t, stepper.controller())
+            else {
+                return;
+            };
+            parsed += 1;
+            for k in 0..25 {
+                let t = k as f64 * 0.04;
+                replay.poll(t, &mut stepper);
+                let step = stepper.step(t, JointState::positions(&[])).unwrap();
+                if step.failure.is_some() {
+                    assert!(stepper.velocities().iter().all(|v| *v == 0.0), "{what}");
+                }
+                assert!(stepper.velocities().iter().all(|v| v.is_finite()), "{what}");
+                stepper.advance(0.04);
+            }
+        })
+    };
+    for (what, t) in truncations(&text, 17) {
+        variant(&what, t);
+    }
+    for (what, t) in mutations(&text, 13, &REPLACEMENTS) {
+        variant(&what, &t);
+    }
+    assert!(parsed > 50, "only {parsed} variants parsed");
+}
