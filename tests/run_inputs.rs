@@ -138,6 +138,33 @@ fn stale_inputs_say_how_old_they_are() {
         "{first}"
     );
     assert_eq!(sum["ticks"], 51 + 10, "{sum}");
+    // Counted as stale input, not as a solver failure.
+    assert_eq!(sum["failures_by_reason"]["stale_input"], 10, "{sum}");
+    assert_eq!(sum["solver_failures"], 10, "{sum}");
+}
+
+#[test]
+fn replay_files_may_use_tabs_and_quotes_like_demonstrations() {
+    let dir = tempfile::tempdir().unwrap();
+    let (task, csv) = setup(dir.path(), "\"time\"\t\"target\"\n0\t\"2\"\n");
+    let out = dir.path().join("out");
+    let o = tasl_run(&task, &out, &["--inputs", csv.to_str().unwrap()]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let t = Trace::read(&out);
+    let s = t.series("s");
+    // The closed loop towards the replayed target 2.
+    let n = s.len() - 1;
+    assert!(
+        (s[n] - euler(0.0, 2.0, n)).abs() < 1e-9,
+        "{} vs {}",
+        s[n],
+        euler(0.0, 2.0, n)
+    );
 }
 
 #[test]
