@@ -115,12 +115,9 @@ pub fn unquote(field: &str) -> &str {
 mod tests {
     use super::*;
 
-    fn all(
-        text: &str,
-    ) -> (
-        Vec<String>,
-        Vec<Result<(Position, Vec<String>), FieldCount>>,
-    ) {
+    type Rows = Vec<Result<(Position, Vec<String>), FieldCount>>;
+
+    fn all(text: &str) -> (Vec<String>, Rows) {
         let mut csv = Csv::new(text).unwrap();
         let header = csv.header().iter().map(|s| s.to_string()).collect();
         let mut rows = Vec::new();
