@@ -148,3 +148,31 @@ pub trait InputSource {
     /// Gives `inputs` the samples available at time `t` (see [`Stepper::set_input`]).
     fn poll(&mut self, t: f64, inputs: &mut Stepper);
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sim_clock_ticks_at_exact_multiples() {
+        let mut c = SimClock::new(0.1);
+        for k in 0..5 {
+            assert_eq!(c.now(), k as f64 * 0.1);
+            c.wait_next();
+        }
+    }
+
+    #[test]
+    fn wall_clock_waits_for_each_period() {
+        let dt = 0.002;
+        let mut c = WallClock::new(dt);
+        let mut last = c.now();
+        for k in 1..=5 {
+            c.wait_next();
+            let t = c.now();
+            assert!(t >= k as f64 * dt, "tick {k} at {t}");
+            assert!(t > last);
+            last = t;
+        }
+    }
+}
