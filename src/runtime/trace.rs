@@ -5,7 +5,9 @@
 //! empty cell, so the file never contains `NaN` or `inf`. The last column, `event`, holds
 //! the names of the events of that tick separated by `;`.
 
-use crate::expr::{so3, Type, Value};
+use super::runner::{Observer, RecordError};
+use super::stepper::{Step, Stepper};
+use crate::expr::{so3, AnyExpr, Type, Value, VarId};
 use std::collections::HashSet;
 use std::io::{self, Write};
 use thiserror::Error;
@@ -70,57 +72,47 @@ pub fn value_columns(name: &str, ty: Type) -> Vec<String> {
 }
 
 /// Append the trace cells of `v` (as many as [`value_columns`] gives for its type).
-/// Rotations are written as rotation vectors (log map, angle in [0, π]).
+///
+/// The cells are the expression layer's flat layout ([`Value::write_to`]) with two changes
+/// for readability: a rotation is written as its rotation vector (log map, angle in [0, π]),
+/// and a frame puts its origin before its rotation.
 pub fn push_value_cells(v: &Value, out: &mut Vec<f64>) {
-    match v {
-        Value::Scalar(x) => out.push(*x),
-        Value::Vector(p) => out.extend(p.iter()),
-        Value::Rotation(r) => out.extend(so3::log(r).iter()),
-        Value::Frame { rotation, origin } => {
-            out.extend(origin.iter());
-            out.extend(so3::log(rotation).iter());
+    let ty = v.ty();
+    let mut flat = [0.0; 12];
+    v.write_to(&mut flat);
+    let log = |m: &[f64]| so3::log(&nalgebra::Matrix3::from_column_slice(m));
+    match ty {
+        Type::Rotation => out.extend(log(&flat[..9]).iter()),
+        Type::Frame => {
+            out.extend_from_slice(&flat[9..12]);
+            out.extend(log(&flat[..9]).iter());
         }
-        Value::Twist { linear, angular } => {
-            out.extend(linear.iter());
-            out.extend(angular.iter());
-        }
-        Value::Wrench { force, torque } => {
-            out.extend(force.iter());
-            out.extend(torque.iter());
-        }
+        _ => out.extend_from_slice(&flat[..ty.value_len()]),
     }
 }
 
 /// The inverse of [`push_value_cells`]: the value of type `ty` from its trace cells (a rotation
 /// from its rotation vector). Non-finite cells stay non-finite, so a consumer can refuse them.
 pub fn value_from_cells(ty: Type, c: &[f64]) -> Value {
-    let v = |i: usize| nalgebra::Vector3::new(c[i], c[i + 1], c[i + 2]);
+    let mut flat = [0.0; 12];
     // A non-finite rotation vector must stay non-finite so that the controller refuses it.
-    let rot = |i: usize| {
-        let phi = v(i);
+    let rot = |phi: &[f64], out: &mut [f64]| {
+        let phi = nalgebra::Vector3::new(phi[0], phi[1], phi[2]);
         if phi.iter().all(|x| x.is_finite()) {
-            so3::exp(&phi)
+            out.copy_from_slice(so3::exp(&phi).as_slice());
         } else {
-            nalgebra::Matrix3::from_element(f64::NAN)
+            out.fill(f64::NAN);
         }
     };
     match ty {
-        Type::Scalar => Value::Scalar(c[0]),
-        Type::Vector => Value::Vector(v(0)),
-        Type::Rotation => Value::Rotation(rot(0)),
-        Type::Frame => Value::Frame {
-            rotation: rot(3),
-            origin: v(0),
-        },
-        Type::Twist => Value::Twist {
-            linear: v(0),
-            angular: v(3),
-        },
-        Type::Wrench => Value::Wrench {
-            force: v(0),
-            torque: v(3),
-        },
+        Type::Rotation => rot(&c[..3], &mut flat[..9]),
+        Type::Frame => {
+            rot(&c[3..6], &mut flat[..9]);
+            flat[9..12].copy_from_slice(&c[..3]);
+        }
+        _ => flat[..ty.value_len()].copy_from_slice(&c[..ty.value_len()]),
     }
+    Value::read_from(ty, &flat)
 }
 
 /// Format one number for the trace; non-finite numbers become the empty string.
@@ -207,6 +199,97 @@ impl<W: Write> TraceWriter<W> {
     pub fn finish(mut self) -> Result<W, TraceError> {
         self.out.flush()?;
         Ok(self.out)
+    }
+}
+
+/// Trace columns for a run: `q.<joint>` for every joint, then `qdot.<joint>`, then every
+/// feature's value, then every feature's `.dot`, then the outputs (expanded by type; an output
+/// whose column would clash with an earlier one is written as `out.<name>`).
+pub fn trace_columns(
+    task: &crate::task::Task,
+    joints: &[(String, VarId)],
+    features: &[(String, VarId)],
+) -> Vec<String> {
+    let mut cols = Vec::new();
+    cols.extend(joints.iter().map(|(n, _)| format!("q.{n}")));
+    cols.extend(joints.iter().map(|(n, _)| format!("qdot.{n}")));
+    cols.extend(features.iter().map(|(n, _)| n.clone()));
+    cols.extend(features.iter().map(|(n, _)| format!("{n}.dot")));
+    // An output named like a joint/feature column (e.g. `output xi = xi`) gets an `out.`
+    // prefix instead of failing the run.
+    let taken: HashSet<String> = cols.iter().cloned().collect();
+    for o in &task.outputs {
+        let c = value_columns(&o.name, o.expr.ty());
+        if c.iter()
+            .any(|c| taken.contains(c) || c == "time" || c == "event")
+        {
+            cols.extend(value_columns(&format!("out.{}", o.name), o.expr.ty()));
+        } else {
+            cols.extend(c);
+        }
+    }
+    cols
+}
+
+/// Observer writing one trace row per step: positions the step saw, velocities it commanded
+/// (zero after a failure), outputs (empty cells when not evaluated) and events.
+pub struct TraceRecorder<W: Write> {
+    writer: TraceWriter<W>,
+    joints: Vec<VarId>,
+    features: Vec<VarId>,
+    outputs: Vec<AnyExpr>,
+    cells: Vec<f64>,
+}
+
+impl<W: Write> TraceRecorder<W> {
+    /// Writes the header (see [`trace_columns`]) for the stepper's joints and `features`.
+    pub fn new(
+        out: W,
+        stepper: &Stepper,
+        features: &[(String, VarId)],
+    ) -> Result<TraceRecorder<W>, TraceError> {
+        let task = stepper.controller().task();
+        let columns = trace_columns(task, stepper.joints(), features);
+        Ok(TraceRecorder {
+            writer: TraceWriter::new(out, &columns)?,
+            joints: stepper.joints().iter().map(|(_, v)| *v).collect(),
+            features: features.iter().map(|(_, v)| *v).collect(),
+            outputs: task.outputs.iter().map(|o| o.expr).collect(),
+            cells: Vec::with_capacity(columns.len()),
+        })
+    }
+
+    /// Flushes and returns the writer.
+    pub fn finish(self) -> Result<W, TraceError> {
+        self.writer.finish()
+    }
+}
+
+impl<W: Write> Observer for TraceRecorder<W> {
+    fn step(&mut self, stepper: &Stepper, step: &Step) -> Result<(), RecordError> {
+        let pos = stepper.controller().positions();
+        let vel = stepper.velocities();
+        let evaluated = stepper.evaluated();
+        self.cells.clear();
+        self.cells
+            .extend(self.joints.iter().map(|v| pos[v.index()]));
+        self.cells
+            .extend(self.joints.iter().map(|v| vel[v.index()]));
+        self.cells
+            .extend(self.features.iter().map(|v| pos[v.index()]));
+        self.cells
+            .extend(self.features.iter().map(|v| vel[v.index()]));
+        for &o in &self.outputs {
+            let before = self.cells.len();
+            push_value_cells(&stepper.value(o), &mut self.cells);
+            // Not evaluated this tick: empty cells rather than the last tick's values.
+            if !evaluated {
+                self.cells[before..].iter_mut().for_each(|c| *c = f64::NAN);
+            }
+        }
+        let events: Vec<&str> = stepper.events().collect();
+        self.writer.row(step.time, &self.cells, &events)?;
+        Ok(())
     }
 }
 
