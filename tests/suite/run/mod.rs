@@ -2,6 +2,8 @@
 
 mod cli;
 mod examples;
+mod golden;
 mod input_fuzz;
 mod inputs;
 mod readme_example;
+mod runtime;
