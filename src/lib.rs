@@ -9,6 +9,7 @@ pub mod expr;
 pub mod lang;
 pub mod lfd;
 pub mod robot;
+pub mod robots;
 pub mod sim;
 pub mod solver;
 pub mod suggest;

@@ -1,0 +1,3 @@
+//! Robot implementations behind the runtime's robot trait.
+
+pub mod udp;
