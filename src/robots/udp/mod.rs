@@ -1,3 +1,11 @@
-//! The network robot: the tasl robot protocol over UDP (docs/robot-protocol.md).
+//! The network robot: the tasl robot protocol over UDP (`docs/robot-protocol.md`).
+//!
+//! [`client::UdpRobot`] is tasl's side (`tasl run --robot udp://HOST:PORT`),
+//! [`server::RobotSide`] the robot side (`tasl robot-sim`), [`wire`] the message layouts.
 
+pub mod client;
+pub mod server;
 pub mod wire;
+
+pub use client::{ClientSettings, ConnectError, LinkError, LinkStats, UdpRobot};
+pub use server::{KinematicServedArm, RobotSide, ServedArm, ServerCounts, ServerSettings};

@@ -859,7 +859,10 @@ mod tests {
         let mut out = Command::default();
         // Every truncation, and one byte too many.
         for n in 0..buf.len() {
-            assert!(decode_command(&buf[..n], 2, &mut out).is_err(), "length {n}");
+            assert!(
+                decode_command(&buf[..n], 2, &mut out).is_err(),
+                "length {n}"
+            );
         }
         let mut long = buf.clone();
         long.push(0);
@@ -895,10 +898,7 @@ mod tests {
         );
         let mut bad = bye.clone();
         bad[HEADER_LEN + 4] = 0xFF;
-        assert!(matches!(
-            decode_bye(&bad),
-            Err(WireError::BadString { .. })
-        ));
+        assert!(matches!(decode_bye(&bad), Err(WireError::BadString { .. })));
         let mut bad = bye.clone();
         bad[HEADER_LEN + 2] = 200;
         assert!(matches!(decode_bye(&bad), Err(WireError::TooShort { .. })));
@@ -915,7 +915,7 @@ mod tests {
             x ^= x << 17;
             let len = (x % 200) as usize;
             let mut data: Vec<u8> = (0..len).map(|i| (x >> (i % 56)) as u8).collect();
-            if len >= 8 && x % 3 == 0 {
+            if len >= 8 && x.is_multiple_of(3) {
                 data[..4].copy_from_slice(&MAGIC);
                 data[6] = (x % 7) as u8;
                 data[7] = 0;

@@ -5,4 +5,5 @@ mod expressions;
 mod kinematics;
 mod pinocchio;
 mod real_world;
+mod udp;
 mod validation;
