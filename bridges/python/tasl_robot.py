@@ -231,6 +231,14 @@ class RobotSide:
             return False
         self.peer_seq = seq
         self.last_command = now()
+        if mode != 1:
+            for k, i in enumerate(self.order):
+                limit = self.arm.joints[i]["velocity"]
+                if abs(qd[k]) > limit:
+                    # A command beyond the limit is the controller's fault (section 4).
+                    self.bye(2, f"joint '{self.arm.names[i]}' commanded {qd[k]} rad/s, "
+                                f"beyond its limit of {limit}")
+                    return False
         self.holding = mode == 1
         for k, i in enumerate(self.order):
             self.qd[i] = 0.0 if self.holding else qd[k]

@@ -142,6 +142,19 @@ class RobotSideTest(unittest.TestCase):
         self.assertTrue(self.side.holding)
         self.assertLess(q_a - 0.1, 0.03 + 0.01)  # moved at most ~watchdog x 1 rad/s
 
+    def test_command_beyond_the_velocity_limit_ends_the_session(self):
+        c = self.start()
+        c.hello(["a", "b"])
+        c.receive()
+        seq, *_ = c.state(2)
+        c.command(seq, [2.5, 0.0])  # a's limit is 2 rad/s
+        kind, _, data = c.receive()
+        self.assertEqual(kind, tr.BYE)
+        r = tr.Reader(data, tr.HEADER.size)
+        self.assertEqual(r.take("H"), 2)
+        self.assertIn("joint 'a' commanded 2.5", r.string())
+        self.assertEqual(self.arm.q, [0.1, -0.2])
+
     def test_non_finite_command_is_refused(self):
         c = self.start()
         c.hello(["a", "b"])
