@@ -1,7 +1,10 @@
 //! Robot implementations of [`crate::runtime::Robot`].
 //!
 //! * [`KinematicArm`]: a simulated arm whose joints follow the commanded velocities exactly.
+//! * [`udp`]: a robot over the network, speaking the tasl robot protocol
+//!   (`docs/robot-protocol.md`), and the robot side that serves an arm with it.
 
 pub mod kinematic;
+pub mod udp;
 
 pub use kinematic::KinematicArm;
