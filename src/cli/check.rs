@@ -63,7 +63,7 @@ pub fn run(args: &CheckArgs) -> ExitCode {
 /// bounds, monitors, outputs.
 pub fn summary(t: &LoadedTask) -> String {
     let task = &t.task;
-    let vars = task.graph.variables();
+    let vars = task.graph().variables();
     let nj = vars.iter().filter(|v| v.kind == VarKind::Joint).count();
     let nf = vars.iter().filter(|v| v.kind == VarKind::Feature).count();
     let mut out = format!("{}: ok\n", t.path.display());
@@ -77,19 +77,19 @@ pub fn summary(t: &LoadedTask) -> String {
     }
     // rows[kind][priority]
     let mut rows = [[0usize; 2]; 3];
-    for c in &task.constraints {
-        let k = match c.kind {
+    for c in task.constraints() {
+        let k = match c.kind() {
             ConstraintKind::Error { .. } => 0,
             ConstraintKind::Velocity { .. } => 1,
             ConstraintKind::Measurement { .. } => 2,
         };
-        let p = usize::from(c.priority == Priority::Soft);
+        let p = usize::from(c.priority() == Priority::Soft);
         rows[k][p] += task.rows(c);
     }
     let total: usize = rows.iter().flatten().sum();
     out.push_str(&format!(
         "constraints: {} ({total} rows)\n",
-        task.constraints.len()
+        task.constraints().len()
     ));
     for (k, name) in ["error", "velocity", "measurement"].iter().enumerate() {
         out.push_str(&format!(
@@ -99,9 +99,9 @@ pub fn summary(t: &LoadedTask) -> String {
     }
     out.push_str(&format!(
         "velocity bounds: {}\n",
-        task.velocity_bounds.len()
+        task.velocity_bounds().len()
     ));
-    let l = &task.limits;
+    let l = task.limits();
     let onoff = |b: bool| if b { "on" } else { "off" };
     out.push_str(&format!(
         "joint limits: position {} (margin {}), velocity {}\n",
@@ -110,8 +110,8 @@ pub fn summary(t: &LoadedTask) -> String {
         onoff(l.velocity)
     ));
     out.push_str(&format!("inputs: {}\n", t.inputs.len()));
-    out.push_str(&format!("monitors: {}\n", task.monitors.len()));
-    out.push_str(&format!("outputs: {}\n", task.outputs.len()));
+    out.push_str(&format!("monitors: {}\n", task.monitors().len()));
+    out.push_str(&format!("outputs: {}\n", task.outputs().len()));
     if !t.params.is_empty() {
         let ps: Vec<String> = t.params.iter().map(|(n, v)| format!("{n}={v}")).collect();
         out.push_str(&format!("params: {}\n", ps.join(", ")));

@@ -161,7 +161,7 @@ pub fn trace_columns(
     // An output named like a joint/feature column (e.g. `output xi = xi`) gets an `out.`
     // prefix instead of failing the run.
     let taken: std::collections::HashSet<String> = cols.iter().cloned().collect();
-    for o in &ctrl.task().outputs {
+    for o in ctrl.task().outputs() {
         let c = value_columns(&o.name, o.expr.ty());
         if c.iter()
             .any(|c| taken.contains(c) || c == "time" || c == "event")
@@ -199,7 +199,7 @@ pub fn simulate<W: Write>(
         return Err(SimError::TooManyTicks(steps));
     }
     let last_k = steps as u64;
-    let outputs: Vec<AnyExpr> = ctrl.task().outputs.iter().map(|o| o.expr).collect();
+    let outputs: Vec<AnyExpr> = ctrl.task().outputs().iter().map(|o| o.expr).collect();
     let mut q = vec![0.0; joints.len()];
     let mut qdot = vec![0.0; joints.len()];
     let mut cells = Vec::new();
@@ -472,7 +472,7 @@ pub fn execute(args: &RunArgs) -> Result<Outcome, RunError> {
         }
     }
     for (v, name, x) in &q0_over {
-        if let Some((lo, hi)) = loaded.task.graph.variables()[v.index()].position_limits {
+        if let Some((lo, hi)) = loaded.task.graph().variables()[v.index()].position_limits {
             if *x < lo || *x > hi {
                 eprintln!("warning: --q0 {name}={x} is outside the joint's limits [{lo}, {hi}]");
             }

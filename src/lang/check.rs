@@ -14,7 +14,7 @@ use crate::lfd::generator::Generator;
 use crate::lfd::model::LearnedModel;
 use crate::task::{
     Constraint, ConstraintKind, LimitSettings, Monitor, MonitorAction, Output, Priority, Target,
-    Task, VelocityBound,
+    Task, TaskParts, VelocityBound,
 };
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -230,12 +230,15 @@ impl<'a> Checker<'a> {
         if !self.diags.is_empty() {
             return Err(self.diags);
         }
-        let mut task = Task::new(self.graph);
-        task.constraints = self.constraints;
-        task.velocity_bounds = self.bounds;
-        task.limits = self.limits;
-        task.monitors = self.monitors;
-        task.outputs = self.outputs;
+        let parts = TaskParts {
+            constraints: self.constraints,
+            velocity_bounds: self.bounds,
+            limits: self.limits,
+            monitors: self.monitors,
+            outputs: self.outputs,
+        };
+        let task = Task::from_parts(self.graph, parts)
+            .map_err(|e| vec![Diagnostic::global(e.to_string())])?;
         Ok(LoadedTask {
             task,
             path: path.to_path_buf(),
@@ -1437,17 +1440,18 @@ impl<'a> Checker<'a> {
                 }
                 _ => return Err(()),
             };
-            self.constraints.push(Constraint {
-                name: if is_array {
-                    format!("{}[{k}]", name.name)
-                } else {
-                    name.name.clone()
-                },
-                kind: ckind,
-                weight: weight_expr,
-                priority,
-                target,
-            });
+            let cname = if is_array {
+                format!("{}[{k}]", name.name)
+            } else {
+                name.name.clone()
+            };
+            match Constraint::new(cname, ckind, target, priority, weight_expr) {
+                Ok(c) => self.constraints.push(c),
+                Err(e) => {
+                    self.err(Diagnostic::new(e.to_string(), kind_span, "invalid constraint"));
+                    return Err(());
+                }
+            }
         }
         Ok(())
     }

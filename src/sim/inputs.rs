@@ -191,7 +191,7 @@ impl InputReplay {
             }
         }
         // Every input's columns, to map the header onto.
-        let inputs = ctrl.task().graph.inputs();
+        let inputs = ctrl.task().graph().inputs();
         let expected: Vec<(usize, Type, Vec<String>)> = inputs
             .iter()
             .enumerate()

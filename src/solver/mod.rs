@@ -1,35 +1,160 @@
-//! The weighted QP of one control tick and its solver backend.
+//! The weighted QP of one control tick and its solver backends.
 //!
-//! The controller's problem (seed 002, eq. 10) is put in Clarabel's form
+//! The controller's problem (seed 002, eq. 10) is put in the conic form
 //!
 //! ```text
 //! minimize ½ xᵀ P x   subject to   A x + s = b,   s ∈ {0}^{n_eq} × ℝ₊^{n_ineq}
 //! ```
 //!
-//! with `P` diagonal. The sparsity patterns are fixed when the task is compiled; every tick
-//! only overwrites values, so the solver is set up once and later ticks use Clarabel's
-//! `update_*` calls.
+//! with `P` diagonal. The sparsity patterns are fixed when the task is compiled: a backend is
+//! made once from the [`QpStructure`] and the [`SolverSettings`] ([`QpBackend::new`]), and
+//! every tick only hands it new values. [`ClarabelQp`] is the one backend.
 
-use clarabel::algebra::CscMatrix;
-use clarabel::solver::{
-    DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
-};
+mod clarabel;
 
-/// Errors of a QP solve.
+pub use self::clarabel::ClarabelQp;
+
+/// How a backend ended a solve that produced no solution. The names are Clarabel's.
+#[derive(Copy, Clone, Debug, PartialEq, Eq, Hash)]
+pub enum QpStatus {
+    /// The solver has not run.
+    Unsolved,
+    /// The hard constraints contradict each other.
+    PrimalInfeasible,
+    /// The objective is unbounded below.
+    DualInfeasible,
+    /// Primal infeasible, to reduced accuracy.
+    AlmostPrimalInfeasible,
+    /// Dual infeasible, to reduced accuracy.
+    AlmostDualInfeasible,
+    /// The iteration limit ([`SolverSettings::max_iter`]) was reached.
+    MaxIterations,
+    /// The time limit was reached.
+    MaxTime,
+    /// Numerical trouble (e.g. a singular factorization).
+    NumericalError,
+    /// The iterates stopped improving.
+    InsufficientProgress,
+    /// A user callback stopped the solver.
+    CallbackTerminated,
+}
+
+impl QpStatus {
+    /// A stable snake_case code.
+    pub fn code(self) -> &'static str {
+        match self {
+            QpStatus::Unsolved => "unsolved",
+            QpStatus::PrimalInfeasible => "primal_infeasible",
+            QpStatus::DualInfeasible => "dual_infeasible",
+            QpStatus::AlmostPrimalInfeasible => "almost_primal_infeasible",
+            QpStatus::AlmostDualInfeasible => "almost_dual_infeasible",
+            QpStatus::MaxIterations => "max_iterations",
+            QpStatus::MaxTime => "max_time",
+            QpStatus::NumericalError => "numerical_error",
+            QpStatus::InsufficientProgress => "insufficient_progress",
+            QpStatus::CallbackTerminated => "callback_terminated",
+        }
+    }
+}
+
+impl std::fmt::Display for QpStatus {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        // The variant name, as the messages have always shown it.
+        std::fmt::Debug::fmt(self, f)
+    }
+}
+
+/// Errors of a QP backend.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum QpError {
-    /// The solver rejected the problem data at set-up.
+    /// A setting out of range.
+    #[error("solver setting {name} must be {rule}, got {value}")]
+    Settings {
+        /// The setting.
+        name: &'static str,
+        /// What it must be.
+        rule: &'static str,
+        /// The value given.
+        value: f64,
+    },
+    /// The backend rejected the problem data at set-up (its message).
     #[error("QP set-up failed: {0}")]
     Setup(String),
-    /// The solver rejected a data update.
+    /// The backend rejected a data update (its message).
     #[error("QP data update failed: {0}")]
     Update(String),
-    /// The solver finished without a solution.
+    /// The backend finished without a solution.
     #[error("QP not solved: {0}")]
-    Status(String),
-    /// The solver reported success but returned non-finite numbers.
+    Status(QpStatus),
+    /// The backend reported success but returned non-finite numbers.
     #[error("QP solution is not finite")]
     NonFinite,
+}
+
+impl QpError {
+    /// A stable snake_case code.
+    pub fn code(&self) -> &'static str {
+        match self {
+            QpError::Settings { .. } => "solver_settings",
+            QpError::Setup(_) => "solver_setup",
+            QpError::Update(_) => "solver_update",
+            QpError::Status(_) => "solver_status",
+            QpError::NonFinite => "solver_non_finite",
+        }
+    }
+}
+
+/// Tolerances and limits of the QP solve.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SolverSettings {
+    /// Iteration limit of one solve.
+    pub max_iter: u32,
+    /// Absolute duality-gap tolerance.
+    pub tol_gap_abs: f64,
+    /// Relative duality-gap tolerance.
+    pub tol_gap_rel: f64,
+    /// Feasibility tolerance.
+    pub tol_feas: f64,
+}
+
+impl Default for SolverSettings {
+    /// Tight tolerances: a control tick's QP is small and well scaled, and loose solutions
+    /// show as jitter in the commanded velocities.
+    fn default() -> Self {
+        SolverSettings {
+            max_iter: 100,
+            tol_gap_abs: 1e-10,
+            tol_gap_rel: 1e-10,
+            tol_feas: 1e-10,
+        }
+    }
+}
+
+impl SolverSettings {
+    /// Checks the ranges: at least one iteration, tolerances positive and finite.
+    pub fn validate(&self) -> Result<(), QpError> {
+        if self.max_iter == 0 {
+            return Err(QpError::Settings {
+                name: "max_iter",
+                rule: "at least 1",
+                value: 0.0,
+            });
+        }
+        for (name, value) in [
+            ("tol_gap_abs", self.tol_gap_abs),
+            ("tol_gap_rel", self.tol_gap_rel),
+            ("tol_feas", self.tol_feas),
+        ] {
+            if !(value.is_finite() && value > 0.0) {
+                return Err(QpError::Settings {
+                    name,
+                    rule: "positive and finite",
+                    value,
+                });
+            }
+        }
+        Ok(())
+    }
 }
 
 /// Sparsity structure of the tick QP (compressed sparse columns).
@@ -59,118 +184,19 @@ impl QpStructure {
     }
 }
 
-/// A QP backend: solves the problem for new values on a fixed structure.
-pub trait QpSolver {
+/// A QP backend: made once for a fixed structure, then solves for new values each tick.
+///
+/// A solve must not allocate once the backend is set up (the controller's tick allocates
+/// nothing of its own).
+pub trait QpBackend: std::fmt::Debug + Sized {
+    /// A backend for `structure` with `settings` (checked; see [`SolverSettings::validate`]).
+    fn new(structure: &QpStructure, settings: &SolverSettings) -> Result<Self, QpError>;
+
     /// Solves with diagonal `p` (length nx), `A` values in the structure's order, and `b`.
     /// Returns the primal solution.
     fn solve(&mut self, p: &[f64], a: &[f64], b: &[f64]) -> Result<&[f64], QpError>;
 
-    /// Multipliers `z` of the last solve (Clarabel's sign convention: `P x + Aᵀ z = 0`,
-    /// `z ∈ K*`).
+    /// Multipliers `z` of the last solve (`P x + Aᵀ z = 0`, `z ∈ K*`); empty before the
+    /// first solve.
     fn duals(&self) -> &[f64];
-}
-
-/// The Clarabel interior-point backend.
-pub struct ClarabelQp {
-    structure: QpStructure,
-    settings: DefaultSettings<f64>,
-    solver: Option<DefaultSolver<f64>>,
-    q: Vec<f64>,
-    // Owned copies handed to `update_*`, reused so that a solve does not allocate.
-    p_buf: Vec<f64>,
-    a_buf: Vec<f64>,
-    b_buf: Vec<f64>,
-}
-
-impl std::fmt::Debug for ClarabelQp {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("ClarabelQp")
-            .field("structure", &self.structure)
-            .field("set_up", &self.solver.is_some())
-            .finish()
-    }
-}
-
-impl ClarabelQp {
-    /// A backend for a structure; the solver itself is set up at the first solve.
-    pub fn new(structure: QpStructure) -> ClarabelQp {
-        let settings = DefaultSettingsBuilder::default()
-            .verbose(false)
-            // Data updates need the problem exactly as given: no presolve, no dropped zeros.
-            .presolve_enable(false)
-            .input_sparse_dropzeros(false)
-            .max_iter(100)
-            .tol_gap_abs(1e-10)
-            .tol_gap_rel(1e-10)
-            .tol_feas(1e-10)
-            .build()
-            .expect("static Clarabel settings are valid");
-        let q = vec![0.0; structure.nx];
-        ClarabelQp {
-            p_buf: vec![0.0; structure.nx],
-            a_buf: vec![0.0; structure.nnz()],
-            b_buf: vec![0.0; structure.rows()],
-            structure,
-            settings,
-            solver: None,
-            q,
-        }
-    }
-
-    fn matrices(&self, p: &[f64], a: &[f64]) -> (CscMatrix<f64>, CscMatrix<f64>) {
-        let nx = self.structure.nx;
-        let pm = CscMatrix::new(nx, nx, (0..=nx).collect(), (0..nx).collect(), p.to_vec());
-        let am = CscMatrix::new(
-            self.structure.rows(),
-            nx,
-            self.structure.a_colptr.clone(),
-            self.structure.a_rowval.clone(),
-            a.to_vec(),
-        );
-        (pm, am)
-    }
-}
-
-impl QpSolver for ClarabelQp {
-    fn solve(&mut self, p: &[f64], a: &[f64], b: &[f64]) -> Result<&[f64], QpError> {
-        match &mut self.solver {
-            Some(solver) => {
-                self.p_buf.copy_from_slice(p);
-                self.a_buf.copy_from_slice(a);
-                self.b_buf.copy_from_slice(b);
-                let update = |e: clarabel::solver::DataUpdateError| QpError::Update(e.to_string());
-                solver.update_P(&self.p_buf).map_err(update)?;
-                solver.update_A(&self.a_buf).map_err(update)?;
-                solver.update_b(&self.b_buf).map_err(update)?;
-            }
-            None => {
-                let (pm, am) = self.matrices(p, a);
-                let mut cones = Vec::new();
-                if self.structure.n_eq > 0 {
-                    cones.push(SupportedConeT::ZeroConeT(self.structure.n_eq));
-                }
-                if self.structure.n_ineq > 0 {
-                    cones.push(SupportedConeT::NonnegativeConeT(self.structure.n_ineq));
-                }
-                let solver =
-                    DefaultSolver::new(&pm, &self.q, &am, b, &cones, self.settings.clone())
-                        .map_err(|e| QpError::Setup(e.to_string()))?;
-                self.solver = Some(solver);
-            }
-        }
-        let solver = self.solver.as_mut().expect("set up above");
-        solver.solve();
-        match solver.solution.status {
-            SolverStatus::Solved | SolverStatus::AlmostSolved => {}
-            status => return Err(QpError::Status(format!("{status:?}"))),
-        }
-        if solver.solution.x.iter().any(|x| !x.is_finite()) {
-            return Err(QpError::NonFinite);
-        }
-        Ok(&solver.solution.x)
-    }
-
-    fn duals(&self) -> &[f64] {
-        self.solver.as_ref().map_or(&[], |s| &s.solution.z)
-    }
 }

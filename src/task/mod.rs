@@ -1,94 +1,23 @@
 //! The elaborated task: variables and expressions (in the graph), constraints, bounds,
 //! monitors and outputs. This is what the language's checker produces and what the
 //! controller compiles.
+//!
+//! Validation lives here and nowhere else: a [`Constraint`] checks itself when it is made,
+//! and a [`Task`] checks every part it is given against its graph (expressions that belong to
+//! it, velocity bounds against the URDF velocity limits, the limit margin against the position
+//! limits). The fields are private, so a `Task` that exists is one the controller can compile
+//! without checking anything again.
 
-use crate::expr::{AnyExpr, ExprGraph, Scalar, Type, VarId};
+mod constraint;
+mod error;
 
-/// Whether a constraint may be violated at a cost.
-#[derive(Copy, Clone, Debug, PartialEq, Eq)]
-pub enum Priority {
-    /// Never violated: no slack (eTaSL priorities 0 and 1).
-    Hard,
-    /// One slack per row, weighted in the objective (eTaSL priority 2).
-    Soft,
-}
+pub use constraint::{velocity_target_type, Constraint, ConstraintKind, Priority, Target};
+pub use error::TaskError;
 
-/// The three velocity-resolved controllers of eTaSL (seed 002, eqs. 11–13).
-#[derive(Clone, Debug, PartialEq)]
-pub enum ConstraintKind {
-    /// Eq. (11): `J ẋ = −K (e − target) − ∂e/∂t (+ ε)`.
-    Error {
-        /// The task expression e.
-        expr: AnyExpr,
-        /// The gain K (1/s), the inverse of the time constant.
-        gain: f64,
-    },
-    /// Eq. (12): `J ẋ = v − ∂g/∂t (+ ε)`; the target is the velocity v.
-    Velocity {
-        /// The task expression g.
-        expr: AnyExpr,
-    },
-    /// Eq. (13): `J_m ẋ = −K (h − h*) − ∂m/∂t (+ ε)`: the Jacobian comes from the model m, the
-    /// value from the measurement h.
-    Measurement {
-        /// The model m(q, χ_f, t) describing how the measurement evolves.
-        model: AnyExpr,
-        /// The measurement h (typically an input channel).
-        measurement: AnyExpr,
-        /// The gain K (1/s).
-        gain: f64,
-    },
-}
+use crate::expr::{AnyExpr, ExprGraph, Scalar, VarId, VarKind};
 
-/// What a constraint drives its rows to.
-#[derive(Clone, Debug, PartialEq)]
-pub enum Target {
-    /// Equality with zero (the identity for rotations and frames).
-    Zero,
-    /// Equality with an expression of the same type as the constrained one. For
-    /// [`ConstraintKind::Velocity`] it is the desired velocity: a scalar for a scalar, a vector
-    /// for a vector, a vector (angular velocity) for a rotation, a twist for a frame.
-    Equal(AnyExpr),
-    /// An inequality band, one entry per row; `None` leaves that side open.
-    Band {
-        /// target_lower, per row.
-        lower: Vec<Option<f64>>,
-        /// target_upper, per row.
-        upper: Vec<Option<f64>>,
-    },
-}
-
-/// One constraint of the task.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Constraint {
-    /// Name, for reports and diagnostics.
-    pub name: String,
-    /// Which of the three controllers.
-    pub kind: ConstraintKind,
-    /// Weight of the slack of every row (soft constraints); may vary in time.
-    pub weight: Scalar,
-    /// Hard or soft.
-    pub priority: Priority,
-    /// Equality or band.
-    pub target: Target,
-}
-
-impl Constraint {
-    /// The type whose rows this constraint constrains.
-    pub fn row_type(&self) -> Type {
-        match &self.kind {
-            ConstraintKind::Error { expr, .. } | ConstraintKind::Velocity { expr } => expr.ty(),
-            ConstraintKind::Measurement { measurement, .. } => measurement.ty(),
-        }
-    }
-
-    /// Number of QP rows: scalar 1, vector and rotation 3, frame, twist and wrench 6.
-    pub fn rows(&self) -> usize {
-        self.row_type().tangent_len()
-    }
-}
-
-/// A hard box bound on one variable's velocity.
+/// A hard box bound on one variable's velocity. Infinite ends are open; checked by
+/// [`Task::add_velocity_bound`].
 #[derive(Clone, Debug, PartialEq)]
 pub struct VelocityBound {
     /// The variable.
@@ -99,7 +28,7 @@ pub struct VelocityBound {
     pub upper: Option<f64>,
 }
 
-/// How URDF joint limits become hard constraints.
+/// How URDF joint limits become hard constraints. Checked by [`Task::set_limits`].
 #[derive(Clone, Debug, PartialEq)]
 pub struct LimitSettings {
     /// Enforce joint position limits: `K (lo + margin − q) ≤ q̇ ≤ K (hi − margin − q)`.
@@ -124,6 +53,24 @@ impl Default for LimitSettings {
     }
 }
 
+impl LimitSettings {
+    /// The velocity limit `v` a joint's `|q̇| ≤ v` row enforces, if any: positive finite URDF
+    /// limits only (a zero or absent limit means "not given").
+    pub fn velocity_limit(&self, info: &crate::expr::VarInfo) -> Option<f64> {
+        (self.velocity && info.kind == VarKind::Joint)
+            .then_some(info.velocity_limit)
+            .flatten()
+            .filter(|v| v.is_finite() && *v > 0.0)
+    }
+
+    /// The position limits a joint's limit rows enforce, if any.
+    pub fn position_limits(&self, info: &crate::expr::VarInfo) -> Option<(f64, f64)> {
+        (self.position && info.kind == VarKind::Joint)
+            .then_some(info.position_limits)
+            .flatten()
+    }
+}
+
 /// What a monitor does when its expression leaves its band.
 #[derive(Clone, Debug, PartialEq)]
 pub enum MonitorAction {
@@ -134,7 +81,7 @@ pub enum MonitorAction {
 }
 
 /// Watches a scalar expression and acts when it leaves `[lower, upper]`. It fires once each time
-/// the expression leaves the band (edge-triggered).
+/// the expression leaves the band (edge-triggered). Checked by [`Task::add_monitor`].
 #[derive(Clone, Debug, PartialEq)]
 pub struct Monitor {
     /// Name.
@@ -158,11 +105,10 @@ pub struct Output {
     pub expr: AnyExpr,
 }
 
-/// A checked task, ready to compile.
-#[derive(Clone, Debug)]
-pub struct Task {
-    /// The expression arena with the variables and inputs.
-    pub graph: ExprGraph,
+/// Everything a task holds besides its graph, for building one in a single checked call
+/// ([`Task::from_parts`]).
+#[derive(Clone, Debug, Default)]
+pub struct TaskParts {
     /// The constraints.
     pub constraints: Vec<Constraint>,
     /// Box bounds on variable velocities.
@@ -175,21 +121,218 @@ pub struct Task {
     pub outputs: Vec<Output>,
 }
 
+/// A checked task, ready to compile.
+#[derive(Clone, Debug)]
+pub struct Task {
+    graph: ExprGraph,
+    constraints: Vec<Constraint>,
+    velocity_bounds: Vec<VelocityBound>,
+    limits: LimitSettings,
+    monitors: Vec<Monitor>,
+    outputs: Vec<Output>,
+}
+
 impl Task {
-    /// A task with no constraints over the given graph.
-    pub fn new(graph: ExprGraph) -> Task {
-        Task {
+    /// A task with no constraints over `graph`, whose variables (and their URDF limits) are
+    /// fixed from now on, with `limits` (see [`set_limits`](Self::set_limits)).
+    pub fn new(graph: ExprGraph, limits: LimitSettings) -> Result<Task, TaskError> {
+        let mut task = Task {
             graph,
             constraints: Vec::new(),
             velocity_bounds: Vec::new(),
             limits: LimitSettings::default(),
             monitors: Vec::new(),
             outputs: Vec::new(),
+        };
+        task.set_limits(limits)?;
+        Ok(task)
+    }
+
+    /// A task with every part added in order; the first refused part is the error.
+    pub fn from_parts(graph: ExprGraph, parts: TaskParts) -> Result<Task, TaskError> {
+        let mut task = Task::new(graph, parts.limits)?;
+        for c in parts.constraints {
+            task.add_constraint(c)?;
         }
+        for b in parts.velocity_bounds {
+            task.add_velocity_bound(b)?;
+        }
+        for m in parts.monitors {
+            task.add_monitor(m)?;
+        }
+        for o in parts.outputs {
+            task.add_output(o)?;
+        }
+        Ok(task)
+    }
+
+    /// Replaces the joint-limit settings. Refused when the margin is negative or not finite,
+    /// the gain is not positive and finite, a joint's enforced position limits are not finite
+    /// or leave no room between the margins, or a velocity bound no longer meets the enforced
+    /// URDF velocity limit. The task is unchanged on error.
+    pub fn set_limits(&mut self, limits: LimitSettings) -> Result<(), TaskError> {
+        if !(limits.margin.is_finite() && limits.margin >= 0.0) {
+            return Err(TaskError::BadLimitMargin {
+                margin: limits.margin,
+            });
+        }
+        if !(limits.gain.is_finite() && limits.gain > 0.0) {
+            return Err(TaskError::BadLimitGain { gain: limits.gain });
+        }
+        for info in self.graph.variables() {
+            if let Some((lo, hi)) = limits.position_limits(info) {
+                let m = limits.margin;
+                if !(lo.is_finite() && hi.is_finite()) || lo + m > hi - m {
+                    return Err(TaskError::NoRoomInLimits {
+                        var: info.name.clone(),
+                        lower: lo,
+                        upper: hi,
+                        margin: m,
+                    });
+                }
+            }
+        }
+        for b in &self.velocity_bounds {
+            self.check_velocity_box(b.var, &limits, None)?;
+        }
+        self.limits = limits;
+        Ok(())
+    }
+
+    /// Adds a constraint whose expressions are nodes of this task's graph.
+    pub fn add_constraint(&mut self, c: Constraint) -> Result<(), TaskError> {
+        self.check_expressions(&c.expressions(), || format!("constraint '{}'", c.name()))?;
+        self.constraints.push(c);
+        Ok(())
+    }
+
+    /// Adds a velocity bound. Refused for an unknown variable, a NaN end, or when the bounds of
+    /// the variable (all of them with its enforced URDF velocity limit) leave no velocity.
+    pub fn add_velocity_bound(&mut self, b: VelocityBound) -> Result<(), TaskError> {
+        let index = b.var.index();
+        let Some(info) = self.graph.variables().get(index) else {
+            return Err(TaskError::UnknownVariable { index });
+        };
+        if b.lower.is_some_and(f64::is_nan) || b.upper.is_some_and(f64::is_nan) {
+            return Err(TaskError::NanVelocityBound {
+                var: info.name.clone(),
+            });
+        }
+        self.check_velocity_box(b.var, &self.limits, Some(&b))?;
+        self.velocity_bounds.push(b);
+        Ok(())
+    }
+
+    /// Adds a monitor on an expression of this graph, with a band that is not NaN and not
+    /// empty.
+    pub fn add_monitor(&mut self, m: Monitor) -> Result<(), TaskError> {
+        self.check_expressions(&[m.expr.into()], || format!("monitor '{}'", m.name))?;
+        let nan = m.lower.is_some_and(f64::is_nan) || m.upper.is_some_and(f64::is_nan);
+        if nan || m.lower.zip(m.upper).is_some_and(|(l, u)| l > u) {
+            return Err(TaskError::MonitorBand {
+                monitor: m.name,
+                lower: m.lower,
+                upper: m.upper,
+            });
+        }
+        self.monitors.push(m);
+        Ok(())
+    }
+
+    /// Adds an output of an expression of this graph.
+    pub fn add_output(&mut self, o: Output) -> Result<(), TaskError> {
+        self.check_expressions(&[o.expr], || format!("output '{}'", o.name))?;
+        self.outputs.push(o);
+        Ok(())
+    }
+
+    /// The expression arena with the variables and inputs.
+    pub fn graph(&self) -> &ExprGraph {
+        &self.graph
+    }
+
+    /// The constraints, in the order added.
+    pub fn constraints(&self) -> &[Constraint] {
+        &self.constraints
+    }
+
+    /// Box bounds on variable velocities.
+    pub fn velocity_bounds(&self) -> &[VelocityBound] {
+        &self.velocity_bounds
+    }
+
+    /// URDF joint-limit settings.
+    pub fn limits(&self) -> &LimitSettings {
+        &self.limits
+    }
+
+    /// Monitors.
+    pub fn monitors(&self) -> &[Monitor] {
+        &self.monitors
+    }
+
+    /// Outputs.
+    pub fn outputs(&self) -> &[Output] {
+        &self.outputs
     }
 
     /// Number of QP rows of a constraint.
     pub fn rows(&self, c: &Constraint) -> usize {
         c.rows()
+    }
+
+    /// The graph, for the controller to add the nodes it derives (target differences, error
+    /// rows). Adding nodes never invalidates the task; declaring variables is not done here.
+    pub(crate) fn graph_mut(&mut self) -> &mut ExprGraph {
+        &mut self.graph
+    }
+
+    /// Every handle must name a node of this graph with the handle's type.
+    fn check_expressions(
+        &self,
+        exprs: &[AnyExpr],
+        item: impl Fn() -> String,
+    ) -> Result<(), TaskError> {
+        let ok = |e: &AnyExpr| {
+            e.id().index() < self.graph.len() && self.graph.type_of(e.id()) == e.ty()
+        };
+        if exprs.iter().all(ok) {
+            Ok(())
+        } else {
+            Err(TaskError::ForeignExpression { item: item() })
+        }
+    }
+
+    /// The velocity interval of `var` (its enforced URDF velocity limit and every bound on it,
+    /// with `extra` if given) must not be empty.
+    fn check_velocity_box(
+        &self,
+        var: VarId,
+        limits: &LimitSettings,
+        extra: Option<&VelocityBound>,
+    ) -> Result<(), TaskError> {
+        let info = &self.graph.variables()[var.index()];
+        let (mut lower, mut upper) = match limits.velocity_limit(info) {
+            Some(v) => (-v, v),
+            None => (f64::NEG_INFINITY, f64::INFINITY),
+        };
+        let bounds = self.velocity_bounds.iter().chain(extra);
+        for b in bounds.filter(|b| b.var == var) {
+            // Infinite ends are open, as in the controller.
+            if let Some(l) = b.lower.filter(|x| x.is_finite()) {
+                lower = lower.max(l);
+            }
+            if let Some(u) = b.upper.filter(|x| x.is_finite()) {
+                upper = upper.min(u);
+            }
+        }
+        if lower > upper {
+            return Err(TaskError::EmptyVelocityBounds {
+                var: info.name.clone(),
+                lower,
+                upper,
+            });
+        }
+        Ok(())
     }
 }

@@ -1,0 +1,171 @@
+//! One control tick: check the inputs, evaluate, watch the monitors, assemble, solve.
+
+use super::{Controller, TickError};
+use crate::solver::QpBackend;
+use crate::task::MonitorAction;
+use std::time::Instant;
+
+/// Wall-clock time of the phases of one tick, in nanoseconds.
+#[derive(Copy, Clone, Debug, Default, PartialEq)]
+pub struct TickTiming {
+    /// Graph evaluation.
+    pub evaluate_ns: u64,
+    /// Filling H, A and the bounds.
+    pub assemble_ns: u64,
+    /// The QP solve.
+    pub solve_ns: u64,
+}
+
+/// What a tick observed besides the velocities.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct TickReport {
+    /// Names of event monitors that fired.
+    pub events: Vec<String>,
+    /// Name of the exit monitor that fired, if any.
+    pub exit: Option<String>,
+    /// Phase timings.
+    pub timing: TickTiming,
+    /// Whether this tick got as far as evaluating the expressions. When false (a non-finite
+    /// position or time, an invalid input), [`Controller::value`] still shows the last
+    /// evaluated tick, which a recorder should not present as this tick's.
+    pub evaluated: bool,
+}
+
+impl<B: QpBackend> Controller<B> {
+    /// One control tick at time `t`: evaluate, assemble, solve. On any failure the commanded
+    /// velocities are all zero and the error says why.
+    pub fn tick(&mut self, t: f64) -> Result<&TickReport, TickError> {
+        self.report.events.clear();
+        self.report.exit = None;
+        self.report.evaluated = false;
+        match self.tick_inner(t) {
+            Ok(()) => Ok(&self.report),
+            Err(e) => {
+                self.velocities.iter_mut().for_each(|v| *v = 0.0);
+                self.x.iter_mut().for_each(|v| *v = 0.0);
+                Err(e)
+            }
+        }
+    }
+
+    fn tick_inner(&mut self, t: f64) -> Result<(), TickError> {
+        let start = Instant::now();
+        self.check_state(t)?;
+        self.eval.evaluate(self.task.graph(), t);
+        self.report.evaluated = true;
+        let evaluated = Instant::now();
+        // Monitors see this tick's values whatever the solver does.
+        self.watch_monitors();
+        self.fill_qp()?;
+        let assembled = Instant::now();
+        if self.structure.rows() == 0 {
+            // Nothing constrains the motion: the minimizer of ½ xᵀ H x is x = 0.
+            self.x.iter_mut().for_each(|v| *v = 0.0);
+        } else {
+            let x = self.qp.solve(&self.p, &self.a, &self.b)?;
+            self.x.copy_from_slice(x);
+        }
+        for (v, col) in self.velocities.iter_mut().zip(self.layout.var_columns()) {
+            *v = self.x[*col];
+        }
+        let solved = Instant::now();
+        self.report.timing = super::TickTiming {
+            evaluate_ns: (evaluated - start).as_nanos() as u64,
+            assemble_ns: (assembled - evaluated).as_nanos() as u64,
+            solve_ns: (solved - assembled).as_nanos() as u64,
+        };
+        Ok(())
+    }
+
+    /// Positions finite, every input valid, the clock finite.
+    fn check_state(&self, t: f64) -> Result<(), TickError> {
+        for (i, x) in self.eval.positions().iter().enumerate() {
+            if !x.is_finite() {
+                return Err(TickError::NonFinitePosition {
+                    var: self.task.graph().variables()[i].name.clone(),
+                    value: *x,
+                });
+            }
+        }
+        if let Some((i, reason)) = self
+            .invalid_inputs
+            .iter()
+            .enumerate()
+            .find_map(|(i, r)| r.as_ref().map(|r| (i, r)))
+        {
+            return Err(TickError::InvalidInput {
+                input: self.task.graph().inputs()[i].name.clone(),
+                reason: reason.clone(),
+            });
+        }
+        if !t.is_finite() {
+            return Err(TickError::NonFiniteTime { time: t });
+        }
+        Ok(())
+    }
+
+    /// Edge-triggered monitors: each fires when its value leaves its band.
+    fn watch_monitors(&mut self) {
+        for (k, m) in self.task.monitors().iter().enumerate() {
+            let v = self.eval.scalar(m.expr);
+            let inside = m.lower.is_none_or(|l| v >= l) && m.upper.is_none_or(|u| v <= u);
+            if self.monitor_inside[k] && !inside {
+                match &m.action {
+                    MonitorAction::Exit => {
+                        if self.report.exit.is_none() {
+                            self.report.exit = Some(m.name.clone());
+                        }
+                    }
+                    MonitorAction::Event(name) => self.report.events.push(name.clone()),
+                }
+            }
+            self.monitor_inside[k] = inside;
+        }
+    }
+
+    /// Fills `P` (slack weights), `A` and `b` from this tick's evaluation.
+    fn fill_qp(&mut self) -> Result<(), TickError> {
+        let constraints = self.task.constraints();
+        for s in &self.slacks {
+            let w = self.eval.scalar(s.weight);
+            if !(w.is_finite() && w >= 0.0) {
+                return Err(TickError::BadWeight {
+                    constraint: constraints[s.constraint].name().to_string(),
+                    weight: w,
+                });
+            }
+            self.p[s.column] = w;
+        }
+        let tangents = self.eval.tangent_data();
+        for (k, nz) in self.nz.iter().enumerate() {
+            let v = nz.value(tangents);
+            if !v.is_finite() {
+                let r = &self.rows[self.nz_row[k]];
+                return Err(TickError::NonFinite {
+                    constraint: constraints[r.constraint].name().to_string(),
+                    row: r.row,
+                    what: "a Jacobian entry",
+                });
+            }
+            self.a[k] = v;
+        }
+        let values = self.eval.value_data();
+        for r in &self.rows {
+            r.fill_b(values, tangents, &mut self.b)
+                .map_err(|fault| TickError::NonFinite {
+                    constraint: constraints[r.constraint].name().to_string(),
+                    row: r.row,
+                    what: fault.what(),
+                })?;
+        }
+        let positions = self.eval.positions();
+        self.boxes.fill_b(positions, &mut self.b).map_err(|e| {
+            TickError::InfeasibleBounds {
+                var: self.task.graph().variables()[e.var.index()].name.clone(),
+                lower: e.lower,
+                upper: e.upper,
+                position: positions[e.var.index()],
+            }
+        })
+    }
+}
