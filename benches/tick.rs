@@ -10,7 +10,7 @@ use std::hint::black_box;
 use tasl::control::{Controller, ControllerSettings};
 use tasl::expr::ExprGraph;
 use tasl::robot::{RobotExpressions, RobotModel};
-use tasl::task::{Constraint, ConstraintKind, Priority, Target, Task};
+use tasl::task::{Constraint, LimitSettings, Priority, Target, Task};
 
 const Q0: [f64; 7] = [0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.8];
 
@@ -30,30 +30,34 @@ fn panda_task() -> Task {
     ));
     let w = g.constant(1.0);
     let w_posture = g.constant(1e-2);
-    let mut task = Task::new(g);
-    task.constraints.push(Constraint {
-        name: "pose".into(),
-        kind: ConstraintKind::Error {
-            expr: tool.into(),
-            gain: 4.0,
-        },
-        weight: w,
-        priority: Priority::Soft,
-        target: Target::Equal(goal.into()),
-    });
-    for (i, (_, q)) in qs.iter().enumerate() {
-        let rest = task.graph.constant(Q0[i]);
-        let e = task.graph.sub(*q, rest);
-        task.constraints.push(Constraint {
-            name: format!("posture{}", i + 1),
-            kind: ConstraintKind::Error {
-                expr: e.into(),
-                gain: 1.0,
-            },
-            weight: w_posture,
-            priority: Priority::Soft,
-            target: Target::Zero,
-        });
+    let posture: Vec<_> = qs
+        .iter()
+        .enumerate()
+        .map(|(i, (_, q))| {
+            let rest = g.constant(Q0[i]);
+            g.sub(*q, rest)
+        })
+        .collect();
+    let mut task = Task::new(g, LimitSettings::default()).unwrap();
+    let pose = Constraint::error(
+        "pose",
+        tool.into(),
+        4.0,
+        Target::Equal(goal.into()),
+        Priority::Soft,
+        w,
+    );
+    task.add_constraint(pose.unwrap()).unwrap();
+    for (i, e) in posture.into_iter().enumerate() {
+        let c = Constraint::error(
+            format!("posture{}", i + 1),
+            e.into(),
+            1.0,
+            Target::Zero,
+            Priority::Soft,
+            w_posture,
+        );
+        task.add_constraint(c.unwrap()).unwrap();
     }
     task
 }

@@ -4,7 +4,8 @@ use nalgebra::Vector3;
 use tasl::control::{Controller, ControllerSettings, TickError};
 use tasl::expr::{AnyExpr, ExprGraph, Scalar, Value, VarId, VarInfo, VarKind, Vector};
 use tasl::task::{
-    Constraint, ConstraintKind, Monitor, MonitorAction, Priority, Target, Task, VelocityBound,
+    Constraint, ConstraintKind, LimitSettings, Monitor, MonitorAction, Priority, Target, Task,
+    TaskError, VelocityBound,
 };
 
 fn feature(g: &mut ExprGraph, name: &str, x0: f64) -> (VarId, Scalar) {
@@ -16,13 +17,14 @@ fn joint(g: &mut ExprGraph, name: &str, q0: f64) -> (VarId, Scalar) {
 }
 
 fn error(name: &str, e: AnyExpr, gain: f64, weight: Scalar, priority: Priority) -> Constraint {
-    Constraint {
-        name: name.into(),
-        kind: ConstraintKind::Error { expr: e, gain },
-        weight,
+    Constraint::new(
+        name,
+        ConstraintKind::Error { expr: e, gain },
+        Target::Zero,
         priority,
-        target: Target::Zero,
-    }
+        weight,
+    )
+    .unwrap()
 }
 
 /// Planar 2R arm (link lengths 1.0 and 0.8) tip position, as an expression.
@@ -62,9 +64,9 @@ fn error_constraint_decays_exponentially_in_task_space() {
     let e2 = g.vector(ex, ey, zero);
     let w = g.constant(1.0);
     let k = 2.0;
-    let mut task = Task::new(g);
-    task.constraints
-        .push(error("reach", e2.into(), k, w, Priority::Hard));
+    let mut task = Task::new(g, LimitSettings::default()).unwrap();
+    task.add_constraint(error("reach", e2.into(), k, w, Priority::Hard))
+        .unwrap();
     let mut ctl = Controller::new(task, &ControllerSettings::default()).unwrap();
     let dt = 1e-4;
     let steps = (1.0 / k / dt).round() as usize;
@@ -96,21 +98,29 @@ fn velocity_constraint_tracks_commanded_velocity_including_time_dependence() {
     let gx = g.sub(x, sin_t);
     let v = g.constant(0.3);
     let w = g.constant(1.0);
-    let mut task = Task::new(g);
-    task.constraints.push(Constraint {
-        name: "follow".into(),
-        kind: ConstraintKind::Velocity { expr: gx.into() },
-        weight: w,
-        priority: Priority::Hard,
-        target: Target::Zero,
-    });
-    task.constraints.push(Constraint {
-        name: "advance".into(),
-        kind: ConstraintKind::Velocity { expr: s.into() },
-        weight: w,
-        priority: Priority::Soft,
-        target: Target::Equal(v.into()),
-    });
+    let mut task = Task::new(g, LimitSettings::default()).unwrap();
+    task.add_constraint(
+        Constraint::new(
+            "follow",
+            ConstraintKind::Velocity { expr: gx.into() },
+            Target::Zero,
+            Priority::Hard,
+            w,
+        )
+        .unwrap(),
+    )
+    .unwrap();
+    task.add_constraint(
+        Constraint::new(
+            "advance",
+            ConstraintKind::Velocity { expr: s.into() },
+            Target::Equal(v.into()),
+            Priority::Soft,
+            w,
+        )
+        .unwrap(),
+    )
+    .unwrap();
     let mut ctl = Controller::new(task, &ControllerSettings::default()).unwrap();
     let dt = 1e-3;
     run(&mut ctl, dt, 2000, |c, t| {
@@ -138,18 +148,22 @@ fn measurement_constraint_drives_simulated_measurement_to_target() {
     let target = g.constant(0.3);
     let w = g.constant(1.0);
     let k = 3.0;
-    let mut task = Task::new(g);
-    task.constraints.push(Constraint {
-        name: "distance".into(),
-        kind: ConstraintKind::Measurement {
-            model: model.into(),
-            measurement: h,
-            gain: k,
-        },
-        weight: w,
-        priority: Priority::Hard,
-        target: Target::Equal(target.into()),
-    });
+    let mut task = Task::new(g, LimitSettings::default()).unwrap();
+    task.add_constraint(
+        Constraint::new(
+            "distance",
+            ConstraintKind::Measurement {
+                model: model.into(),
+                measurement: h,
+                gain: k,
+            },
+            Target::Equal(target.into()),
+            Priority::Hard,
+            w,
+        )
+        .unwrap(),
+    )
+    .unwrap();
     let tip_y = y;
     let mut ctl = Controller::new(task, &ControllerSettings::default()).unwrap();
     let dt = 1e-4;
@@ -186,27 +200,35 @@ fn inequality_band_leaves_variable_free_inside() {
     let (vx, x) = feature(&mut g, "x", 0.0);
     let v = g.constant(0.5);
     let w = g.constant(1.0);
-    let mut task = Task::new(g);
-    task.constraints.push(Constraint {
-        name: "band".into(),
-        kind: ConstraintKind::Error {
-            expr: x.into(),
-            gain: 5.0,
-        },
-        weight: w,
-        priority: Priority::Hard,
-        target: Target::Band {
-            lower: vec![Some(-1.0)],
-            upper: vec![Some(1.0)],
-        },
-    });
-    task.constraints.push(Constraint {
-        name: "push".into(),
-        kind: ConstraintKind::Velocity { expr: x.into() },
-        weight: w,
-        priority: Priority::Soft,
-        target: Target::Equal(v.into()),
-    });
+    let mut task = Task::new(g, LimitSettings::default()).unwrap();
+    task.add_constraint(
+        Constraint::new(
+            "band",
+            ConstraintKind::Error {
+                expr: x.into(),
+                gain: 5.0,
+            },
+            Target::Band {
+                lower: vec![Some(-1.0)],
+                upper: vec![Some(1.0)],
+            },
+            Priority::Hard,
+            w,
+        )
+        .unwrap(),
+    )
+    .unwrap();
+    task.add_constraint(
+        Constraint::new(
+            "push",
+            ConstraintKind::Velocity { expr: x.into() },
+            Target::Equal(v.into()),
+            Priority::Soft,
+            w,
+        )
+        .unwrap(),
+    )
+    .unwrap();
     let mut ctl = Controller::new(task, &ControllerSettings::default()).unwrap();
     let dt = 1e-3;
     let free = 0.5 / (1.0 + 1e-4);
@@ -231,20 +253,24 @@ fn band_with_no_other_constraint_commands_nothing_inside() {
     let mut g = ExprGraph::new();
     let (vx, x) = feature(&mut g, "x", 0.3);
     let w = g.constant(1.0);
-    let mut task = Task::new(g);
-    task.constraints.push(Constraint {
-        name: "band".into(),
-        kind: ConstraintKind::Error {
-            expr: x.into(),
-            gain: 1.0,
-        },
-        weight: w,
-        priority: Priority::Soft,
-        target: Target::Band {
-            lower: vec![Some(-1.0)],
-            upper: vec![None],
-        },
-    });
+    let mut task = Task::new(g, LimitSettings::default()).unwrap();
+    task.add_constraint(
+        Constraint::new(
+            "band",
+            ConstraintKind::Error {
+                expr: x.into(),
+                gain: 1.0,
+            },
+            Target::Band {
+                lower: vec![Some(-1.0)],
+                upper: vec![None],
+            },
+            Priority::Soft,
+            w,
+        )
+        .unwrap(),
+    )
+    .unwrap();
     let mut ctl = Controller::new(task, &ControllerSettings::default()).unwrap();
     ctl.tick(0.0).unwrap();
     let inside = ctl.velocities()[vx.index()];
@@ -268,11 +294,14 @@ fn hard_joint_limit_is_never_crossed() {
     let goal = g.constant(2.0);
     let e = g.sub(q, goal);
     let w = g.constant(1.0);
-    let mut task = Task::new(g);
-    task.limits.margin = 0.05;
-    task.limits.gain = 20.0;
-    task.constraints
-        .push(error("pull", e.into(), 10.0, w, Priority::Soft));
+    let limits = LimitSettings {
+        margin: 0.05,
+        gain: 20.0,
+        ..LimitSettings::default()
+    };
+    let mut task = Task::new(g, limits).unwrap();
+    task.add_constraint(error("pull", e.into(), 10.0, w, Priority::Soft))
+        .unwrap();
     let mut ctl = Controller::new(task, &ControllerSettings::default()).unwrap();
     let dt = 1e-3;
     let mut max_speed: f64 = 0.0;
@@ -293,11 +322,11 @@ fn conflicting_task(w1: Scalar, w2: Scalar, g: ExprGraph, x: Scalar) -> Task {
     let b = g.constant(-2.0);
     let e1 = g.sub(x, a);
     let e2 = g.sub(x, b);
-    let mut task = Task::new(g);
-    task.constraints
-        .push(error("to_a", e1.into(), 8.0, w1, Priority::Soft));
-    task.constraints
-        .push(error("to_b", e2.into(), 8.0, w2, Priority::Soft));
+    let mut task = Task::new(g, LimitSettings::default()).unwrap();
+    task.add_constraint(error("to_a", e1.into(), 8.0, w1, Priority::Soft))
+        .unwrap();
+    task.add_constraint(error("to_b", e2.into(), 8.0, w2, Priority::Soft))
+        .unwrap();
     task
 }
 
@@ -374,29 +403,34 @@ fn qp_solution_satisfies_bounds_and_kkt_conditions() {
     let ey = g.sub(ey, gy);
     let w = g.constant(2.0);
     let w_small = g.constant(0.1);
-    let mut task = Task::new(g);
-    task.constraints
-        .push(error("x", ex.into(), 4.0, w, Priority::Soft));
-    task.constraints
-        .push(error("y", ey.into(), 4.0, w, Priority::Soft));
-    task.constraints.push(Constraint {
-        name: "s_band".into(),
-        kind: ConstraintKind::Error {
-            expr: s.into(),
-            gain: 1.0,
-        },
-        weight: w_small,
-        priority: Priority::Hard,
-        target: Target::Band {
-            lower: vec![Some(-0.05)],
-            upper: vec![Some(0.05)],
-        },
-    });
-    task.velocity_bounds.push(VelocityBound {
+    let mut task = Task::new(g, LimitSettings::default()).unwrap();
+    task.add_constraint(error("x", ex.into(), 4.0, w, Priority::Soft))
+        .unwrap();
+    task.add_constraint(error("y", ey.into(), 4.0, w, Priority::Soft))
+        .unwrap();
+    task.add_constraint(
+        Constraint::new(
+            "s_band",
+            ConstraintKind::Error {
+                expr: s.into(),
+                gain: 1.0,
+            },
+            Target::Band {
+                lower: vec![Some(-0.05)],
+                upper: vec![Some(0.05)],
+            },
+            Priority::Hard,
+            w_small,
+        )
+        .unwrap(),
+    )
+    .unwrap();
+    task.add_velocity_bound(VelocityBound {
         var: v2,
         lower: Some(-0.3),
         upper: Some(0.25),
-    });
+    })
+    .unwrap();
     let mut ctl = Controller::new(task, &ControllerSettings::default()).unwrap();
     for k in 0..50 {
         ctl.tick(k as f64 * 0.01).unwrap();
@@ -446,15 +480,19 @@ fn infeasible_hard_set_returns_error_and_zero_velocity() {
     let (v_in, v) = g.input("v", Value::Scalar(1.0));
     let one = g.constant(1.0);
     let w = g.constant(1.0);
-    let mut task = Task::new(g);
+    let mut task = Task::new(g, LimitSettings::default()).unwrap();
     for (name, target) in [("a", v), ("b", one.into())] {
-        task.constraints.push(Constraint {
-            name: name.into(),
-            kind: ConstraintKind::Velocity { expr: x.into() },
-            weight: w,
-            priority: Priority::Hard,
-            target: Target::Equal(target),
-        });
+        task.add_constraint(
+            Constraint::new(
+                name,
+                ConstraintKind::Velocity { expr: x.into() },
+                Target::Equal(target),
+                Priority::Hard,
+                w,
+            )
+            .unwrap(),
+        )
+        .unwrap();
     }
     let mut ctl = Controller::new(task, &ControllerSettings::default()).unwrap();
     ctl.tick(0.0).unwrap();
@@ -462,6 +500,8 @@ fn infeasible_hard_set_returns_error_and_zero_velocity() {
     ctl.set_input(v_in, Value::Scalar(-1.0)).unwrap();
     let err = ctl.tick(0.001).unwrap_err();
     assert!(matches!(err, TickError::Qp(_)), "{err}");
+    assert_eq!(err.code(), "solver_status");
+    assert!(err.is_solver_failure());
     assert_eq!(ctl.velocities(), &[0.0], "not the previous tick's command");
 }
 
@@ -473,16 +513,17 @@ fn non_finite_input_is_refused_and_commands_zero() {
     let f = f.as_scalar().unwrap();
     let e = g.sub(x, f);
     let w = g.constant(1.0);
-    let mut task = Task::new(g);
-    task.constraints
-        .push(error("follow", e.into(), 2.0, w, Priority::Soft));
-    task.monitors.push(Monitor {
+    let mut task = Task::new(g, LimitSettings::default()).unwrap();
+    task.add_constraint(error("follow", e.into(), 2.0, w, Priority::Soft))
+        .unwrap();
+    task.add_monitor(Monitor {
         name: "far".into(),
         expr: x,
         lower: None,
         upper: Some(10.0),
         action: MonitorAction::Exit,
-    });
+    })
+    .unwrap();
     let mut ctl = Controller::new(task, &ControllerSettings::default()).unwrap();
     ctl.set_input(f_in, Value::Scalar(1.0)).unwrap();
     ctl.tick(0.0).unwrap();
@@ -517,21 +558,26 @@ fn monitor_fires_once_when_leaving_band() {
     let (_, x) = feature(&mut g, "x", 0.0);
     let v = g.constant(1.0);
     let w = g.constant(1.0);
-    let mut task = Task::new(g);
-    task.constraints.push(Constraint {
-        name: "go".into(),
-        kind: ConstraintKind::Velocity { expr: x.into() },
-        weight: w,
-        priority: Priority::Hard,
-        target: Target::Equal(v.into()),
-    });
-    task.monitors.push(Monitor {
+    let mut task = Task::new(g, LimitSettings::default()).unwrap();
+    task.add_constraint(
+        Constraint::new(
+            "go",
+            ConstraintKind::Velocity { expr: x.into() },
+            Target::Equal(v.into()),
+            Priority::Hard,
+            w,
+        )
+        .unwrap(),
+    )
+    .unwrap();
+    task.add_monitor(Monitor {
         name: "half".into(),
         expr: x,
         lower: None,
         upper: Some(0.5),
         action: MonitorAction::Event("passed_half".into()),
-    });
+    })
+    .unwrap();
     let mut ctl = Controller::new(task, &ControllerSettings::default()).unwrap();
     let mut fired = Vec::new();
     for k in 0..1000 {
@@ -551,47 +597,43 @@ fn monitor_fires_once_when_leaving_band() {
 fn task_without_constraints_commands_zero() {
     let mut g = ExprGraph::new();
     let (vx, _) = feature(&mut g, "x", 0.5);
-    let task = Task::new(g);
+    let task = Task::new(g, LimitSettings::default()).unwrap();
     let mut ctl = Controller::new(task, &ControllerSettings::default()).unwrap();
     ctl.tick(0.0).unwrap();
     assert_eq!(ctl.velocities()[vx.index()], 0.0);
 }
 
 #[test]
-fn compile_rejects_bad_gain_empty_band_and_wrong_target_type() {
-    use tasl::control::CompileError;
+fn constraint_construction_rejects_bad_gain_band_and_target() {
+    let mut g = ExprGraph::new();
+    let (_, x) = feature(&mut g, "x", 0.0);
+    let v = g.vector(x, x, x);
+    let w = g.constant(1.0);
     let build = |gain: f64, target: Target| {
-        let mut g = ExprGraph::new();
-        let (_, x) = feature(&mut g, "x", 0.0);
-        let w = g.constant(1.0);
-        let mut task = Task::new(g);
-        task.constraints.push(Constraint {
-            name: "c".into(),
-            kind: ConstraintKind::Error {
-                expr: x.into(),
-                gain,
-            },
-            weight: w,
-            priority: Priority::Soft,
-            target,
-        });
-        Controller::new(task, &ControllerSettings::default()).map(|_| ())
+        Constraint::error("c", x.into(), gain, target, Priority::Soft, w)
     };
     assert!(matches!(
         build(0.0, Target::Zero),
-        Err(CompileError::BadGain { .. })
+        Err(TaskError::BadGain { .. })
     ));
     assert!(matches!(
         build(f64::NAN, Target::Zero),
-        Err(CompileError::BadGain { .. })
+        Err(TaskError::BadGain { .. })
+    ));
+    assert!(matches!(
+        build(f64::INFINITY, Target::Zero),
+        Err(TaskError::BadGain { .. })
     ));
     let band = |lo, hi| Target::Band {
         lower: vec![Some(lo)],
         upper: vec![Some(hi)],
     };
     let err = build(1.0, band(1.0, -1.0)).unwrap_err();
-    assert!(matches!(err, CompileError::EmptyBand { .. }), "{err}");
+    assert!(matches!(err, TaskError::EmptyBand { row: 0, .. }), "{err}");
+    assert_eq!(err.code(), "empty_band");
     assert!(build(1.0, band(-1.0, 1.0)).is_ok());
+    let err = build(1.0, band(f64::NAN, 1.0)).unwrap_err();
+    assert!(matches!(err, TaskError::NanBand { .. }), "{err}");
     let err = build(
         1.0,
         Target::Band {
@@ -600,7 +642,150 @@ fn compile_rejects_bad_gain_empty_band_and_wrong_target_type() {
         },
     )
     .unwrap_err();
-    assert!(matches!(err, CompileError::BandShape { .. }), "{err}");
+    assert!(
+        matches!(
+            err,
+            TaskError::BandShape {
+                expected: 1,
+                found: 2,
+                ..
+            }
+        ),
+        "{err}"
+    );
+    // A scalar error with a vector target; a velocity on a vector with a scalar velocity.
+    let err = build(1.0, Target::Equal(v.into())).unwrap_err();
+    assert!(matches!(err, TaskError::TargetType { .. }), "{err}");
+    let err = Constraint::velocity("v", v.into(), Target::Equal(x.into()), Priority::Hard, w)
+        .unwrap_err();
+    assert!(matches!(err, TaskError::TargetType { .. }), "{err}");
+    // A model of 3 rows for a measurement of 1.
+    let err = Constraint::measurement(
+        "m",
+        v.into(),
+        x.into(),
+        1.0,
+        Target::Zero,
+        Priority::Hard,
+        w,
+    )
+    .unwrap_err();
+    assert!(
+        matches!(
+            err,
+            TaskError::MeasurementShape {
+                rows: 1,
+                model_rows: 3,
+                ..
+            }
+        ),
+        "{err}"
+    );
+}
+
+#[test]
+fn task_construction_checks_graph_bounds_and_limits() {
+    let mut g = ExprGraph::new();
+    let mut info = VarInfo::new("elbow", VarKind::Joint, 0.0);
+    info.position_limits = Some((-1.0, 1.0));
+    info.velocity_limit = Some(2.0);
+    let (vq, q) = g.add_variable(info);
+    let (vx, _) = feature(&mut g, "x", 0.0);
+    let w = g.constant(1.0);
+    // An expression of another graph (its id is past this graph's end).
+    let mut other = ExprGraph::new();
+    for k in 0..100 {
+        other.constant(k as f64);
+    }
+    let foreign = other.constant(-1.0);
+
+    let limits = |margin: f64| LimitSettings {
+        margin,
+        ..LimitSettings::default()
+    };
+    let err = Task::new(g.clone(), limits(1.5)).unwrap_err();
+    assert!(matches!(err, TaskError::NoRoomInLimits { .. }), "{err}");
+    let err = Task::new(g.clone(), limits(-0.1)).unwrap_err();
+    assert!(matches!(err, TaskError::BadLimitMargin { .. }), "{err}");
+    // With position limits off, the margin does not matter.
+    let off = LimitSettings {
+        position: false,
+        ..limits(1.5)
+    };
+    assert!(Task::new(g.clone(), off).is_ok());
+
+    let mut task = Task::new(g, LimitSettings::default()).unwrap();
+    let c = Constraint::error("far", foreign.into(), 1.0, Target::Zero, Priority::Soft, w);
+    let err = task.add_constraint(c.unwrap()).unwrap_err();
+    assert!(matches!(err, TaskError::ForeignExpression { .. }), "{err}");
+    let c = Constraint::error("near", q.into(), 1.0, Target::Zero, Priority::Soft, w);
+    task.add_constraint(c.unwrap()).unwrap();
+    assert_eq!(task.constraints().len(), 1);
+
+    let bound = |var, lower, upper| VelocityBound { var, lower, upper };
+    // Above the URDF velocity limit of 2: empty.
+    let err = task
+        .add_velocity_bound(bound(vq, Some(2.5), None))
+        .unwrap_err();
+    assert!(
+        matches!(err, TaskError::EmptyVelocityBounds { .. }),
+        "{err}"
+    );
+    let err = task
+        .add_velocity_bound(bound(vx, Some(f64::NAN), None))
+        .unwrap_err();
+    assert!(matches!(err, TaskError::NanVelocityBound { .. }), "{err}");
+    let err = task
+        .add_velocity_bound(bound(VarId(7), None, Some(1.0)))
+        .unwrap_err();
+    assert!(
+        matches!(err, TaskError::UnknownVariable { index: 7 }),
+        "{err}"
+    );
+    task.add_velocity_bound(bound(vq, Some(1.5), None)).unwrap();
+    task.add_velocity_bound(bound(vx, Some(1.0), Some(f64::INFINITY)))
+        .unwrap();
+    assert_eq!(task.velocity_bounds().len(), 2);
+    // A second bound on x that leaves nothing with the first.
+    let err = task
+        .add_velocity_bound(bound(vx, None, Some(0.5)))
+        .unwrap_err();
+    assert!(
+        matches!(err, TaskError::EmptyVelocityBounds { .. }),
+        "{err}"
+    );
+    // Refused settings leave the task as it was.
+    let err = task.set_limits(limits(2.0)).unwrap_err();
+    assert!(matches!(err, TaskError::NoRoomInLimits { .. }), "{err}");
+    assert_eq!(task.limits(), &LimitSettings::default());
+
+    let monitor = |lower, upper| Monitor {
+        name: "m".into(),
+        expr: q,
+        lower,
+        upper,
+        action: MonitorAction::Exit,
+    };
+    let err = task.add_monitor(monitor(Some(1.0), Some(0.0))).unwrap_err();
+    assert!(matches!(err, TaskError::MonitorBand { .. }), "{err}");
+    task.add_monitor(monitor(Some(0.0), Some(1.0))).unwrap();
+}
+
+#[test]
+fn non_finite_time_is_its_own_tick_error() {
+    let mut g = ExprGraph::new();
+    let (_, x) = feature(&mut g, "x", 1.0);
+    let w = g.constant(1.0);
+    let mut task = Task::new(g, LimitSettings::default()).unwrap();
+    task.add_constraint(error("c", x.into(), 1.0, w, Priority::Soft))
+        .unwrap();
+    let mut ctl = Controller::new(task, &ControllerSettings::default()).unwrap();
+    let err = ctl.tick(f64::NAN).unwrap_err();
+    assert!(matches!(err, TickError::NonFiniteTime { .. }), "{err}");
+    assert_eq!(err.code(), "non_finite_time");
+    assert!(!err.is_solver_failure());
+    assert!(!ctl.report().evaluated);
+    ctl.tick(0.0).unwrap();
 }
 
 #[test]
@@ -618,17 +803,21 @@ fn rotation_error_decays_exponentially_along_the_geodesic() {
     let goal_m = *nalgebra::Rotation3::from_euler_angles(-0.3, 0.2, 0.1).matrix();
     let goal = g.const_rotation(goal_m);
     let w = g.constant(1.0);
-    let mut task = Task::new(g);
-    task.constraints.push(Constraint {
-        name: "orient".into(),
-        kind: ConstraintKind::Error {
-            expr: r.into(),
-            gain: 3.0,
-        },
-        weight: w,
-        priority: Priority::Hard,
-        target: Target::Equal(goal.into()),
-    });
+    let mut task = Task::new(g, LimitSettings::default()).unwrap();
+    task.add_constraint(
+        Constraint::new(
+            "orient",
+            ConstraintKind::Error {
+                expr: r.into(),
+                gain: 3.0,
+            },
+            Target::Equal(goal.into()),
+            Priority::Hard,
+            w,
+        )
+        .unwrap(),
+    )
+    .unwrap();
     let mut ctl = Controller::new(task, &ControllerSettings::default()).unwrap();
     let err_vec = |c: &Controller| match c.value(r.into()) {
         Value::Rotation(m) => tasl::expr::so3::log(&(m * goal_m.transpose())),

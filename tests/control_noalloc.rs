@@ -10,7 +10,7 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 use tasl::control::{Controller, ControllerSettings};
 use tasl::expr::{ExprGraph, VarInfo, VarKind};
-use tasl::task::{Constraint, ConstraintKind, Priority, Target, Task};
+use tasl::task::{Constraint, ConstraintKind, LimitSettings, Priority, Target, Task};
 
 struct Counting;
 thread_local! {
@@ -78,28 +78,36 @@ fn tick_does_not_allocate_after_the_first() {
     ));
     let w = g.constant(1.0);
     let small = g.constant(1e-3);
-    let mut task = Task::new(g);
-    task.constraints.push(Constraint {
-        name: "pose".into(),
-        kind: ConstraintKind::Error {
-            expr: frame.unwrap().into(),
-            gain: 4.0,
-        },
-        weight: w,
-        priority: Priority::Soft,
-        target: Target::Equal(goal.into()),
-    });
-    for (i, q) in qs.iter().enumerate() {
-        task.constraints.push(Constraint {
-            name: format!("posture{i}"),
-            kind: ConstraintKind::Error {
-                expr: (*q).into(),
-                gain: 1.0,
+    let mut task = Task::new(g, LimitSettings::default()).unwrap();
+    task.add_constraint(
+        Constraint::new(
+            "pose",
+            ConstraintKind::Error {
+                expr: frame.unwrap().into(),
+                gain: 4.0,
             },
-            weight: small,
-            priority: Priority::Soft,
-            target: Target::Zero,
-        });
+            Target::Equal(goal.into()),
+            Priority::Soft,
+            w,
+        )
+        .unwrap(),
+    )
+    .unwrap();
+    for (i, q) in qs.iter().enumerate() {
+        task.add_constraint(
+            Constraint::new(
+                format!("posture{i}"),
+                ConstraintKind::Error {
+                    expr: (*q).into(),
+                    gain: 1.0,
+                },
+                Target::Zero,
+                Priority::Soft,
+                small,
+            )
+            .unwrap(),
+        )
+        .unwrap();
     }
     let mut ctl = Controller::new(task, &ControllerSettings::default()).unwrap();
     ctl.tick(0.0).unwrap();

@@ -9,7 +9,7 @@ use tasl::lfd::generator::Generator;
 use tasl::lfd::preprocess::preprocess;
 use tasl::lfd::synth::{synthesize, SynthConfig};
 use tasl::lfd::{learn, LatentChoice, LearnOptions, LearnedModel};
-use tasl::task::{Constraint, ConstraintKind, Priority, Target, Task};
+use tasl::task::{Constraint, ConstraintKind, LimitSettings, Priority, Target, Task};
 
 fn model(n: usize, m: usize, seed: u64) -> Arc<LearnedModel> {
     let demos = synthesize(&SynthConfig {
@@ -157,17 +157,21 @@ fn controller_drives_latents_to_held_out_contact_point() {
         let goal = g.const_vector(target);
         let e = g.vsub(out.position, goal);
         let w = g.constant(1.0);
-        let mut task = Task::new(g);
-        task.constraints.push(Constraint {
-            name: "contact".into(),
-            kind: ConstraintKind::Error {
-                expr: e.into(),
-                gain: 15.0,
-            },
-            weight: w,
-            priority: Priority::Soft,
-            target: Target::Zero,
-        });
+        let mut task = Task::new(g, LimitSettings::default()).unwrap();
+        task.add_constraint(
+            Constraint::new(
+                "contact",
+                ConstraintKind::Error {
+                    expr: e.into(),
+                    gain: 15.0,
+                },
+                Target::Zero,
+                Priority::Soft,
+                w,
+            )
+            .unwrap(),
+        )
+        .unwrap();
         let mut ctl = Controller::new(task, &ControllerSettings::default()).unwrap();
         let dt = 0.01;
         for k in 0..300 {
