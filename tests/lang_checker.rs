@@ -21,7 +21,7 @@ fn load(src: &str) -> LoadedTask {
 
 fn output(t: &LoadedTask, name: &str) -> AnyExpr {
     t.task
-        .outputs
+        .outputs()
         .iter()
         .find(|o| o.name == name)
         .unwrap_or_else(|| panic!("no output {name}"))
@@ -29,8 +29,8 @@ fn output(t: &LoadedTask, name: &str) -> AnyExpr {
 }
 
 fn eval_outputs(t: &LoadedTask, time: f64) -> Evaluator {
-    let mut ev = Evaluator::for_all(&t.task.graph);
-    ev.evaluate(&t.task.graph, time);
+    let mut ev = Evaluator::for_all(t.task.graph());
+    ev.evaluate(t.task.graph(), time);
     ev
 }
 
@@ -124,16 +124,16 @@ fn features_arrays_time_and_overrides() {
     .unwrap();
     let names: Vec<&str> = t.features.iter().map(|f| f.0.as_str()).collect();
     assert_eq!(names, ["chi[0]", "chi[1]", "chi[2]", "s"]);
-    let vars = t.task.graph.variables();
+    let vars = t.task.graph().variables();
     assert_eq!(vars[t.features[1].1.index()].initial, -1.0);
     assert_eq!(vars[t.features[0].1.index()].weight, Some(0.01));
     assert_eq!(vars[t.features[3].1.index()].weight, None);
     assert_eq!(t.params, [("k".to_string(), 10.0)]);
-    let mut ev = Evaluator::for_all(&t.task.graph);
+    let mut ev = Evaluator::for_all(t.task.graph());
     for (_, v) in &t.features {
         ev.set_position(*v, vars[v.index()].initial);
     }
-    ev.evaluate(&t.task.graph, 1.5);
+    ev.evaluate(t.task.graph(), 1.5);
     assert_eq!(
         scalar(&ev, output(&t, "sum")),
         0.5 - 2.0 + 0.25 * 10.0 + 1.5
@@ -152,29 +152,29 @@ fn constraints_elaborate_kind_target_gain_priority() {
          constraint c: model vector(s, s, s) measured h = vector(0, 0, 1) gain 4 weight 0.5\n\
          constraint d: error s gain 1\n",
     );
-    let c = &t.task.constraints;
+    let c = t.task.constraints();
     assert_eq!(c.len(), 4);
-    assert!(matches!(c[0].kind, ConstraintKind::Error { gain, .. } if gain == 3.0));
-    assert_eq!(c[0].priority, Priority::Hard);
+    assert!(matches!(c[0].kind(), ConstraintKind::Error { gain, .. } if *gain == 3.0));
+    assert_eq!(c[0].priority(), Priority::Hard);
     assert_eq!(
-        c[0].target,
+        *c[0].target(),
         Target::Band {
             lower: vec![Some(-1.0); 3],
             upper: vec![Some(1.0), None, Some(2.0)]
         }
     );
-    assert!(matches!(c[1].kind, ConstraintKind::Velocity { .. }));
-    assert_eq!(c[1].priority, Priority::Soft);
-    assert!(matches!(c[1].target, Target::Equal(AnyExpr::Scalar(_))));
-    assert!(matches!(c[2].kind, ConstraintKind::Measurement { gain, .. } if gain == 4.0));
+    assert!(matches!(c[1].kind(), ConstraintKind::Velocity { .. }));
+    assert_eq!(c[1].priority(), Priority::Soft);
+    assert!(matches!(*c[1].target(), Target::Equal(AnyExpr::Scalar(_))));
+    assert!(matches!(c[2].kind(), ConstraintKind::Measurement { gain, .. } if *gain == 4.0));
     assert_eq!(t.task.rows(&c[2]), 3);
-    assert_eq!(c[3].target, Target::Zero);
+    assert_eq!(*c[3].target(), Target::Zero);
     // The weight expression of b is evaluated: 2 s + 1 at s = 0.5.
-    let mut ev = Evaluator::for_all(&t.task.graph);
+    let mut ev = Evaluator::for_all(t.task.graph());
     ev.set_position(t.features[0].1, 0.5);
-    ev.evaluate(&t.task.graph, 0.0);
-    assert_eq!(ev.scalar(c[1].weight), 2.0);
-    assert_eq!(ev.scalar(c[3].weight), 1.0);
+    ev.evaluate(t.task.graph(), 0.0);
+    assert_eq!(ev.scalar(c[1].weight()), 2.0);
+    assert_eq!(ev.scalar(c[3].weight()), 1.0);
 }
 
 #[test]
@@ -187,11 +187,11 @@ fn robot_frames_and_jacobians_match_the_model_kinematics() {
         let q: Vec<f64> = (0..6)
             .map(|i| 0.3 * (i as f64 + 1.0) * (trial as f64 - 2.0) + 0.1)
             .collect();
-        let mut ev = Evaluator::for_all(&t.task.graph);
+        let mut ev = Evaluator::for_all(t.task.graph());
         for ((_, v), x) in t.joints.iter().zip(&q) {
             ev.set_position(*v, *x);
         }
-        ev.evaluate(&t.task.graph, 0.0);
+        ev.evaluate(t.task.graph(), 0.0);
         let fk = &model.forward_kinematics(&q).unwrap()[tcp];
         let Value::Frame { rotation, origin } = ev.value(output(&t, "tcp")) else {
             panic!()
@@ -219,7 +219,7 @@ fn robot_frames_and_jacobians_match_the_model_kinematics() {
 #[test]
 fn joint_limits_come_from_the_urdf() {
     let t = load("robot arm = urdf(\"../../urdf/ur5e.urdf\") initial [0.1, -1, 1, 0, 0, 0]\n");
-    let vars = t.task.graph.variables();
+    let vars = t.task.graph().variables();
     let elbow = &vars[t.joints[2].1.index()];
     assert_eq!(elbow.name, "elbow_joint");
     assert_eq!(elbow.initial, 1.0);
@@ -282,14 +282,14 @@ fn array_constraints_expand_per_element() {
     let ev = eval_outputs(&t, 0.0);
     let named = |prefix: &str| -> Vec<&tasl::task::Constraint> {
         t.task
-            .constraints
+            .constraints()
             .iter()
-            .filter(|c| c.name.starts_with(&format!("{prefix}[")))
+            .filter(|c| c.name().starts_with(&format!("{prefix}[")))
             .collect()
     };
     for prefix in ["pin", "all", "band", "meas", "go"] {
         let cs = named(prefix);
-        let names: Vec<&str> = cs.iter().map(|c| c.name.as_str()).collect();
+        let names: Vec<&str> = cs.iter().map(|c| c.name()).collect();
         assert_eq!(
             names,
             [0, 1, 2].map(|i| format!("{prefix}[{i}]")),
@@ -297,28 +297,28 @@ fn array_constraints_expand_per_element() {
         );
     }
     for (i, c) in named("pin").iter().enumerate() {
-        let ConstraintKind::Error { expr, gain } = &c.kind else {
+        let ConstraintKind::Error { expr, gain } = c.kind() else {
             panic!("pin is an error constraint")
         };
         assert_eq!(*gain, 2.0);
         assert_eq!(scalar(&ev, *expr), [0.1, 0.2, 0.3][i]);
-        let Target::Equal(target) = &c.target else {
+        let Target::Equal(target) = c.target() else {
             panic!("equality target")
         };
         assert_eq!(scalar(&ev, *target), (i + 1) as f64);
-        assert_eq!(scalar(&ev, c.weight.into()), 0.5);
-        assert_eq!(c.priority, Priority::Soft);
+        assert_eq!(scalar(&ev, c.weight().into()), 0.5);
+        assert_eq!(c.priority(), Priority::Soft);
     }
     for c in named("all") {
-        let Target::Equal(target) = &c.target else {
+        let Target::Equal(target) = c.target() else {
             panic!("equality target")
         };
         assert_eq!(scalar(&ev, *target), 4.0);
-        assert_eq!(c.priority, Priority::Hard);
+        assert_eq!(c.priority(), Priority::Hard);
     }
     let bands: Vec<_> = named("band")
         .iter()
-        .map(|c| match &c.target {
+        .map(|c| match c.target() {
             Target::Band { lower, upper } => (lower.clone(), upper.clone()),
             other => panic!("band expected, got {other:?}"),
         })
@@ -336,7 +336,7 @@ fn array_constraints_expand_per_element() {
             model,
             measurement,
             gain,
-        } = &c.kind
+        } = c.kind()
         else {
             panic!("meas is a measurement constraint")
         };
@@ -346,7 +346,7 @@ fn array_constraints_expand_per_element() {
     }
     assert!(named("go")
         .iter()
-        .all(|c| matches!(c.kind, ConstraintKind::Velocity { .. })));
+        .all(|c| matches!(c.kind(), ConstraintKind::Velocity { .. })));
 }
 
 /// `arm.joints()` with array constraints, in closed loop on the Panda: a posture for every

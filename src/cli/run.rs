@@ -571,7 +571,8 @@ mod tests {
     use crate::expr::{ExprGraph, Scalar, VarInfo, VarKind};
     use crate::sim::SimArm;
     use crate::task::{
-        Constraint, ConstraintKind, Monitor, MonitorAction, Output, Priority, Target, Task,
+        Constraint, ConstraintKind, LimitSettings, Monitor, MonitorAction, Output, Priority,
+        Target, Task,
     };
 
     fn error_constraint(
@@ -581,13 +582,14 @@ mod tests {
         weight: Scalar,
         priority: Priority,
     ) -> Constraint {
-        Constraint {
-            name: name.into(),
-            kind: ConstraintKind::Error { expr: e, gain },
-            weight,
+        Constraint::new(
+            name,
+            ConstraintKind::Error { expr: e, gain },
+            Target::Zero,
             priority,
-            target: Target::Zero,
-        }
+            weight,
+        )
+        .unwrap()
     }
 
     /// Runs `task` and returns (outcome, header, rows).
@@ -597,7 +599,7 @@ mod tests {
         features: &[&str],
         settings: LoopSettings,
     ) -> (Outcome, Vec<String>, Vec<Vec<String>>) {
-        let find = |n: &&str| (n.to_string(), task.graph.find_variable(n).unwrap());
+        let find = |n: &&str| (n.to_string(), task.graph().find_variable(n).unwrap());
         let joints: Vec<(String, VarId)> = joints.iter().map(find).collect();
         let features: Vec<(String, VarId)> = features.iter().map(find).collect();
         let mut ctrl = Controller::new(task, &ControllerSettings::default()).unwrap();
@@ -637,13 +639,14 @@ mod tests {
         let mut g = ExprGraph::new();
         let (_, x) = g.add_variable(VarInfo::new("x", VarKind::Feature, 1.0));
         let w = g.constant(1.0);
-        let mut task = Task::new(g);
-        task.constraints
-            .push(error_constraint("c", x.into(), 2.0, w, Priority::Hard));
-        task.outputs.push(Output {
+        let mut task = Task::new(g, LimitSettings::default()).unwrap();
+        task.add_constraint(error_constraint("c", x.into(), 2.0, w, Priority::Hard))
+            .unwrap();
+        task.add_output(Output {
             name: "twice".into(),
             expr: AnyExpr::Scalar(x),
-        });
+        })
+        .unwrap();
         let (out, header, rows) = run_task(
             task,
             &[],
@@ -679,16 +682,17 @@ mod tests {
         let mut g = ExprGraph::new();
         let (_, x) = g.add_variable(VarInfo::new("x", VarKind::Feature, 1.0));
         let w = g.constant(1.0);
-        let mut task = Task::new(g);
-        task.constraints
-            .push(error_constraint("c", x.into(), 2.0, w, Priority::Hard));
-        task.monitors.push(Monitor {
+        let mut task = Task::new(g, LimitSettings::default()).unwrap();
+        task.add_constraint(error_constraint("c", x.into(), 2.0, w, Priority::Hard))
+            .unwrap();
+        task.add_monitor(Monitor {
             name: "half".into(),
             expr: x,
             lower: Some(0.5),
             upper: None,
             action: MonitorAction::Exit,
-        });
+        })
+        .unwrap();
         let (out, _, rows) = run_task(
             task,
             &[],
@@ -713,9 +717,9 @@ mod tests {
         let mut g = ExprGraph::new();
         let (_, q) = g.add_variable(VarInfo::new("j", VarKind::Joint, 0.3));
         let w = g.constant(-1.0);
-        let mut task = Task::new(g);
-        task.constraints
-            .push(error_constraint("c", q.into(), 1.0, w, Priority::Soft));
+        let mut task = Task::new(g, LimitSettings::default()).unwrap();
+        task.add_constraint(error_constraint("c", q.into(), 1.0, w, Priority::Soft))
+            .unwrap();
         let (out, header, rows) = run_task(
             task,
             &["j"],
@@ -761,9 +765,9 @@ mod tests {
         let two = g.constant(2.0);
         let e = g.sub(q, two);
         let w = g.constant(1.0);
-        let mut task = Task::new(g);
-        task.constraints
-            .push(error_constraint("pull", e.into(), 5.0, w, Priority::Soft));
+        let mut task = Task::new(g, LimitSettings::default()).unwrap();
+        task.add_constraint(error_constraint("pull", e.into(), 5.0, w, Priority::Soft))
+            .unwrap();
         let (out, header, rows) = run_task(
             task,
             &["j"],

@@ -224,7 +224,9 @@ impl BoxRows {
         for s in &sources {
             for d in s.declare() {
                 // A source may only name variables of the task; others have no column.
-                if let (Some(l), Some(u)) = (lower.get_mut(d.var.index()), upper.get_mut(d.var.index())) {
+                if let (Some(l), Some(u)) =
+                    (lower.get_mut(d.var.index()), upper.get_mut(d.var.index()))
+                {
                     *l |= d.lower;
                     *u |= d.upper;
                 }

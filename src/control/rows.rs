@@ -240,12 +240,19 @@ impl Row {
 
     /// The QP rows this row fills.
     pub(crate) fn qp_rows(&self) -> impl Iterator<Item = usize> {
-        [self.eq_row, self.ub_row, self.lb_row].into_iter().flatten()
+        [self.eq_row, self.ub_row, self.lb_row]
+            .into_iter()
+            .flatten()
     }
 
     /// Writes this row's entries of `b` from the tick's values and tangents (table above).
     #[inline]
-    pub(crate) fn fill_b(&self, values: &[f64], tangents: &[f64], b: &mut [f64]) -> Result<(), RowFault> {
+    pub(crate) fn fill_b(
+        &self,
+        values: &[f64],
+        tangents: &[f64],
+        b: &mut [f64],
+    ) -> Result<(), RowFault> {
         let e_t = tangents[self.time_index];
         let value = self.value_index.map(|i| values[i]);
         if !e_t.is_finite() {

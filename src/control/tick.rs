@@ -159,13 +159,13 @@ impl<B: QpBackend> Controller<B> {
                 })?;
         }
         let positions = self.eval.positions();
-        self.boxes.fill_b(positions, &mut self.b).map_err(|e| {
-            TickError::InfeasibleBounds {
+        self.boxes
+            .fill_b(positions, &mut self.b)
+            .map_err(|e| TickError::InfeasibleBounds {
                 var: self.task.graph().variables()[e.var.index()].name.clone(),
                 lower: e.lower,
                 upper: e.upper,
                 position: positions[e.var.index()],
-            }
-        })
+            })
     }
 }

@@ -1448,7 +1448,11 @@ impl<'a> Checker<'a> {
             match Constraint::new(cname, ckind, target, priority, weight_expr) {
                 Ok(c) => self.constraints.push(c),
                 Err(e) => {
-                    self.err(Diagnostic::new(e.to_string(), kind_span, "invalid constraint"));
+                    self.err(Diagnostic::new(
+                        e.to_string(),
+                        kind_span,
+                        "invalid constraint",
+                    ));
                     return Err(());
                 }
             }

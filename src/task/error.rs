@@ -100,7 +100,9 @@ pub enum TaskError {
         upper: f64,
     },
     /// Position limits that are not finite, or that the margin closes.
-    #[error("variable '{var}': position limits [{lower}, {upper}] with margin {margin} leave no room")]
+    #[error(
+        "variable '{var}': position limits [{lower}, {upper}] with margin {margin} leave no room"
+    )]
     NoRoomInLimits {
         /// Variable.
         var: String,

@@ -293,9 +293,8 @@ impl Task {
         exprs: &[AnyExpr],
         item: impl Fn() -> String,
     ) -> Result<(), TaskError> {
-        let ok = |e: &AnyExpr| {
-            e.id().index() < self.graph.len() && self.graph.type_of(e.id()) == e.ty()
-        };
+        let ok =
+            |e: &AnyExpr| e.id().index() < self.graph.len() && self.graph.type_of(e.id()) == e.ty();
         if exprs.iter().all(ok) {
             Ok(())
         } else {
