@@ -839,3 +839,142 @@ fn rotation_error_decays_exponentially_along_the_geodesic() {
         "{e1:?} vs {predicted:?}"
     );
 }
+
+/// A backend that hands every solve to Clarabel and counts them.
+#[derive(Debug)]
+struct CountingBackend {
+    inner: tasl::solver::ClarabelQp,
+    solves: usize,
+}
+
+impl tasl::solver::QpBackend for CountingBackend {
+    fn new(
+        structure: &tasl::solver::QpStructure,
+        settings: &tasl::solver::SolverSettings,
+    ) -> Result<Self, tasl::solver::QpError> {
+        Ok(CountingBackend {
+            inner: tasl::solver::ClarabelQp::new(structure, settings)?,
+            solves: 0,
+        })
+    }
+
+    fn solve(&mut self, p: &[f64], a: &[f64], b: &[f64]) -> Result<&[f64], tasl::solver::QpError> {
+        self.solves += 1;
+        self.inner.solve(p, a, b)
+    }
+
+    fn duals(&self) -> &[f64] {
+        self.inner.duals()
+    }
+}
+
+fn pushed_feature(target_velocity: f64) -> (Task, VarId) {
+    let mut g = ExprGraph::new();
+    let (vx, x) = feature(&mut g, "x", 0.0);
+    let v = g.constant(target_velocity);
+    let w = g.constant(1.0);
+    let mut task = Task::new(g, LimitSettings::default()).unwrap();
+    let c = Constraint::velocity("push", x.into(), Target::Equal(v.into()), Priority::Soft, w);
+    task.add_constraint(c.unwrap()).unwrap();
+    (task, vx)
+}
+
+#[test]
+fn another_backend_gives_the_same_command() {
+    use tasl::solver::QpBackend;
+    let (task, vx) = pushed_feature(0.5);
+    let settings = ControllerSettings::default();
+    let mut reference = Controller::new(task.clone(), &settings).unwrap();
+    let mut ctl = Controller::<CountingBackend>::with_backend(task, &settings).unwrap();
+    for k in 0..5 {
+        let t = k as f64 * 0.01;
+        reference.tick(t).unwrap();
+        ctl.tick(t).unwrap();
+        assert_eq!(ctl.velocities(), reference.velocities());
+        assert_eq!(ctl.qp_data().z, reference.qp_data().z);
+    }
+    // ẋ = 0.5 w / (w + μ), the soft row against the regularization.
+    assert!((ctl.velocities()[vx.index()] - 0.5 / (1.0 + 1e-4)).abs() < 1e-9);
+    let solves = format!("{ctl:?}");
+    assert!(solves.contains("solves: 5"), "{solves}");
+    // Settings out of range are refused when the backend is made.
+    let bad = tasl::solver::SolverSettings {
+        tol_feas: 0.0,
+        ..Default::default()
+    };
+    let structure = reference.qp_structure().clone();
+    let err = CountingBackend::new(&structure, &bad).unwrap_err();
+    assert_eq!(err.code(), "solver_settings");
+}
+
+#[test]
+fn solver_iteration_limit_is_a_setting() {
+    use tasl::solver::{QpError, QpStatus, SolverSettings};
+    // With an inequality (a velocity bound) the interior-point method needs several iterations.
+    let (mut task, vx) = pushed_feature(0.5);
+    task.add_velocity_bound(VelocityBound {
+        var: vx,
+        lower: Some(-0.2),
+        upper: Some(0.2),
+    })
+    .unwrap();
+    Controller::new(task.clone(), &ControllerSettings::default())
+        .unwrap()
+        .tick(0.0)
+        .unwrap();
+    let mut settings = ControllerSettings::default();
+    settings.solver = SolverSettings {
+        max_iter: 1,
+        ..SolverSettings::default()
+    };
+    let mut ctl = Controller::new(task.clone(), &settings).unwrap();
+    let err = ctl.tick(0.0).unwrap_err();
+    assert_eq!(
+        err,
+        TickError::Qp(QpError::Status(QpStatus::MaxIterations)),
+        "{err}"
+    );
+    assert_eq!(err.code(), "solver_status");
+    settings.solver.max_iter = 0;
+    let err = Controller::new(task, &settings).unwrap_err();
+    assert_eq!(err.code(), "solver_settings");
+}
+
+/// Caps one variable's speed at `cap`.
+#[derive(Debug)]
+struct SpeedCap {
+    var: VarId,
+    cap: f64,
+}
+
+impl tasl::control::LimitSource for SpeedCap {
+    fn declare(&self) -> Vec<tasl::control::BoxSides> {
+        vec![tasl::control::BoxSides {
+            var: self.var,
+            lower: false,
+            upper: true,
+        }]
+    }
+
+    fn tighten(&self, _positions: &[f64], boxes: &mut tasl::control::VelocityBoxes) {
+        boxes.at_most(self.var, self.cap);
+    }
+}
+
+#[test]
+fn an_extra_limit_source_adds_a_box_row() {
+    let (task, vx) = pushed_feature(0.5);
+    let settings = ControllerSettings::default();
+    let rows_before = Controller::new(task.clone(), &settings)
+        .unwrap()
+        .qp_structure()
+        .rows();
+    let cap = Box::new(SpeedCap { var: vx, cap: 0.2 });
+    let mut ctl =
+        Controller::<tasl::solver::ClarabelQp>::with_limit_sources(task, &settings, vec![cap])
+            .unwrap();
+    assert_eq!(ctl.qp_structure().rows(), rows_before + 1);
+    ctl.tick(0.0).unwrap();
+    // The hard cap wins over the soft push of 0.5.
+    assert!((ctl.velocities()[vx.index()] - 0.2).abs() < 1e-7);
+}
