@@ -922,10 +922,12 @@ fn solver_iteration_limit_is_a_setting() {
         .unwrap()
         .tick(0.0)
         .unwrap();
-    let mut settings = ControllerSettings::default();
-    settings.solver = SolverSettings {
-        max_iter: 1,
-        ..SolverSettings::default()
+    let mut settings = ControllerSettings {
+        solver: SolverSettings {
+            max_iter: 1,
+            ..SolverSettings::default()
+        },
+        ..ControllerSettings::default()
     };
     let mut ctl = Controller::new(task.clone(), &settings).unwrap();
     let err = ctl.tick(0.0).unwrap_err();

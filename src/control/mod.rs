@@ -1,11 +1,12 @@
 //! The compiled controller and its tick.
 //!
-//! Compiling a [`Task`] fixes the layout of `x = [q̇; χ̇_f; ε]` ([`layout`]), the constraint
-//! rows of eqs. (11)–(13) ([`rows`]), the velocity box rows of the limit sources
-//! ([`LimitSource`]) and the QP sparsity pattern ([`assembly`]). Each [`Controller::tick`]
-//! evaluates the expression graph (values, Jacobians, ∂/∂t in one forward pass), fills `H`,
-//! `A`, `L_A ≤ A x ≤ U_A` in place and solves one weighted QP for `x` (seed 002, eqs. 10–13)
-//! with the [`QpBackend`]. A tick allocates nothing unless a monitor fires.
+//! Compiling a [`Task`] fixes the layout of `x = [q̇; χ̇_f; ε]` (`layout.rs`), the constraint
+//! rows of eqs. (11)–(13) (`rows.rs`), the velocity box rows of the limit sources
+//! ([`LimitSource`], `limits.rs`) and the QP sparsity pattern (`assembly.rs`); `tick.rs` is
+//! the tick. Each [`Controller::tick`] evaluates the expression graph (values, Jacobians, ∂/∂t
+//! in one forward pass), fills `H`, `A`, `L_A ≤ A x ≤ U_A` in place and solves one weighted QP
+//! for `x` (seed 002, eqs. 10–13) with the [`QpBackend`]. A tick allocates nothing unless a
+//! monitor fires.
 //!
 //! A soft row gets one slack ε (`J ẋ − ε`), weighted in `H` by the constraint's weight; a hard
 //! row has none. Every variable's velocity carries a regularization weight (default
