@@ -36,7 +36,7 @@
 //! let base = Path::new(env!("CARGO_MANIFEST_DIR"));
 //! let loaded = tasl::load_source(Path::new("reach.task"), source, base, &[])
 //!     .map_err(|d| d.to_string())?;
-//! let distance = loaded.task.outputs[0].expr;
+//! let distance = loaded.task.outputs()[0].expr;
 //! let joints = loaded.joints.clone();
 //! let ctrl = Controller::new(loaded.task, &ControllerSettings::default())?;
 //! // The robot's state, as your driver would measure it.

@@ -263,7 +263,7 @@ pub fn execute(args: &RunArgs) -> Result<Finished, RunError> {
         }
     }
     for (v, name, x) in &q0_over {
-        if let Some((lo, hi)) = loaded.task.graph.variables()[v.index()].position_limits {
+        if let Some((lo, hi)) = loaded.task.graph().variables()[v.index()].position_limits {
             if *x < lo || *x > hi {
                 eprintln!("warning: --q0 {name}={x} is outside the joint's limits [{lo}, {hi}]");
             }

@@ -50,6 +50,7 @@ impl FailureReason {
                 channel: input.clone(),
             },
             TickError::InfeasibleBounds { .. } => FailureReason::InfeasibleBounds,
+            TickError::NonFiniteTime { .. } => FailureReason::NonFiniteTime,
             TickError::Qp(QpError::NonFinite) => FailureReason::NonFiniteValue,
             TickError::Qp(_) => FailureReason::SolverStatus,
         }
@@ -182,7 +183,7 @@ mod tests {
             weight: -1.0,
         };
         assert_eq!(FailureReason::of(&e).code(), "bad_weight");
-        let e = TickError::Qp(QpError::Status("MaxIterations".into()));
+        let e = TickError::Qp(QpError::Status(crate::solver::QpStatus::MaxIterations));
         assert_eq!(FailureReason::of(&e).code(), "solver_status");
         assert_eq!(
             FailureReason::of(&TickError::Qp(QpError::NonFinite)).code(),

@@ -158,7 +158,7 @@ impl Stepper {
         joints: Vec<(String, VarId)>,
         settings: StepperSettings,
     ) -> Result<Stepper, StepError> {
-        let vars = ctrl.task().graph.variables();
+        let vars = ctrl.task().graph().variables();
         for (name, v) in &joints {
             if vars.get(v.index()).is_none_or(|i| i.kind != VarKind::Joint) {
                 return Err(StepError::NotAJoint(name.clone()));
@@ -168,7 +168,7 @@ impl Stepper {
             .filter(|&i| vars[i].kind == VarKind::Feature)
             .map(|i| VarId(i as u32))
             .collect();
-        let channels = (0..ctrl.task().graph.inputs().len())
+        let channels = (0..ctrl.task().graph().inputs().len())
             .map(|i| Channel {
                 input: InputId(i as u32),
                 timeout: None,
@@ -208,7 +208,7 @@ impl Stepper {
     pub fn input(&self, name: &str) -> Result<InputId, StepError> {
         self.ctrl
             .task()
-            .graph
+            .graph()
             .inputs()
             .iter()
             .position(|i| i.name == name)
@@ -220,7 +220,7 @@ impl Stepper {
     /// than `timeout` after the newest one fails as stale. Without a timeout a channel holds
     /// its last sample indefinitely.
     pub fn set_timeout(&mut self, input: InputId, timeout: f64) -> Result<(), StepError> {
-        let name = &self.ctrl.task().graph.inputs()[input.index()].name;
+        let name = &self.ctrl.task().graph().inputs()[input.index()].name;
         if !(timeout.is_finite() && timeout > 0.0) {
             return Err(StepError::BadTimeout {
                 input: name.clone(),
@@ -378,7 +378,7 @@ impl Stepper {
     fn classify(&self, e: &crate::control::TickError) -> Failure {
         let mut reason = FailureReason::of(e);
         if let FailureReason::InvalidInput { channel } = &reason {
-            let inputs = self.ctrl.task().graph.inputs();
+            let inputs = self.ctrl.task().graph().inputs();
             if let Some(ch) = self
                 .channels
                 .iter()
@@ -405,7 +405,7 @@ impl Stepper {
     fn take_command(&mut self) -> Result<(), Failure> {
         let vel = self.ctrl.velocities();
         if let Some(i) = vel.iter().position(|v| !v.is_finite()) {
-            let name = &self.ctrl.task().graph.variables()[i].name;
+            let name = &self.ctrl.task().graph().variables()[i].name;
             return Err(Failure {
                 reason: FailureReason::NonFiniteCommand,
                 message: format!(

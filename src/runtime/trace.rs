@@ -218,7 +218,7 @@ pub fn trace_columns(
     // An output named like a joint/feature column (e.g. `output xi = xi`) gets an `out.`
     // prefix instead of failing the run.
     let taken: HashSet<String> = cols.iter().cloned().collect();
-    for o in &task.outputs {
+    for o in task.outputs() {
         let c = value_columns(&o.name, o.expr.ty());
         if c.iter()
             .any(|c| taken.contains(c) || c == "time" || c == "event")
@@ -254,7 +254,7 @@ impl<W: Write> TraceRecorder<W> {
             writer: TraceWriter::new(out, &columns)?,
             joints: stepper.joints().iter().map(|(_, v)| *v).collect(),
             features: features.iter().map(|(_, v)| *v).collect(),
-            outputs: task.outputs.iter().map(|o| o.expr).collect(),
+            outputs: task.outputs().iter().map(|o| o.expr).collect(),
             cells: Vec::with_capacity(columns.len()),
         })
     }

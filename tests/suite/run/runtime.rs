@@ -12,20 +12,15 @@ use tasl::runtime::{
     StepperSettings, StopReason, FAILURE_EVENT,
 };
 use tasl::task::{
-    Constraint, ConstraintKind, Monitor, MonitorAction, Output, Priority, Target, Task,
+    Constraint, LimitSettings, Monitor, MonitorAction, Output, Priority, Target, Task,
 };
 
 const DT: f64 = 0.01;
 const K: f64 = 2.0;
 
 fn error_constraint(name: &str, e: AnyExpr, gain: f64, weight: Scalar, hard: bool) -> Constraint {
-    Constraint {
-        name: name.into(),
-        kind: ConstraintKind::Error { expr: e, gain },
-        weight,
-        priority: if hard { Priority::Hard } else { Priority::Soft },
-        target: Target::Zero,
-    }
+    let priority = if hard { Priority::Hard } else { Priority::Soft };
+    Constraint::error(name, e, gain, Target::Zero, priority, weight).unwrap()
 }
 
 /// One joint `j` starting at `q0` with the hard constraint `j − target = 0` at gain K, where
@@ -39,9 +34,8 @@ fn joint_task(q0: f64) -> (Task, VarId, InputId) {
     };
     let e = g.sub(q, target);
     let w = g.constant(1.0);
-    let mut task = Task::new(g);
-    task.constraints
-        .push(error_constraint("follow", e.into(), K, w, true));
+    let mut task = Task::new(g, LimitSettings::default()).unwrap();
+    task.add_constraint(error_constraint("follow", e.into(), K, w, true)).unwrap();
     (task, j, input)
 }
 
@@ -319,9 +313,8 @@ fn failing_ticks_command_zero_and_stop_after_the_limit() {
     let mut g = ExprGraph::new();
     let (j, q) = g.add_variable(VarInfo::new("j", VarKind::Joint, 0.3));
     let w = g.constant(-1.0);
-    let mut task = Task::new(g);
-    task.constraints
-        .push(error_constraint("c", q.into(), 1.0, w, false));
+    let mut task = Task::new(g, LimitSettings::default()).unwrap();
+    task.add_constraint(error_constraint("c", q.into(), 1.0, w, false)).unwrap();
     let mut s = stepper(task, j, 7);
     let mut arm = LoggingArm::new(0.3);
     let out = Runner::new(1.0)
@@ -346,21 +339,22 @@ fn exit_monitor_stops_on_the_predicted_tick_and_the_trace_has_every_tick() {
     let mut g = ExprGraph::new();
     let (_, x) = g.add_variable(VarInfo::new("x", VarKind::Feature, 1.0));
     let w = g.constant(1.0);
-    let mut task = Task::new(g);
-    task.constraints
-        .push(error_constraint("c", x.into(), K, w, true));
-    task.monitors.push(Monitor {
+    let mut task = Task::new(g, LimitSettings::default()).unwrap();
+    task.add_constraint(error_constraint("c", x.into(), K, w, true)).unwrap();
+    task.add_monitor(Monitor {
         name: "half".into(),
         expr: x,
         lower: Some(0.5),
         upper: None,
         action: MonitorAction::Exit,
-    });
-    task.outputs.push(Output {
+    })
+    .unwrap();
+    task.add_output(Output {
         name: "twice".into(),
         expr: AnyExpr::Scalar(x),
-    });
-    let features = vec![("x".to_string(), task.graph.find_variable("x").unwrap())];
+    })
+    .unwrap();
+    let features = vec![("x".to_string(), task.graph().find_variable("x").unwrap())];
     let ctrl = Controller::new(task, &ControllerSettings::default()).unwrap();
     let mut s = Stepper::new(ctrl, vec![], StepperSettings::default()).unwrap();
     let mut trace = TraceRecorder::new(Vec::new(), &s, &features).unwrap();
@@ -407,9 +401,8 @@ fn joints_follow_the_kinematic_arm_and_limits_hold() {
     let two = g.constant(2.0);
     let e = g.sub(q, two);
     let w = g.constant(1.0);
-    let mut task = Task::new(g);
-    task.constraints
-        .push(error_constraint("pull", e.into(), 5.0, w, false));
+    let mut task = Task::new(g, LimitSettings::default()).unwrap();
+    task.add_constraint(error_constraint("pull", e.into(), 5.0, w, false)).unwrap();
     let mut s = stepper(task, j, 10);
     struct Watch(Vec<(f64, f64)>);
     impl tasl::runtime::Observer for Watch {
