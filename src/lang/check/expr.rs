@@ -1,0 +1,652 @@
+//! Expressions: values, names, operators, fields, methods and calls.
+
+use super::*;
+
+impl Checker<'_> {
+    /// An expression that must be a single value (not an array, string or robot).
+    pub(super) fn eval_tv(&mut self, e: &Expr) -> R<Tv> {
+        match self.eval(e)? {
+            Val::Expr(tv) => Ok(tv),
+            other => self.not_a_value(&other, e.span),
+        }
+    }
+
+    /// The error for `found` where a single value is needed (nothing more for a poisoned name,
+    /// whose definition already failed).
+    pub(super) fn not_a_value<T>(&mut self, found: &Val, span: Span) -> R<T> {
+        if matches!(found, Val::Poison) {
+            return Err(());
+        }
+        let mut d = Diagnostic::new(
+            format!("expected a value, found {}", found.describe()),
+            span,
+            format!("this is {}", found.describe()),
+        );
+        if matches!(found, Val::Array(_)) {
+            d = d.with_help("pick an element with an index, e.g. chi[0]");
+        }
+        if let Val::Function(i) = found {
+            let f = &self.functions[*i];
+            let params: Vec<&str> = f.params.iter().map(|p| p.name.as_str()).collect();
+            d = d.with_help(format!("call it: {}({})", f.name.name, params.join(", ")));
+        }
+        self.err(d);
+        Err(())
+    }
+
+    /// An expression of type `ty`.
+    pub(super) fn expect(&mut self, e: &Expr, ty: Type) -> R<Tv> {
+        let tv = self.eval_tv(e)?;
+        if tv.e.ty() != ty {
+            let mut d = Diagnostic::new(
+                format!("expected {}, found {}", article(ty), article(tv.e.ty())),
+                e.span,
+                format!("this is {}", article(tv.e.ty())),
+            );
+            if let Some(h) = conversion_hint(tv.e.ty(), ty) {
+                d = d.with_help(h);
+            }
+            self.err(d);
+            return Err(());
+        }
+        Ok(tv)
+    }
+
+    pub(super) fn scalar(&mut self, e: &Expr) -> R<(Scalar, bool)> {
+        let tv = self.expect(e, Type::Scalar)?;
+        Ok((tv.e.as_scalar().ok_or(())?, tv.konst))
+    }
+
+    pub(super) fn eval(&mut self, e: &Expr) -> R<Val> {
+        match &e.kind {
+            ExprKind::Number(x) => {
+                let c = self.graph.constant(*x);
+                Ok(konst(c.into()))
+            }
+            ExprKind::Str(_) => Ok(Val::Str),
+            ExprKind::Name(id) => self.name(id),
+            ExprKind::Array(items) => {
+                let mut out = Vec::new();
+                let mut failed = false;
+                for it in items {
+                    match self.expect(it, Type::Scalar) {
+                        Ok(tv) => out.push(tv),
+                        Err(()) => failed = true,
+                    }
+                }
+                if failed {
+                    return Err(());
+                }
+                if out.is_empty() {
+                    self.err(Diagnostic::new(
+                        "an array must not be empty",
+                        e.span,
+                        "empty array",
+                    ));
+                    return Err(());
+                }
+                Ok(Val::Array(out))
+            }
+            ExprKind::Index { base, index } => {
+                let b = self.eval(base)?;
+                let Val::Array(items) = b else {
+                    if !matches!(b, Val::Poison) {
+                        self.err(Diagnostic::new(
+                            format!("only arrays can be indexed, found {}", b.describe()),
+                            base.span,
+                            format!("this is {}", b.describe()),
+                        ));
+                    }
+                    return Err(());
+                };
+                let i = self.const_finite(index, "an array index")?;
+                if i.fract() != 0.0 {
+                    self.err(Diagnostic::new(
+                        format!("an array index must be a whole number, found {i}"),
+                        index.span,
+                        "not a whole number",
+                    ));
+                    return Err(());
+                }
+                if i < 0.0 || i >= items.len() as f64 {
+                    self.err(
+                        Diagnostic::new(
+                            format!(
+                                "index {i} is out of range for an array of {} scalars",
+                                items.len()
+                            ),
+                            index.span,
+                            format!("valid indices are 0 to {}", items.len() - 1),
+                        )
+                        .with_note("arrays are indexed from 0"),
+                    );
+                    return Err(());
+                }
+                Ok(Val::Expr(items[i as usize]))
+            }
+            ExprKind::Neg(a) => {
+                let tv = self.eval_tv(a)?;
+                let k = tv.konst;
+                let g = &mut self.graph;
+                let r: AnyExpr = match tv.e {
+                    AnyExpr::Scalar(s) => g.neg(s).into(),
+                    AnyExpr::Vector(v) => g.vneg(v).into(),
+                    AnyExpr::Twist(t) => {
+                        let (l, w) = (g.twist_linear(t), g.twist_angular(t));
+                        let (l, w) = (g.vneg(l), g.vneg(w));
+                        g.twist(l, w).into()
+                    }
+                    AnyExpr::Wrench(t) => {
+                        let (l, w) = (g.wrench_force(t), g.wrench_torque(t));
+                        let (l, w) = (g.vneg(l), g.vneg(w));
+                        g.wrench(l, w).into()
+                    }
+                    other => {
+                        self.err(
+                            Diagnostic::new(
+                                format!("cannot negate {}", article(other.ty())),
+                                e.span,
+                                format!("this is {}", article(other.ty())),
+                            )
+                            .with_help("use inverse(...) for the inverse rotation or frame"),
+                        );
+                        return Err(());
+                    }
+                };
+                Ok(with_konst(r, k))
+            }
+            ExprKind::Binary {
+                op,
+                op_span,
+                lhs,
+                rhs,
+            } => self.binary(*op, *op_span, lhs, rhs),
+            ExprKind::Field { base, field } => self.field(base, field),
+            ExprKind::Method { recv, method, args } => self.method(recv, method, args),
+            ExprKind::Call { func, args } => self.call(e.span, func, args),
+        }
+    }
+
+    pub(super) fn name(&mut self, id: &Ident) -> R<Val> {
+        match id.name.as_str() {
+            "time" => {
+                let t = self.graph.time();
+                return Ok(Val::Expr(Tv {
+                    e: t.into(),
+                    konst: false,
+                    var: None,
+                }));
+            }
+            "pi" => return Ok(konst(self.graph.constant(std::f64::consts::PI).into())),
+            "inf" => return Ok(konst(self.graph.constant(f64::INFINITY).into())),
+            _ => {}
+        }
+        if let Some(b) = self.env.get(&id.name) {
+            return match &b.val {
+                Val::Poison => Err(()),
+                v => Ok(v.clone()),
+            };
+        }
+        let mut d = Diagnostic::new(
+            format!("unknown name '{}'", id.name),
+            id.span,
+            "not defined",
+        );
+        if FUNCTIONS.iter().any(|f| f.0 == id.name) {
+            d = d.with_help(format!(
+                "'{}' is a function; call it with arguments",
+                id.name
+            ));
+        } else {
+            let names: Vec<&str> = self
+                .env
+                .keys()
+                .map(|s| s.as_str())
+                .chain(BUILTIN_NAMES.iter().copied())
+                .collect();
+            d = d.with_help_opt(did_you_mean(&id.name, names));
+        }
+        self.err(d);
+        Err(())
+    }
+
+    pub(super) fn binary(&mut self, op: BinOp, op_span: Span, lhs: &Expr, rhs: &Expr) -> R<Val> {
+        let a = self.eval_tv(lhs);
+        let b = self.eval_tv(rhs);
+        let (a, b) = (a?, b?);
+        let k = a.konst && b.konst;
+        let g = &mut self.graph;
+        use AnyExpr as A;
+        let r: Option<AnyExpr> = match (op, a.e, b.e) {
+            (BinOp::Add, A::Scalar(x), A::Scalar(y)) => Some(g.add(x, y).into()),
+            (BinOp::Sub, A::Scalar(x), A::Scalar(y)) => Some(g.sub(x, y).into()),
+            (BinOp::Mul, A::Scalar(x), A::Scalar(y)) => Some(g.mul(x, y).into()),
+            (BinOp::Div, A::Scalar(x), A::Scalar(y)) => Some(g.div(x, y).into()),
+            (BinOp::Pow, A::Scalar(x), A::Scalar(y)) => Some(g.pow(x, y).into()),
+            (BinOp::Add, A::Vector(x), A::Vector(y)) => Some(g.vadd(x, y).into()),
+            (BinOp::Sub, A::Vector(x), A::Vector(y)) => Some(g.vsub(x, y).into()),
+            (BinOp::Mul, A::Scalar(s), A::Vector(v)) | (BinOp::Mul, A::Vector(v), A::Scalar(s)) => {
+                Some(g.vscale(s, v).into())
+            }
+            (BinOp::Div, A::Vector(v), A::Scalar(s)) => {
+                let one = g.constant(1.0);
+                let inv = g.div(one, s);
+                Some(g.vscale(inv, v).into())
+            }
+            (BinOp::Mul, A::Rotation(x), A::Rotation(y)) => Some(g.rot_compose(x, y).into()),
+            (BinOp::Mul, A::Rotation(x), A::Vector(y)) => Some(g.rot_apply(x, y).into()),
+            (BinOp::Mul, A::Rotation(x), A::Twist(y)) => Some(g.twist_rotate(x, y).into()),
+            (BinOp::Mul, A::Rotation(x), A::Wrench(y)) => Some(g.wrench_rotate(x, y).into()),
+            (BinOp::Mul, A::Frame(x), A::Frame(y)) => Some(g.frame_compose(x, y).into()),
+            (BinOp::Mul, A::Frame(x), A::Vector(y)) => Some(g.frame_apply(x, y).into()),
+            (BinOp::Add | BinOp::Sub, A::Twist(x), A::Twist(y)) => {
+                let (l1, w1, l2, w2) = (
+                    g.twist_linear(x),
+                    g.twist_angular(x),
+                    g.twist_linear(y),
+                    g.twist_angular(y),
+                );
+                let (l, w) = if op == BinOp::Add {
+                    (g.vadd(l1, l2), g.vadd(w1, w2))
+                } else {
+                    (g.vsub(l1, l2), g.vsub(w1, w2))
+                };
+                Some(g.twist(l, w).into())
+            }
+            (BinOp::Add | BinOp::Sub, A::Wrench(x), A::Wrench(y)) => {
+                let (l1, w1, l2, w2) = (
+                    g.wrench_force(x),
+                    g.wrench_torque(x),
+                    g.wrench_force(y),
+                    g.wrench_torque(y),
+                );
+                let (l, w) = if op == BinOp::Add {
+                    (g.vadd(l1, l2), g.vadd(w1, w2))
+                } else {
+                    (g.vsub(l1, l2), g.vsub(w1, w2))
+                };
+                Some(g.wrench(l, w).into())
+            }
+            (BinOp::Mul, A::Scalar(s), A::Twist(t)) | (BinOp::Mul, A::Twist(t), A::Scalar(s)) => {
+                let (l, w) = (g.twist_linear(t), g.twist_angular(t));
+                let (l, w) = (g.vscale(s, l), g.vscale(s, w));
+                Some(g.twist(l, w).into())
+            }
+            (BinOp::Mul, A::Scalar(s), A::Wrench(t)) | (BinOp::Mul, A::Wrench(t), A::Scalar(s)) => {
+                let (l, w) = (g.wrench_force(t), g.wrench_torque(t));
+                let (l, w) = (g.vscale(s, l), g.vscale(s, w));
+                Some(g.wrench(l, w).into())
+            }
+            _ => None,
+        };
+        match r {
+            Some(r) => Ok(with_konst(r, k)),
+            None => {
+                let (ta, tb) = (a.e.ty(), b.e.ty());
+                let verb = match op {
+                    BinOp::Add => format!("add {} and {}", article(ta), article(tb)),
+                    BinOp::Sub => format!("subtract {} from {}", article(tb), article(ta)),
+                    BinOp::Mul => format!("multiply {} by {}", article(ta), article(tb)),
+                    BinOp::Div => format!("divide {} by {}", article(ta), article(tb)),
+                    BinOp::Pow => format!("raise {} to the power of {}", article(ta), article(tb)),
+                };
+                let mut d = Diagnostic::new(
+                    format!("cannot {verb}"),
+                    op_span,
+                    format!("`{}` on {} and {}", op.symbol(), ta, tb),
+                );
+                d = d.with_help_opt(binary_hint(op, ta, tb));
+                self.err(d);
+                Err(())
+            }
+        }
+    }
+
+    pub(super) fn field(&mut self, base: &Expr, field: &Ident) -> R<Val> {
+        // `arm.joints` (or `arm.frame`) without the call: say how to write it.
+        if let ExprKind::Name(id) = &base.kind {
+            if let Some(Binding {
+                val: Val::Robot, ..
+            }) = self.env.get(&id.name)
+            {
+                let f = field.name.as_str();
+                let how = match f {
+                    "joints" => format!("{}.joints()", id.name),
+                    "frame" => format!("{}.frame(\"link\")", id.name),
+                    "joint" => format!("{}.joint(\"joint\")", id.name),
+                    _ => format!(
+                        "{0}.frame(\"link\"), {0}.joint(\"joint\") or {0}.joints()",
+                        id.name
+                    ),
+                };
+                self.err(
+                    Diagnostic::new(
+                        format!("a robot has no field '{f}'"),
+                        field.span,
+                        "not a field",
+                    )
+                    .with_help(format!("write {how}")),
+                );
+                return Err(());
+            }
+        }
+        let tv = self.eval_tv(base)?;
+        let k = tv.konst;
+        let g = &mut self.graph;
+        let f = field.name.as_str();
+        let r: Option<AnyExpr> = match (tv.e, f) {
+            (AnyExpr::Vector(v), "x") => Some(g.coord_x(v).into()),
+            (AnyExpr::Vector(v), "y") => Some(g.coord_y(v).into()),
+            (AnyExpr::Vector(v), "z") => Some(g.coord_z(v).into()),
+            (AnyExpr::Frame(fr), "origin") => Some(g.frame_origin(fr).into()),
+            (AnyExpr::Frame(fr), "rotation") => Some(g.frame_rotation(fr).into()),
+            (AnyExpr::Twist(t), "linear") => Some(g.twist_linear(t).into()),
+            (AnyExpr::Twist(t), "angular") => Some(g.twist_angular(t).into()),
+            (AnyExpr::Wrench(w), "force") => Some(g.wrench_force(w).into()),
+            (AnyExpr::Wrench(w), "torque") => Some(g.wrench_torque(w).into()),
+            _ => None,
+        };
+        if let Some(r) = r {
+            return Ok(with_konst(r, k));
+        }
+        let ty = tv.e.ty();
+        let valid: &[&str] = match ty {
+            Type::Vector => &["x", "y", "z"],
+            Type::Frame => &["origin", "rotation"],
+            Type::Twist => &["linear", "angular"],
+            Type::Wrench => &["force", "torque"],
+            _ => &[],
+        };
+        let mut d = Diagnostic::new(
+            format!("{} has no field '{f}'", article(ty)),
+            field.span,
+            "unknown field",
+        );
+        if valid.is_empty() {
+            d = d.with_note(format!("{} has no fields", article(ty)));
+            if ty == Type::Rotation && ["x", "y", "z"].contains(&f) {
+                d = d.with_help(format!("for a column of the rotation write R * vector(...); for the rotation vector write rotvec(R).{f}"));
+            }
+        } else {
+            d = d
+                .with_note(format!(
+                    "the fields of {} are {}",
+                    article(ty),
+                    valid.join(", ")
+                ))
+                .with_help_opt(did_you_mean(f, valid.iter().copied()));
+        }
+        self.err(d);
+        Err(())
+    }
+
+    pub(super) fn call(&mut self, span: Span, func: &Ident, args: &[Expr]) -> R<Val> {
+        let name = func.name.as_str();
+        if let Some(Binding {
+            val: Val::Function(index),
+            ..
+        }) = self.env.get(name)
+        {
+            return self.call_user(*index, span, args);
+        }
+        let Some(&(_, arity, sig)) = FUNCTIONS.iter().find(|f| f.0 == name) else {
+            let mut d = Diagnostic::new(
+                format!("unknown function '{name}'"),
+                func.span,
+                "not a function",
+            );
+            if self.env.contains_key(name) {
+                d = d.with_note(format!("'{name}' is a value, not a function"));
+            } else {
+                d = d.with_help_opt(did_you_mean(name, FUNCTIONS.iter().map(|f| f.0)));
+            }
+            self.err(d);
+            return Err(());
+        };
+        if args.len() != arity {
+            let s = if arity == 1 { "" } else { "s" };
+            self.err(Diagnostic::new(
+                format!("{name} takes {arity} argument{s}, found {}", args.len()),
+                span,
+                format!("expected {sig}"),
+            ));
+            return Err(());
+        }
+        // Generic functions first: they accept several types.
+        match name {
+            "conditional" => {
+                let c = self.scalar(&args[0]);
+                let a = self.eval_tv(&args[1]);
+                let b = self.eval_tv(&args[2]);
+                let ((c, kc), a, b) = (c?, a?, b?);
+                if a.e.ty() != b.e.ty() {
+                    self.err(Diagnostic::new(
+                        format!(
+                            "the branches of conditional differ: {} and {}",
+                            article(a.e.ty()),
+                            article(b.e.ty())
+                        ),
+                        args[1].span.join(args[2].span),
+                        "both branches must have the same type",
+                    ));
+                    return Err(());
+                }
+                let r = self.graph.conditional(c, a.e, b.e).ok_or(())?;
+                return Ok(with_konst(r, kc && a.konst && b.konst));
+            }
+            "make_constant" | "initial_value" => {
+                let a = self.eval_tv(&args[0])?;
+                let r = if name == "make_constant" {
+                    self.graph.make_constant(a.e)
+                } else {
+                    self.graph.initial_value(a.e)
+                };
+                return Ok(with_konst(r, a.konst));
+            }
+            "inverse" => {
+                let a = self.eval_tv(&args[0])?;
+                let r: AnyExpr = match a.e {
+                    AnyExpr::Rotation(r) => self.graph.rot_inverse(r).into(),
+                    AnyExpr::Frame(f) => self.graph.frame_inverse(f).into(),
+                    other => {
+                        self.err(
+                            Diagnostic::new(
+                                format!(
+                                    "expected a rotation or a frame, found {}",
+                                    article(other.ty())
+                                ),
+                                args[0].span,
+                                format!("this is {}", article(other.ty())),
+                            )
+                            .with_help_opt(
+                                (other.ty() == Type::Scalar)
+                                    .then(|| "for 1/x write 1 / x".to_string()),
+                            ),
+                        );
+                        return Err(());
+                    }
+                };
+                return Ok(with_konst(r, a.konst));
+            }
+            "ref_point" => {
+                let a = self.eval_tv(&args[0]);
+                let d = self.expect(&args[1], Type::Vector);
+                let (a, d) = (a?, d?);
+                let dv = match d.e {
+                    AnyExpr::Vector(v) => v,
+                    _ => return Err(()),
+                };
+                let r: AnyExpr = match a.e {
+                    AnyExpr::Twist(t) => self.graph.twist_ref_point(t, dv).into(),
+                    AnyExpr::Wrench(w) => self.graph.wrench_ref_point(w, dv).into(),
+                    other => {
+                        self.err(Diagnostic::new(
+                            format!(
+                                "expected a twist or a wrench, found {}",
+                                article(other.ty())
+                            ),
+                            args[0].span,
+                            format!("this is {}", article(other.ty())),
+                        ));
+                        return Err(());
+                    }
+                };
+                return Ok(with_konst(r, a.konst && d.konst));
+            }
+            _ => {}
+        }
+        // Monomorphic functions: check every argument, then build.
+        let sig_types: &[Type] = match name {
+            "sin" | "cos" | "tan" | "asin" | "acos" | "exp" | "log" | "sqrt" | "abs" | "rot_x"
+            | "rot_y" | "rot_z" => &[Type::Scalar],
+            "atan2" | "pow" | "min" | "max" => &[Type::Scalar, Type::Scalar],
+            "saturate" | "vector" | "rpy" => &[Type::Scalar, Type::Scalar, Type::Scalar],
+            "unit_x" | "unit_y" | "unit_z" => &[Type::Rotation],
+            "quaternion" => &[Type::Scalar, Type::Scalar, Type::Scalar, Type::Scalar],
+            "coord_x" | "coord_y" | "coord_z" | "norm" | "from_rotvec" => &[Type::Vector],
+            "dot" | "cross" | "twist" | "wrench" => &[Type::Vector, Type::Vector],
+            "rot_axis" => &[Type::Vector, Type::Scalar],
+            "rotvec" => &[Type::Rotation],
+            "origin" | "rotation" => &[Type::Frame],
+            "frame" => &[Type::Rotation, Type::Vector],
+            "linear" | "angular" => &[Type::Twist],
+            "force" | "torque" => &[Type::Wrench],
+            _ => &[],
+        };
+        let mut tvs = Vec::with_capacity(args.len());
+        let mut failed = false;
+        for (a, t) in args.iter().zip(sig_types) {
+            match self.expect(a, *t) {
+                Ok(tv) => tvs.push(tv),
+                Err(()) => failed = true,
+            }
+        }
+        if failed || tvs.len() != args.len() {
+            return Err(());
+        }
+        let k = tvs.iter().all(|t| t.konst);
+        let e: Vec<AnyExpr> = tvs.iter().map(|t| t.e).collect();
+        let g = &mut self.graph;
+        let s = |i: usize| match e[i] {
+            AnyExpr::Scalar(x) => x,
+            _ => unreachable!("argument types were checked"),
+        };
+        let v = |i: usize| match e[i] {
+            AnyExpr::Vector(x) => x,
+            _ => unreachable!("argument types were checked"),
+        };
+        let r: AnyExpr = match name {
+            "sin" => g.sin(s(0)).into(),
+            "cos" => g.cos(s(0)).into(),
+            "tan" => g.tan(s(0)).into(),
+            "asin" => g.asin(s(0)).into(),
+            "acos" => g.acos(s(0)).into(),
+            "exp" => g.exp(s(0)).into(),
+            "log" => g.log(s(0)).into(),
+            "sqrt" => g.sqrt(s(0)).into(),
+            "abs" => g.abs(s(0)).into(),
+            "atan2" => g.atan2(s(0), s(1)).into(),
+            "pow" => g.pow(s(0), s(1)).into(),
+            "min" => g.min(s(0), s(1)).into(),
+            "max" => g.max(s(0), s(1)).into(),
+            "saturate" => g.saturate(s(0), s(1), s(2)).into(),
+            "vector" => g.vector(s(0), s(1), s(2)).into(),
+            "quaternion" => g.rot_quaternion(s(0), s(1), s(2), s(3)).into(),
+            "rot_x" => g.rot_x(s(0)).into(),
+            "rot_y" => g.rot_y(s(0)).into(),
+            "rot_z" => g.rot_z(s(0)).into(),
+            "coord_x" => g.coord_x(v(0)).into(),
+            "coord_y" => g.coord_y(v(0)).into(),
+            "coord_z" => g.coord_z(v(0)).into(),
+            "norm" => g.norm(v(0)).into(),
+            "from_rotvec" => g.rot_from_rotvec(v(0)).into(),
+            "dot" => g.dot(v(0), v(1)).into(),
+            "cross" => g.cross(v(0), v(1)).into(),
+            "twist" => g.twist(v(0), v(1)).into(),
+            "wrench" => g.wrench(v(0), v(1)).into(),
+            "rot_axis" => g.rot_axis(v(0), s(1)).into(),
+            // URDF's fixed-axis roll-pitch-yaw: R = Rz(yaw)·Ry(pitch)·Rx(roll).
+            "rpy" => {
+                let (rx, ry, rz) = (g.rot_x(s(0)), g.rot_y(s(1)), g.rot_z(s(2)));
+                let zy = g.rot_compose(rz, ry);
+                g.rot_compose(zy, rx).into()
+            }
+            // The columns of R: the rotated frame's axes in the reference frame.
+            "unit_x" | "unit_y" | "unit_z" => match e[0] {
+                AnyExpr::Rotation(r) => {
+                    let axis = match name {
+                        "unit_x" => nalgebra::Vector3::x(),
+                        "unit_y" => nalgebra::Vector3::y(),
+                        _ => nalgebra::Vector3::z(),
+                    };
+                    let axis = g.const_vector(axis);
+                    g.rot_apply(r, axis).into()
+                }
+                _ => unreachable!("argument types were checked"),
+            },
+            "rotvec" => match e[0] {
+                AnyExpr::Rotation(r) => g.rotvec(r).into(),
+                _ => unreachable!("argument types were checked"),
+            },
+            "origin" | "rotation" => match e[0] {
+                AnyExpr::Frame(f) if name == "origin" => g.frame_origin(f).into(),
+                AnyExpr::Frame(f) => g.frame_rotation(f).into(),
+                _ => unreachable!("argument types were checked"),
+            },
+            "frame" => match (e[0], e[1]) {
+                (AnyExpr::Rotation(r), AnyExpr::Vector(p)) => g.frame(r, p).into(),
+                _ => unreachable!("argument types were checked"),
+            },
+            "linear" | "angular" => match e[0] {
+                AnyExpr::Twist(t) if name == "linear" => g.twist_linear(t).into(),
+                AnyExpr::Twist(t) => g.twist_angular(t).into(),
+                _ => unreachable!("argument types were checked"),
+            },
+            "force" | "torque" => match e[0] {
+                AnyExpr::Wrench(w) if name == "force" => g.wrench_force(w).into(),
+                AnyExpr::Wrench(w) => g.wrench_torque(w).into(),
+                _ => unreachable!("argument types were checked"),
+            },
+            _ => unreachable!("every function of the table is handled"),
+        };
+        Ok(with_konst(r, k))
+    }
+}
+
+/// How to get a `want` from a `have`, when there is an obvious way.
+fn conversion_hint(have: Type, want: Type) -> Option<String> {
+    Some(match (have, want) {
+        (Type::Frame, Type::Vector) => "origin(F) is the frame's position".into(),
+        (Type::Frame, Type::Rotation) => "rotation(F) is the frame's orientation".into(),
+        (Type::Rotation, Type::Vector) => {
+            "rotvec(R) is the rotation's equivalent axis-angle vector".into()
+        }
+        (Type::Vector, Type::Scalar) => "use v.x, v.y, v.z or norm(v)".into(),
+        (Type::Vector, Type::Rotation) => {
+            "from_rotvec(v) turns a rotation vector into a rotation".into()
+        }
+        (Type::Twist, Type::Vector) => "use t.linear or t.angular".into(),
+        (Type::Wrench, Type::Vector) => "use w.force or w.torque".into(),
+        _ => return None,
+    })
+}
+
+fn binary_hint(op: BinOp, a: Type, b: Type) -> Option<String> {
+    Some(match (op, a, b) {
+        (BinOp::Mul, Type::Vector, Type::Vector) => "for the dot product write dot(a, b); for the cross product cross(a, b)".into(),
+        (BinOp::Mul, Type::Vector, Type::Rotation) => "to rotate a vector write R * v".into(),
+        (BinOp::Mul, Type::Vector, Type::Frame) => "to transform a point write F * p".into(),
+        (BinOp::Add | BinOp::Sub, Type::Frame, Type::Vector) | (BinOp::Add | BinOp::Sub, Type::Vector, Type::Frame) => {
+            "origin(F) is the frame's position".into()
+        }
+        (BinOp::Sub, Type::Rotation, Type::Rotation) => {
+            "the difference of two rotations is R1 * inverse(R2); its axis-angle vector is rotvec(...)".into()
+        }
+        (BinOp::Sub, Type::Frame, Type::Frame) => "the pose error of two frames is inverse(F2) * F1, or constrain `error F1 = F2`".into(),
+        (BinOp::Add | BinOp::Sub, Type::Scalar, Type::Vector) | (BinOp::Add | BinOp::Sub, Type::Vector, Type::Scalar) => {
+            "build a vector with vector(x, y, z)".into()
+        }
+        (BinOp::Pow, _, _) => "`^` raises a scalar to a scalar power".into(),
+        _ => return None,
+    })
+}

@@ -1,0 +1,280 @@
+//! Checker and elaborator: resolves names, checks types and constant-ness, and builds the
+//! engine's [`Task`] from the syntax tree in one pass. Errors are collected (one per faulty
+//! declaration or operand); names whose definition failed are "poisoned" so their later uses
+//! do not repeat the error.
+
+mod constraint;
+mod expr;
+mod function;
+mod robots;
+mod scope;
+mod stmt;
+
+use super::ast::*;
+use super::diagnostic::{did_you_mean, Diagnostic};
+use super::robot_bind::RobotBinding;
+use super::LoadedTask;
+use crate::expr::{
+    AnyExpr, Evaluator, ExprGraph, InputId, Scalar, Type, Value, VarId, VarInfo, VarKind,
+};
+use crate::lfd::generator::Generator;
+use crate::lfd::model::LearnedModel;
+use crate::task::{
+    Constraint, ConstraintKind, LimitSettings, Monitor, MonitorAction, Output, Priority, Target,
+    Task, VelocityBound,
+};
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+/// Largest feature array accepted (a guard against typos like `feature chi[40000]`).
+const MAX_ARRAY: usize = 1000;
+
+/// Names with a fixed meaning.
+const BUILTIN_NAMES: &[&str] = &["time", "pi", "inf"];
+
+/// Built-in functions: name, argument count, signature shown in diagnostics.
+const FUNCTIONS: &[(&str, usize, &str)] = &[
+    ("sin", 1, "sin(x)"),
+    ("cos", 1, "cos(x)"),
+    ("tan", 1, "tan(x)"),
+    ("asin", 1, "asin(x)"),
+    ("acos", 1, "acos(x)"),
+    ("exp", 1, "exp(x)"),
+    ("log", 1, "log(x)"),
+    ("sqrt", 1, "sqrt(x)"),
+    ("abs", 1, "abs(x)"),
+    ("atan2", 2, "atan2(y, x)"),
+    ("pow", 2, "pow(x, y)"),
+    ("min", 2, "min(a, b)"),
+    ("max", 2, "max(a, b)"),
+    ("saturate", 3, "saturate(x, lower, upper)"),
+    ("conditional", 3, "conditional(c, a, b)"),
+    ("vector", 3, "vector(x, y, z)"),
+    ("coord_x", 1, "coord_x(v)"),
+    ("coord_y", 1, "coord_y(v)"),
+    ("coord_z", 1, "coord_z(v)"),
+    ("dot", 2, "dot(a, b)"),
+    ("cross", 2, "cross(a, b)"),
+    ("norm", 1, "norm(v)"),
+    ("rot_x", 1, "rot_x(angle)"),
+    ("rot_y", 1, "rot_y(angle)"),
+    ("rot_z", 1, "rot_z(angle)"),
+    ("rot_axis", 2, "rot_axis(axis, angle)"),
+    ("rpy", 3, "rpy(roll, pitch, yaw)"),
+    ("unit_x", 1, "unit_x(R)"),
+    ("unit_y", 1, "unit_y(R)"),
+    ("unit_z", 1, "unit_z(R)"),
+    ("quaternion", 4, "quaternion(x, y, z, w)"),
+    ("rotvec", 1, "rotvec(R)"),
+    ("from_rotvec", 1, "from_rotvec(v)"),
+    ("inverse", 1, "inverse(R or F)"),
+    ("origin", 1, "origin(F)"),
+    ("rotation", 1, "rotation(F)"),
+    ("frame", 2, "frame(R, p)"),
+    ("twist", 2, "twist(linear, angular)"),
+    ("wrench", 2, "wrench(force, torque)"),
+    ("linear", 1, "linear(t)"),
+    ("angular", 1, "angular(t)"),
+    ("force", 1, "force(w)"),
+    ("torque", 1, "torque(w)"),
+    ("ref_point", 2, "ref_point(twist or wrench, d)"),
+    ("make_constant", 1, "make_constant(e)"),
+    ("initial_value", 1, "initial_value(e)"),
+];
+
+/// "a scalar", "an array of 4 scalars", ...
+fn article(ty: Type) -> String {
+    format!("a {ty}")
+}
+
+/// A typed expression with what the checker knows about it.
+#[derive(Clone, Copy, Debug)]
+struct Tv {
+    e: AnyExpr,
+    /// Depends on no variable, input or time: its value is known now.
+    konst: bool,
+    /// The expression is exactly this variable.
+    var: Option<VarId>,
+}
+
+#[derive(Clone, Debug)]
+enum Val {
+    Expr(Tv),
+    Array(Vec<Tv>),
+    Str,
+    Robot,
+    /// A learned traPPCA model: index into the checker's models.
+    Model(usize),
+    /// A user function: index into the checker's functions.
+    Function(usize),
+    /// A name whose definition failed; uses are silently errors.
+    Poison,
+}
+
+impl Val {
+    fn describe(&self) -> String {
+        match self {
+            Val::Expr(t) => article(t.e.ty()),
+            Val::Array(a) => format!("an array of {} scalars", a.len()),
+            Val::Str => "a string".into(),
+            Val::Robot => "a robot".into(),
+            Val::Model(_) => "a learned model".into(),
+            Val::Function(_) => "a function".into(),
+            Val::Poison => "an erroneous value".into(),
+        }
+    }
+}
+
+struct Binding {
+    val: Val,
+    span: Span,
+}
+
+type R<T> = Result<T, ()>;
+
+pub(crate) struct Checker<'a> {
+    base_dir: PathBuf,
+    source: &'a str,
+    overrides: &'a [(String, f64)],
+    graph: ExprGraph,
+    diags: Vec<Diagnostic>,
+    env: HashMap<String, Binding>,
+    robot: Option<RobotState>,
+    models: Vec<Generator>,
+    joints: Vec<(String, VarId)>,
+    features: Vec<(String, VarId)>,
+    inputs: Vec<(String, InputId)>,
+    params: Vec<(String, f64)>,
+    constraints: Vec<Constraint>,
+    bounds: Vec<VelocityBound>,
+    limits: LimitSettings,
+    limits_span: Option<Span>,
+    monitors: Vec<Monitor>,
+    outputs: Vec<Output>,
+    duration: Option<(f64, Span)>,
+    constraint_names: HashMap<String, Span>,
+    monitor_names: HashMap<String, Span>,
+    output_names: HashMap<String, Span>,
+    bound_vars: HashMap<VarId, Span>,
+    functions: Vec<UserFunction>,
+    /// The user functions being expanded, innermost last (to refuse recursion).
+    call_stack: Vec<usize>,
+    /// Function expansions so far (nested calls can grow exponentially; see `MAX_EXPANSIONS`).
+    expansions: usize,
+}
+
+/// Function expansions allowed per task: far above any hand-written task, low enough that
+/// `f2(x) = f1(x) + f1(x)`-style doubling is refused in well under a second.
+const MAX_EXPANSIONS: usize = 100_000;
+
+/// `let f(a, b) = body`. Functions are expanded at each call, like Lua helper functions in
+/// eTaSL: the body is checked with the parameters bound to the argument values, so one
+/// function serves every argument type it makes sense for.
+#[derive(Clone)]
+struct UserFunction {
+    name: Ident,
+    params: Vec<Ident>,
+    body: Expr,
+}
+
+struct RobotState {
+    name: String,
+    path: String,
+    binding: RobotBinding,
+}
+
+impl<'a> Checker<'a> {
+    pub(crate) fn new(base_dir: &Path, source: &'a str, overrides: &'a [(String, f64)]) -> Self {
+        Checker {
+            base_dir: base_dir.to_path_buf(),
+            source,
+            overrides,
+            graph: ExprGraph::new(),
+            diags: Vec::new(),
+            env: HashMap::new(),
+            robot: None,
+            models: Vec::new(),
+            joints: Vec::new(),
+            features: Vec::new(),
+            inputs: Vec::new(),
+            params: Vec::new(),
+            constraints: Vec::new(),
+            bounds: Vec::new(),
+            limits: LimitSettings::default(),
+            limits_span: None,
+            monitors: Vec::new(),
+            outputs: Vec::new(),
+            duration: None,
+            constraint_names: HashMap::new(),
+            monitor_names: HashMap::new(),
+            output_names: HashMap::new(),
+            bound_vars: HashMap::new(),
+            functions: Vec::new(),
+            call_stack: Vec::new(),
+            expansions: 0,
+        }
+    }
+
+    pub(super) fn err(&mut self, d: Diagnostic) {
+        self.diags.push(d);
+    }
+
+    pub(super) fn line_of(&self, span: Span) -> usize {
+        crate::lang::diagnostic::line_col(self.source, span.start).0
+    }
+
+    /// Checks and elaborates the whole file; `path` names it in the result.
+    pub(crate) fn run(
+        mut self,
+        file: &TaskFile,
+        path: &Path,
+    ) -> Result<LoadedTask, Vec<Diagnostic>> {
+        for s in &file.stmts {
+            self.stmt(s);
+        }
+        self.check_overrides();
+        if !self.diags.is_empty() {
+            return Err(self.diags);
+        }
+        let mut task = Task::new(self.graph);
+        task.constraints = self.constraints;
+        task.velocity_bounds = self.bounds;
+        task.limits = self.limits;
+        task.monitors = self.monitors;
+        task.outputs = self.outputs;
+        Ok(LoadedTask {
+            task,
+            path: path.to_path_buf(),
+            robot: self.robot.and_then(|r| r.binding.into_model()),
+            joints: self.joints,
+            features: self.features,
+            inputs: self.inputs,
+            params: self.params,
+            duration: self.duration.map(|d| d.0),
+        })
+    }
+}
+
+fn konst(e: AnyExpr) -> Val {
+    with_konst(e, true)
+}
+
+fn with_konst(e: AnyExpr, konst: bool) -> Val {
+    Val::Expr(Tv {
+        e,
+        konst,
+        var: None,
+    })
+}
+
+fn type_of_name(t: TypeName) -> Type {
+    match t {
+        TypeName::Scalar => Type::Scalar,
+        TypeName::Vector => Type::Vector,
+        TypeName::Rotation => Type::Rotation,
+        TypeName::Frame => Type::Frame,
+        TypeName::Twist => Type::Twist,
+        TypeName::Wrench => Type::Wrench,
+    }
+}

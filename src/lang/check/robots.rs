@@ -1,0 +1,274 @@
+//! Robots and learned models: binding them from the resources, and their methods.
+
+use super::*;
+
+impl Checker<'_> {
+    pub(super) fn model_decl(&mut self, name: &Ident, path: &str, path_span: Span) {
+        let full = self.base_dir.join(path);
+        match LearnedModel::load(&full) {
+            Ok(model) => {
+                self.models
+                    .push(Generator::new(Arc::new(model), &name.name));
+                self.define(name, Val::Model(self.models.len() - 1));
+            }
+            Err(e) => {
+                self.err(
+                    Diagnostic::new(
+                        format!("cannot load learned model '{path}'"),
+                        path_span,
+                        e.to_string(),
+                    )
+                    .with_note(format!(
+                        "paths are relative to the task file's folder ({}); make one with `tasl learn`",
+                        self.base_dir.display()
+                    )),
+                );
+                self.define(name, Val::Poison);
+            }
+        }
+    }
+
+    /// `m.position(xi, chi)`, `m.rotation(xi, chi)`, `m.wrench(xi, chi)`, `m.xidot(xi, chi)`:
+    /// the generated signals of seed 002 eq. (9) as expressions of ξ and the latent array χ.
+    pub(super) fn model_method(&mut self, index: usize, method: &Ident, args: &[Expr]) -> R<Val> {
+        const METHODS: [&str; 4] = ["position", "rotation", "wrench", "xidot"];
+        let m = method.name.as_str();
+        if !METHODS.contains(&m) {
+            self.err(
+                Diagnostic::new(
+                    format!("a learned model has no method '{m}'"),
+                    method.span,
+                    "unknown method",
+                )
+                .with_note("a model has position(xi, chi), rotation(xi, chi), wrench(xi, chi) and xidot(xi, chi)")
+                .with_help_opt(did_you_mean(m, METHODS)),
+            );
+            return Err(());
+        }
+        let latent = self.models[index].model().latent_dim();
+        if args.len() != 2 {
+            self.err(Diagnostic::new(
+                format!(
+                    "{m}(...) takes 2 arguments (xi and the {latent} latent variables), found {}",
+                    args.len()
+                ),
+                method.span,
+                "wrong number of arguments",
+            ));
+            return Err(());
+        }
+        let (xi, _) = self.scalar(&args[0])?;
+        let chi: Vec<Scalar> = match self.eval(&args[1])? {
+            Val::Array(a) if a.len() == latent => {
+                a.iter().filter_map(|t| t.e.as_scalar()).collect()
+            }
+            Val::Poison => return Err(()),
+            other => {
+                self.err(
+                    Diagnostic::new(
+                        format!("expected an array of {latent} scalars (the model's latent variables), found {}", other.describe()),
+                        args[1].span,
+                        format!("this is {}", other.describe()),
+                    )
+                    .with_help(format!("declare them with `feature chi[{latent}] = 0`")),
+                );
+                return Err(());
+            }
+        };
+        let generated = match self.models[index].generate(&mut self.graph, xi, &chi) {
+            Ok(g) => g,
+            Err(e) => {
+                self.err(Diagnostic::new(e.to_string(), method.span, "here"));
+                return Err(());
+            }
+        };
+        let e: AnyExpr = match m {
+            "position" => generated.position.into(),
+            "rotation" => generated.orientation.into(),
+            "wrench" => generated.wrench.into(),
+            _ => generated.xidot.into(),
+        };
+        Ok(Val::Expr(Tv {
+            e,
+            konst: false,
+            var: None,
+        }))
+    }
+
+    pub(super) fn robot_decl(
+        &mut self,
+        span: Span,
+        name: &Ident,
+        path: &str,
+        path_span: Span,
+        initial: Option<&Expr>,
+    ) {
+        if let Some(r) = &self.robot {
+            let msg = format!("a task has one robot; '{}' is already declared", r.name);
+            self.err(Diagnostic::new(msg, span, "second robot"));
+            self.define(name, Val::Poison);
+            return;
+        }
+        let full = self.base_dir.join(path);
+        let binding = match RobotBinding::load(&full, path, &mut self.graph) {
+            Ok(b) => b,
+            Err((msg, label)) => {
+                self.err(Diagnostic::new(msg, path_span, label).with_note(format!(
+                    "paths are relative to the task file's folder ({})",
+                    self.base_dir.display()
+                )));
+                self.define(name, Val::Poison);
+                return;
+            }
+        };
+        self.joints = binding.joints();
+        if let Some(init) = initial {
+            if let Ok(vals) = self.const_array(init, "the initial joint positions") {
+                if vals.len() != self.joints.len() {
+                    self.err(Diagnostic::new(
+                        format!(
+                            "'{path}' has {} joints, but {} initial positions are given",
+                            self.joints.len(),
+                            vals.len()
+                        ),
+                        init.span,
+                        format!("expected {} values", self.joints.len()),
+                    ));
+                } else {
+                    for ((_, v), x) in self.joints.iter().zip(vals) {
+                        self.graph.variable_info_mut(*v).initial = x;
+                    }
+                }
+            }
+        }
+        self.robot = Some(RobotState {
+            name: name.name.clone(),
+            path: path.to_string(),
+            binding,
+        });
+        self.define(name, Val::Robot);
+    }
+
+    pub(super) fn method(&mut self, recv: &Expr, method: &Ident, args: &[Expr]) -> R<Val> {
+        let rv = self.eval(recv)?;
+        if let Val::Model(index) = rv {
+            return self.model_method(index, method, args);
+        }
+        if !matches!(rv, Val::Robot) {
+            self.err(
+                Diagnostic::new(
+                    format!("{} has no method '{}'", rv.describe(), method.name),
+                    method.span,
+                    "no such method",
+                )
+                .with_note("methods belong to robots: arm.frame(\"link\"), arm.joint(\"joint\")"),
+            );
+            return Err(());
+        }
+        let m = method.name.as_str();
+        if m == "joints" {
+            if !args.is_empty() {
+                self.err(Diagnostic::new(
+                    format!("joints() takes no arguments, found {}", args.len()),
+                    method.span,
+                    "wrong number of arguments",
+                ));
+                return Err(());
+            }
+            // Every joint variable, in the robot's column order (mimic and fixed joints have
+            // none).
+            let robot = self.robot.as_ref().ok_or(())?;
+            let items: Vec<Tv> = robot
+                .binding
+                .joint_scalars()
+                .into_iter()
+                .map(|(v, sc)| Tv {
+                    e: sc.into(),
+                    konst: false,
+                    var: Some(v),
+                })
+                .collect();
+            return Ok(Val::Array(items));
+        }
+        if m != "frame" && m != "joint" {
+            self.err(
+                Diagnostic::new(
+                    format!("a robot has no method '{m}'"),
+                    method.span,
+                    "unknown method",
+                )
+                .with_note("a robot has the methods frame(\"link\"), joint(\"joint\") and joints()")
+                .with_help_opt(did_you_mean(m, ["frame", "joint", "joints"])),
+            );
+            return Err(());
+        }
+        if args.len() != 1 {
+            self.err(Diagnostic::new(
+                format!(
+                    "{m}(...) takes 1 argument (a {} name), found {}",
+                    if m == "frame" { "link" } else { "joint" },
+                    args.len()
+                ),
+                method.span,
+                "wrong number of arguments",
+            ));
+            return Err(());
+        }
+        let ExprKind::Str(s) = &args[0].kind else {
+            self.err(
+                Diagnostic::new(
+                    format!(
+                        "expected a quoted {} name",
+                        if m == "frame" { "link" } else { "joint" }
+                    ),
+                    args[0].span,
+                    "not a string",
+                )
+                .with_help(format!("write {m}(\"name\")")),
+            );
+            return Err(());
+        };
+        let robot = self.robot.as_ref().ok_or(())?;
+        if m == "frame" {
+            if let Some(f) = robot.binding.link_frame(s) {
+                return Ok(Val::Expr(Tv {
+                    e: f.into(),
+                    konst: false,
+                    var: None,
+                }));
+            }
+            let links = robot.binding.link_names();
+            let help = did_you_mean(s, links.iter().map(|l| l.as_str()));
+            let d = Diagnostic::new(
+                format!("unknown link '{s}' in {}", robot.path),
+                args[0].span,
+                "no such link",
+            )
+            .with_help_opt(help);
+            self.err(d);
+            Err(())
+        } else {
+            if let Some((v, sc)) = robot.binding.joint_var(s) {
+                return Ok(Val::Expr(Tv {
+                    e: sc.into(),
+                    konst: false,
+                    var: Some(v),
+                }));
+            }
+            let names: Vec<String> = robot.binding.joints().into_iter().map(|j| j.0).collect();
+            let mut d = Diagnostic::new(
+                format!("unknown joint '{s}' in {}", robot.path),
+                args[0].span,
+                "no such joint",
+            )
+            .with_help_opt(did_you_mean(s, names.iter().map(|n| n.as_str())));
+            if robot.binding.has_passive_joint(s) {
+                d = d.with_note(format!(
+                    "'{s}' is a fixed or mimic joint, which has no variable"
+                ));
+            }
+            self.err(d);
+            Err(())
+        }
+    }
+}

@@ -1,0 +1,487 @@
+//! Statements: one step per declaration kind, except constraints, functions, robots and models,
+//! which have their own files.
+
+use super::*;
+
+impl Checker<'_> {
+    pub(super) fn stmt(&mut self, s: &Stmt) {
+        match &s.kind {
+            StmtKind::Robot {
+                name,
+                path,
+                path_span,
+                initial,
+            } => self.robot_decl(s.span, name, path, *path_span, initial.as_ref()),
+            StmtKind::Model {
+                name,
+                path,
+                path_span,
+            } => self.model_decl(name, path, *path_span),
+            StmtKind::Param { name, value } => {
+                let v = match self.const_finite(value, "a parameter's value") {
+                    Ok(mut x) => {
+                        if let Some((_, o)) =
+                            self.overrides.iter().rev().find(|(n, _)| *n == name.name)
+                        {
+                            x = *o;
+                        }
+                        self.params.push((name.name.clone(), x));
+                        let c = self.graph.constant(x);
+                        Val::Expr(Tv {
+                            e: c.into(),
+                            konst: true,
+                            var: None,
+                        })
+                    }
+                    Err(()) => Val::Poison,
+                };
+                self.define(name, v);
+            }
+            StmtKind::Const { name, value } => {
+                let v = match self.eval(value) {
+                    Ok(Val::Expr(tv)) => match self.const_value(tv, value.span, "a `const`") {
+                        Ok(_) => Val::Expr(tv),
+                        Err(()) => Val::Poison,
+                    },
+                    Ok(Val::Array(a)) => {
+                        if let Some(bad) = a.iter().find(|t| !t.konst) {
+                            let _ = self.const_value(*bad, value.span, "a `const`");
+                            Val::Poison
+                        } else {
+                            Val::Array(a)
+                        }
+                    }
+                    Ok(other) => {
+                        self.err(Diagnostic::new(
+                            format!("a `const` must be a value, found {}", other.describe()),
+                            value.span,
+                            "not a value",
+                        ));
+                        Val::Poison
+                    }
+                    Err(()) => Val::Poison,
+                };
+                self.define(name, v);
+            }
+            StmtKind::Input {
+                name,
+                ty,
+                ty_span,
+                default,
+            } => {
+                let ty = type_of_name(*ty);
+                let dv = match default {
+                    None => Ok(Value::zero(ty)),
+                    Some(d) => self
+                        .expect(d, ty)
+                        .and_then(|tv| self.const_value(tv, d.span, "an input's default")),
+                };
+                let _ = ty_span;
+                let v = match dv {
+                    Ok(value) => {
+                        let (id, e) = self.graph.input(&name.name, value);
+                        self.inputs.push((name.name.clone(), id));
+                        Val::Expr(Tv {
+                            e,
+                            konst: false,
+                            var: None,
+                        })
+                    }
+                    Err(()) => Val::Poison,
+                };
+                self.define(name, v);
+            }
+            StmtKind::Feature {
+                name,
+                size,
+                init,
+                weight,
+            } => self.feature_decl(name, size.as_ref(), init.as_ref(), weight.as_ref()),
+            StmtKind::Function { name, params, body } => self.function_decl(name, params, body),
+            StmtKind::Let { name, value } => {
+                let v = match self.eval(value) {
+                    Ok(Val::Str) => {
+                        self.err(
+                            Diagnostic::new(
+                                "a string cannot be bound with `let`",
+                                value.span,
+                                "a string",
+                            )
+                            .with_help(
+                                "strings name links, joints and files: arm.frame(\"tool0\")",
+                            ),
+                        );
+                        Val::Poison
+                    }
+                    Ok(Val::Robot) => {
+                        self.err(Diagnostic::new(
+                            "a robot cannot be bound with `let`",
+                            value.span,
+                            "a robot",
+                        ));
+                        Val::Poison
+                    }
+                    Ok(v) => v,
+                    Err(()) => Val::Poison,
+                };
+                self.define(name, v);
+            }
+            StmtKind::Constraint {
+                name,
+                kind,
+                kind_span,
+                clauses,
+            } => {
+                if let Some(d) =
+                    Self::unique(&mut self.constraint_names, name, "constraint", self.source)
+                {
+                    self.err(d);
+                }
+                let _ = self.constraint_decl(name, kind, *kind_span, clauses);
+            }
+            StmtKind::Bound {
+                target,
+                lower,
+                upper,
+            } => {
+                let _ = self.bound_decl(target, lower, upper);
+            }
+            StmtKind::Limits { clauses } => self.limits_decl(s.span, clauses),
+            StmtKind::Monitor {
+                name,
+                expr,
+                cond,
+                action,
+            } => {
+                if let Some(d) = Self::unique(&mut self.monitor_names, name, "monitor", self.source)
+                {
+                    self.err(d);
+                }
+                let _ = self.monitor_decl(name, expr, cond, action);
+            }
+            StmtKind::Output { name, value } => {
+                if let Some(d) = Self::unique(&mut self.output_names, name, "output", self.source) {
+                    self.err(d);
+                }
+                match self.eval(value) {
+                    Ok(Val::Expr(tv)) => self.outputs.push(Output {
+                        name: name.name.clone(),
+                        expr: tv.e,
+                    }),
+                    Ok(Val::Array(a)) => {
+                        for (i, tv) in a.iter().enumerate() {
+                            self.outputs.push(Output {
+                                name: format!("{}[{i}]", name.name),
+                                expr: tv.e,
+                            });
+                        }
+                    }
+                    Ok(other) => self.err(Diagnostic::new(
+                        format!("an output must be a value, found {}", other.describe()),
+                        value.span,
+                        "not a value",
+                    )),
+                    Err(()) => {}
+                }
+            }
+            StmtKind::Duration { value } => {
+                if let Some((_, prev)) = self.duration {
+                    let line = self.line_of(prev);
+                    self.err(
+                        Diagnostic::new("the duration is given twice", s.span, "again here")
+                            .with_note(format!("first given on line {line}")),
+                    );
+                } else if let Ok(d) = self.const_positive(value, "the duration") {
+                    self.duration = Some((d, s.span));
+                }
+            }
+        }
+    }
+
+    pub(super) fn feature_decl(
+        &mut self,
+        name: &Ident,
+        size: Option<&Expr>,
+        init: Option<&Expr>,
+        weight: Option<&Expr>,
+    ) {
+        let n = match size {
+            None => None,
+            Some(se) => match self.const_finite(se, "an array size") {
+                Ok(x) if x >= 1.0 && x.fract() == 0.0 && x <= MAX_ARRAY as f64 => Some(x as usize),
+                Ok(x) => {
+                    self.err(Diagnostic::new(
+                        format!(
+                            "an array size must be a whole number from 1 to {MAX_ARRAY}, found {x}"
+                        ),
+                        se.span,
+                        "bad size",
+                    ));
+                    self.define(name, Val::Poison);
+                    return;
+                }
+                Err(()) => {
+                    self.define(name, Val::Poison);
+                    return;
+                }
+            },
+        };
+        let count = n.unwrap_or(1);
+        let inits: Vec<f64> = match init {
+            None => vec![0.0; count],
+            Some(ie) => match self.eval(ie) {
+                Ok(Val::Expr(tv)) if tv.e.ty() == Type::Scalar => {
+                    match self.const_value(tv, ie.span, "a feature's initial value") {
+                        Ok(v) => vec![v.as_scalar().unwrap_or(0.0); count],
+                        Err(()) => {
+                            self.define(name, Val::Poison);
+                            return;
+                        }
+                    }
+                }
+                Ok(Val::Array(a)) if n.is_some() => {
+                    if a.len() != count {
+                        self.err(Diagnostic::new(
+                            format!(
+                                "'{}' has {count} elements, but {} initial values are given",
+                                name.name,
+                                a.len()
+                            ),
+                            ie.span,
+                            format!("expected {count} values"),
+                        ));
+                        self.define(name, Val::Poison);
+                        return;
+                    }
+                    match self.const_array(ie, "a feature's initial values") {
+                        Ok(v) => v,
+                        Err(()) => {
+                            self.define(name, Val::Poison);
+                            return;
+                        }
+                    }
+                }
+                Ok(other) => {
+                    let want = if n.is_some() {
+                        "a scalar or an array"
+                    } else {
+                        "a scalar"
+                    };
+                    self.err(Diagnostic::new(
+                        format!(
+                            "a feature's initial value must be {want}, found {}",
+                            other.describe()
+                        ),
+                        ie.span,
+                        format!("this is {}", other.describe()),
+                    ));
+                    self.define(name, Val::Poison);
+                    return;
+                }
+                Err(()) => {
+                    self.define(name, Val::Poison);
+                    return;
+                }
+            },
+        };
+        if let Some(x) = inits.iter().find(|x| !x.is_finite()) {
+            let sp = init.map_or(name.span, |e| e.span);
+            self.err(Diagnostic::new(
+                format!("a feature's initial value must be finite, found {x}"),
+                sp,
+                "not finite",
+            ));
+            self.define(name, Val::Poison);
+            return;
+        }
+        let w = match weight {
+            None => None,
+            Some(we) => match self.const_positive(we, "a feature's regularization weight") {
+                Ok(w) => Some(w),
+                Err(()) => {
+                    self.define(name, Val::Poison);
+                    return;
+                }
+            },
+        };
+        let mut tvs = Vec::new();
+        for (i, x) in inits.iter().enumerate() {
+            let vname = match n {
+                Some(_) => format!("{}[{i}]", name.name),
+                None => name.name.clone(),
+            };
+            let mut info = VarInfo::new(vname.clone(), VarKind::Feature, *x);
+            info.weight = w;
+            let (v, s) = self.graph.add_variable(info);
+            self.features.push((vname, v));
+            tvs.push(Tv {
+                e: s.into(),
+                konst: false,
+                var: Some(v),
+            });
+        }
+        let val = match n {
+            Some(_) => Val::Array(tvs),
+            None => Val::Expr(tvs[0]),
+        };
+        self.define(name, val);
+    }
+
+    pub(super) fn bound_decl(&mut self, target: &Expr, lower: &Expr, upper: &Expr) -> R<()> {
+        let vars: Vec<VarId> = match self.eval(target)? {
+            Val::Expr(Tv { var: Some(v), .. }) => vec![v],
+            Val::Array(a) if a.iter().all(|t| t.var.is_some()) => {
+                a.iter().filter_map(|t| t.var).collect()
+            }
+            other => {
+                self.err(
+                    Diagnostic::new(
+                        format!("a velocity bound needs a variable, found {}", other.describe()),
+                        target.span,
+                        "not a variable",
+                    )
+                    .with_help("bound a feature (`xi`, `chi`, `chi[1]`) or a joint (`arm.joint(\"name\")`)"),
+                );
+                return Err(());
+            }
+        };
+        let lo = self.const_scalar(lower, "a velocity bound");
+        let hi = self.const_scalar(upper, "a velocity bound");
+        let (lo, hi) = (lo?, hi?);
+        if lo > hi {
+            self.err(Diagnostic::new(
+                format!("empty velocity bound: lower {lo} is above upper {hi}"),
+                lower.span.join(upper.span),
+                "no velocity satisfies this bound",
+            ));
+            return Err(());
+        }
+        for v in vars {
+            if let Some(prev) = self.bound_vars.get(&v) {
+                let line = self.line_of(*prev);
+                let vn = self.graph.variables()[v.index()].name.clone();
+                self.err(
+                    Diagnostic::new(
+                        format!("variable '{vn}' is bounded twice"),
+                        target.span,
+                        "again here",
+                    )
+                    .with_note(format!("first bounded on line {line}")),
+                );
+                return Err(());
+            }
+            self.bound_vars.insert(v, target.span);
+            self.bounds.push(VelocityBound {
+                var: v,
+                lower: lo.is_finite().then_some(lo),
+                upper: hi.is_finite().then_some(hi),
+            });
+        }
+        Ok(())
+    }
+
+    pub(super) fn limits_decl(&mut self, span: Span, clauses: &[Spanned<LimitClause>]) {
+        if let Some(prev) = self.limits_span {
+            let line = self.line_of(prev);
+            self.err(
+                Diagnostic::new("`limits` is given twice", span, "again here")
+                    .with_note(format!("first given on line {line}")),
+            );
+            return;
+        }
+        self.limits_span = Some(span);
+        let mut seen: HashMap<&'static str, Span> = HashMap::new();
+        for c in clauses {
+            let key = match &c.node {
+                LimitClause::Position(_) => "position",
+                LimitClause::Velocity(_) => "velocity",
+                LimitClause::Margin(_) => "margin",
+                LimitClause::Gain(_) => "gain",
+            };
+            if let Some(prev) = seen.get(key) {
+                let line = self.line_of(*prev);
+                self.err(
+                    Diagnostic::new(
+                        format!("`limits` gives `{key}` twice"),
+                        c.span,
+                        "again here",
+                    )
+                    .with_note(format!("first given on line {line}")),
+                );
+                continue;
+            }
+            seen.insert(key, c.span);
+            match &c.node {
+                LimitClause::Position(b) => self.limits.position = *b,
+                LimitClause::Velocity(b) => self.limits.velocity = *b,
+                LimitClause::Margin(e) => {
+                    if let Ok(m) = self.const_finite(e, "the limit margin") {
+                        if m < 0.0 {
+                            self.err(Diagnostic::new(
+                                format!("the limit margin must not be negative, found {m}"),
+                                e.span,
+                                "negative",
+                            ));
+                        } else {
+                            self.limits.margin = m;
+                        }
+                    }
+                }
+                LimitClause::Gain(e) => {
+                    if let Ok(k) = self.const_positive(e, "the limit gain") {
+                        self.limits.gain = k;
+                    }
+                }
+            }
+        }
+    }
+
+    pub(super) fn monitor_decl(
+        &mut self,
+        name: &Ident,
+        expr: &Expr,
+        cond: &MonitorCond,
+        action: &MonitorActionAst,
+    ) -> R<()> {
+        let tv = self.expect(expr, Type::Scalar);
+        let (lower, upper) = match cond {
+            MonitorCond::Below(c) => (Some(self.const_scalar(c, "a monitor threshold")), None),
+            MonitorCond::Above(c) => (None, Some(self.const_scalar(c, "a monitor threshold"))),
+            MonitorCond::Outside(a, b) => (
+                Some(self.const_scalar(a, "a monitor bound")),
+                Some(self.const_scalar(b, "a monitor bound")),
+            ),
+        };
+        let tv = tv?;
+        let lower = lower.transpose()?;
+        let upper = upper.transpose()?;
+        if let (Some(l), Some(u)) = (lower, upper) {
+            if l > u {
+                let sp = match cond {
+                    MonitorCond::Outside(a, b) => a.span.join(b.span),
+                    _ => expr.span,
+                };
+                self.err(Diagnostic::new(
+                    format!("empty monitor band: lower {l} is above upper {u}"),
+                    sp,
+                    "every value is outside this band",
+                ));
+                return Err(());
+            }
+        }
+        let action = match action {
+            MonitorActionAst::Exit => MonitorAction::Exit,
+            MonitorActionAst::Event(n) => {
+                MonitorAction::Event(n.as_ref().map_or(name.name.clone(), |i| i.name.clone()))
+            }
+        };
+        self.monitors.push(Monitor {
+            name: name.name.clone(),
+            expr: tv.e.as_scalar().ok_or(())?,
+            lower: lower.filter(|x| x.is_finite()),
+            upper: upper.filter(|x| x.is_finite()),
+            action,
+        });
+        Ok(())
+    }
+}
