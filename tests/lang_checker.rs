@@ -425,3 +425,15 @@ fn user_functions_rpy_and_unit_axes() {
     let j = ev.jacobian(output(&t, "ls"));
     assert!((j[(0, 0)] - 2.0).abs() < 1e-14, "{j}");
 }
+
+/// The reference table of built-ins in docs/language.md is the checker's own table.
+#[test]
+fn docs_list_every_builtin() {
+    let docs = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/docs/language.md"))
+        .expect("docs/language.md");
+    let table = tasl::lang::builtins_markdown();
+    assert!(
+        docs.contains(&table),
+        "docs/language.md must contain the table of built-ins verbatim:\n{table}"
+    );
+}

@@ -9,6 +9,7 @@ pub mod diagnostic;
 pub mod parser;
 mod robot_bind;
 
+pub use check::builtins_markdown;
 pub use diagnostic::{Diagnostic, Diagnostics};
 pub use robot_bind::RobotModel;
 

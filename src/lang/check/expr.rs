@@ -1,5 +1,6 @@
 //! Expressions: values, names, operators, fields, methods and calls.
 
+use super::builtins::{self, Param};
 use super::*;
 
 impl Checker<'_> {
@@ -192,7 +193,7 @@ impl Checker<'_> {
             id.span,
             "not defined",
         );
-        if FUNCTIONS.iter().any(|f| f.0 == id.name) {
+        if builtins::find(&id.name).is_some() {
             d = d.with_help(format!(
                 "'{}' is a function; call it with arguments",
                 id.name
@@ -332,31 +333,13 @@ impl Checker<'_> {
         }
         let tv = self.eval_tv(base)?;
         let k = tv.konst;
-        let g = &mut self.graph;
         let f = field.name.as_str();
-        let r: Option<AnyExpr> = match (tv.e, f) {
-            (AnyExpr::Vector(v), "x") => Some(g.coord_x(v).into()),
-            (AnyExpr::Vector(v), "y") => Some(g.coord_y(v).into()),
-            (AnyExpr::Vector(v), "z") => Some(g.coord_z(v).into()),
-            (AnyExpr::Frame(fr), "origin") => Some(g.frame_origin(fr).into()),
-            (AnyExpr::Frame(fr), "rotation") => Some(g.frame_rotation(fr).into()),
-            (AnyExpr::Twist(t), "linear") => Some(g.twist_linear(t).into()),
-            (AnyExpr::Twist(t), "angular") => Some(g.twist_angular(t).into()),
-            (AnyExpr::Wrench(w), "force") => Some(g.wrench_force(w).into()),
-            (AnyExpr::Wrench(w), "torque") => Some(g.wrench_torque(w).into()),
-            _ => None,
-        };
-        if let Some(r) = r {
+        let ty = tv.e.ty();
+        if let Some(b) = builtins::field(ty, f) {
+            let r = (b.build)(&mut self.graph, &[tv.e]).ok_or(())?;
             return Ok(with_konst(r, k));
         }
-        let ty = tv.e.ty();
-        let valid: &[&str] = match ty {
-            Type::Vector => &["x", "y", "z"],
-            Type::Frame => &["origin", "rotation"],
-            Type::Twist => &["linear", "angular"],
-            Type::Wrench => &["force", "torque"],
-            _ => &[],
-        };
+        let valid = builtins::fields(ty);
         let mut d = Diagnostic::new(
             format!("{} has no field '{f}'", article(ty)),
             field.span,
@@ -389,7 +372,7 @@ impl Checker<'_> {
         {
             return self.call_user(*index, span, args);
         }
-        let Some(&(_, arity, sig)) = FUNCTIONS.iter().find(|f| f.0 == name) else {
+        let Some(builtin) = builtins::find(name) else {
             let mut d = Diagnostic::new(
                 format!("unknown function '{name}'"),
                 func.span,
@@ -398,237 +381,82 @@ impl Checker<'_> {
             if self.env.contains_key(name) {
                 d = d.with_note(format!("'{name}' is a value, not a function"));
             } else {
-                d = d.with_help_opt(did_you_mean(name, FUNCTIONS.iter().map(|f| f.0)));
+                d = d.with_help_opt(did_you_mean(name, builtins::names()));
             }
             self.err(d);
             return Err(());
         };
+        let arity = builtin.params.len();
         if args.len() != arity {
             let s = if arity == 1 { "" } else { "s" };
             self.err(Diagnostic::new(
                 format!("{name} takes {arity} argument{s}, found {}", args.len()),
                 span,
-                format!("expected {sig}"),
+                format!("expected {}", builtin.signature()),
             ));
             return Err(());
         }
-        // Generic functions first: they accept several types.
-        match name {
-            "conditional" => {
-                let c = self.scalar(&args[0]);
-                let a = self.eval_tv(&args[1]);
-                let b = self.eval_tv(&args[2]);
-                let ((c, kc), a, b) = (c?, a?, b?);
-                if a.e.ty() != b.e.ty() {
-                    self.err(Diagnostic::new(
-                        format!(
-                            "the branches of conditional differ: {} and {}",
-                            article(a.e.ty()),
-                            article(b.e.ty())
-                        ),
-                        args[1].span.join(args[2].span),
-                        "both branches must have the same type",
-                    ));
-                    return Err(());
-                }
-                let r = self.graph.conditional(c, a.e, b.e).ok_or(())?;
-                return Ok(with_konst(r, kc && a.konst && b.konst));
-            }
-            "make_constant" | "initial_value" => {
-                let a = self.eval_tv(&args[0])?;
-                let r = if name == "make_constant" {
-                    self.graph.make_constant(a.e)
-                } else {
-                    self.graph.initial_value(a.e)
-                };
-                return Ok(with_konst(r, a.konst));
-            }
-            "inverse" => {
-                let a = self.eval_tv(&args[0])?;
-                let r: AnyExpr = match a.e {
-                    AnyExpr::Rotation(r) => self.graph.rot_inverse(r).into(),
-                    AnyExpr::Frame(f) => self.graph.frame_inverse(f).into(),
-                    other => {
-                        self.err(
-                            Diagnostic::new(
-                                format!(
-                                    "expected a rotation or a frame, found {}",
-                                    article(other.ty())
-                                ),
-                                args[0].span,
-                                format!("this is {}", article(other.ty())),
-                            )
-                            .with_help_opt(
-                                (other.ty() == Type::Scalar)
-                                    .then(|| "for 1/x write 1 / x".to_string()),
-                            ),
-                        );
-                        return Err(());
-                    }
-                };
-                return Ok(with_konst(r, a.konst));
-            }
-            "ref_point" => {
-                let a = self.eval_tv(&args[0]);
-                let d = self.expect(&args[1], Type::Vector);
-                let (a, d) = (a?, d?);
-                let dv = match d.e {
-                    AnyExpr::Vector(v) => v,
-                    _ => return Err(()),
-                };
-                let r: AnyExpr = match a.e {
-                    AnyExpr::Twist(t) => self.graph.twist_ref_point(t, dv).into(),
-                    AnyExpr::Wrench(w) => self.graph.wrench_ref_point(w, dv).into(),
-                    other => {
-                        self.err(Diagnostic::new(
-                            format!(
-                                "expected a twist or a wrench, found {}",
-                                article(other.ty())
-                            ),
-                            args[0].span,
-                            format!("this is {}", article(other.ty())),
-                        ));
-                        return Err(());
-                    }
-                };
-                return Ok(with_konst(r, a.konst && d.konst));
-            }
-            _ => {}
-        }
-        // Monomorphic functions: check every argument, then build.
-        let sig_types: &[Type] = match name {
-            "sin" | "cos" | "tan" | "asin" | "acos" | "exp" | "log" | "sqrt" | "abs" | "rot_x"
-            | "rot_y" | "rot_z" => &[Type::Scalar],
-            "atan2" | "pow" | "min" | "max" => &[Type::Scalar, Type::Scalar],
-            "saturate" | "vector" | "rpy" => &[Type::Scalar, Type::Scalar, Type::Scalar],
-            "unit_x" | "unit_y" | "unit_z" => &[Type::Rotation],
-            "quaternion" => &[Type::Scalar, Type::Scalar, Type::Scalar, Type::Scalar],
-            "coord_x" | "coord_y" | "coord_z" | "norm" | "from_rotvec" => &[Type::Vector],
-            "dot" | "cross" | "twist" | "wrench" => &[Type::Vector, Type::Vector],
-            "rot_axis" => &[Type::Vector, Type::Scalar],
-            "rotvec" => &[Type::Rotation],
-            "origin" | "rotation" => &[Type::Frame],
-            "frame" => &[Type::Rotation, Type::Vector],
-            "linear" | "angular" => &[Type::Twist],
-            "force" | "torque" => &[Type::Wrench],
-            _ => &[],
-        };
-        let mut tvs = Vec::with_capacity(args.len());
+        // Every argument is evaluated (each error is reported) before the checks that relate
+        // an argument to the set of types it accepts or to another argument.
+        let mut tvs = Vec::with_capacity(arity);
         let mut failed = false;
-        for (a, t) in args.iter().zip(sig_types) {
-            match self.expect(a, *t) {
+        for (a, &(_, p)) in args.iter().zip(builtin.params) {
+            let tv = match p {
+                Param::Is(t) => self.expect(a, t),
+                Param::Any | Param::OneOf(_) | Param::SameAs(_) => self.eval_tv(a),
+            };
+            match tv {
                 Ok(tv) => tvs.push(tv),
                 Err(()) => failed = true,
             }
         }
-        if failed || tvs.len() != args.len() {
+        if failed {
             return Err(());
+        }
+        for (i, &(_, p)) in builtin.params.iter().enumerate() {
+            let ty = tvs[i].e.ty();
+            match p {
+                Param::OneOf(want) if !want.contains(&ty) => {
+                    let want: Vec<String> = want.iter().map(|t| article(*t)).collect();
+                    let help = builtin
+                        .misuse
+                        .filter(|(t, _)| *t == ty)
+                        .map(|(_, h)| h.to_string());
+                    self.err(
+                        Diagnostic::new(
+                            format!("expected {}, found {}", want.join(" or "), article(ty)),
+                            args[i].span,
+                            format!("this is {}", article(ty)),
+                        )
+                        .with_help_opt(help),
+                    );
+                    return Err(());
+                }
+                Param::SameAs(j) if tvs[j].e.ty() != ty => {
+                    self.err(Diagnostic::new(
+                        format!(
+                            "the branches of {name} differ: {} and {}",
+                            article(tvs[j].e.ty()),
+                            article(ty)
+                        ),
+                        args[j].span.join(args[i].span),
+                        "both branches must have the same type",
+                    ));
+                    return Err(());
+                }
+                _ => {}
+            }
         }
         let k = tvs.iter().all(|t| t.konst);
         let e: Vec<AnyExpr> = tvs.iter().map(|t| t.e).collect();
-        let g = &mut self.graph;
-        let s = |i: usize| match e[i] {
-            AnyExpr::Scalar(x) => x,
-            _ => unreachable!("argument types were checked"),
-        };
-        let v = |i: usize| match e[i] {
-            AnyExpr::Vector(x) => x,
-            _ => unreachable!("argument types were checked"),
-        };
-        let r: AnyExpr = match name {
-            "sin" => g.sin(s(0)).into(),
-            "cos" => g.cos(s(0)).into(),
-            "tan" => g.tan(s(0)).into(),
-            "asin" => g.asin(s(0)).into(),
-            "acos" => g.acos(s(0)).into(),
-            "exp" => g.exp(s(0)).into(),
-            "log" => g.log(s(0)).into(),
-            "sqrt" => g.sqrt(s(0)).into(),
-            "abs" => g.abs(s(0)).into(),
-            "atan2" => g.atan2(s(0), s(1)).into(),
-            "pow" => g.pow(s(0), s(1)).into(),
-            "min" => g.min(s(0), s(1)).into(),
-            "max" => g.max(s(0), s(1)).into(),
-            "saturate" => g.saturate(s(0), s(1), s(2)).into(),
-            "vector" => g.vector(s(0), s(1), s(2)).into(),
-            "quaternion" => g.rot_quaternion(s(0), s(1), s(2), s(3)).into(),
-            "rot_x" => g.rot_x(s(0)).into(),
-            "rot_y" => g.rot_y(s(0)).into(),
-            "rot_z" => g.rot_z(s(0)).into(),
-            "coord_x" => g.coord_x(v(0)).into(),
-            "coord_y" => g.coord_y(v(0)).into(),
-            "coord_z" => g.coord_z(v(0)).into(),
-            "norm" => g.norm(v(0)).into(),
-            "from_rotvec" => g.rot_from_rotvec(v(0)).into(),
-            "dot" => g.dot(v(0), v(1)).into(),
-            "cross" => g.cross(v(0), v(1)).into(),
-            "twist" => g.twist(v(0), v(1)).into(),
-            "wrench" => g.wrench(v(0), v(1)).into(),
-            "rot_axis" => g.rot_axis(v(0), s(1)).into(),
-            // URDF's fixed-axis roll-pitch-yaw: R = Rz(yaw)·Ry(pitch)·Rx(roll).
-            "rpy" => {
-                let (rx, ry, rz) = (g.rot_x(s(0)), g.rot_y(s(1)), g.rot_z(s(2)));
-                let zy = g.rot_compose(rz, ry);
-                g.rot_compose(zy, rx).into()
-            }
-            // The columns of R: the rotated frame's axes in the reference frame.
-            "unit_x" | "unit_y" | "unit_z" => match e[0] {
-                AnyExpr::Rotation(r) => {
-                    let axis = match name {
-                        "unit_x" => nalgebra::Vector3::x(),
-                        "unit_y" => nalgebra::Vector3::y(),
-                        _ => nalgebra::Vector3::z(),
-                    };
-                    let axis = g.const_vector(axis);
-                    g.rot_apply(r, axis).into()
-                }
-                _ => unreachable!("argument types were checked"),
-            },
-            "rotvec" => match e[0] {
-                AnyExpr::Rotation(r) => g.rotvec(r).into(),
-                _ => unreachable!("argument types were checked"),
-            },
-            "origin" | "rotation" => match e[0] {
-                AnyExpr::Frame(f) if name == "origin" => g.frame_origin(f).into(),
-                AnyExpr::Frame(f) => g.frame_rotation(f).into(),
-                _ => unreachable!("argument types were checked"),
-            },
-            "frame" => match (e[0], e[1]) {
-                (AnyExpr::Rotation(r), AnyExpr::Vector(p)) => g.frame(r, p).into(),
-                _ => unreachable!("argument types were checked"),
-            },
-            "linear" | "angular" => match e[0] {
-                AnyExpr::Twist(t) if name == "linear" => g.twist_linear(t).into(),
-                AnyExpr::Twist(t) => g.twist_angular(t).into(),
-                _ => unreachable!("argument types were checked"),
-            },
-            "force" | "torque" => match e[0] {
-                AnyExpr::Wrench(w) if name == "force" => g.wrench_force(w).into(),
-                AnyExpr::Wrench(w) => g.wrench_torque(w).into(),
-                _ => unreachable!("argument types were checked"),
-            },
-            _ => unreachable!("every function of the table is handled"),
-        };
+        let r = (builtin.build)(&mut self.graph, &e).ok_or(())?;
         Ok(with_konst(r, k))
     }
 }
 
-/// How to get a `want` from a `have`, when there is an obvious way.
-fn conversion_hint(have: Type, want: Type) -> Option<String> {
-    Some(match (have, want) {
-        (Type::Frame, Type::Vector) => "origin(F) is the frame's position".into(),
-        (Type::Frame, Type::Rotation) => "rotation(F) is the frame's orientation".into(),
-        (Type::Rotation, Type::Vector) => {
-            "rotvec(R) is the rotation's equivalent axis-angle vector".into()
-        }
-        (Type::Vector, Type::Scalar) => "use v.x, v.y, v.z or norm(v)".into(),
-        (Type::Vector, Type::Rotation) => {
-            "from_rotvec(v) turns a rotation vector into a rotation".into()
-        }
-        (Type::Twist, Type::Vector) => "use t.linear or t.angular".into(),
-        (Type::Wrench, Type::Vector) => "use w.force or w.torque".into(),
-        _ => return None,
-    })
+/// How to get a `want` from a `have`, when a built-in does it.
+fn conversion_hint(have: Type, want: Type) -> Option<&'static str> {
+    builtins::conversion_hint(have, want)
 }
 
 fn binary_hint(op: BinOp, a: Type, b: Type) -> Option<String> {

@@ -4,7 +4,7 @@ use super::*;
 
 impl Checker<'_> {
     pub(super) fn function_decl(&mut self, name: &Ident, params: &[Ident], body: &Expr) {
-        if FUNCTIONS.iter().any(|f| f.0 == name.name) {
+        if super::builtins::find(&name.name).is_some() {
             self.err(Diagnostic::new(
                 format!(
                     "'{}' is a built-in function and cannot be redefined",

@@ -3,6 +3,8 @@
 //! declaration or operand); names whose definition failed are "poisoned" so their later uses
 //! do not repeat the error.
 
+mod builtins;
+pub use builtins::builtins_markdown;
 mod constraint;
 mod expr;
 mod function;
@@ -32,56 +34,6 @@ const MAX_ARRAY: usize = 1000;
 
 /// Names with a fixed meaning.
 const BUILTIN_NAMES: &[&str] = &["time", "pi", "inf"];
-
-/// Built-in functions: name, argument count, signature shown in diagnostics.
-const FUNCTIONS: &[(&str, usize, &str)] = &[
-    ("sin", 1, "sin(x)"),
-    ("cos", 1, "cos(x)"),
-    ("tan", 1, "tan(x)"),
-    ("asin", 1, "asin(x)"),
-    ("acos", 1, "acos(x)"),
-    ("exp", 1, "exp(x)"),
-    ("log", 1, "log(x)"),
-    ("sqrt", 1, "sqrt(x)"),
-    ("abs", 1, "abs(x)"),
-    ("atan2", 2, "atan2(y, x)"),
-    ("pow", 2, "pow(x, y)"),
-    ("min", 2, "min(a, b)"),
-    ("max", 2, "max(a, b)"),
-    ("saturate", 3, "saturate(x, lower, upper)"),
-    ("conditional", 3, "conditional(c, a, b)"),
-    ("vector", 3, "vector(x, y, z)"),
-    ("coord_x", 1, "coord_x(v)"),
-    ("coord_y", 1, "coord_y(v)"),
-    ("coord_z", 1, "coord_z(v)"),
-    ("dot", 2, "dot(a, b)"),
-    ("cross", 2, "cross(a, b)"),
-    ("norm", 1, "norm(v)"),
-    ("rot_x", 1, "rot_x(angle)"),
-    ("rot_y", 1, "rot_y(angle)"),
-    ("rot_z", 1, "rot_z(angle)"),
-    ("rot_axis", 2, "rot_axis(axis, angle)"),
-    ("rpy", 3, "rpy(roll, pitch, yaw)"),
-    ("unit_x", 1, "unit_x(R)"),
-    ("unit_y", 1, "unit_y(R)"),
-    ("unit_z", 1, "unit_z(R)"),
-    ("quaternion", 4, "quaternion(x, y, z, w)"),
-    ("rotvec", 1, "rotvec(R)"),
-    ("from_rotvec", 1, "from_rotvec(v)"),
-    ("inverse", 1, "inverse(R or F)"),
-    ("origin", 1, "origin(F)"),
-    ("rotation", 1, "rotation(F)"),
-    ("frame", 2, "frame(R, p)"),
-    ("twist", 2, "twist(linear, angular)"),
-    ("wrench", 2, "wrench(force, torque)"),
-    ("linear", 1, "linear(t)"),
-    ("angular", 1, "angular(t)"),
-    ("force", 1, "force(w)"),
-    ("torque", 1, "torque(w)"),
-    ("ref_point", 2, "ref_point(twist or wrench, d)"),
-    ("make_constant", 1, "make_constant(e)"),
-    ("initial_value", 1, "initial_value(e)"),
-];
 
 /// "a scalar", "an array of 4 scalars", ...
 fn article(ty: Type) -> String {
