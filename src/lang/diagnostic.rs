@@ -2,7 +2,6 @@
 //! rendered either plainly (files, CI) or graphically with miette.
 
 use super::ast::Span;
-use crate::suggest::edit_distance;
 use std::fmt;
 use std::path::{Path, PathBuf};
 
@@ -271,25 +270,12 @@ impl miette::Diagnostic for MietteReport<'_> {
     }
 }
 
-/// The closest candidate to `name` by edit distance, if close enough to be a likely typo.
+/// "did you mean 'x'?" for the candidate [`crate::suggest::did_you_mean`] picks, if any.
 pub fn did_you_mean<'a, I>(name: &str, candidates: I) -> Option<String>
 where
     I: IntoIterator<Item = &'a str>,
 {
-    let limit = (name.chars().count() / 3).max(1) + 1;
-    let candidates: Vec<&str> = candidates.into_iter().filter(|c| *c != name).collect();
-    // A name written without its suffix (`shoulder_pan` for `shoulder_pan_joint`).
-    if name.len() >= 3 {
-        if let Some(c) = candidates.iter().filter(|c| c.starts_with(name)).min() {
-            return Some(format!("did you mean '{c}'?"));
-        }
-    }
-    candidates
-        .into_iter()
-        .map(|c| (edit_distance(name, c), c))
-        .filter(|(d, _)| *d <= limit)
-        .min_by_key(|(d, c)| (*d, c.to_string()))
-        .map(|(_, c)| format!("did you mean '{c}'?"))
+    crate::suggest::did_you_mean(name, candidates).map(|c| format!("did you mean '{c}'?"))
 }
 
 #[cfg(test)]

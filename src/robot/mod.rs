@@ -16,7 +16,6 @@ mod kinematics;
 mod model;
 mod xml_checks;
 
-use crate::suggest::edit_distance;
 pub use error::{KinematicsError, UrdfError};
 pub use expressions::RobotExpressions;
 pub use model::{
@@ -24,14 +23,8 @@ pub use model::{
     RobotModel,
 };
 
-/// The closest candidate to `name` by edit distance, if it is plausibly a typo
-/// (distance ≤ max(2, len/3)).
+/// The candidate `name` is plausibly a typo of: the crate's one policy,
+/// [`crate::suggest::did_you_mean`].
 pub fn suggest<'a>(name: &str, candidates: impl IntoIterator<Item = &'a str>) -> Option<&'a str> {
-    let limit = (name.chars().count() / 3).max(2);
-    candidates
-        .into_iter()
-        .map(|c| (edit_distance(name, c), c))
-        .filter(|&(d, _)| d <= limit)
-        .min()
-        .map(|(_, c)| c)
+    crate::suggest::did_you_mean(name, candidates)
 }
