@@ -437,3 +437,40 @@ fn docs_list_every_builtin() {
         "docs/language.md must contain the table of built-ins verbatim:\n{table}"
     );
 }
+
+/// A robot served from memory elaborates to the same task as the same URDF read from disk,
+/// and a path the memory does not hold is a diagnostic that lists what it does hold.
+#[test]
+fn robots_come_from_memory_resources() {
+    use tasl::lang::{load_source_with, MemoryResources};
+    let src = "robot arm = urdf(\"arm.urdf\") initial [0.1, -1, 1, 0, 0, 0]\nlet tcp = arm.frame(\"tcp\")\noutput p = origin(tcp)\n";
+    let urdf = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/urdf/ur5e.urdf"))
+        .expect("urdf/ur5e.urdf");
+    let memory = MemoryResources::new().with_robot("arm.urdf", &urdf);
+    let from_memory =
+        load_source_with(Path::new("t.task"), src, &memory, &[]).unwrap_or_else(|d| panic!("{d}"));
+    let from_disk = load("robot arm = urdf(\"../../urdf/ur5e.urdf\") initial [0.1, -1, 1, 0, 0, 0]\nlet tcp = arm.frame(\"tcp\")\noutput p = origin(tcp)\n");
+    assert_eq!(from_memory.joints, from_disk.joints);
+    let (a, b) = (
+        eval_outputs(&from_memory, 0.0),
+        eval_outputs(&from_disk, 0.0),
+    );
+    assert_eq!(
+        a.value(output(&from_memory, "p")),
+        b.value(output(&from_disk, "p"))
+    );
+
+    let missing = load_source_with(
+        Path::new("t.task"),
+        "robot arm = urdf(\"other.urdf\")\n",
+        &memory,
+        &[],
+    )
+    .expect_err("other.urdf is not in memory");
+    let text = missing.to_string();
+    assert!(text.contains("cannot read URDF 'other.urdf'"), "{text}");
+    assert!(
+        text.contains("the resources in memory are: arm.urdf"),
+        "{text}"
+    );
+}

@@ -1,16 +1,19 @@
 //! The `.task` language: grammar (grammar/task.pest), syntax tree, parser, checker and
 //! elaboration into the engine's [`crate::task::Task`], and diagnostics.
 //!
-//! The entry point is [`load_task`]; [`load_source`] does the same for text in memory.
+//! The entry point is [`load_task`]; [`load_source`] does the same for text in memory and
+//! [`load_source_with`] takes the robots and models from a [`Resources`] (files or memory).
 
 pub mod ast;
 mod check;
 pub mod diagnostic;
 pub mod parser;
+mod resources;
 mod robot_bind;
 
 pub use check::builtins_markdown;
 pub use diagnostic::{Diagnostic, Diagnostics};
+pub use resources::{FileResources, MemoryResources, Resources};
 pub use robot_bind::RobotModel;
 
 use crate::expr::{InputId, VarId};
@@ -70,9 +73,19 @@ pub fn load_source(
     base_dir: &Path,
     overrides: &[(String, f64)],
 ) -> Result<LoadedTask, Diagnostics> {
+    load_source_with(path, source, &FileResources::new(base_dir), overrides)
+}
+
+/// Like [`load_source`], with robots and models from `resources` instead of files.
+pub fn load_source_with(
+    path: &Path,
+    source: &str,
+    resources: &dyn Resources,
+    overrides: &[(String, f64)],
+) -> Result<LoadedTask, Diagnostics> {
     let fail = |items| Diagnostics::new(path, source, items);
     let file = parser::parse(source).map_err(fail)?;
-    check::Checker::new(base_dir, source, overrides)
+    check::Checker::new(resources, source, overrides)
         .run(&file, path)
         .map_err(|mut items| {
             items.sort_by_key(|d: &Diagnostic| d.span.map_or(usize::MAX, |s| s.start));

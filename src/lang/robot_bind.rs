@@ -2,9 +2,8 @@
 //! task's graph ([`RobotExpressions`]), with the names the checker resolves and suggests.
 
 use crate::expr::{ExprGraph, Frame, Scalar, VarId};
-use crate::robot::RobotExpressions;
 pub use crate::robot::RobotModel;
-use std::path::Path;
+use crate::robot::{RobotExpressions, UrdfError};
 
 pub(crate) struct RobotBinding {
     model: RobotModel,
@@ -15,27 +14,29 @@ pub(crate) struct RobotBinding {
 }
 
 impl RobotBinding {
-    /// Loads the URDF at `full` (written `path` in the task) and adds its joint variables and
-    /// link frames to `graph`. The error is (message, label).
-    pub(crate) fn load(
-        full: &Path,
+    /// Binds the robot `loaded` from the URDF written `path` in the task (named `source_name`
+    /// in its own errors): adds its joint variables and link frames to `graph`. The error is
+    /// (message, label).
+    pub(crate) fn bind(
+        loaded: Result<RobotModel, UrdfError>,
         path: &str,
+        source_name: &str,
         graph: &mut ExprGraph,
     ) -> Result<RobotBinding, (String, String)> {
-        let model = RobotModel::from_file(full).map_err(|e| match e {
-            crate::robot::UrdfError::Io { source, .. } => (
+        let model = loaded.map_err(|e| match e {
+            UrdfError::Io { source, .. } => (
                 format!("cannot read URDF '{path}': {source}"),
                 "this file".to_string(),
             ),
             other => (
                 format!("invalid URDF '{path}'"),
-                strip_file(&other.to_string(), full),
+                strip_file(&other.to_string(), source_name),
             ),
         })?;
         let robot = RobotExpressions::build(&model, graph).map_err(|e| {
             (
                 format!("unsupported robot in '{path}'"),
-                strip_file(&e.to_string(), full),
+                strip_file(&e.to_string(), source_name),
             )
         })?;
         let mut vars = Vec::new();
@@ -96,7 +97,7 @@ impl RobotBinding {
 }
 
 /// URDF errors start with the file path; the diagnostic already names the file.
-fn strip_file(msg: &str, full: &Path) -> String {
-    let prefix = format!("{}: ", full.display());
+fn strip_file(msg: &str, source_name: &str) -> String {
+    let prefix = format!("{source_name}: ");
     msg.strip_prefix(&prefix).unwrap_or(msg).to_string()
 }

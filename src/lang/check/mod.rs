@@ -14,20 +14,19 @@ mod stmt;
 
 use super::ast::*;
 use super::diagnostic::{did_you_mean, Diagnostic};
+use super::resources::Resources;
 use super::robot_bind::RobotBinding;
 use super::LoadedTask;
 use crate::expr::{
     AnyExpr, Evaluator, ExprGraph, InputId, Scalar, Type, Value, VarId, VarInfo, VarKind,
 };
 use crate::lfd::generator::Generator;
-use crate::lfd::model::LearnedModel;
 use crate::task::{
     Constraint, ConstraintKind, LimitSettings, Monitor, MonitorAction, Output, Priority, Target,
     Task, VelocityBound,
 };
 use std::collections::HashMap;
-use std::path::{Path, PathBuf};
-use std::sync::Arc;
+use std::path::Path;
 
 /// Largest feature array accepted (a guard against typos like `feature chi[40000]`).
 const MAX_ARRAY: usize = 1000;
@@ -86,7 +85,7 @@ struct Binding {
 type R<T> = Result<T, ()>;
 
 pub(crate) struct Checker<'a> {
-    base_dir: PathBuf,
+    resources: &'a dyn Resources,
     source: &'a str,
     overrides: &'a [(String, f64)],
     graph: ExprGraph,
@@ -137,9 +136,13 @@ struct RobotState {
 }
 
 impl<'a> Checker<'a> {
-    pub(crate) fn new(base_dir: &Path, source: &'a str, overrides: &'a [(String, f64)]) -> Self {
+    pub(crate) fn new(
+        resources: &'a dyn Resources,
+        source: &'a str,
+        overrides: &'a [(String, f64)],
+    ) -> Self {
         Checker {
-            base_dir: base_dir.to_path_buf(),
+            resources,
             source,
             overrides,
             graph: ExprGraph::new(),

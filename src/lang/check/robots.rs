@@ -4,11 +4,9 @@ use super::*;
 
 impl Checker<'_> {
     pub(super) fn model_decl(&mut self, name: &Ident, path: &str, path_span: Span) {
-        let full = self.base_dir.join(path);
-        match LearnedModel::load(&full) {
+        match self.resources.model(path) {
             Ok(model) => {
-                self.models
-                    .push(Generator::new(Arc::new(model), &name.name));
+                self.models.push(Generator::new(model, &name.name));
                 self.define(name, Val::Model(self.models.len() - 1));
             }
             Err(e) => {
@@ -19,8 +17,8 @@ impl Checker<'_> {
                         e.to_string(),
                     )
                     .with_note(format!(
-                        "paths are relative to the task file's folder ({}); make one with `tasl learn`",
-                        self.base_dir.display()
+                        "{}; make one with `tasl learn`",
+                        self.resources.path_note()
                     )),
                 );
                 self.define(name, Val::Poison);
@@ -109,14 +107,14 @@ impl Checker<'_> {
             self.define(name, Val::Poison);
             return;
         }
-        let full = self.base_dir.join(path);
-        let binding = match RobotBinding::load(&full, path, &mut self.graph) {
+        let loaded = self.resources.robot(path);
+        let source_name = self.resources.source_name(path);
+        let binding = match RobotBinding::bind(loaded, path, &source_name, &mut self.graph) {
             Ok(b) => b,
             Err((msg, label)) => {
-                self.err(Diagnostic::new(msg, path_span, label).with_note(format!(
-                    "paths are relative to the task file's folder ({})",
-                    self.base_dir.display()
-                )));
+                self.err(
+                    Diagnostic::new(msg, path_span, label).with_note(self.resources.path_note()),
+                );
                 self.define(name, Val::Poison);
                 return;
             }
