@@ -306,3 +306,36 @@ case!(
     model_xi_not_scalar,
     &format!("{MODEL}feature chi[4] = 0\nlet p = demo.xidot(vector(1, 0, 0), chi)\n")
 );
+
+/// URDF remarks arrive as warnings with a code, a span on the robot's path, and the message
+/// the command line prints after `warning: `.
+#[test]
+fn urdf_remarks_are_warnings_at_the_robot_path() {
+    use tasl::lang::{load_source_with, Code, MemoryResources, Severity};
+    let urdf = r#"<robot name="r">
+  <link name="base"/><link name="tip"/>
+  <joint name="j" type="revolute">
+    <parent link="base"/><child link="tip"/><axis/>
+    <limit lower="-1" upper="1" effort="1" velocity="1"/>
+  </joint>
+</robot>"#;
+    let src = "robot arm = urdf(\"r.urdf\")\n";
+    let memory = MemoryResources::new().with_robot("r.urdf", urdf);
+    let t = load_source_with(Path::new("case.task"), src, &memory, &[])
+        .unwrap_or_else(|d| panic!("{d}"));
+    let w = t.warnings();
+    assert_eq!(w.len(), 1, "{w:?}");
+    assert_eq!(w[0].severity, Severity::Warning);
+    assert_eq!(w[0].code, Code::Urdf);
+    let span = w[0]
+        .span
+        .expect("a warning about the robot points at its path");
+    assert_eq!(&src[span.start..span.end], "\"r.urdf\"");
+    assert_eq!(
+        format!("warning: {}", w[0]),
+        "warning: <axis> of joint 'j' has no xyz attribute; using the default 1 0 0"
+    );
+    let shown = t.render_warnings(src, false).expect("one warning");
+    assert!(shown.contains("tasl::urdf"), "{shown}");
+    assert!(shown.contains("1 warning in case.task"), "{shown}");
+}

@@ -5,9 +5,165 @@ use super::ast::Span;
 use std::fmt;
 use std::path::{Path, PathBuf};
 
+/// How serious a diagnostic is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Severity {
+    /// The task is refused.
+    Error,
+    /// The task is accepted, but something in it is likely not what was meant.
+    Warning,
+    /// A remark.
+    Note,
+}
+
+impl Severity {
+    /// `error`, `warning` or `note`, as printed before the message.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Severity::Error => "error",
+            Severity::Warning => "warning",
+            Severity::Note => "note",
+        }
+    }
+}
+
+impl fmt::Display for Severity {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+/// What kind of problem a diagnostic reports: a stable name, printed as `tasl::name`
+/// (docs/language.md lists them). Tools may match on it; the message may change wording.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Code {
+    /// The text does not follow the grammar.
+    Syntax,
+    /// The task file cannot be read.
+    Io,
+    /// A name that is not defined.
+    UnknownName,
+    /// A call of a function that does not exist.
+    UnknownFunction,
+    /// A field the value's type does not have.
+    UnknownField,
+    /// A method the receiver does not have.
+    UnknownMethod,
+    /// A link the robot does not have.
+    UnknownLink,
+    /// A joint the robot does not have (or that has no variable).
+    UnknownJoint,
+    /// A `--set` for a parameter the task does not declare.
+    UnknownParameter,
+    /// A value of the wrong type or kind.
+    TypeMismatch,
+    /// A call with the wrong number of arguments.
+    Arity,
+    /// A value that must be known when the task is checked depends on variables, inputs or time.
+    NotConstant,
+    /// A constant out of its range: not finite, negative, not a whole number, ...
+    BadValue,
+    /// Arrays, rows or initial values of different lengths.
+    Shape,
+    /// An array index that is not one.
+    Index,
+    /// A name, clause or declaration given twice.
+    Duplicate,
+    /// A built-in name redefined.
+    Reserved,
+    /// A user function that calls itself.
+    Recursion,
+    /// Too many function expansions.
+    ExpansionLimit,
+    /// A lower bound above its upper bound.
+    EmptyBand,
+    /// An error or measurement constraint without a gain.
+    MissingGain,
+    /// Clauses or declarations that exclude each other.
+    Conflict,
+    /// A robot or learned model that cannot be loaded or used.
+    Resource,
+    /// A learned model refuses the arguments of a generated signal.
+    Generator,
+    /// A remark of the URDF loader about the robot.
+    Urdf,
+}
+
+impl Code {
+    /// Every code, in the order of the documentation.
+    pub const ALL: [Code; 25] = [
+        Code::Syntax,
+        Code::Io,
+        Code::UnknownName,
+        Code::UnknownFunction,
+        Code::UnknownField,
+        Code::UnknownMethod,
+        Code::UnknownLink,
+        Code::UnknownJoint,
+        Code::UnknownParameter,
+        Code::TypeMismatch,
+        Code::Arity,
+        Code::NotConstant,
+        Code::BadValue,
+        Code::Shape,
+        Code::Index,
+        Code::Duplicate,
+        Code::Reserved,
+        Code::Recursion,
+        Code::ExpansionLimit,
+        Code::EmptyBand,
+        Code::MissingGain,
+        Code::Conflict,
+        Code::Resource,
+        Code::Generator,
+        Code::Urdf,
+    ];
+
+    /// The printed form, `tasl::unknown_name`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Code::Syntax => "tasl::syntax",
+            Code::Io => "tasl::io",
+            Code::UnknownName => "tasl::unknown_name",
+            Code::UnknownFunction => "tasl::unknown_function",
+            Code::UnknownField => "tasl::unknown_field",
+            Code::UnknownMethod => "tasl::unknown_method",
+            Code::UnknownLink => "tasl::unknown_link",
+            Code::UnknownJoint => "tasl::unknown_joint",
+            Code::UnknownParameter => "tasl::unknown_parameter",
+            Code::TypeMismatch => "tasl::type_mismatch",
+            Code::Arity => "tasl::arity",
+            Code::NotConstant => "tasl::not_constant",
+            Code::BadValue => "tasl::bad_value",
+            Code::Shape => "tasl::shape",
+            Code::Index => "tasl::index",
+            Code::Duplicate => "tasl::duplicate",
+            Code::Reserved => "tasl::reserved",
+            Code::Recursion => "tasl::recursion",
+            Code::ExpansionLimit => "tasl::expansion_limit",
+            Code::EmptyBand => "tasl::empty_band",
+            Code::MissingGain => "tasl::missing_gain",
+            Code::Conflict => "tasl::conflict",
+            Code::Resource => "tasl::resource",
+            Code::Generator => "tasl::generator",
+            Code::Urdf => "tasl::urdf",
+        }
+    }
+}
+
+impl fmt::Display for Code {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
 /// One problem found in a task file.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Diagnostic {
+    /// What kind of problem.
+    pub code: Code,
+    /// Error, warning or note.
+    pub severity: Severity,
     /// What is wrong, in the task author's terms.
     pub message: String,
     /// Where (absent for problems outside the file, e.g. a `--set` on the command line).
@@ -22,8 +178,15 @@ pub struct Diagnostic {
 
 impl Diagnostic {
     /// An error at `span` with `label` under it.
-    pub fn new(message: impl Into<String>, span: Span, label: impl Into<String>) -> Self {
+    pub fn new(
+        code: Code,
+        message: impl Into<String>,
+        span: Span,
+        label: impl Into<String>,
+    ) -> Self {
         Diagnostic {
+            code,
+            severity: Severity::Error,
             message: message.into(),
             span: Some(span),
             label: label.into(),
@@ -32,14 +195,33 @@ impl Diagnostic {
         }
     }
     /// An error not tied to a place in the file.
-    pub fn global(message: impl Into<String>) -> Self {
+    pub fn global(code: Code, message: impl Into<String>) -> Self {
         Diagnostic {
+            code,
+            severity: Severity::Error,
             message: message.into(),
             span: None,
             label: String::new(),
             notes: Vec::new(),
             help: None,
         }
+    }
+    /// A warning, at `span` if it has a place in the file.
+    pub fn warning(code: Code, message: impl Into<String>, span: Option<Span>) -> Self {
+        Diagnostic {
+            code,
+            severity: Severity::Warning,
+            message: message.into(),
+            span,
+            label: String::new(),
+            notes: Vec::new(),
+            help: None,
+        }
+    }
+    /// Sets the label under the span.
+    pub fn with_label(mut self, label: impl Into<String>) -> Self {
+        self.label = label.into();
+        self
     }
     /// Adds a note.
     pub fn with_note(mut self, note: impl Into<String>) -> Self {
@@ -57,6 +239,13 @@ impl Diagnostic {
             self.help = help;
         }
         self
+    }
+}
+
+/// The message alone; [`Diagnostics`] renders the whole diagnostic.
+impl fmt::Display for Diagnostic {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.message)
     }
 }
 
@@ -124,14 +313,29 @@ impl Diagnostics {
     }
 
     fn count_line(&self) -> String {
-        match self.items.len() {
-            1 => format!("1 error in {}", self.path.display()),
-            n => format!("{n} errors in {}", self.path.display()),
-        }
+        let count = |severity: Severity, word: &str| {
+            let n = self.items.iter().filter(|d| d.severity == severity).count();
+            match n {
+                1 => format!("1 {word}"),
+                n => format!("{n} {word}s"),
+            }
+        };
+        let warnings = self
+            .items
+            .iter()
+            .filter(|d| d.severity == Severity::Warning)
+            .count();
+        let errors = count(Severity::Error, "error");
+        let what = match (warnings, self.items.len() == warnings) {
+            (0, _) => errors,
+            (_, true) => count(Severity::Warning, "warning"),
+            _ => format!("{errors} and {}", count(Severity::Warning, "warning")),
+        };
+        format!("{what} in {}", self.path.display())
     }
 
     fn render_plain_one(&self, d: &Diagnostic) -> String {
-        let mut s = format!("error: {}\n", d.message);
+        let mut s = format!("{}[{}]: {}\n", d.severity, d.code, d.message);
         if let Some(span) = d.span {
             let (line, col) = self.line_col(span.start);
             s.push_str(&format!("  --> {}:{}:{}\n", self.path.display(), line, col));
@@ -233,7 +437,14 @@ impl std::error::Error for MietteReport<'_> {}
 
 impl miette::Diagnostic for MietteReport<'_> {
     fn severity(&self) -> Option<miette::Severity> {
-        Some(miette::Severity::Error)
+        Some(match self.diag.severity {
+            Severity::Error => miette::Severity::Error,
+            Severity::Warning => miette::Severity::Warning,
+            Severity::Note => miette::Severity::Advice,
+        })
+    }
+    fn code<'b>(&'b self) -> Option<Box<dyn fmt::Display + 'b>> {
+        Some(Box::new(self.diag.code))
     }
     fn help<'b>(&'b self) -> Option<Box<dyn fmt::Display + 'b>> {
         let mut parts: Vec<String> = self

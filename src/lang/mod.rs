@@ -12,7 +12,7 @@ mod resources;
 mod robot_bind;
 
 pub use check::builtins_markdown;
-pub use diagnostic::{Diagnostic, Diagnostics};
+pub use diagnostic::{Code, Diagnostic, Diagnostics, Severity};
 pub use resources::{FileResources, MemoryResources, Resources};
 pub use robot_bind::RobotModel;
 
@@ -39,12 +39,25 @@ pub struct LoadedTask {
     pub params: Vec<(String, f64)>,
     /// Optional default duration (s) declared with `duration`.
     pub duration: Option<f64>,
+    /// Remarks that do not refuse the task (severity [`Severity::Warning`]), e.g. URDF joints
+    /// without a velocity limit, each at the declaration it concerns.
+    pub warnings: Vec<Diagnostic>,
 }
 
 impl LoadedTask {
     /// Non-fatal remarks about the task's inputs, e.g. URDF joints without a velocity limit.
-    pub fn warnings(&self) -> &[String] {
-        self.robot.as_ref().map_or(&[], |r| r.warnings())
+    /// Each displays as its message, so `eprintln!("warning: {w}")` prints what it always did.
+    pub fn warnings(&self) -> &[Diagnostic] {
+        &self.warnings
+    }
+
+    /// The warnings rendered like errors (with miette, showing where), or `None` if there are
+    /// none.
+    pub fn render_warnings(&self, source: &str, color: bool) -> Option<String> {
+        if self.warnings.is_empty() {
+            return None;
+        }
+        Some(Diagnostics::new(&self.path, source, self.warnings.clone()).render(color))
     }
 }
 
@@ -57,7 +70,10 @@ pub fn load_task(path: &Path, overrides: &[(String, f64)]) -> Result<LoadedTask,
             return Err(Diagnostics::new(
                 path,
                 "",
-                vec![Diagnostic::global(format!("cannot read task file: {e}"))],
+                vec![Diagnostic::global(
+                    Code::Io,
+                    format!("cannot read task file: {e}"),
+                )],
             ))
         }
     };

@@ -1,7 +1,7 @@
 //! pest parser for `.task` files and the lowering of its parse tree into the AST.
 
 use super::ast::*;
-use super::diagnostic::Diagnostic;
+use super::diagnostic::{Code, Diagnostic};
 use pest::iterators::Pair;
 use pest::Parser;
 use std::collections::BTreeSet;
@@ -41,6 +41,7 @@ fn too_deep(source: &str) -> Option<Diagnostic> {
                 depth += 1;
                 if depth > MAX_DEPTH {
                     return Some(Diagnostic::new(
+                        Code::Syntax,
                         format!("brackets nested more than {MAX_DEPTH} deep"),
                         Span::new(i, i + 1),
                         "too deep",
@@ -588,6 +589,7 @@ fn syntax_error(source: &str, e: pest::error::Error<Rule>) -> Diagnostic {
     let prev_end = source[..at].trim_end().len();
     let mut d = if source[prev_end..at].contains('\n') && !expected.starts_with("a declaration") {
         Diagnostic::new(
+            Code::Syntax,
             format!("syntax error: expected {expected}, found {found_msg}"),
             Span::new(prev_end, prev_end),
             format!("expected {expected} after this"),
@@ -595,6 +597,7 @@ fn syntax_error(source: &str, e: pest::error::Error<Rule>) -> Diagnostic {
     } else {
         let end = (at + found.len().max(1)).min(source.len());
         Diagnostic::new(
+            Code::Syntax,
             format!("syntax error: expected {expected}"),
             Span::new(at, end.max(at)),
             format!("found {found_msg}"),
@@ -612,6 +615,7 @@ fn syntax_error(source: &str, e: pest::error::Error<Rule>) -> Diagnostic {
             at
         };
         d = Diagnostic::new(
+            Code::Syntax,
             "syntax error: unterminated string",
             Span::new(q, at.max(q + 1)),
             "this string has no closing `\"`",

@@ -91,6 +91,11 @@ impl RobotBinding {
         self.model.joint_index(name).is_some() && self.joint_var(name).is_none()
     }
 
+    /// The robot model.
+    pub(crate) fn model(&self) -> &RobotModel {
+        &self.model
+    }
+
     pub(crate) fn into_model(self) -> Option<RobotModel> {
         Some(self.model)
     }

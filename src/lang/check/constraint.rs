@@ -28,6 +28,7 @@ impl Checker<'_> {
                 let line = self.line_of(*prev);
                 self.err(
                     Diagnostic::new(
+                        Code::Duplicate,
                         format!("constraint '{}' gives its {key} twice", name.name),
                         c.span,
                         "given again here",
@@ -79,6 +80,7 @@ impl Checker<'_> {
                     };
                     self.err(
                         Diagnostic::new(
+                            Code::Shape,
                             format!(
                                 "the model is {} but the measurement is {}",
                                 describe(mty, m_array, m.len()),
@@ -107,6 +109,7 @@ impl Checker<'_> {
                 Ok(k) => {
                     self.err(
                         Diagnostic::new(
+                            Code::BadValue,
                             format!("the gain K must be positive, found {k}"),
                             g.span,
                             "not positive",
@@ -126,6 +129,7 @@ impl Checker<'_> {
             (None, true) => {
                 self.err(
                     Diagnostic::new(
+                        Code::MissingGain,
                         format!("{ckind_name} constraint '{}' needs a gain", name.name),
                         kind_span,
                         "add `gain K`",
@@ -140,6 +144,7 @@ impl Checker<'_> {
             (Some((_, sp)), false) => {
                 self.err(
                     Diagnostic::new(
+                        Code::Conflict,
                         format!("velocity constraint '{}' has no gain", name.name),
                         sp,
                         "remove this",
@@ -160,6 +165,7 @@ impl Checker<'_> {
                 if priority == Priority::Hard {
                     self.err(
                         Diagnostic::new(
+                            Code::Conflict,
                             format!("hard constraint '{}' has a weight", name.name),
                             sp,
                             "a hard constraint is never traded off",
@@ -175,6 +181,7 @@ impl Checker<'_> {
                                 let x = v.as_scalar().unwrap_or(f64::NAN);
                                 if !(x >= 0.0 && x.is_finite()) {
                                     self.err(Diagnostic::new(
+                                        Code::BadValue,
                                         format!(
                                             "a weight must be finite and not negative, found {x}"
                                         ),
@@ -189,6 +196,7 @@ impl Checker<'_> {
                     }
                     Ok(tv) => {
                         self.err(Diagnostic::new(
+                            Code::TypeMismatch,
                             format!("a weight must be a scalar, found {}", article(tv.e.ty())),
                             w.span,
                             format!("this is {}", article(tv.e.ty())),
@@ -214,6 +222,7 @@ impl Checker<'_> {
             (Some(t), true) => {
                 self.err(
                     Diagnostic::new(
+                        Code::Conflict,
                         format!(
                             "constraint '{}' has both an equality target and a band",
                             name.name
@@ -241,6 +250,7 @@ impl Checker<'_> {
                     };
                     self.err(
                         Diagnostic::new(
+                            Code::TypeMismatch,
                             format!(
                                 "expected {} target, found {}",
                                 article(want),
@@ -279,6 +289,7 @@ impl Checker<'_> {
                                 String::new()
                             };
                             self.err(Diagnostic::new(
+                                Code::EmptyBand,
                                 format!(
                                     "empty band{row}: target_lower {l} is above target_upper {u}"
                                 ),
@@ -358,7 +369,7 @@ impl Checker<'_> {
             Val::Poison => Err(()),
             other => {
                 self.err(
-                    Diagnostic::new(
+                    Diagnostic::new(Code::TypeMismatch,
                         format!(
                             "expected an array of {n} scalars or one scalar as the target, found {}",
                             other.describe()
@@ -385,6 +396,7 @@ impl Checker<'_> {
             // Bands are fixed at compile time; a moving bound is a band on a difference.
             self.err(
                 Diagnostic::new(
+                    Code::NotConstant,
                     format!("{what} must be a constant"),
                     e.span,
                     "this depends on variables, inputs or time",
@@ -404,6 +416,7 @@ impl Checker<'_> {
                 if a.len() != rows {
                     self.err(
                         Diagnostic::new(
+                            Code::Shape,
                             format!(
                                 "{what} has {} entries, but the constraint has {rows} rows",
                                 a.len()
@@ -426,6 +439,7 @@ impl Checker<'_> {
             }
             other => {
                 self.err(Diagnostic::new(
+                    Code::TypeMismatch,
                     format!(
                         "{what} must be a scalar or an array of scalars, found {}",
                         other.describe()
@@ -438,6 +452,7 @@ impl Checker<'_> {
         };
         if vals.iter().any(|x| x.is_nan()) {
             self.err(Diagnostic::new(
+                Code::BadValue,
                 format!("{what} is not a number"),
                 e.span,
                 "NaN",

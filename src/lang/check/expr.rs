@@ -19,6 +19,7 @@ impl Checker<'_> {
             return Err(());
         }
         let mut d = Diagnostic::new(
+            Code::TypeMismatch,
             format!("expected a value, found {}", found.describe()),
             span,
             format!("this is {}", found.describe()),
@@ -40,6 +41,7 @@ impl Checker<'_> {
         let tv = self.eval_tv(e)?;
         if tv.e.ty() != ty {
             let mut d = Diagnostic::new(
+                Code::TypeMismatch,
                 format!("expected {}, found {}", article(ty), article(tv.e.ty())),
                 e.span,
                 format!("this is {}", article(tv.e.ty())),
@@ -80,6 +82,7 @@ impl Checker<'_> {
                 }
                 if out.is_empty() {
                     self.err(Diagnostic::new(
+                        Code::Shape,
                         "an array must not be empty",
                         e.span,
                         "empty array",
@@ -93,6 +96,7 @@ impl Checker<'_> {
                 let Val::Array(items) = b else {
                     if !matches!(b, Val::Poison) {
                         self.err(Diagnostic::new(
+                            Code::Index,
                             format!("only arrays can be indexed, found {}", b.describe()),
                             base.span,
                             format!("this is {}", b.describe()),
@@ -103,6 +107,7 @@ impl Checker<'_> {
                 let i = self.const_finite(index, "an array index")?;
                 if i.fract() != 0.0 {
                     self.err(Diagnostic::new(
+                        Code::Index,
                         format!("an array index must be a whole number, found {i}"),
                         index.span,
                         "not a whole number",
@@ -112,6 +117,7 @@ impl Checker<'_> {
                 if i < 0.0 || i >= items.len() as f64 {
                     self.err(
                         Diagnostic::new(
+                            Code::Index,
                             format!(
                                 "index {i} is out of range for an array of {} scalars",
                                 items.len()
@@ -145,6 +151,7 @@ impl Checker<'_> {
                     other => {
                         self.err(
                             Diagnostic::new(
+                                Code::TypeMismatch,
                                 format!("cannot negate {}", article(other.ty())),
                                 e.span,
                                 format!("this is {}", article(other.ty())),
@@ -189,6 +196,7 @@ impl Checker<'_> {
             };
         }
         let mut d = Diagnostic::new(
+            Code::UnknownName,
             format!("unknown name '{}'", id.name),
             id.span,
             "not defined",
@@ -292,6 +300,7 @@ impl Checker<'_> {
                     BinOp::Pow => format!("raise {} to the power of {}", article(ta), article(tb)),
                 };
                 let mut d = Diagnostic::new(
+                    Code::TypeMismatch,
                     format!("cannot {verb}"),
                     op_span,
                     format!("`{}` on {} and {}", op.symbol(), ta, tb),
@@ -322,6 +331,7 @@ impl Checker<'_> {
                 };
                 self.err(
                     Diagnostic::new(
+                        Code::UnknownField,
                         format!("a robot has no field '{f}'"),
                         field.span,
                         "not a field",
@@ -341,6 +351,7 @@ impl Checker<'_> {
         }
         let valid = builtins::fields(ty);
         let mut d = Diagnostic::new(
+            Code::UnknownField,
             format!("{} has no field '{f}'", article(ty)),
             field.span,
             "unknown field",
@@ -374,6 +385,7 @@ impl Checker<'_> {
         }
         let Some(builtin) = builtins::find(name) else {
             let mut d = Diagnostic::new(
+                Code::UnknownFunction,
                 format!("unknown function '{name}'"),
                 func.span,
                 "not a function",
@@ -390,6 +402,7 @@ impl Checker<'_> {
         if args.len() != arity {
             let s = if arity == 1 { "" } else { "s" };
             self.err(Diagnostic::new(
+                Code::Arity,
                 format!("{name} takes {arity} argument{s}, found {}", args.len()),
                 span,
                 format!("expected {}", builtin.signature()),
@@ -424,6 +437,7 @@ impl Checker<'_> {
                         .map(|(_, h)| h.to_string());
                     self.err(
                         Diagnostic::new(
+                            Code::TypeMismatch,
                             format!("expected {}, found {}", want.join(" or "), article(ty)),
                             args[i].span,
                             format!("this is {}", article(ty)),
@@ -434,6 +448,7 @@ impl Checker<'_> {
                 }
                 Param::SameAs(j) if tvs[j].e.ty() != ty => {
                     self.err(Diagnostic::new(
+                        Code::TypeMismatch,
                         format!(
                             "the branches of {name} differ: {} and {}",
                             article(tvs[j].e.ty()),

@@ -6,6 +6,7 @@ impl Checker<'_> {
     pub(super) fn function_decl(&mut self, name: &Ident, params: &[Ident], body: &Expr) {
         if super::builtins::find(&name.name).is_some() {
             self.err(Diagnostic::new(
+                Code::Reserved,
                 format!(
                     "'{}' is a built-in function and cannot be redefined",
                     name.name
@@ -19,6 +20,7 @@ impl Checker<'_> {
         for p in params {
             if BUILTIN_NAMES.contains(&p.name.as_str()) {
                 self.err(Diagnostic::new(
+                    Code::Reserved,
                     format!("'{}' is a built-in name and cannot be a parameter", p.name),
                     p.span,
                     "choose another name",
@@ -29,6 +31,7 @@ impl Checker<'_> {
                 let col = crate::lang::diagnostic::line_col(self.source, prev.start).1;
                 self.err(
                     Diagnostic::new(
+                        Code::Duplicate,
                         format!("parameter '{}' of '{}' is named twice", p.name, name.name),
                         p.span,
                         "named again here",
@@ -61,6 +64,7 @@ impl Checker<'_> {
             let line = self.line_of(fname.span);
             self.err(
                 Diagnostic::new(
+                    Code::Arity,
                     format!(
                         "{} takes {arity} argument{s}, found {}",
                         fname.name,
@@ -76,6 +80,7 @@ impl Checker<'_> {
         if self.call_stack.contains(&index) {
             self.err(
                 Diagnostic::new(
+                    Code::Recursion,
                     format!("'{}' calls itself", fname.name),
                     span,
                     "recursive call",
@@ -89,6 +94,7 @@ impl Checker<'_> {
             if self.expansions == MAX_EXPANSIONS + 1 {
                 self.err(
                     Diagnostic::new(
+                        Code::ExpansionLimit,
                         format!(
                             "more than {MAX_EXPANSIONS} function calls to expand; stopped at '{}'",
                             fname.name

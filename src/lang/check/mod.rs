@@ -13,7 +13,7 @@ mod scope;
 mod stmt;
 
 use super::ast::*;
-use super::diagnostic::{did_you_mean, Diagnostic};
+use super::diagnostic::{did_you_mean, Code, Diagnostic};
 use super::resources::Resources;
 use super::robot_bind::RobotBinding;
 use super::LoadedTask;
@@ -90,6 +90,8 @@ pub(crate) struct Checker<'a> {
     overrides: &'a [(String, f64)],
     graph: ExprGraph,
     diags: Vec<Diagnostic>,
+    /// Remarks that do not refuse the task (severity warning).
+    warnings: Vec<Diagnostic>,
     env: HashMap<String, Binding>,
     robot: Option<RobotState>,
     models: Vec<Generator>,
@@ -147,6 +149,7 @@ impl<'a> Checker<'a> {
             overrides,
             graph: ExprGraph::new(),
             diags: Vec::new(),
+            warnings: Vec::new(),
             env: HashMap::new(),
             robot: None,
             models: Vec::new(),
@@ -207,6 +210,7 @@ impl<'a> Checker<'a> {
             inputs: self.inputs,
             params: self.params,
             duration: self.duration.map(|d| d.0),
+            warnings: self.warnings,
         })
     }
 }

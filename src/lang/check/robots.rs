@@ -12,6 +12,7 @@ impl Checker<'_> {
             Err(e) => {
                 self.err(
                     Diagnostic::new(
+                        Code::Resource,
                         format!("cannot load learned model '{path}'"),
                         path_span,
                         e.to_string(),
@@ -33,7 +34,7 @@ impl Checker<'_> {
         let m = method.name.as_str();
         if !METHODS.contains(&m) {
             self.err(
-                Diagnostic::new(
+                Diagnostic::new(Code::UnknownMethod,
                     format!("a learned model has no method '{m}'"),
                     method.span,
                     "unknown method",
@@ -46,6 +47,7 @@ impl Checker<'_> {
         let latent = self.models[index].model().latent_dim();
         if args.len() != 2 {
             self.err(Diagnostic::new(
+                Code::Arity,
                 format!(
                     "{m}(...) takes 2 arguments (xi and the {latent} latent variables), found {}",
                     args.len()
@@ -63,7 +65,7 @@ impl Checker<'_> {
             Val::Poison => return Err(()),
             other => {
                 self.err(
-                    Diagnostic::new(
+                    Diagnostic::new(Code::TypeMismatch,
                         format!("expected an array of {latent} scalars (the model's latent variables), found {}", other.describe()),
                         args[1].span,
                         format!("this is {}", other.describe()),
@@ -76,7 +78,12 @@ impl Checker<'_> {
         let generated = match self.models[index].generate(&mut self.graph, xi, &chi) {
             Ok(g) => g,
             Err(e) => {
-                self.err(Diagnostic::new(e.to_string(), method.span, "here"));
+                self.err(Diagnostic::new(
+                    Code::Generator,
+                    e.to_string(),
+                    method.span,
+                    "here",
+                ));
                 return Err(());
             }
         };
@@ -103,7 +110,7 @@ impl Checker<'_> {
     ) {
         if let Some(r) = &self.robot {
             let msg = format!("a task has one robot; '{}' is already declared", r.name);
-            self.err(Diagnostic::new(msg, span, "second robot"));
+            self.err(Diagnostic::new(Code::Conflict, msg, span, "second robot"));
             self.define(name, Val::Poison);
             return;
         }
@@ -113,17 +120,25 @@ impl Checker<'_> {
             Ok(b) => b,
             Err((msg, label)) => {
                 self.err(
-                    Diagnostic::new(msg, path_span, label).with_note(self.resources.path_note()),
+                    Diagnostic::new(Code::Resource, msg, path_span, label)
+                        .with_note(self.resources.path_note()),
                 );
                 self.define(name, Val::Poison);
                 return;
             }
         };
+        for w in binding.model().warnings() {
+            self.warnings.push(
+                Diagnostic::warning(Code::Urdf, w.clone(), Some(path_span))
+                    .with_label("in this URDF"),
+            );
+        }
         self.joints = binding.joints();
         if let Some(init) = initial {
             if let Ok(vals) = self.const_array(init, "the initial joint positions") {
                 if vals.len() != self.joints.len() {
                     self.err(Diagnostic::new(
+                        Code::Shape,
                         format!(
                             "'{path}' has {} joints, but {} initial positions are given",
                             self.joints.len(),
@@ -155,6 +170,7 @@ impl Checker<'_> {
         if !matches!(rv, Val::Robot) {
             self.err(
                 Diagnostic::new(
+                    Code::UnknownMethod,
                     format!("{} has no method '{}'", rv.describe(), method.name),
                     method.span,
                     "no such method",
@@ -167,6 +183,7 @@ impl Checker<'_> {
         if m == "joints" {
             if !args.is_empty() {
                 self.err(Diagnostic::new(
+                    Code::Arity,
                     format!("joints() takes no arguments, found {}", args.len()),
                     method.span,
                     "wrong number of arguments",
@@ -191,6 +208,7 @@ impl Checker<'_> {
         if m != "frame" && m != "joint" {
             self.err(
                 Diagnostic::new(
+                    Code::UnknownMethod,
                     format!("a robot has no method '{m}'"),
                     method.span,
                     "unknown method",
@@ -202,6 +220,7 @@ impl Checker<'_> {
         }
         if args.len() != 1 {
             self.err(Diagnostic::new(
+                Code::Arity,
                 format!(
                     "{m}(...) takes 1 argument (a {} name), found {}",
                     if m == "frame" { "link" } else { "joint" },
@@ -215,6 +234,7 @@ impl Checker<'_> {
         let ExprKind::Str(s) = &args[0].kind else {
             self.err(
                 Diagnostic::new(
+                    Code::TypeMismatch,
                     format!(
                         "expected a quoted {} name",
                         if m == "frame" { "link" } else { "joint" }
@@ -238,6 +258,7 @@ impl Checker<'_> {
             let links = robot.binding.link_names();
             let help = did_you_mean(s, links.iter().map(|l| l.as_str()));
             let d = Diagnostic::new(
+                Code::UnknownLink,
                 format!("unknown link '{s}' in {}", robot.path),
                 args[0].span,
                 "no such link",
@@ -255,6 +276,7 @@ impl Checker<'_> {
             }
             let names: Vec<String> = robot.binding.joints().into_iter().map(|j| j.0).collect();
             let mut d = Diagnostic::new(
+                Code::UnknownJoint,
                 format!("unknown joint '{s}' in {}", robot.path),
                 args[0].span,
                 "no such joint",

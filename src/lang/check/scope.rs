@@ -8,9 +8,10 @@ impl Checker<'_> {
         for (name, _) in self.overrides {
             if !self.params.iter().any(|(p, _)| p == name) {
                 let help = did_you_mean(name, self.params.iter().map(|(p, _)| p.as_str()));
-                let mut d = Diagnostic::global(format!(
-                    "--set {name}=...: the task has no parameter '{name}'"
-                ))
+                let mut d = Diagnostic::global(
+                    Code::UnknownParameter,
+                    format!("--set {name}=...: the task has no parameter '{name}'"),
+                )
                 .with_help_opt(help);
                 if self.params.is_empty() {
                     d = d.with_note("the task declares no `param`");
@@ -26,6 +27,7 @@ impl Checker<'_> {
     pub(super) fn define(&mut self, name: &Ident, val: Val) {
         if BUILTIN_NAMES.contains(&name.name.as_str()) {
             self.err(Diagnostic::new(
+                Code::Reserved,
                 format!("'{}' is a built-in name and cannot be redefined", name.name),
                 name.span,
                 "choose another name",
@@ -36,6 +38,7 @@ impl Checker<'_> {
             let line = self.line_of(prev.span);
             self.err(
                 Diagnostic::new(
+                    Code::Duplicate,
                     format!("'{}' is defined twice", name.name),
                     name.span,
                     "defined again here",
@@ -63,6 +66,7 @@ impl Checker<'_> {
             let line = crate::lang::diagnostic::line_col(source, prev.start).0;
             return Some(
                 Diagnostic::new(
+                    Code::Duplicate,
                     format!("{what} '{}' is defined twice", name.name),
                     name.span,
                     "defined again here",
@@ -79,6 +83,7 @@ impl Checker<'_> {
         if !tv.konst {
             self.err(
                 Diagnostic::new(
+                    Code::NotConstant,
                     format!("{what} must be a constant"),
                     span,
                     "this depends on variables, inputs or time",
@@ -92,6 +97,7 @@ impl Checker<'_> {
         let v = ev.value(tv.e);
         if !v.is_finite() && tv.e.ty() != Type::Scalar {
             self.err(Diagnostic::new(
+                Code::BadValue,
                 format!("{what} is not finite"),
                 span,
                 "this evaluates to NaN or infinity",
@@ -108,6 +114,7 @@ impl Checker<'_> {
         let x = v.as_scalar().unwrap_or(f64::NAN);
         if x.is_nan() {
             self.err(Diagnostic::new(
+                Code::BadValue,
                 format!("{what} is not a number"),
                 e.span,
                 "this evaluates to NaN",
@@ -122,6 +129,7 @@ impl Checker<'_> {
         let x = self.const_scalar(e, what)?;
         if !x.is_finite() {
             self.err(Diagnostic::new(
+                Code::BadValue,
                 format!("{what} must be finite"),
                 e.span,
                 "this is infinite",
@@ -135,6 +143,7 @@ impl Checker<'_> {
         let x = self.const_finite(e, what)?;
         if x <= 0.0 {
             self.err(Diagnostic::new(
+                Code::BadValue,
                 format!("{what} must be positive, found {x}"),
                 e.span,
                 "not positive",
@@ -155,6 +164,7 @@ impl Checker<'_> {
                 }
                 if out.iter().any(|x| !x.is_finite()) {
                     self.err(Diagnostic::new(
+                        Code::BadValue,
                         format!("{what} must be finite"),
                         e.span,
                         "not finite",
@@ -165,6 +175,7 @@ impl Checker<'_> {
             }
             other => {
                 self.err(Diagnostic::new(
+                    Code::TypeMismatch,
                     format!(
                         "{what}: expected an array `[...]`, found {}",
                         other.describe()

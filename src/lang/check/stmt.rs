@@ -53,6 +53,7 @@ impl Checker<'_> {
                     }
                     Ok(other) => {
                         self.err(Diagnostic::new(
+                            Code::TypeMismatch,
                             format!("a `const` must be a value, found {}", other.describe()),
                             value.span,
                             "not a value",
@@ -103,6 +104,7 @@ impl Checker<'_> {
                     Ok(Val::Str) => {
                         self.err(
                             Diagnostic::new(
+                                Code::TypeMismatch,
                                 "a string cannot be bound with `let`",
                                 value.span,
                                 "a string",
@@ -115,6 +117,7 @@ impl Checker<'_> {
                     }
                     Ok(Val::Robot) => {
                         self.err(Diagnostic::new(
+                            Code::TypeMismatch,
                             "a robot cannot be bound with `let`",
                             value.span,
                             "a robot",
@@ -177,6 +180,7 @@ impl Checker<'_> {
                         }
                     }
                     Ok(other) => self.err(Diagnostic::new(
+                        Code::TypeMismatch,
                         format!("an output must be a value, found {}", other.describe()),
                         value.span,
                         "not a value",
@@ -188,8 +192,13 @@ impl Checker<'_> {
                 if let Some((_, prev)) = self.duration {
                     let line = self.line_of(prev);
                     self.err(
-                        Diagnostic::new("the duration is given twice", s.span, "again here")
-                            .with_note(format!("first given on line {line}")),
+                        Diagnostic::new(
+                            Code::Duplicate,
+                            "the duration is given twice",
+                            s.span,
+                            "again here",
+                        )
+                        .with_note(format!("first given on line {line}")),
                     );
                 } else if let Ok(d) = self.const_positive(value, "the duration") {
                     self.duration = Some((d, s.span));
@@ -211,6 +220,7 @@ impl Checker<'_> {
                 Ok(x) if x >= 1.0 && x.fract() == 0.0 && x <= MAX_ARRAY as f64 => Some(x as usize),
                 Ok(x) => {
                     self.err(Diagnostic::new(
+                        Code::BadValue,
                         format!(
                             "an array size must be a whole number from 1 to {MAX_ARRAY}, found {x}"
                         ),
@@ -242,6 +252,7 @@ impl Checker<'_> {
                 Ok(Val::Array(a)) if n.is_some() => {
                     if a.len() != count {
                         self.err(Diagnostic::new(
+                            Code::Shape,
                             format!(
                                 "'{}' has {count} elements, but {} initial values are given",
                                 name.name,
@@ -268,6 +279,7 @@ impl Checker<'_> {
                         "a scalar"
                     };
                     self.err(Diagnostic::new(
+                        Code::TypeMismatch,
                         format!(
                             "a feature's initial value must be {want}, found {}",
                             other.describe()
@@ -287,6 +299,7 @@ impl Checker<'_> {
         if let Some(x) = inits.iter().find(|x| !x.is_finite()) {
             let sp = init.map_or(name.span, |e| e.span);
             self.err(Diagnostic::new(
+                Code::BadValue,
                 format!("a feature's initial value must be finite, found {x}"),
                 sp,
                 "not finite",
@@ -335,7 +348,7 @@ impl Checker<'_> {
             }
             other => {
                 self.err(
-                    Diagnostic::new(
+                    Diagnostic::new(Code::TypeMismatch,
                         format!("a velocity bound needs a variable, found {}", other.describe()),
                         target.span,
                         "not a variable",
@@ -350,6 +363,7 @@ impl Checker<'_> {
         let (lo, hi) = (lo?, hi?);
         if lo > hi {
             self.err(Diagnostic::new(
+                Code::EmptyBand,
                 format!("empty velocity bound: lower {lo} is above upper {hi}"),
                 lower.span.join(upper.span),
                 "no velocity satisfies this bound",
@@ -362,6 +376,7 @@ impl Checker<'_> {
                 let vn = self.graph.variables()[v.index()].name.clone();
                 self.err(
                     Diagnostic::new(
+                        Code::Duplicate,
                         format!("variable '{vn}' is bounded twice"),
                         target.span,
                         "again here",
@@ -384,8 +399,13 @@ impl Checker<'_> {
         if let Some(prev) = self.limits_span {
             let line = self.line_of(prev);
             self.err(
-                Diagnostic::new("`limits` is given twice", span, "again here")
-                    .with_note(format!("first given on line {line}")),
+                Diagnostic::new(
+                    Code::Duplicate,
+                    "`limits` is given twice",
+                    span,
+                    "again here",
+                )
+                .with_note(format!("first given on line {line}")),
             );
             return;
         }
@@ -402,6 +422,7 @@ impl Checker<'_> {
                 let line = self.line_of(*prev);
                 self.err(
                     Diagnostic::new(
+                        Code::Duplicate,
                         format!("`limits` gives `{key}` twice"),
                         c.span,
                         "again here",
@@ -418,6 +439,7 @@ impl Checker<'_> {
                     if let Ok(m) = self.const_finite(e, "the limit margin") {
                         if m < 0.0 {
                             self.err(Diagnostic::new(
+                                Code::BadValue,
                                 format!("the limit margin must not be negative, found {m}"),
                                 e.span,
                                 "negative",
@@ -462,6 +484,7 @@ impl Checker<'_> {
                     _ => expr.span,
                 };
                 self.err(Diagnostic::new(
+                    Code::EmptyBand,
                     format!("empty monitor band: lower {l} is above upper {u}"),
                     sp,
                     "every value is outside this band",
