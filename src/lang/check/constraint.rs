@@ -1,6 +1,28 @@
-//! Constraint declarations.
+//! Constraint declarations, in named steps: collect the clauses, evaluate what is
+//! constrained, then the gain, the weight and the target, and emit one [`Constraint`] per
+//! element.
 
 use super::*;
+
+/// The clauses of one constraint, each given at most once.
+struct Clauses<'c> {
+    eq: Option<&'c Expr>,
+    lo: Option<&'c Expr>,
+    hi: Option<&'c Expr>,
+    gain: Option<(&'c Expr, Span)>,
+    weight: Option<(&'c Expr, Span)>,
+    priority: Priority,
+}
+
+/// What a constraint constrains: one value, or each scalar of an array (`is_array`), with the
+/// model of a measurement constraint, element by element.
+struct Constrained {
+    mains: Vec<Tv>,
+    models: Option<Vec<Tv>>,
+    is_array: bool,
+    /// The type of each element.
+    ty: Type,
+}
 
 impl Checker<'_> {
     pub(super) fn constraint_decl(
@@ -10,7 +32,33 @@ impl Checker<'_> {
         kind_span: Span,
         clauses: &[Spanned<Clause>],
     ) -> R<()> {
-        // Collect the clauses, each at most once.
+        let (clauses, clauses_ok) = self.constraint_clauses(name, clauses);
+        let constrained = self.constrained(kind, kind_span)?;
+        // Every later step reports its own errors, so each runs even if an earlier one failed.
+        let gain = self.constraint_gain(name, kind, kind_span, clauses.gain);
+        let weight = self.constraint_weight(name, clauses.priority, clauses.weight);
+        let targets = self.constraint_targets(name, kind, kind_span, &clauses, &constrained)?;
+        let (gain, weight) = (gain?, weight?);
+        if !clauses_ok {
+            return Err(());
+        }
+        self.emit_constraints(
+            name,
+            kind,
+            &constrained,
+            gain,
+            weight,
+            clauses.priority,
+            targets,
+        )
+    }
+
+    /// Step 1: the clauses, each at most once. `false` if one is given twice.
+    fn constraint_clauses<'c>(
+        &mut self,
+        name: &Ident,
+        clauses: &'c [Spanned<Clause>],
+    ) -> (Clauses<'c>, bool) {
         let mut seen: HashMap<&'static str, Span> = HashMap::new();
         let (mut eq, mut lo, mut hi, mut gain, mut weight, mut prio) =
             (None, None, None, None, None, None);
@@ -49,18 +97,25 @@ impl Checker<'_> {
                 Clause::Soft => prio = Some((Priority::Soft, c.span)),
             }
         }
-        let priority = prio.map_or(Priority::Soft, |p| p.0);
-
-        // The constrained expression(s).
-        let (ckind_name, main, model) = match kind {
-            ConstraintKindAst::Error(e) => ("error", e, None),
-            ConstraintKindAst::Velocity(e) => ("velocity", e, None),
-            ConstraintKindAst::Measurement { model, measured } => {
-                ("measurement", measured, Some(model))
-            }
+        let clauses = Clauses {
+            eq,
+            lo,
+            hi,
+            gain,
+            weight,
+            priority: prio.map_or(Priority::Soft, |p| p.0),
         };
-        // An array of scalars constrains each element: one scalar constraint per element,
-        // named `name[i]`, sharing gain, weight and priority (eTaSL users write a loop).
+        (clauses, ok)
+    }
+
+    /// Step 2: the constrained expression(s). An array of scalars constrains each element:
+    /// one scalar constraint per element, named `name[i]`, sharing gain, weight and priority
+    /// (eTaSL users write a loop).
+    fn constrained(&mut self, kind: &ConstraintKindAst, kind_span: Span) -> R<Constrained> {
+        let (main, model) = match kind {
+            ConstraintKindAst::Error(e) | ConstraintKindAst::Velocity(e) => (e, None),
+            ConstraintKindAst::Measurement { model, measured } => (measured, Some(model)),
+        };
         let mains = self.eval_elements(main);
         let models = model.map(|m| self.eval_elements(m));
         let (mains, is_array) = mains?;
@@ -97,11 +152,29 @@ impl Checker<'_> {
             }
             None => None,
         };
-        // Rows of each element, and of the whole constraint.
-        let rows = ty.tangent_len();
-        let all_rows = rows * n;
+        Ok(Constrained {
+            mains,
+            models,
+            is_array,
+            ty,
+        })
+    }
 
-        // Gain.
+    /// Step 3: the gain K, which error and measurement constraints need and velocity
+    /// constraints must not have.
+    fn constraint_gain(
+        &mut self,
+        name: &Ident,
+        kind: &ConstraintKindAst,
+        kind_span: Span,
+        gain: Option<(&Expr, Span)>,
+    ) -> R<Option<f64>> {
+        let ckind_name = match kind {
+            ConstraintKindAst::Error(_) => "error",
+            ConstraintKindAst::Velocity(_) => "velocity",
+            ConstraintKindAst::Measurement { .. } => "measurement",
+        };
+        let mut ok = true;
         let needs_gain = !matches!(kind, ConstraintKindAst::Velocity(_));
         let gain_value = match (gain, needs_gain) {
             (Some((g, _)), true) => match self.const_finite(g, "a gain") {
@@ -159,7 +232,24 @@ impl Checker<'_> {
             (None, false) => None,
         };
 
-        // Weight.
+        if !ok {
+            return Err(());
+        }
+        if needs_gain {
+            Ok(Some(gain_value.ok_or(())?))
+        } else {
+            Ok(None)
+        }
+    }
+
+    /// Step 4: the weight, a scalar expression (1 if not given); a hard constraint has none.
+    fn constraint_weight(
+        &mut self,
+        name: &Ident,
+        priority: Priority,
+        weight: Option<(&Expr, Span)>,
+    ) -> R<Scalar> {
+        let mut ok = true;
         let weight_expr = match weight {
             Some((w, sp)) => {
                 if priority == Priority::Hard {
@@ -217,7 +307,27 @@ impl Checker<'_> {
             None => self.graph.constant(1.0),
         };
 
-        // Target.
+        if !ok {
+            return Err(());
+        }
+        Ok(weight_expr)
+    }
+
+    /// Step 5: the target of each element: an equality target, a band, or zero.
+    fn constraint_targets(
+        &mut self,
+        name: &Ident,
+        kind: &ConstraintKindAst,
+        kind_span: Span,
+        clauses: &Clauses<'_>,
+        constrained: &Constrained,
+    ) -> R<Vec<Target>> {
+        let (eq, lo, hi) = (clauses.eq, clauses.lo, clauses.hi);
+        let (is_array, ty) = (constrained.is_array, constrained.ty);
+        let n = constrained.mains.len();
+        // Rows of each element, and of the whole constraint.
+        let rows = ty.tangent_len();
+        let all_rows = rows * n;
         let targets: Vec<Target> = match (eq, lo.is_some() || hi.is_some()) {
             (Some(t), true) => {
                 self.err(
@@ -310,14 +420,28 @@ impl Checker<'_> {
             }
             (None, false) => vec![Target::Zero; n],
         };
-        if !ok {
-            return Err(());
-        }
-        let gain = if needs_gain {
-            Some(gain_value.ok_or(())?)
-        } else {
-            None
-        };
+        Ok(targets)
+    }
+
+    /// Step 6: one [`Constraint`] per element. The one place constraints are built.
+    #[allow(clippy::too_many_arguments)]
+    fn emit_constraints(
+        &mut self,
+        name: &Ident,
+        kind: &ConstraintKindAst,
+        constrained: &Constrained,
+        gain: Option<f64>,
+        weight_expr: Scalar,
+        priority: Priority,
+        targets: Vec<Target>,
+    ) -> R<()> {
+        let Constrained {
+            mains,
+            models,
+            is_array,
+            ..
+        } = constrained;
+        let is_array = *is_array;
         for (k, (main_tv, target)) in mains.iter().zip(targets).enumerate() {
             let ckind = match (kind, gain) {
                 (ConstraintKindAst::Velocity(_), _) => ConstraintKind::Velocity { expr: main_tv.e },
