@@ -474,3 +474,16 @@ fn robots_come_from_memory_resources() {
         "{text}"
     );
 }
+
+/// Every diagnostic code is documented in docs/language.md.
+#[test]
+fn docs_list_every_diagnostic_code() {
+    let docs = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/docs/language.md"))
+        .expect("docs/language.md");
+    for code in tasl::lang::Code::ALL {
+        assert!(
+            docs.contains(&format!("| `{code}` |")),
+            "docs/language.md does not list {code}"
+        );
+    }
+}
