@@ -167,16 +167,10 @@ impl Checker<'_> {
                     self.err(d);
                 }
                 match self.eval(value) {
-                    Ok(Val::Expr(tv)) => self.outputs.push(Output {
-                        name: name.name.clone(),
-                        expr: tv.e,
-                    }),
+                    Ok(Val::Expr(tv)) => self.push_output(name.name.clone(), tv.e),
                     Ok(Val::Array(a)) => {
                         for (i, tv) in a.iter().enumerate() {
-                            self.outputs.push(Output {
-                                name: format!("{}[{i}]", name.name),
-                                expr: tv.e,
-                            });
+                            self.push_output(format!("{}[{i}]", name.name), tv.e);
                         }
                     }
                     Ok(other) => self.err(Diagnostic::new(
@@ -205,6 +199,11 @@ impl Checker<'_> {
                 }
             }
         }
+    }
+
+    /// The one place outputs are built.
+    fn push_output(&mut self, name: String, expr: AnyExpr) {
+        self.outputs.push(Output { name, expr });
     }
 
     pub(super) fn feature_decl(
