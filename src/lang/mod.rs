@@ -1,15 +1,19 @@
 //! The `.task` language: grammar (grammar/task.pest), syntax tree, parser, checker and
 //! elaboration into the engine's [`crate::task::Task`], and diagnostics.
 //!
-//! The entry point is [`load_task`]; [`load_source`] does the same for text in memory.
+//! The entry point is [`load_task`]; [`load_source`] does the same for text in memory and
+//! [`load_source_with`] takes the robots and models from a [`Resources`] (files or memory).
 
 pub mod ast;
 mod check;
 pub mod diagnostic;
 pub mod parser;
+mod resources;
 mod robot_bind;
 
-pub use diagnostic::{Diagnostic, Diagnostics};
+pub use check::builtins_markdown;
+pub use diagnostic::{Code, Diagnostic, Diagnostics, Severity};
+pub use resources::{FileResources, MemoryResources, Resources};
 pub use robot_bind::RobotModel;
 
 use crate::expr::{InputId, VarId};
@@ -35,12 +39,25 @@ pub struct LoadedTask {
     pub params: Vec<(String, f64)>,
     /// Optional default duration (s) declared with `duration`.
     pub duration: Option<f64>,
+    /// Remarks that do not refuse the task (severity [`Severity::Warning`]), e.g. URDF joints
+    /// without a velocity limit, each at the declaration it concerns.
+    pub warnings: Vec<Diagnostic>,
 }
 
 impl LoadedTask {
     /// Non-fatal remarks about the task's inputs, e.g. URDF joints without a velocity limit.
-    pub fn warnings(&self) -> &[String] {
-        self.robot.as_ref().map_or(&[], |r| r.warnings())
+    /// Each displays as its message, so `eprintln!("warning: {w}")` prints what it always did.
+    pub fn warnings(&self) -> &[Diagnostic] {
+        &self.warnings
+    }
+
+    /// The warnings rendered like errors (with miette, showing where), or `None` if there are
+    /// none.
+    pub fn render_warnings(&self, source: &str, color: bool) -> Option<String> {
+        if self.warnings.is_empty() {
+            return None;
+        }
+        Some(Diagnostics::new(&self.path, source, self.warnings.clone()).render(color))
     }
 }
 
@@ -53,7 +70,10 @@ pub fn load_task(path: &Path, overrides: &[(String, f64)]) -> Result<LoadedTask,
             return Err(Diagnostics::new(
                 path,
                 "",
-                vec![Diagnostic::global(format!("cannot read task file: {e}"))],
+                vec![Diagnostic::global(
+                    Code::Io,
+                    format!("cannot read task file: {e}"),
+                )],
             ))
         }
     };
@@ -69,9 +89,19 @@ pub fn load_source(
     base_dir: &Path,
     overrides: &[(String, f64)],
 ) -> Result<LoadedTask, Diagnostics> {
+    load_source_with(path, source, &FileResources::new(base_dir), overrides)
+}
+
+/// Like [`load_source`], with robots and models from `resources` instead of files.
+pub fn load_source_with(
+    path: &Path,
+    source: &str,
+    resources: &dyn Resources,
+    overrides: &[(String, f64)],
+) -> Result<LoadedTask, Diagnostics> {
     let fail = |items| Diagnostics::new(path, source, items);
     let file = parser::parse(source).map_err(fail)?;
-    check::Checker::new(base_dir, source, overrides)
+    check::Checker::new(resources, source, overrides)
         .run(&file, path)
         .map_err(|mut items| {
             items.sort_by_key(|d: &Diagnostic| d.span.map_or(usize::MAX, |s| s.start));
