@@ -5,7 +5,40 @@
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
-use tasl::expr::{AnyExpr, Evaluator, ExprGraph, ExprId, VarInfo, VarKind};
+use std::sync::Arc;
+use tasl::expr::{
+    AnyExpr, Evaluator, ExprGraph, ExprId, Node, NodeInputs, NodeOutputs, Type, VarInfo, VarKind,
+};
+
+/// A user node of two frames: the distance between their origins, and the midpoint.
+#[derive(Debug)]
+struct Between;
+
+impl Node for Between {
+    fn name(&self) -> &str {
+        "between"
+    }
+    fn inputs(&self) -> &[Type] {
+        &[Type::Frame, Type::Frame]
+    }
+    fn outputs(&self) -> &[Type] {
+        &[Type::Scalar, Type::Vector]
+    }
+    fn eval(&self, inputs: NodeInputs<'_>, mut outputs: NodeOutputs<'_>) {
+        let ((_, a), (_, b)) = (inputs.frame(0), inputs.frame(1));
+        let n = (b - a).normalize();
+        outputs.set_scalar(0, (b - a).norm());
+        outputs.set_vector(1, &((a + b) * 0.5));
+        outputs.jacobian(0, 0).row_mut(0)[..3].copy_from_slice((-n).as_slice());
+        outputs.jacobian(0, 1).row_mut(0)[..3].copy_from_slice(n.as_slice());
+        for k in 0..2 {
+            let mut block = outputs.jacobian(1, k);
+            for i in 0..3 {
+                block.set(i, i, 0.5);
+            }
+        }
+    }
+}
 
 /// Counts allocations made by threads that switched counting on.
 struct Counting;
@@ -107,6 +140,11 @@ fn seven_joint_chain() -> (ExprGraph, Vec<ExprId>) {
     let mut roots: Vec<ExprId> = rows.iter().map(|s| s.id()).collect();
     roots.push(rotvec.id());
     roots.push(ee.id());
+    // A user node with two outputs: its evaluation must not allocate either.
+    let between = g
+        .node(Arc::new(Between), &[ee.into(), target.into()])
+        .expect("two frames");
+    roots.extend(between.iter().map(|e| e.id()));
     (g, roots)
 }
 

@@ -4,10 +4,14 @@ use nalgebra::{Matrix3, Vector3};
 use std::sync::Arc;
 use tasl::control::{Controller, ControllerSettings};
 use tasl::expr::so3;
-use tasl::expr::{AnyExpr, Evaluator, ExprGraph, Value, VarInfo, VarKind};
-use tasl::lfd::generator::Generator;
+use tasl::expr::{
+    AnyExpr, Evaluator, ExprGraph, Scalar, ScalarFunction, Type, Value, VarInfo, VarKind,
+};
+use tasl::lfd::generator::{Generator, SignalFunction};
+use tasl::lfd::model::SIGNALS;
 use tasl::lfd::preprocess::preprocess;
 use tasl::lfd::synth::{synthesize, SynthConfig};
+use tasl::lfd::D;
 use tasl::lfd::{learn, LatentChoice, LearnOptions, LearnedModel};
 use tasl::task::{Constraint, ConstraintKind, Priority, Target, Task};
 
@@ -193,4 +197,107 @@ fn controller_drives_latents_to_held_out_contact_point() {
         let rmse = (s / t as f64).sqrt();
         assert!(rmse < 0.015, "seed {seed}: approach RMSE {rmse} m");
     }
+}
+
+/// ξ values that reach every case of the spline lookup: before the range, the first knot,
+/// inside each segment, the segment boundary and the knots around it, the last knot, beyond.
+fn probe_xis(model: &LearnedModel) -> Vec<f64> {
+    let grid = &model.data().xi;
+    let (lo, hi) = model.xi_range();
+    let mut xs = vec![lo - 0.3, lo, hi, hi + 0.4, 1.0, 0.999_999, 1.000_001];
+    xs.extend(grid.iter().step_by(7));
+    xs.extend((0..40).map(|k| lo + (hi - lo) * (k as f64 + 0.37) / 40.0));
+    xs
+}
+
+/// All signals at once equal the per-signal evaluation, number for number.
+#[test]
+fn all_signals_at_once_equal_each_signal() {
+    for (m, seed) in [(1, 5), (2, 3), (4, 21)] {
+        let model = model(5, m, seed);
+        let chi: Vec<f64> = (0..m).map(|k| 0.4 * k as f64 - 0.5).collect();
+        let width = 1 + m;
+        for xi in probe_xis(&model) {
+            let mut values = [0.0; D];
+            let mut jac = vec![0.0; D * width];
+            model.signals_with_gradients(xi, &chi, &mut values, &mut jac);
+            for d in 0..D {
+                let mut grad = vec![0.0; width];
+                let v = model.signal_with_gradient(d, xi, &chi, &mut grad);
+                assert_eq!(values[d].to_bits(), v.to_bits(), "{} at ξ={xi}", SIGNALS[d]);
+                assert_eq!(
+                    &jac[d * width..(d + 1) * width],
+                    &grad[..],
+                    "∇{} at ξ={xi}",
+                    SIGNALS[d]
+                );
+            }
+        }
+    }
+}
+
+/// The generator as one node gives the values and Jacobians (variables and ∂/∂t) of the
+/// per-signal functions it replaces, to 1e-12, and adds one evaluation node per model call.
+#[test]
+fn generator_node_matches_per_signal_functions() {
+    let m = 3;
+    let model = model(5, m, 8);
+    let gen = Generator::new(model.clone(), "demo");
+    let mut g = ExprGraph::new();
+    let (_, s) = g.add_variable(VarInfo::new("s", VarKind::Feature, 0.0));
+    let chi: Vec<Scalar> = (0..m)
+        .map(|k| {
+            g.add_variable(VarInfo::new(format!("chi{k}"), VarKind::Feature, 0.0))
+                .1
+        })
+        .collect();
+    // ξ = s + 0.25 t, so the time column is exercised too.
+    let (t, quarter) = (g.time(), g.constant(0.25));
+    let qt = g.mul(quarter, t);
+    let xi = g.add(s, qt);
+    let before = g.len();
+    let out = gen.generate(&mut g, xi, &chi).unwrap();
+    // One evaluation, D projections, and the assembly of p, R, f, m, u.
+    assert_eq!(g.len() - before, 1 + D + 5);
+    let again = gen.generate(&mut g, xi, &chi).unwrap();
+    assert_eq!(again.signals, out.signals);
+    // The previous implementation: one scalar function per signal.
+    let mut args = vec![xi];
+    args.extend_from_slice(&chi);
+    let old: Vec<Scalar> = (0..D)
+        .map(|d| {
+            let f = SignalFunction::new(model.clone(), d, format!("demo.{}", SIGNALS[d])).unwrap();
+            assert_eq!(f.arity(), 1 + m);
+            g.call(Arc::new(f), &args).unwrap()
+        })
+        .collect();
+    let roots: Vec<_> = out.signals.iter().chain(&old).map(|e| e.id()).collect();
+    let mut ev = Evaluator::new(&g, &roots);
+    for (k, x) in probe_xis(&model).into_iter().enumerate() {
+        let mut pos = vec![x];
+        pos.extend((0..m).map(|j| 0.3 * j as f64 - 0.2 + 0.01 * k as f64));
+        ev.set_positions(&pos);
+        ev.evaluate(&g, 0.1 * (k % 3) as f64);
+        for d in 0..D {
+            let (new, old) = (out.signals[d], old[d]);
+            assert!(
+                (ev.scalar(new) - ev.scalar(old)).abs() <= 1e-12,
+                "{} ξ={x}",
+                SIGNALS[d]
+            );
+            assert_eq!(ev.dependencies(new.id()), ev.dependencies(old.id()));
+            for col in 0..=ev.num_variables() {
+                let (a, b) = (
+                    ev.tangent(new.id(), Type::Scalar, col)[0],
+                    ev.tangent(old.id(), Type::Scalar, col)[0],
+                );
+                assert!(
+                    (a - b).abs() <= 1e-12,
+                    "∂{}/∂col{col} at ξ={x}: {a} vs {b}",
+                    SIGNALS[d]
+                );
+            }
+        }
+    }
+    assert!(SignalFunction::new(model, D, "none").is_none());
 }

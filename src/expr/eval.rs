@@ -6,6 +6,7 @@
 //! computed; the others stay zero from the allocation on, so a tick allocates nothing.
 
 use super::graph::{AnyExpr, ExprGraph, ExprId, InputId, Op, Scalar, VarId};
+use super::node::{NodeInputs, NodeOutputs};
 use super::so3;
 use super::value::{Type, Value};
 use nalgebra::{Matrix3, Vector3};
@@ -56,6 +57,12 @@ pub struct Evaluator {
     latched: Vec<bool>,
     scratch_args: Vec<f64>,
     scratch_grad: Vec<f64>,
+    /// A user node's input values, gathered.
+    scratch_node_values: Vec<f64>,
+    /// A user node's input tangents for one column, gathered.
+    scratch_node_tangents: Vec<f64>,
+    /// A user node's Jacobian.
+    scratch_jacobian: Vec<f64>,
 }
 
 #[inline]
@@ -71,6 +78,12 @@ fn put3(out: &mut [f64], v: &Vector3<f64>) {
     out[0] = v.x;
     out[1] = v.y;
     out[2] = v.z;
+}
+
+/// The first N operands, by reference (the builder fixes each operation's operand count).
+#[inline(always)]
+fn refs<const N: usize>(operands: &[ExprId]) -> [&ExprId; N] {
+    std::array::from_fn(|k| &operands[k])
 }
 
 fn merge_sorted(a: &[u32], b: &[u32], out: &mut Vec<u32>) {
@@ -116,25 +129,35 @@ impl Evaluator {
         }
         for i in (0..n).rev() {
             if needed[i] {
-                for c in graph.nodes[i].op.children() {
+                for c in graph.operands(ExprId(i as u32)) {
                     needed[c.index()] = true;
                 }
             }
         }
-        let mut voff = Vec::with_capacity(n);
-        let mut toff = Vec::with_capacity(n);
+        // One extra offset at the end, so every node's storage is `off[i]..off[i + 1]`.
+        let mut voff = Vec::with_capacity(n + 1);
+        let mut toff = Vec::with_capacity(n + 1);
         let (mut vsum, mut tsum) = (0, 0);
         for node in &graph.nodes {
             voff.push(vsum);
             toff.push(tsum);
-            vsum += node.ty.value_len();
-            tsum += node.ty.tangent_len() * ncols;
+            let (vl, tl) = match node.op {
+                Op::Node(k) => {
+                    let l = &graph.user_node(k).layout;
+                    (l.output_value_len(), l.output_tangent_len())
+                }
+                _ => (node.ty.value_len(), node.ty.tangent_len()),
+            };
+            vsum += vl;
+            tsum += tl * ncols;
         }
+        voff.push(vsum);
+        toff.push(tsum);
         // Structural dependencies, children before parents.
         let mut dep_range: Vec<Range<usize>> = Vec::with_capacity(n);
         let mut deps: Vec<u32> = Vec::new();
-        let mut tmp = Vec::new();
-        for node in &graph.nodes {
+        let (mut tmp, mut merged) = (Vec::new(), Vec::new());
+        for (i, node) in graph.nodes.iter().enumerate() {
             tmp.clear();
             match &node.op {
                 Op::Var(v) => tmp.push(v.0),
@@ -148,22 +171,14 @@ impl Evaluator {
                     tmp.sort_unstable();
                     tmp.dedup();
                 }
-                Op::MakeConstant(_) | Op::InitialValue(_) | Op::Const(_) => {}
                 op => {
-                    let mut acc: Vec<u32> = Vec::new();
-                    // A conditional's value depends on its branches only (the condition is
-                    // its first operand, which may also be a branch).
-                    let skip_first = matches!(op, Op::Conditional(..));
-                    for (k, c) in op.children().into_iter().enumerate() {
-                        if skip_first && k == 0 {
-                            continue;
-                        }
+                    // The union of the differentiated operands' columns.
+                    for c in op.differentiated(graph.operands(ExprId(i as u32))) {
                         let r: Range<usize> = dep_range[c.index()].clone();
-                        let mut merged = Vec::with_capacity(acc.len() + r.len());
-                        merge_sorted(&acc, &deps[r], &mut merged);
-                        acc = merged;
+                        merged.clear();
+                        merge_sorted(&tmp, &deps[r], &mut merged);
+                        std::mem::swap(&mut tmp, &mut merged);
                     }
-                    tmp = acc;
                 }
             }
             let start = deps.len();
@@ -180,6 +195,12 @@ impl Evaluator {
             it += info.default.ty().tangent_len() * ncols;
         }
         let max_arity = graph.functions.iter().map(|f| f.arity()).max().unwrap_or(0);
+        let (mut node_in, mut node_jac) = (0, 0);
+        for u in &graph.user_nodes {
+            let l = &u.layout;
+            node_in = node_in.max(l.input_value_len()).max(l.input_tangent_len());
+            node_jac = node_jac.max(l.input_tangent_len() * l.output_tangent_len());
+        }
         let mut ev = Evaluator {
             nvars,
             ncols,
@@ -198,6 +219,9 @@ impl Evaluator {
             latched: vec![false; n],
             scratch_args: vec![0.0; max_arity],
             scratch_grad: vec![0.0; max_arity],
+            scratch_node_values: vec![0.0; node_in],
+            scratch_node_tangents: vec![0.0; node_in],
+            scratch_jacobian: vec![0.0; node_jac],
         };
         for (k, info) in graph.inputs.iter().enumerate() {
             let o = ev.input_voff[k];
@@ -358,7 +382,6 @@ impl Evaluator {
 
     /// Evaluates every needed node at the current positions, time `t` and inputs.
     pub fn evaluate(&mut self, graph: &ExprGraph, t: f64) {
-        let ncols = self.ncols;
         let Evaluator {
             order,
             voff,
@@ -375,16 +398,20 @@ impl Evaluator {
             latched,
             scratch_args,
             scratch_grad,
+            scratch_node_values,
+            scratch_node_tangents,
+            scratch_jacobian,
             ..
         } = self;
         for &i in order.iter() {
             let i = i as usize;
             let node = &graph.nodes[i];
+            let operands = graph.operands(ExprId(i as u32));
             let (vlo, vhi) = values.split_at_mut(voff[i]);
-            let out = &mut vhi[..node.ty.value_len()];
+            let out = &mut vhi[..voff[i + 1] - voff[i]];
             let (tlo, thi) = tangents.split_at_mut(toff[i]);
             let tl = node.ty.tangent_len();
-            let dt = &mut thi[..tl * ncols];
+            let dt = &mut thi[..toff[i + 1] - toff[i]];
             let cols = &deps[dep_range[i].clone()];
             let ty_of = |a: ExprId| graph.nodes[a.index()].ty;
             let val = |a: ExprId| &vlo[voff[a.index()]..voff[a.index()] + ty_of(a).value_len()];
@@ -437,68 +464,113 @@ impl Evaluator {
                         dt[c * tl..(c + 1) * tl].copy_from_slice(&input_tangents[o..o + tl]);
                     }
                 }
-                Op::Add(a, b) => scalar_binary!(*a, *b, |x, y| x + y, |dx, dy, _r| dx + dy),
-                Op::Sub(a, b) => scalar_binary!(*a, *b, |x, y| x - y, |dx, dy, _r| dx - dy),
-                Op::Mul(a, b) => scalar_binary!(*a, *b, |x, y| x * y, |dx, dy, _r| dx * y + x * dy),
-                Op::Div(a, b) => {
+                Op::Add => {
+                    let [a, b] = refs(operands);
+                    scalar_binary!(*a, *b, |x, y| x + y, |dx, dy, _r| dx + dy)
+                }
+                Op::Sub => {
+                    let [a, b] = refs(operands);
+                    scalar_binary!(*a, *b, |x, y| x - y, |dx, dy, _r| dx - dy)
+                }
+                Op::Mul => {
+                    let [a, b] = refs(operands);
+                    scalar_binary!(*a, *b, |x, y| x * y, |dx, dy, _r| dx * y + x * dy)
+                }
+                Op::Div => {
+                    let [a, b] = refs(operands);
                     scalar_binary!(*a, *b, |x, y| x / y, |dx, dy, r| (dx - r * dy) / y)
                 }
-                Op::Pow(a, b) => scalar_binary!(*a, *b, |x, y| x.powf(y), |dx, dy, r| {
-                    let base = if dx != 0.0 {
-                        y * x.powf(y - 1.0) * dx
-                    } else {
-                        0.0
-                    };
-                    // The ln term only where the exponent actually varies.
-                    base + if dy != 0.0 { r * x.ln() * dy } else { 0.0 }
-                }),
-                Op::Atan2(a, b) => scalar_binary!(*a, *b, |y, x| y.atan2(x), |dy, dx, _r| {
-                    let (y, x) = (s(*a), s(*b));
-                    let n = x * x + y * y;
-                    if n > 0.0 {
-                        (x * dy - y * dx) / n
-                    } else {
-                        0.0
-                    }
-                }),
-                Op::Min(a, b) => {
+                Op::Pow => {
+                    let [a, b] = refs(operands);
+                    scalar_binary!(*a, *b, |x, y| x.powf(y), |dx, dy, r| {
+                        let base = if dx != 0.0 {
+                            y * x.powf(y - 1.0) * dx
+                        } else {
+                            0.0
+                        };
+                        // The ln term only where the exponent actually varies.
+                        base + if dy != 0.0 { r * x.ln() * dy } else { 0.0 }
+                    })
+                }
+                Op::Atan2 => {
+                    let [a, b] = refs(operands);
+                    scalar_binary!(*a, *b, |y, x| y.atan2(x), |dy, dx, _r| {
+                        let (y, x) = (s(*a), s(*b));
+                        let n = x * x + y * y;
+                        if n > 0.0 {
+                            (x * dy - y * dx) / n
+                        } else {
+                            0.0
+                        }
+                    })
+                }
+                Op::Min => {
+                    let [a, b] = refs(operands);
                     let pick = if s(*a) <= s(*b) { *a } else { *b };
                     out[0] = s(pick);
                     for &c in cols {
                         dt[c as usize] = ts(pick, c as usize);
                     }
                 }
-                Op::Max(a, b) => {
+                Op::Max => {
+                    let [a, b] = refs(operands);
                     let pick = if s(*a) >= s(*b) { *a } else { *b };
                     out[0] = s(pick);
                     for &c in cols {
                         dt[c as usize] = ts(pick, c as usize);
                     }
                 }
-                Op::Neg(a) => scalar_unary!(*a, |x| -x, |_r| -1.0),
-                Op::Sin(a) => scalar_unary!(*a, |x| x.sin(), |_r| s(*a).cos()),
-                Op::Cos(a) => scalar_unary!(*a, |x| x.cos(), |_r| -s(*a).sin()),
-                Op::Tan(a) => scalar_unary!(*a, |x| x.tan(), |r| 1.0 + r * r),
-                Op::Asin(a) => {
+                Op::Neg => {
+                    let [a] = refs(operands);
+                    scalar_unary!(*a, |x| -x, |_r| -1.0)
+                }
+                Op::Sin => {
+                    let [a] = refs(operands);
+                    scalar_unary!(*a, |x| x.sin(), |_r| s(*a).cos())
+                }
+                Op::Cos => {
+                    let [a] = refs(operands);
+                    scalar_unary!(*a, |x| x.cos(), |_r| -s(*a).sin())
+                }
+                Op::Tan => {
+                    let [a] = refs(operands);
+                    scalar_unary!(*a, |x| x.tan(), |r| 1.0 + r * r)
+                }
+                Op::Asin => {
+                    let [a] = refs(operands);
                     scalar_unary!(*a, |x| x.asin(), |_r| 1.0 / (1.0 - s(*a) * s(*a)).sqrt())
                 }
-                Op::Acos(a) => {
+                Op::Acos => {
+                    let [a] = refs(operands);
                     scalar_unary!(*a, |x| x.acos(), |_r| -1.0 / (1.0 - s(*a) * s(*a)).sqrt())
                 }
-                Op::Exp(a) => scalar_unary!(*a, |x| x.exp(), |r| r),
-                Op::Log(a) => scalar_unary!(*a, |x| x.ln(), |_r| 1.0 / s(*a)),
-                Op::Sqrt(a) => scalar_unary!(*a, |x| x.sqrt(), |r| 0.5 / r),
-                Op::Abs(a) => scalar_unary!(*a, |x| x.abs(), |_r| {
-                    let x = s(*a);
-                    if x > 0.0 {
-                        1.0
-                    } else if x < 0.0 {
-                        -1.0
-                    } else {
-                        0.0
-                    }
-                }),
-                Op::Saturate(x, lo, hi) => {
+                Op::Exp => {
+                    let [a] = refs(operands);
+                    scalar_unary!(*a, |x| x.exp(), |r| r)
+                }
+                Op::Log => {
+                    let [a] = refs(operands);
+                    scalar_unary!(*a, |x| x.ln(), |_r| 1.0 / s(*a))
+                }
+                Op::Sqrt => {
+                    let [a] = refs(operands);
+                    scalar_unary!(*a, |x| x.sqrt(), |r| 0.5 / r)
+                }
+                Op::Abs => {
+                    let [a] = refs(operands);
+                    scalar_unary!(*a, |x| x.abs(), |_r| {
+                        let x = s(*a);
+                        if x > 0.0 {
+                            1.0
+                        } else if x < 0.0 {
+                            -1.0
+                        } else {
+                            0.0
+                        }
+                    })
+                }
+                Op::Saturate => {
+                    let [x, lo, hi] = refs(operands);
                     let pick = if s(*x) < s(*lo) {
                         *lo
                     } else if s(*x) > s(*hi) {
@@ -511,7 +583,8 @@ impl Evaluator {
                         dt[c as usize] = ts(pick, c as usize);
                     }
                 }
-                Op::Conditional(cond, a, b) => {
+                Op::Conditional => {
+                    let [cond, a, b] = refs(operands);
                     let pick = if s(*cond) >= 0.0 { *a } else { *b };
                     out.copy_from_slice(val(pick));
                     for &c in cols {
@@ -519,7 +592,8 @@ impl Evaluator {
                         dt[c * tl..(c + 1) * tl].copy_from_slice(tan(pick, c));
                     }
                 }
-                Op::Call(f, args) => {
+                Op::Call(f) => {
+                    let args = operands;
                     let f = graph.function(*f);
                     let n = args.len();
                     for (k, a) in args.iter().enumerate() {
@@ -535,7 +609,8 @@ impl Evaluator {
                             .sum();
                     }
                 }
-                Op::Vector(x, y, z) => {
+                Op::Vector => {
+                    let [x, y, z] = refs(operands);
                     out[0] = s(*x);
                     out[1] = s(*y);
                     out[2] = s(*z);
@@ -546,15 +621,17 @@ impl Evaluator {
                         dt[3 * c + 2] = ts(*z, c);
                     }
                 }
-                Op::Coord(v, k) => {
+                Op::Coord(k) => {
+                    let [v] = refs(operands);
                     let k = *k as usize;
                     out[0] = val(*v)[k];
                     for &c in cols {
                         dt[c as usize] = tan(*v, c as usize)[k];
                     }
                 }
-                Op::VAdd(a, b) | Op::VSub(a, b) => {
-                    let sign = if matches!(node.op, Op::VAdd(..)) {
+                Op::VAdd | Op::VSub => {
+                    let [a, b] = refs(operands);
+                    let sign = if matches!(node.op, Op::VAdd) {
                         1.0
                     } else {
                         -1.0
@@ -567,14 +644,16 @@ impl Evaluator {
                         put3(&mut dt[3 * c..], &d);
                     }
                 }
-                Op::VNeg(a) => {
+                Op::VNeg => {
+                    let [a] = refs(operands);
                     put3(out, &-v3(val(*a)));
                     for &c in cols {
                         let c = c as usize;
                         put3(&mut dt[3 * c..], &-v3(tan(*a, c)));
                     }
                 }
-                Op::VScale(k, v) => {
+                Op::VScale => {
+                    let [k, v] = refs(operands);
                     let (k_, x) = (s(*k), v3(val(*v)));
                     put3(out, &(x * k_));
                     for &c in cols {
@@ -583,7 +662,8 @@ impl Evaluator {
                         put3(&mut dt[3 * c..], &d);
                     }
                 }
-                Op::Dot(a, b) => {
+                Op::Dot => {
+                    let [a, b] = refs(operands);
                     let (x, y) = (v3(val(*a)), v3(val(*b)));
                     out[0] = x.dot(&y);
                     for &c in cols {
@@ -591,7 +671,8 @@ impl Evaluator {
                         dt[c] = v3(tan(*a, c)).dot(&y) + x.dot(&v3(tan(*b, c)));
                     }
                 }
-                Op::Cross(a, b) => {
+                Op::Cross => {
+                    let [a, b] = refs(operands);
                     let (x, y) = (v3(val(*a)), v3(val(*b)));
                     put3(out, &x.cross(&y));
                     for &c in cols {
@@ -600,7 +681,8 @@ impl Evaluator {
                         put3(&mut dt[3 * c..], &d);
                     }
                 }
-                Op::Norm(a) => {
+                Op::Norm => {
+                    let [a] = refs(operands);
                     let x = v3(val(*a));
                     let n = x.norm();
                     out[0] = n;
@@ -613,7 +695,8 @@ impl Evaluator {
                         };
                     }
                 }
-                Op::RotAxisConst(axis, angle) => {
+                Op::RotAxisConst(axis) => {
+                    let [angle] = refs(operands);
                     let axis = Vector3::new(
                         f64::from_bits(axis[0]),
                         f64::from_bits(axis[1]),
@@ -626,7 +709,8 @@ impl Evaluator {
                         put3(&mut dt[3 * c..], &(axis * ts(*angle, c)));
                     }
                 }
-                Op::RotQuaternion(x, y, z, w) => {
+                Op::RotQuaternion => {
+                    let [x, y, z, w] = refs(operands);
                     let q = nalgebra::Vector4::new(s(*x), s(*y), s(*z), s(*w));
                     let n = q.norm();
                     let u = q / n;
@@ -645,7 +729,8 @@ impl Evaluator {
                         put3(&mut dt[3 * c..], &omega);
                     }
                 }
-                Op::RotFromRotvec(v) => {
+                Op::RotFromRotvec => {
+                    let [v] = refs(operands);
                     let phi = v3(val(*v));
                     out.copy_from_slice(so3::exp(&phi).as_slice());
                     let jl = so3::left_jacobian(&phi);
@@ -654,7 +739,8 @@ impl Evaluator {
                         put3(&mut dt[3 * c..], &(jl * v3(tan(*v, c))));
                     }
                 }
-                Op::Rotvec(r) => {
+                Op::Rotvec => {
+                    let [r] = refs(operands);
                     let phi = so3::log(&m3(val(*r)));
                     put3(out, &phi);
                     let jinv = so3::left_jacobian_inverse(&phi);
@@ -663,7 +749,8 @@ impl Evaluator {
                         put3(&mut dt[3 * c..], &(jinv * v3(tan(*r, c))));
                     }
                 }
-                Op::RotCompose(a, b) => {
+                Op::RotCompose => {
+                    let [a, b] = refs(operands);
                     let (ra, rb) = (m3(val(*a)), m3(val(*b)));
                     out.copy_from_slice((ra * rb).as_slice());
                     for &c in cols {
@@ -672,7 +759,8 @@ impl Evaluator {
                         put3(&mut dt[3 * c..], &w);
                     }
                 }
-                Op::RotInverse(a) => {
+                Op::RotInverse => {
+                    let [a] = refs(operands);
                     let rt = m3(val(*a)).transpose();
                     out.copy_from_slice(rt.as_slice());
                     for &c in cols {
@@ -680,7 +768,8 @@ impl Evaluator {
                         put3(&mut dt[3 * c..], &-(rt * v3(tan(*a, c))));
                     }
                 }
-                Op::RotApply(r, v) => {
+                Op::RotApply => {
+                    let [r, v] = refs(operands);
                     let rv = m3(val(*r)) * v3(val(*v));
                     let rm = m3(val(*r));
                     put3(out, &rv);
@@ -690,7 +779,8 @@ impl Evaluator {
                         put3(&mut dt[3 * c..], &d);
                     }
                 }
-                Op::Frame(r, p) => {
+                Op::Frame => {
+                    let [r, p] = refs(operands);
                     out[..9].copy_from_slice(val(*r));
                     out[9..12].copy_from_slice(val(*p));
                     for &c in cols {
@@ -699,21 +789,24 @@ impl Evaluator {
                         dt[6 * c + 3..6 * c + 6].copy_from_slice(tan(*r, c));
                     }
                 }
-                Op::Origin(f) => {
+                Op::Origin => {
+                    let [f] = refs(operands);
                     out.copy_from_slice(&val(*f)[9..12]);
                     for &c in cols {
                         let c = c as usize;
                         dt[3 * c..3 * c + 3].copy_from_slice(&tan(*f, c)[..3]);
                     }
                 }
-                Op::FrameRotation(f) => {
+                Op::FrameRotation => {
+                    let [f] = refs(operands);
                     out.copy_from_slice(&val(*f)[..9]);
                     for &c in cols {
                         let c = c as usize;
                         dt[3 * c..3 * c + 3].copy_from_slice(&tan(*f, c)[3..6]);
                     }
                 }
-                Op::FrameCompose(a, b) => {
+                Op::FrameCompose => {
+                    let [a, b] = refs(operands);
                     let (fa, fb) = (val(*a), val(*b));
                     let (ra, pa, rb, pb) = (m3(fa), v3(&fa[9..]), m3(fb), v3(&fb[9..]));
                     let rpb = ra * pb;
@@ -729,7 +822,8 @@ impl Evaluator {
                         put3(&mut dt[6 * c + 3..], &w);
                     }
                 }
-                Op::FrameInverse(f) => {
+                Op::FrameInverse => {
+                    let [f] = refs(operands);
                     let fv = val(*f);
                     let (r, p) = (m3(fv), v3(&fv[9..]));
                     let rt = r.transpose();
@@ -743,7 +837,8 @@ impl Evaluator {
                         put3(&mut dt[6 * c + 3..], &-(rt * w));
                     }
                 }
-                Op::FrameApply(f, p) => {
+                Op::FrameApply => {
+                    let [f, p] = refs(operands);
                     let fv = val(*f);
                     let (r, o) = (m3(fv), v3(&fv[9..]));
                     let rp = r * v3(val(*p));
@@ -755,7 +850,8 @@ impl Evaluator {
                         put3(&mut dt[3 * c..], &d);
                     }
                 }
-                Op::Pair(a, b) => {
+                Op::Pair => {
+                    let [a, b] = refs(operands);
                     out[..3].copy_from_slice(val(*a));
                     out[3..].copy_from_slice(val(*b));
                     for &c in cols {
@@ -764,20 +860,18 @@ impl Evaluator {
                         dt[6 * c + 3..6 * c + 6].copy_from_slice(tan(*b, c));
                     }
                 }
-                Op::First(x) | Op::Second(x) => {
-                    let o = if matches!(node.op, Op::First(_)) {
-                        0
-                    } else {
-                        3
-                    };
+                Op::First | Op::Second => {
+                    let [x] = refs(operands);
+                    let o = if matches!(node.op, Op::First) { 0 } else { 3 };
                     out.copy_from_slice(&val(*x)[o..o + 3]);
                     for &c in cols {
                         let c = c as usize;
                         dt[3 * c..3 * c + 3].copy_from_slice(&tan(*x, c)[o..o + 3]);
                     }
                 }
-                Op::TwistRefPoint(x, d) | Op::WrenchRefPoint(x, d) => {
-                    let twist = matches!(node.op, Op::TwistRefPoint(..));
+                Op::TwistRefPoint | Op::WrenchRefPoint => {
+                    let [x, d] = refs(operands);
+                    let twist = matches!(node.op, Op::TwistRefPoint);
                     let xv = val(*x);
                     let (a, b, dv) = (v3(xv), v3(&xv[3..]), v3(val(*d)));
                     // twist: (v + ω × d, ω); wrench: (f, m + f × d)
@@ -801,7 +895,8 @@ impl Evaluator {
                         }
                     }
                 }
-                Op::Rotate6(r, x) => {
+                Op::Rotate6 => {
+                    let [r, x] = refs(operands);
                     let rm = m3(val(*r));
                     let xv = val(*x);
                     let (ra, rb) = (rm * v3(xv), rm * v3(&xv[3..]));
@@ -815,8 +910,60 @@ impl Evaluator {
                         put3(&mut dt[6 * c + 3..], &(w.cross(&rb) + rm * v3(&tx[3..])));
                     }
                 }
-                Op::MakeConstant(a) => out.copy_from_slice(val(*a)),
-                Op::InitialValue(a) => {
+                Op::Node(k) => {
+                    let user = graph.user_node(*k);
+                    let l = &user.layout;
+                    for (j, a) in operands.iter().enumerate() {
+                        scratch_node_values[l.input_values[j]..l.input_values[j + 1]]
+                            .copy_from_slice(val(*a));
+                    }
+                    let (width, height) = (l.input_tangent_len(), l.output_tangent_len());
+                    let jac = &mut scratch_jacobian[..width * height];
+                    jac.fill(0.0);
+                    user.node.eval(
+                        NodeInputs::new(l, &scratch_node_values[..l.input_value_len()]),
+                        NodeOutputs::new(l, out, jac),
+                    );
+                    // Chain rule per column: (output tangents) = J · (input tangents).
+                    let x = &mut scratch_node_tangents[..width];
+                    for &c in cols {
+                        let c = c as usize;
+                        for (j, a) in operands.iter().enumerate() {
+                            x[l.input_tangents[j]..l.input_tangents[j + 1]]
+                                .copy_from_slice(tan(*a, c));
+                        }
+                        for (r, d) in dt[c * height..(c + 1) * height].iter_mut().enumerate() {
+                            *d = jac[r * width..(r + 1) * width]
+                                .iter()
+                                .zip(x.iter())
+                                .map(|(j, x)| j * x)
+                                .sum();
+                        }
+                    }
+                }
+                Op::Output(k) => {
+                    let [e] = refs(operands);
+                    let Op::Node(u) = graph.nodes[e.index()].op else {
+                        unreachable!("an output's operand is a node evaluation")
+                    };
+                    let l = &graph.user_node(u).layout;
+                    let k = *k as usize;
+                    let (v0, t0) = (l.output_values[k], l.output_tangents[k]);
+                    let height = l.output_tangent_len();
+                    let (ev, et) = (voff[e.index()], toff[e.index()]);
+                    out.copy_from_slice(&vlo[ev + v0..ev + v0 + out.len()]);
+                    for &c in cols {
+                        let c = c as usize;
+                        let from = et + c * height + t0;
+                        dt[c * tl..(c + 1) * tl].copy_from_slice(&tlo[from..from + tl]);
+                    }
+                }
+                Op::MakeConstant => {
+                    let [a] = refs(operands);
+                    out.copy_from_slice(val(*a))
+                }
+                Op::InitialValue => {
+                    let [a] = refs(operands);
                     if !latched[i] {
                         out.copy_from_slice(val(*a));
                         latched[i] = true;

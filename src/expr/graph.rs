@@ -4,6 +4,7 @@
 //! returns the same node, so a sub-expression shared by several constraints is evaluated once
 //! per tick.
 
+use super::node::{Node, NodeError, NodeLayout};
 use super::value::{Type, Value};
 use nalgebra::Vector3;
 use std::collections::HashMap;
@@ -202,7 +203,11 @@ pub struct InputInfo {
     pub has_time_derivative: bool,
 }
 
-/// Operations. Children always have smaller indices than their parent.
+/// Operations. An operation holds only its non-node parameters; its operands (other nodes)
+/// are stored uniformly in [`ExprGraph::operands`], in the order the evaluator reads them, and
+/// always have smaller indices than the node itself. So adding an operation takes a variant
+/// here, its arm in the evaluator and its builder method; the operand walk and the derivative
+/// columns are derived from the operand list.
 #[derive(Clone, Debug, PartialEq, Eq, Hash)]
 pub(crate) enum Op {
     Const(Box<[u64]>),
@@ -210,138 +215,124 @@ pub(crate) enum Op {
     Time,
     Input(InputId),
     // scalars
-    Add(ExprId, ExprId),
-    Sub(ExprId, ExprId),
-    Mul(ExprId, ExprId),
-    Div(ExprId, ExprId),
-    Pow(ExprId, ExprId),
-    Atan2(ExprId, ExprId),
-    Min(ExprId, ExprId),
-    Max(ExprId, ExprId),
-    Neg(ExprId),
-    Sin(ExprId),
-    Cos(ExprId),
-    Tan(ExprId),
-    Asin(ExprId),
-    Acos(ExprId),
-    Exp(ExprId),
-    Log(ExprId),
-    Sqrt(ExprId),
-    Abs(ExprId),
-    Saturate(ExprId, ExprId, ExprId),
-    Conditional(ExprId, ExprId, ExprId),
-    Call(u32, Box<[ExprId]>),
+    Add,
+    Sub,
+    Mul,
+    Div,
+    Pow,
+    Atan2,
+    Min,
+    Max,
+    Neg,
+    Sin,
+    Cos,
+    Tan,
+    Asin,
+    Acos,
+    Exp,
+    Log,
+    Sqrt,
+    Abs,
+    /// Operands: x, lo, hi.
+    Saturate,
+    /// Operands: condition, then, else.
+    Conditional,
+    /// A registered [`ScalarFunction`]; operands: its arguments.
+    Call(u32),
     // vectors
-    Vector(ExprId, ExprId, ExprId),
-    Coord(ExprId, u8),
-    VAdd(ExprId, ExprId),
-    VSub(ExprId, ExprId),
-    VNeg(ExprId),
-    VScale(ExprId, ExprId),
-    Dot(ExprId, ExprId),
-    Cross(ExprId, ExprId),
-    Norm(ExprId),
+    Vector,
+    Coord(u8),
+    VAdd,
+    VSub,
+    VNeg,
+    /// Operands: scale, vector.
+    VScale,
+    Dot,
+    Cross,
+    Norm,
     // rotations
-    RotAxisConst([u64; 3], ExprId),
-    RotQuaternion(ExprId, ExprId, ExprId, ExprId),
-    RotFromRotvec(ExprId),
-    Rotvec(ExprId),
-    RotCompose(ExprId, ExprId),
-    RotInverse(ExprId),
-    RotApply(ExprId, ExprId),
+    /// A rotation about a constant unit axis (its bits); operand: the angle.
+    RotAxisConst([u64; 3]),
+    /// Operands: x, y, z, w.
+    RotQuaternion,
+    RotFromRotvec,
+    Rotvec,
+    RotCompose,
+    RotInverse,
+    /// Operands: rotation, vector.
+    RotApply,
     // frames
-    Frame(ExprId, ExprId),
-    Origin(ExprId),
-    FrameRotation(ExprId),
-    FrameCompose(ExprId, ExprId),
-    FrameInverse(ExprId),
-    FrameApply(ExprId, ExprId),
+    /// Operands: rotation, origin.
+    Frame,
+    Origin,
+    FrameRotation,
+    FrameCompose,
+    FrameInverse,
+    /// Operands: frame, point.
+    FrameApply,
     // twists and wrenches share the 6-number layout
-    Pair(ExprId, ExprId),
-    First(ExprId),
-    Second(ExprId),
-    TwistRefPoint(ExprId, ExprId),
-    WrenchRefPoint(ExprId, ExprId),
-    Rotate6(ExprId, ExprId),
+    Pair,
+    First,
+    Second,
+    /// Operands: twist, displacement.
+    TwistRefPoint,
+    /// Operands: wrench, displacement.
+    WrenchRefPoint,
+    /// Operands: rotation, twist or wrench.
+    Rotate6,
+    // user nodes
+    /// One evaluation of the registered [`Node`] at this index; operands: its inputs. Its
+    /// storage holds every output, concatenated (see [`NodeLayout`]).
+    Node(u32),
+    /// Output `index` of the [`Op::Node`] that is the only operand.
+    Output(u16),
     // time-behaviour
-    MakeConstant(ExprId),
-    InitialValue(ExprId),
+    MakeConstant,
+    InitialValue,
 }
 
 impl Op {
-    /// The operands of this operation.
-    pub(crate) fn children(&self) -> Vec<ExprId> {
-        use Op::*;
+    /// The operands whose derivatives flow into this node's derivative: all of them, except
+    /// where the operation says otherwise. Leaves (variables, time, inputs) have no operands
+    /// and their own columns, set by the evaluator.
+    pub(crate) fn differentiated<'a>(&self, operands: &'a [ExprId]) -> &'a [ExprId] {
         match self {
-            Const(_) | Var(_) | Time | Input(_) => vec![],
-            Neg(a)
-            | Sin(a)
-            | Cos(a)
-            | Tan(a)
-            | Asin(a)
-            | Acos(a)
-            | Exp(a)
-            | Log(a)
-            | Sqrt(a)
-            | Abs(a)
-            | Coord(a, _)
-            | VNeg(a)
-            | Norm(a)
-            | RotAxisConst(_, a)
-            | RotFromRotvec(a)
-            | Rotvec(a)
-            | RotInverse(a)
-            | Origin(a)
-            | FrameRotation(a)
-            | FrameInverse(a)
-            | First(a)
-            | Second(a)
-            | MakeConstant(a)
-            | InitialValue(a) => vec![*a],
-            Add(a, b)
-            | Sub(a, b)
-            | Mul(a, b)
-            | Div(a, b)
-            | Pow(a, b)
-            | Atan2(a, b)
-            | Min(a, b)
-            | Max(a, b)
-            | VAdd(a, b)
-            | VSub(a, b)
-            | VScale(a, b)
-            | Dot(a, b)
-            | Cross(a, b)
-            | RotCompose(a, b)
-            | RotApply(a, b)
-            | Frame(a, b)
-            | FrameCompose(a, b)
-            | FrameApply(a, b)
-            | Pair(a, b)
-            | TwistRefPoint(a, b)
-            | WrenchRefPoint(a, b)
-            | Rotate6(a, b) => vec![*a, *b],
-            Saturate(a, b, c) | Conditional(a, b, c) | Vector(a, b, c) => vec![*a, *b, *c],
-            RotQuaternion(a, b, c, d) => vec![*a, *b, *c, *d],
-            Call(_, args) => args.to_vec(),
+            // The condition only selects a branch (it may also be a branch itself).
+            Op::Conditional => &operands[1..],
+            Op::MakeConstant | Op::InitialValue => &[],
+            _ => operands,
         }
     }
 }
 
+/// One node of the arena: its operation, type and the range of its operands.
 #[derive(Clone, Debug)]
-pub(crate) struct Node {
+pub(crate) struct Entry {
     pub(crate) op: Op,
     pub(crate) ty: Type,
+    pub(crate) first: u32,
+    pub(crate) count: u32,
+}
+
+/// A registered user node with the flat layout of its inputs and outputs.
+#[derive(Clone, Debug)]
+pub(crate) struct UserNode {
+    pub(crate) node: Arc<dyn Node>,
+    pub(crate) layout: NodeLayout,
 }
 
 /// One arena of hash-consed expression nodes, with the task's variables and input channels.
 #[derive(Clone, Debug, Default)]
 pub struct ExprGraph {
-    pub(crate) nodes: Vec<Node>,
-    index: HashMap<(Op, Type), ExprId>,
+    pub(crate) nodes: Vec<Entry>,
+    /// Every node's operands, concatenated in node order.
+    operands: Vec<ExprId>,
+    index: HashMap<(Op, Type, Box<[ExprId]>), ExprId>,
     pub(crate) variables: Vec<VarInfo>,
     pub(crate) var_nodes: Vec<ExprId>,
     pub(crate) inputs: Vec<InputInfo>,
     pub(crate) functions: Vec<Arc<dyn ScalarFunction>>,
+    pub(crate) user_nodes: Vec<UserNode>,
 }
 
 fn bits(v: &[f64]) -> Box<[u64]> {
@@ -377,31 +368,40 @@ impl ExprGraph {
         AnyExpr::from_id(self.type_of(id), id)
     }
 
-    fn push(&mut self, op: Op, ty: Type) -> ExprId {
-        let key = (op, ty);
+    fn push(&mut self, op: Op, ty: Type, operands: &[ExprId]) -> ExprId {
+        let key = (op, ty, Box::<[ExprId]>::from(operands));
         if let Some(id) = self.index.get(&key) {
             return *id;
         }
         let id = ExprId(self.nodes.len() as u32);
-        self.nodes.push(Node {
+        self.nodes.push(Entry {
             op: key.0.clone(),
             ty,
+            first: self.operands.len() as u32,
+            count: operands.len() as u32,
         });
+        self.operands.extend_from_slice(operands);
         self.index.insert(key, id);
         id
     }
 
-    fn s(&mut self, op: Op) -> Scalar {
-        Scalar(self.push(op, Type::Scalar))
+    /// The operands of a node, in the order its operation reads them.
+    pub(crate) fn operands(&self, id: ExprId) -> &[ExprId] {
+        let e = &self.nodes[id.index()];
+        &self.operands[e.first as usize..(e.first + e.count) as usize]
     }
-    fn v(&mut self, op: Op) -> Vector {
-        Vector(self.push(op, Type::Vector))
+
+    fn s(&mut self, op: Op, operands: &[ExprId]) -> Scalar {
+        Scalar(self.push(op, Type::Scalar, operands))
     }
-    fn r(&mut self, op: Op) -> Rotation {
-        Rotation(self.push(op, Type::Rotation))
+    fn v(&mut self, op: Op, operands: &[ExprId]) -> Vector {
+        Vector(self.push(op, Type::Vector, operands))
     }
-    fn f(&mut self, op: Op) -> Frame {
-        Frame(self.push(op, Type::Frame))
+    fn r(&mut self, op: Op, operands: &[ExprId]) -> Rotation {
+        Rotation(self.push(op, Type::Rotation, operands))
+    }
+    fn f(&mut self, op: Op, operands: &[ExprId]) -> Frame {
+        Frame(self.push(op, Type::Frame, operands))
     }
 
     // ----- leaves -------------------------------------------------------------------------
@@ -410,7 +410,7 @@ impl ExprGraph {
     pub fn add_variable(&mut self, info: VarInfo) -> (VarId, Scalar) {
         let var = VarId(self.variables.len() as u32);
         self.variables.push(info);
-        let id = self.push(Op::Var(var), Type::Scalar);
+        let id = self.push(Op::Var(var), Type::Scalar, &[]);
         self.var_nodes.push(id);
         (var, Scalar(id))
     }
@@ -440,28 +440,28 @@ impl ExprGraph {
 
     /// The time variable t.
     pub fn time(&mut self) -> Scalar {
-        self.s(Op::Time)
+        self.s(Op::Time, &[])
     }
 
     /// A scalar constant.
     pub fn constant(&mut self, v: f64) -> Scalar {
-        self.s(Op::Const(bits(&[v])))
+        self.s(Op::Const(bits(&[v])), &[])
     }
 
     /// A constant of any type.
     pub fn constant_value(&mut self, v: &Value) -> AnyExpr {
-        let id = self.push(Op::Const(bits(&v.to_flat())), v.ty());
+        let id = self.push(Op::Const(bits(&v.to_flat())), v.ty(), &[]);
         AnyExpr::from_id(v.ty(), id)
     }
 
     /// A constant vector.
     pub fn const_vector(&mut self, v: Vector3<f64>) -> Vector {
-        Vector(self.push(Op::Const(bits(v.as_slice())), Type::Vector))
+        Vector(self.push(Op::Const(bits(v.as_slice())), Type::Vector, &[]))
     }
 
     /// A constant rotation matrix (not checked for orthonormality).
     pub fn const_rotation(&mut self, r: nalgebra::Matrix3<f64>) -> Rotation {
-        Rotation(self.push(Op::Const(bits(r.as_slice())), Type::Rotation))
+        Rotation(self.push(Op::Const(bits(r.as_slice())), Type::Rotation, &[]))
     }
 
     /// A constant frame.
@@ -470,7 +470,7 @@ impl ExprGraph {
             rotation: *iso.rotation.to_rotation_matrix().matrix(),
             origin: iso.translation.vector,
         };
-        Frame(self.push(Op::Const(bits(&v.to_flat())), Type::Frame))
+        Frame(self.push(Op::Const(bits(&v.to_flat())), Type::Frame, &[]))
     }
 
     /// An input channel with no Jacobian (a measurement or a reference streamed in).
@@ -489,7 +489,7 @@ impl ExprGraph {
     ) -> (InputId, AnyExpr) {
         let input = InputId(self.inputs.len() as u32);
         let ty = default.ty();
-        let node = self.push(Op::Input(input), ty);
+        let node = self.push(Op::Input(input), ty, &[]);
         self.inputs.push(InputInfo {
             name: name.to_string(),
             default,
@@ -510,87 +510,87 @@ impl ExprGraph {
     /// a + b
     pub fn add(&mut self, a: Scalar, b: Scalar) -> Scalar {
         let (a, b) = if a.0 <= b.0 { (a, b) } else { (b, a) };
-        self.s(Op::Add(a.0, b.0))
+        self.s(Op::Add, &[a.0, b.0])
     }
     /// a − b
     pub fn sub(&mut self, a: Scalar, b: Scalar) -> Scalar {
-        self.s(Op::Sub(a.0, b.0))
+        self.s(Op::Sub, &[a.0, b.0])
     }
     /// a · b
     pub fn mul(&mut self, a: Scalar, b: Scalar) -> Scalar {
         let (a, b) = if a.0 <= b.0 { (a, b) } else { (b, a) };
-        self.s(Op::Mul(a.0, b.0))
+        self.s(Op::Mul, &[a.0, b.0])
     }
     /// a / b
     pub fn div(&mut self, a: Scalar, b: Scalar) -> Scalar {
-        self.s(Op::Div(a.0, b.0))
+        self.s(Op::Div, &[a.0, b.0])
     }
     /// a ^ b
     pub fn pow(&mut self, a: Scalar, b: Scalar) -> Scalar {
-        self.s(Op::Pow(a.0, b.0))
+        self.s(Op::Pow, &[a.0, b.0])
     }
     /// atan2(y, x)
     pub fn atan2(&mut self, y: Scalar, x: Scalar) -> Scalar {
-        self.s(Op::Atan2(y.0, x.0))
+        self.s(Op::Atan2, &[y.0, x.0])
     }
     /// min(a, b)
     pub fn min(&mut self, a: Scalar, b: Scalar) -> Scalar {
-        self.s(Op::Min(a.0, b.0))
+        self.s(Op::Min, &[a.0, b.0])
     }
     /// max(a, b)
     pub fn max(&mut self, a: Scalar, b: Scalar) -> Scalar {
-        self.s(Op::Max(a.0, b.0))
+        self.s(Op::Max, &[a.0, b.0])
     }
     /// −a
     pub fn neg(&mut self, a: Scalar) -> Scalar {
-        self.s(Op::Neg(a.0))
+        self.s(Op::Neg, &[a.0])
     }
     /// sin a
     pub fn sin(&mut self, a: Scalar) -> Scalar {
-        self.s(Op::Sin(a.0))
+        self.s(Op::Sin, &[a.0])
     }
     /// cos a
     pub fn cos(&mut self, a: Scalar) -> Scalar {
-        self.s(Op::Cos(a.0))
+        self.s(Op::Cos, &[a.0])
     }
     /// tan a
     pub fn tan(&mut self, a: Scalar) -> Scalar {
-        self.s(Op::Tan(a.0))
+        self.s(Op::Tan, &[a.0])
     }
     /// asin a
     pub fn asin(&mut self, a: Scalar) -> Scalar {
-        self.s(Op::Asin(a.0))
+        self.s(Op::Asin, &[a.0])
     }
     /// acos a
     pub fn acos(&mut self, a: Scalar) -> Scalar {
-        self.s(Op::Acos(a.0))
+        self.s(Op::Acos, &[a.0])
     }
     /// exp a
     pub fn exp(&mut self, a: Scalar) -> Scalar {
-        self.s(Op::Exp(a.0))
+        self.s(Op::Exp, &[a.0])
     }
     /// natural logarithm
     pub fn log(&mut self, a: Scalar) -> Scalar {
-        self.s(Op::Log(a.0))
+        self.s(Op::Log, &[a.0])
     }
     /// square root
     pub fn sqrt(&mut self, a: Scalar) -> Scalar {
-        self.s(Op::Sqrt(a.0))
+        self.s(Op::Sqrt, &[a.0])
     }
     /// |a|
     pub fn abs(&mut self, a: Scalar) -> Scalar {
-        self.s(Op::Abs(a.0))
+        self.s(Op::Abs, &[a.0])
     }
     /// x clamped to \[lo, hi\]; the derivative is zero where clamped.
     pub fn saturate(&mut self, x: Scalar, lo: Scalar, hi: Scalar) -> Scalar {
-        self.s(Op::Saturate(x.0, lo.0, hi.0))
+        self.s(Op::Saturate, &[x.0, lo.0, hi.0])
     }
     /// `a` where `c ≥ 0`, else `b`. Returns `None` when `a` and `b` differ in type.
     pub fn conditional(&mut self, c: Scalar, a: AnyExpr, b: AnyExpr) -> Option<AnyExpr> {
         if a.ty() != b.ty() {
             return None;
         }
-        let id = self.push(Op::Conditional(c.0, a.id(), b.id()), a.ty());
+        let id = self.push(Op::Conditional, a.ty(), &[c.0, a.id(), b.id()]);
         Some(AnyExpr::from_id(a.ty(), id))
     }
     /// A user function of scalar arguments. Returns `None` when the argument count is wrong.
@@ -605,19 +605,74 @@ impl ExprGraph {
                 self.functions.len() - 1
             }
         };
-        let args = args.iter().map(|a| a.0).collect();
-        Some(self.s(Op::Call(index as u32, args)))
+        let args: Vec<ExprId> = args.iter().map(|a| a.0).collect();
+        Some(self.s(Op::Call(index as u32), &args))
+    }
+
+    /// One evaluation of a user [`Node`] on `inputs`, and one expression per output, in the
+    /// node's output order. The node is evaluated once per graph evaluation however many of
+    /// its outputs are used; the same node object on the same inputs is the same evaluation.
+    pub fn node(
+        &mut self,
+        node: Arc<dyn Node>,
+        inputs: &[AnyExpr],
+    ) -> Result<Vec<AnyExpr>, NodeError> {
+        let name = || node.name().to_string();
+        let (declared, outputs) = (node.inputs(), node.outputs());
+        if declared.len() != inputs.len() {
+            return Err(NodeError::InputCount {
+                node: name(),
+                expected: declared.len(),
+                found: inputs.len(),
+            });
+        }
+        if let Some(k) = (0..inputs.len()).find(|&k| inputs[k].ty() != declared[k]) {
+            return Err(NodeError::InputType {
+                node: name(),
+                index: k,
+                expected: declared[k],
+                found: inputs[k].ty(),
+            });
+        }
+        if outputs.is_empty() || outputs.len() > u16::MAX as usize {
+            return Err(NodeError::OutputCount {
+                node: name(),
+                found: outputs.len(),
+            });
+        }
+        let index = match self
+            .user_nodes
+            .iter()
+            .position(|u| Arc::ptr_eq(&u.node, &node))
+        {
+            Some(i) => i,
+            None => {
+                let layout = NodeLayout::new(declared, outputs);
+                self.user_nodes.push(UserNode { node, layout });
+                self.user_nodes.len() - 1
+            }
+        };
+        let operands: Vec<ExprId> = inputs.iter().map(|e| e.id()).collect();
+        // The evaluation node stores every output; it has no expression type of its own and
+        // is only reached through the projections.
+        let eval = self.push(Op::Node(index as u32), Type::Scalar, &operands);
+        let types = self.user_nodes[index].layout.outputs.clone();
+        Ok(types
+            .iter()
+            .enumerate()
+            .map(|(k, ty)| AnyExpr::from_id(*ty, self.push(Op::Output(k as u16), *ty, &[eval])))
+            .collect())
     }
 
     // ----- vectors ------------------------------------------------------------------------
 
     /// (x, y, z)
     pub fn vector(&mut self, x: Scalar, y: Scalar, z: Scalar) -> Vector {
-        self.v(Op::Vector(x.0, y.0, z.0))
+        self.v(Op::Vector, &[x.0, y.0, z.0])
     }
     /// Component `i` (0, 1, 2) of a vector.
     pub fn coord(&mut self, v: Vector, i: usize) -> Scalar {
-        self.s(Op::Coord(v.0, i.min(2) as u8))
+        self.s(Op::Coord(i.min(2) as u8), &[v.0])
     }
     /// x component
     pub fn coord_x(&mut self, v: Vector) -> Scalar {
@@ -634,32 +689,32 @@ impl ExprGraph {
     /// a + b
     pub fn vadd(&mut self, a: Vector, b: Vector) -> Vector {
         let (a, b) = if a.0 <= b.0 { (a, b) } else { (b, a) };
-        self.v(Op::VAdd(a.0, b.0))
+        self.v(Op::VAdd, &[a.0, b.0])
     }
     /// a − b
     pub fn vsub(&mut self, a: Vector, b: Vector) -> Vector {
-        self.v(Op::VSub(a.0, b.0))
+        self.v(Op::VSub, &[a.0, b.0])
     }
     /// −a
     pub fn vneg(&mut self, a: Vector) -> Vector {
-        self.v(Op::VNeg(a.0))
+        self.v(Op::VNeg, &[a.0])
     }
     /// s · v
     pub fn vscale(&mut self, s: Scalar, v: Vector) -> Vector {
-        self.v(Op::VScale(s.0, v.0))
+        self.v(Op::VScale, &[s.0, v.0])
     }
     /// a · b
     pub fn dot(&mut self, a: Vector, b: Vector) -> Scalar {
         let (a, b) = if a.0 <= b.0 { (a, b) } else { (b, a) };
-        self.s(Op::Dot(a.0, b.0))
+        self.s(Op::Dot, &[a.0, b.0])
     }
     /// a × b
     pub fn cross(&mut self, a: Vector, b: Vector) -> Vector {
-        self.v(Op::Cross(a.0, b.0))
+        self.v(Op::Cross, &[a.0, b.0])
     }
     /// ‖v‖ (derivative zero at v = 0)
     pub fn norm(&mut self, v: Vector) -> Scalar {
-        self.s(Op::Norm(v.0))
+        self.s(Op::Norm, &[v.0])
     }
 
     // ----- rotations ----------------------------------------------------------------------
@@ -669,7 +724,7 @@ impl ExprGraph {
         let n = axis.norm();
         let a = if n > 0.0 { axis / n } else { Vector3::zeros() };
         let b = bits(a.as_slice());
-        self.r(Op::RotAxisConst([b[0], b[1], b[2]], angle.0))
+        self.r(Op::RotAxisConst([b[0], b[1], b[2]]), &[angle.0])
     }
     /// Rotation about x.
     pub fn rot_x(&mut self, angle: Scalar) -> Rotation {
@@ -692,109 +747,109 @@ impl ExprGraph {
     }
     /// Rotation of the normalized quaternion x i + y j + z k + w.
     pub fn rot_quaternion(&mut self, x: Scalar, y: Scalar, z: Scalar, w: Scalar) -> Rotation {
-        self.r(Op::RotQuaternion(x.0, y.0, z.0, w.0))
+        self.r(Op::RotQuaternion, &[x.0, y.0, z.0, w.0])
     }
     /// exp of a rotation vector.
     pub fn rot_from_rotvec(&mut self, v: Vector) -> Rotation {
-        self.r(Op::RotFromRotvec(v.0))
+        self.r(Op::RotFromRotvec, &[v.0])
     }
     /// The rotation vector (equivalent axis times angle) of a rotation: the log map.
     pub fn rotvec(&mut self, r: Rotation) -> Vector {
-        self.v(Op::Rotvec(r.0))
+        self.v(Op::Rotvec, &[r.0])
     }
     /// a ∘ b
     pub fn rot_compose(&mut self, a: Rotation, b: Rotation) -> Rotation {
-        self.r(Op::RotCompose(a.0, b.0))
+        self.r(Op::RotCompose, &[a.0, b.0])
     }
     /// R⁻¹ = Rᵀ
     pub fn rot_inverse(&mut self, r: Rotation) -> Rotation {
-        self.r(Op::RotInverse(r.0))
+        self.r(Op::RotInverse, &[r.0])
     }
     /// R v
     pub fn rot_apply(&mut self, r: Rotation, v: Vector) -> Vector {
-        self.v(Op::RotApply(r.0, v.0))
+        self.v(Op::RotApply, &[r.0, v.0])
     }
 
     // ----- frames -------------------------------------------------------------------------
 
     /// The frame with rotation `r` and origin `p`.
     pub fn frame(&mut self, r: Rotation, p: Vector) -> Frame {
-        self.f(Op::Frame(r.0, p.0))
+        self.f(Op::Frame, &[r.0, p.0])
     }
     /// The origin of a frame.
     pub fn frame_origin(&mut self, f: Frame) -> Vector {
-        self.v(Op::Origin(f.0))
+        self.v(Op::Origin, &[f.0])
     }
     /// The rotation of a frame.
     pub fn frame_rotation(&mut self, f: Frame) -> Rotation {
-        self.r(Op::FrameRotation(f.0))
+        self.r(Op::FrameRotation, &[f.0])
     }
     /// a ∘ b
     pub fn frame_compose(&mut self, a: Frame, b: Frame) -> Frame {
-        self.f(Op::FrameCompose(a.0, b.0))
+        self.f(Op::FrameCompose, &[a.0, b.0])
     }
     /// F⁻¹
     pub fn frame_inverse(&mut self, f: Frame) -> Frame {
-        self.f(Op::FrameInverse(f.0))
+        self.f(Op::FrameInverse, &[f.0])
     }
     /// F p = R p + origin
     pub fn frame_apply(&mut self, f: Frame, p: Vector) -> Vector {
-        self.v(Op::FrameApply(f.0, p.0))
+        self.v(Op::FrameApply, &[f.0, p.0])
     }
 
     // ----- twists and wrenches ------------------------------------------------------------
 
     /// A twist from linear and angular velocity.
     pub fn twist(&mut self, linear: Vector, angular: Vector) -> Twist {
-        Twist(self.push(Op::Pair(linear.0, angular.0), Type::Twist))
+        Twist(self.push(Op::Pair, Type::Twist, &[linear.0, angular.0]))
     }
     /// The linear velocity of a twist.
     pub fn twist_linear(&mut self, t: Twist) -> Vector {
-        self.v(Op::First(t.0))
+        self.v(Op::First, &[t.0])
     }
     /// The angular velocity of a twist.
     pub fn twist_angular(&mut self, t: Twist) -> Vector {
-        self.v(Op::Second(t.0))
+        self.v(Op::Second, &[t.0])
     }
     /// Moves the reference point by `d` (base coordinates): v' = v + ω × d.
     pub fn twist_ref_point(&mut self, t: Twist, d: Vector) -> Twist {
-        Twist(self.push(Op::TwistRefPoint(t.0, d.0), Type::Twist))
+        Twist(self.push(Op::TwistRefPoint, Type::Twist, &[t.0, d.0]))
     }
     /// Expresses a twist in another base: (R v, R ω).
     pub fn twist_rotate(&mut self, r: Rotation, t: Twist) -> Twist {
-        Twist(self.push(Op::Rotate6(r.0, t.0), Type::Twist))
+        Twist(self.push(Op::Rotate6, Type::Twist, &[r.0, t.0]))
     }
     /// A wrench from force and torque.
     pub fn wrench(&mut self, force: Vector, torque: Vector) -> Wrench {
-        Wrench(self.push(Op::Pair(force.0, torque.0), Type::Wrench))
+        Wrench(self.push(Op::Pair, Type::Wrench, &[force.0, torque.0]))
     }
     /// The force of a wrench.
     pub fn wrench_force(&mut self, w: Wrench) -> Vector {
-        self.v(Op::First(w.0))
+        self.v(Op::First, &[w.0])
     }
     /// The torque of a wrench.
     pub fn wrench_torque(&mut self, w: Wrench) -> Vector {
-        self.v(Op::Second(w.0))
+        self.v(Op::Second, &[w.0])
     }
     /// Moves the reference point by `d` (base coordinates): m' = m + f × d.
     pub fn wrench_ref_point(&mut self, w: Wrench, d: Vector) -> Wrench {
-        Wrench(self.push(Op::WrenchRefPoint(w.0, d.0), Type::Wrench))
+        Wrench(self.push(Op::WrenchRefPoint, Type::Wrench, &[w.0, d.0]))
     }
     /// Expresses a wrench in another base: (R f, R m).
     pub fn wrench_rotate(&mut self, r: Rotation, w: Wrench) -> Wrench {
-        Wrench(self.push(Op::Rotate6(r.0, w.0), Type::Wrench))
+        Wrench(self.push(Op::Rotate6, Type::Wrench, &[r.0, w.0]))
     }
 
     // ----- time behaviour -----------------------------------------------------------------
 
     /// The value of `e` now, with zero derivatives (eTaSL's `make_constant`).
     pub fn make_constant(&mut self, e: AnyExpr) -> AnyExpr {
-        let id = self.push(Op::MakeConstant(e.id()), e.ty());
+        let id = self.push(Op::MakeConstant, e.ty(), &[e.id()]);
         AnyExpr::from_id(e.ty(), id)
     }
     /// The value of `e` at the first tick, held afterwards, with zero derivatives.
     pub fn initial_value(&mut self, e: AnyExpr) -> AnyExpr {
-        let id = self.push(Op::InitialValue(e.id()), e.ty());
+        let id = self.push(Op::InitialValue, e.ty(), &[e.id()]);
         AnyExpr::from_id(e.ty(), id)
     }
 
@@ -869,6 +924,11 @@ impl ExprGraph {
             }
             _ => return None,
         })
+    }
+
+    /// The user node registered at `index` of an `Op::Node`.
+    pub(crate) fn user_node(&self, index: u32) -> &UserNode {
+        &self.user_nodes[index as usize]
     }
 
     /// The function registered at `index` of a `Call` node.

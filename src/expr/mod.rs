@@ -9,9 +9,20 @@
 //! base frame (`Ṙ = [ω]× R`); a frame's is the derivative of its origin followed by that angular
 //! velocity. Jacobians are therefore geometric, linear rows first, reference point at the frame
 //! origin, base-frame axes (Pinocchio's `LOCAL_WORLD_ALIGNED`).
+//!
+//! Operations from outside the engine come in two forms: a [`ScalarFunction`] (scalars in, one
+//! scalar out, its gradient) through [`ExprGraph::call`], and a [`Node`] (several typed inputs
+//! and outputs, frames with their twist tangents included, and the Jacobian blocks between
+//! them) through [`ExprGraph::node`]. See [`Node`] for the conventions.
+//!
+//! Built-in operations are an enum (`graph::Op`) that holds only non-node parameters; the
+//! operands of every node are stored uniformly by the graph. Adding one takes its variant,
+//! its arm in the evaluator (`eval.rs`) and its builder method on [`ExprGraph`]: the operand
+//! walk and the dependency columns are derived from the operand list.
 
 mod eval;
 mod graph;
+mod node;
 pub mod so3;
 mod value;
 
@@ -20,4 +31,5 @@ pub use graph::{
     AnyExpr, ExprGraph, ExprId, Frame, InputId, InputInfo, Rotation, Scalar, ScalarFunction, Twist,
     VarId, VarInfo, VarKind, Vector, Wrench,
 };
+pub use node::{JacobianBlock, Node, NodeError, NodeInputs, NodeOutputs};
 pub use value::{Type, Value};

@@ -417,6 +417,41 @@ impl LearnedModel {
         v
     }
 
+    /// Every signal of eq. (9) and its gradient at once, locating ξ once:
+    /// `values[d] = f_d(ξ, χ)`; row d of `jacobian` (row-major, D rows of 1 + M) is
+    /// `(∂f_d/∂ξ, W_d1(ξ), …, W_dM(ξ))`. Equal, number for number, to
+    /// [`signal_with_gradient`](Self::signal_with_gradient) for each d.
+    /// `chi` must have M entries, `values` D and `jacobian` D·(1 + M).
+    pub fn signals_with_gradients(
+        &self,
+        xi: f64,
+        chi: &[f64],
+        values: &mut [f64],
+        jacobian: &mut [f64],
+    ) {
+        let (s, x, inside) = self.locate(xi);
+        let sp = &self.splines[s];
+        let width = 1 + chi.len();
+        // Every spline of a segment is fitted on the segment's knots.
+        let at = sp.mean[0].point(x);
+        for (d, (value, row)) in values
+            .iter_mut()
+            .zip(jacobian.chunks_exact_mut(width))
+            .enumerate()
+            .take(D)
+        {
+            let (mut v, mut dv, _) = sp.mean[d].eval_all_at(&at);
+            for (m, c) in chi.iter().enumerate() {
+                let (w, dw, _) = sp.basis[d][m].eval_all_at(&at);
+                v += w * c;
+                dv += dw * c;
+                row[1 + m] = w;
+            }
+            row[0] = if inside { dv } else { 0.0 };
+            *value = v;
+        }
+    }
+
     /// Signal `d` of eq. (9) at (ξ, χ).
     pub fn signal(&self, d: usize, xi: f64, chi: &[f64]) -> f64 {
         let (s, x, _) = self.locate(xi);

@@ -21,6 +21,27 @@ pub struct CubicSpline {
     m: Vec<f64>,
 }
 
+/// A location on a knot vector (see [`CubicSpline::point`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum SplinePoint {
+    /// Before the first knot, or a single-knot spline: the first value, zero derivatives.
+    First,
+    /// After the last knot: the last value, zero derivatives.
+    Last,
+    /// On piece `i` (`x[i] ≤ t ≤ x[i+1]`), with the piece's weights `a = (x[i+1] − t)/h`,
+    /// `b = (t − x[i])/h` and length `h`.
+    Inside {
+        /// The piece.
+        i: usize,
+        /// Weight of the left knot.
+        a: f64,
+        /// Weight of the right knot.
+        b: f64,
+        /// Length of the piece.
+        h: f64,
+    },
+}
+
 /// Factorization of the not-a-knot system for one knot vector; reusable across signals.
 #[derive(Clone, Debug)]
 pub struct SplineKnots {
@@ -170,28 +191,46 @@ impl CubicSpline {
         }
     }
 
-    /// Value, first and second derivative at `t`. At the end knots the one-sided derivatives
-    /// of the end pieces; strictly outside `[x0, x_{n-1}]`: end value, zero derivatives.
-    pub fn eval_all(&self, t: f64) -> (f64, f64, f64) {
+    /// Where `t` falls on this spline's knots. Splines fitted on the same [`SplineKnots`] share
+    /// it, so a caller evaluating many of them at one `t` locates `t` once
+    /// (see [`eval_all_at`](Self::eval_all_at)).
+    pub fn point(&self, t: f64) -> SplinePoint {
         let n = self.x.len();
-        if n == 1 {
-            return (self.y[0], 0.0, 0.0);
-        }
-        if t < self.x[0] {
-            return (self.y[0], 0.0, 0.0);
+        if n == 1 || t < self.x[0] {
+            return SplinePoint::First;
         }
         if t > self.x[n - 1] {
-            return (self.y[n - 1], 0.0, 0.0);
+            return SplinePoint::Last;
         }
         let i = self.interval(t);
         let h = self.x[i + 1] - self.x[i];
         let a = (self.x[i + 1] - t) / h;
         let b = (t - self.x[i]) / h;
-        let (y0, y1, m0, m1) = (self.y[i], self.y[i + 1], self.m[i], self.m[i + 1]);
-        let v = a * y0 + b * y1 + ((a * a * a - a) * m0 + (b * b * b - b) * m1) * h * h / 6.0;
-        let d = (y1 - y0) / h + (-(3.0 * a * a - 1.0) * m0 + (3.0 * b * b - 1.0) * m1) * h / 6.0;
-        let dd = a * m0 + b * m1;
-        (v, d, dd)
+        SplinePoint::Inside { i, a, b, h }
+    }
+
+    /// Value, first and second derivative at a point located on the same knots with
+    /// [`point`](Self::point).
+    pub fn eval_all_at(&self, p: &SplinePoint) -> (f64, f64, f64) {
+        match *p {
+            SplinePoint::First => (self.y[0], 0.0, 0.0),
+            SplinePoint::Last => (self.y[self.y.len() - 1], 0.0, 0.0),
+            SplinePoint::Inside { i, a, b, h } => {
+                let (y0, y1, m0, m1) = (self.y[i], self.y[i + 1], self.m[i], self.m[i + 1]);
+                let v =
+                    a * y0 + b * y1 + ((a * a * a - a) * m0 + (b * b * b - b) * m1) * h * h / 6.0;
+                let d = (y1 - y0) / h
+                    + (-(3.0 * a * a - 1.0) * m0 + (3.0 * b * b - 1.0) * m1) * h / 6.0;
+                let dd = a * m0 + b * m1;
+                (v, d, dd)
+            }
+        }
+    }
+
+    /// Value, first and second derivative at `t`. At the end knots the one-sided derivatives
+    /// of the end pieces; strictly outside `[x0, x_{n-1}]`: end value, zero derivatives.
+    pub fn eval_all(&self, t: f64) -> (f64, f64, f64) {
+        self.eval_all_at(&self.point(t))
     }
 
     /// Value at `t` (clamped outside the knots).
