@@ -198,7 +198,8 @@ impl NodeLayout {
     }
 }
 
-/// The input values of one node evaluation.
+/// The input values of one node evaluation. The typed accessors expect the declared type
+/// (checked in debug builds; reading with another type's accessor is a bug in the node).
 #[derive(Clone, Copy, Debug)]
 pub struct NodeInputs<'a> {
     layout: &'a NodeLayout,
