@@ -2,4 +2,5 @@
 
 mod ad;
 mod noalloc;
+mod node;
 mod ops;

@@ -35,7 +35,8 @@ fn joint_task(q0: f64) -> (Task, VarId, InputId) {
     let e = g.sub(q, target);
     let w = g.constant(1.0);
     let mut task = Task::new(g, LimitSettings::default()).unwrap();
-    task.add_constraint(error_constraint("follow", e.into(), K, w, true)).unwrap();
+    task.add_constraint(error_constraint("follow", e.into(), K, w, true))
+        .unwrap();
     (task, j, input)
 }
 
@@ -314,7 +315,8 @@ fn failing_ticks_command_zero_and_stop_after_the_limit() {
     let (j, q) = g.add_variable(VarInfo::new("j", VarKind::Joint, 0.3));
     let w = g.constant(-1.0);
     let mut task = Task::new(g, LimitSettings::default()).unwrap();
-    task.add_constraint(error_constraint("c", q.into(), 1.0, w, false)).unwrap();
+    task.add_constraint(error_constraint("c", q.into(), 1.0, w, false))
+        .unwrap();
     let mut s = stepper(task, j, 7);
     let mut arm = LoggingArm::new(0.3);
     let out = Runner::new(1.0)
@@ -340,7 +342,8 @@ fn exit_monitor_stops_on_the_predicted_tick_and_the_trace_has_every_tick() {
     let (_, x) = g.add_variable(VarInfo::new("x", VarKind::Feature, 1.0));
     let w = g.constant(1.0);
     let mut task = Task::new(g, LimitSettings::default()).unwrap();
-    task.add_constraint(error_constraint("c", x.into(), K, w, true)).unwrap();
+    task.add_constraint(error_constraint("c", x.into(), K, w, true))
+        .unwrap();
     task.add_monitor(Monitor {
         name: "half".into(),
         expr: x,
@@ -402,7 +405,8 @@ fn joints_follow_the_kinematic_arm_and_limits_hold() {
     let e = g.sub(q, two);
     let w = g.constant(1.0);
     let mut task = Task::new(g, LimitSettings::default()).unwrap();
-    task.add_constraint(error_constraint("pull", e.into(), 5.0, w, false)).unwrap();
+    task.add_constraint(error_constraint("pull", e.into(), 5.0, w, false))
+        .unwrap();
     let mut s = stepper(task, j, 10);
     struct Watch(Vec<(f64, f64)>);
     impl tasl::runtime::Observer for Watch {
