@@ -8,6 +8,8 @@ pub mod control;
 pub mod expr;
 pub mod lang;
 pub mod lfd;
+#[cfg(feature = "mujoco")]
+pub mod mujoco;
 pub mod robot;
 pub mod sim;
 pub mod solver;

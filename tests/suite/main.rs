@@ -12,6 +12,8 @@ mod control;
 mod expr;
 mod lang;
 mod lfd;
+#[cfg(feature = "mujoco")]
+mod mujoco;
 mod robot;
 mod run;
 
