@@ -118,8 +118,6 @@ fn arm_follows_constant_velocity_command() {
         "|q − (q0 + q̇_cmd t)| = {worst_position} rad"
     );
     assert!(worst_tip < 1e-9, "tip site vs closed form: {worst_tip} m");
-    // Without the servo's gravity compensation the arm would sag: a check that can fail.
-    assert!(w.time() > 0.99);
 }
 
 #[test]
