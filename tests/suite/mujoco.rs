@@ -112,9 +112,10 @@ fn arm_follows_constant_velocity_command() {
         worst_velocity < 1e-3,
         "|q̇ − q̇_cmd| = {worst_velocity} rad/s"
     );
-    // The lag of the start transient: 2/ω_n · |q̇_cmd| ≈ 10 mrad at most, decayed by t ≥ 0.2 s.
+    // The start transient (≈ 2/ω_n · |q̇_cmd| ≈ 10 mrad) has decayed by t ≥ 0.2 s; a servo
+    // without gravity compensation would sag by c/(M ω_n²) ≈ 0.5 mrad here.
     assert!(
-        worst_position < 2e-3,
+        worst_position < 1e-4,
         "|q − (q0 + q̇_cmd t)| = {worst_position} rad"
     );
     assert!(worst_tip < 1e-9, "tip site vs closed form: {worst_tip} m");
