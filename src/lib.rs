@@ -69,6 +69,8 @@ pub mod csv;
 pub mod expr;
 pub mod lang;
 pub mod lfd;
+#[cfg(feature = "mujoco")]
+pub mod mujoco;
 pub mod robot;
 pub mod robots;
 pub mod runtime;
