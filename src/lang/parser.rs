@@ -6,9 +6,15 @@ use pest::iterators::Pair;
 use pest::Parser;
 use std::collections::BTreeSet;
 
-#[derive(pest_derive::Parser)]
-#[grammar = "../grammar/task.pest"]
-struct TaskParser;
+/// The pest parser generated from the grammar; its `Rule` enum is generated code, private to
+/// the parser in all but name.
+#[allow(missing_docs)]
+mod generated {
+    #[derive(pest_derive::Parser)]
+    #[grammar = "../grammar/task.pest"]
+    pub struct TaskParser;
+}
+use generated::{Rule, TaskParser};
 
 /// Nesting depth beyond which an expression is refused (keeps recursion off the stack limit).
 const MAX_DEPTH: usize = 200;

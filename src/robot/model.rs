@@ -9,11 +9,17 @@ use std::path::Path;
 /// Joint type, as in the URDF `type` attribute.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum JointKind {
+    /// Rotation about the axis, between position limits.
     Revolute,
+    /// Rotation about the axis, unlimited.
     Continuous,
+    /// Translation along the axis.
     Prismatic,
+    /// No motion.
     Fixed,
+    /// Six degrees of freedom (not supported by the kinematics).
     Floating,
+    /// Motion in a plane (not supported by the kinematics).
     Planar,
 }
 
@@ -71,7 +77,9 @@ pub struct JointLimits {
 pub struct Mimic {
     /// Index (into [`RobotModel::joints`]) of the independent joint that drives this one.
     pub leader: usize,
+    /// Factor on the leader's position.
     pub multiplier: f64,
+    /// Offset added (rad or m).
     pub offset: f64,
 }
 
@@ -89,22 +97,35 @@ pub struct Inertial {
 /// Collision geometry shape.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Geometry {
+    /// A box centred on its frame.
     Box {
+        /// Side lengths along x, y, z (m).
         size: Vector3<f64>,
     },
+    /// A cylinder along z, centred on its frame.
     Cylinder {
+        /// Radius (m).
         radius: f64,
+        /// Length (m).
         length: f64,
     },
+    /// A capsule along z, centred on its frame.
     Capsule {
+        /// Radius (m).
         radius: f64,
+        /// Length of the cylindrical part (m).
         length: f64,
     },
+    /// A sphere centred on its frame.
     Sphere {
+        /// Radius (m).
         radius: f64,
     },
+    /// A mesh file.
     Mesh {
+        /// The URDF `filename`, unresolved (may be `package://...`).
         filename: String,
+        /// Scale along x, y, z, if given.
         scale: Option<Vector3<f64>>,
     },
 }
@@ -112,25 +133,31 @@ pub enum Geometry {
 /// One collision element of a link.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Collision {
+    /// The URDF `name` attribute, if any.
     pub name: Option<String>,
     /// Pose of the geometry in the link frame.
     pub origin: Isometry3<f64>,
+    /// The shape.
     pub geometry: Geometry,
 }
 
 /// A link of the tree.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Link {
+    /// URDF link name.
     pub name: String,
     /// `None` when the URDF has no `<inertial>`.
     pub inertial: Option<Inertial>,
+    /// Collision elements, in file order.
     pub collisions: Vec<Collision>,
 }
 
 /// A joint of the tree.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Joint {
+    /// URDF joint name.
     pub name: String,
+    /// Joint type.
     pub kind: JointKind,
     /// Index of the parent link in [`RobotModel::links`].
     pub parent: usize,
@@ -141,7 +168,9 @@ pub struct Joint {
     pub origin: Isometry3<f64>,
     /// Joint axis in the joint frame; unit length for movable joints (normalized on load).
     pub axis: Vector3<f64>,
+    /// Limits from `<limit>`.
     pub limits: JointLimits,
+    /// The `<mimic>` relation, resolved to an independent leader.
     pub mimic: Option<Mimic>,
 }
 
