@@ -1,6 +1,6 @@
 //! A robot's link frames as expression-graph nodes, with one joint variable per independent
 //! joint, so task expressions can use them and get Jacobians from the graph's AD.
-use super::error::UrdfError;
+use super::error::{KinematicsError, UrdfError};
 use super::model::{JointKind, RobotModel};
 use crate::expr::{AnyExpr, ExprGraph, Frame, Scalar, Value, VarId, VarInfo, VarKind};
 use nalgebra::{Isometry3, Matrix3, Vector3};
@@ -32,15 +32,9 @@ impl RobotExpressions {
     /// a translation along the axis for prismatic ones, and `multiplier·leader + offset` as the
     /// position of a mimic joint. Floating and planar joints are rejected.
     pub fn build(model: &RobotModel, graph: &mut ExprGraph) -> Result<RobotExpressions, UrdfError> {
-        if let Some(j) = model
-            .joints()
-            .iter()
-            .find(|j| matches!(j.kind, JointKind::Floating | JointKind::Planar))
-        {
-            return Err(UrdfError::Unsupported {
-                joint: j.name.clone(),
-                kind: j.kind.to_string(),
-            });
+        // The one rule of which joints the kinematics handles lives in `check_kinematics`.
+        if let Err(KinematicsError::Unsupported { joint, kind }) = model.check_kinematics() {
+            return Err(UrdfError::Unsupported { joint, kind });
         }
         let mut vars = Vec::with_capacity(model.dof());
         let mut joint_names = Vec::with_capacity(model.dof());
