@@ -64,6 +64,7 @@
 //! ```
 #![deny(unsafe_code)]
 
+pub mod contact;
 pub mod control;
 pub mod csv;
 pub mod expr;

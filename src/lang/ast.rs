@@ -153,6 +153,14 @@ pub enum ConstraintKindAst {
         /// The measured value h.
         measured: Expr,
     },
+    /// `wrench T measured u`: seed 002 constraint 4 (eqs. 18–19), the task frame `T` complies
+    /// with the measured wrench `u` through the stiffness clause.
+    Wrench {
+        /// The task frame T(q).
+        frame: Expr,
+        /// The measured wrench input u (as the sensor reports it).
+        measured: Expr,
+    },
 }
 
 /// A clause of a constraint declaration.
@@ -172,6 +180,54 @@ pub enum Clause {
     Hard,
     /// `soft`
     Soft,
+    /// `stiffness [kpx, kpy, kpz, kdx, kdy, kdz]` of a wrench constraint (K_x, task frame).
+    Stiffness(Expr),
+    /// `in F` of a wrench constraint: the frame the sensor reports in.
+    SensorFrame(Expr),
+    /// `axes [x, z, ...]` of a wrench constraint: the controlled axes (`x y z` forces,
+    /// `rx ry rz` torques, task-frame axes).
+    Axes(Vec<Ident>),
+    /// `tool mass M com c` of a wrench constraint: gravity compensation of the tool (kg; centre
+    /// of mass in the sensor frame, m).
+    Tool {
+        /// The tool mass M (kg).
+        mass: Expr,
+        /// The centre of mass in the sensor frame (m).
+        com: Expr,
+    },
+    /// `tare` of a wrench constraint: subtract the compensated reading at the first tick.
+    Tare,
+}
+
+impl Clause {
+    /// The clause's keyword, as diagnostics name it.
+    pub fn keyword(&self) -> &'static str {
+        match self {
+            Clause::Equal(_) => "target (=)",
+            Clause::Lower(_) => "target_lower",
+            Clause::Upper(_) => "target_upper",
+            Clause::Gain(_) => "gain",
+            Clause::Weight(_) => "weight",
+            Clause::Hard | Clause::Soft => "priority (hard/soft)",
+            Clause::Stiffness(_) => "stiffness",
+            Clause::SensorFrame(_) => "sensor frame (in)",
+            Clause::Axes(_) => "axes",
+            Clause::Tool { .. } => "tool",
+            Clause::Tare => "tare",
+        }
+    }
+
+    /// Whether only a wrench constraint takes this clause.
+    pub fn is_wrench_only(&self) -> bool {
+        matches!(
+            self,
+            Clause::Stiffness(_)
+                | Clause::SensorFrame(_)
+                | Clause::Axes(_)
+                | Clause::Tool { .. }
+                | Clause::Tare
+        )
+    }
 }
 
 /// A clause with its span.

@@ -112,6 +112,13 @@ fn is_keyword_rule(r: Rule) -> bool {
                 | Rule::kw_exit
                 | Rule::kw_event
                 | Rule::kw_initial
+                | Rule::kw_wrench
+                | Rule::kw_stiffness
+                | Rule::kw_axes
+                | Rule::kw_tool
+                | Rule::kw_mass
+                | Rule::kw_com
+                | Rule::kw_tare
         )
 }
 
@@ -222,6 +229,10 @@ fn stmt(p: Pair<Rule>) -> Stmt {
             let kind = match krule {
                 Rule::error_kind => ConstraintKindAst::Error(expr(kit.next().expect("expr"))),
                 Rule::velocity_kind => ConstraintKindAst::Velocity(expr(kit.next().expect("expr"))),
+                Rule::wrench_kind => ConstraintKindAst::Wrench {
+                    frame: expr(kit.next().expect("frame expr")),
+                    measured: expr(kit.next().expect("measured expr")),
+                },
                 _ => ConstraintKindAst::Measurement {
                     model: expr(kit.next().expect("model expr")),
                     measured: expr(kit.next().expect("measured expr")),
@@ -311,6 +322,15 @@ fn clause(p: Pair<Rule>) -> Spanned<Clause> {
                 Clause::Soft
             }
         }
+        Rule::tare_clause => Clause::Tare,
+        Rule::axes_clause => Clause::Axes(significant(p).map(ident).collect()),
+        Rule::tool_clause => {
+            let mut it = significant(p);
+            Clause::Tool {
+                mass: expr(it.next().expect("mass")),
+                com: expr(it.next().expect("com")),
+            }
+        }
         _ => {
             let e = expr(significant(p).next().expect("clause expression"));
             match r {
@@ -318,6 +338,8 @@ fn clause(p: Pair<Rule>) -> Spanned<Clause> {
                 Rule::target_lower => Clause::Lower(e),
                 Rule::target_upper => Clause::Upper(e),
                 Rule::gain_clause => Clause::Gain(e),
+                Rule::stiffness_clause => Clause::Stiffness(e),
+                Rule::sensor_frame_clause => Clause::SensorFrame(e),
                 _ => Clause::Weight(e),
             }
         }
@@ -473,7 +495,12 @@ fn rule_name(r: Rule) -> Option<&'static str> {
         Rule::type_name => "a type (scalar, vector, rotation, frame, twist, wrench)",
         r if is_declaration_keyword(r) => "a declaration (let, constraint, feature, ...)",
         Rule::EOI => "the end of the file",
-        Rule::constraint_kind | Rule::error_kind | Rule::velocity_kind | Rule::measure_kind => {
+        Rule::constraint_kind
+        | Rule::error_kind
+        | Rule::velocity_kind
+        | Rule::measure_kind
+        | Rule::wrench_kind
+        | Rule::kw_wrench => {
             "a constraint kind (error, velocity or model ... measured ...)"
         }
         Rule::kw_error | Rule::kw_velocity => {
@@ -484,7 +511,18 @@ fn rule_name(r: Rule) -> Option<&'static str> {
         | Rule::target_upper
         | Rule::gain_clause
         | Rule::weight_clause
-        | Rule::priority => {
+        | Rule::priority
+        | Rule::stiffness_clause
+        | Rule::sensor_frame_clause
+        | Rule::axes_clause
+        | Rule::tool_clause
+        | Rule::tare_clause
+        | Rule::kw_stiffness
+        | Rule::kw_axes
+        | Rule::kw_tool
+        | Rule::kw_mass
+        | Rule::kw_com
+        | Rule::kw_tare => {
             "a constraint clause (= target, target_lower, target_upper, gain, weight, hard, soft)"
         }
         Rule::kw_lower | Rule::kw_upper | Rule::kw_gain | Rule::kw_weight => {

@@ -32,6 +32,25 @@ impl Checker<'_> {
         kind_span: Span,
         clauses: &[Spanned<Clause>],
     ) -> R<()> {
+        if let ConstraintKindAst::Wrench { frame, measured } = kind {
+            return self.wrench_constraint_decl(name, frame, measured, kind_span, clauses);
+        }
+        if let Some(c) = clauses.iter().find(|c| c.node.is_wrench_only()) {
+            self.err(
+                Diagnostic::new(
+                    Code::Conflict,
+                    format!(
+                        "constraint '{}' is not a wrench constraint and takes no {}",
+                        name.name,
+                        c.node.keyword()
+                    ),
+                    c.span,
+                    "only for `wrench T measured u`",
+                )
+                .with_help("stiffness, in, axes, tool and tare belong to a wrench constraint"),
+            );
+            return Err(());
+        }
         let (clauses, clauses_ok) = self.constraint_clauses(name, clauses);
         let constrained = self.constrained(kind, kind_span)?;
         // Every later step reports its own errors, so each runs even if an earlier one failed.
@@ -64,14 +83,7 @@ impl Checker<'_> {
             (None, None, None, None, None, None);
         let mut ok = true;
         for c in clauses {
-            let key = match &c.node {
-                Clause::Equal(_) => "target (=)",
-                Clause::Lower(_) => "target_lower",
-                Clause::Upper(_) => "target_upper",
-                Clause::Gain(_) => "gain",
-                Clause::Weight(_) => "weight",
-                Clause::Hard | Clause::Soft => "priority (hard/soft)",
-            };
+            let key = c.node.keyword();
             if let Some(prev) = seen.get(key) {
                 let line = self.line_of(*prev);
                 self.err(
@@ -95,6 +107,8 @@ impl Checker<'_> {
                 Clause::Weight(e) => weight = Some((e, c.span)),
                 Clause::Hard => prio = Some((Priority::Hard, c.span)),
                 Clause::Soft => prio = Some((Priority::Soft, c.span)),
+                // The wrench clauses are read by `wrench_clauses`.
+                _ => {}
             }
         }
         let clauses = Clauses {
@@ -114,7 +128,11 @@ impl Checker<'_> {
     fn constrained(&mut self, kind: &ConstraintKindAst, kind_span: Span) -> R<Constrained> {
         let (main, model) = match kind {
             ConstraintKindAst::Error(e) | ConstraintKindAst::Velocity(e) => (e, None),
-            ConstraintKindAst::Measurement { model, measured } => (measured, Some(model)),
+            ConstraintKindAst::Measurement { model, measured }
+            | ConstraintKindAst::Wrench {
+                frame: model,
+                measured,
+            } => (measured, Some(model)),
         };
         let mains = self.eval_elements(main);
         let models = model.map(|m| self.eval_elements(m));
@@ -173,6 +191,7 @@ impl Checker<'_> {
             ConstraintKindAst::Error(_) => "error",
             ConstraintKindAst::Velocity(_) => "velocity",
             ConstraintKindAst::Measurement { .. } => "measurement",
+            ConstraintKindAst::Wrench { .. } => "wrench",
         };
         let mut ok = true;
         let needs_gain = !matches!(kind, ConstraintKindAst::Velocity(_));
@@ -449,7 +468,10 @@ impl Checker<'_> {
                     expr: main_tv.e,
                     gain,
                 },
-                (ConstraintKindAst::Measurement { .. }, Some(gain)) => {
+                (
+                    ConstraintKindAst::Measurement { .. } | ConstraintKindAst::Wrench { .. },
+                    Some(gain),
+                ) => {
                     ConstraintKind::Measurement {
                         model: models.as_ref().ok_or(())?[k].e,
                         measurement: main_tv.e,
@@ -596,4 +618,390 @@ impl Checker<'_> {
             .map(|x| x.is_finite().then_some(x))
             .collect())
     }
+}
+
+/// The axes of a wrench constraint, in the order of K_x and of the task-frame wrench rows:
+/// forces along x, y, z, then torques about x, y, z (all task-frame axes).
+pub(crate) const WRENCH_AXES: [&str; 6] = ["x", "y", "z", "rx", "ry", "rz"];
+
+use crate::contact::GRAVITY;
+
+/// The checked wrench-only clauses of a wrench constraint.
+struct WrenchClauses {
+    /// K_x diagonal.
+    stiffness: [f64; 6],
+    /// The frame the sensor reports in (`None`: the task frame).
+    sensor: Option<crate::expr::Frame>,
+    /// Controlled axes, indices into [`WRENCH_AXES`].
+    axes: Vec<usize>,
+    /// Tool mass and centre of mass (sensor frame).
+    tool: Option<(f64, crate::expr::Vector)>,
+    tare: bool,
+}
+
+impl Checker<'_> {
+    /// `constraint c: wrench T measured u = u_f stiffness K gain k weight w ...`: seed 002
+    /// constraint 4 elaborated onto one measurement constraint (eq. 13) per controlled axis.
+    fn wrench_constraint_decl(
+        &mut self,
+        name: &Ident,
+        frame: &Expr,
+        measured: &Expr,
+        kind_span: Span,
+        clauses: &[Spanned<Clause>],
+    ) -> R<()> {
+        let kind = ConstraintKindAst::Wrench {
+            frame: frame.clone(),
+            measured: measured.clone(),
+        };
+        let (common, mut ok) = self.constraint_clauses(name, clauses);
+        if let Some(e) = common.lo.or(common.hi) {
+            self.err(
+                Diagnostic::new(
+                    Code::Conflict,
+                    format!("wrench constraint '{}' takes no band", name.name),
+                    e.span,
+                    "a wrench target is `= u_f`",
+                )
+                .with_help("for a force window, bound the measured force with a monitor"),
+            );
+            ok = false;
+        }
+        let task_frame = self.typed(frame, Type::Frame, "the task frame of a wrench constraint");
+        let u = self.typed(measured, Type::Wrench, "the measured wrench");
+        let wrench = self.wrench_clauses(name, kind_span, clauses);
+        let gain = self.constraint_gain(name, &kind, kind_span, common.gain);
+        let weight = self.constraint_weight(name, common.priority, common.weight);
+        let target = match common.eq {
+            Some(t) => self.typed(t, Type::Wrench, "the target wrench u_f").map(Some),
+            None => Ok(None),
+        };
+        let (task_frame, u, wrench, gain, weight, target) =
+            (task_frame?, u?, wrench?, gain?, weight?, target?);
+        if !ok {
+            return Err(());
+        }
+        let gain = gain.ok_or(())?;
+        let (AnyExpr::Frame(t_frame), AnyExpr::Wrench(u)) = (task_frame, u) else {
+            return Err(());
+        };
+        let g = &mut self.graph;
+        let u_task = task_frame_wrench(g, t_frame, u, &wrench);
+        let u_f = match target {
+            Some(AnyExpr::Wrench(w)) => w,
+            _ => {
+                let z = g.const_vector(nalgebra::Vector3::zeros());
+                g.wrench(z, z)
+            }
+        };
+        // m₄ (eq. 18): displacement from the instantaneously coinciding frame T_c, task axes.
+        let t_c = g.make_constant(t_frame.into());
+        let AnyExpr::Frame(t_c) = t_c else {
+            return Err(());
+        };
+        let (r_c, p_c) = (g.frame_rotation(t_c), g.frame_origin(t_c));
+        let r_c_inv = g.rot_inverse(r_c);
+        let (r, p) = (g.frame_rotation(t_frame), g.frame_origin(t_frame));
+        let dp = g.vsub(p, p_c);
+        let m_lin = g.rot_apply(r_c_inv, dp);
+        let dr = g.rot_compose(r_c_inv, r);
+        let m_rot = g.rotvec(dr);
+        let parts = |g: &mut ExprGraph, w: crate::expr::Wrench| (g.wrench_force(w), g.wrench_torque(w));
+        let (u_force, u_torque) = parts(g, u_task);
+        let (f_force, f_torque) = parts(g, u_f);
+        let mut built = Vec::new();
+        for &axis in &wrench.axes {
+            let (m, uv, fv, i) = if axis < 3 {
+                (m_lin, u_force, f_force, axis)
+            } else {
+                (m_rot, u_torque, f_torque, axis - 3)
+            };
+            // h₄ = −K_x⁻¹ u and h₄* = −K_x⁻¹ u_f (eq. 19), one row per axis.
+            let minus_inv_k = g.constant(-1.0 / wrench.stiffness[axis]);
+            let m_i = g.coord(m, i);
+            let u_i = g.coord(uv, i);
+            let f_i = g.coord(fv, i);
+            let h = g.mul(minus_inv_k, u_i);
+            let h_star = g.mul(minus_inv_k, f_i);
+            built.push((axis, m_i, h, h_star));
+        }
+        for (axis, m_i, h, h_star) in built {
+            let cname = format!("{}[{}]", name.name, WRENCH_AXES[axis]);
+            let kind = ConstraintKind::Measurement {
+                model: m_i.into(),
+                measurement: h.into(),
+                gain,
+            };
+            match Constraint::new(
+                cname,
+                kind,
+                Target::Equal(h_star.into()),
+                common.priority,
+                weight,
+            ) {
+                Ok(c) => self.constraints.push(c),
+                Err(e) => {
+                    self.err(Diagnostic::new(
+                        Code::BadValue,
+                        e.to_string(),
+                        name.span,
+                        "invalid constraint",
+                    ));
+                    return Err(());
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// An expression of type `want`, or a type-mismatch diagnostic naming `what`.
+    fn typed(&mut self, e: &Expr, want: Type, what: &str) -> R<AnyExpr> {
+        let tv = self.eval_tv(e)?;
+        if tv.e.ty() != want {
+            self.err(Diagnostic::new(
+                Code::TypeMismatch,
+                format!("{what} must be {}, found {}", article(want), article(tv.e.ty())),
+                e.span,
+                format!("this is {}", article(tv.e.ty())),
+            ));
+            return Err(());
+        }
+        Ok(tv.e)
+    }
+
+    /// The stiffness, sensor frame, axes, tool and tare clauses of a wrench constraint.
+    fn wrench_clauses(
+        &mut self,
+        name: &Ident,
+        kind_span: Span,
+        clauses: &[Spanned<Clause>],
+    ) -> R<WrenchClauses> {
+        let mut ok = true;
+        let (mut stiffness, mut sensor, mut axes, mut tool, mut tare) =
+            (None, None, None, None, false);
+        for c in clauses {
+            match &c.node {
+                Clause::Stiffness(e) => match self.stiffness(e) {
+                    Ok(k) => stiffness = Some(k),
+                    Err(()) => ok = false,
+                },
+                Clause::SensorFrame(e) => {
+                    match self.typed(e, Type::Frame, "the sensor frame (`in`)") {
+                        Ok(AnyExpr::Frame(f)) => sensor = Some(f),
+                        _ => ok = false,
+                    }
+                }
+                Clause::Axes(names) => match self.wrench_axes(names, c.span) {
+                    Ok(a) => axes = Some(a),
+                    Err(()) => ok = false,
+                },
+                Clause::Tool { mass, com } => match self.tool(mass, com) {
+                    Ok(t) => tool = Some(t),
+                    Err(()) => ok = false,
+                },
+                Clause::Tare => tare = true,
+                _ => {}
+            }
+        }
+        if stiffness.is_none() && ok {
+            self.err(
+                Diagnostic::new(
+                    Code::MissingGain,
+                    format!("wrench constraint '{}' needs a stiffness", name.name),
+                    kind_span,
+                    "add `stiffness [kpx, kpy, kpz, kdx, kdy, kdz]`",
+                )
+                .with_note("K_x of eq. (19): N/m for forces, N·m/rad for torques"),
+            );
+            ok = false;
+        }
+        if !ok {
+            return Err(());
+        }
+        Ok(WrenchClauses {
+            stiffness: stiffness.ok_or(())?,
+            sensor,
+            axes: axes.unwrap_or_else(|| (0..6).collect()),
+            tool,
+            tare,
+        })
+    }
+
+    /// K_x: six positive finite constants.
+    fn stiffness(&mut self, e: &Expr) -> R<[f64; 6]> {
+        let vals = match self.eval(e)? {
+            Val::Array(a) if a.len() == 6 => a,
+            Val::Poison => return Err(()),
+            other => {
+                self.err(
+                    Diagnostic::new(
+                        Code::Shape,
+                        format!(
+                            "the stiffness must be an array of 6 scalars, found {}",
+                            other.describe()
+                        ),
+                        e.span,
+                        "expected [kpx, kpy, kpz, kdx, kdy, kdz]",
+                    )
+                    .with_note("K_x = diag(kp, kδ) of eq. (19): one entry per task-frame axis"),
+                );
+                return Err(());
+            }
+        };
+        let mut k = [0.0; 6];
+        for (i, tv) in vals.into_iter().enumerate() {
+            let v = self.const_value(tv, e.span, "the stiffness")?;
+            let x = v.as_scalar().unwrap_or(f64::NAN);
+            if !(x.is_finite() && x > 0.0) {
+                self.err(
+                    Diagnostic::new(
+                        Code::BadValue,
+                        format!(
+                            "stiffness entry {i} ({}) must be positive and finite, found {x}",
+                            WRENCH_AXES[i]
+                        ),
+                        e.span,
+                        "not a positive stiffness",
+                    )
+                    .with_help("a free axis is left out with `axes [...]`, not a zero stiffness"),
+                );
+                return Err(());
+            }
+            k[i] = x;
+        }
+        Ok(k)
+    }
+
+    /// `axes [z, rx]`: indices into [`WRENCH_AXES`], each named once.
+    fn wrench_axes(&mut self, names: &[Ident], span: Span) -> R<Vec<usize>> {
+        if names.is_empty() {
+            self.err(Diagnostic::new(
+                Code::BadValue,
+                "a wrench constraint controls at least one axis",
+                span,
+                "no axis",
+            ));
+            return Err(());
+        }
+        let mut out = Vec::new();
+        for n in names {
+            match WRENCH_AXES.iter().position(|a| *a == n.name) {
+                Some(i) if out.contains(&i) => {
+                    self.err(Diagnostic::new(
+                        Code::Duplicate,
+                        format!("axis '{}' is given twice", n.name),
+                        n.span,
+                        "given again here",
+                    ));
+                    return Err(());
+                }
+                Some(i) => out.push(i),
+                None => {
+                    self.err(
+                        Diagnostic::new(
+                            Code::UnknownName,
+                            format!("unknown wrench axis '{}'", n.name),
+                            n.span,
+                            "not an axis",
+                        )
+                        .with_help_opt(did_you_mean(&n.name, WRENCH_AXES))
+                        .with_note("axes: x, y, z (forces), rx, ry, rz (torques), task frame"),
+                    );
+                    return Err(());
+                }
+            }
+        }
+        out.sort_unstable();
+        Ok(out)
+    }
+
+    /// `tool mass M com c`: M a constant ≥ 0 (kg), c a constant vector or array of 3 (m).
+    fn tool(&mut self, mass: &Expr, com: &Expr) -> R<(f64, crate::expr::Vector)> {
+        let m = self.const_finite(mass, "the tool mass");
+        let c = match self.eval(com)? {
+            Val::Array(a) if a.len() == 3 && a.iter().all(|tv| tv.konst) => {
+                let s: Vec<Scalar> = a.iter().filter_map(|tv| tv.e.as_scalar()).collect();
+                if s.len() == 3 {
+                    Ok(self.graph.vector(s[0], s[1], s[2]))
+                } else {
+                    Err(())
+                }
+            }
+            Val::Expr(tv) if tv.e.ty() == Type::Vector && tv.konst => match tv.e {
+                AnyExpr::Vector(v) => Ok(v),
+                _ => Err(()),
+            },
+            Val::Poison => return Err(()),
+            other => {
+                self.err(Diagnostic::new(
+                    Code::TypeMismatch,
+                    format!(
+                        "the tool's centre of mass must be a constant vector or [x, y, z], found {}",
+                        other.describe()
+                    ),
+                    com.span,
+                    "expected [x, y, z] in the sensor frame (m)",
+                ));
+                return Err(());
+            }
+        };
+        let m = m?;
+        if m < 0.0 {
+            self.err(Diagnostic::new(
+                Code::BadValue,
+                format!("the tool mass must not be negative, found {m}"),
+                mass.span,
+                "negative mass",
+            ));
+            return Err(());
+        }
+        Ok((m, c?))
+    }
+}
+
+/// The measured wrench as constraint 4 uses it: gravity-compensated, tared, moved to the
+/// task frame's origin and expressed in task-frame axes.
+///
+/// With the sensor frame S = (R_s, p_s) and the task frame T = (R_t, p_t) from the robot's
+/// kinematics (base axes), and u_s = (f_s, m_s) the reading in S axes about p_s:
+/// - tool compensation: f_g = R_sᵀ (0, 0, −M g), u_s −= (f_g, c × f_g);
+/// - tare: u_s −= the compensated reading at the first tick;
+/// - base axes: (R_s f_s, R_s m_s); moved to p_t: m += f × (p_t − p_s);
+/// - task axes: (R_tᵀ f, R_tᵀ m).
+fn task_frame_wrench(
+    g: &mut ExprGraph,
+    task: crate::expr::Frame,
+    u: crate::expr::Wrench,
+    w: &WrenchClauses,
+) -> crate::expr::Wrench {
+    let sensor = w.sensor.unwrap_or(task);
+    let r_s = g.frame_rotation(sensor);
+    let mut u = u;
+    if let Some((mass, com)) = w.tool {
+        let r_s_inv = g.rot_inverse(r_s);
+        let weight = g.const_vector(nalgebra::Vector3::new(0.0, 0.0, -mass * GRAVITY));
+        let f_g = g.rot_apply(r_s_inv, weight);
+        let m_g = g.cross(com, f_g);
+        let (f, m) = (g.wrench_force(u), g.wrench_torque(u));
+        let f = g.vsub(f, f_g);
+        let m = g.vsub(m, m_g);
+        u = g.wrench(f, m);
+    }
+    if w.tare {
+        let AnyExpr::Wrench(u0) = g.initial_value(u.into()) else {
+            unreachable!("initial_value keeps the type")
+        };
+        let (f, m) = (g.wrench_force(u), g.wrench_torque(u));
+        let (f0, m0) = (g.wrench_force(u0), g.wrench_torque(u0));
+        let f = g.vsub(f, f0);
+        let m = g.vsub(m, m0);
+        u = g.wrench(f, m);
+    }
+    let u_base = g.wrench_rotate(r_s, u);
+    let (p_s, p_t) = (g.frame_origin(sensor), g.frame_origin(task));
+    let d = g.vsub(p_t, p_s);
+    let u_moved = g.wrench_ref_point(u_base, d);
+    let r_t = g.frame_rotation(task);
+    let r_t_inv = g.rot_inverse(r_t);
+    g.wrench_rotate(r_t_inv, u_moved)
 }
