@@ -286,6 +286,13 @@ impl CompliantArm {
         &self.arm
     }
 
+    /// Moves the arm to `q` (at rest), as if it had been started there.
+    pub fn set_positions(&mut self, q: &[f64]) -> Result<(), RobotError> {
+        self.arm = KinematicArm::new(self.arm.joint_names().to_vec(), q.to_vec())?;
+        self.previous = None;
+        Ok(())
+    }
+
     /// The last reading (force, torque), in the sensor frame about its origin.
     pub fn last_wrench(&self) -> (Vector3<f64>, Vector3<f64>) {
         self.last_wrench

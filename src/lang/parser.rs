@@ -500,9 +500,7 @@ fn rule_name(r: Rule) -> Option<&'static str> {
         | Rule::velocity_kind
         | Rule::measure_kind
         | Rule::wrench_kind
-        | Rule::kw_wrench => {
-            "a constraint kind (error, velocity or model ... measured ...)"
-        }
+        | Rule::kw_wrench => "a constraint kind (error, velocity or model ... measured ...)",
         Rule::kw_error | Rule::kw_velocity => {
             "a constraint kind (error, velocity or model ... measured ...)"
         }

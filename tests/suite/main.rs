@@ -9,6 +9,7 @@ mod common;
 mod run_common;
 
 mod bridges;
+mod contact;
 mod control;
 mod expr;
 mod lang;

@@ -471,13 +471,11 @@ impl Checker<'_> {
                 (
                     ConstraintKindAst::Measurement { .. } | ConstraintKindAst::Wrench { .. },
                     Some(gain),
-                ) => {
-                    ConstraintKind::Measurement {
-                        model: models.as_ref().ok_or(())?[k].e,
-                        measurement: main_tv.e,
-                        gain,
-                    }
-                }
+                ) => ConstraintKind::Measurement {
+                    model: models.as_ref().ok_or(())?[k].e,
+                    measurement: main_tv.e,
+                    gain,
+                },
                 _ => return Err(()),
             };
             let cname = if is_array {
@@ -673,7 +671,9 @@ impl Checker<'_> {
         let gain = self.constraint_gain(name, &kind, kind_span, common.gain);
         let weight = self.constraint_weight(name, common.priority, common.weight);
         let target = match common.eq {
-            Some(t) => self.typed(t, Type::Wrench, "the target wrench u_f").map(Some),
+            Some(t) => self
+                .typed(t, Type::Wrench, "the target wrench u_f")
+                .map(Some),
             None => Ok(None),
         };
         let (task_frame, u, wrench, gain, weight, target) =
@@ -706,7 +706,8 @@ impl Checker<'_> {
         let m_lin = g.rot_apply(r_c_inv, dp);
         let dr = g.rot_compose(r_c_inv, r);
         let m_rot = g.rotvec(dr);
-        let parts = |g: &mut ExprGraph, w: crate::expr::Wrench| (g.wrench_force(w), g.wrench_torque(w));
+        let parts =
+            |g: &mut ExprGraph, w: crate::expr::Wrench| (g.wrench_force(w), g.wrench_torque(w));
         let (u_force, u_torque) = parts(g, u_task);
         let (f_force, f_torque) = parts(g, u_f);
         let mut built = Vec::new();
@@ -760,7 +761,11 @@ impl Checker<'_> {
         if tv.e.ty() != want {
             self.err(Diagnostic::new(
                 Code::TypeMismatch,
-                format!("{what} must be {}, found {}", article(want), article(tv.e.ty())),
+                format!(
+                    "{what} must be {}, found {}",
+                    article(want),
+                    article(tv.e.ty())
+                ),
                 e.span,
                 format!("this is {}", article(tv.e.ty())),
             ));
