@@ -269,6 +269,7 @@ pub fn execute(args: &RunArgs) -> Result<Finished, RunError> {
             }
         }
     }
+    let (environment, robot_model) = (loaded.environment, loaded.robot);
     let mut ctrl =
         Controller::new(loaded.task, &ControllerSettings::default()).map_err(|source| {
             RunError::Compile {
@@ -284,6 +285,10 @@ pub fn execute(args: &RunArgs) -> Result<Finished, RunError> {
         .map(|(_, v)| ctrl.positions()[v.index()])
         .collect();
     let mut arm = KinematicArm::new(joints.iter().map(|(n, _)| n.clone()).collect(), q_start)?;
+    let mut compliant = match (&environment, robot_model) {
+        (Some(env), Some(model)) => Some(env.wrap(arm.clone(), model)?),
+        _ => None,
+    };
     let mut replay = match &args.inputs {
         Some(path) => Some(InputReplay::from_file(path, &ctrl)?),
         None => None,
@@ -327,7 +332,10 @@ pub fn execute(args: &RunArgs) -> Result<Finished, RunError> {
     }
     let result = runner.run(
         &mut stepper,
-        &mut arm,
+        match compliant.as_mut() {
+            Some(c) => c as &mut dyn tasl::runtime::Robot,
+            None => &mut arm,
+        },
         &mut clock,
         &mut sources,
         &mut [&mut trace, &mut times, &mut progress],

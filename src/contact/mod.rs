@@ -218,6 +218,24 @@ pub struct ContactSetup {
     pub tool: Option<(f64, Vector3<f64>)>,
 }
 
+/// A task's compliant environment: the obstacles and what touches and measures them.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Environment {
+    /// The obstacles.
+    pub obstacles: Vec<Obstacle>,
+    /// The contact sphere and the sensor.
+    pub setup: ContactSetup,
+}
+
+impl Environment {
+    /// The kinematic arm `arm` of `model` in this environment (a bad link or joint is a
+    /// [`RobotError::Driver`] carrying the [`ContactError`]).
+    pub fn wrap(&self, arm: KinematicArm, model: RobotModel) -> Result<CompliantArm, RobotError> {
+        CompliantArm::new(arm, model, self.obstacles.clone(), self.setup.clone())
+            .map_err(|e| RobotError::Driver(Box::new(e)))
+    }
+}
+
 /// The kinematic arm in a compliant environment: joints as [`KinematicArm`], and a
 /// force/torque sensor reading the contact wrench of the obstacles.
 #[derive(Debug, Clone)]

@@ -395,6 +395,58 @@ pub enum StmtKind {
         /// Default run time in seconds.
         value: Expr,
     },
+    /// `environment plane normal n offset d stiffness k ...`: an obstacle of the built-in
+    /// arm's compliant environment.
+    Environment {
+        /// The obstacle's shape.
+        shape: EnvShapeAst,
+        /// Its clauses.
+        clauses: Vec<Spanned<EnvClause>>,
+    },
+}
+
+/// The shape of an `environment` obstacle.
+#[derive(Clone, Debug, PartialEq)]
+pub enum EnvShapeAst {
+    /// `plane normal n offset d`: the surface n·x = d (free space where n points).
+    Plane {
+        /// Outward normal.
+        normal: Expr,
+        /// Offset along the normal (m).
+        offset: Expr,
+    },
+    /// `box center c size s`: an axis-aligned box of full extents s (m).
+    Box {
+        /// Centre (m).
+        center: Expr,
+        /// Full extents (m).
+        size: Expr,
+    },
+}
+
+/// A clause of `environment`.
+#[derive(Clone, Debug, PartialEq)]
+pub enum EnvClause {
+    /// `stiffness k` (N/m).
+    Stiffness(Expr),
+    /// `friction mu`.
+    Friction(Expr),
+    /// `touching "link" radius r`: the contact sphere on a link.
+    Touching {
+        /// Link name.
+        link: (String, Span),
+        /// Sphere radius (m), 0 if not given.
+        radius: Option<Expr>,
+    },
+    /// `sensor CHANNEL in "link" tool mass M com c`: the wrench input fed, in the link's frame.
+    Sensor {
+        /// The wrench input channel.
+        channel: Ident,
+        /// The sensor link (default: the touching link).
+        link: Option<(String, Span)>,
+        /// Simulated tool mass and centre of mass (sensor frame).
+        tool: Option<(Expr, Expr)>,
+    },
 }
 
 /// A declaration with its span.

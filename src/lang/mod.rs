@@ -39,6 +39,8 @@ pub struct LoadedTask {
     pub params: Vec<(String, f64)>,
     /// Optional default duration (s) declared with `duration`.
     pub duration: Option<f64>,
+    /// The built-in arm's compliant environment, if the task declares one (`environment`).
+    pub environment: Option<crate::contact::Environment>,
     /// Remarks that do not refuse the task (severity [`Severity::Warning`]), e.g. URDF joints
     /// without a velocity limit, each at the declaration it concerns.
     pub warnings: Vec<Diagnostic>,

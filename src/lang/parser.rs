@@ -89,6 +89,7 @@ fn is_declaration_keyword(r: Rule) -> bool {
             | Rule::kw_monitor
             | Rule::kw_output
             | Rule::kw_duration
+            | Rule::kw_environment
     )
 }
 
@@ -119,6 +120,10 @@ fn is_keyword_rule(r: Rule) -> bool {
                 | Rule::kw_mass
                 | Rule::kw_com
                 | Rule::kw_tare
+                | Rule::kw_friction
+                | Rule::kw_touching
+                | Rule::kw_radius
+                | Rule::kw_sensor
         )
 }
 
@@ -301,6 +306,61 @@ fn stmt(p: Pair<Rule>) -> Stmt {
                 cond,
                 action,
             }
+        }
+        Rule::environment_decl => {
+            let sh = take(&mut it);
+            let srule = sh.as_rule();
+            let mut si = significant(sh);
+            let (a, b) = (
+                expr(si.next().expect("first")),
+                expr(si.next().expect("second")),
+            );
+            let shape = if srule == Rule::env_plane {
+                EnvShapeAst::Plane {
+                    normal: a,
+                    offset: b,
+                }
+            } else {
+                EnvShapeAst::Box { center: a, size: b }
+            };
+            let clauses = it
+                .map(|q| {
+                    let span = span_of(&q);
+                    let r = q.as_rule();
+                    let mut qi = significant(q).peekable();
+                    let node = match r {
+                        Rule::stiffness_clause => EnvClause::Stiffness(expr(qi.next().expect("k"))),
+                        Rule::env_friction => EnvClause::Friction(expr(qi.next().expect("mu"))),
+                        Rule::env_touching => EnvClause::Touching {
+                            link: string_lit(qi.next().expect("link")),
+                            radius: qi.next().map(expr),
+                        },
+                        _ => {
+                            let channel = ident(qi.next().expect("channel"));
+                            let mut link = None;
+                            let mut tool = None;
+                            for x in qi {
+                                if x.as_rule() == Rule::string {
+                                    link = Some(string_lit(x));
+                                } else {
+                                    let mut ti = significant(x);
+                                    tool = Some((
+                                        expr(ti.next().expect("mass")),
+                                        expr(ti.next().expect("com")),
+                                    ));
+                                }
+                            }
+                            EnvClause::Sensor {
+                                channel,
+                                link,
+                                tool,
+                            }
+                        }
+                    };
+                    Spanned { node, span }
+                })
+                .collect();
+            StmtKind::Environment { shape, clauses }
         }
         r => unreachable!("not a statement rule: {r:?}"),
     };

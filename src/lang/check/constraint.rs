@@ -1010,3 +1010,199 @@ fn task_frame_wrench(
     let r_t_inv = g.rot_inverse(r_t);
     g.wrench_rotate(r_t_inv, u_moved)
 }
+
+impl Checker<'_> {
+    /// `environment plane|box ... stiffness k friction mu touching "link" radius r sensor ch in
+    /// "link"`: one obstacle. The first declaration names what touches and what measures; later
+    /// ones add obstacles and may repeat the same.
+    pub(super) fn environment_decl(
+        &mut self,
+        span: Span,
+        shape: &EnvShapeAst,
+        clauses: &[Spanned<EnvClause>],
+    ) -> R<()> {
+        use crate::contact::{ContactSetup, Obstacle};
+        let (mut stiffness, mut friction, mut touching, mut sensor) = (None, 0.0, None, None);
+        for c in clauses {
+            match &c.node {
+                EnvClause::Stiffness(e) => {
+                    stiffness = Some(self.const_positive(e, "the stiffness")?)
+                }
+                EnvClause::Friction(e) => {
+                    let mu = self.const_finite(e, "the friction coefficient")?;
+                    if mu < 0.0 {
+                        self.err(Diagnostic::new(
+                            Code::BadValue,
+                            format!("the friction coefficient must not be negative, found {mu}"),
+                            e.span,
+                            "negative",
+                        ));
+                        return Err(());
+                    }
+                    friction = mu;
+                }
+                EnvClause::Touching { link, radius } => {
+                    let r = match radius {
+                        Some(e) => self.const_finite(e, "the contact radius")?,
+                        None => 0.0,
+                    };
+                    touching = Some((link.0.clone(), r));
+                }
+                EnvClause::Sensor {
+                    channel,
+                    link,
+                    tool,
+                } => {
+                    let wrench_input =
+                        self.inputs
+                            .iter()
+                            .find(|(n, _)| *n == channel.name)
+                            .map(|(_, id)| {
+                                self.graph.inputs()[id.index()].default.ty() == Type::Wrench
+                            });
+                    if wrench_input != Some(true) {
+                        self.err(
+                            Diagnostic::new(
+                                Code::TypeMismatch,
+                                format!("'{}' is not a wrench input", channel.name),
+                                channel.span,
+                                "the sensor feeds a wrench input",
+                            )
+                            .with_help(format!("declare `input {}: wrench`", channel.name)),
+                        );
+                        return Err(());
+                    }
+                    let tool = match tool {
+                        Some((m, com)) => {
+                            let mass = self.const_finite(m, "the tool mass")?;
+                            let c = self.const_vector3(com, "the tool's centre of mass")?;
+                            Some((mass, c))
+                        }
+                        None => None,
+                    };
+                    sensor = Some((
+                        channel.name.clone(),
+                        link.as_ref().map(|l| l.0.clone()),
+                        tool,
+                    ));
+                }
+            }
+        }
+        let Some(stiffness) = stiffness else {
+            self.err(Diagnostic::new(
+                Code::MissingGain,
+                "an environment obstacle needs a stiffness",
+                span,
+                "add `stiffness k_e` (N/m)",
+            ));
+            return Err(());
+        };
+        let made = match shape {
+            EnvShapeAst::Plane { normal, offset } => {
+                let n = self.const_vector3(normal, "the plane normal")?;
+                let d = self.const_finite(offset, "the plane offset")?;
+                Obstacle::plane(n, d, stiffness, friction)
+            }
+            EnvShapeAst::Box { center, size } => {
+                let c = self.const_vector3(center, "the box centre")?;
+                let s = self.const_vector3(size, "the box size")?;
+                Obstacle::cuboid(c, s / 2.0, stiffness, friction)
+            }
+        };
+        let obstacle = match made {
+            Ok(o) => o,
+            Err(e) => {
+                self.err(Diagnostic::new(
+                    Code::BadValue,
+                    e.to_string(),
+                    span,
+                    "invalid obstacle",
+                ));
+                return Err(());
+            }
+        };
+        match (&mut self.environment, touching, sensor) {
+            (Some(env), None, None) => env.obstacles.push(obstacle),
+            (None, Some((link, radius)), Some((channel, sensor_link, tool))) => {
+                self.environment = Some(crate::contact::Environment {
+                    obstacles: vec![obstacle],
+                    setup: ContactSetup {
+                        sensor_link: sensor_link.unwrap_or_else(|| link.clone()),
+                        touching_link: link,
+                        offset: nalgebra::Vector3::zeros(),
+                        radius,
+                        channel,
+                        tool,
+                    },
+                });
+            }
+            (None, _, _) => {
+                self.err(
+                    Diagnostic::new(
+                        Code::MissingGain,
+                        "the first environment obstacle must say what touches it and what measures",
+                        span,
+                        "add `touching \"link\" sensor CHANNEL`",
+                    )
+                    .with_help("e.g. `touching \"tcp\" radius 0.005 sensor ft in \"tool0\"`"),
+                );
+                return Err(());
+            }
+            (Some(_), _, _) => {
+                self.err(Diagnostic::new(
+                    Code::Duplicate,
+                    "touching and sensor are given on the first environment obstacle only",
+                    span,
+                    "remove them here",
+                ));
+                return Err(());
+            }
+        }
+        Ok(())
+    }
+
+    /// A constant vector, or an array of three constant scalars.
+    fn const_vector3(&mut self, e: &Expr, what: &str) -> R<nalgebra::Vector3<f64>> {
+        let v = match self.eval(e)? {
+            Val::Array(a) if a.len() == 3 => {
+                let mut out = nalgebra::Vector3::zeros();
+                for (i, tv) in a.into_iter().enumerate() {
+                    out[i] = self
+                        .const_value(tv, e.span, what)?
+                        .as_scalar()
+                        .unwrap_or(f64::NAN);
+                }
+                out
+            }
+            Val::Expr(tv) if tv.e.ty() == Type::Vector => {
+                match self.const_value(tv, e.span, what)? {
+                    Value::Vector(v) => v,
+                    _ => return Err(()),
+                }
+            }
+            Val::Poison => return Err(()),
+            other => {
+                self.err(Diagnostic::new(
+                    Code::TypeMismatch,
+                    format!(
+                        "{what} must be a vector or [x, y, z], found {}",
+                        other.describe()
+                    ),
+                    e.span,
+                    "expected three numbers",
+                ));
+                return Err(());
+            }
+        };
+        if v.iter().any(|x| !x.is_finite()) {
+            self.err(Diagnostic::new(
+                Code::BadValue,
+                format!("{what} must be finite"),
+                e.span,
+                "not finite",
+            ));
+            return Err(());
+        }
+        Ok(v)
+    }
+}

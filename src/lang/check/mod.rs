@@ -106,6 +106,8 @@ pub(crate) struct Checker<'a> {
     monitors: Vec<Monitor>,
     outputs: Vec<Output>,
     duration: Option<(f64, Span)>,
+    /// The compliant environment declared with `environment`.
+    environment: Option<crate::contact::Environment>,
     constraint_names: HashMap<String, Span>,
     monitor_names: HashMap<String, Span>,
     output_names: HashMap<String, Span>,
@@ -164,6 +166,7 @@ impl<'a> Checker<'a> {
             monitors: Vec::new(),
             outputs: Vec::new(),
             duration: None,
+            environment: None,
             constraint_names: HashMap::new(),
             monitor_names: HashMap::new(),
             output_names: HashMap::new(),
@@ -213,6 +216,7 @@ impl<'a> Checker<'a> {
             inputs: self.inputs,
             params: self.params,
             duration: self.duration.map(|d| d.0),
+            environment: self.environment,
             warnings: self.warnings,
         })
     }

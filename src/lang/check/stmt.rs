@@ -150,6 +150,9 @@ impl Checker<'_> {
                 let _ = self.bound_decl(target, lower, upper);
             }
             StmtKind::Limits { clauses } => self.limits_decl(s.span, clauses),
+            StmtKind::Environment { shape, clauses } => {
+                let _ = self.environment_decl(s.span, shape, clauses);
+            }
             StmtKind::Monitor {
                 name,
                 expr,
