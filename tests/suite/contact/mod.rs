@@ -2,4 +2,5 @@
 //! environment, checked in closed form.
 
 mod closed_form;
+mod examples;
 mod frames;
