@@ -124,6 +124,7 @@ fn is_keyword_rule(r: Rule) -> bool {
                 | Rule::kw_touching
                 | Rule::kw_radius
                 | Rule::kw_sensor
+                | Rule::kw_in_frame
         )
 }
 
@@ -580,7 +581,8 @@ fn rule_name(r: Rule) -> Option<&'static str> {
         | Rule::kw_tool
         | Rule::kw_mass
         | Rule::kw_com
-        | Rule::kw_tare => {
+        | Rule::kw_tare
+        | Rule::kw_in_frame => {
             "a constraint clause (= target, target_lower, target_upper, gain, weight, hard, soft)"
         }
         Rule::kw_lower | Rule::kw_upper | Rule::kw_gain | Rule::kw_weight => {
