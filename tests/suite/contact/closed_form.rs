@@ -209,7 +209,7 @@ fn contact_made_and_broken_has_no_nan_and_no_jump() {
         "tcp",
         None,
     );
-    let vmax = 3.14; // rad/s, the UR5e's smallest velocity limit in ur5e.urdf
+    let vmax = std::f64::consts::PI; // rad/s, every UR5e joint's limit in ur5e.urdf
     let mut q_prev: Option<Vec<f64>> = None;
     let (mut touched, mut max_f) = (false, 0.0f64);
     for n in 0..1500 {
