@@ -65,6 +65,7 @@
 #![deny(unsafe_code)]
 #![warn(missing_docs)]
 
+pub mod contact;
 pub mod control;
 pub mod csv;
 pub mod expr;

@@ -95,6 +95,7 @@ fn is_declaration_keyword(r: Rule) -> bool {
             | Rule::kw_monitor
             | Rule::kw_output
             | Rule::kw_duration
+            | Rule::kw_environment
     )
 }
 
@@ -118,6 +119,18 @@ fn is_keyword_rule(r: Rule) -> bool {
                 | Rule::kw_exit
                 | Rule::kw_event
                 | Rule::kw_initial
+                | Rule::kw_wrench
+                | Rule::kw_stiffness
+                | Rule::kw_axes
+                | Rule::kw_tool
+                | Rule::kw_mass
+                | Rule::kw_com
+                | Rule::kw_tare
+                | Rule::kw_friction
+                | Rule::kw_touching
+                | Rule::kw_radius
+                | Rule::kw_sensor
+                | Rule::kw_in_frame
         )
 }
 
@@ -228,6 +241,10 @@ fn stmt(p: Pair<Rule>) -> Stmt {
             let kind = match krule {
                 Rule::error_kind => ConstraintKindAst::Error(expr(kit.next().expect("expr"))),
                 Rule::velocity_kind => ConstraintKindAst::Velocity(expr(kit.next().expect("expr"))),
+                Rule::wrench_kind => ConstraintKindAst::Wrench {
+                    frame: expr(kit.next().expect("frame expr")),
+                    measured: expr(kit.next().expect("measured expr")),
+                },
                 _ => ConstraintKindAst::Measurement {
                     model: expr(kit.next().expect("model expr")),
                     measured: expr(kit.next().expect("measured expr")),
@@ -297,6 +314,61 @@ fn stmt(p: Pair<Rule>) -> Stmt {
                 action,
             }
         }
+        Rule::environment_decl => {
+            let sh = take(&mut it);
+            let srule = sh.as_rule();
+            let mut si = significant(sh);
+            let (a, b) = (
+                expr(si.next().expect("first")),
+                expr(si.next().expect("second")),
+            );
+            let shape = if srule == Rule::env_plane {
+                EnvShapeAst::Plane {
+                    normal: a,
+                    offset: b,
+                }
+            } else {
+                EnvShapeAst::Box { center: a, size: b }
+            };
+            let clauses = it
+                .map(|q| {
+                    let span = span_of(&q);
+                    let r = q.as_rule();
+                    let mut qi = significant(q).peekable();
+                    let node = match r {
+                        Rule::stiffness_clause => EnvClause::Stiffness(expr(qi.next().expect("k"))),
+                        Rule::env_friction => EnvClause::Friction(expr(qi.next().expect("mu"))),
+                        Rule::env_touching => EnvClause::Touching {
+                            link: string_lit(qi.next().expect("link")),
+                            radius: qi.next().map(expr),
+                        },
+                        _ => {
+                            let channel = ident(qi.next().expect("channel"));
+                            let mut link = None;
+                            let mut tool = None;
+                            for x in qi {
+                                if x.as_rule() == Rule::string {
+                                    link = Some(string_lit(x));
+                                } else {
+                                    let mut ti = significant(x);
+                                    tool = Some((
+                                        expr(ti.next().expect("mass")),
+                                        expr(ti.next().expect("com")),
+                                    ));
+                                }
+                            }
+                            EnvClause::Sensor {
+                                channel,
+                                link,
+                                tool,
+                            }
+                        }
+                    };
+                    Spanned { node, span }
+                })
+                .collect();
+            StmtKind::Environment { shape, clauses }
+        }
         r => unreachable!("not a statement rule: {r:?}"),
     };
     Stmt { kind, span }
@@ -317,6 +389,15 @@ fn clause(p: Pair<Rule>) -> Spanned<Clause> {
                 Clause::Soft
             }
         }
+        Rule::tare_clause => Clause::Tare,
+        Rule::axes_clause => Clause::Axes(significant(p).map(ident).collect()),
+        Rule::tool_clause => {
+            let mut it = significant(p);
+            Clause::Tool {
+                mass: expr(it.next().expect("mass")),
+                com: expr(it.next().expect("com")),
+            }
+        }
         _ => {
             let e = expr(significant(p).next().expect("clause expression"));
             match r {
@@ -324,6 +405,8 @@ fn clause(p: Pair<Rule>) -> Spanned<Clause> {
                 Rule::target_lower => Clause::Lower(e),
                 Rule::target_upper => Clause::Upper(e),
                 Rule::gain_clause => Clause::Gain(e),
+                Rule::stiffness_clause => Clause::Stiffness(e),
+                Rule::sensor_frame_clause => Clause::SensorFrame(e),
                 _ => Clause::Weight(e),
             }
         }
@@ -479,9 +562,12 @@ fn rule_name(r: Rule) -> Option<&'static str> {
         Rule::type_name => "a type (scalar, vector, rotation, frame, twist, wrench)",
         r if is_declaration_keyword(r) => "a declaration (let, constraint, feature, ...)",
         Rule::EOI => "the end of the file",
-        Rule::constraint_kind | Rule::error_kind | Rule::velocity_kind | Rule::measure_kind => {
-            "a constraint kind (error, velocity or model ... measured ...)"
-        }
+        Rule::constraint_kind
+        | Rule::error_kind
+        | Rule::velocity_kind
+        | Rule::measure_kind
+        | Rule::wrench_kind
+        | Rule::kw_wrench => "a constraint kind (error, velocity or model ... measured ...)",
         Rule::kw_error | Rule::kw_velocity => {
             "a constraint kind (error, velocity or model ... measured ...)"
         }
@@ -490,7 +576,19 @@ fn rule_name(r: Rule) -> Option<&'static str> {
         | Rule::target_upper
         | Rule::gain_clause
         | Rule::weight_clause
-        | Rule::priority => {
+        | Rule::priority
+        | Rule::stiffness_clause
+        | Rule::sensor_frame_clause
+        | Rule::axes_clause
+        | Rule::tool_clause
+        | Rule::tare_clause
+        | Rule::kw_stiffness
+        | Rule::kw_axes
+        | Rule::kw_tool
+        | Rule::kw_mass
+        | Rule::kw_com
+        | Rule::kw_tare
+        | Rule::kw_in_frame => {
             "a constraint clause (= target, target_lower, target_upper, gain, weight, hard, soft)"
         }
         Rule::kw_lower | Rule::kw_upper | Rule::kw_gain | Rule::kw_weight => {
