@@ -21,8 +21,11 @@ enum Command {
     Check(cli::check::CheckArgs),
     /// Inspect a URDF: kinematic tree, or forward kinematics and Jacobian of a link.
     Urdf(cli::urdf::UrdfArgs),
-    /// Run a task on the built-in simulated arm; writes trace.csv and summary.json.
+    /// Run a task on the built-in simulated arm or a network robot; writes trace.csv and
+    /// summary.json.
     Run(cli::run::RunArgs),
+    /// Serve the built-in kinematic arm of a URDF over the tasl robot protocol (UDP).
+    RobotSim(cli::robot_sim::RobotSimArgs),
     /// Learn a traPPCA model from demonstration CSV files.
     Learn(cli::learn::LearnArgs),
     /// Sample a learned model (optionally conditioned on a position) into a CSV.
@@ -35,6 +38,7 @@ fn main() -> ExitCode {
         Command::Check(args) => cli::check::run(&args),
         Command::Urdf(a) => cli::urdf::run(a),
         Command::Run(args) => cli::run::run(&args),
+        Command::RobotSim(args) => cli::robot_sim::run(&args),
         Command::Learn(args) => cli::learn::run(args),
         Command::Generate(args) => cli::generate::run(args),
     }

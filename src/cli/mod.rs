@@ -3,5 +3,7 @@ pub mod assign;
 pub mod check;
 pub mod generate;
 pub mod learn;
+pub mod realtime;
+pub mod robot_sim;
 pub mod run;
 pub mod urdf;

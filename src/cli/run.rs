@@ -11,14 +11,15 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use tasl::control::{CompileError, Controller, ControllerSettings};
 use tasl::lang::load_task;
+use tasl::robots::udp::{channel_type, ClientSettings, ConnectError, LinkSession, UdpRobot};
 use tasl::robots::KinematicArm;
 use tasl::runtime::replay::{InputFileError, InputReplay};
 use tasl::runtime::stats::TickTimes;
 use tasl::runtime::summary::Summary;
 use tasl::runtime::trace::{TraceError, TraceRecorder};
 use tasl::runtime::{
-    Observer, Outcome, RecordError, Runner, RunnerError, SimClock, Step, StepError, Stepper,
-    StepperSettings,
+    Clock, Observer, Outcome, RecordError, Robot, Runner, RunnerError, SimClock, Step, StepError,
+    Stepper, StepperSettings, StopReason,
 };
 use thiserror::Error;
 
@@ -28,6 +29,8 @@ pub const DEFAULT_DURATION: f64 = 10.0;
 pub const DEFAULT_MAX_FAILURES: u64 = 10;
 /// Exit code of a run stopped by consecutive solver failures.
 pub const EXIT_SOLVER_FAILURES: u8 = 2;
+/// Exit code of a run stopped by the robot or its link (`robot:<code>`).
+pub const EXIT_ROBOT_STOP: u8 = 3;
 
 /// Arguments of `tasl run`.
 #[derive(Debug, Clone, Args)]
@@ -65,6 +68,48 @@ pub struct RunArgs {
     /// No progress bar even on a terminal.
     #[arg(long, short)]
     pub quiet: bool,
+    /// The robot: `sim` (the built-in kinematic arm) or `udp://HOST:PORT` (a robot side
+    /// speaking the tasl robot protocol, e.g. `tasl robot-sim`).
+    #[arg(long, default_value = "sim", value_parser = parse_robot)]
+    pub robot: RobotTarget,
+    /// With a network robot: lock-step mode (the robot steps once per command; deterministic)
+    /// instead of real time.
+    #[arg(long)]
+    pub lockstep: bool,
+    /// With a network robot: watchdog time (ms) of both sides: the robot holds after this long
+    /// without a command, tasl stops after this long without a state.
+    #[arg(long, value_name = "N", default_value_t = 50, value_parser = clap::value_parser!(u32).range(1..=60_000))]
+    pub watchdog_ms: u32,
+    /// Request real-time scheduling (SCHED_FIFO) and locked memory for the run; fails with a
+    /// clear message if the system does not permit it.
+    #[arg(long)]
+    pub realtime: bool,
+}
+
+/// Where `tasl run` sends its commands.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum RobotTarget {
+    /// The built-in kinematic arm, in simulated time.
+    Sim,
+    /// A network robot at `HOST:PORT`.
+    Udp(String),
+}
+
+/// Parse `--robot`: `sim` or `udp://HOST:PORT`.
+pub fn parse_robot(s: &str) -> Result<RobotTarget, String> {
+    if s == "sim" {
+        return Ok(RobotTarget::Sim);
+    }
+    match s.strip_prefix("udp://") {
+        Some(addr)
+            if addr
+                .rsplit_once(':')
+                .is_some_and(|(h, p)| !h.is_empty() && p.parse::<u16>().is_ok()) =>
+        {
+            Ok(RobotTarget::Udp(addr.to_string()))
+        }
+        _ => Err(format!("expected `sim` or `udp://HOST:PORT`, got `{s}`")),
+    }
 }
 
 /// Parse a positive finite number (for `--dt`, `--duration`).
@@ -178,6 +223,15 @@ pub enum RunError {
     /// The --inputs file is malformed or does not fit the task.
     #[error("--inputs: {0}")]
     Inputs(#[from] InputFileError),
+    /// The network robot could not be reached or does not fit the task; nothing moved.
+    #[error("{0}")]
+    Connect(#[from] ConnectError),
+    /// An option that needs a network robot was given with `--robot sim`.
+    #[error("{0} needs a network robot (--robot udp://HOST:PORT)")]
+    NeedsNetworkRobot(&'static str),
+    /// The real-time scheduling request was refused.
+    #[error("--realtime: {0}")]
+    Realtime(#[from] super::realtime::RealtimeError),
 }
 
 /// `tasl run`: returns the process exit code (0 normal stop, 1 error, 2 solver failures).
@@ -202,10 +256,13 @@ pub fn run(args: &RunArgs) -> ExitCode {
                     String::new()
                 }
             );
-            if out.stop.is_normal() {
-                ExitCode::SUCCESS
-            } else {
-                ExitCode::from(EXIT_SOLVER_FAILURES)
+            match &out.stop {
+                StopReason::Robot { message, .. } => {
+                    eprintln!("error: {message}; the robot was told to hold");
+                    ExitCode::from(EXIT_ROBOT_STOP)
+                }
+                s if s.is_normal() => ExitCode::SUCCESS,
+                _ => ExitCode::from(EXIT_SOLVER_FAILURES),
             }
         }
         Err(e) => {
@@ -242,6 +299,14 @@ pub fn execute(args: &RunArgs) -> Result<Finished, RunError> {
         });
     }
     let path = args.file.display().to_string();
+    if args.robot == RobotTarget::Sim {
+        if args.lockstep {
+            return Err(RunError::NeedsNetworkRobot("--lockstep"));
+        }
+        if args.realtime {
+            return Err(RunError::NeedsNetworkRobot("--realtime"));
+        }
+    }
     if !args.q0.is_empty() && loaded.joints.is_empty() {
         return Err(RunError::NoJoints(path));
     }
@@ -283,19 +348,93 @@ pub fn execute(args: &RunArgs) -> Result<Finished, RunError> {
         .iter()
         .map(|(_, v)| ctrl.positions()[v.index()])
         .collect();
-    let mut arm = KinematicArm::new(joints.iter().map(|(n, _)| n.clone()).collect(), q_start)?;
     let mut replay = match &args.inputs {
         Some(path) => Some(InputReplay::from_file(path, &ctrl)?),
         None => None,
     };
+    // A network robot: every task input the protocol carries and --inputs does not feed is a
+    // robot channel, in declaration order.
+    let link = match &args.robot {
+        RobotTarget::Sim => None,
+        RobotTarget::Udp(addr) => {
+            if !args.q0.is_empty() {
+                eprintln!("warning: --q0 is ignored with a network robot: the run starts where the robot is");
+            }
+            let replayed: Vec<String> = replay
+                .as_ref()
+                .map(|r| r.inputs().iter().map(|s| s.to_string()).collect())
+                .unwrap_or_default();
+            let mut channels = Vec::new();
+            let mut feeds = Vec::new();
+            for (i, info) in ctrl.task().graph().inputs().iter().enumerate() {
+                let ty = info.default.ty();
+                if replayed.contains(&info.name) {
+                    continue;
+                }
+                if let Some(wire_ty) = channel_type(ty) {
+                    channels.push(tasl::robots::udp::wire::Channel {
+                        name: info.name.clone(),
+                        ty: wire_ty,
+                    });
+                    feeds.push((tasl::expr::InputId(i as u32), ty));
+                }
+            }
+            let limits: Vec<(String, (f64, f64))> = joints
+                .iter()
+                .map(|(n, v)| {
+                    let lim = ctrl.task().graph().variables()[v.index()]
+                        .position_limits
+                        .unwrap_or((f64::NEG_INFINITY, f64::INFINITY));
+                    (n.clone(), lim)
+                })
+                .collect();
+            let settings = ClientSettings {
+                period: args.dt,
+                watchdog_ms: args.watchdog_ms,
+                lockstep: args.lockstep,
+                ..ClientSettings::default()
+            };
+            let robot = UdpRobot::connect(addr, &limits, &channels, settings)?;
+            for w in robot.warnings() {
+                eprintln!("warning: {w}");
+            }
+            Some(LinkSession::new(robot, args.lockstep, feeds))
+        }
+    };
+    let _realtime = if args.realtime {
+        Some(super::realtime::request()?)
+    } else {
+        None
+    };
     let settings = StepperSettings {
         max_consecutive_failures: args.max_failures,
     };
-    let mut stepper = Stepper::new(ctrl, joints, settings)?;
+    let link_inputs: Vec<tasl::expr::InputId> = match &link {
+        Some(_) => ctrl
+            .task()
+            .graph()
+            .inputs()
+            .iter()
+            .enumerate()
+            .filter(|(_, info)| {
+                channel_type(info.default.ty()).is_some()
+                    && !replay
+                        .as_ref()
+                        .is_some_and(|r| r.inputs().contains(&info.name.as_str()))
+            })
+            .map(|(i, _)| tasl::expr::InputId(i as u32))
+            .collect(),
+        None => Vec::new(),
+    };
+    let mut stepper = Stepper::new(ctrl, joints.clone(), settings)?;
     if let (Some(replay), Some(timeout)) = (&replay, args.input_timeout) {
         for input in replay.channels() {
             stepper.set_timeout(input, timeout)?;
         }
+    }
+    // A robot channel without a fresh sample for the watchdog time is stale.
+    for input in link_inputs {
+        stepper.set_timeout(input, f64::from(args.watchdog_ms) * 1e-3)?;
     }
     let runner = Runner::new(duration);
     let ticks = runner.ticks(args.dt).map_err(RunError::Loop)?;
@@ -320,18 +459,41 @@ pub fn execute(args: &RunArgs) -> Result<Finished, RunError> {
     let mut times = TickTimes::with_capacity(ticks as usize);
     let bar = progress_bar(ticks, !args.quiet && std::io::stderr().is_terminal());
     let mut progress = Progress(&bar);
-    let mut clock = SimClock::new(args.dt);
+    let (mut robot, mut clock): (Box<dyn Robot>, Box<dyn Clock>) = match &link {
+        None => (
+            Box::new(KinematicArm::new(
+                joints.iter().map(|(n, _)| n.clone()).collect(),
+                q_start,
+            )?),
+            Box::new(SimClock::new(args.dt)),
+        ),
+        Some(session) => {
+            let (r, c) = session.split(args.dt);
+            (Box::new(r), Box::new(c))
+        }
+    };
     let mut sources: Vec<&mut dyn tasl::runtime::InputSource> = Vec::new();
     if let Some(r) = replay.as_mut() {
         sources.push(r);
     }
     let result = runner.run(
         &mut stepper,
-        &mut arm,
-        &mut clock,
+        robot.as_mut(),
+        clock.as_mut(),
         &mut sources,
         &mut [&mut trace, &mut times, &mut progress],
     );
+    if let Some(session) = &link {
+        let normal = result.as_ref().is_ok_and(|o| o.stop.is_normal());
+        session.close(
+            u16::from(!normal),
+            if normal {
+                "run finished"
+            } else {
+                "run stopped"
+            },
+        );
+    }
     bar.set_position(stepper.tally().ticks);
     bar.finish_and_clear();
     let out = result.map_err(|e| match e {
@@ -353,6 +515,8 @@ pub fn execute(args: &RunArgs) -> Result<Finished, RunError> {
         failures_by_reason: out.failures_by_reason.clone(),
         first_failure: out.first_failure.as_ref().map(|f| f.message.clone()),
         events: out.events.clone(),
+        link: link.as_ref().map(LinkSession::link_summary),
+        realtime: link.as_ref().and_then(LinkSession::pacing_summary),
     };
     let summary_path = args.out.join("summary.json");
     std::fs::write(&summary_path, summary.to_json() + "\n").map_err(|source| RunError::Io {

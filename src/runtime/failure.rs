@@ -115,12 +115,20 @@ pub enum StopReason {
         /// The last failure.
         last: Failure,
     },
+    /// The robot or the link to it failed (see [`super::RobotError::Link`]); the command was
+    /// set to hold.
+    Robot {
+        /// The link's snake_case code (e.g. `robot_timeout`).
+        code: String,
+        /// What happened, in words.
+        message: String,
+    },
 }
 
 impl StopReason {
     /// True for the stops that count as a normal end of the run (exit code 0).
     pub fn is_normal(&self) -> bool {
-        !matches!(self, StopReason::Failures { .. })
+        !matches!(self, StopReason::Failures { .. } | StopReason::Robot { .. })
     }
 }
 
@@ -134,6 +142,7 @@ impl fmt::Display for StopReason {
                 "error: {consecutive} consecutive tick failures, last: {}",
                 last.message
             ),
+            StopReason::Robot { code, .. } => write!(f, "robot:{code}"),
         }
     }
 }

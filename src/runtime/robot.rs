@@ -37,6 +37,17 @@ pub enum RobotError {
     /// A driver-specific failure (connection lost, controller fault).
     #[error("robot driver: {0}")]
     Driver(Box<dyn std::error::Error + Send + Sync>),
+    /// The link to the robot failed (no state in time, a NaN or out-of-limits state, a
+    /// sequence reset, a fault, the robot ended the session). The [`super::Runner`] ends the
+    /// run with [`super::StopReason::Robot`] instead of an error, so the trace and summary are
+    /// written as usual.
+    #[error("{message}")]
+    Link {
+        /// A stable snake_case code (e.g. `robot_timeout`).
+        code: &'static str,
+        /// What happened, in words.
+        message: String,
+    },
 }
 
 /// A robot: measured joint state and sensors in, joint velocity commands out.

@@ -71,7 +71,8 @@ pub struct Outcome {
 /// Per period: read the robot's joints and sensors, poll the input sources, step, let the
 /// observers record, stop if the step asks to or the duration is reached, otherwise command
 /// the robot, wait for the clock, let the robot's time pass and advance the features. On a stop
-/// the robot is commanded zero velocity.
+/// the robot is commanded zero velocity. A [`RobotError::Link`] from the robot is a stop
+/// ([`StopReason::Robot`]), not an error.
 #[derive(Debug, Clone)]
 pub struct Runner {
     /// Stop once this much time has passed (s): ticks run for `k = 0 ..= round(duration/dt)`.
@@ -120,11 +121,26 @@ impl Runner {
         let mut qdot = vec![0.0; n];
         let mut k = 0u64;
         let mut t;
+        // A link failure ends the run with a stop reason; other robot errors are errors.
+        macro_rules! link {
+            ($call:expr) => {
+                match $call {
+                    Ok(x) => x,
+                    Err(RobotError::Link { code, message }) => {
+                        break StopReason::Robot {
+                            code: code.to_string(),
+                            message,
+                        }
+                    }
+                    Err(e) => return Err(e.into()),
+                }
+            };
+        }
         let stop = loop {
             t = clock.now();
-            robot.read_positions(&mut q)?;
-            let measured = robot.read_velocities(&mut qdot)?;
-            robot.read_sensors(t, stepper)?;
+            link!(robot.read_positions(&mut q));
+            let measured = link!(robot.read_velocities(&mut qdot));
+            link!(robot.read_sensors(t, stepper));
             for source in inputs.iter_mut() {
                 source.poll(t, stepper);
             }
@@ -142,13 +158,17 @@ impl Runner {
             if k >= last_k {
                 break StopReason::Duration;
             }
-            robot.write_command(stepper.command())?;
+            link!(robot.write_command(stepper.command()));
             clock.wait_next();
-            robot.advance(dt)?;
+            link!(robot.advance(dt));
             stepper.advance(dt);
             k += 1;
         };
-        robot.write_command(&vec![0.0; n])?;
+        match robot.write_command(&vec![0.0; n]) {
+            // The link is already down: the robot side's own watchdog holds.
+            Ok(()) | Err(RobotError::Link { .. }) => {}
+            Err(e) => return Err(e.into()),
+        }
         let tally = stepper.tally();
         Ok(Outcome {
             stop,

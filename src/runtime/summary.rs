@@ -29,6 +29,42 @@ pub struct Summary {
     pub first_failure: Option<String>,
     /// How many ticks each monitor event fired on, by event name.
     pub events: BTreeMap<String, u64>,
+    /// The link to a network robot (`--robot udp://…`); absent for the simulated arm.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub link: Option<LinkSummary>,
+    /// Real-time pacing of a network run in real time; absent otherwise.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub realtime: Option<PacingSummary>,
+}
+
+/// Counters of the link to a network robot, for `summary.json`.
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct LinkSummary {
+    /// States used.
+    pub received: u64,
+    /// States discarded as late, duplicated or reordered.
+    pub late_or_duplicate: u64,
+    /// Datagrams that could not be decoded, or from another session or address.
+    pub malformed: u64,
+    /// States never seen (gaps in the robot's sequence).
+    pub missing: u64,
+    /// States superseded by a newer one before they were used.
+    pub superseded: u64,
+    /// Round trip COMMAND → STATE from the echoed time stamps (µs); `null` if none measured.
+    pub round_trip_us: Option<TimingStats>,
+}
+
+/// Real-time pacing of a run, for `summary.json`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PacingSummary {
+    /// Ticks whose command left more than one period after their state arrived, or before
+    /// which a robot cycle went unanswered (a state superseded before it was used).
+    pub deadline_misses: u64,
+    /// |interval between consecutive ticks − dt| (µs).
+    pub period_error_us: Option<TimingStats>,
+    /// Time from a state's arrival to the command answering it, i.e. the tick without the
+    /// waiting (µs).
+    pub compute_us: Option<TimingStats>,
 }
 
 impl Summary {
@@ -59,6 +95,8 @@ mod tests {
             failures_by_reason: BTreeMap::from([("stale_input".to_string(), 4)]),
             first_failure: None,
             events: BTreeMap::from([("e".to_string(), 2)]),
+            link: None,
+            realtime: None,
         };
         let v: serde_json::Value = serde_json::from_str(&s.to_json()).unwrap();
         assert_eq!(v["ticks"], 3);
@@ -70,5 +108,6 @@ mod tests {
         assert_eq!(v["solver_failures"], 0);
         assert_eq!(v["events"]["e"], 2);
         assert_eq!(v["failures_by_reason"]["stale_input"], 4);
+        assert!(v.get("link").is_none() && v.get("realtime").is_none());
     }
 }
