@@ -235,7 +235,11 @@ impl<A: ServedArm> RobotSide<A> {
             } else {
                 Duration::from_millis(5)
             };
-            let applied = self.receive(timeout.max(Duration::from_micros(20)))?;
+            let applied = if realtime {
+                self.receive_until(Instant::now() + timeout)?
+            } else {
+                self.receive(timeout.max(Duration::from_micros(20)))?
+            };
             self.run_watchdog();
             let Some(s) = &self.session else {
                 continue;
@@ -334,6 +338,42 @@ impl<A: ServedArm> RobotSide<A> {
 
     /// Waits up to `timeout` for one datagram and handles it; true when it was a valid
     /// command that was applied.
+    /// Receives one message, waiting at most until `deadline` with short sleeps. A socket read
+    /// timeout is rounded up to the kernel's tick (4 ms at HZ = 250), far too coarse for the
+    /// robot's cycle; `thread::sleep` uses high-resolution timers.
+    fn receive_until(&mut self, deadline: Instant) -> Result<bool, ServerError> {
+        self.socket.set_nonblocking(true)?;
+        let got = loop {
+            match self.socket.recv_from(&mut self.buf) {
+                Ok(x) => break Some(x),
+                Err(e)
+                    if matches!(
+                        e.kind(),
+                        std::io::ErrorKind::WouldBlock | std::io::ErrorKind::ConnectionRefused
+                    ) =>
+                {
+                    let now = Instant::now();
+                    if now >= deadline {
+                        break None;
+                    }
+                    std::thread::sleep((deadline - now).min(Duration::from_micros(100)));
+                }
+                Err(e) => {
+                    self.socket.set_nonblocking(false)?;
+                    return Err(e.into());
+                }
+            }
+        };
+        self.socket.set_nonblocking(false)?;
+        match got {
+            Some((n, from)) => {
+                let data = self.buf[..n].to_vec();
+                self.handle(&data, from)
+            }
+            None => Ok(false),
+        }
+    }
+
     fn receive(&mut self, timeout: Duration) -> Result<bool, ServerError> {
         self.socket.set_read_timeout(Some(timeout))?;
         let (n, from) = match self.socket.recv_from(&mut self.buf) {
