@@ -5,5 +5,6 @@ mod examples;
 mod golden;
 mod input_fuzz;
 mod inputs;
+mod network;
 mod readme_example;
 mod runtime;

@@ -1,0 +1,485 @@
+//! `tasl run --robot udp://…` end to end over loopback: against `tasl robot-sim` (a separate
+//! process), against an in-process robot side (to observe it), and against the Python robot
+//! side; compared with the in-process simulated arm.
+
+use crate::run_common::*;
+use std::io::{BufRead, BufReader};
+use std::net::UdpSocket;
+use std::process::{Child, Command, Stdio};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+use tasl::robot::RobotModel;
+use tasl::robots::udp::server::joints_of;
+use tasl::robots::udp::wire::{Channel, ChannelType, JointInfo};
+use tasl::robots::udp::{KinematicServedArm, RobotSide, ServedArm, ServerSettings};
+
+const TASK: &str = "tasks/move_to_pose.task";
+/// The task's `initial` joint positions (tasks/move_to_pose.task).
+const Q0: &str = "shoulder_pan_joint=0,shoulder_lift_joint=-1.5708,elbow_joint=1.5708,wrist_1_joint=-1.5708,wrist_2_joint=-1.5708,wrist_3_joint=0";
+const JOINTS: [&str; 6] = [
+    "shoulder_pan_joint",
+    "shoulder_lift_joint",
+    "elbow_joint",
+    "wrist_1_joint",
+    "wrist_2_joint",
+    "wrist_3_joint",
+];
+
+fn stderr_of(o: &std::process::Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// A robot side process; killed when dropped.
+struct Served {
+    child: Child,
+    addr: String,
+    log: Arc<Mutex<Vec<(Instant, String)>>>,
+}
+
+impl Served {
+    /// Starts `program args…`, which prints its address on stderr (`…127.0.0.1:PORT`).
+    fn start(mut cmd: Command) -> Served {
+        let mut child = cmd
+            .current_dir(root())
+            .stderr(Stdio::piped())
+            .stdout(Stdio::null())
+            .spawn()
+            .expect("the robot side starts");
+        let mut lines = BufReader::new(child.stderr.take().unwrap()).lines();
+        let first = lines.next().expect("a first line").unwrap();
+        let at = first
+            .rfind("127.0.0.1:")
+            .expect("an address in the first line");
+        let addr = first[at..].trim().to_string();
+        let log = Arc::new(Mutex::new(Vec::new()));
+        let l = log.clone();
+        std::thread::spawn(move || {
+            for line in lines.map_while(Result::ok) {
+                l.lock().unwrap().push((Instant::now(), line));
+            }
+        });
+        Served { child, addr, log }
+    }
+
+    fn robot_sim(extra: &[&str]) -> Served {
+        let mut cmd = Command::new(env!("CARGO_BIN_EXE_tasl"));
+        cmd.args([
+            "robot-sim",
+            "--listen",
+            "127.0.0.1:0",
+            "urdf/ur5e.urdf",
+            "--q0",
+            Q0,
+        ])
+        .args(extra);
+        Served::start(cmd)
+    }
+
+    fn url(&self) -> String {
+        format!("udp://{}", self.addr)
+    }
+}
+
+impl Drop for Served {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+fn compare_columns(a: &Trace, b: &Trace, tol: f64) {
+    assert_eq!(a.rows.len(), b.rows.len(), "same number of ticks");
+    for j in JOINTS {
+        for col in [format!("q.{j}"), format!("qdot.{j}")] {
+            let (x, y) = (a.series(&col), b.series(&col));
+            for (k, (u, v)) in x.iter().zip(&y).enumerate() {
+                assert!((u - v).abs() <= tol, "{col} tick {k}: {u} vs {v}");
+            }
+        }
+    }
+}
+
+#[test]
+fn lockstep_against_robot_sim_gives_the_in_process_trajectory() {
+    let dir = tempfile::tempdir().unwrap();
+    let served = Served::robot_sim(&[]);
+    let net = dir.path().join("net");
+    let o = tasl_run(
+        &root().join(TASK),
+        &net,
+        &["--robot", &served.url(), "--lockstep"],
+    );
+    assert_eq!(o.status.code(), Some(0), "{}", stderr_of(&o));
+    let sim = dir.path().join("sim");
+    let o = tasl_run(&root().join(TASK), &sim, &[]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr_of(&o));
+    let (tn, ts) = (Trace::read(&net), Trace::read(&sim));
+    compare_columns(&tn, &ts, 1e-12);
+    let s = summary(&net);
+    assert_eq!(s["stop_reason"], summary(&sim)["stop_reason"]);
+    // One state per tick, nothing lost on loopback in lock-step.
+    assert_eq!(s["link"]["received"], s["ticks"]);
+    assert_eq!(s["link"]["missing"], 0);
+    assert!(s["link"]["round_trip_us"]["median"].as_f64().unwrap() > 0.0);
+    assert!(
+        s.get("realtime").is_none(),
+        "lock-step has no pacing record"
+    );
+}
+
+#[test]
+fn a_killed_robot_stops_the_run_within_two_watchdog_times() {
+    let dir = tempfile::tempdir().unwrap();
+    let watchdog_ms = 200;
+    let mut served = Served::robot_sim(&["--period", "0.004", "--watchdog-ms", "200"]);
+    let out = dir.path().join("out");
+    let mut tasl = Command::new(env!("CARGO_BIN_EXE_tasl"))
+        .arg("run")
+        .arg(root().join(TASK))
+        .arg("--out")
+        .arg(&out)
+        .args([
+            "--robot",
+            &served.url(),
+            "--dt",
+            "0.004",
+            "--duration",
+            "60",
+        ])
+        .args(["--watchdog-ms", &watchdog_ms.to_string()])
+        .current_dir(root())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(1000));
+    let started = served
+        .log
+        .lock()
+        .unwrap()
+        .iter()
+        .any(|(_, l)| l.contains("real time"));
+    assert!(started, "robot-sim logged the real-time session");
+    served.child.kill().unwrap();
+    let killed = Instant::now();
+    let status = loop {
+        if let Some(s) = tasl.try_wait().unwrap() {
+            break s;
+        }
+        assert!(
+            killed.elapsed() < Duration::from_secs(10),
+            "tasl did not stop"
+        );
+        std::thread::sleep(Duration::from_millis(2));
+    };
+    let stopped = killed.elapsed();
+    let mut err = String::new();
+    std::io::Read::read_to_string(tasl.stderr.as_mut().unwrap(), &mut err).unwrap();
+    assert_eq!(status.code(), Some(3), "{err}");
+    assert!(err.contains("no state from the robot"), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(
+        stopped < Duration::from_millis(2 * watchdog_ms),
+        "stopped {stopped:?} after the kill"
+    );
+    let s = summary(&out);
+    assert_eq!(s["stop_reason"], "robot:robot_timeout");
+    assert!(s["link"]["received"].as_u64().unwrap() > 10);
+    let rt = &s["realtime"];
+    assert!(rt["period_error_us"]["median"].is_number(), "{rt}");
+    assert!(rt["compute_us"]["median"].is_number(), "{rt}");
+    assert!(rt["deadline_misses"].is_u64(), "{rt}");
+    // The trace has the ticks the summary counts.
+    assert_eq!(
+        Trace::read(&out).rows.len() as u64,
+        s["ticks"].as_u64().unwrap()
+    );
+}
+
+/// The UR5e's kinematic arm, recording every step; optionally its state turns NaN.
+struct Recorded {
+    inner: KinematicServedArm,
+    steps: Arc<Mutex<Vec<(Instant, Vec<f64>)>>>,
+    channels: Vec<Channel>,
+    nan_after: Option<usize>,
+    q: Vec<f64>,
+}
+
+impl ServedArm for Recorded {
+    fn joints(&self) -> &[JointInfo] {
+        self.inner.joints()
+    }
+    fn positions(&self) -> &[f64] {
+        &self.q
+    }
+    fn velocities(&self) -> Option<&[f64]> {
+        self.inner.velocities()
+    }
+    fn channels(&self) -> &[Channel] {
+        &self.channels
+    }
+    fn step(&mut self, qd: &[f64], dt: f64) {
+        self.inner.step(qd, dt);
+        self.q = self.inner.positions().to_vec();
+        let mut steps = self.steps.lock().unwrap();
+        steps.push((Instant::now(), qd.to_vec()));
+        if self.nan_after.is_some_and(|n| steps.len() > n) {
+            self.q[2] = f64::NAN;
+        }
+    }
+}
+
+struct InProcess {
+    addr: String,
+    steps: Arc<Mutex<Vec<(Instant, Vec<f64>)>>>,
+    stop: Arc<AtomicBool>,
+}
+
+impl Drop for InProcess {
+    fn drop(&mut self) {
+        self.stop.store(true, Ordering::Relaxed);
+    }
+}
+
+fn in_process(urdf: &str, channels: Vec<Channel>, nan_after: Option<usize>) -> InProcess {
+    let model = RobotModel::from_file(root().join(urdf)).unwrap();
+    let joints = joints_of(&model);
+    let q0: Vec<f64> = match urdf {
+        "urdf/ur5e.urdf" => vec![0.0, -1.5708, 1.5708, -1.5708, -1.5708, 0.0],
+        _ => vec![0.0; joints.len()],
+    };
+    let steps = Arc::new(Mutex::new(Vec::new()));
+    let arm = Recorded {
+        inner: KinematicServedArm::new(joints, q0.clone()),
+        steps: steps.clone(),
+        channels,
+        nan_after,
+        q: q0,
+    };
+    let socket = UdpSocket::bind("127.0.0.1:0").unwrap();
+    let addr = socket.local_addr().unwrap().to_string();
+    let settings = ServerSettings {
+        period: 0.004,
+        max_watchdog_ms: 100,
+    };
+    let mut side = RobotSide::new(socket, arm, settings).unwrap();
+    let stop = Arc::new(AtomicBool::new(false));
+    let s = stop.clone();
+    std::thread::spawn(move || side.serve(&s));
+    InProcess { addr, steps, stop }
+}
+
+#[test]
+fn a_killed_tasl_makes_the_robot_hold_within_its_watchdog() {
+    let served = in_process("urdf/ur5e.urdf", Vec::new(), None);
+    let dir = tempfile::tempdir().unwrap();
+    let mut tasl = Command::new(env!("CARGO_BIN_EXE_tasl"))
+        .arg("run")
+        .arg(root().join(TASK))
+        .arg("--out")
+        .arg(dir.path())
+        .args(["--robot", &format!("udp://{}", served.addr)])
+        .args(["--dt", "0.004", "--duration", "60", "--watchdog-ms", "100"])
+        .current_dir(root())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(800));
+    tasl.kill().unwrap();
+    let killed = Instant::now();
+    let _ = tasl.wait();
+    std::thread::sleep(Duration::from_millis(400));
+    let steps = served.steps.lock().unwrap().clone();
+    let moving_before = steps
+        .iter()
+        .filter(|(t, qd)| *t < killed && qd.iter().any(|v| *v != 0.0))
+        .count();
+    assert!(moving_before > 10, "the arm moved under tasl's commands");
+    // After the kill: the last non-zero command is applied within the watchdog time, and from
+    // then on the robot holds (zero velocity) on every cycle.
+    let last_moving = steps
+        .iter()
+        .filter(|(_, qd)| qd.iter().any(|v| *v != 0.0))
+        .map(|(t, _)| *t)
+        .max()
+        .unwrap();
+    let held_after = last_moving.saturating_duration_since(killed);
+    assert!(
+        held_after <= Duration::from_millis(100 + 8),
+        "still moving {held_after:?} after the kill"
+    );
+    assert!(
+        steps
+            .iter()
+            .any(|(t, _)| *t > killed + Duration::from_millis(150)),
+        "the robot keeps cycling while holding"
+    );
+}
+
+#[test]
+fn nan_in_the_state_stops_the_run_naming_the_joint() {
+    let served = in_process("urdf/ur5e.urdf", Vec::new(), Some(20));
+    let dir = tempfile::tempdir().unwrap();
+    let url = format!("udp://{}", served.addr);
+    let o = tasl_run(
+        &root().join(TASK),
+        dir.path(),
+        &["--robot", &url, "--lockstep"],
+    );
+    let err = stderr_of(&o);
+    assert_eq!(o.status.code(), Some(3), "{err}");
+    assert!(
+        err.contains("joint 'elbow_joint' position is not finite"),
+        "{err}"
+    );
+    let s = summary(dir.path());
+    assert_eq!(s["stop_reason"], "robot:robot_state_non_finite");
+    assert_eq!(
+        s["ticks"], 21,
+        "20 good states, then the NaN one stops the run"
+    );
+}
+
+#[test]
+fn a_robot_with_other_joints_is_refused_naming_them() {
+    let served = in_process("urdf/planar_2r.urdf", Vec::new(), None);
+    let dir = tempfile::tempdir().unwrap();
+    let url = format!("udp://{}", served.addr);
+    let o = tasl_run(
+        &root().join(TASK),
+        &dir.path().join("o"),
+        &["--robot", &url, "--lockstep"],
+    );
+    let err = stderr_of(&o);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("shoulder_pan_joint"), "{err}");
+    assert!(
+        err.contains("refused the task") || err.contains("does not fit"),
+        "{err}"
+    );
+    assert!(!dir.path().join("o/trace.csv").exists(), "nothing ran");
+    assert!(served.steps.lock().unwrap().is_empty(), "nothing moved");
+}
+
+#[test]
+fn a_channel_of_another_type_is_refused_naming_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let task = dir.path().join("with_input.task");
+    let text = std::fs::read_to_string(root().join(TASK)).unwrap().replace(
+        "../urdf/ur5e.urdf",
+        &root().join("urdf/ur5e.urdf").display().to_string(),
+    ) + "\ninput p_star: vector = vector(0, 0, 0)\noutput p_star_seen = p_star\n";
+    std::fs::write(&task, text).unwrap();
+    let served = in_process(
+        "urdf/ur5e.urdf",
+        vec![Channel {
+            name: "p_star".into(),
+            ty: ChannelType::Scalar,
+        }],
+        None,
+    );
+    let url = format!("udp://{}", served.addr);
+    let o = tasl_run(
+        &task,
+        &dir.path().join("o"),
+        &["--robot", &url, "--lockstep"],
+    );
+    let err = stderr_of(&o);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("p_star"), "{err}");
+    assert!(err.contains("scalar") && err.contains("vector"), "{err}");
+}
+
+#[test]
+fn a_robot_speaking_another_version_is_refused_with_both_versions() {
+    // A robot side of a future version: it answers every HELLO with REJECT(version).
+    use tasl::robots::udp::wire::{self, Header, Kind, Reject, RejectCode};
+    let socket = UdpSocket::bind("127.0.0.1:0").unwrap();
+    let url = format!("udp://{}", socket.local_addr().unwrap());
+    std::thread::spawn(move || {
+        let mut buf = vec![0u8; 65536];
+        let mut out = Vec::new();
+        while let Ok((n, from)) = socket.recv_from(&mut buf) {
+            let Ok(h) = wire::decode_header(&buf[..n]) else {
+                continue;
+            };
+            let reply = Header {
+                version: 2,
+                kind: Kind::Reject,
+                session: h.session,
+                seq: 1,
+                t_send: 0.0,
+                t_echo: h.t_send,
+            };
+            let reject = Reject {
+                code: RejectCode::Version,
+                robot_version: 2,
+                reason: "this robot speaks protocol version 2".into(),
+            };
+            wire::encode_reject(&mut out, &reply, &reject);
+            let _ = socket.send_to(&out, from);
+        }
+    });
+    let dir = tempfile::tempdir().unwrap();
+    let o = tasl_run(
+        &root().join(TASK),
+        dir.path(),
+        &["--robot", &url, "--lockstep"],
+    );
+    let err = stderr_of(&o);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("version 2") && err.contains("tasl speaks 1"),
+        "{err}"
+    );
+}
+
+#[test]
+fn no_robot_at_the_address_is_a_clear_error() {
+    // A bound but silent socket: HELLOs go unanswered.
+    let silent = UdpSocket::bind("127.0.0.1:0").unwrap();
+    let url = format!("udp://{}", silent.local_addr().unwrap());
+    let dir = tempfile::tempdir().unwrap();
+    let o = tasl_run(&root().join(TASK), dir.path(), &["--robot", &url]);
+    let err = stderr_of(&o);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("did not answer"), "{err}");
+    let o = tasl_run(
+        &root().join(TASK),
+        dir.path(),
+        &["--robot", "udp://nowhere"],
+    );
+    assert_eq!(
+        o.status.code(),
+        Some(2),
+        "a malformed --robot is a usage error"
+    );
+}
+
+#[test]
+fn the_python_robot_side_completes_the_task_at_the_in_process_pose() {
+    let mut cmd = Command::new("python3");
+    cmd.arg("bridges/python/tasl_robot.py").args([
+        "urdf/ur5e.urdf",
+        "--listen",
+        "127.0.0.1:0",
+        "--q0",
+        Q0,
+    ]);
+    let served = Served::start(cmd);
+    let dir = tempfile::tempdir().unwrap();
+    let net = dir.path().join("net");
+    let o = tasl_run(
+        &root().join(TASK),
+        &net,
+        &["--robot", &served.url(), "--lockstep"],
+    );
+    assert_eq!(o.status.code(), Some(0), "{}", stderr_of(&o));
+    let sim = dir.path().join("sim");
+    let o = tasl_run(&root().join(TASK), &sim, &[]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr_of(&o));
+    // Python floats are IEEE doubles and the side integrates q += dt·q̇ as tasl does, and the
+    // wire carries f64 exactly: the same trajectory, bit for bit up to 1e-12.
+    compare_columns(&Trace::read(&net), &Trace::read(&sim), 1e-12);
+    assert_eq!(summary(&net)["stop_reason"], "monitor:reached");
+}
