@@ -15,7 +15,7 @@ fn round_trip(c: &mut Criterion) {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/urdf/ur5e.urdf");
     let model = RobotModel::from_file(path).expect("urdf/ur5e.urdf loads");
     let joints = joints_of(&model);
-    let q0 = vec![0.0, -1.5708, 1.5708, -1.5708, -1.5708, 0.0];
+    let q0 = vec![0.0, -1.2, 1.2, -1.2, -1.2, 0.0];
     let task_joints: Vec<(String, (f64, f64))> = joints
         .iter()
         .map(|j| (j.name.clone(), (j.lower, j.upper)))

@@ -342,7 +342,8 @@ def main(argv=None):
     q0 = []
     for j in joints:
         lo, hi = j["lower"], j["upper"]
-        q0.append(0.5 * (lo + hi) if math.isfinite(lo) and math.isfinite(hi) else 0.0)
+        # As `tasl robot-sim`: 0, clamped into the joint's limits.
+        q0.append(min(max(0.0, lo), hi))
     for item in filter(None, args.q0.split(",")):
         name, _, value = item.partition("=")
         names = [j["name"] for j in joints]

@@ -41,8 +41,8 @@ pub enum RobotSimError {
     Urdf {
         /// The file.
         path: PathBuf,
-        /// The error.
-        source: tasl::robot::UrdfError,
+        /// The error (boxed: it is large).
+        source: Box<tasl::robot::UrdfError>,
     },
     /// `--q0` names a joint the URDF does not have.
     #[error("--q0: unknown joint `{name}`; joints: {}", known.join(", "))]
@@ -79,7 +79,7 @@ pub fn run(args: &RobotSimArgs) -> ExitCode {
 fn serve(args: &RobotSimArgs) -> Result<(), RobotSimError> {
     let model = RobotModel::from_file(&args.urdf).map_err(|source| RobotSimError::Urdf {
         path: args.urdf.clone(),
-        source,
+        source: Box::new(source),
     })?;
     let joints = joints_of(&model);
     let mut q0: Vec<f64> = joints

@@ -196,10 +196,13 @@ fn a_killed_robot_stops_the_run_within_two_watchdog_times() {
     );
 }
 
+/// Every step of a served arm: when, and the velocity applied.
+type StepLog = Arc<Mutex<Vec<(Instant, Vec<f64>)>>>;
+
 /// The UR5e's kinematic arm, recording every step; optionally its state turns NaN.
 struct Recorded {
     inner: KinematicServedArm,
-    steps: Arc<Mutex<Vec<(Instant, Vec<f64>)>>>,
+    steps: StepLog,
     channels: Vec<Channel>,
     nan_after: Option<usize>,
     q: Vec<f64>,
@@ -231,7 +234,7 @@ impl ServedArm for Recorded {
 
 struct InProcess {
     addr: String,
-    steps: Arc<Mutex<Vec<(Instant, Vec<f64>)>>>,
+    steps: StepLog,
     stop: Arc<AtomicBool>,
 }
 
@@ -245,6 +248,8 @@ fn in_process(urdf: &str, channels: Vec<Channel>, nan_after: Option<usize>) -> I
     let model = RobotModel::from_file(root().join(urdf)).unwrap();
     let joints = joints_of(&model);
     let q0: Vec<f64> = match urdf {
+        // The task's `initial` values, as written in tasks/move_to_pose.task.
+        #[allow(clippy::approx_constant)]
         "urdf/ur5e.urdf" => vec![0.0, -1.5708, 1.5708, -1.5708, -1.5708, 0.0],
         _ => vec![0.0; joints.len()],
     };
