@@ -553,6 +553,28 @@ mod tests {
     }
 
     #[test]
+    fn robot_targets() {
+        assert_eq!(parse_robot("sim"), Ok(RobotTarget::Sim));
+        assert_eq!(
+            parse_robot("udp://127.0.0.1:30200"),
+            Ok(RobotTarget::Udp("127.0.0.1:30200".into()))
+        );
+        assert_eq!(
+            parse_robot("udp://robot.local:1"),
+            Ok(RobotTarget::Udp("robot.local:1".into()))
+        );
+        for bad in [
+            "udp://host",
+            "udp://:1",
+            "udp://h:99999",
+            "tcp://h:1",
+            "simulated",
+        ] {
+            assert!(parse_robot(bad).is_err(), "{bad}");
+        }
+    }
+
+    #[test]
     fn suggestions() {
         let joints = [
             "shoulder_pan_joint",

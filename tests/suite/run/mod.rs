@@ -5,6 +5,7 @@ mod examples;
 mod golden;
 mod input_fuzz;
 mod inputs;
+mod link_stop;
 mod network;
 mod readme_example;
 mod runtime;
