@@ -206,6 +206,8 @@ struct Recorded {
     channels: Vec<Channel>,
     nan_after: Option<usize>,
     q: Vec<f64>,
+    /// Channel 0's sample (x, y, z) while it is valid: for this many steps.
+    sample: ([f64; 3], usize),
 }
 
 impl ServedArm for Recorded {
@@ -220,6 +222,13 @@ impl ServedArm for Recorded {
     }
     fn channels(&self) -> &[Channel] {
         &self.channels
+    }
+    fn read_channel(&mut self, index: usize, out: &mut [f64]) -> bool {
+        let valid = index == 0 && self.steps.lock().unwrap().len() < self.sample.1;
+        if valid {
+            out.copy_from_slice(&self.sample.0);
+        }
+        valid
     }
     fn step(&mut self, qd: &[f64], dt: f64) {
         self.inner.step(qd, dt);
@@ -245,6 +254,15 @@ impl Drop for InProcess {
 }
 
 fn in_process(urdf: &str, channels: Vec<Channel>, nan_after: Option<usize>) -> InProcess {
+    in_process_with(urdf, channels, nan_after, ([0.0; 3], 0))
+}
+
+fn in_process_with(
+    urdf: &str,
+    channels: Vec<Channel>,
+    nan_after: Option<usize>,
+    sample: ([f64; 3], usize),
+) -> InProcess {
     let model = RobotModel::from_file(root().join(urdf)).unwrap();
     let joints = joints_of(&model);
     let q0: Vec<f64> = match urdf {
@@ -260,6 +278,7 @@ fn in_process(urdf: &str, channels: Vec<Channel>, nan_after: Option<usize>) -> I
         channels,
         nan_after,
         q: q0,
+        sample,
     };
     let socket = UdpSocket::bind("127.0.0.1:0").unwrap();
     let addr = socket.local_addr().unwrap().to_string();
@@ -366,15 +385,60 @@ fn a_robot_with_other_joints_is_refused_naming_them() {
     assert!(served.steps.lock().unwrap().is_empty(), "nothing moved");
 }
 
-#[test]
-fn a_channel_of_another_type_is_refused_naming_it() {
-    let dir = tempfile::tempdir().unwrap();
-    let task = dir.path().join("with_input.task");
+/// tasks/move_to_pose.task with a vector input `p_star`, traced as output `p_star_seen`.
+fn task_with_input(dir: &std::path::Path) -> std::path::PathBuf {
+    let task = dir.join("with_input.task");
     let text = std::fs::read_to_string(root().join(TASK)).unwrap().replace(
         "../urdf/ur5e.urdf",
         &root().join("urdf/ur5e.urdf").display().to_string(),
     ) + "\ninput p_star: vector = vector(0, 0, 0)\noutput p_star_seen = p_star\n";
     std::fs::write(&task, text).unwrap();
+    task
+}
+
+#[test]
+fn a_robot_channel_feeds_the_task_input_and_its_dropout_goes_stale() {
+    let dir = tempfile::tempdir().unwrap();
+    let task = task_with_input(dir.path());
+    let vector = Channel {
+        name: "p_star".into(),
+        ty: ChannelType::Vector,
+    };
+    // Valid for the first 30 robot steps, then dropouts only.
+    let served = in_process_with("urdf/ur5e.urdf", vec![vector], None, ([0.1, -0.2, 0.3], 30));
+    let url = format!("udp://{}", served.addr);
+    let out = dir.path().join("o");
+    let o = tasl_run(
+        &task,
+        &out,
+        &["--robot", &url, "--lockstep", "--watchdog-ms", "20"],
+    );
+    let err = stderr_of(&o);
+    let t = Trace::read(&out);
+    let cell = |name: &str, k: usize| t.rows[k][t.col(name)].parse::<f64>().unwrap();
+    // The sample reaches the task from the first tick on.
+    assert_eq!(cell("p_star_seen.x", 0), 0.1);
+    assert_eq!(cell("p_star_seen.y", 5), -0.2);
+    assert_eq!(cell("p_star_seen.z", 29), 0.3);
+    // After the dropouts the channel goes stale (20 ms watchdog at 1 ms per tick) and the
+    // consecutive stale ticks stop the run (exit 2, --max-failures 10).
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    let s = summary(&out);
+    assert!(
+        s["failures_by_reason"]["stale_input"].as_u64().unwrap() >= 10,
+        "{s}"
+    );
+    let ticks = s["ticks"].as_u64().unwrap();
+    assert!(
+        (50..=62).contains(&ticks),
+        "stale after ~30 + 20 ticks, then 10 more: {ticks}"
+    );
+}
+
+#[test]
+fn a_channel_of_another_type_is_refused_naming_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let task = task_with_input(dir.path());
     let served = in_process(
         "urdf/ur5e.urdf",
         vec![Channel {
