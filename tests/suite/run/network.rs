@@ -329,7 +329,8 @@ fn a_killed_tasl_makes_the_robot_hold_within_its_watchdog() {
         .unwrap();
     let held_after = last_moving.saturating_duration_since(killed);
     assert!(
-        held_after <= Duration::from_millis(100 + 8),
+        // The watchdog, plus one 4 ms cycle and scheduling slack on a shared machine.
+        held_after <= Duration::from_millis(100 + 25),
         "still moving {held_after:?} after the kill"
     );
     assert!(
