@@ -168,6 +168,9 @@ fn lockstep_session_integrates_every_command_exactly() {
     assert_eq!(robot.stats().late_or_duplicate, 0);
     assert_eq!(robot.stats().missing, 0);
     drop(robot);
+    // Let the robot side take the closing hold before it is stopped (it does not drain its
+    // socket on stop, and a loaded machine may delay it).
+    std::thread::sleep(Duration::from_millis(100));
     let side = served.stop();
     // 200 commands and the hold that closing the session sends.
     assert_eq!(side.counts().applied, 201);
