@@ -4,8 +4,27 @@
 //! A [`LimitSource`] declares once, when the controller is compiled, which variables and
 //! which sides it bounds; each tick it tightens their intervals from the current positions.
 //! The intervals of all sources are intersected into one box row per variable. The URDF joint
-//! limits ([`JointLimits`]) and the task's own velocity bounds ([`TaskVelocityBounds`]) are
-//! the two built-in sources.
+//! velocity limits ([`JointLimits`]) and the task's own velocity bounds
+//! ([`TaskVelocityBounds`]) are the two built-in sources.
+//!
+//! The joints' position and acceleration limits are applied after the sources, in a fixed
+//! order of priority, so that the box is never empty because of the limits alone:
+//!
+//! 1. `V`: the intersection of the sources (velocity limits, task bounds, extra sources).
+//! 2. `P`: the position rows `K (lo + m − q) ≤ q̇ ≤ K (hi − m − q)`, tightened by the braking
+//!    rows `q̇ ≤ β(hi − m − q)`, `q̇ ≥ −β(q − lo − m)` with
+//!    `β(d) = −a·dt/2 + √((a·dt/2)² + 2·a·d)` (0 for `d ≤ 0`): the discrete form of
+//!    `√(2 a d)`, the speed from which braking at `a` per tick stops exactly at the limit.
+//!    `V ∩ P`; if they are disjoint (a joint outside its limits, faster than `V` allows
+//!    back), the point of `V` nearest to `P`: the joint returns at its velocity limit.
+//! 3. `A`: `q̇ₖ₋₁ − a·dt ≤ q̇ ≤ q̇ₖ₋₁ + a·dt` around the previous command. Intersected the
+//!    same way; if disjoint, the point of `A` nearest to the rest: the command changes by the
+//!    most the arm accepts, towards the limits' box.
+//!
+//! A joint outside its limits (started there, or pushed by contact) thus gets a box that
+//! forces it back in at `K · excess`, at most `v_max`, reached at `a_max`; inside, the braking
+//! rows keep `P ∩ A` non-empty (decelerating by `a·dt` from `β(d)` gives exactly `β` of the
+//! next tick's distance), so position, velocity and acceleration limits hold together.
 
 use super::assembly::{negate, Nz, RowBuilder};
 use super::layout::Layout;
@@ -79,18 +98,141 @@ pub trait LimitSource: std::fmt::Debug + Send {
 #[derive(Clone, Debug)]
 struct JointLimit {
     var: VarId,
-    position: Option<(f64, f64)>,
     velocity: Option<f64>,
 }
 
-/// URDF joint limits: position limits as `K (lo + margin − q) ≤ q̇ ≤ K (hi − margin − q)`,
-/// velocity limits as `|q̇| ≤ v_max`, as the task's [`LimitSettings`](crate::task::LimitSettings)
-/// enable them.
+/// URDF joint velocity limits `|q̇| ≤ v_max`, as the task's
+/// [`LimitSettings`](crate::task::LimitSettings) enable them. (The position and acceleration
+/// limits are applied after all sources, see the module documentation.)
 #[derive(Clone, Debug)]
 pub struct JointLimits {
     joints: Vec<JointLimit>,
+}
+
+/// One joint's position and acceleration limits, applied after the sources.
+#[derive(Clone, Debug)]
+struct JointMotion {
+    var: VarId,
+    /// `(lo + margin, hi − margin)`.
+    position: Option<(f64, f64)>,
+    acceleration: Option<f64>,
+}
+
+/// The joints' position-limit, braking and acceleration rows of a task.
+#[derive(Clone, Debug)]
+struct MotionLimits {
+    /// By variable index; `None` for variables without such limits.
+    joints: Vec<Option<JointMotion>>,
     gain: f64,
-    margin: f64,
+}
+
+impl MotionLimits {
+    fn from_task(task: &Task) -> MotionLimits {
+        let limits = task.limits();
+        let joints = task
+            .graph()
+            .variables()
+            .iter()
+            .enumerate()
+            .map(|(i, info)| {
+                let var = VarId(i as u32);
+                let m = JointMotion {
+                    var,
+                    position: limits
+                        .position_limits(info)
+                        .map(|(lo, hi)| (lo + limits.margin, hi - limits.margin)),
+                    acceleration: limits.acceleration_limit(var, info),
+                };
+                (m.position.is_some() || m.acceleration.is_some()).then_some(m)
+            })
+            .collect();
+        MotionLimits {
+            joints,
+            gain: limits.gain,
+        }
+    }
+
+    fn declare(&self) -> impl Iterator<Item = BoxSides> + '_ {
+        self.joints.iter().flatten().map(|j| BoxSides {
+            var: j.var,
+            lower: true,
+            upper: true,
+        })
+    }
+
+    /// Narrows `v` (the sources' interval of `var`) by the position, braking and acceleration
+    /// rows, by the priority rule of the module documentation. Never empty if `v` is not.
+    fn narrow(
+        &self,
+        var: VarId,
+        v: (f64, f64),
+        state: &MotionState<'_>,
+        with_acceleration: bool,
+    ) -> (f64, f64) {
+        let Some(j) = self.joints.get(var.index()).and_then(Option::as_ref) else {
+            return v;
+        };
+        let mut b = v;
+        if let Some((lo, hi)) = j.position {
+            let q = state.positions[var.index()];
+            let (mut pl, mut pu) = (self.gain * (lo - q), self.gain * (hi - q));
+            // Outside, K · excess alone would only approach the limit exponentially; a small
+            // extra speed brings the joint inside in finite time.
+            if q > hi {
+                pu -= RECOVERY_SPEED;
+            }
+            if q < lo {
+                pl += RECOVERY_SPEED;
+            }
+            if let Some(a) = j.acceleration {
+                pu = pu.min(braking_speed(a, state.dt, hi - q));
+                pl = pl.max(-braking_speed(a, state.dt, q - lo));
+            }
+            b = intersect_or_nearest(b, (pl, pu));
+        }
+        if let Some(a) = j.acceleration.filter(|_| with_acceleration) {
+            let prev = state.previous[var.index()];
+            let step = a * state.dt;
+            b = intersect_or_nearest((prev - step, prev + step), b);
+        }
+        b
+    }
+}
+
+/// Speed (rad/s or m/s) added to `K · excess` when a joint is outside its position limits, so
+/// that it gets back inside in finite time rather than only asymptotically.
+pub const RECOVERY_SPEED: f64 = 0.01;
+
+/// The state the position and acceleration rows depend on, besides the sources'.
+pub(crate) struct MotionState<'a> {
+    /// Current positions, by variable.
+    pub(crate) positions: &'a [f64],
+    /// Previous command, by variable (zero at the start and after a failed tick).
+    pub(crate) previous: &'a [f64],
+    /// Time since the previous command (s).
+    pub(crate) dt: f64,
+}
+
+/// The highest speed towards a limit at distance `d` from which braking at `a` every tick of
+/// `dt` stops at the limit: the root of `v²/(2a) + v·dt/2 = d`, 0 at or beyond the limit.
+pub(crate) fn braking_speed(a: f64, dt: f64, d: f64) -> f64 {
+    if d <= 0.0 {
+        return 0.0;
+    }
+    let h = 0.5 * a * dt;
+    (h * h + 2.0 * a * d).sqrt() - h
+}
+
+/// `keep ∩ other`, or if they are disjoint the point of `keep` nearest to `other`.
+fn intersect_or_nearest(keep: (f64, f64), other: (f64, f64)) -> (f64, f64) {
+    let (lo, hi) = (keep.0.max(other.0), keep.1.min(other.1));
+    if lo <= hi {
+        (lo, hi)
+    } else if other.1 < keep.0 {
+        (keep.0, keep.0)
+    } else {
+        (keep.1, keep.1)
+    }
 }
 
 impl JointLimits {
@@ -104,16 +246,11 @@ impl JointLimits {
             .enumerate()
             .map(|(i, info)| JointLimit {
                 var: VarId(i as u32),
-                position: limits.position_limits(info),
                 velocity: limits.velocity_limit(info),
             })
-            .filter(|j| j.position.is_some() || j.velocity.is_some())
+            .filter(|j| j.velocity.is_some())
             .collect();
-        JointLimits {
-            joints,
-            gain: limits.gain,
-            margin: limits.margin,
-        }
+        JointLimits { joints }
     }
 }
 
@@ -129,16 +266,11 @@ impl LimitSource for JointLimits {
             .collect()
     }
 
-    fn tighten(&self, positions: &[f64], boxes: &mut VelocityBoxes) {
+    fn tighten(&self, _positions: &[f64], boxes: &mut VelocityBoxes) {
         for j in &self.joints {
             if let Some(v) = j.velocity {
                 boxes.at_least(j.var, -v);
                 boxes.at_most(j.var, v);
-            }
-            if let Some((pl, pu)) = j.position {
-                let q = positions[j.var.index()];
-                boxes.at_least(j.var, self.gain * (pl + self.margin - q));
-                boxes.at_most(j.var, self.gain * (pu - self.margin - q));
             }
         }
     }
@@ -196,6 +328,17 @@ struct BoxRow {
     lb_row: Option<usize>,
 }
 
+impl BoxRow {
+    fn write(&self, lo: f64, hi: f64, b: &mut [f64]) {
+        if let Some(q) = self.ub_row {
+            b[q] = hi;
+        }
+        if let Some(q) = self.lb_row {
+            b[q] = -lo;
+        }
+    }
+}
+
 /// A box row whose interval is empty at this tick's positions.
 pub(crate) struct EmptyBox {
     pub(crate) var: VarId,
@@ -207,6 +350,11 @@ pub(crate) struct EmptyBox {
 #[derive(Debug)]
 pub(crate) struct BoxRows {
     sources: Vec<Box<dyn LimitSource>>,
+    motion: MotionLimits,
+    /// This tick's final interval of each box row (all rows of the priority rule).
+    enforced: Vec<(f64, f64)>,
+    /// This tick's interval of each box row without the acceleration rows.
+    unlimited: Vec<(f64, f64)>,
     rows: Vec<BoxRow>,
     boxes: VelocityBoxes,
 }
@@ -215,14 +363,17 @@ impl BoxRows {
     /// Declares the rows of `sources`: per variable in index order, the upper row, then the
     /// lower row, for the sides any source bounds.
     pub(crate) fn new(
+        task: &Task,
         sources: Vec<Box<dyn LimitSource>>,
         layout: &Layout,
         builder: &mut RowBuilder,
     ) -> BoxRows {
         let n = layout.variables();
         let (mut lower, mut upper) = (vec![false; n], vec![false; n]);
-        for s in &sources {
-            for d in s.declare() {
+        let motion = MotionLimits::from_task(task);
+        let declared = sources.iter().flat_map(|s| s.declare());
+        {
+            for d in declared.chain(motion.declare()) {
                 // A source may only name variables of the task; others have no column.
                 if let (Some(l), Some(u)) =
                     (lower.get_mut(d.var.index()), upper.get_mut(d.var.index()))
@@ -248,6 +399,9 @@ impl BoxRows {
         }
         BoxRows {
             sources,
+            motion,
+            enforced: vec![(0.0, 0.0); rows.len()],
+            unlimited: vec![(0.0, 0.0); rows.len()],
             rows,
             boxes: VelocityBoxes::new(n),
         }
@@ -261,13 +415,18 @@ impl BoxRows {
         }
     }
 
-    /// Writes the box rows' entries of `b` at `positions`.
-    pub(crate) fn fill_b(&mut self, positions: &[f64], b: &mut [f64]) -> Result<(), EmptyBox> {
+    /// Writes the box rows' entries of `b` at `state`. Fails only when the sources' own
+    /// intervals are empty.
+    pub(crate) fn fill_b(
+        &mut self,
+        state: &MotionState<'_>,
+        b: &mut [f64],
+    ) -> Result<(), EmptyBox> {
         self.boxes.reset();
         for s in &self.sources {
-            s.tighten(positions, &mut self.boxes);
+            s.tighten(state.positions, &mut self.boxes);
         }
-        for r in &self.rows {
+        for (k, r) in self.rows.iter().enumerate() {
             let (lo, hi) = self.boxes.interval(r.var);
             if lo > hi {
                 return Err(EmptyBox {
@@ -276,13 +435,38 @@ impl BoxRows {
                     upper: hi,
                 });
             }
-            if let Some(q) = r.ub_row {
-                b[q] = hi;
-            }
-            if let Some(q) = r.lb_row {
-                b[q] = -lo;
-            }
+            self.unlimited[k] = self.motion.narrow(r.var, (lo, hi), state, false);
+            let (lo, hi) = self.motion.narrow(r.var, (lo, hi), state, true);
+            self.enforced[k] = (lo, hi);
+            r.write(lo, hi, b);
         }
         Ok(())
+    }
+
+    /// Whether any box row has an acceleration limit.
+    pub(crate) fn limits_acceleration(&self) -> bool {
+        self.motion.joints.iter().flatten().any(|j| j.acceleration.is_some())
+    }
+
+    /// Writes the box rows without their acceleration rows into `b` (the rate limiter's
+    /// fallback when the full QP is infeasible).
+    pub(crate) fn write_without_acceleration(&self, b: &mut [f64]) {
+        for (r, (lo, hi)) in self.rows.iter().zip(&self.unlimited) {
+            r.write(*lo, *hi, b);
+        }
+    }
+
+    /// Clamps `x` into this tick's enforced intervals (the solver meets them only to its
+    /// tolerance; a fallback solve may not meet the acceleration rows at all). Returns whether
+    /// anything moved by more than the solver's round-off.
+    pub(crate) fn clamp(&self, layout: &Layout, x: &mut [f64]) -> bool {
+        let mut moved = false;
+        for (r, (lo, hi)) in self.rows.iter().zip(&self.enforced) {
+            let c = layout.column(r.var.index());
+            let v = x[c].clamp(*lo, *hi);
+            moved |= (v - x[c]).abs() > 1e-6;
+            x[c] = v;
+        }
+        moved
     }
 }

@@ -22,7 +22,9 @@ mod rows;
 mod tick;
 
 pub use error::{CompileError, TickError};
-pub use limits::{BoxSides, JointLimits, LimitSource, TaskVelocityBounds, VelocityBoxes};
+pub use limits::{
+    BoxSides, JointLimits, LimitSource, TaskVelocityBounds, VelocityBoxes, RECOVERY_SPEED,
+};
 pub use tick::{TickReport, TickTiming};
 
 use crate::expr::{AnyExpr, Evaluator, ExprId, InputId, Scalar, Value, VarId, VarKind};
@@ -40,6 +42,16 @@ pub struct ControllerSettings {
     pub regularization: f64,
     /// Tolerances and iteration limit of the QP backend.
     pub solver: SolverSettings,
+    /// Control period (s) assumed by the acceleration rows when the tick times give none: at
+    /// the first tick (relative to a robot at rest) and when `t` does not advance.
+    pub period: f64,
+    /// Singularity-robust damping factor λ: each tick, every joint's regularization weight
+    /// becomes `w_i + λ · E` with `E = ½ Σ w_c r_c²` over the soft rows (weight `w_c`,
+    /// right-hand side `r_c`, the velocity the row asks for): the Levenberg–Marquardt damping
+    /// of Sugihara (IEEE T-RO 27(5), 2011), which is large far from a goal (an unreachable
+    /// target near a singular, stretched-out pose) and vanishes as the task converges. 0 turns
+    /// it off.
+    pub damping: f64,
 }
 
 impl Default for ControllerSettings {
@@ -47,9 +59,14 @@ impl Default for ControllerSettings {
         ControllerSettings {
             regularization: 1e-4,
             solver: SolverSettings::default(),
+            period: 1e-3,
+            damping: DEFAULT_DAMPING,
         }
     }
 }
+
+/// Default of [`ControllerSettings::damping`].
+pub const DEFAULT_DAMPING: f64 = 1e-2;
 
 /// The last tick's QP, for inspection and tests.
 #[derive(Clone, Copy, Debug)]
@@ -90,6 +107,12 @@ pub struct Controller<B: QpBackend = ClarabelQp> {
     x: Vec<f64>,
     qp: B,
     velocities: Vec<f64>,
+    /// Time of the last tick, for the acceleration rows' dt.
+    last_time: Option<f64>,
+    /// Regularization weight of each joint column before damping.
+    joint_weights: Vec<(usize, f64)>,
+    period: f64,
+    damping: f64,
     invalid_inputs: Vec<Option<String>>,
     monitor_inside: Vec<bool>,
     report: TickReport,
@@ -133,7 +156,7 @@ impl<B: QpBackend> Controller<B> {
         let (mut rows, slacks) = rows::build(&specs, &task, &eval, &mut layout, &mut builder);
         let mut sources = task_limit_sources(&task);
         sources.extend(extra);
-        let mut boxes = BoxRows::new(sources, &layout, &mut builder);
+        let mut boxes = BoxRows::new(&task, sources, &layout, &mut builder);
         let assembled = builder.finish(layout.columns());
         let structure = assembled.structure;
         rows.iter_mut()
@@ -141,8 +164,20 @@ impl<B: QpBackend> Controller<B> {
         boxes.shift_inequalities(structure.n_eq);
         let nz_row = nonzero_rows(&structure, &rows);
         let p = regularization(&task, &layout, settings.regularization);
+        let joint_weights = task
+            .graph()
+            .variables()
+            .iter()
+            .enumerate()
+            .filter(|(_, info)| info.kind == VarKind::Joint)
+            .map(|(i, _)| (layout.column(i), p[layout.column(i)]))
+            .collect();
         let qp = B::new(&structure, &settings.solver)?;
         Ok(Controller {
+            last_time: None,
+            joint_weights,
+            period: settings.period,
+            damping: settings.damping.max(0.0),
             a: vec![0.0; structure.nnz()],
             b: vec![0.0; structure.rows()],
             x: vec![0.0; layout.columns()],
@@ -231,6 +266,15 @@ impl<B: QpBackend> Controller<B> {
         &self.velocities
     }
 
+    /// Forgets the previous command and tick time, as for a robot at rest: the next tick's
+    /// acceleration rows start from zero velocity over [`ControllerSettings::period`]. Call it
+    /// when a run restarts with the same controller.
+    pub fn reset_motion(&mut self) {
+        self.velocities.iter_mut().for_each(|v| *v = 0.0);
+        self.x.iter_mut().for_each(|v| *v = 0.0);
+        self.last_time = None;
+    }
+
     /// The report of the last tick.
     pub fn report(&self) -> &TickReport {
         &self.report
@@ -301,6 +345,20 @@ fn check_settings(settings: &ControllerSettings) -> Result<(), CompileError> {
             name: "regularization",
             rule: "finite",
             value: settings.regularization,
+        });
+    }
+    if !(settings.period.is_finite() && settings.period > 0.0) {
+        return Err(CompileError::Settings {
+            name: "period",
+            rule: "positive and finite",
+            value: settings.period,
+        });
+    }
+    if !(settings.damping.is_finite() && settings.damping >= 0.0) {
+        return Err(CompileError::Settings {
+            name: "damping",
+            rule: "finite and not negative",
+            value: settings.damping,
         });
     }
     Ok(())

@@ -136,6 +136,8 @@ pub(crate) struct Row {
     eq_row: Option<usize>,
     ub_row: Option<usize>,
     lb_row: Option<usize>,
+    /// The slack column of a soft row.
+    pub(crate) slack: Option<usize>,
 }
 
 /// The slack weight of one soft row: its column of `P` takes the constraint's weight.
@@ -194,8 +196,10 @@ pub(crate) fn build(
                 )
             })
             .collect();
+        let mut slack = None;
         if p.soft {
             let column = layout.add_slack();
+            slack = Some(column);
             slacks.push(SlackWeight {
                 constraint: p.constraint,
                 weight: task.constraints()[p.constraint].weight(),
@@ -215,6 +219,7 @@ pub(crate) fn build(
             eq_row: None,
             ub_row: None,
             lb_row: None,
+            slack,
         };
         if p.equality {
             row.eq_row = Some(builder.push_eq(entries));
@@ -243,6 +248,23 @@ impl Row {
         [self.eq_row, self.ub_row, self.lb_row]
             .into_iter()
             .flatten()
+    }
+
+    /// The velocity `J ẋ` this row asks for once `b` is filled: the equality's right-hand
+    /// side, or for a band the distance of 0 from it (0 inside).
+    pub(crate) fn demand(&self, b: &[f64]) -> f64 {
+        if let Some(q) = self.eq_row {
+            return b[q];
+        }
+        let hi = self.ub_row.map_or(f64::INFINITY, |q| b[q]);
+        let lo = self.lb_row.map_or(f64::NEG_INFINITY, |q| -b[q]);
+        if hi < 0.0 {
+            hi
+        } else if lo > 0.0 {
+            lo
+        } else {
+            0.0
+        }
     }
 
     /// Writes this row's entries of `b` from the tick's values and tangents (table above).

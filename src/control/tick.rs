@@ -1,5 +1,6 @@
 //! One control tick: check the inputs, evaluate, watch the monitors, assemble, solve.
 
+use super::limits::MotionState;
 use super::{Controller, TickError};
 use crate::solver::QpBackend;
 use crate::task::MonitorAction;
@@ -29,6 +30,10 @@ pub struct TickReport {
     /// position or time, an invalid input), [`Controller::value`] still shows the last
     /// evaluated tick, which a recorder should not present as this tick's.
     pub evaluated: bool,
+    /// Whether the command was rate-limited after the solve: the QP with the acceleration rows
+    /// was infeasible (a hard constraint asked for a faster change than the arm accepts), so
+    /// the solution without them was clamped into the acceleration limits.
+    pub rate_limited: bool,
 }
 
 impl<B: QpBackend> Controller<B> {
@@ -38,9 +43,11 @@ impl<B: QpBackend> Controller<B> {
         self.report.events.clear();
         self.report.exit = None;
         self.report.evaluated = false;
+        self.report.rate_limited = false;
         match self.tick_inner(t) {
             Ok(()) => Ok(&self.report),
             Err(e) => {
+                // The robot was commanded zero: the next tick's acceleration rows start there.
                 self.velocities.iter_mut().for_each(|v| *v = 0.0);
                 self.x.iter_mut().for_each(|v| *v = 0.0);
                 Err(e)
@@ -56,14 +63,35 @@ impl<B: QpBackend> Controller<B> {
         let evaluated = Instant::now();
         // Monitors see this tick's values whatever the solver does.
         self.watch_monitors();
-        self.fill_qp()?;
+        let dt = match self.last_time {
+            Some(prev) if t > prev => t - prev,
+            _ => self.period,
+        };
+        self.last_time = Some(t);
+        self.fill_qp(dt)?;
         let assembled = Instant::now();
         if self.structure.rows() == 0 {
             // Nothing constrains the motion: the minimizer of ½ xᵀ H x is x = 0.
             self.x.iter_mut().for_each(|v| *v = 0.0);
         } else {
-            let x = self.qp.solve(&self.p, &self.a, &self.b)?;
-            self.x.copy_from_slice(x);
+            match self.qp.solve(&self.p, &self.a, &self.b) {
+                Ok(x) => self.x.copy_from_slice(x),
+                Err(e) => {
+                    if !self.boxes.limits_acceleration() {
+                        return Err(e.into());
+                    }
+                    // A hard row asks for a faster change than the arm accepts: solve without
+                    // the acceleration rows and rate-limit the result (as libfranka's
+                    // `limitRate` does), so the command stays one the arm accepts.
+                    self.boxes.write_without_acceleration(&mut self.b);
+                    let x = self.qp.solve(&self.p, &self.a, &self.b)?;
+                    self.x.copy_from_slice(x);
+                    self.report.rate_limited = true;
+                }
+            }
+        }
+        if self.boxes.clamp(&self.layout, &mut self.x) {
+            self.report.rate_limited = true;
         }
         for (v, col) in self.velocities.iter_mut().zip(self.layout.var_columns()) {
             *v = self.x[*col];
@@ -124,7 +152,7 @@ impl<B: QpBackend> Controller<B> {
     }
 
     /// Fills `P` (slack weights), `A` and `b` from this tick's evaluation.
-    fn fill_qp(&mut self) -> Result<(), TickError> {
+    fn fill_qp(&mut self, dt: f64) -> Result<(), TickError> {
         let constraints = self.task.constraints();
         for s in &self.slacks {
             let w = self.eval.scalar(s.weight);
@@ -158,14 +186,41 @@ impl<B: QpBackend> Controller<B> {
                     what: fault.what(),
                 })?;
         }
+        if self.damping > 0.0 {
+            self.damp_joints();
+        }
         let positions = self.eval.positions();
+        let state = MotionState {
+            positions,
+            previous: &self.velocities,
+            dt,
+        };
         self.boxes
-            .fill_b(positions, &mut self.b)
+            .fill_b(&state, &mut self.b)
             .map_err(|e| TickError::InfeasibleBounds {
                 var: self.task.graph().variables()[e.var.index()].name.clone(),
                 lower: e.lower,
                 upper: e.upper,
                 position: positions[e.var.index()],
             })
+    }
+}
+
+impl<B: QpBackend> Controller<B> {
+    /// Sets every joint's weight to `w_i + λ E`, `E = ½ Σ w_c r_c²` over the soft rows (see
+    /// [`ControllerSettings::damping`](super::ControllerSettings::damping)). Needs this tick's
+    /// slack weights in `P` and right-hand sides in `b`.
+    fn damp_joints(&mut self) {
+        let mut energy = 0.0;
+        for row in &self.rows {
+            if let Some(s) = row.slack {
+                let r = row.demand(&self.b);
+                energy += 0.5 * self.p[s] * r * r;
+            }
+        }
+        let extra = self.damping * energy;
+        for (col, w) in &self.joint_weights {
+            self.p[*col] = w + extra;
+        }
     }
 }

@@ -125,6 +125,20 @@ pub enum TaskError {
         /// The gain.
         gain: f64,
     },
+    /// An acceleration limit that is not positive and finite.
+    #[error("the acceleration limit{} must be positive and finite, got {value}", joint.as_ref().map(|j| format!(" of '{j}'")).unwrap_or_default())]
+    BadAccelerationLimit {
+        /// The joint, or none for the limit of all joints.
+        joint: Option<String>,
+        /// The value.
+        value: f64,
+    },
+    /// A per-joint acceleration limit on a variable that is not a joint of the task.
+    #[error("an acceleration limit names variable {var}, which is not a joint of the task")]
+    AccelerationNotOnJoint {
+        /// The variable's index.
+        var: usize,
+    },
     /// A monitor band that is NaN or empty.
     #[error("monitor '{monitor}': the band [{lower:?}, {upper:?}] is NaN or empty")]
     MonitorBand {
@@ -154,6 +168,8 @@ impl TaskError {
             TaskError::NoRoomInLimits { .. } => "no_room_in_limits",
             TaskError::BadLimitMargin { .. } => "bad_limit_margin",
             TaskError::BadLimitGain { .. } => "bad_limit_gain",
+            TaskError::BadAccelerationLimit { .. } => "bad_acceleration_limit",
+            TaskError::AccelerationNotOnJoint { .. } => "acceleration_not_on_joint",
             TaskError::MonitorBand { .. } => "monitor_band",
         }
     }

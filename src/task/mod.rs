@@ -40,7 +40,24 @@ pub struct LimitSettings {
     /// Gain K (1/s) of the position-limit rows. With explicit Euler at dt, the limit is never
     /// crossed when `K · dt ≤ 1`.
     pub gain: f64,
+    /// Enforce joint acceleration limits `|q̇ₖ − q̇ₖ₋₁| ≤ a_max · dt` and the braking rows
+    /// `q̇ ≤ √(2 a_max d)` (discrete form, `d` the distance to the position limit less the
+    /// margin). Off gives the behaviour before acceleration limits existed.
+    pub acceleration: bool,
+    /// One acceleration limit (rad/s² or m/s²) for every joint, overriding the default.
+    pub acceleration_all: Option<f64>,
+    /// Per-joint acceleration limits, overriding `acceleration_all` and the default.
+    pub acceleration_per_joint: Vec<(VarId, f64)>,
 }
+
+/// Time in which a joint may reach its velocity limit from rest when no acceleration limit
+/// is given: `a_max = v_max / DEFAULT_RAMP_TIME`. 0.25 s gives the Panda 8.7–10.4 rad/s²,
+/// below Franka's published 10–15 rad/s² for most joints and at the UR's 0.25 s ramp.
+pub const DEFAULT_RAMP_TIME: f64 = 0.25;
+
+/// Acceleration limit (rad/s² or m/s²) of a joint with neither a velocity limit nor an
+/// acceleration limit: the one of a 2.5 rad/s joint with [`DEFAULT_RAMP_TIME`].
+pub const DEFAULT_ACCELERATION: f64 = 10.0;
 
 impl Default for LimitSettings {
     fn default() -> Self {
@@ -49,6 +66,9 @@ impl Default for LimitSettings {
             velocity: true,
             margin: 0.0,
             gain: 10.0,
+            acceleration: true,
+            acceleration_all: None,
+            acceleration_per_joint: Vec::new(),
         }
     }
 }
@@ -61,6 +81,27 @@ impl LimitSettings {
             .then_some(info.velocity_limit)
             .flatten()
             .filter(|v| v.is_finite() && *v > 0.0)
+    }
+
+    /// The acceleration limit a joint's acceleration and braking rows enforce, if any: the
+    /// per-joint value, else the one for all joints, else `v_max / DEFAULT_RAMP_TIME`, else
+    /// [`DEFAULT_ACCELERATION`]. Features have none.
+    pub fn acceleration_limit(&self, var: VarId, info: &crate::expr::VarInfo) -> Option<f64> {
+        if !(self.acceleration && info.kind == VarKind::Joint) {
+            return None;
+        }
+        let given = self
+            .acceleration_per_joint
+            .iter()
+            .rev()
+            .find(|(v, _)| *v == var)
+            .map(|(_, a)| *a)
+            .or(self.acceleration_all);
+        let from_velocity = info
+            .velocity_limit
+            .filter(|v| v.is_finite() && *v > 0.0)
+            .map(|v| v / DEFAULT_RAMP_TIME);
+        Some(given.or(from_velocity).unwrap_or(DEFAULT_ACCELERATION))
     }
 
     /// The position limits a joint's limit rows enforce, if any.
@@ -178,6 +219,22 @@ impl Task {
         }
         if !(limits.gain.is_finite() && limits.gain > 0.0) {
             return Err(TaskError::BadLimitGain { gain: limits.gain });
+        }
+        let given = limits.acceleration_all.into_iter().map(|a| (None, a));
+        let per_joint = limits.acceleration_per_joint.iter().map(|(v, a)| (Some(*v), *a));
+        for (var, a) in given.chain(per_joint) {
+            let name = var.and_then(|v| self.graph.variables().get(v.index()));
+            if var.is_some() && name.is_none_or(|i| i.kind != VarKind::Joint) {
+                return Err(TaskError::AccelerationNotOnJoint {
+                    var: var.map_or(0, |v| v.index()),
+                });
+            }
+            if !(a.is_finite() && a > 0.0) {
+                return Err(TaskError::BadAccelerationLimit {
+                    joint: name.map(|i| i.name.clone()),
+                    value: a,
+                });
+            }
         }
         for info in self.graph.variables() {
             if let Some((lo, hi)) = limits.position_limits(info) {

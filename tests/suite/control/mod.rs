@@ -1,4 +1,5 @@
 //! Compiled controllers: constraint rows (eqs. 11–13), limits, allocation of the tick.
 
 mod constraints;
+mod motion_limits;
 mod noalloc;
