@@ -41,6 +41,14 @@ fn planar_tip(g: &mut ExprGraph, q1: Scalar, q2: Scalar) -> Vector {
     g.vector(x, y, z)
 }
 
+/// The default limits without the acceleration and braking rows.
+fn no_acceleration_limits() -> LimitSettings {
+    LimitSettings {
+        acceleration: false,
+        ..LimitSettings::default()
+    }
+}
+
 fn run(ctl: &mut Controller, dt: f64, steps: usize, mut each: impl FnMut(&Controller, f64)) {
     for k in 0..steps {
         let t = k as f64 * dt;
@@ -64,7 +72,8 @@ fn error_constraint_decays_exponentially_in_task_space() {
     let e2 = g.vector(ex, ey, zero);
     let w = g.constant(1.0);
     let k = 2.0;
-    let mut task = Task::new(g, LimitSettings::default()).unwrap();
+    // An exact exponential from rest: no acceleration limits (on by default).
+    let mut task = Task::new(g, no_acceleration_limits()).unwrap();
     task.add_constraint(error("reach", e2.into(), k, w, Priority::Hard))
         .unwrap();
     let mut ctl = Controller::new(task, &ControllerSettings::default()).unwrap();
@@ -148,7 +157,8 @@ fn measurement_constraint_drives_simulated_measurement_to_target() {
     let target = g.constant(0.3);
     let w = g.constant(1.0);
     let k = 3.0;
-    let mut task = Task::new(g, LimitSettings::default()).unwrap();
+    // An exact exponential from rest: no acceleration limits (on by default).
+    let mut task = Task::new(g, no_acceleration_limits()).unwrap();
     task.add_constraint(
         Constraint::new(
             "distance",

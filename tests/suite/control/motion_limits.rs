@@ -196,9 +196,12 @@ fn a_start_outside_a_limit_recovers_at_a_bounded_speed() {
         let end = run.q.last().unwrap()[j];
         assert!(end <= hi + 1e-9, "excess {excess}: ends at {end}");
     }
-    // Before, a joint further out than v_max / K could not be given any velocity.
+    // 0.5 rad out is the case that used to fail every tick: the box
+    // [−v_max, K (hi − q)] of the rows before was empty.
+    assert!(gain * 0.5 > 2.175);
+    // With acceleration limits off the position and velocity rows still never empty the box.
     let (old, _, _) = outside_start(0.5, true);
-    assert!(old.failed > 0);
+    assert_eq!(old.failed, 0);
 }
 
 /// A small deterministic generator (SplitMix64), so the randomized runs are reproducible.

@@ -2,6 +2,11 @@
 //! arm, trace recorder, the CLI defaults dt = 0.001 s and 10 failures) reproduces the traces
 //! recorded from the command line before the runtime existed (tests/data/golden: every 50th
 //! row from the first, plus the last; ticks and stop reason).
+//!
+//! The traces predate the acceleration limits, braking rows and singularity-robust damping,
+//! which change every trajectory by design; they are switched off here
+//! (`LimitSettings::acceleration`, `ControllerSettings::damping`), so the test still proves
+//! that everything else reproduces the recorded behaviour exactly.
 
 use std::path::{Path, PathBuf};
 use tasl::control::{Controller, ControllerSettings};
@@ -15,11 +20,20 @@ fn root() -> PathBuf {
 
 /// Runs `task` as `tasl run` does by default; returns the trace text, ticks and stop reason.
 fn run(task: &Path) -> (String, u64, String) {
-    let loaded = tasl::lang::load_task(task, &[]).unwrap_or_else(|d| panic!("{d}"));
+    let mut loaded = tasl::lang::load_task(task, &[]).unwrap_or_else(|d| panic!("{d}"));
+    let limits = tasl::task::LimitSettings {
+        acceleration: false,
+        ..loaded.task.limits().clone()
+    };
+    loaded.task.set_limits(limits).unwrap();
+    let settings = ControllerSettings {
+        damping: 0.0,
+        ..ControllerSettings::default()
+    };
     let duration = loaded.duration.unwrap_or(10.0);
     let features = loaded.features.clone();
     let joints = loaded.joints.clone();
-    let ctrl = Controller::new(loaded.task, &ControllerSettings::default()).unwrap();
+    let ctrl = Controller::new(loaded.task, &settings).unwrap();
     let q0 = joints
         .iter()
         .map(|(_, v)| ctrl.positions()[v.index()])

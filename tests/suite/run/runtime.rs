@@ -34,7 +34,13 @@ fn joint_task(q0: f64) -> (Task, VarId, InputId) {
     };
     let e = g.sub(q, target);
     let w = g.constant(1.0);
-    let mut task = Task::new(g, LimitSettings::default()).unwrap();
+    // The closed forms below are exact exponentials from rest, which the acceleration
+    // limits (on by default) would round off at the start.
+    let limits = LimitSettings {
+        acceleration: false,
+        ..LimitSettings::default()
+    };
+    let mut task = Task::new(g, limits).unwrap();
     task.add_constraint(error_constraint("follow", e.into(), K, w, true))
         .unwrap();
     (task, j, input)
