@@ -445,7 +445,11 @@ impl BoxRows {
 
     /// Whether any box row has an acceleration limit.
     pub(crate) fn limits_acceleration(&self) -> bool {
-        self.motion.joints.iter().flatten().any(|j| j.acceleration.is_some())
+        self.motion
+            .joints
+            .iter()
+            .flatten()
+            .any(|j| j.acceleration.is_some())
     }
 
     /// Writes the box rows without their acceleration rows into `b` (the rate limiter's

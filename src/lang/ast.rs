@@ -194,6 +194,13 @@ pub enum LimitClause {
     Margin(Expr),
     /// `gain K` of the position-limit rows
     Gain(Expr),
+    /// `acceleration on|off`: the acceleration and braking rows
+    AccelerationRows(bool),
+    /// `acceleration a`: one limit for every joint, or an array in joint order
+    Acceleration(Expr),
+    /// `regularization w`: the joints' regularization weight, one for every joint or an
+    /// array in joint order
+    Regularization(Expr),
 }
 
 /// When a monitor fires.

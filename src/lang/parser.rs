@@ -112,6 +112,8 @@ fn is_keyword_rule(r: Rule) -> bool {
                 | Rule::kw_exit
                 | Rule::kw_event
                 | Rule::kw_initial
+                | Rule::kw_acceleration
+                | Rule::kw_regularization
         )
 }
 
@@ -255,6 +257,11 @@ fn stmt(p: Pair<Rule>) -> Stmt {
                         Rule::limit_position => LimitClause::Position(v.as_str() == "on"),
                         Rule::limit_velocity => LimitClause::Velocity(v.as_str() == "on"),
                         Rule::limit_margin => LimitClause::Margin(expr(v)),
+                        Rule::limit_acceleration if v.as_rule() == Rule::on_off => {
+                            LimitClause::AccelerationRows(v.as_str() == "on")
+                        }
+                        Rule::limit_acceleration => LimitClause::Acceleration(expr(v)),
+                        Rule::limit_regularization => LimitClause::Regularization(expr(v)),
                         _ => LimitClause::Gain(expr(v)),
                     };
                     Spanned { node, span }

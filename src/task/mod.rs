@@ -221,7 +221,10 @@ impl Task {
             return Err(TaskError::BadLimitGain { gain: limits.gain });
         }
         let given = limits.acceleration_all.into_iter().map(|a| (None, a));
-        let per_joint = limits.acceleration_per_joint.iter().map(|(v, a)| (Some(*v), *a));
+        let per_joint = limits
+            .acceleration_per_joint
+            .iter()
+            .map(|(v, a)| (Some(*v), *a));
         for (var, a) in given.chain(per_joint) {
             let name = var.and_then(|v| self.graph.variables().get(v.index()));
             if var.is_some() && name.is_none_or(|i| i.kind != VarKind::Joint) {

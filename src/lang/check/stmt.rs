@@ -416,6 +416,8 @@ impl Checker<'_> {
                 LimitClause::Velocity(_) => "velocity",
                 LimitClause::Margin(_) => "margin",
                 LimitClause::Gain(_) => "gain",
+                LimitClause::AccelerationRows(_) | LimitClause::Acceleration(_) => "acceleration",
+                LimitClause::Regularization(_) => "regularization",
             };
             if let Some(prev) = seen.get(key) {
                 let line = self.line_of(*prev);
@@ -453,8 +455,74 @@ impl Checker<'_> {
                         self.limits.gain = k;
                     }
                 }
+                LimitClause::AccelerationRows(b) => self.limits.acceleration = *b,
+                LimitClause::Acceleration(e) => {
+                    if let Ok(values) = self.per_joint(e, "an acceleration limit") {
+                        match values {
+                            PerJoint::All(a) => self.limits.acceleration_all = Some(a),
+                            PerJoint::Each(v) => self.limits.acceleration_per_joint = v,
+                        }
+                    }
+                }
+                LimitClause::Regularization(e) => {
+                    if let Ok(values) = self.per_joint(e, "a joint's regularization weight") {
+                        let weights = match values {
+                            PerJoint::All(w) => self.joints.iter().map(|(_, v)| (*v, w)).collect(),
+                            PerJoint::Each(v) => v,
+                        };
+                        if weights.is_empty() {
+                            self.err(
+                                Diagnostic::new(
+                                    Code::BadValue,
+                                    "`limits regularization` comes before the robot's joints",
+                                    e.span,
+                                    "no joints yet",
+                                )
+                                .with_help("declare the robot before `limits`"),
+                            );
+                        }
+                        for (v, w) in weights {
+                            self.graph.variable_info_mut(v).weight = Some(w);
+                        }
+                    }
+                }
             }
         }
+    }
+
+    /// A positive value for every joint (a number) or for each joint in order (an array as
+    /// long as the joints).
+    fn per_joint(&mut self, e: &Expr, what: &str) -> R<PerJoint> {
+        let is_array = matches!(self.eval(e)?, Val::Array(_));
+        if !is_array {
+            return self.const_positive(e, what).map(PerJoint::All);
+        }
+        let values = self.const_array(e, what)?;
+        if values.len() != self.joints.len() {
+            self.err(Diagnostic::new(
+                Code::BadValue,
+                format!(
+                    "{what} array has {} values for {} joints",
+                    values.len(),
+                    self.joints.len()
+                ),
+                e.span,
+                "one value per joint, in joint order",
+            ));
+            return Err(());
+        }
+        if let Some(x) = values.iter().find(|x| **x <= 0.0) {
+            self.err(Diagnostic::new(
+                Code::BadValue,
+                format!("{what} must be positive, found {x}"),
+                e.span,
+                "not positive",
+            ));
+            return Err(());
+        }
+        Ok(PerJoint::Each(
+            self.joints.iter().map(|(_, v)| *v).zip(values).collect(),
+        ))
     }
 
     pub(super) fn monitor_decl(
@@ -506,4 +574,12 @@ impl Checker<'_> {
         });
         Ok(())
     }
+}
+
+/// A `limits` value given for every joint or for each joint.
+enum PerJoint {
+    /// One value for every joint.
+    All(f64),
+    /// One value per joint, in joint order.
+    Each(Vec<(VarId, f64)>),
 }

@@ -90,7 +90,10 @@ fn unreachable_target_gives_a_smooth_command() {
     );
     eprintln!("old flips (4 s): {old_flips}, new flips (last s): {new_flips}");
     // The behaviour before: the command chatters at a stretched-out pose.
-    assert!(old_flips > 1000, "the old behaviour did not chatter: {old_flips}");
+    assert!(
+        old_flips > 1000,
+        "the old behaviour did not chatter: {old_flips}"
+    );
     assert_eq!(new.failed, 0);
     assert_eq!(new_flips, 0);
 }
@@ -148,7 +151,6 @@ fn shipped_examples_respect_the_acceleration_limits() {
     }
 }
 
-
 /// Runs a Panda whose joint 4 starts `excess` above its upper limit (−0.0698 rad) while a
 /// soft constraint holds it there; returns the run and the joint's variable index.
 fn outside_start(excess: f64, old: bool) -> (Run, usize, f64) {
@@ -159,7 +161,12 @@ fn outside_start(excess: f64, old: bool) -> (Run, usize, f64) {
         constraint hold: error arm.joint("panda_joint4") = {q4} gain 2 weight 1"#
     );
     let mut loaded = load(&source);
-    let j = loaded.task.graph().find_variable("panda_joint4").unwrap().index();
+    let j = loaded
+        .task
+        .graph()
+        .find_variable("panda_joint4")
+        .unwrap()
+        .index();
     let mut settings = ControllerSettings::default();
     if old {
         let limits = LimitSettings {
@@ -263,7 +270,11 @@ fn randomized(urdf: &str, tcp: &str, reach: f64, runs: usize, seed: u64) -> f64 
         let mut last_excess = start_excess.clone();
         let run = simulate(&mut ctrl, 0.2, 0.001);
         assert_eq!(run.failed, 0, "run {run_index}");
-        for q in run.q.iter().chain(std::iter::once(&ctrl.positions().to_vec())) {
+        for q in run
+            .q
+            .iter()
+            .chain(std::iter::once(&ctrl.positions().to_vec()))
+        {
             for (k, v) in joints.iter().enumerate() {
                 let e = excess(&infos[v.index()], q[v.index()]);
                 assert!(

@@ -4,3 +4,4 @@ mod check_cli;
 mod checker;
 mod diagnostics;
 mod fuzz;
+mod limits;
