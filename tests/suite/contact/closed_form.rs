@@ -29,7 +29,17 @@ pub fn setup(
     let loaded = load_source(Path::new("contact.task"), &src, &root.join("urdf"), &[])
         .unwrap_or_else(|d| panic!("{}", d.render(false)));
     let model = loaded.robot.clone().expect("a robot");
-    let ctrl = Controller::new(loaded.task, &ControllerSettings::default()).unwrap();
+    // The closed forms start from rest with the full first-order response: no acceleration
+    // ramp and no singularity damping (both on by default, see tests/suite/control).
+    let mut task = loaded.task;
+    let mut limits = task.limits().clone();
+    limits.acceleration = false;
+    task.set_limits(limits).unwrap();
+    let settings = ControllerSettings {
+        damping: 0.0,
+        ..ControllerSettings::default()
+    };
+    let ctrl = Controller::new(task, &settings).unwrap();
     let q0: Vec<f64> = loaded
         .joints
         .iter()

@@ -4,4 +4,5 @@ mod check_cli;
 mod checker;
 mod diagnostics;
 mod fuzz;
+mod limits;
 mod wrench_diagnostics;
