@@ -5,5 +5,5 @@ mod expressions;
 mod kinematics;
 mod pinocchio;
 mod real_world;
-mod udp;
+pub(crate) mod udp;
 mod validation;

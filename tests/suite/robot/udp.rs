@@ -452,22 +452,22 @@ fn a_silent_controller_makes_the_robot_hold_within_its_watchdog() {
 }
 
 /// A relay between controller and robot that drops, delays, duplicates and reorders.
-struct Relay {
-    addr: SocketAddr,
+pub(crate) struct Relay {
+    pub(crate) addr: SocketAddr,
     stop: Arc<AtomicBool>,
     threads: Vec<JoinHandle<()>>,
 }
 
 #[derive(Clone, Copy)]
-struct Impairment {
-    loss: f64,
-    delay: Duration,
-    duplicate: f64,
-    swap: f64,
+pub(crate) struct Impairment {
+    pub(crate) loss: f64,
+    pub(crate) delay: Duration,
+    pub(crate) duplicate: f64,
+    pub(crate) swap: f64,
 }
 
 impl Relay {
-    fn start(robot: SocketAddr, imp: Impairment) -> Relay {
+    pub(crate) fn start(robot: SocketAddr, imp: Impairment) -> Relay {
         let front = UdpSocket::bind("127.0.0.1:0").unwrap();
         let back = UdpSocket::bind("127.0.0.1:0").unwrap();
         let addr = front.local_addr().unwrap();

@@ -553,3 +553,53 @@ fn the_python_robot_side_completes_the_task_at_the_in_process_pose() {
     compare_columns(&Trace::read(&net), &Trace::read(&sim), 1e-12);
     assert_eq!(summary(&net)["stop_reason"], "monitor:reached");
 }
+
+/// A real-time run through a relay that loses, delays, duplicates or reorders packets.
+fn impaired_run(imp: crate::robot::udp::Impairment) -> serde_json::Value {
+    let dir = tempfile::tempdir().unwrap();
+    let served = Served::robot_sim(&[]);
+    let robot: std::net::SocketAddr = served.addr.parse().unwrap();
+    let relay = crate::robot::udp::Relay::start(robot, imp);
+    let url = format!("udp://{}", relay.addr);
+    let o = tasl_run(
+        &root().join(TASK),
+        dir.path(),
+        &["--robot", &url, "--duration", "1"],
+    );
+    assert_eq!(o.status.code(), Some(0), "{}", stderr_of(&o));
+    let s = summary(dir.path());
+    assert_eq!(s["stop_reason"], "duration", "{s}");
+    s
+}
+
+#[test]
+fn ten_percent_loss_and_five_ms_delay_complete_with_the_counts_in_the_summary() {
+    let s = impaired_run(crate::robot::udp::Impairment {
+        loss: 0.1,
+        delay: Duration::from_millis(5),
+        duplicate: 0.0,
+        swap: 0.0,
+    });
+    let link = &s["link"];
+    assert!(link["missing"].as_u64().unwrap() > 10, "{link}");
+    // Two 5 ms legs.
+    assert!(
+        link["round_trip_us"]["median"].as_f64().unwrap() >= 10_000.0,
+        "{link}"
+    );
+}
+
+#[test]
+fn duplicated_and_reordered_packets_are_counted_in_the_summary() {
+    let s = impaired_run(crate::robot::udp::Impairment {
+        loss: 0.0,
+        delay: Duration::ZERO,
+        duplicate: 0.2,
+        swap: 0.2,
+    });
+    assert!(
+        s["link"]["late_or_duplicate"].as_u64().unwrap() > 10,
+        "{}",
+        s["link"]
+    );
+}
