@@ -485,18 +485,8 @@ impl Checker<'_> {
             };
             // The checker's own checks above give the precise spans; the task's constructor
             // is the one authority, and whatever it still refuses is reported here.
-            match Constraint::new(cname, ckind, target, priority, weight_expr) {
-                Ok(c) => self.constraints.push(c),
-                Err(e) => {
-                    self.err(Diagnostic::new(
-                        Code::BadValue,
-                        e.to_string(),
-                        name.span,
-                        "invalid constraint",
-                    ));
-                    return Err(());
-                }
-            }
+            let built = Constraint::new(cname, ckind, target, priority, weight_expr);
+            self.push_constraint(built, name.span)?;
         }
         Ok(())
     }
@@ -733,24 +723,14 @@ impl Checker<'_> {
                 measurement: h.into(),
                 gain,
             };
-            match Constraint::new(
+            let built = Constraint::new(
                 cname,
                 kind,
                 Target::Equal(h_star.into()),
                 common.priority,
                 weight,
-            ) {
-                Ok(c) => self.constraints.push(c),
-                Err(e) => {
-                    self.err(Diagnostic::new(
-                        Code::BadValue,
-                        e.to_string(),
-                        name.span,
-                        "invalid constraint",
-                    ));
-                    return Err(());
-                }
-            }
+            );
+            self.push_constraint(built, name.span)?;
         }
         Ok(())
     }
@@ -1204,5 +1184,31 @@ impl Checker<'_> {
             return Err(());
         }
         Ok(v)
+    }
+}
+
+impl Checker<'_> {
+    /// Keeps a constraint the task's constructor accepted; what it refused becomes a
+    /// diagnostic at `span`.
+    fn push_constraint(
+        &mut self,
+        built: Result<Constraint, crate::task::TaskError>,
+        span: Span,
+    ) -> R<()> {
+        match built {
+            Ok(c) => {
+                self.constraints.push(c);
+                Ok(())
+            }
+            Err(e) => {
+                self.err(Diagnostic::new(
+                    Code::BadValue,
+                    e.to_string(),
+                    span,
+                    "invalid constraint",
+                ));
+                Err(())
+            }
+        }
     }
 }
