@@ -3,8 +3,11 @@
 //! * [`KinematicArm`]: a simulated arm whose joints follow the commanded velocities exactly.
 //! * [`udp`]: a robot over the network, speaking the tasl robot protocol
 //!   (`docs/robot-protocol.md`), and the robot side that serves an arm with it.
+//! * [`mujoco::MujocoRobot`] (feature `mujoco`): a MuJoCo world with the task's robot in it.
 
 pub mod kinematic;
+#[cfg(feature = "mujoco")]
+pub mod mujoco;
 pub mod udp;
 
 pub use kinematic::KinematicArm;
