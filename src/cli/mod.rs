@@ -6,4 +6,5 @@ pub mod learn;
 pub mod realtime;
 pub mod robot_sim;
 pub mod run;
+pub mod run_mujoco;
 pub mod urdf;

@@ -84,6 +84,24 @@ pub struct RunArgs {
     /// clear message if the system does not permit it.
     #[arg(long)]
     pub realtime: bool,
+    /// With `--robot mujoco`: the MuJoCo scene (MJCF) the task's URDF robot is put into.
+    #[arg(long, value_name = "SCENE.xml")]
+    pub scene: Option<PathBuf>,
+    /// With `--robot mujoco`: where the F/T sensor feeding wrench input INPUT sits: a URDF link
+    /// (a sensor site is added at its origin) or a site of the scene (repeatable)
+    /// [default: the link `tool0` if the robot has one, else its last link].
+    #[arg(long = "ft-site", value_name = "INPUT=LINK_OR_SITE", value_parser = parse_ft_site)]
+    pub ft_site: Vec<(String, String)>,
+}
+
+/// Parse `--ft-site INPUT=LINK_OR_SITE`.
+pub fn parse_ft_site(s: &str) -> Result<(String, String), String> {
+    match s.split_once('=') {
+        Some((a, b)) if !a.trim().is_empty() && !b.trim().is_empty() => {
+            Ok((a.trim().to_string(), b.trim().to_string()))
+        }
+        _ => Err(format!("expected INPUT=LINK_OR_SITE, got `{s}`")),
+    }
 }
 
 /// Where `tasl run` sends its commands.
@@ -93,12 +111,17 @@ pub enum RobotTarget {
     Sim,
     /// A network robot at `HOST:PORT`.
     Udp(String),
+    /// The task's robot in a MuJoCo scene (`--scene`; needs the `mujoco` feature).
+    Mujoco,
 }
 
-/// Parse `--robot`: `sim` or `udp://HOST:PORT`.
+/// Parse `--robot`: `sim`, `mujoco` or `udp://HOST:PORT`.
 pub fn parse_robot(s: &str) -> Result<RobotTarget, String> {
     if s == "sim" {
         return Ok(RobotTarget::Sim);
+    }
+    if s == "mujoco" {
+        return Ok(RobotTarget::Mujoco);
     }
     match s.strip_prefix("udp://") {
         Some(addr)
@@ -108,7 +131,9 @@ pub fn parse_robot(s: &str) -> Result<RobotTarget, String> {
         {
             Ok(RobotTarget::Udp(addr.to_string()))
         }
-        _ => Err(format!("expected `sim` or `udp://HOST:PORT`, got `{s}`")),
+        _ => Err(format!(
+            "expected `sim`, `mujoco` or `udp://HOST:PORT`, got `{s}`"
+        )),
     }
 }
 
@@ -229,6 +254,12 @@ pub enum RunError {
     /// An option that needs a network robot was given with `--robot sim`.
     #[error("{0} needs a network robot (--robot udp://HOST:PORT)")]
     NeedsNetworkRobot(&'static str),
+    /// `--robot mujoco` could not be set up.
+    #[error("--robot mujoco: {0}")]
+    Mujoco(String),
+    /// An option that needs `--robot mujoco` was given without it.
+    #[error("{0} needs --robot mujoco")]
+    NeedsMujoco(&'static str),
     /// The real-time scheduling request was refused.
     #[error("--realtime: {0}")]
     Realtime(#[from] super::realtime::RealtimeError),
@@ -299,7 +330,15 @@ pub fn execute(args: &RunArgs) -> Result<Finished, RunError> {
         });
     }
     let path = args.file.display().to_string();
-    if args.robot == RobotTarget::Sim {
+    if args.robot != RobotTarget::Mujoco {
+        if args.scene.is_some() {
+            return Err(RunError::NeedsMujoco("--scene"));
+        }
+        if !args.ft_site.is_empty() {
+            return Err(RunError::NeedsMujoco("--ft-site"));
+        }
+    }
+    if matches!(args.robot, RobotTarget::Sim | RobotTarget::Mujoco) {
         if args.lockstep {
             return Err(RunError::NeedsNetworkRobot("--lockstep"));
         }
@@ -345,7 +384,7 @@ pub fn execute(args: &RunArgs) -> Result<Finished, RunError> {
     for (v, _, x) in &q0_over {
         ctrl.set_position(*v, *x);
     }
-    let q_start = joints
+    let q_start: Vec<f64> = joints
         .iter()
         .map(|(_, v)| ctrl.positions()[v.index()])
         .collect();
@@ -356,7 +395,7 @@ pub fn execute(args: &RunArgs) -> Result<Finished, RunError> {
     // A network robot: every task input the protocol carries and --inputs does not feed is a
     // robot channel, in declaration order.
     let link = match &args.robot {
-        RobotTarget::Sim => None,
+        RobotTarget::Sim | RobotTarget::Mujoco => None,
         RobotTarget::Udp(addr) => {
             if !args.q0.is_empty() {
                 eprintln!("warning: --q0 is ignored with a network robot: the run starts where the robot is");
@@ -461,6 +500,16 @@ pub fn execute(args: &RunArgs) -> Result<Finished, RunError> {
     let bar = progress_bar(ticks, !args.quiet && std::io::stderr().is_terminal());
     let mut progress = Progress(&bar);
     let (mut robot, mut clock): (Box<dyn Robot>, Box<dyn Clock>) = match &link {
+        None if args.robot == RobotTarget::Mujoco => {
+            if environment.is_some() {
+                eprintln!(
+                    "warning: the task's `environment` is simulated only on the built-in arm; \
+                     with --robot mujoco the scene is touched"
+                );
+            }
+            let robot = super::run_mujoco::robot(args, robot_model, &stepper, &joints, &q_start)?;
+            (robot, Box::new(SimClock::new(args.dt)))
+        }
         None => {
             let arm = KinematicArm::new(joints.iter().map(|(n, _)| n.clone()).collect(), q_start)?;
             // A declared environment makes the simulated arm touch it (src/contact).

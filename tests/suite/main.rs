@@ -16,6 +16,8 @@ mod lang;
 mod lfd;
 #[cfg(feature = "mujoco")]
 mod mujoco;
+#[cfg(feature = "mujoco")]
+mod mujoco_robot;
 mod robot;
 mod run;
 

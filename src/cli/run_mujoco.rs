@@ -1,0 +1,119 @@
+//! `tasl run --robot mujoco`: the task's URDF robot in a MuJoCo scene, with one F/T sensor per
+//! `wrench` input of the task.
+use super::run::{RunArgs, RunError};
+use tasl::robot::RobotModel;
+use tasl::runtime::{Robot, Stepper};
+
+/// The MuJoCo robot of `args` (`--scene`, `--ft-site`), at rest at `q` (task joint order).
+#[cfg(feature = "mujoco")]
+pub fn robot(
+    args: &RunArgs,
+    model: Option<RobotModel>,
+    stepper: &Stepper,
+    joints: &[(String, tasl::expr::VarId)],
+    q: &[f64],
+) -> Result<Box<dyn Robot>, RunError> {
+    use nalgebra::Isometry3;
+    use tasl::expr::Type;
+    use tasl::mujoco::{
+        FtNoise, FtSensorSpec, MujocoWorld, RobotPlacement, SiteSpec, WorldOptions,
+    };
+    use tasl::robots::mujoco::MujocoRobot;
+
+    let err = |m: String| RunError::Mujoco(m);
+    let scene = args
+        .scene
+        .as_ref()
+        .ok_or_else(|| err("needs --scene SCENE.xml".into()))?;
+    let model =
+        model.ok_or_else(|| err("the task declares no robot (`robot NAME = urdf(...)`)".into()))?;
+    let default_link = if model.link_index("tool0").is_some() {
+        "tool0".to_string()
+    } else {
+        model
+            .links()
+            .last()
+            .map(|l| l.name.clone())
+            .unwrap_or_default()
+    };
+    let wrench_inputs: Vec<String> = stepper
+        .controller()
+        .task()
+        .graph()
+        .inputs()
+        .iter()
+        .filter(|i| i.default.ty() == Type::Wrench)
+        .map(|i| i.name.clone())
+        .collect();
+    for (input, _) in &args.ft_site {
+        if !wrench_inputs.contains(input) {
+            return Err(err(format!(
+                "--ft-site {input}=...: the task has no wrench input `{input}` (its wrench inputs: [{}])",
+                wrench_inputs.join(", ")
+            )));
+        }
+    }
+    let mut sites = Vec::new();
+    let mut ft_sensors = Vec::new();
+    for input in &wrench_inputs {
+        let at = args
+            .ft_site
+            .iter()
+            .find(|(i, _)| i == input)
+            .map(|(_, s)| s.clone())
+            .unwrap_or_else(|| default_link.clone());
+        // A link gets a site of its own at its origin; anything else names a scene site.
+        let site = if model.link_index(&at).is_some() {
+            let name = format!("{input}_ft_site");
+            sites.push(SiteSpec {
+                name: name.clone(),
+                body: at,
+                origin: Isometry3::identity(),
+            });
+            name
+        } else {
+            at
+        };
+        ft_sensors.push(FtSensorSpec {
+            name: input.clone(),
+            site,
+            noise: FtNoise::default(),
+        });
+    }
+    let options = WorldOptions {
+        robot: Some(RobotPlacement {
+            model,
+            base: Isometry3::identity(),
+            mesh_search_path: args
+                .file
+                .parent()
+                .map(|p| vec![p.to_path_buf()])
+                .unwrap_or_default(),
+        }),
+        sites,
+        ft_sensors,
+        ..WorldOptions::default()
+    };
+    let world = MujocoWorld::load(scene, options).map_err(|e| err(e.to_string()))?;
+    let names = joints.iter().map(|(n, _)| n.clone()).collect();
+    let mut robot =
+        MujocoRobot::new(world, names, wrench_inputs).map_err(|e| err(e.to_string()))?;
+    robot.set_positions(q).map_err(|e| err(e.to_string()))?;
+    Ok(Box::new(robot))
+}
+
+/// Without the `mujoco` feature: a clear error.
+#[cfg(not(feature = "mujoco"))]
+pub fn robot(
+    _args: &RunArgs,
+    _model: Option<RobotModel>,
+    _stepper: &Stepper,
+    _joints: &[(String, tasl::expr::VarId)],
+    _q: &[f64],
+) -> Result<Box<dyn Robot>, RunError> {
+    Err(RunError::Mujoco(
+        "this tasl was built without the `mujoco` feature: run `bash scripts/setup-mujoco.sh`, \
+         then build with `cargo build --features mujoco`"
+            .into(),
+    ))
+}
