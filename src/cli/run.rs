@@ -613,6 +613,12 @@ mod tests {
     #[test]
     fn robot_targets() {
         assert_eq!(parse_robot("sim"), Ok(RobotTarget::Sim));
+        assert_eq!(parse_robot("mujoco"), Ok(RobotTarget::Mujoco));
+        assert_eq!(
+            parse_ft_site("ft=tool0"),
+            Ok(("ft".to_string(), "tool0".to_string()))
+        );
+        assert!(parse_ft_site("ft").is_err() && parse_ft_site("=tool0").is_err());
         assert_eq!(
             parse_robot("udp://127.0.0.1:30200"),
             Ok(RobotTarget::Udp("127.0.0.1:30200".into()))
