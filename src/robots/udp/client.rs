@@ -383,17 +383,9 @@ impl UdpRobot {
             what,
         };
         let theirs: Vec<&str> = w.joints.iter().map(|j| j.name.as_str()).collect();
-        let missing: Vec<&str> = self
-            .joints
-            .iter()
-            .map(String::as_str)
-            .filter(|j| !theirs.contains(j))
-            .collect();
-        let extra: Vec<&str> = theirs
-            .iter()
-            .copied()
-            .filter(|j| !self.joints.iter().any(|n| n == j))
-            .collect();
+        let ours: Vec<&str> = self.joints.iter().map(String::as_str).collect();
+        let missing = super::lacking(ours.iter().copied(), &theirs);
+        let extra = super::lacking(theirs.iter().copied(), &ours);
         if !missing.is_empty() || !extra.is_empty() {
             return Err(mismatch(format!(
                 "the robot's joints are [{}], the task's [{}]",

@@ -531,17 +531,9 @@ impl<A: ServedArm> RobotSide<A> {
             }
         }
         let names: Vec<&str> = self.arm.joints().iter().map(|j| j.name.as_str()).collect();
-        let unknown: Vec<&str> = hello
-            .joints
-            .iter()
-            .map(String::as_str)
-            .filter(|n| !names.contains(n))
-            .collect();
-        let missing: Vec<&str> = names
-            .iter()
-            .copied()
-            .filter(|n| !hello.joints.iter().any(|j| j == n))
-            .collect();
+        let asked: Vec<&str> = hello.joints.iter().map(String::as_str).collect();
+        let unknown = super::lacking(asked.iter().copied(), &names);
+        let missing = super::lacking(names.iter().copied(), &asked);
         if !unknown.is_empty() || !missing.is_empty() || hello.joints.len() != names.len() {
             let mut what = Vec::new();
             if !unknown.is_empty() {
