@@ -92,6 +92,50 @@ pub struct RunArgs {
     /// [default: the link `tool0` if the robot has one, else its last link].
     #[arg(long = "ft-site", value_name = "INPUT=LINK_OR_SITE", value_parser = parse_ft_site)]
     pub ft_site: Vec<(String, String)>,
+    /// With `--robot mujoco`: white Gaussian noise on every F/T sensor, standard deviation per
+    /// axis of the force (N) and torque (N·m), e.g. `2,0.12` for 1 % of a JR3 67M's range.
+    #[arg(long = "ft-noise", value_name = "FORCE_SD,TORQUE_SD", value_parser = parse_ft_noise)]
+    pub ft_noise: Option<[f64; 2]>,
+    /// With `--robot mujoco`: linear drift of every F/T sensor's bias in its own axes, force
+    /// (N/s) then torque (N·m/s): two values (the same on each axis) or six.
+    #[arg(long = "ft-drift", value_name = "FORCE_RATE,TORQUE_RATE", value_parser = parse_ft_drift)]
+    pub ft_drift: Option<[f64; 6]>,
+    /// With `--robot mujoco`: seed of the F/T sensor noise (sensor k uses SEED + k).
+    #[arg(long = "ft-seed", value_name = "SEED", default_value_t = 0)]
+    pub ft_seed: u64,
+}
+
+/// Parse comma-separated finite numbers, `what` naming them in the error.
+fn parse_numbers(s: &str, what: &str) -> Result<Vec<f64>, String> {
+    s.split(',')
+        .map(|x| {
+            x.trim()
+                .parse::<f64>()
+                .ok()
+                .filter(|v| v.is_finite())
+                .ok_or_else(|| format!("{what}: `{}` is not a finite number", x.trim()))
+        })
+        .collect()
+}
+
+/// Parse `--ft-noise FORCE_SD,TORQUE_SD` (both ≥ 0).
+pub fn parse_ft_noise(s: &str) -> Result<[f64; 2], String> {
+    match parse_numbers(s, "--ft-noise")?[..] {
+        [f, t] if f >= 0.0 && t >= 0.0 => Ok([f, t]),
+        [_, _] => Err(format!("--ft-noise: standard deviations must not be negative, got `{s}`")),
+        _ => Err(format!("expected FORCE_SD,TORQUE_SD, got `{s}`")),
+    }
+}
+
+/// Parse `--ft-drift`: `F,T` (the same rate on each axis) or `FX,FY,FZ,TX,TY,TZ`.
+pub fn parse_ft_drift(s: &str) -> Result<[f64; 6], String> {
+    match parse_numbers(s, "--ft-drift")?[..] {
+        [f, t] => Ok([f, f, f, t, t, t]),
+        [a, b, c, d, e, f] => Ok([a, b, c, d, e, f]),
+        _ => Err(format!(
+            "expected FORCE_RATE,TORQUE_RATE or FX,FY,FZ,TX,TY,TZ, got `{s}`"
+        )),
+    }
 }
 
 /// Parse `--ft-site INPUT=LINK_OR_SITE`.
@@ -337,6 +381,12 @@ pub fn execute(args: &RunArgs) -> Result<Finished, RunError> {
         if !args.ft_site.is_empty() {
             return Err(RunError::NeedsMujoco("--ft-site"));
         }
+        if args.ft_noise.is_some() {
+            return Err(RunError::NeedsMujoco("--ft-noise"));
+        }
+        if args.ft_drift.is_some() {
+            return Err(RunError::NeedsMujoco("--ft-drift"));
+        }
     }
     if matches!(args.robot, RobotTarget::Sim | RobotTarget::Mujoco) {
         if args.lockstep {
@@ -501,13 +551,16 @@ pub fn execute(args: &RunArgs) -> Result<Finished, RunError> {
     let mut progress = Progress(&bar);
     let (mut robot, mut clock): (Box<dyn Robot>, Box<dyn Clock>) = match &link {
         None if args.robot == RobotTarget::Mujoco => {
-            if environment.is_some() {
-                eprintln!(
-                    "warning: the task's `environment` is simulated only on the built-in arm; \
-                     with --robot mujoco the scene is touched"
-                );
-            }
-            let robot = super::run_mujoco::robot(args, robot_model, &stepper, &joints, &q_start)?;
+            // The scene's objects replace the declared obstacles; the declared tool (sphere,
+            // sensor, mass) is put on the robot (src/mujoco/tool.rs).
+            let robot = super::run_mujoco::robot(
+                args,
+                robot_model,
+                environment.as_ref(),
+                &stepper,
+                &joints,
+                &q_start,
+            )?;
             (robot, Box::new(SimClock::new(args.dt)))
         }
         None => {
@@ -619,6 +672,12 @@ mod tests {
             Ok(("ft".to_string(), "tool0".to_string()))
         );
         assert!(parse_ft_site("ft").is_err() && parse_ft_site("=tool0").is_err());
+        assert_eq!(parse_ft_noise("2, 0.12"), Ok([2.0, 0.12]));
+        assert!(parse_ft_noise("-1,0").is_err() && parse_ft_noise("1").is_err());
+        assert!(parse_ft_noise("nan,0").is_err());
+        assert_eq!(parse_ft_drift("0.1,0.01"), Ok([0.1, 0.1, 0.1, 0.01, 0.01, 0.01]));
+        assert_eq!(parse_ft_drift("1,2,3,4,5,6"), Ok([1.0, 2.0, 3.0, 4.0, 5.0, 6.0]));
+        assert!(parse_ft_drift("1,2,3").is_err() && parse_ft_drift("1,inf").is_err());
         assert_eq!(
             parse_robot("udp://127.0.0.1:30200"),
             Ok(RobotTarget::Udp("127.0.0.1:30200".into()))

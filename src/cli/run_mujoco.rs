@@ -1,6 +1,9 @@
 //! `tasl run --robot mujoco`: the task's URDF robot in a MuJoCo scene, with one F/T sensor per
-//! `wrench` input of the task.
+//! `wrench` input of the task. A task `environment` declaration's tool (the touching sphere,
+//! the sensor link, the tool's mass) is put on the robot; the scene's objects replace the
+//! declared obstacles.
 use super::run::{RunArgs, RunError};
+use tasl::contact::Environment;
 use tasl::robot::RobotModel;
 use tasl::runtime::{Robot, Stepper};
 
@@ -9,14 +12,16 @@ use tasl::runtime::{Robot, Stepper};
 pub fn robot(
     args: &RunArgs,
     model: Option<RobotModel>,
+    environment: Option<&Environment>,
     stepper: &Stepper,
     joints: &[(String, tasl::expr::VarId)],
     q: &[f64],
 ) -> Result<Box<dyn Robot>, RunError> {
     use nalgebra::Isometry3;
     use tasl::expr::Type;
+    use nalgebra::Vector3;
     use tasl::mujoco::{
-        FtNoise, FtSensorSpec, MujocoWorld, RobotPlacement, SiteSpec, WorldOptions,
+        contact_tool, FtNoise, FtSensorSpec, MujocoWorld, RobotPlacement, SiteSpec, WorldOptions,
     };
     use tasl::robots::mujoco::MujocoRobot;
 
@@ -53,9 +58,29 @@ pub fn robot(
             )));
         }
     }
+    let noise = |k: usize| {
+        let [f_sd, t_sd] = args.ft_noise.unwrap_or([0.0, 0.0]);
+        let d = args.ft_drift.unwrap_or([0.0; 6]);
+        FtNoise {
+            force_std: f_sd,
+            torque_std: t_sd,
+            force_drift: Vector3::new(d[0], d[1], d[2]),
+            torque_drift: Vector3::new(d[3], d[4], d[5]),
+            seed: args.ft_seed.wrapping_add(k as u64),
+        }
+    };
     let mut sites = Vec::new();
     let mut ft_sensors = Vec::new();
-    for input in &wrench_inputs {
+    let mut tools = Vec::new();
+    for (k, input) in wrench_inputs.iter().enumerate() {
+        let explicit = args.ft_site.iter().any(|(i, _)| i == input);
+        if let Some(env) = environment.filter(|e| e.setup.channel == *input && !explicit) {
+            let tool = contact_tool(&model, &env.setup, noise(k)).map_err(|e| err(e.to_string()))?;
+            tools.push(tool.tool);
+            sites.push(tool.site);
+            ft_sensors.push(tool.sensor);
+            continue;
+        }
         let at = args
             .ft_site
             .iter()
@@ -77,7 +102,7 @@ pub fn robot(
         ft_sensors.push(FtSensorSpec {
             name: input.clone(),
             site,
-            noise: FtNoise::default(),
+            noise: noise(k),
         });
     }
     let options = WorldOptions {
@@ -90,6 +115,7 @@ pub fn robot(
                 .map(|p| vec![p.to_path_buf()])
                 .unwrap_or_default(),
         }),
+        tools,
         sites,
         ft_sensors,
         ..WorldOptions::default()
@@ -107,6 +133,7 @@ pub fn robot(
 pub fn robot(
     _args: &RunArgs,
     _model: Option<RobotModel>,
+    _environment: Option<&Environment>,
     _stepper: &Stepper,
     _joints: &[(String, tasl::expr::VarId)],
     _q: &[f64],

@@ -6,7 +6,7 @@
 //! file. The export keeps one MuJoCo body per URDF link and one joint per URDF joint, with the
 //! same names, so the task's names resolve unchanged.
 use super::error::MujocoError;
-use super::world::{SiteSpec, ToolSpec, WorldOptions};
+use super::world::{SiteSpec, ToolSpec, WorldOptions, TOOL_INERTIA_RADIUS};
 use crate::robot::{Geometry, JointKind, RobotModel};
 use nalgebra::{Isometry3, Vector3};
 use std::path::{Path, PathBuf};
@@ -317,7 +317,22 @@ fn tool_body(tool: &ToolSpec) -> xml::Element {
     let mut gattrs = vec![("name", format!("{}_geom", tool.name))];
     gattrs.extend(geom_shape(&tool.geometry, None));
     gattrs.extend(pose_attrs(&tool.geometry_origin));
-    gattrs.push(("mass", format!("{:e}", tool.mass)));
+    match &tool.com {
+        None => gattrs.push(("mass", format!("{:e}", tool.mass))),
+        Some(com) => {
+            // An explicit <inertial> overrides the geoms' mass model (inertiafromgeom="auto").
+            let i = 0.4 * tool.mass * TOOL_INERTIA_RADIUS * TOOL_INERTIA_RADIUS;
+            body.tag(element(
+                "inertial",
+                &[
+                    ("pos", vec3(com)),
+                    ("mass", format!("{:e}", tool.mass)),
+                    ("diaginertia", format!("{i:e} {i:e} {i:e}")),
+                ],
+            ));
+            gattrs.push(("density", "0".into()));
+        }
+    }
     body.tag(element("geom", &gattrs));
     body
 }

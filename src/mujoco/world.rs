@@ -33,9 +33,17 @@ pub struct ToolSpec {
     pub geometry: Geometry,
     /// Pose of the geom in the tool body frame.
     pub geometry_origin: Isometry3<f64>,
-    /// Mass of the tool, kg (inertia from the shape, uniform density).
+    /// Mass of the tool, kg.
     pub mass: f64,
+    /// Centre of mass in the tool body frame, m. `None`: the geom's centre, with the inertia of
+    /// the shape at uniform density. `Some`: the mass sits there, with the inertia of a solid
+    /// sphere of [`TOOL_INERTIA_RADIUS`] (a tool whose mass is not where it touches, such as a
+    /// bearing on a heavy holder).
+    pub com: Option<Vector3<f64>>,
 }
+
+/// Radius (m) of the solid sphere whose inertia a tool with an explicit centre of mass gets.
+pub const TOOL_INERTIA_RADIUS: f64 = 0.03;
 
 /// A named frame (MJCF site) on a link, tool or scene body.
 #[derive(Clone, Debug)]

@@ -313,6 +313,7 @@ fn tool_pressing_down_on_a_fixed_box_reads_a_growing_normal_force() {
                 geometry: Geometry::Sphere { radius },
                 geometry_origin: Isometry3::identity(),
                 mass: tool_mass,
+                com: None,
             }],
             sites: vec![SiteSpec {
                 name: "ft_site".into(),

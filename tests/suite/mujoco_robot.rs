@@ -53,6 +53,7 @@ fn press_world() -> MujocoWorld {
             geometry: Geometry::Sphere { radius: RADIUS },
             geometry_origin: Isometry3::identity(),
             mass: 0.1,
+            com: None,
         }],
         sites: vec![SiteSpec {
             name: "ft_site".into(),

@@ -458,6 +458,13 @@ pub(crate) static BUILTINS: &[Builtin] = &[
         "the wrench of a force and a torque",
     ),
     row(
+        "tool_weight",
+        &[("S", Param::Is(F)), ("M", Param::Is(S)), ("c", Param::Is(V))],
+        Returns::Is(W),
+        |g, a| Some(tool_weight(g, fr(a, 0)?, sc(a, 1)?, ve(a, 2)?).into()),
+        "the weight of a tool of mass M (kg) with centre of mass c in S, as a sensor at S reads it",
+    ),
+    row(
         "linear",
         &[("t", Param::Is(T))],
         Returns::Is(V),
@@ -523,6 +530,20 @@ pub(crate) static BUILTINS: &[Builtin] = &[
         "the value at the first tick, held",
     ),
 ];
+
+/// The wrench gravity exerts on a tool of mass `mass` with centre of mass `com` (in `sensor`
+/// axes), in `sensor` axes about its origin, as a force/torque sensor at `sensor` reads it:
+/// f_g = R_sᵀ (0, 0, −M g), m_g = c × f_g (g = [`crate::contact::GRAVITY`], along −z of the
+/// base). The wrench constraint's `tool` clause subtracts exactly this.
+pub(super) fn tool_weight(g: &mut ExprGraph, sensor: Frame, mass: Scalar, com: Vector) -> Wrench {
+    let r_s = g.frame_rotation(sensor);
+    let r_s_inv = g.rot_inverse(r_s);
+    let down = g.const_vector(nalgebra::Vector3::new(0.0, 0.0, -crate::contact::GRAVITY));
+    let weight = g.vscale(mass, down);
+    let f_g = g.rot_apply(r_s_inv, weight);
+    let m_g = g.cross(com, f_g);
+    g.wrench(f_g, m_g)
+}
 
 /// The built-in called `name`.
 pub(crate) fn find(name: &str) -> Option<&'static Builtin> {

@@ -612,7 +612,6 @@ impl Checker<'_> {
 /// forces along x, y, z, then torques about x, y, z (all task-frame axes).
 pub(crate) const WRENCH_AXES: [&str; 6] = ["x", "y", "z", "rx", "ry", "rz"];
 
-use crate::contact::GRAVITY;
 
 /// The checked wrench-only clauses of a wrench constraint.
 struct WrenchClauses {
@@ -963,10 +962,9 @@ fn task_frame_wrench(
     let r_s = g.frame_rotation(sensor);
     let mut u = u;
     if let Some((mass, com)) = w.tool {
-        let r_s_inv = g.rot_inverse(r_s);
-        let weight = g.const_vector(nalgebra::Vector3::new(0.0, 0.0, -mass * GRAVITY));
-        let f_g = g.rot_apply(r_s_inv, weight);
-        let m_g = g.cross(com, f_g);
+        let mass = g.constant(mass);
+        let u_g = super::builtins::tool_weight(g, sensor, mass, com);
+        let (f_g, m_g) = (g.wrench_force(u_g), g.wrench_torque(u_g));
         let (f, m) = (g.wrench_force(u), g.wrench_torque(u));
         let f = g.vsub(f, f_g);
         let m = g.vsub(m, m_g);

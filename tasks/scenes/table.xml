@@ -1,0 +1,21 @@
+<!-- A table top on a compliant mount, for tasks/press.task and tasks/slide.task on the UR5e:
+       tasl run tasks/press.task, with the options robot mujoco and scene tasks/scenes/table.xml
+     The plate's top is at z = 0.35 m under the tool, as the tasks' `environment` declares.
+     The plate rides on a vertical slide joint with a spring of k_e = 5000 N/m: the contact
+     itself is MuJoCo's (stiff), and the mount gives the linear stiffness of seed 002's model,
+     so the task's K_x estimate means what it says. gravcomp keeps the spring's rest at the top.
+     Damping 100 N·s/m: about 0.7 of critical for the 1 kg plate. Friction 0.3 on every geom
+     (MuJoCo takes the larger of the two geoms' coefficients). -->
+<mujoco model="table">
+  <option timestep="0.001"/>
+  <default>
+    <geom friction="0.3 0.005 0.0001"/>
+  </default>
+  <worldbody>
+    <light pos="0 0 3" dir="0 0 -1"/>
+    <body name="table" pos="-0.45 -0.133 0.34" gravcomp="1">
+      <joint name="table_mount" type="slide" axis="0 0 1" stiffness="5000" damping="100"/>
+      <geom name="table_top" type="box" size="0.2 0.15 0.01" mass="1" rgba="0.6 0.5 0.4 1"/>
+    </body>
+  </worldbody>
+</mujoco>
