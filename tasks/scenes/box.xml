@@ -3,9 +3,10 @@
      The box (0.2 x 0.2 x 0.1 m, top at z = 0.45 m) rides on a vertical slide joint with a spring
      of k_e = 5000 N/m, the linear stiffness of seed 002's model; MuJoCo's own contact is stiff.
      gravcomp keeps the spring's rest at the nominal height; damping 100 N·s/m is about 0.7 of
-     critical for the 1 kg box. Friction 0.3 on every geom. -->
+     critical for the 1 kg box. Friction 0.3 on every geom; elliptic friction cones with impratio 10,
+     as MuJoCo recommends for manipulation (pyramidal cones make a sliding tool stick-slip). -->
 <mujoco model="box">
-  <option timestep="0.001"/>
+  <option timestep="0.001" cone="elliptic" impratio="10"/>
   <default>
     <geom friction="0.3 0.005 0.0001"/>
   </default>

@@ -5,9 +5,11 @@
      itself is MuJoCo's (stiff), and the mount gives the linear stiffness of seed 002's model,
      so the task's K_x estimate means what it says. gravcomp keeps the spring's rest at the top.
      Damping 100 N·s/m: about 0.7 of critical for the 1 kg plate. Friction 0.3 on every geom
-     (MuJoCo takes the larger of the two geoms' coefficients). -->
+     (MuJoCo takes the larger of the two geoms' coefficients). Elliptic friction cones with
+     impratio 10, as MuJoCo recommends for manipulation: with the default pyramidal cones the
+     sliding tool stick-slips and the normal force dips to a quarter of its target. -->
 <mujoco model="table">
-  <option timestep="0.001"/>
+  <option timestep="0.001" cone="elliptic" impratio="10"/>
   <default>
     <geom friction="0.3 0.005 0.0001"/>
   </default>

@@ -18,6 +18,8 @@ mod lfd;
 mod mujoco;
 #[cfg(feature = "mujoco")]
 mod mujoco_robot;
+#[cfg(feature = "mujoco")]
+mod mujoco_tasks;
 mod robot;
 mod run;
 

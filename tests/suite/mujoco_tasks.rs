@@ -1,0 +1,204 @@
+//! The shipped contact tasks in MuJoCo through `tasl run --robot mujoco` (feature `mujoco`).
+//!
+//! The forces checked come from MuJoCo's own F/T sensor on the tool body that tasl puts where
+//! the task's `environment` declaration says the tool is; the scenes' compliant mounts
+//! (tasks/scenes) are MuJoCo joints with springs. Nothing here recomputes the controller.
+use crate::run_common::{root, summary, tasl_run, Trace};
+use std::path::{Path, PathBuf};
+
+/// `task` (a file under tasks/) copied into `dir` with its URDF path made absolute and
+/// `edit` applied, so a test can drop a monitor or lengthen the run.
+fn task_variant(dir: &Path, task: &str, edit: impl Fn(String) -> String) -> PathBuf {
+    let text = std::fs::read_to_string(root().join("tasks").join(task)).expect("task exists");
+    let urdf = root().join("urdf").display().to_string();
+    let text = edit(text.replace("\"../urdf", &format!("\"{urdf}")));
+    let path = dir.join(task);
+    std::fs::write(&path, text).expect("write the task variant");
+    path
+}
+
+fn run_ok(task: &Path, out: &Path, extra: &[&str]) {
+    let o = tasl_run(task, out, extra);
+    assert!(
+        o.status.success(),
+        "tasl run {} failed: {}",
+        task.display(),
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
+
+/// Samples of `series` with time in [t0, t1].
+fn window(trace: &Trace, series: &str, t0: f64, t1: f64) -> Vec<f64> {
+    let t = trace.series("time");
+    let v = trace.series(series);
+    t.iter()
+        .zip(v)
+        .filter(|(t, _)| **t >= t0 && **t <= t1)
+        .map(|(_, v)| v)
+        .collect()
+}
+
+/// The Panda presses the spring-mounted box of tasks/scenes/box.xml at 10 N, through its 0.5 kg
+/// tool: 10 ± 0.5 N in steady state (the run is lengthened and its exit monitor dropped so the
+/// steady state is observed, not just reached).
+#[test]
+fn panda_presses_the_box_at_10_n() {
+    let dir = tempfile::tempdir().unwrap();
+    let task = task_variant(dir.path(), "panda_press.task", |t| {
+        let start = t.find("monitor held").expect("the task has its monitor");
+        let end = t[start..].find("=> exit").unwrap() + start + "=> exit".len();
+        format!("{}{}", &t[..start], &t[end..]).replace("duration 10", "duration 6")
+    });
+    let out = dir.path().join("out");
+    let scene = root().join("tasks/scenes/box.xml");
+    run_ok(
+        &task,
+        &out,
+        &["--robot", "mujoco", "--scene", scene.to_str().unwrap()],
+    );
+    let trace = Trace::read(&out);
+    let steady = window(&trace, "f_normal", 4.0, 6.0);
+    assert!(steady.len() > 1900, "{} samples in 4..6 s", steady.len());
+    let (lo, hi) = steady
+        .iter()
+        .fold((f64::MAX, f64::MIN), |(a, b), &f| (a.min(f), b.max(f)));
+    eprintln!("Panda on the box, 4-6 s: [{lo:.4}, {hi:.4}] N");
+    assert!(
+        lo > 9.5 && hi < 10.5,
+        "steady force in [{lo}, {hi}] N, wanted 10 ± 0.5"
+    );
+    // Free space before contact: the compensated 0.5 kg tool reads (almost) nothing.
+    let free = window(&trace, "f_normal", 0.2, 0.9);
+    let worst = free.iter().fold(0.0f64, |m, f| m.max(f.abs()));
+    assert!(worst < 0.05, "free-space compensated reading up to {worst} N");
+}
+
+/// tasks/press.task as shipped, on the UR5e and the table scene: it reaches its goal (the
+/// `held` monitor: within 0.05 N of 10 N after 3 s).
+#[test]
+fn ur5e_press_task_reaches_its_goal_in_mujoco() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let scene = root().join("tasks/scenes/table.xml");
+    run_ok(
+        &root().join("tasks/press.task"),
+        &out,
+        &["--robot", "mujoco", "--scene", scene.to_str().unwrap()],
+    );
+    let s = summary(&out);
+    assert_eq!(s["stop_reason"], "monitor:held", "{s}");
+    let trace = Trace::read(&out);
+    assert!((trace.last("f_normal") - 10.0).abs() < 0.05);
+}
+
+/// tasks/slide.task as shipped, on the table scene: once sliding starts (t = 3 s) the tool
+/// stays in contact over the whole 0.08 m path, with the normal force near its target.
+#[test]
+fn slide_keeps_contact_over_the_whole_path() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let scene = root().join("tasks/scenes/table.xml");
+    run_ok(
+        &root().join("tasks/slide.task"),
+        &out,
+        &["--robot", "mujoco", "--scene", scene.to_str().unwrap()],
+    );
+    let s = summary(&out);
+    assert_eq!(s["stop_reason"], "monitor:done", "{s}");
+    let trace = Trace::read(&out);
+    assert!(trace.last("travelled") > 0.08);
+    let sliding = window(&trace, "f_normal", 3.0, f64::MAX);
+    let lo = sliding.iter().cloned().fold(f64::MAX, f64::min);
+    let hi = sliding.iter().cloned().fold(f64::MIN, f64::max);
+    let mean = sliding.iter().sum::<f64>() / sliding.len() as f64;
+    eprintln!("normal force while sliding: [{lo:.3}, {hi:.3}] N, mean {mean:.4} N");
+    assert!(
+        lo > 8.0 && hi < 12.0,
+        "normal force while sliding in [{lo}, {hi}] N"
+    );
+    assert!((mean - 10.0).abs() < 0.5, "mean normal force {mean} N");
+}
+
+/// A small seeded generator (SplitMix64) for the random poses.
+fn uniform(state: &mut u64) -> f64 {
+    *state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    let mut z = *state;
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+}
+
+/// The language's tool compensation (`tool_weight`, the same nodes the wrench constraint's
+/// `tool` clause subtracts) against MuJoCo's sensor on a 0.6 kg tool with an off-axis centre
+/// of mass, held still in free space at 20 random Panda poses: under 0.05 N and 0.005 N·m.
+#[test]
+fn compensated_tool_reads_nothing_at_20_random_orientations() {
+    // Panda joint limits, shrunk by 0.2 rad.
+    let limits = [
+        (-2.9, 2.9),
+        (-1.56, 1.56),
+        (-2.9, 2.9),
+        (-2.87, -0.27),
+        (-2.9, 2.9),
+        (0.18, 3.55),
+        (-2.9, 2.9),
+    ];
+    let dir = tempfile::tempdir().unwrap();
+    let scene = dir.path().join("empty.xml");
+    std::fs::write(
+        &scene,
+        r#"<mujoco><option timestep="0.001"/><worldbody/></mujoco>"#,
+    )
+    .unwrap();
+    let urdf = root().join("urdf/panda.urdf");
+    let mut seed = 2026u64;
+    let mut worst = (0.0f64, 0.0f64);
+    for k in 0..20 {
+        let q: Vec<String> = limits
+            .iter()
+            .map(|(lo, hi)| format!("{:.4}", lo + (hi - lo) * uniform(&mut seed)))
+            .collect();
+        let task = dir.path().join(format!("hold{k}.task"));
+        std::fs::write(
+            &task,
+            format!(
+                r#"robot arm = urdf("{urdf}") initial [{q}]
+let flange = arm.frame("panda_link8")
+input ft: wrench
+environment plane normal [0, 0, 1] offset -10 stiffness 1000
+    touching "tcp" radius 0.01 sensor ft in "panda_link8" tool mass 0.6 com [0.01, -0.02, 0.07]
+constraint hold: error arm.joints() = [{q}] gain 5 hard
+let u = ft - tool_weight(flange, 0.6, vector(0.01, -0.02, 0.07))
+output f_residual = norm(u.force)
+output m_residual = norm(u.torque)
+output f_raw = norm(ft.force)
+duration 0.5
+"#,
+                urdf = urdf.display(),
+                q = q.join(", ")
+            ),
+        )
+        .unwrap();
+        let out = dir.path().join(format!("out{k}"));
+        run_ok(
+            &task,
+            &out,
+            &["--robot", "mujoco", "--scene", scene.to_str().unwrap()],
+        );
+        let trace = Trace::read(&out);
+        // The raw reading is the tool's weight: the test would pass vacuously otherwise.
+        assert!((trace.last("f_raw") - 0.6 * 9.81).abs() < 0.05, "pose {k}");
+        worst.0 = worst.0.max(trace.last("f_residual"));
+        worst.1 = worst.1.max(trace.last("m_residual"));
+    }
+    eprintln!(
+        "compensated tool at 20 poses: up to {:.2e} N, {:.2e} N·m",
+        worst.0, worst.1
+    );
+    assert!(
+        worst.0 < 0.05 && worst.1 < 0.005,
+        "compensated reading up to {} N, {} N·m",
+        worst.0,
+        worst.1
+    );
+}
