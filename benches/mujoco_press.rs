@@ -28,7 +28,10 @@ impl Loop {
         let loaded = tasl::lang::load_task(&root.join("tasks/panda_press.task"), &[])
             .unwrap_or_else(|d| panic!("{}", d.render(false)));
         let model = loaded.robot.clone().expect("the task has a robot");
-        let env = loaded.environment.clone().expect("the task declares its tool");
+        let env = loaded
+            .environment
+            .clone()
+            .expect("the task declares its tool");
         let tool = contact_tool(&model, &env.setup, FtNoise::default()).expect("tool");
         let names: Vec<String> = loaded.joints.iter().map(|(n, _)| n.clone()).collect();
         let q0: Vec<f64> = loaded

@@ -122,7 +122,9 @@ fn parse_numbers(s: &str, what: &str) -> Result<Vec<f64>, String> {
 pub fn parse_ft_noise(s: &str) -> Result<[f64; 2], String> {
     match parse_numbers(s, "--ft-noise")?[..] {
         [f, t] if f >= 0.0 && t >= 0.0 => Ok([f, t]),
-        [_, _] => Err(format!("--ft-noise: standard deviations must not be negative, got `{s}`")),
+        [_, _] => Err(format!(
+            "--ft-noise: standard deviations must not be negative, got `{s}`"
+        )),
         _ => Err(format!("expected FORCE_SD,TORQUE_SD, got `{s}`")),
     }
 }
@@ -675,8 +677,14 @@ mod tests {
         assert_eq!(parse_ft_noise("2, 0.12"), Ok([2.0, 0.12]));
         assert!(parse_ft_noise("-1,0").is_err() && parse_ft_noise("1").is_err());
         assert!(parse_ft_noise("nan,0").is_err());
-        assert_eq!(parse_ft_drift("0.1,0.01"), Ok([0.1, 0.1, 0.1, 0.01, 0.01, 0.01]));
-        assert_eq!(parse_ft_drift("1,2,3,4,5,6"), Ok([1.0, 2.0, 3.0, 4.0, 5.0, 6.0]));
+        assert_eq!(
+            parse_ft_drift("0.1,0.01"),
+            Ok([0.1, 0.1, 0.1, 0.01, 0.01, 0.01])
+        );
+        assert_eq!(
+            parse_ft_drift("1,2,3,4,5,6"),
+            Ok([1.0, 2.0, 3.0, 4.0, 5.0, 6.0])
+        );
         assert!(parse_ft_drift("1,2,3").is_err() && parse_ft_drift("1,inf").is_err());
         assert_eq!(
             parse_robot("udp://127.0.0.1:30200"),

@@ -18,8 +18,8 @@ pub fn robot(
     q: &[f64],
 ) -> Result<Box<dyn Robot>, RunError> {
     use nalgebra::Isometry3;
-    use tasl::expr::Type;
     use nalgebra::Vector3;
+    use tasl::expr::Type;
     use tasl::mujoco::{
         contact_tool, FtNoise, FtSensorSpec, MujocoWorld, RobotPlacement, SiteSpec, WorldOptions,
     };
@@ -75,7 +75,8 @@ pub fn robot(
     for (k, input) in wrench_inputs.iter().enumerate() {
         let explicit = args.ft_site.iter().any(|(i, _)| i == input);
         if let Some(env) = environment.filter(|e| e.setup.channel == *input && !explicit) {
-            let tool = contact_tool(&model, &env.setup, noise(k)).map_err(|e| err(e.to_string()))?;
+            let tool =
+                contact_tool(&model, &env.setup, noise(k)).map_err(|e| err(e.to_string()))?;
             tools.push(tool.tool);
             sites.push(tool.site);
             ft_sensors.push(tool.sensor);

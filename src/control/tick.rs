@@ -144,7 +144,15 @@ impl<B: QpBackend> Controller<B> {
                             self.report.exit = Some(m.name.clone());
                         }
                     }
-                    MonitorAction::Event(name) => self.report.events.push(name.clone()),
+                    MonitorAction::Event(name) => {
+                        // Values latched on this event (`tare on NAME`) are taken again at the
+                        // next tick.
+                        let graph = self.task.graph();
+                        if let Some(e) = graph.latch_events().iter().position(|n| n == name) {
+                            self.eval.relatch(graph, e);
+                        }
+                        self.report.events.push(name.clone())
+                    }
                 }
             }
             self.monitor_inside[k] = inside;

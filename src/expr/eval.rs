@@ -321,6 +321,16 @@ impl Evaluator {
         self.latched.iter_mut().for_each(|l| *l = false);
     }
 
+    /// Forgets the values latched on event `event` (an index of [`ExprGraph::latch_events`]);
+    /// they are taken again at the next evaluation. Scans the graph: events are rare.
+    pub fn relatch(&mut self, graph: &ExprGraph, event: usize) {
+        for (i, node) in graph.nodes.iter().enumerate() {
+            if node.op == Op::LatchOn(event as u32) {
+                self.latched[i] = false;
+            }
+        }
+    }
+
     /// The raw flat value of a node (see [`Type::value_len`]).
     pub fn raw_value(&self, id: ExprId, ty: Type) -> &[f64] {
         &self.values[self.voff[id.index()]..self.voff[id.index()] + ty.value_len()]
@@ -962,7 +972,7 @@ impl Evaluator {
                     let [a] = refs(operands);
                     out.copy_from_slice(val(*a))
                 }
-                Op::InitialValue => {
+                Op::InitialValue | Op::LatchOn(_) => {
                     let [a] = refs(operands);
                     if !latched[i] {
                         out.copy_from_slice(val(*a));

@@ -289,6 +289,9 @@ pub(crate) enum Op {
     // time-behaviour
     MakeConstant,
     InitialValue,
+    /// Like [`Op::InitialValue`], and taken again at the next evaluation after each firing of
+    /// the event at this index of [`ExprGraph::latch_events`] (a tare on command).
+    LatchOn(u32),
 }
 
 impl Op {
@@ -299,7 +302,7 @@ impl Op {
         match self {
             // The condition only selects a branch (it may also be a branch itself).
             Op::Conditional => &operands[1..],
-            Op::MakeConstant | Op::InitialValue => &[],
+            Op::MakeConstant | Op::InitialValue | Op::LatchOn(_) => &[],
             _ => operands,
         }
     }
@@ -333,6 +336,8 @@ pub struct ExprGraph {
     pub(crate) inputs: Vec<InputInfo>,
     pub(crate) functions: Vec<Arc<dyn ScalarFunction>>,
     pub(crate) user_nodes: Vec<UserNode>,
+    /// Event names of the [`Op::LatchOn`] nodes, indexed by their operand.
+    latch_events: Vec<String>,
 }
 
 fn bits(v: &[f64]) -> Box<[u64]> {
@@ -851,6 +856,25 @@ impl ExprGraph {
     pub fn initial_value(&mut self, e: AnyExpr) -> AnyExpr {
         let id = self.push(Op::InitialValue, e.ty(), &[e.id()]);
         AnyExpr::from_id(e.ty(), id)
+    }
+
+    /// The value of `e` at the first tick, held, and taken again at the evaluation after each
+    /// firing of the event `event` (a monitor's `event NAME`); zero derivatives.
+    pub fn latched_on(&mut self, e: AnyExpr, event: &str) -> AnyExpr {
+        let k = match self.latch_events.iter().position(|n| n == event) {
+            Some(k) => k,
+            None => {
+                self.latch_events.push(event.to_string());
+                self.latch_events.len() - 1
+            }
+        };
+        let id = self.push(Op::LatchOn(k as u32), e.ty(), &[e.id()]);
+        AnyExpr::from_id(e.ty(), id)
+    }
+
+    /// The events that re-take [`latched_on`](Self::latched_on) values, by index.
+    pub fn latch_events(&self) -> &[String] {
+        &self.latch_events
     }
 
     // ----- derived helpers used by the compiler -------------------------------------------

@@ -195,8 +195,9 @@ pub enum Clause {
         /// The centre of mass in the sensor frame (m).
         com: Expr,
     },
-    /// `tare` of a wrench constraint: subtract the compensated reading at the first tick.
-    Tare,
+    /// `tare [on EVENT]` of a wrench constraint: subtract the compensated reading of the first
+    /// tick, taken again after each firing of the monitor event EVENT.
+    Tare(Option<Ident>),
 }
 
 impl Clause {
@@ -213,7 +214,7 @@ impl Clause {
             Clause::SensorFrame(_) => "sensor frame (in)",
             Clause::Axes(_) => "axes",
             Clause::Tool { .. } => "tool",
-            Clause::Tare => "tare",
+            Clause::Tare(_) => "tare",
         }
     }
 
@@ -225,7 +226,7 @@ impl Clause {
                 | Clause::SensorFrame(_)
                 | Clause::Axes(_)
                 | Clause::Tool { .. }
-                | Clause::Tare
+                | Clause::Tare(_)
         )
     }
 }

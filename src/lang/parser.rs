@@ -126,6 +126,7 @@ fn is_keyword_rule(r: Rule) -> bool {
                 | Rule::kw_mass
                 | Rule::kw_com
                 | Rule::kw_tare
+                | Rule::kw_on
                 | Rule::kw_friction
                 | Rule::kw_touching
                 | Rule::kw_radius
@@ -396,7 +397,7 @@ fn clause(p: Pair<Rule>) -> Spanned<Clause> {
                 Clause::Soft
             }
         }
-        Rule::tare_clause => Clause::Tare,
+        Rule::tare_clause => Clause::Tare(significant(p).next().map(ident)),
         Rule::axes_clause => Clause::Axes(significant(p).map(ident).collect()),
         Rule::tool_clause => {
             let mut it = significant(p);

@@ -23,8 +23,8 @@ pub use error::MujocoError;
 pub use noise::FtNoise;
 pub use tool::{contact_tool, ContactTool};
 pub use world::{
-    FtSensorSpec, MujocoWorld, RobotPlacement, ServoGains, SiteSpec, ToolSpec, WorldOptions, Wrench,
-    TOOL_INERTIA_RADIUS,
+    FtSensorSpec, MujocoWorld, RobotPlacement, ServoGains, SiteSpec, ToolSpec, WorldOptions,
+    Wrench, TOOL_INERTIA_RADIUS,
 };
 
 /// The MuJoCo version the bindings were generated for, as `major.minor.patch`.

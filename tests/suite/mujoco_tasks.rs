@@ -70,7 +70,10 @@ fn panda_presses_the_box_at_10_n() {
     // Free space before contact: the compensated 0.5 kg tool reads (almost) nothing.
     let free = window(&trace, "f_normal", 0.2, 0.9);
     let worst = free.iter().fold(0.0f64, |m, f| m.max(f.abs()));
-    assert!(worst < 0.05, "free-space compensated reading up to {worst} N");
+    assert!(
+        worst < 0.05,
+        "free-space compensated reading up to {worst} N"
+    );
 }
 
 /// tasks/press.task as shipped, on the UR5e and the table scene: it reaches its goal (the

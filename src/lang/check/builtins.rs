@@ -459,7 +459,11 @@ pub(crate) static BUILTINS: &[Builtin] = &[
     ),
     row(
         "tool_weight",
-        &[("S", Param::Is(F)), ("M", Param::Is(S)), ("c", Param::Is(V))],
+        &[
+            ("S", Param::Is(F)),
+            ("M", Param::Is(S)),
+            ("c", Param::Is(V)),
+        ],
         Returns::Is(W),
         |g, a| Some(tool_weight(g, fr(a, 0)?, sc(a, 1)?, ve(a, 2)?).into()),
         "the weight of a tool of mass M (kg) with centre of mass c in S, as a sensor at S reads it",

@@ -612,7 +612,6 @@ impl Checker<'_> {
 /// forces along x, y, z, then torques about x, y, z (all task-frame axes).
 pub(crate) const WRENCH_AXES: [&str; 6] = ["x", "y", "z", "rx", "ry", "rz"];
 
-
 /// The checked wrench-only clauses of a wrench constraint.
 struct WrenchClauses {
     /// K_x diagonal.
@@ -623,7 +622,8 @@ struct WrenchClauses {
     axes: Vec<usize>,
     /// Tool mass and centre of mass (sensor frame).
     tool: Option<(f64, crate::expr::Vector)>,
-    tare: bool,
+    /// `tare`: `Some(None)` at start only, `Some(Some(event))` also on each firing of event.
+    tare: Option<Option<String>>,
 }
 
 impl Checker<'_> {
@@ -762,7 +762,7 @@ impl Checker<'_> {
     ) -> R<WrenchClauses> {
         let mut ok = true;
         let (mut stiffness, mut sensor, mut axes, mut tool, mut tare) =
-            (None, None, None, None, false);
+            (None, None, None, None, None);
         for c in clauses {
             match &c.node {
                 Clause::Stiffness(e) => match self.stiffness(e) {
@@ -783,7 +783,12 @@ impl Checker<'_> {
                     Ok(t) => tool = Some(t),
                     Err(()) => ok = false,
                 },
-                Clause::Tare => tare = true,
+                Clause::Tare(on) => {
+                    if let Some(event) = on {
+                        self.tare_events.push(event.clone());
+                    }
+                    tare = Some(on.as_ref().map(|e| e.name.clone()));
+                }
                 _ => {}
             }
         }
@@ -949,7 +954,8 @@ impl Checker<'_> {
 /// With the sensor frame S = (R_s, p_s) and the task frame T = (R_t, p_t) from the robot's
 /// kinematics (base axes), and u_s = (f_s, m_s) the reading in S axes about p_s:
 /// - tool compensation: f_g = R_sᵀ (0, 0, −M g), u_s −= (f_g, c × f_g);
-/// - tare: u_s −= the compensated reading at the first tick;
+/// - tare: u_s −= the compensated reading at the first tick (taken again after each firing
+///   of the event of `tare on EVENT`);
 /// - base axes: (R_s f_s, R_s m_s); moved to p_t: m += f × (p_t − p_s);
 /// - task axes: (R_tᵀ f, R_tᵀ m).
 fn task_frame_wrench(
@@ -970,9 +976,13 @@ fn task_frame_wrench(
         let m = g.vsub(m, m_g);
         u = g.wrench(f, m);
     }
-    if w.tare {
-        let AnyExpr::Wrench(u0) = g.initial_value(u.into()) else {
-            unreachable!("initial_value keeps the type")
+    if let Some(on) = &w.tare {
+        let latched = match on {
+            None => g.initial_value(u.into()),
+            Some(event) => g.latched_on(u.into(), event),
+        };
+        let AnyExpr::Wrench(u0) = latched else {
+            unreachable!("a latch keeps the type")
         };
         let (f, m) = (g.wrench_force(u), g.wrench_torque(u));
         let (f0, m0) = (g.wrench_force(u0), g.wrench_torque(u0));
@@ -990,6 +1000,48 @@ fn task_frame_wrench(
 }
 
 impl Checker<'_> {
+    /// Every `tare on EVENT` names an event some monitor writes.
+    pub(super) fn check_tare_events(&mut self) {
+        let events: Vec<String> = self
+            .monitors
+            .iter()
+            .filter_map(|m| match &m.action {
+                crate::task::MonitorAction::Event(e) => Some(e.clone()),
+                crate::task::MonitorAction::Exit => None,
+            })
+            .collect();
+        for ev in std::mem::take(&mut self.tare_events) {
+            if events.contains(&ev.name) {
+                continue;
+            }
+            let help = crate::lang::diagnostic::did_you_mean(&ev.name, events.iter().map(String::as_str))
+                .unwrap_or_else(|| {
+                    format!(
+                        "declare a monitor that writes it, e.g. `monitor {0}: f.force.z > 5 => event {0}`",
+                        ev.name
+                    )
+                });
+            let note = if events.is_empty() {
+                "the task's monitors write no events".to_string()
+            } else {
+                format!("events: {}", events.join(", "))
+            };
+            self.err(
+                Diagnostic::new(
+                    Code::UnknownName,
+                    format!(
+                        "`tare on {}`: no monitor writes the event '{}'",
+                        ev.name, ev.name
+                    ),
+                    ev.span,
+                    "the tare is taken again when this event fires",
+                )
+                .with_help(help)
+                .with_note(note),
+            );
+        }
+    }
+
     /// `environment plane|box ... stiffness k friction mu touching "link" radius r sensor ch in
     /// "link"`: one obstacle. The first declaration names what touches and what measures; later
     /// ones add obstacles and may repeat the same.
@@ -1020,6 +1072,7 @@ impl Checker<'_> {
                     friction = mu;
                 }
                 EnvClause::Touching { link, radius } => {
+                    self.environment_link(link)?;
                     let r = match radius {
                         Some(e) => self.const_finite(e, "the contact radius")?,
                         None => 0.0,
@@ -1049,6 +1102,9 @@ impl Checker<'_> {
                             .with_help(format!("declare `input {}: wrench`", channel.name)),
                         );
                         return Err(());
+                    }
+                    if let Some(l) = link {
+                        self.environment_link(l)?;
                     }
                     let tool = match tool {
                         Some((m, com)) => {
@@ -1137,6 +1193,35 @@ impl Checker<'_> {
             }
         }
         Ok(())
+    }
+
+    /// A link named by `environment` must be a link of the task's robot.
+    fn environment_link(&mut self, (name, span): &(String, Span)) -> R<()> {
+        let Some(robot) = self.robot.as_ref() else {
+            self.err(Diagnostic::new(
+                Code::UnknownLink,
+                format!("`environment` names the link '{name}' but the task declares no robot"),
+                *span,
+                "declare `robot NAME = urdf(\"FILE\")` first",
+            ));
+            return Err(());
+        };
+        if robot.binding.link_frame(name).is_some() {
+            return Ok(());
+        }
+        let links = robot.binding.link_names();
+        let d = Diagnostic::new(
+            Code::UnknownLink,
+            format!("unknown link '{name}' in {}", robot.path),
+            *span,
+            "no such link",
+        )
+        .with_help_opt(crate::lang::diagnostic::did_you_mean(
+            name,
+            links.iter().map(|l| l.as_str()),
+        ));
+        self.err(d);
+        Err(())
     }
 
     /// A constant vector, or an array of three constant scalars.

@@ -110,6 +110,8 @@ pub(crate) struct Checker<'a> {
     environment: Option<crate::contact::Environment>,
     constraint_names: HashMap<String, Span>,
     monitor_names: HashMap<String, Span>,
+    /// `tare on EVENT` events, checked against the monitors' events once all are declared.
+    tare_events: Vec<Ident>,
     output_names: HashMap<String, Span>,
     bound_vars: HashMap<VarId, Span>,
     functions: Vec<UserFunction>,
@@ -169,6 +171,7 @@ impl<'a> Checker<'a> {
             environment: None,
             constraint_names: HashMap::new(),
             monitor_names: HashMap::new(),
+            tare_events: Vec::new(),
             output_names: HashMap::new(),
             bound_vars: HashMap::new(),
             functions: Vec::new(),
@@ -195,6 +198,7 @@ impl<'a> Checker<'a> {
             self.stmt(s);
         }
         self.check_overrides();
+        self.check_tare_events();
         if !self.diags.is_empty() {
             return Err(self.diags);
         }

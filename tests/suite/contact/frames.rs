@@ -132,3 +132,47 @@ fn tare_removes_the_bias_at_start() {
     let _ = tick;
     let _ = &mut robot;
 }
+
+/// `tare on EVENT` takes the tare again at the tick after the event fires: a bias that jumps
+/// while nothing touches reads as a force until the event, and as zero from the next tick on.
+/// Without `on`, the same jump keeps reading as a force.
+#[test]
+fn tare_on_an_event_takes_the_bias_again() {
+    let monitor = "monitor recal: time > 0.005 => event recal\n";
+    for (clause, retared) in [("tare on recal", true), ("tare", false)] {
+        let (mut st, _robot) = setup(
+            &format!("{}{monitor}", body(clause)),
+            |_| vec![],
+            "tcp",
+            None,
+        );
+        let q = tasl::runtime::JointState::positions(&[0.0, -1.57, 1.57, -1.57, -1.57, 0.0]);
+        let bias = Vector3::new(0.4, -0.3, 1.7);
+        let jump = Vector3::new(0.0, 0.0, 2.5);
+        let mut readings = Vec::new();
+        for k in 0..6 {
+            let t = k as f64 * 0.002;
+            // The bias jumps at t = 0.002 (a tool change, a thermal step).
+            feed(
+                &mut st,
+                if k == 0 { bias } else { bias + jump },
+                Vector3::zeros(),
+            );
+            st.step(t, q).unwrap();
+            let fired = st.events().any(|e| e == "recal");
+            readings.push((t, task_wrench(&st)[2], fired));
+            st.advance(0.002);
+        }
+        // t = 0: tared; t = 0.002, 0.004: the jump; t = 0.006: the event fires (time > 0.005).
+        assert!(readings[0].1.abs() < 1e-12, "{readings:?}");
+        assert!((readings[1].1 - 2.5).abs() < 1e-12 && (readings[2].1 - 2.5).abs() < 1e-12);
+        assert!(
+            readings[3].2 && !readings[2].2 && !readings[4].2,
+            "{readings:?}"
+        );
+        for &(t, u, _) in &readings[4..] {
+            let want = if retared { 0.0 } else { 2.5 };
+            assert!((u - want).abs() < 1e-12, "{clause}: {u} N at t = {t}");
+        }
+    }
+}

@@ -68,3 +68,18 @@ case!(
     environment_missing_sensor,
     "environment plane normal [0, 0, 1] offset 0 stiffness 5000\n"
 );
+case!(
+    environment_unknown_touching_link,
+    "environment plane normal [0, 0, 1] offset 0 stiffness 5000 touching \"tpc\" sensor ft\n"
+);
+case!(
+    environment_unknown_sensor_link,
+    "environment plane normal [0, 0, 1] offset 0 stiffness 5000 touching \"tcp\" sensor ft in \"tool\"\n"
+);
+case!(
+    tare_on_unknown_event,
+    format!(
+        "constraint c4: wrench tcp measured ft {K} gain 5 tare on contat\n\
+         monitor touch: ft.force.z > 5 => event contact\n"
+    )
+);
