@@ -100,6 +100,10 @@ pub struct RunArgs {
     /// (N/s) then torque (N·m/s): two values (the same on each axis) or six.
     #[arg(long = "ft-drift", value_name = "FORCE_RATE,TORQUE_RATE", value_parser = parse_ft_drift)]
     pub ft_drift: Option<[f64; 6]>,
+    /// With `--robot mujoco`: a folder searched for the URDF's meshes (repeatable): for
+    /// `package://NAME/rest`, the folder containing NAME; searched before ROS_PACKAGE_PATH.
+    #[arg(long = "package-path", value_name = "DIR")]
+    pub package_path: Vec<PathBuf>,
     /// With `--robot mujoco`: seed of the F/T sensor noise (sensor k uses SEED + k).
     #[arg(long = "ft-seed", value_name = "SEED", default_value_t = 0)]
     pub ft_seed: u64,
@@ -388,6 +392,9 @@ pub fn execute(args: &RunArgs) -> Result<Finished, RunError> {
         }
         if args.ft_drift.is_some() {
             return Err(RunError::NeedsMujoco("--ft-drift"));
+        }
+        if !args.package_path.is_empty() {
+            return Err(RunError::NeedsMujoco("--package-path"));
         }
     }
     if matches!(args.robot, RobotTarget::Sim | RobotTarget::Mujoco) {

@@ -110,11 +110,7 @@ pub fn robot(
         robot: Some(RobotPlacement {
             model,
             base: Isometry3::identity(),
-            mesh_search_path: args
-                .file
-                .parent()
-                .map(|p| vec![p.to_path_buf()])
-                .unwrap_or_default(),
+            mesh_search_path: mesh_search_path(args),
         }),
         tools,
         sites,
@@ -122,11 +118,26 @@ pub fn robot(
         ..WorldOptions::default()
     };
     let world = MujocoWorld::load(scene, options).map_err(|e| err(e.to_string()))?;
+    // Refuse a tick that is not whole MuJoCo steps before the run starts, not at its first tick.
+    world.substeps(args.dt).map_err(|e| err(e.to_string()))?;
     let names = joints.iter().map(|(n, _)| n.clone()).collect();
     let mut robot =
         MujocoRobot::new(world, names, wrench_inputs).map_err(|e| err(e.to_string()))?;
     robot.set_positions(q).map_err(|e| err(e.to_string()))?;
     Ok(Box::new(robot))
+}
+
+/// Where meshes are looked for: `--package-path` folders, then ROS_PACKAGE_PATH's (ROS style,
+/// `:`-separated), then the task file's folder. (Paths relative to the URDF come first, in
+/// the exporter.)
+#[cfg(feature = "mujoco")]
+fn mesh_search_path(args: &RunArgs) -> Vec<std::path::PathBuf> {
+    let mut dirs = args.package_path.clone();
+    if let Some(ros) = std::env::var_os("ROS_PACKAGE_PATH") {
+        dirs.extend(std::env::split_paths(&ros).filter(|p| !p.as_os_str().is_empty()));
+    }
+    dirs.extend(args.file.parent().map(|p| p.to_path_buf()));
+    dirs
 }
 
 /// Without the `mujoco` feature: a clear error.

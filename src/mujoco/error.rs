@@ -50,7 +50,7 @@ pub enum MujocoError {
     },
     /// A collision mesh of the URDF was not found.
     #[error(
-        "{urdf}: link `{link}`: mesh `{filename}` not found (tried {tried}); pass the folder holding the package (for `package://NAME/...`, the folder containing NAME) in the mesh search path"
+        "{urdf}: link `{link}`: mesh `{filename}` not found (tried {tried}); pass the folder holding the package (for `package://NAME/...`, the folder containing NAME) with `tasl run --package-path DIR` or ROS_PACKAGE_PATH"
     )]
     MeshNotFound {
         /// The URDF source name.
@@ -102,7 +102,7 @@ pub enum MujocoError {
     },
     /// `step(dt)` with a `dt` that is not an integer number of MuJoCo timesteps.
     #[error(
-        "step dt = {dt} s is not a positive integer multiple of the MuJoCo timestep {timestep} s: choose the tick period as n·timestep, or set the timestep in WorldOptions"
+        "step dt = {dt} s is not a positive integer multiple of the MuJoCo timestep {timestep} s: choose the tick period (`--dt`) as n·timestep, or set `<option timestep=...>` in the scene (`WorldOptions::timestep` in the library)"
     )]
     StepNotMultiple {
         /// The requested step.

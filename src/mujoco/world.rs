@@ -392,22 +392,30 @@ impl MujocoWorld {
         Ok(())
     }
 
-    /// Advances by `dt`, which must be an integer number n of MuJoCo timesteps: n substeps,
-    /// each with the servo torque computed from the state at its start. Afterwards MuJoCo's
-    /// time equals the sum of the `dt`s stepped (checked).
-    pub fn step(&mut self, dt: f64) -> Result<(), MujocoError> {
+    /// The number of MuJoCo timesteps in `dt`, which must be a positive integer multiple of
+    /// the timestep.
+    pub fn substeps(&self, dt: f64) -> Result<u64, MujocoError> {
         let h = self.timestep();
         let n = (dt / h).round();
         if !dt.is_finite() || n < 1.0 || (n * h - dt).abs() > 1e-9 * dt.max(h) {
             return Err(MujocoError::StepNotMultiple { dt, timestep: h });
         }
+        Ok(n as u64)
+    }
+
+    /// Advances by `dt`, which must be an integer number n of MuJoCo timesteps: n substeps,
+    /// each with the servo torque computed from the state at its start. Afterwards MuJoCo's
+    /// time equals the sum of the `dt`s stepped (checked).
+    pub fn step(&mut self, dt: f64) -> Result<(), MujocoError> {
+        let n = self.substeps(dt)?;
+        let h = self.timestep();
         let wn = std::f64::consts::TAU * self.servo.natural_frequency_hz;
         let kp = wn * wn;
         let kd = 2.0 * self.servo.damping_ratio * wn;
         let dof = self.joint_names.len();
         let nv = self.mass_matrix.len().isqrt();
         let mut accel = vec![0.0; dof];
-        for _ in 0..n as u64 {
+        for _ in 0..n {
             // step1 computes M(q) and the bias force c(q, q̇) at the current state.
             self.data.step1();
             if dof > 0 {
@@ -449,7 +457,7 @@ impl MujocoWorld {
         // integration; one forward pass makes positions, contacts and F/T readings those of the
         // state the caller reads (cost: one extra pass per tick, not per substep).
         self.data.forward();
-        self.tick_time += n * h;
+        self.tick_time += n as f64 * h;
         let time = self.data.time();
         if (time - self.tick_time).abs() > 1e-9 * self.tick_time.max(1.0) {
             return Err(MujocoError::TimeBase {

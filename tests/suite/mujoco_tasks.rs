@@ -205,3 +205,137 @@ duration 0.5
         worst.1
     );
 }
+
+/// A URDF whose collision mesh is `package://pkg/meshes/link.stl`: found through
+/// `--package-path` or ROS_PACKAGE_PATH; without either, a clear error that says what to pass.
+#[test]
+fn package_meshes_resolve_through_the_package_path() {
+    let dir = tempfile::tempdir().unwrap();
+    let meshes = dir.path().join("pkgs/pkg/meshes");
+    std::fs::create_dir_all(&meshes).unwrap();
+    // A small tetrahedron, as binary STL (MuJoCo reads no ASCII STL).
+    let (o, x, y, z) = (
+        [0.0f32; 3],
+        [0.05, 0.0, 0.0],
+        [0.0, 0.05, 0.0],
+        [0.0, 0.0, 0.05],
+    );
+    let faces = [[o, y, x], [o, x, z], [o, z, y], [x, y, z]];
+    let mut stl = vec![0u8; 80];
+    stl.extend((faces.len() as u32).to_le_bytes());
+    for f in faces {
+        stl.extend([0.0f32; 3].iter().flat_map(|c| c.to_le_bytes()));
+        for v in f {
+            stl.extend(v.iter().flat_map(|c| c.to_le_bytes()));
+        }
+        stl.extend([0u8; 2]);
+    }
+    std::fs::write(meshes.join("link.stl"), stl).unwrap();
+    std::fs::write(
+        dir.path().join("r.urdf"),
+        r#"<robot name="r"><link name="base"/>
+  <joint name="j" type="revolute"><parent link="base"/><child link="arm"/><axis xyz="0 0 1"/>
+    <limit lower="-1" upper="1" velocity="1" effort="10"/></joint>
+  <link name="arm"><inertial><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>
+    <collision><geometry><mesh filename="package://pkg/meshes/link.stl"/></geometry></collision></link>
+</robot>"#,
+    )
+    .unwrap();
+    let task = dir.path().join("spin.task");
+    std::fs::write(
+        &task,
+        "robot r = urdf(\"r.urdf\") initial [0]\nconstraint spin: velocity r.joint(\"j\") = 0.1\nduration 0.2\n",
+    )
+    .unwrap();
+    let scene = dir.path().join("empty.xml");
+    std::fs::write(
+        &scene,
+        r#"<mujoco><option timestep="0.001"/><worldbody/></mujoco>"#,
+    )
+    .unwrap();
+    let base = ["--robot", "mujoco", "--scene", scene.to_str().unwrap()];
+    let out = dir.path().join("out");
+    let pkgs = dir.path().join("pkgs");
+    let mut with_path = base.to_vec();
+    with_path.extend(["--package-path", pkgs.to_str().unwrap()]);
+    run_ok(&task, &out, &with_path);
+    let o = tasl_run(&task, &out, &base);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("package://pkg/meshes/link.stl") && err.contains("--package-path"),
+        "{err}"
+    );
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_tasl"))
+        .args([
+            "run",
+            task.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .args(base)
+        .env(
+            "ROS_PACKAGE_PATH",
+            format!("/nonexistent:{}", pkgs.display()),
+        )
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
+/// `--ft-noise` adds seeded white noise of the given deviation to the sensor: in free space the
+/// reading's spread matches it, the same seed repeats the run exactly and another seed does not.
+/// A `--dt` that is not whole MuJoCo steps is refused before the run starts.
+#[test]
+fn sensor_noise_options_and_the_time_base() {
+    let dir = tempfile::tempdir().unwrap();
+    let task = task_variant(dir.path(), "press.task", |t| {
+        t.replace("duration 10", "duration 0.8")
+    });
+    let scene = root().join("tasks/scenes/table.xml");
+    let run = |name: &str, seed: &str| {
+        let out = dir.path().join(name);
+        run_ok(
+            &task,
+            &out,
+            &[
+                "--robot",
+                "mujoco",
+                "--scene",
+                scene.to_str().unwrap(),
+                "--ft-noise",
+                "2,0.12",
+                "--ft-seed",
+                seed,
+            ],
+        );
+        Trace::read(&out).series("f_normal")
+    };
+    let (a, b, c) = (run("a", "7"), run("b", "7"), run("c", "8"));
+    assert_eq!(a, b, "the same seed repeats the run");
+    assert_ne!(a, c, "another seed draws other noise");
+    // Free space (no contact before 0.8 s): the reading is the noise alone.
+    let n = a.len() as f64;
+    let mean = a.iter().sum::<f64>() / n;
+    let sd = (a.iter().map(|f| (f - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
+    assert!(
+        mean.abs() < 0.2 && (sd - 2.0).abs() < 0.15,
+        "mean {mean}, sd {sd}"
+    );
+
+    let o = tasl_run(
+        &task,
+        &dir.path().join("d"),
+        &[
+            "--robot",
+            "mujoco",
+            "--scene",
+            scene.to_str().unwrap(),
+            "--dt",
+            "0.0015",
+        ],
+    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("--dt") && err.contains("0.001"), "{err}");
+}

@@ -68,3 +68,22 @@ fn slide_keeps_the_normal_force_along_the_path() {
     );
     assert!(p1.x - p0.x > 0.08 - 1e-3, "slid {}", p1.x - p0.x);
 }
+
+/// tasks/panda_press.task in the built-in world: the Panda presses the declared box through a
+/// 0.5 kg tool the task compensates with `tool_weight`; free space reads zero and the goal
+/// monitor (10 N within 0.05 N after 3 s) ends the run. The same task runs in MuJoCo
+/// (tests/suite/mujoco_tasks.rs).
+#[test]
+fn panda_press_compensates_its_tool_and_reaches_ten_newtons() {
+    let (t, s) = run("panda_press.task");
+    assert_eq!(s["stop_reason"], "monitor:held", "{s}");
+    let time = t.series("time");
+    let f = t.series("f_normal");
+    let free = time
+        .iter()
+        .zip(&f)
+        .filter(|(t, _)| **t < 0.9)
+        .fold(0.0f64, |m, (_, f)| m.max(f.abs()));
+    assert!(free < 1e-9, "free-space compensated reading {free} N");
+    assert!((f.last().unwrap() - 10.0).abs() < 0.05);
+}

@@ -138,3 +138,32 @@ fn solver_failures_stop_with_exit_code_2() {
     // Zero velocity on failed ticks.
     assert_eq!(t.last("x.dot"), 0.0);
 }
+
+/// The MuJoCo-only options are refused on the other robots, with the option named; a bad
+/// noise value is refused by the option parser, naming the option.
+#[test]
+fn mujoco_options_need_the_mujoco_robot() {
+    let dir = tempfile::tempdir().unwrap();
+    let task = root().join("tasks/press.task");
+    for extra in [
+        &["--scene", "tasks/scenes/table.xml"][..],
+        &["--ft-noise", "2,0.12"],
+        &["--ft-drift", "0.1,0.01"],
+        &["--package-path", "urdf"],
+    ] {
+        let o = tasl_run(&task, &dir.path().join("out"), extra);
+        let err = stderr_of(&o);
+        assert_ne!(o.status.code(), Some(0), "{extra:?}: {err}");
+        assert!(
+            err.contains(extra[0]) && err.contains("needs --robot mujoco"),
+            "{extra:?}: {err}"
+        );
+    }
+    let o = tasl_run(
+        &task,
+        &dir.path().join("out"),
+        &["--robot", "mujoco", "--ft-noise=-1,0"],
+    );
+    let err = stderr_of(&o);
+    assert!(!o.status.success() && err.contains("--ft-noise"), "{err}");
+}
