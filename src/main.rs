@@ -24,6 +24,9 @@ enum Command {
     /// Run a task on the built-in simulated arm or a network robot; writes trace.csv and
     /// summary.json.
     Run(cli::run::RunArgs),
+    /// Run a task over a grid of parameter overrides and scene perturbations, several trials
+    /// per cell, in parallel; writes sweep.json, sweep.md and the failed runs' traces.
+    Sweep(cli::sweep::SweepArgs),
     /// Serve the built-in kinematic arm of a URDF over the tasl robot protocol (UDP).
     RobotSim(cli::robot_sim::RobotSimArgs),
     /// Learn a traPPCA model from demonstration CSV files.
@@ -38,6 +41,7 @@ fn main() -> ExitCode {
         Command::Check(args) => cli::check::run(&args),
         Command::Urdf(a) => cli::urdf::run(a),
         Command::Run(args) => cli::run::run(&args),
+        Command::Sweep(args) => cli::sweep::run(&args),
         Command::RobotSim(args) => cli::robot_sim::run(&args),
         Command::Learn(args) => cli::learn::run(args),
         Command::Generate(args) => cli::generate::run(args),

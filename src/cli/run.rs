@@ -100,6 +100,10 @@ pub struct RunArgs {
     /// (N/s) then torque (N·m/s): two values (the same on each axis) or six.
     #[arg(long = "ft-drift", value_name = "FORCE_RATE,TORQUE_RATE", value_parser = parse_ft_drift)]
     pub ft_drift: Option<[f64; 6]>,
+    /// With `--robot mujoco`: a value for the scene's placeholder `${NAME}` (repeatable),
+    /// e.g. a tilt or a position varied by `tasl sweep --scene-grid`.
+    #[arg(long = "scene-set", value_name = "NAME=VALUE", value_parser = parse_scene_set)]
+    pub scene_set: Vec<(String, String)>,
     /// With `--robot mujoco`: a folder searched for the URDF's meshes (repeatable): for
     /// `package://NAME/rest`, the folder containing NAME; searched before ROS_PACKAGE_PATH.
     #[arg(long = "package-path", value_name = "DIR")]
@@ -107,6 +111,14 @@ pub struct RunArgs {
     /// With `--robot mujoco`: seed of the F/T sensor noise (sensor k uses SEED + k).
     #[arg(long = "ft-seed", value_name = "SEED", default_value_t = 0)]
     pub ft_seed: u64,
+}
+
+/// Parse `--scene-set NAME=VALUE` (VALUE any text, e.g. `0.1` or `5 0 0`).
+pub fn parse_scene_set(s: &str) -> Result<(String, String), String> {
+    match s.split_once('=') {
+        Some((a, b)) if !a.trim().is_empty() => Ok((a.trim().to_string(), b.to_string())),
+        _ => Err(format!("expected NAME=VALUE, got `{s}`")),
+    }
 }
 
 /// Parse comma-separated finite numbers, `what` naming them in the error.
@@ -395,6 +407,9 @@ pub fn execute(args: &RunArgs) -> Result<Finished, RunError> {
         }
         if !args.package_path.is_empty() {
             return Err(RunError::NeedsMujoco("--package-path"));
+        }
+        if !args.scene_set.is_empty() {
+            return Err(RunError::NeedsMujoco("--scene-set"));
         }
     }
     if matches!(args.robot, RobotTarget::Sim | RobotTarget::Mujoco) {

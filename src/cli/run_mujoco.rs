@@ -117,7 +117,18 @@ pub fn robot(
         ft_sensors,
         ..WorldOptions::default()
     };
-    let world = MujocoWorld::load(scene, options).map_err(|e| err(e.to_string()))?;
+    let file = scene.display().to_string();
+    let text =
+        std::fs::read_to_string(scene).map_err(|e| err(format!("{file}: cannot read: {e}")))?;
+    let text = super::scene_template::instantiate(&text, &file, &args.scene_set)
+        .map_err(|e| err(e.to_string()))?;
+    let dir = scene
+        .canonicalize()
+        .ok()
+        .and_then(|p| p.parent().map(std::path::Path::to_path_buf))
+        .unwrap_or_else(|| std::path::PathBuf::from("."));
+    let world =
+        MujocoWorld::from_scene_str(&text, &file, &dir, options).map_err(|e| err(e.to_string()))?;
     // Refuse a tick that is not whole MuJoCo steps before the run starts, not at its first tick.
     world.substeps(args.dt).map_err(|e| err(e.to_string()))?;
     let names = joints.iter().map(|(n, _)| n.clone()).collect();

@@ -7,7 +7,9 @@
      Damping 100 N·s/m: about 0.7 of critical for the 1 kg plate. Friction 0.3 on every geom
      (MuJoCo takes the larger of the two geoms' coefficients). Elliptic friction cones with
      impratio 10, as MuJoCo recommends for manipulation: with the default pyramidal cones the
-     sliding tool stick-slips and the normal force dips to a quarter of its target. -->
+     sliding tool stick-slips and the normal force dips to a quarter of its target.
+     The mount's height is a placeholder: `tasl run ... (scene-set) table_z=0.30` lowers it,
+     `tasl sweep ... (scene-grid) table_z=0.32,0.34` varies it; 0.34 puts the top at 0.35 m. -->
 <mujoco model="table">
   <option timestep="0.001" cone="elliptic" impratio="10"/>
   <default>
@@ -15,7 +17,7 @@
   </default>
   <worldbody>
     <light pos="0 0 3" dir="0 0 -1"/>
-    <body name="table" pos="-0.45 -0.133 0.34" gravcomp="1">
+    <body name="table" pos="-0.45 -0.133 ${table_z:-0.34}" gravcomp="1">
       <joint name="table_mount" type="slide" axis="0 0 1" stiffness="5000" damping="100"/>
       <geom name="table_top" type="box" size="0.2 0.15 0.01" mass="1" rgba="0.6 0.5 0.4 1"/>
     </body>

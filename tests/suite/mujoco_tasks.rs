@@ -339,3 +339,65 @@ fn sensor_noise_options_and_the_time_base() {
     assert_eq!(o.status.code(), Some(1), "{err}");
     assert!(err.contains("--dt") && err.contains("0.001"), "{err}");
 }
+
+/// `tasl sweep --scene-grid` varies a scene placeholder: the table of tasks/scenes/table.xml at
+/// its nominal height is pressed; lowered by 25 cm it is never reached. `tasl run --scene-set`
+/// refuses a name the scene does not have.
+#[test]
+fn sweep_over_a_scene_placeholder() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("sw");
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_tasl"))
+        .args([
+            "sweep",
+            "tasks/press.task",
+            "--scene-grid",
+            "table_z=0.34,0.09",
+        ])
+        .args(["--duration", "6", "--quiet", "--out", out.to_str().unwrap()])
+        .args([
+            "--",
+            "--robot",
+            "mujoco",
+            "--scene",
+            "tasks/scenes/table.xml",
+        ])
+        .current_dir(root())
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("sweep.json")).unwrap()).unwrap();
+    let outcome: Vec<(String, bool)> = report["cells"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| {
+            (
+                c["scene"]["table_z"].as_str().unwrap().to_string(),
+                c["runs"][0]["success"].as_bool().unwrap(),
+            )
+        })
+        .collect();
+    assert_eq!(
+        outcome,
+        [("0.34".to_string(), true), ("0.09".to_string(), false)]
+    );
+
+    let scene = root().join("tasks/scenes/table.xml");
+    let o = tasl_run(
+        &root().join("tasks/press.task"),
+        &dir.path().join("x"),
+        &[
+            "--robot",
+            "mujoco",
+            "--scene",
+            scene.to_str().unwrap(),
+            "--scene-set",
+            "table_y=0",
+        ],
+    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("table_y") && err.contains("table_z"), "{err}");
+}
