@@ -100,6 +100,11 @@ pub struct RunArgs {
     /// (N/s) then torque (N·m/s): two values (the same on each axis) or six.
     #[arg(long = "ft-drift", value_name = "FORCE_RATE,TORQUE_RATE", value_parser = parse_ft_drift)]
     pub ft_drift: Option<[f64; 6]>,
+    /// With `--robot mujoco`: record a scene body (`body:NAME` or `NAME`: position,
+    /// displacement, rotation) or joint (`joint:NAME`: position) after every step, into
+    /// scene.csv and summary.json's `scene` (repeatable).
+    #[arg(long = "record", value_name = "body:NAME|joint:NAME")]
+    pub record: Vec<String>,
     /// With `--robot mujoco`: a value for the scene's placeholder `${NAME}` (repeatable),
     /// e.g. a tilt or a position varied by `tasl sweep --scene-grid`.
     #[arg(long = "scene-set", value_name = "NAME=VALUE", value_parser = parse_scene_set)]
@@ -411,6 +416,9 @@ pub fn execute(args: &RunArgs) -> Result<Finished, RunError> {
         if !args.scene_set.is_empty() {
             return Err(RunError::NeedsMujoco("--scene-set"));
         }
+        if !args.record.is_empty() {
+            return Err(RunError::NeedsMujoco("--record"));
+        }
     }
     if matches!(args.robot, RobotTarget::Sim | RobotTarget::Mujoco) {
         if args.lockstep {
@@ -573,11 +581,12 @@ pub fn execute(args: &RunArgs) -> Result<Finished, RunError> {
     let mut times = TickTimes::with_capacity(ticks as usize);
     let bar = progress_bar(ticks, !args.quiet && std::io::stderr().is_terminal());
     let mut progress = Progress(&bar);
+    let mut scene_record = None;
     let (mut robot, mut clock): (Box<dyn Robot>, Box<dyn Clock>) = match &link {
         None if args.robot == RobotTarget::Mujoco => {
             // The scene's objects replace the declared obstacles; the declared tool (sphere,
             // sensor, mass) is put on the robot (src/mujoco/tool.rs).
-            let robot = super::run_mujoco::robot(
+            let (robot, record) = super::run_mujoco::robot(
                 args,
                 robot_model,
                 environment.as_ref(),
@@ -585,6 +594,7 @@ pub fn execute(args: &RunArgs) -> Result<Finished, RunError> {
                 &joints,
                 &q_start,
             )?;
+            scene_record = record;
             (robot, Box::new(SimClock::new(args.dt)))
         }
         None => {
@@ -652,6 +662,7 @@ pub fn execute(args: &RunArgs) -> Result<Finished, RunError> {
         events: out.events.clone(),
         link: link.as_ref().map(LinkSession::link_summary),
         realtime: link.as_ref().and_then(LinkSession::pacing_summary),
+        scene: super::run_mujoco::write_scene_record(scene_record.as_ref(), &args.out)?,
     };
     let summary_path = args.out.join("summary.json");
     std::fs::write(&summary_path, summary.to_json() + "\n").map_err(|source| RunError::Io {

@@ -3,9 +3,54 @@
 //! the sensor link, the tool's mass) is put on the robot; the scene's objects replace the
 //! declared obstacles.
 use super::run::{RunArgs, RunError};
+use std::collections::BTreeMap;
+use std::path::Path;
 use tasl::contact::Environment;
 use tasl::robot::RobotModel;
+use tasl::runtime::summary::SeriesStats;
 use tasl::runtime::{Robot, Stepper};
+
+/// The scene quantities recorded by `--record` (shared with the robot during the run).
+#[cfg(feature = "mujoco")]
+pub type SceneRecord = std::sync::Arc<std::sync::Mutex<tasl::robots::mujoco::SceneRecord>>;
+/// Without the `mujoco` feature nothing is recorded.
+#[cfg(not(feature = "mujoco"))]
+pub type SceneRecord = std::convert::Infallible;
+
+/// Robot and scene record.
+pub type MujocoSetup = (Box<dyn Robot>, Option<SceneRecord>);
+
+/// Writes `out/scene.csv` from the record and returns its statistics for summary.json.
+#[cfg(feature = "mujoco")]
+pub fn write_scene_record(
+    record: Option<&SceneRecord>,
+    out: &Path,
+) -> Result<BTreeMap<String, BTreeMap<String, SeriesStats>>, RunError> {
+    let Some(record) = record else {
+        return Ok(BTreeMap::new());
+    };
+    let record = record.lock().map(|r| r.clone()).unwrap_or_default();
+    let path = out.join("scene.csv");
+    let io = |source| RunError::Io {
+        what: "writing",
+        path: path.clone(),
+        source,
+    };
+    let file = std::fs::File::create(&path).map_err(io)?;
+    let mut w = std::io::BufWriter::new(file);
+    record.write_csv(&mut w).map_err(io)?;
+    std::io::Write::flush(&mut w).map_err(io)?;
+    Ok(record.stats())
+}
+
+/// Without the `mujoco` feature nothing is recorded.
+#[cfg(not(feature = "mujoco"))]
+pub fn write_scene_record(
+    _record: Option<&SceneRecord>,
+    _out: &Path,
+) -> Result<BTreeMap<String, BTreeMap<String, SeriesStats>>, RunError> {
+    Ok(BTreeMap::new())
+}
 
 /// The MuJoCo robot of `args` (`--scene`, `--ft-site`), at rest at `q` (task joint order).
 #[cfg(feature = "mujoco")]
@@ -16,7 +61,7 @@ pub fn robot(
     stepper: &Stepper,
     joints: &[(String, tasl::expr::VarId)],
     q: &[f64],
-) -> Result<Box<dyn Robot>, RunError> {
+) -> Result<MujocoSetup, RunError> {
     use nalgebra::Isometry3;
     use nalgebra::Vector3;
     use tasl::expr::Type;
@@ -135,7 +180,22 @@ pub fn robot(
     let mut robot =
         MujocoRobot::new(world, names, wrench_inputs).map_err(|e| err(e.to_string()))?;
     robot.set_positions(q).map_err(|e| err(e.to_string()))?;
-    Ok(Box::new(robot))
+    let record = if args.record.is_empty() {
+        None
+    } else {
+        let what = args
+            .record
+            .iter()
+            .map(|r| tasl::robots::mujoco::Recorded::parse(r))
+            .collect::<Result<Vec<_>, _>>()
+            .map_err(|e| err(format!("--record: {e}")))?;
+        Some(
+            robot
+                .record(&what)
+                .map_err(|e| err(format!("--record: {e}")))?,
+        )
+    };
+    Ok((Box::new(robot), record))
 }
 
 /// Where meshes are looked for: `--package-path` folders, then ROS_PACKAGE_PATH's (ROS style,
@@ -160,7 +220,7 @@ pub fn robot(
     _stepper: &Stepper,
     _joints: &[(String, tasl::expr::VarId)],
     _q: &[f64],
-) -> Result<Box<dyn Robot>, RunError> {
+) -> Result<MujocoSetup, RunError> {
     Err(RunError::Mujoco(
         "this tasl was built without the `mujoco` feature: run `bash scripts/setup-mujoco.sh`, \
          then build with `cargo build --features mujoco`"

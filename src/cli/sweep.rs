@@ -44,6 +44,11 @@ pub struct SweepArgs {
     /// `monitor:opened` [default: any exit monitor, `monitor:*`].
     #[arg(long = "success", value_name = "STOP_REASON")]
     pub success: Vec<String>,
+    /// A condition on the run's summary.json that success also needs (repeatable):
+    /// `PATH<VALUE`, `PATH>VALUE` (or `<=`, `>=`), PATH a dotted key, e.g.
+    /// `scene.workpiece.displacement.max<0.005` with `--record workpiece`.
+    #[arg(long = "require", value_name = "PATH<VALUE", value_parser = parse_requirement)]
+    pub require: Vec<Requirement>,
     /// Simulated duration of each run, s [default: the task's].
     #[arg(long, value_parser = parse_positive)]
     pub duration: Option<f64>,
@@ -91,6 +96,80 @@ pub fn parse_scene_axis(s: &str) -> Result<(String, Vec<String>), String> {
     parse_axis(s)
 }
 
+/// A condition on a number in summary.json.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Requirement {
+    /// Dotted path into summary.json.
+    pub path: String,
+    /// `<`, `<=`, `>` or `>=`.
+    pub op: &'static str,
+    /// The bound.
+    pub value: f64,
+}
+
+impl Requirement {
+    /// `Ok(())` when `summary` meets it, else why not.
+    fn check(&self, summary: &serde_json::Value) -> Result<(), String> {
+        let mut v = summary;
+        for key in self.path.split('.') {
+            v = v
+                .get(key)
+                .ok_or_else(|| format!("{}: no `{key}` in summary.json", self.path))?;
+        }
+        let x = v
+            .as_f64()
+            .ok_or_else(|| format!("{}: not a number in summary.json", self.path))?;
+        let ok = match self.op {
+            "<" => x < self.value,
+            "<=" => x <= self.value,
+            ">" => x > self.value,
+            _ => x >= self.value,
+        };
+        if ok {
+            Ok(())
+        } else {
+            Err(format!(
+                "{} = {x} (needs {} {})",
+                self.path, self.op, self.value
+            ))
+        }
+    }
+}
+
+/// Parse `--require PATH<VALUE` (also `<=`, `>`, `>=`).
+pub fn parse_requirement(s: &str) -> Result<Requirement, String> {
+    let at = s
+        .find(['<', '>'])
+        .ok_or_else(|| format!("expected PATH<VALUE or PATH>VALUE, got `{s}`"))?;
+    let (path, rest) = s.split_at(at);
+    let (op, value) = if let Some(v) = rest.strip_prefix("<=") {
+        ("<=", v)
+    } else if let Some(v) = rest.strip_prefix(">=") {
+        (">=", v)
+    } else if let Some(v) = rest.strip_prefix('<') {
+        ("<", v)
+    } else {
+        (">", &rest[1..])
+    };
+    let value = value
+        .trim()
+        .parse::<f64>()
+        .ok()
+        .filter(|v| v.is_finite())
+        .ok_or_else(|| format!("--require {s}: `{}` is not a finite number", value.trim()))?;
+    let path = path.trim();
+    if path.is_empty() || path.split('.').any(str::is_empty) {
+        return Err(format!(
+            "--require {s}: expected a dotted summary.json path before `{op}`"
+        ));
+    }
+    Ok(Requirement {
+        path: path.to_string(),
+        op,
+        value,
+    })
+}
+
 /// One cell of the grid: a value per axis.
 #[derive(Clone, Debug, Serialize)]
 struct Cell {
@@ -103,6 +182,8 @@ struct Cell {
 struct RunRecord {
     trial: u32,
     success: bool,
+    /// The `--require` conditions the run did not meet.
+    unmet: Vec<String>,
     stop_reason: String,
     /// The run's folder (removed after a success unless `--keep-all`).
     run_dir: Option<String>,
@@ -123,6 +204,7 @@ struct SweepReport {
     trials: u32,
     seed: u64,
     success_when: Vec<String>,
+    require: Vec<String>,
     run_options: Vec<String>,
     cells: Vec<CellReport>,
     successes: u32,
@@ -236,6 +318,7 @@ fn run_one(args: &SweepArgs, cell: &Cell, trial: u32, dir: &Path) -> RunRecord {
             .arg(args.seed.wrapping_add(u64::from(trial)).to_string());
     }
     cmd.args(&args.run_options);
+    let mut unmet = Vec::new();
     let stop_reason = match cmd.output() {
         Err(e) => format!("not started: {e}"),
         Ok(out) => {
@@ -243,9 +326,16 @@ fn run_one(args: &SweepArgs, cell: &Cell, trial: u32, dir: &Path) -> RunRecord {
             let summary = std::fs::read_to_string(dir.join("summary.json"))
                 .ok()
                 .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok());
-            match summary.as_ref().and_then(|s| s["stop_reason"].as_str()) {
-                Some(r) => r.to_string(),
-                None => {
+            match summary.as_ref() {
+                Some(s) if s["stop_reason"].is_string() => {
+                    unmet = args
+                        .require
+                        .iter()
+                        .filter_map(|r| r.check(s).err())
+                        .collect();
+                    s["stop_reason"].as_str().unwrap_or_default().to_string()
+                }
+                _ => {
                     let err = String::from_utf8_lossy(&out.stderr);
                     let last = err.lines().rfind(|l| !l.trim().is_empty()).unwrap_or("");
                     format!("no summary (exit {:?}): {last}", out.status.code())
@@ -253,10 +343,11 @@ fn run_one(args: &SweepArgs, cell: &Cell, trial: u32, dir: &Path) -> RunRecord {
             }
         }
     };
-    let success = succeeded(&stop_reason, &args.success);
+    let success = succeeded(&stop_reason, &args.success) && unmet.is_empty();
     RunRecord {
         trial,
         success,
+        unmet,
         stop_reason,
         run_dir: Some(dir.display().to_string()),
         wall_seconds: start.elapsed().as_secs_f64(),
@@ -271,10 +362,16 @@ fn markdown(args: &SweepArgs, cells: &[Cell], report: &SweepReport) -> String {
         report.task,
         report.runs,
         report.successes,
-        if args.success.is_empty() {
-            "success: any exit monitor".to_string()
-        } else {
-            format!("success: {}", args.success.join(" or "))
+        {
+            let mut when = if args.success.is_empty() {
+                "success: any exit monitor".to_string()
+            } else {
+                format!("success: {}", args.success.join(" or "))
+            };
+            for r in &args.require {
+                when.push_str(&format!(", {} {} {}", r.path, r.op, r.value));
+            }
+            when
         },
         report.wall_seconds
     );
@@ -294,7 +391,13 @@ fn markdown(args: &SweepArgs, cells: &[Cell], report: &SweepReport) -> String {
             "×"
         };
         row.push(format!("{mark} {}/{}", c.successes, c.runs.len()));
-        let mut reasons: Vec<&str> = c.runs.iter().map(|r| r.stop_reason.as_str()).collect();
+        let mut reasons: Vec<&str> = c
+            .runs
+            .iter()
+            .flat_map(|r| {
+                std::iter::once(r.stop_reason.as_str()).chain(r.unmet.iter().map(String::as_str))
+            })
+            .collect();
         reasons.sort();
         reasons.dedup();
         row.push(reasons.join(", ").replace('|', "/"));
@@ -352,6 +455,11 @@ pub fn run(args: &SweepArgs) -> ExitCode {
         trials: args.trials,
         seed: args.seed,
         success_when: args.success.clone(),
+        require: args
+            .require
+            .iter()
+            .map(|r| format!("{}{}{}", r.path, r.op, r.value))
+            .collect(),
         run_options: args.run_options.clone(),
         cells: Vec::new(),
         successes: 0,
@@ -399,4 +507,27 @@ pub fn run(args: &SweepArgs) -> ExitCode {
         );
     }
     ExitCode::SUCCESS
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn requirements_parse_and_check() {
+        let r = parse_requirement("scene.box.displacement.max<=0.005").unwrap();
+        assert_eq!(
+            (r.path.as_str(), r.op, r.value),
+            ("scene.box.displacement.max", "<=", 0.005)
+        );
+        let summary = serde_json::json!({"scene": {"box": {"displacement": {"max": 0.004}}}});
+        assert!(r.check(&summary).is_ok());
+        let r = parse_requirement("scene.box.displacement.max > 0.004").unwrap();
+        assert!(r.check(&summary).unwrap_err().contains("needs > 0.004"));
+        let r = parse_requirement("scene.cork.position.max>0.5").unwrap();
+        assert!(r.check(&summary).unwrap_err().contains("no `cork`"));
+        for bad in ["a.b", "a.b<x", "<1", "a..b<1", "a<inf"] {
+            assert!(parse_requirement(bad).is_err(), "{bad}");
+        }
+    }
 }

@@ -548,6 +548,55 @@ impl MujocoWorld {
         ))
     }
 
+    /// World pose of the body `name` (any body of the scene or the robot).
+    pub fn body_pose(&self, name: &str) -> Result<Isometry3<f64>, MujocoError> {
+        let id = self.body_id(name)?;
+        let p = self.data.xpos()[id];
+        let q = self.data.xquat()[id];
+        Ok(Isometry3::from_parts(
+            Translation3::new(p[0], p[1], p[2]),
+            UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(q[0], q[1], q[2], q[3])),
+        ))
+    }
+
+    /// The index of body `name` in MuJoCo's model.
+    pub fn body_id(&self, name: &str) -> Result<usize, MujocoError> {
+        self.data
+            .model()
+            .name_to_id(MjtObjBase::mjOBJ_BODY, name)
+            .ok_or_else(|| MujocoError::NotFound {
+                what: "body",
+                name: name.to_string(),
+                hint: format!(" in {}", self.scene_file),
+            })
+    }
+
+    /// The position (`qpos`) of a one-degree-of-freedom joint of the scene or the robot (a
+    /// hinge in rad, a slide in m), e.g. a cork's hinge or a mount's spring.
+    pub fn scene_joint_position(&self, name: &str) -> Result<f64, MujocoError> {
+        let model = self.data.model();
+        let id = model
+            .name_to_id(MjtObjBase::mjOBJ_JOINT, name)
+            .ok_or_else(|| MujocoError::NotFound {
+                what: "joint",
+                name: name.to_string(),
+                hint: format!(" in {}", self.scene_file),
+            })?;
+        use mujoco_rs::mujoco_c::mjtJoint;
+        if !matches!(
+            model.jnt_type()[id],
+            mjtJoint::mjJNT_HINGE | mjtJoint::mjJNT_SLIDE
+        ) {
+            return Err(MujocoError::Scene {
+                file: self.scene_file.clone(),
+                message: format!(
+                    "joint `{name}` is not a hinge or slide joint (record its body instead)"
+                ),
+            });
+        }
+        Ok(self.data.qpos()[model.jnt_qposadr()[id] as usize])
+    }
+
     /// World pose of the F/T sensor `name`'s frame.
     pub fn sensor_pose(&self, name: &str) -> Result<Isometry3<f64>, MujocoError> {
         let site = self.channel(name)?.site;

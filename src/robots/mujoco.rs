@@ -6,9 +6,92 @@
 //! environment exerts on the tool), stamped with the tick's time.
 use crate::expr::Value;
 use crate::mujoco::{MujocoError, MujocoWorld};
+use crate::runtime::summary::SeriesStats;
 use crate::runtime::Robot;
 use crate::runtime::{RobotError, Stepper};
-use nalgebra::DVector;
+use nalgebra::{DVector, Isometry3};
+use std::collections::BTreeMap;
+use std::sync::{Arc, Mutex};
+
+/// A quantity of the scene [`MujocoRobot::record`] records after every step: how the world
+/// responded, measured from the simulation and not from the task.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Recorded {
+    /// A body: its world position `x`, `y`, `z` (m), its `displacement` from where it started
+    /// (m) and its `rotation` from how it started (rad, the angle of R₀ᵀR).
+    Body(String),
+    /// A hinge or slide joint: its `position` (rad or m).
+    Joint(String),
+}
+
+impl Recorded {
+    /// `body:NAME`, `joint:NAME`, or a bare `NAME` (a body).
+    pub fn parse(s: &str) -> Result<Recorded, String> {
+        let (kind, name) = s.split_once(':').unwrap_or(("body", s));
+        let name = name.trim();
+        if name.is_empty() {
+            return Err(format!("expected body:NAME or joint:NAME, got `{s}`"));
+        }
+        match kind.trim() {
+            "body" => Ok(Recorded::Body(name.to_string())),
+            "joint" => Ok(Recorded::Joint(name.to_string())),
+            other => Err(format!(
+                "`{other}:` is not something to record: use body:NAME or joint:NAME"
+            )),
+        }
+    }
+}
+
+enum Resolved {
+    Body { id: usize, start: Isometry3<f64> },
+    Joint { name: String },
+}
+
+/// The series recorded by [`MujocoRobot::record`], one row per step (and one at the start).
+#[derive(Debug, Default, Clone)]
+pub struct SceneRecord {
+    /// (object, quantity) of each column, e.g. (`workpiece`, `displacement`).
+    pub columns: Vec<(String, String)>,
+    /// MuJoCo's time of each row, s.
+    pub time: Vec<f64>,
+    /// The values, row after row.
+    pub values: Vec<f64>,
+}
+
+impl SceneRecord {
+    /// First, last, smallest and largest value of every column, by object and quantity.
+    pub fn stats(&self) -> BTreeMap<String, BTreeMap<String, SeriesStats>> {
+        let n = self.columns.len();
+        let mut out: BTreeMap<String, BTreeMap<String, SeriesStats>> = BTreeMap::new();
+        for (c, (object, quantity)) in self.columns.iter().enumerate() {
+            let column = self.values.iter().skip(c).step_by(n.max(1)).copied();
+            if let Some(s) = SeriesStats::of(column) {
+                out.entry(object.clone())
+                    .or_default()
+                    .insert(quantity.clone(), s);
+            }
+        }
+        out
+    }
+
+    /// The record as CSV: `time`, then `OBJECT.QUANTITY` columns.
+    pub fn write_csv(&self, w: &mut impl std::io::Write) -> std::io::Result<()> {
+        write!(w, "time")?;
+        for (o, q) in &self.columns {
+            write!(w, ",{o}.{q}")?;
+        }
+        writeln!(w)?;
+        let n = self.columns.len();
+        for (r, t) in self.time.iter().enumerate() {
+            write!(w, "{t}")?;
+            for v in &self.values[r * n..(r + 1) * n] {
+                write!(w, ",{v}")?;
+            }
+            writeln!(w)?;
+        }
+        Ok(())
+    }
+}
 
 /// A MuJoCo world driven through the robot trait.
 #[derive(Debug)]
@@ -19,6 +102,17 @@ pub struct MujocoRobot {
     world_index: Vec<usize>,
     sensors: Vec<String>,
     command: DVector<f64>,
+    recorded: Vec<Resolved>,
+    record: Option<Arc<Mutex<SceneRecord>>>,
+}
+
+impl std::fmt::Debug for Resolved {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Resolved::Body { id, .. } => write!(f, "Body({id})"),
+            Resolved::Joint { name } => write!(f, "Joint({name})"),
+        }
+    }
 }
 
 fn driver(e: MujocoError) -> RobotError {
@@ -58,7 +152,76 @@ impl MujocoRobot {
             world_index,
             sensors,
             command,
+            recorded: Vec::new(),
+            record: None,
         })
+    }
+
+    /// Records `what` after every step from now on (and once now, as the start); the record
+    /// is shared with the caller, who reads it after the run.
+    pub fn record(&mut self, what: &[Recorded]) -> Result<Arc<Mutex<SceneRecord>>, RobotError> {
+        let mut columns = Vec::new();
+        let mut resolved = Vec::new();
+        for r in what {
+            match r {
+                Recorded::Body(name) => {
+                    let id = self.world.body_id(name).map_err(driver)?;
+                    let start = self.world.body_pose(name).map_err(driver)?;
+                    for q in ["x", "y", "z", "displacement", "rotation"] {
+                        columns.push((name.clone(), q.to_string()));
+                    }
+                    resolved.push(Resolved::Body { id, start });
+                }
+                Recorded::Joint(name) => {
+                    self.world.scene_joint_position(name).map_err(driver)?;
+                    columns.push((name.clone(), "position".to_string()));
+                    resolved.push(Resolved::Joint { name: name.clone() });
+                }
+            }
+        }
+        let record = Arc::new(Mutex::new(SceneRecord {
+            columns,
+            ..SceneRecord::default()
+        }));
+        self.recorded = resolved;
+        self.record = Some(record.clone());
+        self.push_record()?;
+        Ok(record)
+    }
+
+    fn push_record(&mut self) -> Result<(), RobotError> {
+        let Some(record) = &self.record else {
+            return Ok(());
+        };
+        let Ok(mut record) = record.lock() else {
+            return Ok(());
+        };
+        record.time.push(self.world.time());
+        let data = self.world.data();
+        for r in &self.recorded {
+            match r {
+                Resolved::Body { id, start } => {
+                    let p = data.xpos()[*id];
+                    let q = data.xquat()[*id];
+                    let rot = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+                        q[0], q[1], q[2], q[3],
+                    ));
+                    let p = nalgebra::Vector3::new(p[0], p[1], p[2]);
+                    record.values.extend([
+                        p.x,
+                        p.y,
+                        p.z,
+                        (p - start.translation.vector).norm(),
+                        start.rotation.angle_to(&rot),
+                    ]);
+                }
+                Resolved::Joint { name } => {
+                    let v = self.world.scene_joint_position(name).map_err(driver)?;
+                    record.values.push(v);
+                }
+            }
+        }
+        Ok(())
     }
 
     /// The simulated world.
@@ -149,6 +312,7 @@ impl Robot for MujocoRobot {
         if !(dt.is_finite() && dt > 0.0) {
             return Err(RobotError::BadTimeStep(dt));
         }
-        self.world.step(dt).map_err(driver)
+        self.world.step(dt).map_err(driver)?;
+        self.push_record()
     }
 }

@@ -35,6 +35,45 @@ pub struct Summary {
     /// Real-time pacing of a network run in real time; absent otherwise.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub realtime: Option<PacingSummary>,
+    /// Quantities of the simulated scene recorded every step (`--record` with `--robot
+    /// mujoco`), by object and quantity: success measured from the simulation, not from the
+    /// task. Absent when nothing is recorded.
+    #[serde(skip_serializing_if = "BTreeMap::is_empty")]
+    pub scene: BTreeMap<String, BTreeMap<String, SeriesStats>>,
+}
+
+/// First, last, smallest and largest value of a recorded series.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct SeriesStats {
+    /// The first value.
+    pub initial: f64,
+    /// The last value.
+    #[serde(rename = "final")]
+    pub last: f64,
+    /// The smallest value.
+    pub min: f64,
+    /// The largest value.
+    pub max: f64,
+}
+
+impl SeriesStats {
+    /// The statistics of `values`; `None` if it is empty.
+    pub fn of(values: impl IntoIterator<Item = f64>) -> Option<SeriesStats> {
+        let mut it = values.into_iter();
+        let first = it.next()?;
+        let mut s = SeriesStats {
+            initial: first,
+            last: first,
+            min: first,
+            max: first,
+        };
+        for v in it {
+            s.last = v;
+            s.min = s.min.min(v);
+            s.max = s.max.max(v);
+        }
+        Some(s)
+    }
 }
 
 /// Counters of the link to a network robot, for `summary.json`.
@@ -97,6 +136,7 @@ mod tests {
             events: BTreeMap::from([("e".to_string(), 2)]),
             link: None,
             realtime: None,
+            scene: BTreeMap::new(),
         };
         let v: serde_json::Value = serde_json::from_str(&s.to_json()).unwrap();
         assert_eq!(v["ticks"], 3);

@@ -86,12 +86,35 @@ fn ur5e_press_task_reaches_its_goal_in_mujoco() {
     run_ok(
         &root().join("tasks/press.task"),
         &out,
-        &["--robot", "mujoco", "--scene", scene.to_str().unwrap()],
+        &[
+            "--robot",
+            "mujoco",
+            "--scene",
+            scene.to_str().unwrap(),
+            "--record",
+            "joint:table_mount",
+        ],
     );
     let s = summary(&out);
     assert_eq!(s["stop_reason"], "monitor:held", "{s}");
     let trace = Trace::read(&out);
     assert!((trace.last("f_normal") - 10.0).abs() < 0.05);
+    // Independently of the sensor: the table's mount spring (k_e = 5000 N/m) carries the
+    // normal force, so its deflection is F / k_e (the mount's damper is at rest by then).
+    let deflection = s["scene"]["table_mount"]["position"]["final"]
+        .as_f64()
+        .unwrap();
+    let spring_force = -5000.0 * deflection;
+    eprintln!(
+        "press in MuJoCo: sensor {:.4} N, mount spring {spring_force:.4} N",
+        trace.last("f_normal")
+    );
+    assert!(
+        (spring_force - 10.0).abs() < 0.1,
+        "spring force {spring_force} N"
+    );
+    let recorded = std::fs::read_to_string(out.join("scene.csv")).unwrap();
+    assert!(recorded.starts_with("time,table_mount.position\n"));
 }
 
 /// tasks/slide.task as shipped, on the table scene: once sliding starts (t = 3 s) the tool
@@ -355,6 +378,10 @@ fn sweep_over_a_scene_placeholder() {
             "table_z=0.34,0.09",
         ])
         .args(["--duration", "6", "--quiet", "--out", out.to_str().unwrap()])
+        // The mount's spring deflection in steady state is the normal force over k_e: 10 N is
+        // 2 mm; success also needs it within 1.5–2.5 mm (measured from MuJoCo, not the task).
+        .args(["--require", "scene.table_mount.position.final<-0.0015"])
+        .args(["--require", "scene.table_mount.position.final>-0.0025"])
         .args([
             "--",
             "--robot",
@@ -362,6 +389,7 @@ fn sweep_over_a_scene_placeholder() {
             "--scene",
             "tasks/scenes/table.xml",
         ])
+        .args(["--record", "joint:table_mount"])
         .current_dir(root())
         .output()
         .unwrap();
