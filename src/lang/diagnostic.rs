@@ -39,6 +39,8 @@ impl fmt::Display for Severity {
 pub enum Code {
     /// The text does not follow the grammar.
     Syntax,
+    /// An expression nested or chained deeper than the language allows.
+    TooDeep,
     /// The task file cannot be read.
     Io,
     /// A name that is not defined.
@@ -91,8 +93,9 @@ pub enum Code {
 
 impl Code {
     /// Every code, in the order of the documentation.
-    pub const ALL: [Code; 25] = [
+    pub const ALL: [Code; 26] = [
         Code::Syntax,
+        Code::TooDeep,
         Code::Io,
         Code::UnknownName,
         Code::UnknownFunction,
@@ -123,6 +126,7 @@ impl Code {
     pub fn as_str(self) -> &'static str {
         match self {
             Code::Syntax => "tasl::syntax",
+            Code::TooDeep => "tasl::too_deep",
             Code::Io => "tasl::io",
             Code::UnknownName => "tasl::unknown_name",
             Code::UnknownFunction => "tasl::unknown_function",

@@ -25,9 +25,15 @@ pub fn parse(source: &str) -> Result<TaskFile, Vec<Diagnostic>> {
         return Err(vec![d]);
     }
     pest::set_error_detail(true);
-    let mut pairs =
-        TaskParser::parse(Rule::file, source).map_err(|e| vec![syntax_error(source, e)])?;
+    // pest recurses once per nesting level (the power rule is right-recursive) and gives up,
+    // with a bare syntax error, when its stack runs low: parse on a stack of our own so the
+    // limits above, not the caller's thread, decide what is too deep.
+    let mut pairs = stacker::grow(PARSE_STACK, || TaskParser::parse(Rule::file, source))
+        .map_err(|e| vec![syntax_error(source, e)])?;
     let file = pairs.next().expect("the file rule always yields one pair");
+    if let Some(d) = too_many_operators(&file) {
+        return Err(vec![d]);
+    }
     let mut stmts = Vec::new();
     for p in file.into_inner() {
         if p.as_rule() == Rule::EOI {
@@ -38,8 +44,33 @@ pub fn parse(source: &str) -> Result<TaskFile, Vec<Diagnostic>> {
     Ok(TaskFile { stmts })
 }
 
-/// Refuses absurdly nested brackets before pest or the checker recurse into them.
+/// Stack of the pest parse (bytes; reserved, and committed only as it is used).
+const PARSE_STACK: usize = 64 * 1024 * 1024;
+
+/// `^` allowed on one line: the power rule is right-recursive, and pest gives up on chains of
+/// a few thousand with a bare "expected something else".
+const MAX_POWERS_PER_LINE: usize = 1000;
+
+/// Refuses absurdly nested brackets and power chains before pest or the checker recurse into
+/// them.
 fn too_deep(source: &str) -> Option<Diagnostic> {
+    let mut line_start = 0;
+    for line in source.split_inclusive('\n') {
+        let code = line.split('#').next().unwrap_or("");
+        if code.matches('^').count() > MAX_POWERS_PER_LINE {
+            let at = line_start + code.find('^').unwrap_or(0);
+            return Some(
+                Diagnostic::new(
+                    Code::TooDeep,
+                    format!("more than {MAX_POWERS_PER_LINE} `^` on one line"),
+                    Span::new(at, at + 1),
+                    "the chain starts here",
+                )
+                .with_help("split it into `let` steps"),
+            );
+        }
+        line_start += line.len();
+    }
     let mut depth = 0usize;
     for (i, c) in source.char_indices() {
         match c {
@@ -57,6 +88,44 @@ fn too_deep(source: &str) -> Option<Diagnostic> {
             ')' | ']' => depth = depth.saturating_sub(1),
             _ => {}
         }
+    }
+    None
+}
+
+/// Operators one expression may chain or nest (`a + b + …`, `- - x`, `a ^ b ^ …`), counted
+/// before the syntax tree is built: the tree, and every pass over it, is as deep as the chain.
+/// Far above any written task; split longer ones with `let`.
+pub const MAX_OPERATOR_DEPTH: usize = 2000;
+
+/// The first expression of the parse chaining more than [`MAX_OPERATOR_DEPTH`] operators.
+/// Walks the parse with an explicit stack, so the check itself cannot overflow.
+fn too_many_operators(file: &Pair<Rule>) -> Option<Diagnostic> {
+    let mut stack = vec![(file.clone(), 0usize)];
+    while let Some((p, depth)) = stack.pop() {
+        let children: Vec<Pair<Rule>> = p.clone().into_inner().collect();
+        let ops = match p.as_rule() {
+            Rule::expr | Rule::term => children
+                .iter()
+                .filter(|c| matches!(c.as_rule(), Rule::add_op | Rule::mul_op))
+                .count(),
+            Rule::unary => children.len().saturating_sub(1),
+            Rule::power | Rule::postfix => children.len().saturating_sub(1),
+            _ => 0,
+        };
+        let depth = depth + ops;
+        if depth > MAX_OPERATOR_DEPTH {
+            let s = span_of(&p);
+            return Some(
+                Diagnostic::new(
+                    Code::TooDeep,
+                    format!("this expression chains more than {MAX_OPERATOR_DEPTH} operators"),
+                    Span::new(s.start, s.start + 1),
+                    "the chain starts here",
+                )
+                .with_help("split it into `let` steps"),
+            );
+        }
+        stack.extend(children.into_iter().map(|c| (c, depth)));
     }
     None
 }
@@ -422,7 +491,13 @@ fn clause(p: Pair<Rule>) -> Spanned<Clause> {
     Spanned { node, span }
 }
 
+/// The syntax tree of an expression. The recursion follows the nesting (bounded by
+/// [`MAX_OPERATOR_DEPTH`] and the bracket limit); the stack grows on demand.
 fn expr(p: Pair<Rule>) -> Expr {
+    stacker::maybe_grow(128 * 1024, 4 * 1024 * 1024, || expr_node(p))
+}
+
+fn expr_node(p: Pair<Rule>) -> Expr {
     let span = span_of(&p);
     match p.as_rule() {
         Rule::expr | Rule::term => {

@@ -355,6 +355,15 @@ pub(crate) fn merged_scene(
         message,
     };
     let text = scene_text.strip_prefix('\u{feff}').unwrap_or(scene_text);
+    if let Some(line) = crate::robot::xml_checks::too_deep(text) {
+        return Err(MujocoError::SceneXml {
+            file: scene_file.to_string(),
+            message: format!(
+                "line {line}: elements nested more than {} deep",
+                crate::robot::xml_checks::MAX_XML_DEPTH
+            ),
+        });
+    }
     let mut root: xml::Element =
         text.parse()
             .map_err(|e: xml::BuilderError| MujocoError::SceneXml {

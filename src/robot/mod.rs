@@ -14,7 +14,7 @@ mod error;
 mod expressions;
 mod kinematics;
 mod model;
-mod xml_checks;
+pub(crate) mod xml_checks;
 
 pub use error::{KinematicsError, UrdfError};
 pub use expressions::RobotExpressions;

@@ -321,6 +321,15 @@ impl Loader {
     fn prescan(&mut self, text: &str) -> Result<Scan, UrdfError> {
         // A UTF-8 byte-order mark (files saved by some Windows exporters) is not XML.
         let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+        if let Some(line) = xml_checks::too_deep(text) {
+            return Err(UrdfError::Xml {
+                file: self.file.clone(),
+                message: format!(
+                    "line {line}: elements nested more than {} deep; a URDF nests about five",
+                    xml_checks::MAX_XML_DEPTH
+                ),
+            });
+        }
         let mut root: xml::Element =
             text.parse()
                 .map_err(|e: xml::BuilderError| UrdfError::Xml {

@@ -221,3 +221,78 @@ pub(crate) fn joint(j: &Element, name: &str) -> Result<(), String> {
     }
     Ok(())
 }
+
+/// Element nesting beyond which a file is refused before any XML parser sees it: the parsers
+/// (this crate's and urdf-rs's) recurse once per level, and a real URDF nests about five deep.
+pub(crate) const MAX_XML_DEPTH: usize = 1000;
+
+/// The 1-based line where the element nesting of `text` first exceeds [`MAX_XML_DEPTH`], if
+/// it does. A scan of the tags only (comments, CDATA, declarations and quoted attribute
+/// values skipped): it cannot recurse, and malformed XML is left to the parser to report.
+pub(crate) fn too_deep(text: &str) -> Option<usize> {
+    let b = text.as_bytes();
+    let mut depth = 0usize;
+    let mut i = 0;
+    let skip_to = |from: usize, end: &[u8]| -> usize {
+        b[from..]
+            .windows(end.len())
+            .position(|w| w == end)
+            .map_or(b.len(), |p| from + p + end.len())
+    };
+    while i < b.len() {
+        if b[i] != b'<' {
+            i += 1;
+            continue;
+        }
+        let rest = &b[i..];
+        if rest.starts_with(b"<!--") {
+            i = skip_to(i + 4, b"-->");
+        } else if rest.starts_with(b"<![CDATA[") {
+            i = skip_to(i + 9, b"]]>");
+        } else if rest.starts_with(b"<?") {
+            i = skip_to(i + 2, b"?>");
+        } else if rest.starts_with(b"<!") {
+            i = skip_to(i + 2, b">");
+        } else if rest.starts_with(b"</") {
+            depth = depth.saturating_sub(1);
+            i = skip_to(i + 2, b">");
+        } else {
+            // An opening tag: find its end outside quoted attribute values.
+            let mut j = i + 1;
+            let mut quote = None;
+            while j < b.len() {
+                match (quote, b[j]) {
+                    (None, b'"' | b'\'') => quote = Some(b[j]),
+                    (Some(q), c) if c == q => quote = None,
+                    (None, b'>') => break,
+                    _ => {}
+                }
+                j += 1;
+            }
+            if j >= b.len() || b[j - 1] != b'/' {
+                depth += 1;
+                if depth > MAX_XML_DEPTH {
+                    return Some(text[..i].matches('\n').count() + 1);
+                }
+            }
+            i = j + 1;
+        }
+    }
+    None
+}
+
+#[cfg(test)]
+mod depth_tests {
+    use super::*;
+
+    #[test]
+    fn counts_nesting_not_siblings() {
+        let flat = "<robot>".to_string() + &"<link name='a'/>".repeat(5000) + "</robot>";
+        assert_eq!(too_deep(&flat), None);
+        let deep = "<a>\n".repeat(MAX_XML_DEPTH + 1);
+        assert_eq!(too_deep(&deep), Some(MAX_XML_DEPTH + 1));
+        // Comments, CDATA and quoted `>` do not count.
+        let tricky = "<robot a='x>y'><!-- <b><b> --><![CDATA[<c>]]><?pi <d>?></robot>";
+        assert_eq!(too_deep(tricky), None);
+    }
+}

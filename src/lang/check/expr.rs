@@ -60,7 +60,34 @@ impl Checker<'_> {
         Ok((tv.e.as_scalar().ok_or(())?, tv.konst))
     }
 
+    /// The value of `e`. The recursion follows the expression and every user function it
+    /// expands, so its depth is bounded ([`MAX_EVAL_DEPTH`]) and the stack grows on demand.
     pub(super) fn eval(&mut self, e: &Expr) -> R<Val> {
+        if self.eval_depth >= MAX_EVAL_DEPTH {
+            if !self.eval_too_deep {
+                self.eval_too_deep = true;
+                self.err(
+                    Diagnostic::new(
+                        Code::TooDeep,
+                        format!(
+                            "this expression is nested more than {MAX_EVAL_DEPTH} levels deep, \
+                             counting the user functions it calls"
+                        ),
+                        e.span,
+                        "too deep here",
+                    )
+                    .with_help("split it into `let` steps, or flatten the chain of functions"),
+                );
+            }
+            return Err(());
+        }
+        self.eval_depth += 1;
+        let v = stacker::maybe_grow(STACK_RED_ZONE, STACK_GROWTH, || self.eval_node(e));
+        self.eval_depth -= 1;
+        v
+    }
+
+    fn eval_node(&mut self, e: &Expr) -> R<Val> {
         match &e.kind {
             ExprKind::Number(x) => {
                 let c = self.graph.constant(*x);

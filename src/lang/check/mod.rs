@@ -119,7 +119,19 @@ pub(crate) struct Checker<'a> {
     call_stack: Vec<usize>,
     /// Function expansions so far (nested calls can grow exponentially; see `MAX_EXPANSIONS`).
     expansions: usize,
+    /// Nesting of [`Checker::eval`] now, and whether its limit was reported.
+    eval_depth: usize,
+    eval_too_deep: bool,
 }
+
+/// Nesting of expression evaluation allowed, user function bodies included: far above any
+/// written task (an expression is limited to [`crate::lang::parser::MAX_OPERATOR_DEPTH`]
+/// operators), low enough to stay fast and small.
+pub(super) const MAX_EVAL_DEPTH: usize = 20_000;
+/// Stack left (bytes) below which evaluation continues on a new stack segment.
+pub(super) const STACK_RED_ZONE: usize = 128 * 1024;
+/// Size of each new stack segment (bytes).
+pub(super) const STACK_GROWTH: usize = 4 * 1024 * 1024;
 
 /// Function expansions allowed per task: far above any hand-written task, low enough that
 /// `f2(x) = f1(x) + f1(x)`-style doubling is refused in well under a second.
@@ -177,6 +189,8 @@ impl<'a> Checker<'a> {
             functions: Vec::new(),
             call_stack: Vec::new(),
             expansions: 0,
+            eval_depth: 0,
+            eval_too_deep: false,
         }
     }
 

@@ -5,4 +5,5 @@ mod checker;
 mod diagnostics;
 mod fuzz;
 mod limits;
+mod long_chains;
 mod wrench_diagnostics;

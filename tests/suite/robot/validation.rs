@@ -525,3 +525,28 @@ fn tree_order_and_inertials_are_kept() {
     assert_eq!(mid.collisions.len(), 1);
     assert!(m.links()[0].inertial.is_none());
 }
+
+/// An element nested 50,000 deep (urdf-rs and the XML parser recurse once per level) is a
+/// clear error before any parser sees it, on a thread with a 1 MiB stack; memory stays small.
+#[test]
+fn absurdly_deep_xml_is_refused_before_parsing() {
+    let deep = format!(
+        "<robot name=\"r\"><link name=\"a\">{}{}</link></robot>",
+        "<visual>".repeat(50_000),
+        "</visual>".repeat(50_000)
+    );
+    let e = std::thread::Builder::new()
+        .stack_size(1 << 20)
+        .spawn(move || RobotModel::from_str(&deep, FILE).unwrap_err())
+        .unwrap()
+        .join()
+        .expect("no stack overflow");
+    assert!(matches!(e, UrdfError::Xml { .. }), "{e}");
+    let msg = e.to_string();
+    assert!(
+        msg.contains(FILE) && msg.contains("nested more than 1000 deep"),
+        "{msg}"
+    );
+    // Deep but sane nesting still loads.
+    assert!(RobotModel::from_str(&robot(&links(&["a"])), FILE).is_ok());
+}
