@@ -33,7 +33,20 @@ enum Command {
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    // clap exits with 2 on a malformed command line; bad input is exit 1 for every command
+    // (docs/cli.md), and 2 is `tasl run`'s "stopped by --max-failures".
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => {
+            let _ = e.print();
+            // `--help` and `--version` are reported through the error path on stdout.
+            return if e.use_stderr() {
+                ExitCode::from(1)
+            } else {
+                ExitCode::SUCCESS
+            };
+        }
+    };
     match cli.command {
         Command::Check(args) => cli::check::run(&args),
         Command::Urdf(a) => cli::urdf::run(a),

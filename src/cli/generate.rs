@@ -5,6 +5,7 @@ use nalgebra::Vector3;
 use std::fmt::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
+use tasl::lfd::model::PositionTarget;
 use tasl::lfd::model::SIGNALS;
 use tasl::lfd::{LearnedModel, LfdError};
 
@@ -13,17 +14,28 @@ use tasl::lfd::{LearnedModel, LfdError};
 pub struct GenerateArgs {
     /// The model file (JSON from `tasl learn`).
     pub model: PathBuf,
-    /// Condition at this degree of advancement (with --position).
-    #[arg(long, requires = "position", allow_hyphen_values = true)]
-    pub at: Option<f64>,
-    /// Required position p_f(XI) = x,y,z (m, relative to the initial pose).
+    /// Condition at this degree of advancement (with --position); repeat it (or give a
+    /// comma-separated list) to condition on several points at once, e.g. start and end.
+    #[arg(
+        long,
+        requires = "position",
+        value_delimiter = ',',
+        allow_hyphen_values = true
+    )]
+    pub at: Vec<f64>,
+    /// Required position p_f(XI) = x,y,z (m, relative to the initial pose), one per --at,
+    /// in the same order.
     #[arg(
         long,
         requires = "at",
         value_delimiter = ',',
         allow_hyphen_values = true
     )]
-    pub position: Option<Vec<f64>>,
+    pub position: Vec<f64>,
+    /// Bound on the latent norm ‖χ‖ when conditioning (default 10·√M, ten prior standard
+    /// deviations per dimension).
+    #[arg(long, value_name = "NORM")]
+    pub max_latent: Option<f64>,
     /// Observation-noise variance (m²) for conditioning; default: the model's σ² in position
     /// units.
     #[arg(long)]
@@ -44,38 +56,64 @@ fn run_inner(args: &GenerateArgs) -> Result<(), LfdError> {
             args.samples
         )));
     }
-    let chi = match (args.at, &args.position) {
-        (Some(xi), Some(p)) => {
-            let (lo, hi) = model.xi_range();
+    let chi = if args.at.is_empty() {
+        vec![0.0; model.latent_dim()]
+    } else {
+        let (lo, hi) = model.xi_range();
+        for &xi in &args.at {
             if !xi.is_finite() || xi < lo || xi > hi {
                 return Err(LfdError::InvalidOption(format!(
                     "--at {xi} is outside the model's range [{lo}, {hi}]"
                 )));
             }
-            if p.len() != 3 || p.iter().any(|v| !v.is_finite()) {
-                return Err(LfdError::InvalidOption(
-                    "--position needs three finite numbers x,y,z".into(),
-                ));
-            }
-            let noise = args.noise.unwrap_or_else(|| model.position_noise());
-            if !(noise.is_finite() && noise >= 0.0) {
+        }
+        if args.position.len() != 3 * args.at.len() || args.position.iter().any(|v| !v.is_finite())
+        {
+            return Err(LfdError::InvalidOption(format!(
+                "--position needs three finite numbers x,y,z per --at ({} --at, {} numbers)",
+                args.at.len(),
+                args.position.len()
+            )));
+        }
+        let noise = args.noise.unwrap_or_else(|| model.position_noise());
+        if !(noise.is_finite() && noise >= 0.0) {
+            return Err(LfdError::InvalidOption(format!(
+                "--noise must be finite and >= 0, got {noise}"
+            )));
+        }
+        if let Some(b) = args.max_latent {
+            if !(b.is_finite() && b > 0.0) {
                 return Err(LfdError::InvalidOption(format!(
-                    "--noise must be finite and >= 0, got {noise}"
+                    "--max-latent must be finite and > 0, got {b}"
                 )));
             }
-            let chi = model.condition_on_position(xi, &Vector3::new(p[0], p[1], p[2]), noise);
-            let g = model.generate(xi, &chi);
-            let lat: Vec<String> = chi.iter().map(|v| format!("{v:.6}")).collect();
-            println!(
-                "latent [{}]; p_f({xi}) = ({:.5}, {:.5}, {:.5}) m (noise variance {noise:.3e} m²)",
-                lat.join(", "),
-                g.position.x,
-                g.position.y,
-                g.position.z
-            );
-            chi
         }
-        _ => vec![0.0; model.latent_dim()],
+        let targets: Vec<PositionTarget> = args
+            .at
+            .iter()
+            .zip(args.position.chunks_exact(3))
+            .map(|(&xi, p)| PositionTarget {
+                xi,
+                position: Vector3::new(p[0], p[1], p[2]),
+            })
+            .collect();
+        let c = model.condition(&targets, noise, args.max_latent);
+        let lat: Vec<String> = c.chi.iter().map(|v| format!("{v:.6}")).collect();
+        println!(
+            "latent [{}] (noise variance {noise:.3e} m²)",
+            lat.join(", ")
+        );
+        for t in &targets {
+            let g = model.generate(t.xi, &c.chi);
+            println!(
+                "  p_f({}) = ({:.5}, {:.5}, {:.5}) m",
+                t.xi, g.position.x, g.position.y, g.position.z
+            );
+        }
+        for w in c.warnings(&targets) {
+            eprintln!("warning: {w}");
+        }
+        c.chi
     };
     let (lo, hi) = model.xi_range();
     let mut s = String::new();

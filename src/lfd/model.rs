@@ -134,6 +134,85 @@ struct SegmentSplines {
 pub struct LearnedModel {
     data: ModelData,
     splines: Vec<SegmentSplines>,
+    /// Per signal group, the largest Frobenius norm of the group's rows of W over the ξ grid:
+    /// the model-wide scale that conditioning cut-offs are relative to.
+    group_scale: [f64; 5],
+    /// Per signal, `[min, max]` of the reconstructed training demonstrations over the ξ grid.
+    signal_range: [[f64; 2]; D],
+}
+
+/// Singular values of the stacked position basis below this fraction of the model-wide position
+/// scale ([`LearnedModel::group_scale`]) are treated as zero when conditioning: they are
+/// rounding noise (e.g. at ξ = 0, where every demonstration starts at its own origin), and
+/// inverting them is what made conditioning at M = N − 1 blow up.
+pub const CONDITION_CUTOFF: f64 = 1e-6;
+
+/// Default bound on ‖χ‖ for conditioning, per √M: χ ~ N(0, I) a priori, so ‖χ‖ = 10√M is ten
+/// prior standard deviations in every direction.
+pub const LATENT_BOUND_PER_SQRT_M: f64 = 10.0;
+
+/// Conditioning warns when ‖χ‖ exceeds this many prior standard deviations per √M.
+pub const LATENT_WARN_PER_SQRT_M: f64 = 3.0;
+
+/// One position requirement `p_f(ξ) = position` for conditioning.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PositionTarget {
+    /// Degree of advancement ξ.
+    pub xi: f64,
+    /// Required position (m, relative to the initial pose).
+    pub position: Vector3<f64>,
+}
+
+/// Result of [`LearnedModel::condition`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct Conditioned {
+    /// The latent vector χ (M entries).
+    pub chi: Vec<f64>,
+    /// `‖p_f(ξ_k, χ) − p_k‖` per target (m).
+    pub misses: Vec<f64>,
+    /// ‖χ‖.
+    pub latent_norm: f64,
+    /// The bound on ‖χ‖ that was applied.
+    pub latent_bound: f64,
+    /// True when the unbounded solution exceeded the bound and χ was shrunk onto it.
+    pub bounded: bool,
+    /// Directions of the stacked position basis that were dropped as rounding noise.
+    pub dropped_directions: usize,
+    /// Noise variance used (m²).
+    pub noise: f64,
+}
+
+impl Conditioned {
+    /// Human-readable warnings: targets that are missed by more than three noise standard
+    /// deviations (plus 1 µm), and a latent vector far out in the prior.
+    pub fn warnings(&self, targets: &[PositionTarget]) -> Vec<String> {
+        let m = self.chi.len().max(1) as f64;
+        let mut out = Vec::new();
+        let tol = 3.0 * self.noise.max(0.0).sqrt() + 1e-6;
+        for (t, miss) in targets.iter().zip(&self.misses) {
+            if *miss > tol {
+                let why = if self.bounded {
+                    "meeting it needs a latent vector beyond the bound"
+                } else {
+                    "the model carries no variance in that direction there"
+                };
+                out.push(format!(
+                    "the requested position ({:.5}, {:.5}, {:.5}) m at xi = {} cannot be met: \
+                     missed by {miss:.3e} m ({why})",
+                    t.position.x, t.position.y, t.position.z, t.xi
+                ));
+            }
+        }
+        if self.latent_norm > LATENT_WARN_PER_SQRT_M * m.sqrt() {
+            out.push(format!(
+                "latent norm {:.3} exceeds {LATENT_WARN_PER_SQRT_M} prior standard deviations \
+                 per sqrt(M) ({:.3}): the request lies outside what the demonstrations show",
+                self.latent_norm,
+                LATENT_WARN_PER_SQRT_M * m.sqrt()
+            ));
+        }
+        out
+    }
 }
 
 /// Generated signals at one (ξ, χ).
@@ -337,7 +416,31 @@ impl LearnedModel {
                 basis,
             });
         }
-        Ok(LearnedModel { data, splines })
+        let mut group_scale = [0.0; 5];
+        for (scale, &(_, lo, hi)) in group_scale.iter_mut().zip(GROUPS.iter()) {
+            for row in &data.basis {
+                let f2: f64 = row[lo..hi].iter().flatten().map(|w| w * w).sum();
+                *scale = f64::max(*scale, f2.sqrt());
+            }
+        }
+        let mut signal_range = [[f64::INFINITY, f64::NEG_INFINITY]; D];
+        let zero = vec![0.0; m];
+        let latents = data.training_latent.iter().chain(std::iter::once(&zero));
+        for chi in latents {
+            for (b, w) in data.mean.iter().zip(&data.basis) {
+                for d in 0..D {
+                    let v = b[d] + w[d].iter().zip(chi).map(|(w, c)| w * c).sum::<f64>();
+                    signal_range[d][0] = signal_range[d][0].min(v);
+                    signal_range[d][1] = signal_range[d][1].max(v);
+                }
+            }
+        }
+        Ok(LearnedModel {
+            data,
+            splines,
+            group_scale,
+            signal_range,
+        })
     }
 
     /// Parse and validate JSON text.
@@ -504,33 +607,134 @@ impl LearnedModel {
         self.data.sigma2 * sp2
     }
 
+    /// Model-wide scale of each signal group (position, orientation, force, moment, ξ̇): the
+    /// largest Frobenius norm of the group's rows of W(ξ) over the ξ grid.
+    pub fn group_scale(&self) -> [f64; 5] {
+        self.group_scale
+    }
+
+    /// `[min, max]` of each signal over the ξ grid, for the reconstructed training
+    /// demonstrations and the mean.
+    pub fn signal_range(&self) -> &[[f64; 2]; D] {
+        &self.signal_range
+    }
+
     /// MAP latent vector given `p_f(ξ) = position` under the prior χ ~ N(0, I) and isotropic
-    /// observation noise `noise` (m²):
-    /// `χ = (W_pᵀ W_p + noise · I)⁻¹ W_pᵀ (p − b_p)`. With `noise = 0` this is the minimum-norm
-    /// exact solution (the limit), computed through the SVD of W_p.
+    /// observation noise `noise` (m²): [`condition`](Self::condition) with one target and the
+    /// default bound; returns χ only.
     pub fn condition_on_position(&self, xi: f64, position: &Vector3<f64>, noise: f64) -> Vec<f64> {
+        self.condition(
+            &[PositionTarget {
+                xi,
+                position: *position,
+            }],
+            noise,
+            None,
+        )
+        .chi
+    }
+
+    /// MAP latent vector given `p_f(ξ_k) = p_k` for every target at once, under the prior
+    /// χ ~ N(0, I) and isotropic observation noise `noise` (m²):
+    /// `χ = (W_pᵀ W_p + noise · I)⁻¹ W_pᵀ (p − b_p)` with W_p, b_p the position rows of all
+    /// targets stacked (3K × M), computed through the SVD of W_p. With `noise = 0` this is the
+    /// minimum-norm least-squares solution (the limit).
+    ///
+    /// Singular values of W_p below [`CONDITION_CUTOFF`] times the model-wide position scale
+    /// ([`group_scale`](Self::group_scale)) are dropped (as are those below 1e-12 of the largest),
+    /// so rounding noise in W_p is never inverted. If ‖χ‖ would exceed `latent_bound` (default
+    /// [`LATENT_BOUND_PER_SQRT_M`]·√M), χ is the point on the sphere ‖χ‖ = bound that fits the
+    /// targets best (a larger, trust-region noise). [`Conditioned::warnings`] says when a
+    /// target could not be met.
+    pub fn condition(
+        &self,
+        targets: &[PositionTarget],
+        noise: f64,
+        latent_bound: Option<f64>,
+    ) -> Conditioned {
         let m = self.latent_dim();
-        if m == 0 {
-            return Vec::new();
-        }
-        let (w, b) = self.basis_at(xi);
-        let wp = w.rows(0, 3).into_owned();
-        let r = position - Vector3::new(b[0], b[1], b[2]);
-        let svd = wp.clone().svd(true, true);
-        let (u, vt) = (svd.u.as_ref(), svd.v_t.as_ref());
-        let (Some(u), Some(vt)) = (u, vt) else {
-            return vec![0.0; m];
+        let bound = latent_bound.unwrap_or(LATENT_BOUND_PER_SQRT_M * (m.max(1) as f64).sqrt());
+        let noise = if noise.is_finite() {
+            noise.max(0.0)
+        } else {
+            0.0
         };
-        let smax = svd.singular_values.iter().cloned().fold(0.0, f64::max);
-        let mut chi = DVector::<f64>::zeros(m);
-        for (k, &s) in svd.singular_values.iter().enumerate() {
-            let denom = s * s + noise;
-            if s <= 1e-12 * smax.max(f64::MIN_POSITIVE) || denom <= 0.0 {
-                continue;
+        let k = targets.len();
+        let mut wp = DMatrix::<f64>::zeros(3 * k, m);
+        let mut r = DVector::<f64>::zeros(3 * k);
+        for (i, t) in targets.iter().enumerate() {
+            let (w, b) = self.basis_at(t.xi);
+            wp.view_mut((3 * i, 0), (3, m)).copy_from(&w.rows(0, 3));
+            for a in 0..3 {
+                r[3 * i + a] = t.position[a] - b[a];
             }
-            let coef = s / denom * u.column(k).dot(&r);
-            chi += vt.row(k).transpose() * coef;
         }
-        chi.iter().cloned().collect()
+        let mut chi = DVector::<f64>::zeros(m);
+        let mut dropped = 0;
+        let mut bounded = false;
+        if m > 0 && k > 0 {
+            let svd = wp.clone().svd(true, true);
+            if let (Some(u), Some(vt)) = (svd.u.as_ref(), svd.v_t.as_ref()) {
+                let smax = svd.singular_values.iter().cloned().fold(0.0, f64::max);
+                let cutoff = (1e-12 * smax)
+                    .max(CONDITION_CUTOFF * self.group_scale[0])
+                    .max(f64::MIN_POSITIVE);
+                // (s_j, u_jᵀ r, v_j) of the kept directions.
+                let kept: Vec<(f64, f64, usize)> = svd
+                    .singular_values
+                    .iter()
+                    .enumerate()
+                    .filter_map(|(j, &s)| {
+                        if s <= cutoff {
+                            dropped += 1;
+                            None
+                        } else {
+                            Some((s, u.column(j).dot(&r), j))
+                        }
+                    })
+                    .collect();
+                let solve = |extra: f64| {
+                    let mut c = DVector::<f64>::zeros(m);
+                    for &(s, ur, j) in &kept {
+                        c += vt.row(j).transpose() * (s / (s * s + noise + extra) * ur);
+                    }
+                    c
+                };
+                chi = solve(0.0);
+                if chi.norm() > bound {
+                    // ‖χ(λ)‖ decreases monotonically in the extra noise λ: bisect (in log
+                    // space) for ‖χ(λ)‖ = bound.
+                    bounded = true;
+                    let smin2 = kept.iter().map(|k| k.0 * k.0).fold(f64::INFINITY, f64::min);
+                    let (mut lo, mut hi) = ((smin2 * 1e-12).max(f64::MIN_POSITIVE).ln(), 0.0f64);
+                    let smax2 = smax * smax;
+                    hi = hi.max((smax2 * 1e12).ln());
+                    for _ in 0..200 {
+                        let mid = 0.5 * (lo + hi);
+                        if solve(mid.exp()).norm() > bound {
+                            lo = mid;
+                        } else {
+                            hi = mid;
+                        }
+                    }
+                    chi = solve(hi.exp());
+                }
+            }
+        }
+        let chi: Vec<f64> = chi.iter().cloned().collect();
+        let misses = targets
+            .iter()
+            .map(|t| (self.generate(t.xi, &chi).position - t.position).norm())
+            .collect();
+        let latent_norm = chi.iter().map(|c| c * c).sum::<f64>().sqrt();
+        Conditioned {
+            chi,
+            misses,
+            latent_norm,
+            latent_bound: bound,
+            bounded,
+            dropped_directions: dropped,
+            noise,
+        }
     }
 }

@@ -108,7 +108,7 @@ fn check_malformed_set_is_a_usage_error() {
         .args(["check", "tasks/litmus_seed002.task", "--set", "k1"])
         .output()
         .unwrap();
-    assert_eq!(out.status.code(), Some(2));
+    assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stderr).contains("NAME=VALUE"));
 }
 

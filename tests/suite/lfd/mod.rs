@@ -1,6 +1,7 @@
 //! traPPCA learning from demonstration: splines, PPCA, the pipeline, generators, `tasl learn`/`generate`.
 
 mod cli;
+mod conditioning;
 mod generator;
 mod pipeline;
 mod ppca;
