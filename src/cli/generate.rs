@@ -32,7 +32,7 @@ pub struct GenerateArgs {
         allow_hyphen_values = true
     )]
     pub position: Vec<f64>,
-    /// Bound on the latent norm ‖χ‖ when conditioning (default 10·√M, ten prior standard
+    /// Bound on the latent norm ‖χ‖ when conditioning (default 50·√M, fifty prior standard
     /// deviations per dimension).
     #[arg(long, value_name = "NORM")]
     pub max_latent: Option<f64>,

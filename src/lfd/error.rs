@@ -165,6 +165,14 @@ pub enum LfdError {
         /// Extra explanation.
         hint: String,
     },
+    /// Demonstrations whose number of segments differs from `--segments` (or from each other).
+    #[error("the demonstrations must all have {expected} segment(s) (--segments {expected}), with the contact thresholds and debounce used: {}", format_counts(counts))]
+    SegmentCount {
+        /// Segments asked for.
+        expected: usize,
+        /// Every demonstration's file and segment count (0 when its segmentation failed).
+        counts: Vec<(String, usize)>,
+    },
     /// Fewer demonstrations than the model needs.
     #[error("{found} demonstration(s) given; a model with {latent} latent dimension(s) needs at least {needed} (M + 1)")]
     TooFewDemonstrations {
@@ -211,4 +219,12 @@ pub enum LfdError {
         /// What is wrong.
         message: String,
     },
+}
+
+fn format_counts(counts: &[(String, usize)]) -> String {
+    counts
+        .iter()
+        .map(|(f, c)| format!("{f}: {c}"))
+        .collect::<Vec<_>>()
+        .join(", ")
 }

@@ -6,7 +6,9 @@ use super::model::{
     LearnedModel, ModelData, Scaling, ScalingMode, Thresholds, FORMAT, GROUPS, SIGNALS, UNITS,
 };
 use super::ppca::{self, LatentChoice};
-use super::preprocess::{preprocess, xi_grid, PreprocessOptions, Processed, SegmentInfo};
+use super::preprocess::{
+    preprocess, segment_count, xi_grid, PreprocessOptions, Processed, SegmentInfo,
+};
 use super::D;
 use nalgebra::{DMatrix, Quaternion, UnitQuaternion};
 use serde::{Deserialize, Serialize};
@@ -161,10 +163,27 @@ pub fn learn(
             needed: 2,
         });
     }
-    let processed: Vec<Processed> = demos
+    let results: Vec<Result<Processed, LfdError>> =
+        demos.iter().map(|d| preprocess(d, o)).collect();
+    if results
         .iter()
-        .map(|d| preprocess(d, o))
-        .collect::<Result<_, _>>()?;
+        .any(|r| matches!(r, Err(LfdError::SegmentCount { .. })))
+    {
+        // Name every file's count, not only the first mismatch.
+        let counts = results
+            .iter()
+            .zip(demos)
+            .map(|(r, d)| match r {
+                Ok(p) => (d.source.clone(), p.segments.len()),
+                Err(_) => (d.source.clone(), segment_count(d, o)),
+            })
+            .collect();
+        return Err(LfdError::SegmentCount {
+            expected: o.segments,
+            counts,
+        });
+    }
+    let processed: Vec<Processed> = results.into_iter().collect::<Result<_, _>>()?;
     let ta = o.samples * o.segments;
     let f = assemble(&processed);
     let factors = scaling_factors(&f, ta, options.scaling, &options.group_weights);

@@ -147,9 +147,11 @@ pub struct LearnedModel {
 /// inverting them is what made conditioning at M = N − 1 blow up.
 pub const CONDITION_CUTOFF: f64 = 1e-6;
 
-/// Default bound on ‖χ‖ for conditioning, per √M: χ ~ N(0, I) a priori, so ‖χ‖ = 10√M is ten
-/// prior standard deviations in every direction.
-pub const LATENT_BOUND_PER_SQRT_M: f64 = 10.0;
+/// Default bound on ‖χ‖ for conditioning, per √M: χ ~ N(0, I) a priori, so ‖χ‖ = 50√M is fifty
+/// prior standard deviations in every direction. Far enough out that no request the
+/// demonstrations support is affected; it only stops blow-ups (see also the warning at
+/// [`LATENT_WARN_PER_SQRT_M`]).
+pub const LATENT_BOUND_PER_SQRT_M: f64 = 50.0;
 
 /// Conditioning warns when ‖χ‖ exceeds this many prior standard deviations per √M.
 pub const LATENT_WARN_PER_SQRT_M: f64 = 3.0;

@@ -11,6 +11,9 @@ use serde::{Deserialize, Serialize};
 /// Minimum number of distinct-ξ samples in a segment (a not-a-knot cubic needs 4).
 pub const MIN_SEGMENT_SAMPLES: usize = 4;
 
+/// Largest number of segments A accepted.
+pub const MAX_SEGMENTS: usize = 16;
+
 /// Samples whose ξ exceeds the previously kept one by no more than this are dropped before
 /// resampling (plateaus where the tool does not move).
 pub const XI_PLATEAU_TOLERANCE: f64 = 1e-9;
@@ -18,7 +21,8 @@ pub const XI_PLATEAU_TOLERANCE: f64 = 1e-9;
 /// Options for preprocessing (see the module docs of [`crate::lfd`] for their meaning).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PreprocessOptions {
-    /// Number of segments A: 1 (whole demonstration) or 2 (approach, contact).
+    /// Number of segments A: 1 (whole demonstration), 2 (approach, contact), 3 (approach,
+    /// contact, retract) or more (free and contact phases alternating).
     pub segments: usize,
     /// Contact when ‖f‖ exceeds this (N) ...
     pub force_threshold: f64,
@@ -78,8 +82,11 @@ impl PreprocessOptions {
     /// Check the option values.
     pub fn validate(&self) -> Result<(), LfdError> {
         let bad = |m: String| Err(LfdError::InvalidOption(m));
-        if self.segments != 1 && self.segments != 2 {
-            return bad(format!("--segments must be 1 or 2, got {}", self.segments));
+        if !(1..=MAX_SEGMENTS).contains(&self.segments) {
+            return bad(format!(
+                "--segments must be between 1 and {MAX_SEGMENTS}, got {}",
+                self.segments
+            ));
         }
         if !(self.force_threshold.is_finite() && self.force_threshold >= 0.0) {
             return bad(format!(
@@ -283,17 +290,62 @@ pub fn debounce_samples(demo: &Demonstration, o: &PreprocessOptions) -> usize {
 
 /// Index of the first contact sample (step 2), or the `NoContact` error.
 pub fn detect_contact(demo: &Demonstration, o: &PreprocessOptions) -> Result<usize, LfdError> {
-    let n = demo.len();
+    let first = detect_transitions(demo, o).first().copied();
+    first.ok_or_else(|| no_contact(demo, o))
+}
+
+/// Every change between free space and contact (step 2): the index of the first sample of each
+/// run of `debounce_samples` consecutive samples in the other state, starting in free space.
+/// Contact is `‖f‖ > force_threshold` or `‖m‖ > moment_threshold`; the return to free space is
+/// detected with the same thresholds and the same debounce.
+pub fn detect_transitions(demo: &Demonstration, o: &PreprocessOptions) -> Vec<usize> {
     let needed = debounce_samples(demo, o);
+    let mut out = Vec::new();
+    let mut in_contact = false;
     let mut run = 0usize;
-    for i in 0..n {
+    for i in 0..demo.len() {
         let contact =
             demo.force[i].norm() > o.force_threshold || demo.moment[i].norm() > o.moment_threshold;
-        run = if contact { run + 1 } else { 0 };
+        run = if contact != in_contact { run + 1 } else { 0 };
         if run == needed {
-            return Ok(i + 1 - needed);
+            out.push(i + 1 - needed);
+            in_contact = !in_contact;
+            run = 0;
         }
     }
+    out
+}
+
+/// Number of segments the demonstration has with these thresholds and debounce (after the
+/// tare, if enabled): one more than its free/contact transitions.
+pub fn segment_count(demo: &Demonstration, o: &PreprocessOptions) -> usize {
+    if o.tare_window > 0.0 {
+        let (f0, m0) = wrench_offset(demo, o.tare_window);
+        let mut d = demo.clone();
+        d.force.iter_mut().for_each(|f| *f -= f0);
+        d.moment.iter_mut().for_each(|m| *m -= m0);
+        detect_transitions(&d, o).len() + 1
+    } else {
+        detect_transitions(demo, o).len() + 1
+    }
+}
+
+/// Name of segment `a` of `count`: approach, contact, retract; with more segments, free and
+/// contact phases are numbered.
+pub fn segment_name(a: usize, count: usize) -> String {
+    let contacts = count / 2;
+    match a {
+        0 => "approach".into(),
+        _ if a % 2 == 1 && contacts <= 1 => "contact".into(),
+        _ if a % 2 == 1 => format!("contact {}", a / 2 + 1),
+        _ if a + 1 == count => "retract".into(),
+        _ => format!("free {}", a / 2),
+    }
+}
+
+fn no_contact(demo: &Demonstration, o: &PreprocessOptions) -> LfdError {
+    let n = demo.len();
+    let needed = debounce_samples(demo, o);
     let argmax = |v: &[Vector3<f64>]| {
         v.iter()
             .enumerate()
@@ -302,7 +354,7 @@ pub fn detect_contact(demo: &Demonstration, o: &PreprocessOptions) -> Result<usi
     };
     let (fi, fmax) = argmax(&demo.force);
     let (mi, mmax) = argmax(&demo.moment);
-    Err(LfdError::NoContact {
+    LfdError::NoContact {
         file: demo.source.clone(),
         rows: n,
         force_threshold: o.force_threshold,
@@ -312,7 +364,7 @@ pub fn detect_contact(demo: &Demonstration, o: &PreprocessOptions) -> Result<usi
         max_force_row: fi + 1,
         max_moment: mmax,
         max_moment_row: mi + 1,
-    })
+    }
 }
 
 /// Local linear regression smoother: each sample is replaced by the value at that sample of
@@ -372,11 +424,30 @@ pub fn preprocess(demo: &Demonstration, o: &PreprocessOptions) -> Result<Process
     };
     let n = demo.len();
     let (pos, quats) = relative_pose(demo);
-    let bounds: Vec<(usize, usize, &str)> = if o.segments == 1 {
-        vec![(0, n - 1, "whole")]
+    let bounds: Vec<(usize, usize, String)> = if o.segments == 1 {
+        vec![(0, n - 1, "whole".to_string())]
     } else {
-        let c = detect_contact(demo, o)?;
-        vec![(0, c, "approach"), (c, n - 1, "contact")]
+        let cuts = detect_transitions(demo, o);
+        if cuts.is_empty() {
+            return Err(no_contact(demo, o));
+        }
+        if cuts.len() + 1 != o.segments {
+            return Err(LfdError::SegmentCount {
+                expected: o.segments,
+                counts: vec![(demo.source.clone(), cuts.len() + 1)],
+            });
+        }
+        let count = cuts.len() + 1;
+        let mut starts = vec![0];
+        starts.extend(&cuts);
+        let mut ends = cuts.clone();
+        ends.push(n - 1);
+        starts
+            .into_iter()
+            .zip(ends)
+            .enumerate()
+            .map(|(a, (s, e))| (s, e, segment_name(a, count)))
+            .collect()
     };
     // Smoothing half-width from the median sampling period.
     let dt = median_period(demo);
@@ -398,7 +469,8 @@ pub fn preprocess(demo: &Demonstration, o: &PreprocessOptions) -> Result<Process
         })
         .collect();
 
-    for (a, &(s, e, name)) in bounds.iter().enumerate() {
+    for (a, (s, e, name)) in bounds.iter().enumerate() {
+        let (s, e, name) = (*s, *e, name.as_str());
         let seg_err = |samples: usize, hint: &str| LfdError::SegmentTooShort {
             file: demo.source.clone(),
             name: name.to_string(),

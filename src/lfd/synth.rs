@@ -81,6 +81,9 @@ pub struct SynthConfig {
     pub moment_plateau: (f64, f64),
     /// Randomly negate quaternions (q and −q are one rotation), as some trackers do.
     pub flip_quaternion_signs: bool,
+    /// If set, a retract phase of this duration range (s) follows the contact: the tool lifts
+    /// off (3–5 cm up, sideways drift) in free space, so the demonstration has three segments.
+    pub retract_duration: Option<(f64, f64)>,
 }
 
 impl Default for SynthConfig {
@@ -103,6 +106,7 @@ impl Default for SynthConfig {
             force_plateau: (8.0, 12.0),
             moment_plateau: (0.2, 0.35),
             flip_quaternion_signs: true,
+            retract_duration: None,
         }
     }
 }
@@ -148,7 +152,17 @@ pub fn synthesize(cfg: &SynthConfig) -> Vec<Demonstration> {
             let slide_len = rng.range(0.03, 0.05);
             let f_plateau = rng.range(cfg.force_plateau.0, cfg.force_plateau.1);
             let m_plateau = rng.range(cfg.moment_plateau.0, cfg.moment_plateau.1);
-            let total = t_app + t_con;
+            // Drawn last and only when asked for, so the other demonstrations do not change.
+            let retract = cfg.retract_duration.map(|(lo, hi)| {
+                (
+                    rng.range(lo, hi),
+                    rng.range(0.03, 0.05),
+                    rng.range(-0.02, 0.02),
+                    rng.range(0.3, 0.5),
+                )
+            });
+            let t_ret = retract.map_or(0.0, |r| r.0);
+            let total = t_app + t_con + t_ret;
             let rate = cfg
                 .target_samples
                 .map_or(cfg.rate_hz, |n| (n.max(2) - 1) as f64 / total);
@@ -173,6 +187,15 @@ pub fn synthesize(cfg: &SynthConfig) -> Vec<Demonstration> {
                     let r = r0
                         * Rotation3::from_axis_angle(&Vector3::z_axis(), yaw * s)
                         * Rotation3::from_axis_angle(&Vector3::y_axis(), tilt * s);
+                    (p, r, Vector3::zeros(), Vector3::zeros())
+                } else if let Some((t_r, lift, drift, a_ret)) =
+                    retract.filter(|_| t > t_app + t_con)
+                {
+                    let s = profile(((t - t_app - t_con) / t_r).min(1.0), a_ret);
+                    let p_end = contact + slide_dir * slide_len - Vector3::z() * 0.001;
+                    let p = p_end + Vector3::new(drift * s, 0.0, lift * s);
+                    let r = r_app_end
+                        * Rotation3::from_axis_angle(&Vector3::y_axis(), pry * (1.0 - 0.5 * s));
                     (p, r, Vector3::zeros(), Vector3::zeros())
                 } else {
                     let tc = t - t_app;

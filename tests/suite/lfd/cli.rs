@@ -170,3 +170,29 @@ fn errors_name_file_and_row_and_exit_1() {
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stderr).contains("broken.json"));
 }
+
+/// Bad input exits 1, option-parse errors included; `--help` and `--version` exit 0.
+#[test]
+fn exit_codes_are_1_for_bad_input_and_0_for_help() {
+    let code = |args: &[&str]| tasl().args(args).output().unwrap().status.code();
+    assert_eq!(code(&["learn", "--bogus"]), Some(1));
+    assert_eq!(code(&["generate", "model.json"]), Some(1), "missing -o");
+    assert_eq!(
+        code(&["learn", "--latent", "x", "-o", "m.json", "d"]),
+        Some(1)
+    );
+    assert_eq!(code(&["no-such-command"]), Some(1));
+    assert_eq!(code(&[]), Some(1));
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("m.json");
+    let mut learn = tasl();
+    learn
+        .arg("learn")
+        .arg(demos_dir())
+        .args(["--segments", "0", "-o"])
+        .arg(&out);
+    assert_eq!(learn.output().unwrap().status.code(), Some(1));
+    assert_eq!(code(&["--help"]), Some(0));
+    assert_eq!(code(&["learn", "--help"]), Some(0));
+    assert_eq!(code(&["--version"]), Some(0));
+}

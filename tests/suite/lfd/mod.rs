@@ -6,5 +6,6 @@ mod generator;
 mod pipeline;
 mod ppca;
 mod recovery;
+mod segments;
 mod spline;
 mod validation;

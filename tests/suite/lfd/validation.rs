@@ -295,13 +295,18 @@ fn single_noisy_sample_does_not_start_contact() {
     }
     let pre = tasl::lfd::preprocess::preprocess(d, &PreprocessOptions::default()).unwrap();
     assert!(pre.segments[1].start_index > 100, "{:?}", pre.segments[1]);
-    // With debounce 1 the spike splits the approach.
+    // With debounce 1 the spike is a contact of its own: approach, spike, free, contact.
     let o = PreprocessOptions {
         debounce: 1,
         ..PreprocessOptions::default()
     };
-    let pre = tasl::lfd::preprocess::preprocess(d, &o).unwrap();
-    assert_eq!(pre.segments[1].start_index, 50);
+    let cuts = tasl::lfd::preprocess::detect_transitions(d, &o);
+    assert_eq!(&cuts[..2], &[50, 53]);
+    let err = tasl::lfd::preprocess::preprocess(d, &o).unwrap_err();
+    assert!(
+        matches!(err, tasl::lfd::LfdError::SegmentCount { expected: 2, .. }),
+        "{err}"
+    );
 }
 
 #[test]
