@@ -27,16 +27,18 @@ pub struct LearnArgs {
     /// Output model file (JSON).
     #[arg(short, long)]
     pub output: PathBuf,
-    /// Latent dimension M (at most N − 1).
-    #[arg(long, conflicts_with = "variance")]
-    pub latent: Option<usize>,
+    /// Latent dimension M (at most N − 1), or `auto`: the M that maximizes the PPCA likelihood
+    /// of each demonstration under the model learned from the others (leave-one-out).
+    #[arg(long, conflicts_with = "variance", value_parser = parse_latent)]
+    pub latent: Option<LatentChoice>,
     /// Choose M as the smallest explaining this fraction of the variance (default 0.95).
     #[arg(long)]
     pub variance: Option<f64>,
     /// Samples per segment T on the ξ grid.
     #[arg(long, default_value_t = 50)]
     pub samples: usize,
-    /// Segments A: 1 (whole demonstration) or 2 (approach, contact).
+    /// Segments A: 1 (whole demonstration), 2 (approach, contact), 3 (approach, contact,
+    /// retract) or more (free and contact phases alternating).
     #[arg(long, default_value_t = 2)]
     pub segments: usize,
     /// Contact when the force norm exceeds this (N)...
@@ -71,6 +73,16 @@ pub struct LearnArgs {
     /// Also write the report as JSON here.
     #[arg(long)]
     pub report: Option<PathBuf>,
+}
+
+/// `4` → M = 4, `auto` → held-out likelihood.
+fn parse_latent(text: &str) -> Result<LatentChoice, String> {
+    if text == "auto" {
+        return Ok(LatentChoice::HeldOut);
+    }
+    text.parse::<usize>()
+        .map(LatentChoice::Fixed)
+        .map_err(|_| format!("expected a whole number or `auto`, got `{text}`"))
 }
 
 /// `position=2,xidot=0.5` → weights in the order of [`GROUPS`].
@@ -108,7 +120,7 @@ fn run_inner(args: &LearnArgs) -> Result<(), LfdError> {
         ..PreprocessOptions::default()
     };
     let latent = match (args.latent, args.variance) {
-        (Some(m), _) => LatentChoice::Fixed(m),
+        (Some(m), _) => m,
         (None, Some(v)) => LatentChoice::Variance(v),
         (None, None) => LatentChoice::Variance(0.95),
     };
@@ -141,6 +153,9 @@ fn run_inner(args: &LearnArgs) -> Result<(), LfdError> {
         );
     }
     let (model, report) = learn(&demos, &options)?;
+    for w in &report.warnings {
+        eprintln!("warning: {w}");
+    }
     model.save(&args.output)?;
     println!(
         "learned {} demonstrations: M = {}, sigma2 = {:.4e} (scaled), wrote {}",

@@ -55,6 +55,43 @@ pub struct GroupRmse {
     pub xidot_per_s: f64,
 }
 
+/// Variability of one signal group across the demonstrations against its sample noise.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct GroupSpread {
+    /// Group name (position, orientation, force, moment).
+    pub group: String,
+    /// RMS deviation of the resampled signals from their mean over the demonstrations (the
+    /// `scaling = std` divisor), in the group's units (orientation: quaternion coordinates).
+    pub spread: f64,
+    /// Estimated per-sample noise standard deviation (same units), see [`sample_noise`].
+    pub noise: f64,
+}
+
+/// Groups whose spread is below this many noise standard deviations vary only at the noise
+/// level: a learning report warns about them (pure noise gives a ratio near 1).
+pub const NOISE_SPREAD_RATIO: f64 = 3.0;
+
+/// Robust per-sample noise standard deviation of signals `lo..hi` (white noise assumed):
+/// the median absolute second-difference residual `e_i = x_i − (x_{i−1} + x_{i+1})/2`
+/// (variance 1.5 σ² for white noise; the smooth part contributes O(dt²)) over every sample of
+/// every demonstration, divided by 0.6745 (median of |N(0, 1)|) and √1.5.
+pub fn sample_noise(processed: &[Processed], lo: usize, hi: usize) -> f64 {
+    let mut e: Vec<f64> = Vec::new();
+    for p in processed {
+        for w in p.signals.windows(3) {
+            for d in lo..hi {
+                e.push((w[1][d] - 0.5 * (w[0][d] + w[2][d])).abs());
+            }
+        }
+    }
+    if e.is_empty() {
+        return 0.0;
+    }
+    let mid = e.len() / 2;
+    let (_, median, _) = e.select_nth_unstable_by(mid, |a, b| a.total_cmp(b));
+    *median / 0.6745 / 1.5f64.sqrt()
+}
+
 /// Per-demonstration part of the report.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct DemoReport {
@@ -88,6 +125,12 @@ pub struct LearnReport {
     pub cumulative_variance: Vec<f64>,
     /// Reconstruction RMSE from the latent coordinates.
     pub rmse: GroupRmse,
+    /// Spread and noise of the position, orientation, force and moment groups.
+    #[serde(default)]
+    pub spread: Vec<GroupSpread>,
+    /// Warnings (e.g. a group that varies only at the noise level).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub warnings: Vec<String>,
 }
 
 /// Assemble F̄ (eq. 3): row n, column `T·A·d + j` = signal d of demonstration n at grid point j.
@@ -97,6 +140,18 @@ pub fn assemble(processed: &[Processed]) -> DMatrix<f64> {
         let (d, j) = (col / ta, col % ta);
         processed[n].resampled[j][d]
     })
+}
+
+/// RMS deviation from the mean over the demonstrations of signals `lo..hi` of F̄.
+fn group_spread(f: &DMatrix<f64>, ta: usize, lo: usize, hi: usize) -> f64 {
+    let n = f.nrows();
+    let mut ss = 0.0;
+    for col in lo * ta..hi * ta {
+        let c = f.column(col);
+        let mean = c.sum() / n as f64;
+        ss += c.iter().map(|v| (v - mean).powi(2)).sum::<f64>();
+    }
+    (ss / ((hi - lo) * ta * n) as f64).sqrt()
 }
 
 /// Per-signal divisors for `mode` and the group weights, computed from the rows of F̄.
@@ -190,8 +245,33 @@ pub fn learn(
     let scaled = DMatrix::from_fn(f.nrows(), f.ncols(), |n, col| {
         f[(n, col)] / factors[col / ta]
     });
-    let fit = ppca::fit(&scaled, options.latent)?;
+    // Noise per signal: within a group the noise can differ too (a quaternion's w barely
+    // moves when x, y, z carry noise).
+    let groups: Vec<std::ops::Range<usize>> = (0..D).map(|d| d * ta..(d + 1) * ta).collect();
+    let fit = ppca::fit_grouped(&scaled, options.latent, &groups)?;
     let m = fit.w.ncols();
+    let spread: Vec<GroupSpread> = GROUPS[..4]
+        .iter()
+        .map(|&(name, lo, hi)| GroupSpread {
+            group: name.to_string(),
+            spread: group_spread(&f, ta, lo, hi),
+            noise: sample_noise(&processed, lo, hi),
+        })
+        .collect();
+    let mut warnings = Vec::new();
+    for g in &spread {
+        if g.spread > 0.0 && g.spread < NOISE_SPREAD_RATIO * g.noise {
+            let scaled_note = if options.scaling == ScalingMode::Std {
+                "; scaled to the weight of the other groups, its noise claims principal components"
+            } else {
+                ""
+            };
+            warnings.push(format!(
+                "the {} group varies across the demonstrations only at its noise level (spread {:.3e}, sample noise {:.3e}){scaled_note} (M = {m}); consider --weights {}=0.01, --scaling none or --latent auto",
+                g.group, g.spread, g.noise, g.group
+            ));
+        }
+    }
     let xi = xi_grid(o.samples, o.segments);
     let mean: Vec<Vec<f64>> = (0..ta)
         .map(|j| (0..D).map(|d| fit.mean[d * ta + j] * factors[d]).collect())
@@ -269,6 +349,8 @@ pub fn learn(
         variance_explained: fit.variance_explained,
         cumulative_variance,
         rmse,
+        spread,
+        warnings,
     };
     Ok((model, report))
 }

@@ -17,7 +17,102 @@ pub enum LatentChoice {
     /// Smallest M whose components explain at least this fraction of the variance (capped at
     /// N − 1).
     Variance(f64),
+    /// The M (1 ≤ M ≤ N − 2) that maximizes the log-likelihood of each demonstration under
+    /// the model fitted to the others (leave-one-out), summed over the demonstrations, with
+    /// noise per signal group; see [`held_out_log_likelihood`]. Needs N ≥ 3.
+    HeldOut,
 }
+
+/// Leave-one-out log-likelihood of PPCA with `m` components: `Σ_n log N(x_n; b₋ₙ, C₋ₙ)` with
+/// the model fitted to the rows other than n. Components that model noise particular to the
+/// training rows do not help the held-out row, so this peaks at the dimension that generalizes.
+/// `x` is N × d; needs 1 ≤ m ≤ N − 2; `groups` partitions the columns (ranges).
+///
+/// W = U_M (Λ_M − σ² I)^{1/2} is the ML fit; the noise is taken per column group,
+/// `C = W Wᵀ + Ψ` with `Ψ_g` the mean residual variance `S_cc − (W Wᵀ)_cc` over the group's
+/// columns: a group that carries only noise (e.g. a tracker's orientation noise scaled up to
+/// unit weight) then has a large Ψ_g of its own instead of inflating the single isotropic σ²
+/// that the other, far less noisy groups are judged by. With one group this is PPCA's own
+/// likelihood. Evaluated with the Woodbury identity:
+/// `log|C| = log|Ψ| + log|I + Wᵀ Ψ⁻¹ W|`, `rᵀ C⁻¹ r = rᵀ Ψ⁻¹ r − zᵀ (I + Wᵀ Ψ⁻¹ W)⁻¹ z`,
+/// `z = Wᵀ Ψ⁻¹ r`.
+pub fn held_out_log_likelihood(
+    x: &DMatrix<f64>,
+    m: usize,
+    groups: &[std::ops::Range<usize>],
+) -> Result<f64, LfdError> {
+    let (n, d) = x.shape();
+    if m == 0 || m + 2 > n || m >= d {
+        return Err(LfdError::InvalidOption(format!(
+            "held-out likelihood needs 1 <= M <= N - 2 (N = {n}, M = {m})"
+        )));
+    }
+    let mut total = 0.0;
+    for out in 0..n {
+        let rows: Vec<usize> = (0..n).filter(|&i| i != out).collect();
+        let k = rows.len();
+        let mean: Vec<f64> = (0..d)
+            .map(|j| rows.iter().map(|&i| x[(i, j)]).sum::<f64>() / k as f64)
+            .collect();
+        let centred = faer::Mat::<f64>::from_fn(k, d, |i, j| x[(rows[i], j)] - mean[j]);
+        let svd = centred.thin_svd().map_err(|_| LfdError::Svd)?;
+        let s = svd.S().column_vector();
+        let lambda: Vec<f64> = (0..k.min(d)).map(|i| s[i] * s[i] / k as f64).collect();
+        let sigma2 = lambda[m..].iter().sum::<f64>() / (d - m) as f64;
+        let v = svd.V();
+        let w = DMatrix::from_fn(d, m, |j, c| {
+            v[(j, c)] * (lambda[c] - sigma2).max(0.0).sqrt()
+        });
+        // Per-column residual variance S_cc − (W Wᵀ)_cc, averaged per group.
+        let floor = 1e-12 * lambda[0].max(f64::MIN_POSITIVE);
+        let mut psi = vec![0.0; d];
+        for g in groups {
+            let mut acc = 0.0;
+            for j in g.clone() {
+                let scc = (0..k).map(|i| centred[(i, j)].powi(2)).sum::<f64>() / k as f64;
+                let wwt: f64 = (0..m).map(|c| w[(j, c)].powi(2)).sum();
+                psi[j] = (scc - wwt).max(0.0);
+                acc += psi[j];
+            }
+            // Per column, shrunk towards the group's mean: a column's residual variance from
+            // N − 1 rows is too uncertain to be trusted alone.
+            let pg = acc / g.len().max(1) as f64;
+            psi[g.clone()]
+                .iter_mut()
+                .for_each(|p| *p = p.max(PSI_SHRINK * pg).max(floor));
+        }
+        let r: Vec<f64> = (0..d).map(|j| x[(out, j)] - mean[j]).collect();
+        let mut inner = DMatrix::<f64>::identity(m, m);
+        let mut z = nalgebra::DVector::<f64>::zeros(m);
+        let mut quad = 0.0;
+        let mut logdet = 0.0;
+        for j in 0..d {
+            let ip = 1.0 / psi[j];
+            quad += r[j] * r[j] * ip;
+            logdet += psi[j].ln();
+            for a in 0..m {
+                z[a] += w[(j, a)] * ip * r[j];
+                for b in 0..=a {
+                    inner[(a, b)] += w[(j, a)] * ip * w[(j, b)];
+                }
+            }
+        }
+        for a in 0..m {
+            for b in 0..a {
+                inner[(b, a)] = inner[(a, b)];
+            }
+        }
+        let chol = nalgebra::Cholesky::new(inner).ok_or(LfdError::Svd)?;
+        logdet += 2.0 * chol.l().diagonal().iter().map(|v| v.ln()).sum::<f64>();
+        quad -= z.dot(&chol.solve(&z));
+        total += -0.5 * (d as f64 * (2.0 * std::f64::consts::PI).ln() + logdet + quad);
+    }
+    Ok(total)
+}
+
+/// In [`held_out_log_likelihood`], a column's noise variance is at least this fraction of its
+/// group's mean.
+pub const PSI_SHRINK: f64 = 0.5;
 
 /// Result of a PPCA fit.
 #[derive(Clone, Debug)]
@@ -39,8 +134,18 @@ pub struct PpcaFit {
     pub latent: DMatrix<f64>,
 }
 
-/// Fit PPCA to the rows of `x` (N × d).
+/// Fit PPCA to the rows of `x` (N × d); one noise group for [`LatentChoice::HeldOut`].
 pub fn fit(x: &DMatrix<f64>, choice: LatentChoice) -> Result<PpcaFit, LfdError> {
+    fit_grouped(x, choice, &[0..x.ncols()])
+}
+
+/// Fit PPCA to the rows of `x` (N × d); `groups` (column ranges) are the noise groups of
+/// [`held_out_log_likelihood`] when M is [`LatentChoice::HeldOut`], unused otherwise.
+pub fn fit_grouped(
+    x: &DMatrix<f64>,
+    choice: LatentChoice,
+    groups: &[std::ops::Range<usize>],
+) -> Result<PpcaFit, LfdError> {
     let (n, d) = x.shape();
     if n < 2 {
         return Err(LfdError::TooFewDemonstrations {
@@ -95,6 +200,23 @@ pub fn fit(x: &DMatrix<f64>, choice: LatentChoice) -> Result<PpcaFit, LfdError> 
                 }
             }
             m.min(max_m).max(1)
+        }
+        LatentChoice::HeldOut => {
+            if n < 3 {
+                return Err(LfdError::TooFewDemonstrations {
+                    found: n,
+                    latent: 1,
+                    needed: 3,
+                });
+            }
+            let mut best = (1, f64::NEG_INFINITY);
+            for m in 1..=(n - 2).min(d - 1) {
+                let ll = held_out_log_likelihood(x, m, groups)?;
+                if ll > best.1 {
+                    best = (m, ll);
+                }
+            }
+            best.0
         }
     };
     let discarded: f64 = eigenvalues[m.min(k)..].iter().sum();

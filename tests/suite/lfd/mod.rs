@@ -3,6 +3,7 @@
 mod cli;
 mod conditioning;
 mod generator;
+mod noise_group;
 mod pipeline;
 mod ppca;
 mod recovery;
