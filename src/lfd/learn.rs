@@ -79,9 +79,8 @@ pub fn sample_noise(processed: &[Processed], lo: usize, hi: usize) -> f64 {
     let mut e: Vec<f64> = Vec::new();
     for p in processed {
         for w in p.signals.windows(3) {
-            for d in lo..hi {
-                e.push((w[1][d] - 0.5 * (w[0][d] + w[2][d])).abs());
-            }
+            let residual = |d: usize| (w[1][d] - 0.5 * (w[0][d] + w[2][d])).abs();
+            e.extend((lo..hi).map(residual));
         }
     }
     if e.is_empty() {

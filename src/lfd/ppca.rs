@@ -136,7 +136,7 @@ pub struct PpcaFit {
 
 /// Fit PPCA to the rows of `x` (N × d); one noise group for [`LatentChoice::HeldOut`].
 pub fn fit(x: &DMatrix<f64>, choice: LatentChoice) -> Result<PpcaFit, LfdError> {
-    fit_grouped(x, choice, &[0..x.ncols()])
+    fit_grouped(x, choice, std::slice::from_ref(&(0..x.ncols())))
 }
 
 /// Fit PPCA to the rows of `x` (N × d); `groups` (column ranges) are the noise groups of

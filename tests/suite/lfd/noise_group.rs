@@ -20,7 +20,7 @@ fn noisy_orientation(
     for d in &mut demos {
         for q in d.orientation.iter_mut().skip(first_noisy) {
             let noise = Rotation3::new(rng.normal3(sigma));
-            *q = *q * UnitQuaternion::from_rotation_matrix(&noise);
+            *q *= UnitQuaternion::from_rotation_matrix(&noise);
         }
     }
     demos
