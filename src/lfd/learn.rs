@@ -74,11 +74,13 @@ pub const NOISE_SPREAD_RATIO: f64 = 3.0;
 /// Robust per-sample noise standard deviation of signals `lo..hi` (white noise assumed):
 /// the median absolute second-difference residual `e_i = x_i − (x_{i−1} + x_{i+1})/2`
 /// (variance 1.5 σ² for white noise; the smooth part contributes O(dt²)) over every sample of
-/// every demonstration, divided by 0.6745 (median of |N(0, 1)|) and √1.5.
+/// every demonstration (every `stride`-th sample of long recordings, at least 4096 per
+/// demonstration), divided by 0.6745 (median of |N(0, 1)|) and √1.5.
 pub fn sample_noise(processed: &[Processed], lo: usize, hi: usize) -> f64 {
     let mut e: Vec<f64> = Vec::new();
     for p in processed {
-        for w in p.signals.windows(3) {
+        let stride = (p.signals.len() / 4096).max(1);
+        for w in p.signals.windows(3).step_by(stride) {
             let residual = |d: usize| (w[1][d] - 0.5 * (w[0][d] + w[2][d])).abs();
             e.extend((lo..hi).map(residual));
         }

@@ -372,35 +372,74 @@ fn no_contact(demo: &Demonstration, o: &PreprocessOptions) -> LfdError {
 /// shifted (not shrunk) at the segment ends. A path linear in the sample index is reproduced
 /// exactly, and — unlike a truncated moving average — the ends are smoothed as much as the
 /// interior, which keeps ξ̇ at the start of a segment from being dominated by tracker noise.
+///
+/// O(n) per channel: window sums come from compensated prefix sums (so that rounding does not
+/// grow with the length of the recording); the windows shifted at the ends share one window
+/// each, whose first moment is summed directly.
 fn smooth<const K: usize>(x: &[[f64; K]], k: usize) -> Vec<[f64; K]> {
     let n = x.len();
     let width = (2 * k + 1).min(n);
     if width < 3 {
         return x.to_vec();
     }
+    // prefix[j] = Σ_{i<j} x_i as (sum, compensation) per channel (Neumaier).
+    let mut prefix = vec![[(0.0f64, 0.0f64); K]; n + 1];
+    for j in 0..n {
+        for c in 0..K {
+            let (sum, comp) = prefix[j][c];
+            let v = x[j][c];
+            let t = sum + v;
+            let e = if sum.abs() >= v.abs() {
+                (sum - t) + v
+            } else {
+                (v - t) + sum
+            };
+            prefix[j + 1][c] = (t, comp + e);
+        }
+    }
+    let window_sum = |a: usize, b: usize, c: usize| {
+        let (sb, cb) = prefix[b][c];
+        let (sa, ca) = prefix[a][c];
+        (sb - sa) + (cb - ca)
+    };
+    let m = width as f64;
+    // Σ_{t<width} t and Σ t², exact in f64.
+    let st = (width * (width - 1) / 2) as f64;
+    let st2 = ((width - 1) * width * (2 * width - 1) / 6) as f64;
+    // First moments Σ (j − a) x_j of the two end windows.
+    let moment = |a: usize| {
+        let mut out = [0.0; K];
+        for (t, xj) in x[a..a + width].iter().enumerate() {
+            for c in 0..K {
+                out[c] += t as f64 * xj[c];
+            }
+        }
+        out
+    };
+    let (first, last) = (moment(0), moment(n - width));
     (0..n)
         .map(|i| {
             let a = i.saturating_sub(k).min(n - width);
             let b = a + width;
-            // Offsets u = j − i; fit x ≈ c0 + c1 u; the smoothed value is c0.
-            let (mut s1, mut s2) = (0.0, 0.0);
-            let mut sx = [0.0; K];
-            let mut sux = [0.0; K];
-            for (j, xj) in x.iter().enumerate().take(b).skip(a) {
-                let u = j as f64 - i as f64;
-                s1 += u;
-                s2 += u * u;
-                for c in 0..K {
-                    sx[c] += xj[c];
-                    sux[c] += u * xj[c];
-                }
-            }
-            let m = width as f64;
-            let det = m * s2 - s1 * s1;
             let mut out = [0.0; K];
-            for c in 0..K {
-                let c1 = (m * sux[c] - s1 * sx[c]) / det;
-                out[c] = (sx[c] - c1 * s1) / m;
+            // Offsets u = j − i = t + off; fit x ≈ c0 + c1 u; the smoothed value is c0.
+            let off = a as f64 - i as f64;
+            if off == -(k as f64) && b - a == 2 * k + 1 {
+                // Centred window: Σu = 0, so c0 is the window mean.
+                for (c, o) in out.iter_mut().enumerate() {
+                    *o = window_sum(a, b, c) / m;
+                }
+                return out;
+            }
+            let s1 = st + m * off;
+            let s2 = st2 + 2.0 * off * st + m * off * off;
+            let det = m * s2 - s1 * s1;
+            let mt = if a == 0 { &first } else { &last };
+            for (c, o) in out.iter_mut().enumerate() {
+                let sx = window_sum(a, b, c);
+                let sux = mt[c] + off * sx;
+                let c1 = (m * sux - s1 * sx) / det;
+                *o = (sx - c1 * s1) / m;
             }
             out
         })
@@ -469,6 +508,8 @@ pub fn preprocess(demo: &Demonstration, o: &PreprocessOptions) -> Result<Process
         })
         .collect();
 
+    // Work buffers of the resampling, reused for every segment and signal.
+    let (mut y, mut m_buf, mut scratch) = (Vec::new(), Vec::new(), Vec::new());
     for (a, (s, e, name)) in bounds.iter().enumerate() {
         let (s, e, name) = (*s, *e, name.as_str());
         let seg_err = |samples: usize, hint: &str| LfdError::SegmentTooShort {
@@ -563,21 +604,21 @@ pub fn preprocess(demo: &Demonstration, o: &PreprocessOptions) -> Result<Process
         let knots_x: Vec<f64> = keep.iter().map(|&i| a as f64 + local[i]).collect();
         let knots = SplineKnots::new(&knots_x).ok_or_else(|| seg_err(keep.len(), ""))?;
         let grid_a = &grid[a * o.samples..(a + 1) * o.samples];
+        let points: Vec<_> = grid_a.iter().map(|&g| knots.point(g)).collect();
         let mut block = vec![[0.0; D]; o.samples];
+        let mut column = vec![0.0; o.samples];
         for d in 0..D {
-            let y: Vec<f64> = keep
-                .iter()
-                .map(|&i| {
-                    if d == D - 1 {
-                        seg_xidot[i]
-                    } else {
-                        signals[s + i][d]
-                    }
-                })
-                .collect();
-            let sp = knots.fit(&y);
-            for (j, &g) in grid_a.iter().enumerate() {
-                block[j][d] = sp.eval(g);
+            y.clear();
+            y.extend(keep.iter().map(|&i| {
+                if d == D - 1 {
+                    seg_xidot[i]
+                } else {
+                    signals[s + i][d]
+                }
+            }));
+            knots.sample(&y, &points, &mut column, &mut m_buf, &mut scratch);
+            for (row, v) in block.iter_mut().zip(&column) {
+                row[d] = *v;
             }
         }
         resampled.extend(block);
@@ -604,4 +645,68 @@ pub fn preprocess(demo: &Demonstration, o: &PreprocessOptions) -> Result<Process
         signals,
         resampled,
     })
+}
+
+#[cfg(test)]
+mod smooth_tests {
+    use super::smooth;
+
+    /// The direct O(n·k) local linear regression, as a reference.
+    fn smooth_direct<const K: usize>(x: &[[f64; K]], k: usize) -> Vec<[f64; K]> {
+        let n = x.len();
+        let width = (2 * k + 1).min(n);
+        if width < 3 {
+            return x.to_vec();
+        }
+        (0..n)
+            .map(|i| {
+                let a = i.saturating_sub(k).min(n - width);
+                let (mut s1, mut s2, mut sx, mut sux) = (0.0, 0.0, [0.0; K], [0.0; K]);
+                for (j, xj) in x.iter().enumerate().skip(a).take(width) {
+                    let u = j as f64 - i as f64;
+                    s1 += u;
+                    s2 += u * u;
+                    for c in 0..K {
+                        sx[c] += xj[c];
+                        sux[c] += u * xj[c];
+                    }
+                }
+                let m = width as f64;
+                let det = m * s2 - s1 * s1;
+                let mut out = [0.0; K];
+                for c in 0..K {
+                    let c1 = (m * sux[c] - s1 * sx[c]) / det;
+                    out[c] = (sx[c] - c1 * s1) / m;
+                }
+                out
+            })
+            .collect()
+    }
+
+    #[test]
+    fn prefix_sum_smoothing_equals_the_direct_regression() {
+        let mut rng = crate::lfd::synth::Rng::new(3);
+        for (n, k) in [(10_000, 143), (500, 12), (20, 15), (7, 2), (5, 1)] {
+            let x: Vec<[f64; 3]> = (0..n)
+                .map(|i| {
+                    let t = i as f64 / n as f64;
+                    [
+                        0.4 + 0.2 * t + 1e-3 * rng.normal(),
+                        (6.0 * t).sin(),
+                        1e4 * t * t,
+                    ]
+                })
+                .collect();
+            let (fast, direct) = (smooth(&x, k), smooth_direct(&x, k));
+            for (f, d) in fast.iter().zip(&direct) {
+                for c in 0..3 {
+                    let scale = 1.0 + d[c].abs();
+                    assert!(
+                        (f[c] - d[c]).abs() < 1e-12 * scale,
+                        "n {n} k {k}: {f:?} {d:?}"
+                    );
+                }
+            }
+        }
+    }
 }

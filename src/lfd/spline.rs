@@ -127,9 +127,61 @@ impl SplineKnots {
     /// Fit the spline through `y` (same length as the knots).
     pub fn fit(&self, y: &[f64]) -> CubicSpline {
         assert_eq!(y.len(), self.x.len(), "spline values must match the knots");
+        let mut m = vec![0.0; self.x.len()];
+        let mut scratch = Vec::new();
+        self.second_derivatives(y, &mut m, &mut scratch);
+        CubicSpline {
+            x: self.x.clone(),
+            y: y.to_vec(),
+            m,
+        }
+    }
+
+    /// Where `t` falls on these knots; equal to [`CubicSpline::point`] of a spline fitted on
+    /// them.
+    pub fn point(&self, t: f64) -> SplinePoint {
+        let n = self.x.len();
+        if n == 1 || t < self.x[0] {
+            return SplinePoint::First;
+        }
+        if t > self.x[n - 1] {
+            return SplinePoint::Last;
+        }
+        let i = match self.x.partition_point(|&v| v <= t) {
+            0 => 0,
+            p if p >= n => n - 2,
+            p => p - 1,
+        };
+        let h = self.x[i + 1] - self.x[i];
+        let a = (self.x[i + 1] - t) / h;
+        let b = (t - self.x[i]) / h;
+        SplinePoint::Inside { i, a, b, h }
+    }
+
+    /// The spline through `y` evaluated at `points` (from [`point`](Self::point)) into `out`,
+    /// number for number what [`fit`](Self::fit) and [`CubicSpline::eval_all_at`] give, without
+    /// building the spline: `m` and `scratch` are work buffers reused across calls.
+    pub fn sample(
+        &self,
+        y: &[f64],
+        points: &[SplinePoint],
+        out: &mut [f64],
+        m: &mut Vec<f64>,
+        scratch: &mut Vec<f64>,
+    ) {
+        assert_eq!(y.len(), self.x.len(), "spline values must match the knots");
+        m.clear();
+        m.resize(y.len(), 0.0);
+        self.second_derivatives(y, m, scratch);
+        for (o, p) in out.iter_mut().zip(points) {
+            *o = eval_piece(y, m, p).0;
+        }
+    }
+
+    /// Second derivatives at the knots of the spline through `y`, into `m` (length n).
+    fn second_derivatives(&self, y: &[f64], m: &mut [f64], d: &mut Vec<f64>) {
         let n = self.x.len();
         let h = &self.h;
-        let mut m = vec![0.0; n];
         match n {
             1 | 2 => {}
             3 => {
@@ -141,10 +193,11 @@ impl SplineKnots {
             }
             _ => {
                 let k_n = n - 2;
-                let mut d = vec![0.0; k_n];
-                for i in 1..=n - 2 {
-                    d[i - 1] = 6.0 * ((y[i + 1] - y[i]) / h[i] - (y[i] - y[i - 1]) / h[i - 1]);
-                }
+                d.clear();
+                d.extend(
+                    (1..=n - 2)
+                        .map(|i| 6.0 * ((y[i + 1] - y[i]) / h[i] - (y[i] - y[i - 1]) / h[i - 1])),
+                );
                 d[0] /= self.pivot[0];
                 for k in 1..k_n {
                     d[k] = (d[k] - self.sub[k] * d[k - 1]) / self.pivot[k];
@@ -152,16 +205,28 @@ impl SplineKnots {
                 for k in (0..k_n - 1).rev() {
                     d[k] -= self.c_prime[k] * d[k + 1];
                 }
-                m[1..n - 1].copy_from_slice(&d);
+                m[1..n - 1].copy_from_slice(d);
                 m[0] = ((h[0] + h[1]) * m[1] - h[0] * m[2]) / h[1];
                 let (a, b) = (h[n - 3], h[n - 2]);
                 m[n - 1] = ((a + b) * m[n - 2] - b * m[n - 3]) / a;
             }
         }
-        CubicSpline {
-            x: self.x.clone(),
-            y: y.to_vec(),
-            m,
+    }
+}
+
+/// Value, first and second derivative of the spline with values `y` and second derivatives
+/// `m` at `p`.
+fn eval_piece(y: &[f64], m: &[f64], p: &SplinePoint) -> (f64, f64, f64) {
+    match *p {
+        SplinePoint::First => (y[0], 0.0, 0.0),
+        SplinePoint::Last => (y[y.len() - 1], 0.0, 0.0),
+        SplinePoint::Inside { i, a, b, h } => {
+            let (y0, y1, m0, m1) = (y[i], y[i + 1], m[i], m[i + 1]);
+            let v = a * y0 + b * y1 + ((a * a * a - a) * m0 + (b * b * b - b) * m1) * h * h / 6.0;
+            let d =
+                (y1 - y0) / h + (-(3.0 * a * a - 1.0) * m0 + (3.0 * b * b - 1.0) * m1) * h / 6.0;
+            let dd = a * m0 + b * m1;
+            (v, d, dd)
         }
     }
 }
@@ -212,19 +277,7 @@ impl CubicSpline {
     /// Value, first and second derivative at a point located on the same knots with
     /// [`point`](Self::point).
     pub fn eval_all_at(&self, p: &SplinePoint) -> (f64, f64, f64) {
-        match *p {
-            SplinePoint::First => (self.y[0], 0.0, 0.0),
-            SplinePoint::Last => (self.y[self.y.len() - 1], 0.0, 0.0),
-            SplinePoint::Inside { i, a, b, h } => {
-                let (y0, y1, m0, m1) = (self.y[i], self.y[i + 1], self.m[i], self.m[i + 1]);
-                let v =
-                    a * y0 + b * y1 + ((a * a * a - a) * m0 + (b * b * b - b) * m1) * h * h / 6.0;
-                let d = (y1 - y0) / h
-                    + (-(3.0 * a * a - 1.0) * m0 + (3.0 * b * b - 1.0) * m1) * h / 6.0;
-                let dd = a * m0 + b * m1;
-                (v, d, dd)
-            }
-        }
+        eval_piece(&self.y, &self.m, p)
     }
 
     /// Value, first and second derivative at `t`. At the end knots the one-sided derivatives
