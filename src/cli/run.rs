@@ -466,6 +466,7 @@ pub fn execute(args: &RunArgs) -> Result<Finished, RunError> {
             .collect(),
         None => Vec::new(),
     };
+    let warning_nodes = ctrl.task().graph().user_node_objects();
     let mut stepper = Stepper::new(ctrl, joints.clone(), settings)?;
     if let (Some(replay), Some(timeout)) = (&replay, args.input_timeout) {
         for input in replay.channels() {
@@ -575,7 +576,11 @@ pub fn execute(args: &RunArgs) -> Result<Finished, RunError> {
         events: out.events.clone(),
         link: link.as_ref().map(LinkSession::link_summary),
         realtime: link.as_ref().and_then(LinkSession::pacing_summary),
+        warnings: warning_nodes.iter().flat_map(|n| n.warnings()).collect(),
     };
+    for w in &summary.warnings {
+        eprintln!("warning: {w}");
+    }
     let summary_path = args.out.join("summary.json");
     std::fs::write(&summary_path, summary.to_json() + "\n").map_err(|source| RunError::Io {
         what: "writing",

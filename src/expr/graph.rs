@@ -343,6 +343,18 @@ fn bits(v: &[f64]) -> Box<[u64]> {
 }
 
 impl ExprGraph {
+    /// The user nodes of the graph, each once (a node used by several calls is shared), so a
+    /// caller can collect their [`Node::warnings`] after a run.
+    pub fn user_node_objects(&self) -> Vec<Arc<dyn Node>> {
+        let mut out: Vec<Arc<dyn Node>> = Vec::new();
+        for u in &self.user_nodes {
+            if !out.iter().any(|n| Arc::ptr_eq(n, &u.node)) {
+                out.push(u.node.clone());
+            }
+        }
+        out
+    }
+
     /// An empty graph.
     pub fn new() -> ExprGraph {
         ExprGraph::default()

@@ -105,6 +105,11 @@ pub trait Node: Send + Sync + fmt::Debug {
     fn outputs(&self) -> &[Type];
     /// Computes every output value and the Jacobian blocks from the input values.
     fn eval(&self, inputs: NodeInputs<'_>, outputs: NodeOutputs<'_>);
+    /// Warnings about the evaluations so far, for the run's report (e.g. a learned model
+    /// generating values far outside its demonstrations). None by default.
+    fn warnings(&self) -> Vec<String> {
+        Vec::new()
+    }
 }
 
 /// Errors when adding a [`Node`] to a graph.

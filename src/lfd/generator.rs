@@ -10,13 +10,14 @@
 //! [`SignalFunction`] is the same model one signal at a time, as a [`ScalarFunction`].
 
 use super::error::LfdError;
-use super::model::LearnedModel;
+use super::model::{LearnedModel, GROUPS, SIGNALS, UNITS};
 use super::D;
 use crate::expr::{
     AnyExpr, ExprGraph, Node, NodeInputs, NodeOutputs, Rotation, Scalar, ScalarFunction, Type,
     Vector, Wrench,
 };
-use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::{Arc, Mutex};
 
 /// One generated signal as a graph function of `(ξ, χ_1, …, χ_M)`. Each such node locates ξ
 /// again; [`Generator`] uses [`ModelNode`], which evaluates all signals at once.
@@ -52,23 +53,86 @@ impl ScalarFunction for SignalFunction {
     }
 }
 
+/// A generated value is "far outside" the demonstrations when it leaves the demonstrated
+/// range `[lo, hi]` of its signal (see [`LearnedModel::signal_range`]) by more than this
+/// fraction of `hi − lo` plus the group's floor in [`RANGE_FLOOR`].
+pub const RANGE_MARGIN: f64 = 0.5;
+
+/// Absolute part of the out-of-range margin per group: position 1 mm, quaternion 0.01, force
+/// 0.5 N, moment 0.05 Nm, ξ̇ 0.05 1/s.
+pub const RANGE_FLOOR: [f64; 5] = [1e-3, 0.01, 0.5, 0.05, 0.05];
+
+/// The worst out-of-range evaluation seen: (excess beyond the margin, signal, value, ξ).
+type Worst = Option<(f64, usize, f64, f64)>;
+
 /// One evaluation of a learned model: inputs ξ and χ_1..χ_M (scalars), outputs the D raw
 /// signals in [`SIGNALS`](super::model::SIGNALS) order (scalars).
+///
+/// It counts evaluations that generate a signal far outside the demonstrated range
+/// ([`RANGE_MARGIN`]) and reports them through [`Node::warnings`], so a run's summary says
+/// when constraint 1 or a command drove the model somewhere the demonstrations never went.
 #[derive(Debug)]
 pub struct ModelNode {
     model: Arc<LearnedModel>,
     name: String,
     inputs: Vec<Type>,
+    /// Allowed `[lo, hi]` per signal, margins included.
+    allowed: [[f64; 2]; D],
+    outside: AtomicU64,
+    evaluations: AtomicU64,
+    worst: Mutex<Worst>,
 }
 
 impl ModelNode {
     /// The node of `model`, named `name` in diagnostics.
     pub fn new(model: Arc<LearnedModel>, name: impl Into<String>) -> Self {
         let inputs = vec![Type::Scalar; 1 + model.latent_dim()];
+        let mut allowed = *model.signal_range();
+        for (g, &(_, lo, hi)) in GROUPS.iter().enumerate() {
+            for a in &mut allowed[lo..hi] {
+                let margin = RANGE_MARGIN * (a[1] - a[0]) + RANGE_FLOOR[g];
+                *a = [a[0] - margin, a[1] + margin];
+            }
+        }
         ModelNode {
             model,
             name: name.into(),
             inputs,
+            allowed,
+            outside: AtomicU64::new(0),
+            evaluations: AtomicU64::new(0),
+            worst: Mutex::new(None),
+        }
+    }
+
+    /// Evaluations so far, and how many of them generated a value far outside the
+    /// demonstrated range.
+    pub fn out_of_range(&self) -> (u64, u64) {
+        (
+            self.evaluations.load(Ordering::Relaxed),
+            self.outside.load(Ordering::Relaxed),
+        )
+    }
+
+    fn check_range(&self, xi: f64, values: &[f64]) {
+        self.evaluations.fetch_add(1, Ordering::Relaxed);
+        let mut worst: Worst = None;
+        for (d, (v, a)) in values.iter().zip(&self.allowed).enumerate() {
+            let excess = (a[0] - v).max(v - a[1]);
+            if excess > 0.0 || !v.is_finite() {
+                let excess = if v.is_finite() { excess } else { f64::INFINITY };
+                if worst.is_none_or(|w| excess > w.0) {
+                    worst = Some((excess, d, *v, xi));
+                }
+            }
+        }
+        if let Some(w) = worst {
+            self.outside.fetch_add(1, Ordering::Relaxed);
+            if let Ok(mut g) = self.worst.lock() {
+                if g.is_none_or(|o| w.0 > o.0) {
+                    *g = Some(w);
+                }
+            }
         }
     }
 }
@@ -90,6 +154,21 @@ impl Node for ModelNode {
         let (values, jacobian) = outputs.flat_and_jacobian_mut();
         self.model
             .signals_with_gradients(args[0], &args[1..], values, jacobian);
+        self.check_range(args[0], values);
+    }
+    fn warnings(&self) -> Vec<String> {
+        let (n, outside) = self.out_of_range();
+        let worst = self.worst.lock().ok().and_then(|g| *g);
+        match worst {
+            Some((_, d, v, xi)) if outside > 0 => {
+                let [lo, hi] = self.model.signal_range()[d];
+                vec![format!(
+                    "model `{}`: {outside} of {n} evaluations generated values far outside the demonstrated range; worst {} = {v:.6} {} at xi = {xi:.4} (demonstrated [{lo:.6}, {hi:.6}])",
+                    self.name, SIGNALS[d], UNITS[d]
+                )]
+            }
+            _ => Vec::new(),
+        }
     }
 }
 

@@ -35,6 +35,10 @@ pub struct Summary {
     /// Real-time pacing of a network run in real time; absent otherwise.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub realtime: Option<PacingSummary>,
+    /// Warnings raised while running (e.g. a learned model generating values far outside its
+    /// demonstrations); absent when there are none.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub warnings: Vec<String>,
 }
 
 /// Counters of the link to a network robot, for `summary.json`.
@@ -97,6 +101,7 @@ mod tests {
             events: BTreeMap::from([("e".to_string(), 2)]),
             link: None,
             realtime: None,
+            warnings: Vec::new(),
         };
         let v: serde_json::Value = serde_json::from_str(&s.to_json()).unwrap();
         assert_eq!(v["ticks"], 3);

@@ -163,3 +163,52 @@ fn start_and_end_are_met_and_the_path_stays_in_the_spread() {
         }
     }
 }
+
+/// Inside a task graph the model node reports evaluations that generate values far outside the
+/// demonstrated range (the run's summary collects [`Node::warnings`]), and nothing for latent
+/// vectors the demonstrations support.
+#[test]
+fn generator_far_outside_the_demonstrations_warns() {
+    use tasl::expr::{AnyExpr, Evaluator, ExprGraph, VarInfo, VarKind};
+    use tasl::lfd::generator::Generator;
+    let demos = synthesize(&SynthConfig::default());
+    let (model, _) = model(&demos, 4);
+    let model = std::sync::Arc::new(model);
+    let gen = Generator::new(model.clone(), "demo");
+    let mut g = ExprGraph::new();
+    let (_, xi) = g.add_variable(VarInfo::new("xi", VarKind::Feature, 0.5));
+    let chi: Vec<_> = (0..4)
+        .map(|k| {
+            g.add_variable(VarInfo::new(format!("chi{k}"), VarKind::Feature, 0.0))
+                .1
+        })
+        .collect();
+    let out = gen.generate(&mut g, xi, &chi).unwrap();
+    let roots = [AnyExpr::from(out.position).id()];
+    let mut ev = Evaluator::new(&g, &roots);
+    let warnings = |g: &ExprGraph| -> Vec<String> {
+        g.user_node_objects()
+            .iter()
+            .flat_map(|n| n.warnings())
+            .collect()
+    };
+    let training = model.data().training_latent.clone();
+    for x in [0.0, 0.3, 1.0, 1.7, 2.0] {
+        for chi in &training {
+            let mut pos = vec![x];
+            pos.extend(chi);
+            ev.set_positions(&pos);
+            ev.evaluate(&g, 0.0);
+        }
+    }
+    assert!(warnings(&g).is_empty(), "{:?}", warnings(&g));
+    // Ten prior standard deviations along the first component: metres away.
+    ev.set_positions(&[1.0, 10.0 * training.len() as f64, 0.0, 0.0, 0.0]);
+    ev.evaluate(&g, 0.0);
+    let w = warnings(&g);
+    assert_eq!(w.len(), 1, "{w:?}");
+    assert!(
+        w[0].contains("1 of 26 evaluations") && w[0].contains("far outside"),
+        "{w:?}"
+    );
+}
