@@ -36,16 +36,35 @@ pub struct GenerateArgs {
     /// deviations per dimension).
     #[arg(long, value_name = "NORM")]
     pub max_latent: Option<f64>,
-    /// Observation-noise variance (m²) for conditioning; default: the model's σ² in position
-    /// units.
-    #[arg(long)]
-    pub noise: Option<f64>,
+    /// Observation-noise variance (m²) for conditioning, or `residual`: the training
+    /// reconstruction's mean squared position error (generalizes better, see
+    /// docs/learning-quality.md); default: the model's σ² in position units.
+    #[arg(long, value_parser = parse_noise)]
+    pub noise: Option<NoiseArg>,
     /// Number of equally spaced ξ samples over the model's range.
     #[arg(long, default_value_t = 201)]
     pub samples: usize,
     /// Output CSV.
     #[arg(short, long)]
     pub output: PathBuf,
+}
+
+/// The `--noise` value.
+#[derive(Clone, Copy, Debug)]
+pub enum NoiseArg {
+    /// A variance in m².
+    Variance(f64),
+    /// The model's position residual.
+    Residual,
+}
+
+fn parse_noise(text: &str) -> Result<NoiseArg, String> {
+    if text == "residual" {
+        return Ok(NoiseArg::Residual);
+    }
+    text.parse::<f64>()
+        .map(NoiseArg::Variance)
+        .map_err(|_| format!("expected a variance in m² or `residual`, got `{text}`"))
 }
 
 fn run_inner(args: &GenerateArgs) -> Result<(), LfdError> {
@@ -75,7 +94,11 @@ fn run_inner(args: &GenerateArgs) -> Result<(), LfdError> {
                 args.position.len()
             )));
         }
-        let noise = args.noise.unwrap_or_else(|| model.position_noise());
+        let noise = match args.noise {
+            Some(NoiseArg::Variance(v)) => v,
+            Some(NoiseArg::Residual) => model.position_residual(),
+            None => model.position_noise(),
+        };
         if !(noise.is_finite() && noise >= 0.0) {
             return Err(LfdError::InvalidOption(format!(
                 "--noise must be finite and >= 0, got {noise}"

@@ -319,9 +319,13 @@ pub fn learn(
         options: o.clone(),
         sources: demos.iter().map(|d| d.source.clone()).collect(),
         training_latent: training_latent.clone(),
+        position_residual: None,
     };
     let model = LearnedModel::from_data("<learned model>", data)?;
     let rmse = reconstruction_rmse(&model, &f, &training_latent, ta);
+    let mut data = model.data().clone();
+    data.position_residual = Some(rmse.position_m.powi(2));
+    let model = LearnedModel::from_data("<learned model>", data)?;
     let mut cum = 0.0;
     let cumulative_variance = fit
         .variance_explained

@@ -111,6 +111,10 @@ pub struct ModelData {
     pub sources: Vec<String>,
     /// Latent coordinates (posterior means) of the training demonstrations, N × M.
     pub training_latent: Vec<Vec<f64>>,
+    /// Mean squared reconstruction error of the training positions on the ξ grid (m²), the
+    /// position group's own residual variance; absent in files written before it existed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub position_residual: Option<f64>,
 }
 
 #[derive(Clone, Debug)]
@@ -619,6 +623,17 @@ impl LearnedModel {
     /// demonstrations and the mean.
     pub fn signal_range(&self) -> &[[f64; 2]; D] {
         &self.signal_range
+    }
+
+    /// The position group's own residual variance (m²): the training reconstruction's mean
+    /// squared position error, or [`position_noise`](Self::position_noise) for files without it.
+    /// As conditioning noise it generalizes better than the all-signal σ² (see
+    /// docs/learning-quality.md).
+    pub fn position_residual(&self) -> f64 {
+        self.data
+            .position_residual
+            .filter(|v| v.is_finite() && *v >= 0.0)
+            .unwrap_or_else(|| self.position_noise())
     }
 
     /// MAP latent vector given `p_f(ξ) = position` under the prior χ ~ N(0, I) and isotropic

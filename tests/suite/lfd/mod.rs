@@ -2,6 +2,7 @@
 
 mod cli;
 mod conditioning;
+mod generalization;
 mod generator;
 mod noise_group;
 mod pipeline;
