@@ -29,7 +29,7 @@ pub struct SignalFunction {
 }
 
 impl SignalFunction {
-    /// Signal `signal` (in [`SIGNALS`](super::model::SIGNALS) order) of `model`, named `name` in diagnostics.
+    /// Signal `signal` (in [`SIGNALS`] order) of `model`, named `name` in diagnostics.
     /// Returns `None` when `signal` is not below D.
     pub fn new(model: Arc<LearnedModel>, signal: usize, name: impl Into<String>) -> Option<Self> {
         (signal < D).then(|| SignalFunction {
@@ -66,7 +66,7 @@ pub const RANGE_FLOOR: [f64; 5] = [1e-3, 0.01, 0.5, 0.05, 0.05];
 type Worst = Option<(f64, usize, f64, f64)>;
 
 /// One evaluation of a learned model: inputs ξ and χ_1..χ_M (scalars), outputs the D raw
-/// signals in [`SIGNALS`](super::model::SIGNALS) order (scalars).
+/// signals in [`SIGNALS`] order (scalars).
 ///
 /// It counts evaluations that generate a signal far outside the demonstrated range
 /// ([`RANGE_MARGIN`]) and reports them through [`Node::warnings`], so a run's summary says
@@ -183,7 +183,7 @@ pub struct GeneratedExprs {
     pub wrench: Wrench,
     /// ξ̇_f(ξ, χ).
     pub xidot: Scalar,
-    /// The raw signals in [`SIGNALS`](super::model::SIGNALS) order (quaternion not normalized).
+    /// The raw signals in [`SIGNALS`] order (quaternion not normalized).
     pub signals: [Scalar; D],
 }
 

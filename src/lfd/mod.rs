@@ -21,13 +21,16 @@
 //!    `R0ᵀ (p(q) − p0)` and `R0ᵀ R(q)` with `{R0, p0}` the task frame's pose at the start of
 //!    execution (eTaSL: `initial_value`), and a contact target `p*` given in the world must be
 //!    converted to `R0ᵀ (p* − p0)` before constraint 1. Wrenches stay in the task frame.
-//! 2. **Segmentation** (A = 2): contact starts at the first sample where `‖f‖ > 0.9 N` *or*
+//! 2. **Segmentation**: contact starts at the first sample where `‖f‖ > 0.9 N` *or*
 //!    `‖m‖ > 0.01 Nm` (both configurable) holds on `debounce` (default 5) consecutive samples,
 //!    and for at least `debounce_time` (default 20 ms),
-//!    so a single noisy sample cannot split a segment. The approach is samples `0..=c`, the
-//!    contact `c..=n−1`: both segments contain the first contact sample, which makes the
-//!    position continuous at ξ = 1. There is no return to free space (assumption 1). With
-//!    `segments = 1` the whole demonstration is one segment, ξ ∈ [0, 1].
+//!    so a single noisy sample cannot split a segment; the return to free space is detected the
+//!    same way (the condition false on as many consecutive samples). Segments alternate free
+//!    space and contact: A = 2 is approach → contact, A = 3 approach → contact → retract, and so
+//!    on; ξ runs over [0, A]. Consecutive segments share their boundary sample (the first
+//!    sample of the new phase), which makes the position continuous at integer ξ. Every
+//!    demonstration must have exactly A segments ([`LfdError::SegmentCount`] names each file's
+//!    count). With `segments = 1` the whole demonstration is one segment, ξ ∈ [0, 1].
 //! 3. **Degree of advancement** (eqs. 1–2, w = 0.5): path length and rotation angle are summed
 //!    over Euler increments of a *smoothed copy* of the pose (local linear regression over a
 //!    window of `smooth_window` = 0.2 s, shifted rather than shrunk at the segment ends,
@@ -50,8 +53,11 @@
 //!    demonstrations (eq. 5 prints "1/d"); S is the ML sample covariance (1/N);
 //!    `σ² = Σ_{j>M} λ_j / (d − M)` with d = T·A·D (eq. 7 sums to N and divides by D·T·A − M:
 //!    the same thing since λ_j = 0 beyond rank N−1); `W = U_M (Λ_M − σ²I)^{1/2}`, R = I; U_M, λ
-//!    from the thin SVD of the centred N × d matrix. M is given or the smallest reaching a
-//!    variance fraction (default 0.95), at most N − 1. Before PPCA each signal group (position,
+//!    from the thin SVD of the centred N × d matrix. M is given, or the smallest reaching a
+//!    variance fraction (default 0.95), at most N − 1, or (`LatentChoice::HeldOut`, `--latent
+//!    auto`) the M maximizing the leave-one-out likelihood ([`ppca::held_out_log_likelihood`]).
+//!    The report warns about a signal group whose spread across the demonstrations is below
+//!    3 × its per-sample noise ([`learn::sample_noise`]). Before PPCA each signal group (position,
 //!    quaternion, force, moment, ξ̇) is divided by the RMS of its deviations from the mean
 //!    (`scaling = std`, the default; `none` keeps SI units), so newtons do not outweigh metres;
 //!    the scaling is undone in the stored `mean` and `basis`, while `eigenvalues` and `sigma2`
@@ -64,9 +70,16 @@
 //!
 //! # Conditioning
 //!
-//! [`LearnedModel::condition_on_position`]: the MAP χ given `p_f(ξ) = p` under χ ~ N(0, I) and
-//! isotropic observation noise s² (default: the model's σ² times the position scale²):
-//! `χ = (W_pᵀ W_p + s² I)⁻¹ W_pᵀ (p − b_p)`.
+//! [`LearnedModel::condition`]: the MAP χ given `p_f(ξ_k) = p_k` for one or more targets at once
+//! under χ ~ N(0, I) and isotropic observation noise s² (default: the model's σ² times the
+//! position scale²): `χ = (W_pᵀ W_p + s² I)⁻¹ W_pᵀ (p − b_p)` with the targets' rows stacked,
+//! through the SVD of W_p. Singular values below [`model::CONDITION_CUTOFF`] times the
+//! model-wide position scale are dropped (rounding noise, e.g. at ξ = 0 where every
+//! demonstration starts at its own origin), ‖χ‖ is bounded (default 50·√M), and
+//! [`model::Conditioned::warnings`] says when a target cannot be met.
+//! [`LearnedModel::condition_on_position`] is the one-target form.
+//! In a task, the model node counts evaluations far outside the demonstrated range and the
+//! run's `summary.json` lists them under `warnings`.
 
 pub mod demo;
 pub mod error;

@@ -200,7 +200,7 @@ impl Conditioned {
                 let why = if self.bounded {
                     "meeting it needs a latent vector beyond the bound"
                 } else {
-                    "the model carries no variance in that direction there"
+                    "the model cannot reach it there: too little variance in that direction, or more requirements than latent dimensions"
                 };
                 out.push(format!(
                     "the requested position ({:.5}, {:.5}, {:.5}) m at xi = {} cannot be met: \
