@@ -521,8 +521,8 @@ fn no_robot_at_the_address_is_a_clear_error() {
     );
     assert_eq!(
         o.status.code(),
-        Some(2),
-        "a malformed --robot is a usage error"
+        Some(1),
+        "a malformed --robot is bad input (exit 1, like every option-parse error)"
     );
 }
 
