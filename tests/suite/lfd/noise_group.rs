@@ -47,6 +47,9 @@ fn noise_only_orientation_warns_and_held_out_likelihood_finds_m_3() {
     // The variance criterion is fooled (noise scaled to unit weight), the held-out one is not.
     assert!(m_var > 3, "M = {m_var}");
     let (m_auto, _) = warnings(&demos, LatentChoice::HeldOut);
+    println!(
+        "noise-only orientation: --variance 0.95 gives M = {m_var}, --latent auto M = {m_auto}"
+    );
     assert_eq!(m_auto, 3);
 }
 
