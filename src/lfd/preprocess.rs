@@ -11,6 +11,9 @@ use serde::{Deserialize, Serialize};
 /// Minimum number of distinct-ξ samples in a segment (a not-a-knot cubic needs 4).
 pub const MIN_SEGMENT_SAMPLES: usize = 4;
 
+/// Largest number of segments A accepted.
+pub const MAX_SEGMENTS: usize = 16;
+
 /// Samples whose ξ exceeds the previously kept one by no more than this are dropped before
 /// resampling (plateaus where the tool does not move).
 pub const XI_PLATEAU_TOLERANCE: f64 = 1e-9;
@@ -18,7 +21,8 @@ pub const XI_PLATEAU_TOLERANCE: f64 = 1e-9;
 /// Options for preprocessing (see the module docs of [`crate::lfd`] for their meaning).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PreprocessOptions {
-    /// Number of segments A: 1 (whole demonstration) or 2 (approach, contact).
+    /// Number of segments A: 1 (whole demonstration), 2 (approach, contact), 3 (approach,
+    /// contact, retract) or more (free and contact phases alternating).
     pub segments: usize,
     /// Contact when ‖f‖ exceeds this (N) ...
     pub force_threshold: f64,
@@ -78,8 +82,11 @@ impl PreprocessOptions {
     /// Check the option values.
     pub fn validate(&self) -> Result<(), LfdError> {
         let bad = |m: String| Err(LfdError::InvalidOption(m));
-        if self.segments != 1 && self.segments != 2 {
-            return bad(format!("--segments must be 1 or 2, got {}", self.segments));
+        if !(1..=MAX_SEGMENTS).contains(&self.segments) {
+            return bad(format!(
+                "--segments must be between 1 and {MAX_SEGMENTS}, got {}",
+                self.segments
+            ));
         }
         if !(self.force_threshold.is_finite() && self.force_threshold >= 0.0) {
             return bad(format!(
@@ -283,17 +290,62 @@ pub fn debounce_samples(demo: &Demonstration, o: &PreprocessOptions) -> usize {
 
 /// Index of the first contact sample (step 2), or the `NoContact` error.
 pub fn detect_contact(demo: &Demonstration, o: &PreprocessOptions) -> Result<usize, LfdError> {
-    let n = demo.len();
+    let first = detect_transitions(demo, o).first().copied();
+    first.ok_or_else(|| no_contact(demo, o))
+}
+
+/// Every change between free space and contact (step 2): the index of the first sample of each
+/// run of `debounce_samples` consecutive samples in the other state, starting in free space.
+/// Contact is `‖f‖ > force_threshold` or `‖m‖ > moment_threshold`; the return to free space is
+/// detected with the same thresholds and the same debounce.
+pub fn detect_transitions(demo: &Demonstration, o: &PreprocessOptions) -> Vec<usize> {
     let needed = debounce_samples(demo, o);
+    let mut out = Vec::new();
+    let mut in_contact = false;
     let mut run = 0usize;
-    for i in 0..n {
+    for i in 0..demo.len() {
         let contact =
             demo.force[i].norm() > o.force_threshold || demo.moment[i].norm() > o.moment_threshold;
-        run = if contact { run + 1 } else { 0 };
+        run = if contact != in_contact { run + 1 } else { 0 };
         if run == needed {
-            return Ok(i + 1 - needed);
+            out.push(i + 1 - needed);
+            in_contact = !in_contact;
+            run = 0;
         }
     }
+    out
+}
+
+/// Number of segments the demonstration has with these thresholds and debounce (after the
+/// tare, if enabled): one more than its free/contact transitions.
+pub fn segment_count(demo: &Demonstration, o: &PreprocessOptions) -> usize {
+    if o.tare_window > 0.0 {
+        let (f0, m0) = wrench_offset(demo, o.tare_window);
+        let mut d = demo.clone();
+        d.force.iter_mut().for_each(|f| *f -= f0);
+        d.moment.iter_mut().for_each(|m| *m -= m0);
+        detect_transitions(&d, o).len() + 1
+    } else {
+        detect_transitions(demo, o).len() + 1
+    }
+}
+
+/// Name of segment `a` of `count`: approach, contact, retract; with more segments, free and
+/// contact phases are numbered.
+pub fn segment_name(a: usize, count: usize) -> String {
+    let contacts = count / 2;
+    match a {
+        0 => "approach".into(),
+        _ if a % 2 == 1 && contacts <= 1 => "contact".into(),
+        _ if a % 2 == 1 => format!("contact {}", a / 2 + 1),
+        _ if a + 1 == count => "retract".into(),
+        _ => format!("free {}", a / 2),
+    }
+}
+
+fn no_contact(demo: &Demonstration, o: &PreprocessOptions) -> LfdError {
+    let n = demo.len();
+    let needed = debounce_samples(demo, o);
     let argmax = |v: &[Vector3<f64>]| {
         v.iter()
             .enumerate()
@@ -302,7 +354,7 @@ pub fn detect_contact(demo: &Demonstration, o: &PreprocessOptions) -> Result<usi
     };
     let (fi, fmax) = argmax(&demo.force);
     let (mi, mmax) = argmax(&demo.moment);
-    Err(LfdError::NoContact {
+    LfdError::NoContact {
         file: demo.source.clone(),
         rows: n,
         force_threshold: o.force_threshold,
@@ -312,7 +364,7 @@ pub fn detect_contact(demo: &Demonstration, o: &PreprocessOptions) -> Result<usi
         max_force_row: fi + 1,
         max_moment: mmax,
         max_moment_row: mi + 1,
-    })
+    }
 }
 
 /// Local linear regression smoother: each sample is replaced by the value at that sample of
@@ -320,35 +372,74 @@ pub fn detect_contact(demo: &Demonstration, o: &PreprocessOptions) -> Result<usi
 /// shifted (not shrunk) at the segment ends. A path linear in the sample index is reproduced
 /// exactly, and — unlike a truncated moving average — the ends are smoothed as much as the
 /// interior, which keeps ξ̇ at the start of a segment from being dominated by tracker noise.
+///
+/// O(n) per channel: window sums come from compensated prefix sums (so that rounding does not
+/// grow with the length of the recording); the windows shifted at the ends share one window
+/// each, whose first moment is summed directly.
 fn smooth<const K: usize>(x: &[[f64; K]], k: usize) -> Vec<[f64; K]> {
     let n = x.len();
     let width = (2 * k + 1).min(n);
     if width < 3 {
         return x.to_vec();
     }
+    // prefix[j] = Σ_{i<j} x_i as (sum, compensation) per channel (Neumaier).
+    let mut prefix = vec![[(0.0f64, 0.0f64); K]; n + 1];
+    for j in 0..n {
+        for c in 0..K {
+            let (sum, comp) = prefix[j][c];
+            let v = x[j][c];
+            let t = sum + v;
+            let e = if sum.abs() >= v.abs() {
+                (sum - t) + v
+            } else {
+                (v - t) + sum
+            };
+            prefix[j + 1][c] = (t, comp + e);
+        }
+    }
+    let window_sum = |a: usize, b: usize, c: usize| {
+        let (sb, cb) = prefix[b][c];
+        let (sa, ca) = prefix[a][c];
+        (sb - sa) + (cb - ca)
+    };
+    let m = width as f64;
+    // Σ_{t<width} t and Σ t², exact in f64.
+    let st = (width * (width - 1) / 2) as f64;
+    let st2 = ((width - 1) * width * (2 * width - 1) / 6) as f64;
+    // First moments Σ (j − a) x_j of the two end windows.
+    let moment = |a: usize| {
+        let mut out = [0.0; K];
+        for (t, xj) in x[a..a + width].iter().enumerate() {
+            for c in 0..K {
+                out[c] += t as f64 * xj[c];
+            }
+        }
+        out
+    };
+    let (first, last) = (moment(0), moment(n - width));
     (0..n)
         .map(|i| {
             let a = i.saturating_sub(k).min(n - width);
             let b = a + width;
-            // Offsets u = j − i; fit x ≈ c0 + c1 u; the smoothed value is c0.
-            let (mut s1, mut s2) = (0.0, 0.0);
-            let mut sx = [0.0; K];
-            let mut sux = [0.0; K];
-            for (j, xj) in x.iter().enumerate().take(b).skip(a) {
-                let u = j as f64 - i as f64;
-                s1 += u;
-                s2 += u * u;
-                for c in 0..K {
-                    sx[c] += xj[c];
-                    sux[c] += u * xj[c];
-                }
-            }
-            let m = width as f64;
-            let det = m * s2 - s1 * s1;
             let mut out = [0.0; K];
-            for c in 0..K {
-                let c1 = (m * sux[c] - s1 * sx[c]) / det;
-                out[c] = (sx[c] - c1 * s1) / m;
+            // Offsets u = j − i = t + off; fit x ≈ c0 + c1 u; the smoothed value is c0.
+            let off = a as f64 - i as f64;
+            if off == -(k as f64) && b - a == 2 * k + 1 {
+                // Centred window: Σu = 0, so c0 is the window mean.
+                for (c, o) in out.iter_mut().enumerate() {
+                    *o = window_sum(a, b, c) / m;
+                }
+                return out;
+            }
+            let s1 = st + m * off;
+            let s2 = st2 + 2.0 * off * st + m * off * off;
+            let det = m * s2 - s1 * s1;
+            let mt = if a == 0 { &first } else { &last };
+            for (c, o) in out.iter_mut().enumerate() {
+                let sx = window_sum(a, b, c);
+                let sux = mt[c] + off * sx;
+                let c1 = (m * sux - s1 * sx) / det;
+                *o = (sx - c1 * s1) / m;
             }
             out
         })
@@ -372,11 +463,30 @@ pub fn preprocess(demo: &Demonstration, o: &PreprocessOptions) -> Result<Process
     };
     let n = demo.len();
     let (pos, quats) = relative_pose(demo);
-    let bounds: Vec<(usize, usize, &str)> = if o.segments == 1 {
-        vec![(0, n - 1, "whole")]
+    let bounds: Vec<(usize, usize, String)> = if o.segments == 1 {
+        vec![(0, n - 1, "whole".to_string())]
     } else {
-        let c = detect_contact(demo, o)?;
-        vec![(0, c, "approach"), (c, n - 1, "contact")]
+        let cuts = detect_transitions(demo, o);
+        if cuts.is_empty() {
+            return Err(no_contact(demo, o));
+        }
+        if cuts.len() + 1 != o.segments {
+            return Err(LfdError::SegmentCount {
+                expected: o.segments,
+                counts: vec![(demo.source.clone(), cuts.len() + 1)],
+            });
+        }
+        let count = cuts.len() + 1;
+        let mut starts = vec![0];
+        starts.extend(&cuts);
+        let mut ends = cuts.clone();
+        ends.push(n - 1);
+        starts
+            .into_iter()
+            .zip(ends)
+            .enumerate()
+            .map(|(a, (s, e))| (s, e, segment_name(a, count)))
+            .collect()
     };
     // Smoothing half-width from the median sampling period.
     let dt = median_period(demo);
@@ -398,7 +508,10 @@ pub fn preprocess(demo: &Demonstration, o: &PreprocessOptions) -> Result<Process
         })
         .collect();
 
-    for (a, &(s, e, name)) in bounds.iter().enumerate() {
+    // Work buffers of the resampling, reused for every segment and signal.
+    let (mut y, mut m_buf, mut scratch) = (Vec::new(), Vec::new(), Vec::new());
+    for (a, (s, e, name)) in bounds.iter().enumerate() {
+        let (s, e, name) = (*s, *e, name.as_str());
         let seg_err = |samples: usize, hint: &str| LfdError::SegmentTooShort {
             file: demo.source.clone(),
             name: name.to_string(),
@@ -491,21 +604,21 @@ pub fn preprocess(demo: &Demonstration, o: &PreprocessOptions) -> Result<Process
         let knots_x: Vec<f64> = keep.iter().map(|&i| a as f64 + local[i]).collect();
         let knots = SplineKnots::new(&knots_x).ok_or_else(|| seg_err(keep.len(), ""))?;
         let grid_a = &grid[a * o.samples..(a + 1) * o.samples];
+        let points: Vec<_> = grid_a.iter().map(|&g| knots.point(g)).collect();
         let mut block = vec![[0.0; D]; o.samples];
+        let mut column = vec![0.0; o.samples];
         for d in 0..D {
-            let y: Vec<f64> = keep
-                .iter()
-                .map(|&i| {
-                    if d == D - 1 {
-                        seg_xidot[i]
-                    } else {
-                        signals[s + i][d]
-                    }
-                })
-                .collect();
-            let sp = knots.fit(&y);
-            for (j, &g) in grid_a.iter().enumerate() {
-                block[j][d] = sp.eval(g);
+            y.clear();
+            y.extend(keep.iter().map(|&i| {
+                if d == D - 1 {
+                    seg_xidot[i]
+                } else {
+                    signals[s + i][d]
+                }
+            }));
+            knots.sample(&y, &points, &mut column, &mut m_buf, &mut scratch);
+            for (row, v) in block.iter_mut().zip(&column) {
+                row[d] = *v;
             }
         }
         resampled.extend(block);
@@ -532,4 +645,68 @@ pub fn preprocess(demo: &Demonstration, o: &PreprocessOptions) -> Result<Process
         signals,
         resampled,
     })
+}
+
+#[cfg(test)]
+mod smooth_tests {
+    use super::smooth;
+
+    /// The direct O(n·k) local linear regression, as a reference.
+    fn smooth_direct<const K: usize>(x: &[[f64; K]], k: usize) -> Vec<[f64; K]> {
+        let n = x.len();
+        let width = (2 * k + 1).min(n);
+        if width < 3 {
+            return x.to_vec();
+        }
+        (0..n)
+            .map(|i| {
+                let a = i.saturating_sub(k).min(n - width);
+                let (mut s1, mut s2, mut sx, mut sux) = (0.0, 0.0, [0.0; K], [0.0; K]);
+                for (j, xj) in x.iter().enumerate().skip(a).take(width) {
+                    let u = j as f64 - i as f64;
+                    s1 += u;
+                    s2 += u * u;
+                    for c in 0..K {
+                        sx[c] += xj[c];
+                        sux[c] += u * xj[c];
+                    }
+                }
+                let m = width as f64;
+                let det = m * s2 - s1 * s1;
+                let mut out = [0.0; K];
+                for c in 0..K {
+                    let c1 = (m * sux[c] - s1 * sx[c]) / det;
+                    out[c] = (sx[c] - c1 * s1) / m;
+                }
+                out
+            })
+            .collect()
+    }
+
+    #[test]
+    fn prefix_sum_smoothing_equals_the_direct_regression() {
+        let mut rng = crate::lfd::synth::Rng::new(3);
+        for (n, k) in [(10_000, 143), (500, 12), (20, 15), (7, 2), (5, 1)] {
+            let x: Vec<[f64; 3]> = (0..n)
+                .map(|i| {
+                    let t = i as f64 / n as f64;
+                    [
+                        0.4 + 0.2 * t + 1e-3 * rng.normal(),
+                        (6.0 * t).sin(),
+                        1e4 * t * t,
+                    ]
+                })
+                .collect();
+            let (fast, direct) = (smooth(&x, k), smooth_direct(&x, k));
+            for (f, d) in fast.iter().zip(&direct) {
+                for c in 0..3 {
+                    let scale = 1.0 + d[c].abs();
+                    assert!(
+                        (f[c] - d[c]).abs() < 1e-12 * scale,
+                        "n {n} k {k}: {f:?} {d:?}"
+                    );
+                }
+            }
+        }
+    }
 }

@@ -40,6 +40,10 @@ pub struct Summary {
     /// task. Absent when nothing is recorded.
     #[serde(skip_serializing_if = "BTreeMap::is_empty")]
     pub scene: BTreeMap<String, BTreeMap<String, SeriesStats>>,
+    /// Warnings raised while running (e.g. a learned model generating values far outside its
+    /// demonstrations); absent when there are none.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub warnings: Vec<String>,
 }
 
 /// First, last, smallest and largest value of a recorded series.
@@ -137,6 +141,7 @@ mod tests {
             link: None,
             realtime: None,
             scene: BTreeMap::new(),
+            warnings: Vec::new(),
         };
         let v: serde_json::Value = serde_json::from_str(&s.to_json()).unwrap();
         assert_eq!(v["ticks"], 3);

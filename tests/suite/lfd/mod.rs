@@ -1,9 +1,13 @@
 //! traPPCA learning from demonstration: splines, PPCA, the pipeline, generators, `tasl learn`/`generate`.
 
 mod cli;
+mod conditioning;
+mod generalization;
 mod generator;
+mod noise_group;
 mod pipeline;
 mod ppca;
 mod recovery;
+mod segments;
 mod spline;
 mod validation;
