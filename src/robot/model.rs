@@ -343,6 +343,8 @@ impl Loader {
             )));
         }
         xml_checks::normalize_whitespace(&mut root);
+        let dropped = xml_checks::drop_meshes_without_filename(&mut root);
+        self.warnings.extend(dropped);
         if let Some(x) = xml_checks::find_xacro_element(&root, "<robot>") {
             return Err(self.malformed(format!(
                 "the file contains the xacro macro element {x}; it is an unexpanded xacro file: run `xacro` on it first and load the resulting URDF"
@@ -676,13 +678,18 @@ impl Loader {
         if matches!(kind, JointKind::Revolute | JointKind::Prismatic) {
             let detail = if !scan.has_limit {
                 Some("there is no <limit> element")
-            } else if !scan.has_lower {
-                Some("<limit> has no lower attribute")
-            } else if !scan.has_upper {
-                Some("<limit> has no upper attribute")
             } else {
                 None
             };
+            // The URDF specification's default for a missing bound is 0 (urdfdom and Pinocchio
+            // load such files); say so, since it is rarely what the author meant.
+            for (has, bound) in [(scan.has_lower, "lower"), (scan.has_upper, "upper")] {
+                if scan.has_limit && !has {
+                    self.warnings.push(format!(
+                        "joint '{name}': <limit> has no {bound} attribute; the URDF default 0 is used"
+                    ));
+                }
+            }
             if let Some(detail) = detail {
                 return Err(UrdfError::MissingLimits {
                     file,
@@ -872,6 +879,24 @@ impl Loader {
         let mut new_joint = vec![0; raw.len()];
         for (i, &k) in joint_order.iter().enumerate() {
             new_joint[k] = i;
+        }
+        // A mimic of a joint the file does not define: urdfdom keeps the name unchecked and
+        // Pinocchio (which builds mimic joints only on request) loads the joint as an
+        // independent one; do the same, and say so.
+        let names: std::collections::HashSet<String> = raw.iter().map(|j| j.name.clone()).collect();
+        for j in raw.iter_mut() {
+            if let Some((leader, _, _)) = &j.mimic {
+                if !names.contains(leader) {
+                    let hint = suggest(leader, names.iter().map(String::as_str))
+                        .map(|s| format!(" (did you mean '{s}'?)"))
+                        .unwrap_or_default();
+                    self.warnings.push(format!(
+                        "joint '{}' mimics joint '{leader}', which is not defined{hint}; it is loaded as an independent joint",
+                        j.name
+                    ));
+                    j.mimic = None;
+                }
+            }
         }
         let joint_by_name: HashMap<&str, usize> = raw
             .iter()

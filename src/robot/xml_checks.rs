@@ -153,6 +153,40 @@ pub(crate) fn geometry(g: &Element, owner: &str) -> Result<(), String> {
     Ok(())
 }
 
+/// Removes every `<visual>` and `<collision>` whose `<mesh>` has no `filename` (urdf-rs refuses
+/// the whole file; urdfdom, and so Pinocchio, drops the geometry and keeps the kinematics), and
+/// says which.
+pub(crate) fn drop_meshes_without_filename(root: &mut Element) -> Vec<String> {
+    let mut warnings = Vec::new();
+    for c in root.children.iter_mut() {
+        let Xml::ElementNode(link) = c else { continue };
+        if link.name != "link" {
+            continue;
+        }
+        let name = link.get_attribute("name", None).unwrap_or("?").to_string();
+        link.children.retain(|sub| {
+            let Xml::ElementNode(sub) = sub else {
+                return true;
+            };
+            if sub.name != "visual" && sub.name != "collision" {
+                return true;
+            }
+            let nameless = sub
+                .get_child("geometry", None)
+                .and_then(|g| g.get_child("mesh", None))
+                .is_some_and(|m| m.get_attribute("filename", None).is_none());
+            if nameless {
+                warnings.push(format!(
+                    "a <mesh> of a <{}> of link '{name}' has no filename; that {} is ignored",
+                    sub.name, sub.name
+                ));
+            }
+            !nameless
+        });
+    }
+    warnings
+}
+
 /// Checks every `<visual>` and `<collision>` of a link.
 pub(crate) fn visuals_and_collisions(link: &Element, name: &str) -> Result<(), String> {
     let total = |tag: &str| children(link).filter(|s| s.name == tag).count();

@@ -494,12 +494,6 @@ fn malformed_geometry_names_the_link_and_element() {
     );
     has(
         &err(&link(
-            r#"<collision><geometry><mesh/></geometry></collision>"#,
-        )),
-        &["<mesh> of <collision> of link 'arm' has no filename"],
-    );
-    has(
-        &err(&link(
             r#"<collision><geometry><box size="1 1 1"/></geometry></collision>
                <collision><geometry><mesh filename="package://a/b.stl" scale="1"/></geometry></collision>"#,
         )),
@@ -538,4 +532,26 @@ fn floating_and_planar_joints_load_but_kinematics_explains() {
     )
     .unwrap_err();
     has(&e.to_string(), &["joint 'j' has type 'spherical'"]);
+}
+
+/// A `<mesh>` without `filename` (icub, romeo in example-robot-data): urdf-rs refuses the file;
+/// like urdfdom and Pinocchio, the geometry is dropped with a warning and the kinematics kept.
+#[test]
+fn mesh_without_filename_is_dropped_with_a_warning() {
+    let text = r#"<robot name="r"><link name="base"/>
+  <link name="arm"><visual><geometry><mesh/></geometry></visual>
+    <collision><geometry><mesh scale="1 1 1"/></geometry></collision>
+    <collision><geometry><box size="0.1 0.1 0.1"/></geometry></collision></link>
+  <joint name="j" type="revolute"><parent link="base"/><child link="arm"/><axis xyz="0 0 1"/>
+    <origin xyz="0 0 0.3"/><limit lower="-1" upper="1" velocity="1" effort="1"/></joint></robot>"#;
+    let m = tasl::robot::RobotModel::from_str(text, "nofile.urdf").unwrap();
+    let arm = &m.links()[m.link_index("arm").unwrap()];
+    assert_eq!(arm.collisions.len(), 1, "only the box is kept");
+    let w = m.warnings().join("\n");
+    assert!(
+        w.contains("<visual> of link 'arm' has no filename") && w.contains("<collision>"),
+        "{w}"
+    );
+    let fk = m.forward_kinematics(&[0.2]).unwrap();
+    assert!((fk[m.link_index("arm").unwrap()].translation.vector.z - 0.3).abs() < 1e-15);
 }

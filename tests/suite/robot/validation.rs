@@ -176,13 +176,35 @@ fn revolute_without_limit_element() {
     assert_msg(&e, &["revolute joint 'elbow'", "no <limit> element"]);
 }
 
+/// A `<limit>` without `lower` or `upper` (centauro and quadruped in example-robot-data): the
+/// URDF default 0 is used, as urdfdom and Pinocchio do, with a warning naming the joint.
 #[test]
-fn prismatic_without_upper() {
+fn missing_limit_bounds_default_to_zero_with_a_warning() {
+    let j = r#"<joint name="knee" type="revolute"><parent link="base"/><child link="arm"/>
+        <axis xyz="0 1 0"/><limit upper="2.4" velocity="1" effort="1"/></joint>"#;
+    let m = RobotModel::from_str(&robot(&(links(&["base", "arm"]) + j)), FILE).unwrap();
+    let l = &m.joints()[0].limits;
+    assert_eq!((l.lower, l.upper), (Some(0.0), Some(2.4)));
+    assert!(
+        m.warnings()
+            .iter()
+            .any(|w| w.contains("joint 'knee'") && w.contains("no lower attribute")),
+        "{:?}",
+        m.warnings()
+    );
     let j = r#"<joint name="slide" type="prismatic"><parent link="base"/><child link="arm"/>
-        <axis xyz="1 0 0"/><limit lower="0" velocity="1" effort="1"/></joint>"#;
-    let e = err(&robot(&(links(&["base", "arm"]) + j)));
-    assert!(matches!(e, UrdfError::MissingLimits { .. }), "{e:?}");
-    assert_msg(&e, &["prismatic joint 'slide'", "no upper attribute"]);
+        <axis xyz="1 0 0"/><limit lower="-0.2" velocity="1" effort="1"/></joint>"#;
+    let m = RobotModel::from_str(&robot(&(links(&["base", "arm"]) + j)), FILE).unwrap();
+    let l = &m.joints()[0].limits;
+    assert_eq!((l.lower, l.upper), (Some(-0.2), Some(0.0)));
+    assert!(m
+        .warnings()
+        .iter()
+        .any(|w| w.contains("no upper attribute")));
+    // A default that puts lower above upper is still an error.
+    let j = r#"<joint name="slide" type="prismatic"><parent link="base"/><child link="arm"/>
+        <axis xyz="1 0 0"/><limit lower="0.5" velocity="1" effort="1"/></joint>"#;
+    assert!(RobotModel::from_str(&robot(&(links(&["base", "arm"]) + j)), FILE).is_err());
 }
 
 #[test]
@@ -345,17 +367,25 @@ fn duplicate_joint_name() {
     assert_msg(&e, &["joint name 'j1'"]);
 }
 
+/// A mimic of a joint the file does not define (the psyonic hands on alex): loaded as an
+/// independent joint, as Pinocchio does, with a warning that suggests the likely name.
 #[test]
 fn mimic_of_unknown_joint() {
     let body = links(&["base", "a", "b"])
         + &revolute("finger", "base", "a", "")
         + &revolute("finger2", "a", "b", r#"<mimic joint="fingr"/>"#);
-    let e = err(&robot(&body));
-    assert!(matches!(e, UrdfError::UnknownMimicLeader { .. }), "{e:?}");
-    assert_msg(
-        &e,
-        &["joint 'finger2'", "'fingr'", "did you mean 'finger'?"],
-    );
+    let m = RobotModel::from_str(&robot(&body), FILE).unwrap();
+    assert_eq!(m.dof(), 2);
+    assert!(m.joints().iter().all(|j| j.mimic.is_none()));
+    let w = m.warnings().join("\n");
+    for needle in [
+        "joint 'finger2'",
+        "'fingr'",
+        "did you mean 'finger'?",
+        "independent",
+    ] {
+        assert!(w.contains(needle), "{w}");
+    }
 }
 
 #[test]
