@@ -57,8 +57,9 @@ impl RowBuilder {
         self.ineq.len() - 1
     }
 
-    /// Compressed columns of all rows over `columns` columns, equalities first.
-    pub(crate) fn finish(self, columns: usize) -> Assembled {
+    /// Compressed columns of all rows over `columns` columns, equalities first; the columns
+    /// from `first_slack` on are slacks.
+    pub(crate) fn finish(self, columns: usize, first_slack: usize) -> Assembled {
         let n_eq = self.eq.len();
         let n_ineq = self.ineq.len();
         let mut by_col: Vec<Vec<(usize, Nz)>> = vec![Vec::new(); columns];
@@ -85,6 +86,7 @@ impl RowBuilder {
                 n_ineq,
                 a_colptr,
                 a_rowval,
+                slacks: (first_slack..columns).collect(),
             },
             nz,
         }

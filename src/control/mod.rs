@@ -28,7 +28,7 @@ pub use limits::{
 pub use tick::{TickReport, TickTiming};
 
 use crate::expr::{AnyExpr, Evaluator, ExprId, InputId, Scalar, Value, VarId, VarKind};
-use crate::solver::{ClarabelQp, QpBackend, QpStructure, SolverSettings};
+use crate::solver::{DefaultQp, QpBackend, QpStructure, SolverSettings};
 use crate::task::Task;
 use assembly::{Nz, RowBuilder};
 use layout::Layout;
@@ -85,11 +85,13 @@ pub struct QpSnapshot<'a> {
 
 /// A compiled task: evaluator, row layout, QP structure and backend.
 ///
-/// The backend is a type parameter (Clarabel by default) rather than a boxed trait object:
+/// The backend is a type parameter ([`DefaultQp`] by default: the active-set fast path with
+/// Clarabel as fallback, or Clarabel alone, as [`SolverSettings::backend`] selects) rather
+/// than a boxed trait object:
 /// the solve is called every tick, and a concrete type keeps it a direct call while
 /// `Controller` (without parameters) still names the usual controller.
 #[derive(Debug)]
-pub struct Controller<B: QpBackend = ClarabelQp> {
+pub struct Controller<B: QpBackend = DefaultQp> {
     task: Task,
     eval: Evaluator,
     layout: Layout,
@@ -116,11 +118,13 @@ pub struct Controller<B: QpBackend = ClarabelQp> {
     invalid_inputs: Vec<Option<String>>,
     monitor_inside: Vec<bool>,
     report: TickReport,
+    /// Solves since compiling in which the fast path fell back to Clarabel.
+    solver_fallbacks: u64,
 }
 
-impl Controller<ClarabelQp> {
-    /// Compiles a task with the Clarabel backend and the built-in limit sources (URDF joint
-    /// limits and the task's velocity bounds).
+impl Controller<DefaultQp> {
+    /// Compiles a task with the default backend ([`DefaultQp`]) and the built-in limit sources
+    /// (URDF joint limits and the task's velocity bounds).
     pub fn new(task: Task, settings: &ControllerSettings) -> Result<Controller, CompileError> {
         Controller::with_backend(task, settings)
     }
@@ -157,7 +161,7 @@ impl<B: QpBackend> Controller<B> {
         let mut sources = task_limit_sources(&task);
         sources.extend(extra);
         let mut boxes = BoxRows::new(&task, sources, &layout, &mut builder);
-        let assembled = builder.finish(layout.columns());
+        let assembled = builder.finish(layout.columns(), layout.variables());
         let structure = assembled.structure;
         rows.iter_mut()
             .for_each(|r| r.shift_inequalities(structure.n_eq));
@@ -185,6 +189,7 @@ impl<B: QpBackend> Controller<B> {
             invalid_inputs: vec![None; task.graph().inputs().len()],
             monitor_inside: vec![true; task.monitors().len()],
             report: TickReport::default(),
+            solver_fallbacks: 0,
             nz: assembled.nz,
             task,
             eval,
@@ -273,6 +278,11 @@ impl<B: QpBackend> Controller<B> {
         self.velocities.iter_mut().for_each(|v| *v = 0.0);
         self.x.iter_mut().for_each(|v| *v = 0.0);
         self.last_time = None;
+    }
+
+    /// Solves since compiling in which the fast path failed and Clarabel solved instead.
+    pub fn solver_fallbacks(&self) -> u64 {
+        self.solver_fallbacks
     }
 
     /// The report of the last tick.

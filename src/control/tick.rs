@@ -34,6 +34,11 @@ pub struct TickReport {
     /// was infeasible (a hard constraint asked for a faster change than the arm accepts), so
     /// the solution without them was clamped into the acceleration limits.
     pub rate_limited: bool,
+    /// Whether the fast path failed on this tick and Clarabel solved instead (see
+    /// [`DefaultQp`](crate::solver::DefaultQp)).
+    pub solver_fallback: bool,
+    /// Iterations of this tick's solves (active-set changes on the fast path).
+    pub qp_iterations: u32,
 }
 
 impl<B: QpBackend> Controller<B> {
@@ -44,6 +49,8 @@ impl<B: QpBackend> Controller<B> {
         self.report.exit = None;
         self.report.evaluated = false;
         self.report.rate_limited = false;
+        self.report.solver_fallback = false;
+        self.report.qp_iterations = 0;
         match self.tick_inner(t) {
             Ok(()) => Ok(&self.report),
             Err(e) => {
@@ -74,8 +81,21 @@ impl<B: QpBackend> Controller<B> {
             // Nothing constrains the motion: the minimizer of ½ xᵀ H x is x = 0.
             self.x.iter_mut().for_each(|v| *v = 0.0);
         } else {
-            match self.qp.solve(&self.p, &self.a, &self.b) {
-                Ok(x) => self.x.copy_from_slice(x),
+            let first = match self.qp.solve(&self.p, &self.a, &self.b) {
+                Ok(x) => {
+                    self.x.copy_from_slice(x);
+                    Ok(())
+                }
+                Err(e) => Err(e),
+            };
+            let info = self.qp.info();
+            self.report.solver_fallback = info.fallback;
+            self.report.qp_iterations = info.iterations;
+            if info.fallback {
+                self.solver_fallbacks += 1;
+            }
+            match first {
+                Ok(()) => {}
                 Err(e) => {
                     if !self.boxes.limits_acceleration() {
                         return Err(e.into());
@@ -84,8 +104,20 @@ impl<B: QpBackend> Controller<B> {
                     // the acceleration rows and rate-limit the result (as libfranka's
                     // `limitRate` does), so the command stays one the arm accepts.
                     self.boxes.write_without_acceleration(&mut self.b);
-                    let x = self.qp.solve(&self.p, &self.a, &self.b)?;
-                    self.x.copy_from_slice(x);
+                    let second = match self.qp.solve(&self.p, &self.a, &self.b) {
+                        Ok(x) => {
+                            self.x.copy_from_slice(x);
+                            Ok(())
+                        }
+                        Err(e) => Err(e),
+                    };
+                    let info = self.qp.info();
+                    self.report.solver_fallback |= info.fallback;
+                    self.report.qp_iterations += info.iterations;
+                    if info.fallback {
+                        self.solver_fallbacks += 1;
+                    }
+                    second?;
                     self.report.rate_limited = true;
                 }
             }

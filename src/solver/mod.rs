@@ -8,11 +8,69 @@
 //!
 //! with `P` diagonal. The sparsity patterns are fixed when the task is compiled: a backend is
 //! made once from the [`QpStructure`] and the [`SolverSettings`] ([`QpBackend::new`]), and
-//! every tick only hands it new values. [`ClarabelQp`] is the one backend.
+//! every tick only hands it new values.
+//!
+//! Two backends: [`ActiveSetQp`], a dense Goldfarb–Idnani dual active-set method that
+//! eliminates the slacks of soft equality rows and is warm-started from the previous tick's
+//! active set (module `active_set`), and [`ClarabelQp`], the Clarabel interior-point method,
+//! the reference. [`DefaultQp`] is the controller's default: the active-set fast path, falling
+//! back to Clarabel automatically when it fails numerically (counted in [`SolveInfo`]), or
+//! Clarabel alone, as [`SolverSettings::backend`] selects.
+//!
+//! The fast path is the default because it solves the same problem to the same optimum (the
+//! tests compare both on random QPs of the controller's shape and on every shipped example)
+//! an order of magnitude faster; an infeasible hard set is a certificate of the dual method
+//! (no step can satisfy a violated constraint) and is reported as such without a fallback.
 
+mod active_set;
 mod clarabel;
 
+pub use self::active_set::ActiveSetQp;
 pub use self::clarabel::ClarabelQp;
+
+/// Which QP method the controller uses.
+#[derive(Copy, Clone, Debug, Default, PartialEq, Eq, Hash)]
+pub enum SolverKind {
+    /// The active-set fast path, with Clarabel as automatic fallback.
+    #[default]
+    Fast,
+    /// Clarabel alone.
+    Clarabel,
+}
+
+impl SolverKind {
+    /// The name on the command line (`--solver`).
+    pub fn name(self) -> &'static str {
+        match self {
+            SolverKind::Fast => "fast",
+            SolverKind::Clarabel => "clarabel",
+        }
+    }
+}
+
+impl std::str::FromStr for SolverKind {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<SolverKind, String> {
+        match s {
+            "fast" => Ok(SolverKind::Fast),
+            "clarabel" => Ok(SolverKind::Clarabel),
+            other => Err(format!(
+                "unknown solver `{other}` (expected `fast` or `clarabel`)"
+            )),
+        }
+    }
+}
+
+/// How the last solve went.
+#[derive(Copy, Clone, Debug, Default, PartialEq, Eq)]
+pub struct SolveInfo {
+    /// Iterations of the method that produced the answer (active-set changes for the fast
+    /// path; 0 when the backend does not say).
+    pub iterations: u32,
+    /// Whether the fast path failed and Clarabel produced the answer (or the error).
+    pub fallback: bool,
+}
 
 /// How a backend ended a solve that produced no solution. The names are Clarabel's.
 #[derive(Copy, Clone, Debug, PartialEq, Eq, Hash)]
@@ -107,8 +165,13 @@ impl QpError {
 /// Tolerances and limits of the QP solve.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SolverSettings {
-    /// Iteration limit of one solve.
+    /// The method [`DefaultQp`] uses.
+    pub backend: SolverKind,
+    /// Iteration limit of one Clarabel solve.
     pub max_iter: u32,
+    /// Iteration limit (active-set changes) of one fast-path solve; when reached the fast
+    /// path fails with [`QpStatus::MaxIterations`] (and [`DefaultQp`] falls back to Clarabel).
+    pub active_set_max_iter: u32,
     /// Absolute duality-gap tolerance.
     pub tol_gap_abs: f64,
     /// Relative duality-gap tolerance.
@@ -122,7 +185,9 @@ impl Default for SolverSettings {
     /// show as jitter in the commanded velocities.
     fn default() -> Self {
         SolverSettings {
+            backend: SolverKind::Fast,
             max_iter: 100,
+            active_set_max_iter: 1000,
             tol_gap_abs: 1e-10,
             tol_gap_rel: 1e-10,
             tol_feas: 1e-10,
@@ -133,12 +198,17 @@ impl Default for SolverSettings {
 impl SolverSettings {
     /// Checks the ranges: at least one iteration, tolerances positive and finite.
     pub fn validate(&self) -> Result<(), QpError> {
-        if self.max_iter == 0 {
-            return Err(QpError::Settings {
-                name: "max_iter",
-                rule: "at least 1",
-                value: 0.0,
-            });
+        for (name, value) in [
+            ("max_iter", self.max_iter),
+            ("active_set_max_iter", self.active_set_max_iter),
+        ] {
+            if value == 0 {
+                return Err(QpError::Settings {
+                    name,
+                    rule: "at least 1",
+                    value: 0.0,
+                });
+            }
         }
         for (name, value) in [
             ("tol_gap_abs", self.tol_gap_abs),
@@ -170,6 +240,9 @@ pub struct QpStructure {
     pub a_colptr: Vec<usize>,
     /// Row indices of `A`'s structural nonzeros, explicit zeros included.
     pub a_rowval: Vec<usize>,
+    /// The slack columns of soft rows: weighted only by their entry of `P`, each in the rows
+    /// of one constraint row. A backend may eliminate the slack of an equality row.
+    pub slacks: Vec<usize>,
 }
 
 impl QpStructure {
@@ -199,4 +272,69 @@ pub trait QpBackend: std::fmt::Debug + Sized {
     /// Multipliers `z` of the last solve (`P x + Aᵀ z = 0`, `z ∈ K*`); empty before the
     /// first solve.
     fn duals(&self) -> &[f64];
+
+    /// How the last solve went.
+    fn info(&self) -> SolveInfo {
+        SolveInfo::default()
+    }
+}
+
+/// The controller's default backend: the active-set fast path with Clarabel as automatic
+/// fallback ([`SolverKind::Fast`]), or Clarabel alone ([`SolverKind::Clarabel`]).
+///
+/// The fast path's numerical failures (iteration limit, a singular Hessian, non-finite data)
+/// hand the same data to Clarabel; [`SolveInfo::fallback`] says so. Its infeasibility verdict
+/// stands: the dual method proves it.
+#[derive(Debug)]
+pub struct DefaultQp {
+    kind: SolverKind,
+    fast: ActiveSetQp,
+    clarabel: ClarabelQp,
+    /// Whether Clarabel produced the last answer.
+    from_clarabel: bool,
+    info: SolveInfo,
+}
+
+impl QpBackend for DefaultQp {
+    fn new(structure: &QpStructure, settings: &SolverSettings) -> Result<DefaultQp, QpError> {
+        Ok(DefaultQp {
+            kind: settings.backend,
+            fast: ActiveSetQp::new(structure, settings)?,
+            clarabel: ClarabelQp::new(structure, settings)?,
+            from_clarabel: settings.backend == SolverKind::Clarabel,
+            info: SolveInfo::default(),
+        })
+    }
+
+    fn solve(&mut self, p: &[f64], a: &[f64], b: &[f64]) -> Result<&[f64], QpError> {
+        self.info = SolveInfo::default();
+        if self.kind == SolverKind::Fast {
+            match self.fast.solve(p, a, b) {
+                Ok(_) => {
+                    self.from_clarabel = false;
+                    self.info.iterations = self.fast.iterations();
+                    return Ok(self.fast.duals_and_x().1);
+                }
+                Err(QpError::Status(QpStatus::PrimalInfeasible)) => {
+                    self.from_clarabel = false;
+                    return Err(QpError::Status(QpStatus::PrimalInfeasible));
+                }
+                Err(_) => self.info.fallback = true,
+            }
+        }
+        self.from_clarabel = true;
+        self.clarabel.solve(p, a, b)
+    }
+
+    fn duals(&self) -> &[f64] {
+        if self.from_clarabel {
+            self.clarabel.duals()
+        } else {
+            self.fast.duals()
+        }
+    }
+
+    fn info(&self) -> SolveInfo {
+        self.info
+    }
 }
