@@ -894,7 +894,8 @@ fn another_backend_gives_the_same_command() {
     use tasl::solver::QpBackend;
     let (task, vx) = pushed_feature(0.5);
     let settings = ControllerSettings::default();
-    let mut reference = Controller::new(task.clone(), &settings).unwrap();
+    let mut reference =
+        Controller::<tasl::solver::ClarabelQp>::with_backend(task.clone(), &settings).unwrap();
     let mut ctl = Controller::<CountingBackend>::with_backend(task, &settings).unwrap();
     for k in 0..5 {
         let t = k as f64 * 0.01;
@@ -919,7 +920,8 @@ fn another_backend_gives_the_same_command() {
 
 #[test]
 fn solver_iteration_limit_is_a_setting() {
-    use tasl::solver::{QpError, QpStatus, SolverSettings};
+    // Clarabel's limit (the fast path's, `active_set_max_iter`, is tested in `fast_path`).
+    use tasl::solver::{QpError, QpStatus, SolverKind, SolverSettings};
     // With an inequality (a velocity bound) the interior-point method needs several iterations.
     let (mut task, vx) = pushed_feature(0.5);
     task.add_velocity_bound(VelocityBound {
@@ -934,6 +936,7 @@ fn solver_iteration_limit_is_a_setting() {
         .unwrap();
     let mut settings = ControllerSettings {
         solver: SolverSettings {
+            backend: SolverKind::Clarabel,
             max_iter: 1,
             ..SolverSettings::default()
         },

@@ -1,18 +1,20 @@
-//! A compiled controller's tick allocates no memory of its own: evaluation, assembly and the
-//! in-place Clarabel data updates reuse buffers made at compile time.
+//! A compiled controller's tick allocates no memory of its own: evaluation, assembly, the
+//! active-set fast path and the in-place Clarabel data updates reuse buffers made at compile
+//! time.
 //!
-//! Clarabel 0.11's `solve` itself makes one small allocation per call, in its internal timer
-//! bookkeeping (`timers.rs`, `start_as_current`), which cannot be switched off from outside; the
-//! test allows exactly that one per tick and no more.
+//! On the fast path (the default) a tick allocates nothing at all. Clarabel 0.11's `solve`
+//! itself makes one small allocation per call, in its internal timer bookkeeping (`timers.rs`,
+//! `start_as_current`), which cannot be switched off from outside; with `--solver clarabel`
+//! the test allows exactly that one per tick and no more.
 
 use crate::alloc_count::{ALLOCATIONS, COUNTING};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use tasl::control::{Controller, ControllerSettings};
+use tasl::solver::{SolverKind, SolverSettings};
 use tasl::expr::{ExprGraph, VarInfo, VarKind};
 use tasl::task::{Constraint, ConstraintKind, LimitSettings, Priority, Target, Task};
 
-#[test]
-fn tick_does_not_allocate_after_the_first() {
+fn arm_task() -> Task {
     // A 7-joint chain with a 6-D pose constraint, joint limits and a posture row.
     let mut g = ExprGraph::new();
     let mut frame = None;
@@ -78,7 +80,19 @@ fn tick_does_not_allocate_after_the_first() {
         )
         .unwrap();
     }
-    let mut ctl = Controller::new(task, &ControllerSettings::default()).unwrap();
+    task
+}
+
+/// Allocations of ticks 1..100 after a first tick, and the fallbacks among them.
+fn allocations(solver: SolverKind) -> (usize, u64) {
+    let settings = ControllerSettings {
+        solver: SolverSettings {
+            backend: solver,
+            ..SolverSettings::default()
+        },
+        ..ControllerSettings::default()
+    };
+    let mut ctl = Controller::new(arm_task(), &settings).unwrap();
     ctl.tick(0.0).unwrap();
     ctl.integrate(1e-3);
     let before = ALLOCATIONS.with(|n| n.get());
@@ -88,7 +102,15 @@ fn tick_does_not_allocate_after_the_first() {
         ctl.integrate(1e-3);
     }
     COUNTING.with(|c| c.set(false));
-    let n = ALLOCATIONS.with(|n| n.get()) - before;
+    (ALLOCATIONS.with(|n| n.get()) - before, ctl.solver_fallbacks())
+}
+
+#[test]
+fn tick_does_not_allocate_after_the_first() {
+    let (n, fallbacks) = allocations(SolverKind::Fast);
+    assert_eq!(fallbacks, 0, "the fast path fell back to Clarabel");
+    assert_eq!(n, 0, "{n} allocations in 99 ticks on the fast path");
+    let (n, _) = allocations(SolverKind::Clarabel);
     assert!(
         n <= 99,
         "{n} allocations in 99 ticks: more than Clarabel's one per solve"
