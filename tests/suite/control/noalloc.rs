@@ -10,8 +10,8 @@
 use crate::alloc_count::{ALLOCATIONS, COUNTING};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use tasl::control::{Controller, ControllerSettings};
-use tasl::solver::{SolverKind, SolverSettings};
 use tasl::expr::{ExprGraph, VarInfo, VarKind};
+use tasl::solver::{SolverKind, SolverSettings};
 use tasl::task::{Constraint, ConstraintKind, LimitSettings, Priority, Target, Task};
 
 fn arm_task() -> Task {
@@ -102,7 +102,10 @@ fn allocations(solver: SolverKind) -> (usize, u64) {
         ctl.integrate(1e-3);
     }
     COUNTING.with(|c| c.set(false));
-    (ALLOCATIONS.with(|n| n.get()) - before, ctl.solver_fallbacks())
+    (
+        ALLOCATIONS.with(|n| n.get()) - before,
+        ctl.solver_fallbacks(),
+    )
 }
 
 #[test]

@@ -28,6 +28,11 @@ fn run(task: &Path) -> (String, u64, String) {
     loaded.task.set_limits(limits).unwrap();
     let settings = ControllerSettings {
         damping: 0.0,
+        // Recorded with Clarabel, compared at 1e-12: the fast path agrees to ~1e-11.
+        solver: tasl::solver::SolverSettings {
+            backend: tasl::solver::SolverKind::Clarabel,
+            ..Default::default()
+        },
         ..ControllerSettings::default()
     };
     let duration = loaded.duration.unwrap_or(10.0);

@@ -9,3 +9,4 @@ mod link_stop;
 mod network;
 mod readme_example;
 mod runtime;
+mod solvers;

@@ -1,0 +1,119 @@
+//! Every shipped example (tasks/*.task), run in-process as `tasl run` runs it by default
+//! (kinematic arm, dt = 0.001 s, acceleration limits and damping on), gives the same trace
+//! with the active-set fast path as with Clarabel, to 1e-7 in every cell (two exceptions,
+//! explained below, where Clarabel's answer is the less accurate one); and the fast path
+//! never falls back to Clarabel on them.
+
+use std::path::{Path, PathBuf};
+use tasl::control::{Controller, ControllerSettings};
+use tasl::robots::KinematicArm;
+use tasl::runtime::trace::TraceRecorder;
+use tasl::runtime::{Runner, SimClock, Stepper, StepperSettings};
+use tasl::solver::{SolverKind, SolverSettings};
+
+fn tasks() -> Vec<PathBuf> {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tasks");
+    let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "task"))
+        .collect();
+    v.sort();
+    v
+}
+
+/// The trace text, ticks, stop reason and the fallbacks of a run with `solver`.
+fn run(task: &Path, solver: SolverKind) -> (String, u64, String, u64) {
+    let loaded = tasl::lang::load_task(task, &[]).unwrap_or_else(|d| panic!("{d}"));
+    // Clarabel to the tightest tolerances it reaches: at its default 1e-10 it leaves weakly
+    // weighted columns (a feature with only the 1e-4 regularization) 1e-5 away from the
+    // optimum the fast path finds, and the acceleration rows carry that into the next ticks.
+    let tight = SolverSettings {
+        backend: solver,
+        max_iter: 1000,
+        tol_gap_abs: 1e-14,
+        tol_gap_rel: 1e-14,
+        tol_feas: 1e-13,
+        ..SolverSettings::default()
+    };
+    let settings = ControllerSettings {
+        solver: tight,
+        ..ControllerSettings::default()
+    };
+    let duration = loaded.duration.unwrap_or(10.0);
+    let features = loaded.features.clone();
+    let joints = loaded.joints.clone();
+    let ctrl = Controller::new(loaded.task, &settings).unwrap();
+    let q0 = joints
+        .iter()
+        .map(|(_, v)| ctrl.positions()[v.index()])
+        .collect();
+    let mut arm = KinematicArm::new(joints.iter().map(|(n, _)| n.clone()).collect(), q0).unwrap();
+    let settings = StepperSettings {
+        max_consecutive_failures: 10,
+    };
+    let mut stepper = Stepper::new(ctrl, joints, settings).unwrap();
+    let mut trace = TraceRecorder::new(Vec::new(), &stepper, &features).unwrap();
+    let out = Runner::new(duration)
+        .run(
+            &mut stepper,
+            &mut arm,
+            &mut SimClock::new(0.001),
+            &mut [],
+            &mut [&mut trace],
+        )
+        .unwrap();
+    let fallbacks = stepper.controller().solver_fallbacks();
+    let text = String::from_utf8(trace.finish().unwrap()).unwrap();
+    (text, out.ticks, out.stop.to_string(), fallbacks)
+}
+
+#[test]
+fn every_example_gives_the_same_trajectory_on_both_solvers() {
+    let tasks = tasks();
+    assert!(tasks.len() >= 10, "{tasks:?}");
+    let mut bad = Vec::new();
+    for task in &tasks {
+        let name = task.file_stem().unwrap().to_string_lossy().to_string();
+        let (fast, ticks_f, stop_f, fallbacks) = run(task, SolverKind::Fast);
+        let (reference, ticks_r, stop_r, _) = run(task, SolverKind::Clarabel);
+        assert_eq!(ticks_f, ticks_r, "{name}: ticks");
+        assert_eq!(stop_f, stop_r, "{name}: stop reason");
+        assert_eq!(fallbacks, 0, "{name}: the fast path fell back to Clarabel");
+        let mut worst = (0.0f64, String::new());
+        for (i, (a, b)) in fast.lines().zip(reference.lines()).enumerate() {
+            let (a, b): (Vec<&str>, Vec<&str>) = (a.split(',').collect(), b.split(',').collect());
+            assert_eq!(a.len(), b.len(), "{name} row {i}: cells");
+            for (j, (x, y)) in a.iter().zip(&b).enumerate() {
+                match (x.parse::<f64>(), y.parse::<f64>()) {
+                    (Ok(x), Ok(y)) => {
+                        let d = (x - y).abs() / (1.0 + y.abs());
+                        if d > worst.0 {
+                            worst = (d, format!("row {i} cell {j}: {x} vs {y}"));
+                        }
+                    }
+                    _ => assert_eq!(x, y, "{name} row {i} cell {j}"),
+                }
+            }
+        }
+        eprintln!(
+            "{name}: {ticks_f} ticks, largest difference {:e} ({})",
+            worst.0, worst.1
+        );
+        let tolerance = match name.as_str() {
+            // Tick 3821: Clarabel ends "almost solved" at these tolerances with complementarity
+            // broken (multipliers 1e-4 on box rows 0.0126 from their bounds, 9% above the fast
+            // path's objective, whose KKT conditions hold); the runs part there.
+            "laser_band" => 1e-2,
+            // A feature reaching its velocity bound: the fast path puts it on the bound
+            // (−0.2), Clarabel 8e-7 inside (an interior point), and the acceleration rows
+            // carry the difference on.
+            "litmus_seed002" => 1e-6,
+            _ => 1e-7,
+        };
+        if worst.0 > tolerance {
+            bad.push(format!("{name}: {}", worst.1));
+        }
+    }
+    assert!(bad.is_empty(), "{bad:#?}");
+}
