@@ -92,6 +92,10 @@ pub struct RunArgs {
     /// [default: the link `tool0` if the robot has one, else its last link].
     #[arg(long = "ft-site", value_name = "INPUT=LINK_OR_SITE", value_parser = parse_ft_site)]
     pub ft_site: Vec<(String, String)>,
+    /// The QP solver: `fast` (the active-set fast path, falling back to Clarabel when it fails
+    /// numerically) or `clarabel` (the interior-point reference).
+    #[arg(long, value_name = "fast|clarabel", default_value = "fast")]
+    pub solver: tasl::solver::SolverKind,
 }
 
 /// Parse `--ft-site INPUT=LINK_OR_SITE`.
@@ -374,13 +378,17 @@ pub fn execute(args: &RunArgs) -> Result<Finished, RunError> {
         }
     }
     let (environment, robot_model) = (loaded.environment, loaded.robot);
-    let mut ctrl =
-        Controller::new(loaded.task, &ControllerSettings::default()).map_err(|source| {
-            RunError::Compile {
-                path: path.clone(),
-                source,
-            }
-        })?;
+    let settings = ControllerSettings {
+        solver: tasl::solver::SolverSettings {
+            backend: args.solver,
+            ..Default::default()
+        },
+        ..ControllerSettings::default()
+    };
+    let mut ctrl = Controller::new(loaded.task, &settings).map_err(|source| RunError::Compile {
+        path: path.clone(),
+        source,
+    })?;
     for (v, _, x) in &q0_over {
         ctrl.set_position(*v, *x);
     }
@@ -570,6 +578,7 @@ pub fn execute(args: &RunArgs) -> Result<Finished, RunError> {
         duration_s: duration,
         tick_us,
         solver_failures: out.failures,
+        solver_fallbacks: stepper.controller().solver_fallbacks(),
         failures_by_reason: out.failures_by_reason.clone(),
         first_failure: out.first_failure.as_ref().map(|f| f.message.clone()),
         events: out.events.clone(),
@@ -690,5 +699,9 @@ mod tests {
         assert_eq!(t.run.max_failures, DEFAULT_MAX_FAILURES);
         assert!(T::try_parse_from(["x", "a.task", "--dt", "-1"]).is_err());
         assert!(T::try_parse_from(["x", "a.task", "--q0", "j1"]).is_err());
+        assert_eq!(t.run.solver, tasl::solver::SolverKind::Fast);
+        let c = T::try_parse_from(["x", "a.task", "--solver", "clarabel"]).unwrap();
+        assert_eq!(c.run.solver, tasl::solver::SolverKind::Clarabel);
+        assert!(T::try_parse_from(["x", "a.task", "--solver", "osqp"]).is_err());
     }
 }

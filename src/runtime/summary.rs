@@ -23,6 +23,8 @@ pub struct Summary {
     pub tick_us: Option<TimingStats>,
     /// Ticks whose QP (or evaluation) failed; the controller commanded zero velocity there.
     pub solver_failures: u64,
+    /// Solves in which the active-set fast path failed and Clarabel solved instead.
+    pub solver_fallbacks: u64,
     /// Failed ticks by reason code (see [`super::FailureReason::code`]); empty when none failed.
     pub failures_by_reason: BTreeMap<String, u64>,
     /// Message of the first tick failure, if any.
@@ -92,6 +94,7 @@ mod tests {
             duration_s: 10.0,
             tick_us: TimingStats::from_samples(&[1.0, 2.0, 3.0]),
             solver_failures: 0,
+            solver_fallbacks: 0,
             failures_by_reason: BTreeMap::from([("stale_input".to_string(), 4)]),
             first_failure: None,
             events: BTreeMap::from([("e".to_string(), 2)]),
