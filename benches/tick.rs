@@ -1,15 +1,22 @@
-//! One control tick (evaluate + assemble + solve) for a 7-DOF arm: a 6-D pose constraint,
-//! joint position and velocity limits, and a posture regularization.
+//! One control tick (evaluate + assemble + solve), on both QP solvers side by side:
 //!
-//! The arm is the Franka Emika Panda of `urdf/panda.urdf` (published kinematic parameters and
-//! limits), its tool frame built from the URDF as expressions.
+//! * `panda/*`: a 7-DOF arm with a 6-D pose constraint, joint position and velocity limits,
+//!   and a posture regularization. The arm is the Franka Emika Panda of `urdf/panda.urdf`
+//!   (published kinematic parameters and limits), its tool frame built from the URDF as
+//!   expressions.
+//! * `chain14_soft{N}/*`: a 14-joint chain with N soft rows (positions of points on its links,
+//!   then posture rows) and joint limits; N = 25, 50, 100 gives the cost per soft row.
+//!
+//! Run with `cargo bench --bench tick -- --warm-up-time 1 --measurement-time 3`.
 
 use criterion::{criterion_group, criterion_main, Criterion};
+use nalgebra::Vector3;
 use nalgebra::{Isometry3, Translation3, UnitQuaternion};
 use std::hint::black_box;
 use tasl::control::{Controller, ControllerSettings};
-use tasl::expr::ExprGraph;
+use tasl::expr::{ExprGraph, VarInfo, VarKind};
 use tasl::robot::{RobotExpressions, RobotModel};
+use tasl::solver::{SolverKind, SolverSettings};
 use tasl::task::{Constraint, LimitSettings, Priority, Target, Task};
 
 const Q0: [f64; 7] = [0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.8];
@@ -62,45 +69,148 @@ fn panda_task() -> Task {
     task
 }
 
-fn tick(c: &mut Criterion) {
-    let mut ctl = Controller::new(panda_task(), &ControllerSettings::default()).unwrap();
-    let dt = 1e-3;
-    let mut k = 0u64;
-    ctl.tick(0.0).unwrap();
-    c.bench_function("tick_panda_pose_limits_posture", |b| {
-        b.iter(|| {
-            k += 1;
-            // Moving along a real trajectory, restarting before it converges.
-            if k.is_multiple_of(2000) {
-                for (i, q) in Q0.iter().enumerate() {
-                    ctl.set_position(tasl::expr::VarId(i as u32), *q);
-                }
-            }
-            let r = ctl.tick(black_box(k as f64 * dt)).unwrap();
-            black_box(r.timing);
-            ctl.integrate(dt);
-        })
-    });
-    // Where the time goes, over a fresh run of 2000 ticks.
-    let mut ctl = Controller::new(panda_task(), &ControllerSettings::default()).unwrap();
-    let (mut ev, mut asm, mut sol) = (Vec::new(), Vec::new(), Vec::new());
-    for k in 0..2000 {
-        let t = ctl.tick(k as f64 * dt).unwrap().timing;
-        ev.push(t.evaluate_ns);
-        asm.push(t.assemble_ns);
-        sol.push(t.solve_ns);
-        ctl.integrate(dt);
+fn settings(solver: SolverKind) -> ControllerSettings {
+    ControllerSettings {
+        solver: SolverSettings {
+            backend: solver,
+            ..SolverSettings::default()
+        },
+        ..ControllerSettings::default()
     }
-    let median = |v: &mut Vec<u64>| {
-        v.sort_unstable();
-        v[v.len() / 2] as f64 / 1000.0
-    };
-    println!(
-        "phase medians over 2000 ticks: evaluate {:.2} µs, assemble {:.2} µs, solve {:.2} µs",
-        median(&mut ev),
-        median(&mut asm),
-        median(&mut sol)
-    );
+}
+
+/// A 14-joint chain (alternating z and y axes, 0.1 m links) with `rows` soft rows: the x, y, z
+/// of the link origins and of points 5 cm along each link towards fixed targets, then
+/// posture rows, cycling until `rows` are made.
+fn chain_task(rows: usize) -> Task {
+    let mut g = ExprGraph::new();
+    let mut frames = Vec::new();
+    let mut qs = Vec::new();
+    let mut frame = None;
+    for i in 0..14 {
+        let mut info = VarInfo::new(format!("q{i}"), VarKind::Joint, 0.2 + 0.05 * i as f64);
+        info.position_limits = Some((-2.8, 2.8));
+        info.velocity_limit = Some(2.0);
+        let (_, q) = g.add_variable(info);
+        qs.push(q);
+        let axis = if i % 2 == 0 {
+            Vector3::z()
+        } else {
+            Vector3::y()
+        };
+        let r = g.rot_axis_const(axis, q);
+        let zero = g.const_vector(Vector3::zeros());
+        let joint = g.frame(r, zero);
+        let link = g.const_frame(&Isometry3::from_parts(
+            Translation3::new(0.0, 0.0, 0.1),
+            UnitQuaternion::identity(),
+        ));
+        let step = g.frame_compose(joint, link);
+        let f = match frame {
+            None => step,
+            Some(prev) => g.frame_compose(prev, step),
+        };
+        frames.push(f);
+        frame = Some(f);
+    }
+    let mut exprs = Vec::new();
+    let offset = g.const_vector(Vector3::new(0.05, 0.0, 0.0));
+    for (k, f) in frames.iter().enumerate() {
+        let o = g.frame_origin(*f);
+        let p = g.frame_apply(*f, offset);
+        for v in [o, p] {
+            for axis in 0..3 {
+                let c = g.coord(v, axis);
+                let t = g.constant(0.02 * (k as f64) * if axis == 1 { 1.0 } else { 0.5 });
+                exprs.push(g.sub(c, t));
+            }
+        }
+    }
+    for (i, q) in qs.iter().enumerate() {
+        let rest = g.constant(0.1 * i as f64);
+        exprs.push(g.sub(*q, rest));
+    }
+    let w = g.constant(1.0);
+    let mut task = Task::new(g, LimitSettings::default()).unwrap();
+    for (i, e) in exprs.into_iter().cycle().take(rows).enumerate() {
+        let c = Constraint::error(
+            format!("row{i}"),
+            e.into(),
+            2.0,
+            Target::Zero,
+            Priority::Soft,
+            w,
+        );
+        task.add_constraint(c.unwrap()).unwrap();
+    }
+    task
+}
+
+/// Ticks along a trajectory, restarting from `q0` every 2000 ticks (before it converges).
+fn bench_task(c: &mut Criterion, name: &str, task: &Task, q0: &[f64]) {
+    let mut group = c.benchmark_group(name);
+    for solver in [SolverKind::Fast, SolverKind::Clarabel] {
+        let mut ctl = Controller::new(task.clone(), &settings(solver)).unwrap();
+        let dt = 1e-3;
+        let mut k = 0u64;
+        ctl.tick(0.0).unwrap();
+        group.bench_function(solver.name(), |b| {
+            b.iter(|| {
+                k += 1;
+                if k.is_multiple_of(2000) {
+                    for (i, q) in q0.iter().enumerate() {
+                        ctl.set_position(tasl::expr::VarId(i as u32), *q);
+                    }
+                }
+                let r = ctl.tick(black_box(k as f64 * dt)).unwrap();
+                black_box(r.timing);
+                ctl.integrate(dt);
+            })
+        });
+        assert_eq!(ctl.solver_fallbacks(), 0, "{name}: fast path fell back");
+    }
+    group.finish();
+}
+
+fn tick(c: &mut Criterion) {
+    bench_task(c, "panda", &panda_task(), &Q0);
+    let chain_q0: Vec<f64> = (0..14).map(|i| 0.2 + 0.05 * i as f64).collect();
+    for rows in [25, 50, 100] {
+        bench_task(
+            c,
+            &format!("chain14_soft{rows}"),
+            &chain_task(rows),
+            &chain_q0,
+        );
+    }
+    // Where the time goes, over a fresh run of 2000 ticks.
+    for solver in [SolverKind::Fast, SolverKind::Clarabel] {
+        let mut ctl = Controller::new(panda_task(), &settings(solver)).unwrap();
+        let dt = 1e-3;
+        let (mut ev, mut asm, mut sol, mut it) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        for k in 0..2000 {
+            let r = ctl.tick(k as f64 * dt).unwrap();
+            let t = r.timing;
+            ev.push(t.evaluate_ns);
+            asm.push(t.assemble_ns);
+            sol.push(t.solve_ns);
+            it.push(r.qp_iterations as u64 * 1000);
+            ctl.integrate(dt);
+        }
+        let median = |v: &mut Vec<u64>| {
+            v.sort_unstable();
+            v[v.len() / 2] as f64 / 1000.0
+        };
+        println!(
+            "panda, {}: phase medians over 2000 ticks: evaluate {:.2} µs, assemble {:.2} µs, \
+             solve {:.2} µs; active-set iterations {:.0}",
+            solver.name(),
+            median(&mut ev),
+            median(&mut asm),
+            median(&mut sol),
+            median(&mut it)
+        );
+    }
 }
 
 criterion_group!(benches, tick);
