@@ -802,19 +802,19 @@ impl QpBackend for ActiveSetQp {
             kept_slack[c] = is_slack[c];
         }
         let mut y_cols = Vec::new();
-        for c in 0..nx {
-            if reduced[c] != usize::MAX {
-                reduced[c] = y_cols.len();
+        for (c, yi) in reduced.iter_mut().enumerate() {
+            if *yi != usize::MAX {
+                *yi = y_cols.len();
                 y_cols.push(c);
             }
         }
         let mut by_row: Vec<Vec<(usize, usize)>> = vec![Vec::new(); rows];
-        for c in 0..nx {
-            if reduced[c] == usize::MAX {
+        for (c, &yi) in reduced.iter().enumerate() {
+            if yi == usize::MAX {
                 continue;
             }
             for k in structure.a_colptr[c]..structure.a_colptr[c + 1] {
-                by_row[structure.a_rowval[k]].push((reduced[c], k));
+                by_row[structure.a_rowval[k]].push((yi, k));
             }
         }
         let mut row_ptr = vec![0];
