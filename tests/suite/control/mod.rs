@@ -4,3 +4,4 @@ mod constraints;
 mod fast_path;
 mod motion_limits;
 mod noalloc;
+mod priorities;
