@@ -172,7 +172,63 @@ fn bench_task(c: &mut Criterion, name: &str, task: &Task, q0: &[f64]) {
     group.finish();
 }
 
+/// Simulated time over wall time of the Panda example (tasks/redundancy.task) run as `tasl run`
+/// runs it (kinematic arm, 1 kHz, trace recorded, in memory), on each solver.
+fn throughput() {
+    use tasl::robots::KinematicArm;
+    use tasl::runtime::trace::TraceRecorder;
+    use tasl::runtime::{Runner, SimClock, Stepper, StepperSettings};
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tasks/redundancy.task");
+    for (solver, with_trace) in [
+        (SolverKind::Fast, true),
+        (SolverKind::Fast, false),
+        (SolverKind::Clarabel, true),
+    ] {
+        let loaded = tasl::lang::load_task(std::path::Path::new(path), &[]).expect("loads");
+        let duration = loaded.duration.unwrap_or(10.0);
+        let (features, joints) = (loaded.features.clone(), loaded.joints.clone());
+        let ctrl = Controller::new(loaded.task, &settings(solver)).unwrap();
+        let q0 = joints
+            .iter()
+            .map(|(_, v)| ctrl.positions()[v.index()])
+            .collect();
+        let names = joints.iter().map(|(n, _)| n.clone()).collect();
+        let mut arm = KinematicArm::new(names, q0).unwrap();
+        let settings = StepperSettings {
+            max_consecutive_failures: 10,
+        };
+        let mut stepper = Stepper::new(ctrl, joints, settings).unwrap();
+        let mut trace = TraceRecorder::new(Vec::new(), &stepper, &features).unwrap();
+        let start = std::time::Instant::now();
+        let mut recorders: Vec<&mut dyn tasl::runtime::Observer> = Vec::new();
+        if with_trace {
+            recorders.push(&mut trace);
+        }
+        let out = Runner::new(duration)
+            .run(
+                &mut stepper,
+                &mut arm,
+                &mut SimClock::new(0.001),
+                &mut [],
+                &mut recorders,
+            )
+            .unwrap();
+        let wall = start.elapsed().as_secs_f64();
+        black_box(trace.finish().unwrap().len());
+        println!(
+            "redundancy.task, {}, {}: {} ticks, {:.3} s simulated in {:.3} s wall: {:.0}x real time",
+            solver.name(),
+            if with_trace { "trace" } else { "no trace" },
+            out.ticks,
+            out.sim_time,
+            wall,
+            out.sim_time / wall
+        );
+    }
+}
+
 fn tick(c: &mut Criterion) {
+    throughput();
     bench_task(c, "panda", &panda_task(), &Q0);
     let chain_q0: Vec<f64> = (0..14).map(|i| 0.2 + 0.05 * i as f64).collect();
     for rows in [25, 50, 100] {
