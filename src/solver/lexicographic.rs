@@ -28,11 +28,7 @@ pub struct DenseRows {
 
 impl DenseRows {
     fn rows(&self, n: usize) -> usize {
-        if n == 0 {
-            0
-        } else {
-            self.a.len() / n
-        }
+        self.a.len().checked_div(n).unwrap_or(0)
     }
 }
 
