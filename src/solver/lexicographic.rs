@@ -26,12 +26,6 @@ pub struct DenseRows {
     pub b: Vec<f64>,
 }
 
-impl DenseRows {
-    fn rows(&self, n: usize) -> usize {
-        self.a.len().checked_div(n).unwrap_or(0)
-    }
-}
-
 /// One priority level: rows `J x ≈ r` with a weight per row.
 #[derive(Clone, Debug, Default)]
 pub struct PriorityLevel {
@@ -140,18 +134,17 @@ impl LexicographicQp {
     ) -> Result<&[f64], QpError> {
         let n = self.n;
         let bad = |what: &str| QpError::Update(format!("{what} do not match the dimensions"));
-        if hard_eq.rows(n) != self.hard_eq
+        if hard_eq.a.len() != self.hard_eq * n
             || hard_eq.b.len() != self.hard_eq
-            || hard_ineq.rows(n) != self.hard_ineq
+            || hard_ineq.a.len() != self.hard_ineq * n
             || hard_ineq.b.len() != self.hard_ineq
         {
             return Err(bad("hard rows"));
         }
         if levels.len() != self.level_rows.len()
-            || levels
-                .iter()
-                .zip(&self.level_rows)
-                .any(|(l, &m)| l.rows.rows(n) != m || l.rows.b.len() != m || l.weights.len() != m)
+            || levels.iter().zip(&self.level_rows).any(|(l, &m)| {
+                l.rows.a.len() != m * n || l.rows.b.len() != m || l.weights.len() != m
+            })
         {
             return Err(bad("levels"));
         }

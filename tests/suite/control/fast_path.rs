@@ -505,3 +505,50 @@ fn clarabel_is_selectable_and_the_default_is_the_fast_path() {
     assert_eq!(x, reference.solve(&qp.p, &qp.a, &qp.b).unwrap());
     assert!(!auto.info().fallback);
 }
+
+#[test]
+fn a_singular_hessian_falls_back_to_clarabel_and_is_counted() {
+    use tasl::control::{Controller, ControllerSettings};
+    use tasl::expr::{ExprGraph, VarInfo, VarKind};
+    use tasl::task::{Constraint, LimitSettings, Priority, Target, Task};
+    // A feature with zero weight held only by a hard band: its column of P is zero and no soft
+    // row covers it, so the fast path's Hessian is singular; Clarabel solves the LP-like rest.
+    let mut g = ExprGraph::new();
+    let mut info = VarInfo::new("x", VarKind::Feature, 0.0);
+    info.weight = Some(0.0);
+    let (_, x) = g.add_variable(info);
+    let (_, y) = g.add_variable(VarInfo::new("y", VarKind::Feature, 0.0));
+    let w = g.constant(1.0);
+    let half = g.constant(0.5);
+    let mut task = Task::new(g, LimitSettings::default()).unwrap();
+    let band = Constraint::error(
+        "band",
+        x.into(),
+        1.0,
+        Target::Band {
+            lower: vec![Some(-1.0)],
+            upper: vec![Some(1.0)],
+        },
+        Priority::Hard,
+        w,
+    );
+    task.add_constraint(band.unwrap()).unwrap();
+    // A soft velocity row ẏ = 0.5 of weight 1.
+    let push = Constraint::velocity(
+        "push",
+        y.into(),
+        Target::Equal(half.into()),
+        Priority::Soft,
+        w,
+    );
+    task.add_constraint(push.unwrap()).unwrap();
+    let mut ctl = Controller::new(task, &ControllerSettings::default()).unwrap();
+    let report = ctl.tick(0.0).unwrap().clone();
+    assert!(report.solver_fallback);
+    assert_eq!(ctl.solver_fallbacks(), 1);
+    let v = ctl.velocities().to_vec();
+    assert!(v.iter().all(|v| v.is_finite()));
+    assert!(v[0].abs() <= 1.0 + 1e-6, "{v:?}");
+    // The soft row on y is met as Clarabel meets it: ẏ = 0.5 w / (w + μ).
+    assert!((v[1] - 0.5 / (1.0 + 1e-4)).abs() < 1e-6, "{v:?}");
+}
