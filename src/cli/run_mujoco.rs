@@ -1,22 +1,72 @@
 //! `tasl run --robot mujoco`: the task's URDF robot in a MuJoCo scene, with one F/T sensor per
-//! `wrench` input of the task.
+//! `wrench` input of the task. A task `environment` declaration's tool (the touching sphere,
+//! the sensor link, the tool's mass) is put on the robot; the scene's objects replace the
+//! declared obstacles.
 use super::run::{RunArgs, RunError};
+use std::collections::BTreeMap;
+use std::path::Path;
+use tasl::contact::Environment;
 use tasl::robot::RobotModel;
+use tasl::runtime::summary::SeriesStats;
 use tasl::runtime::{Robot, Stepper};
+
+/// The scene quantities recorded by `--record` (shared with the robot during the run).
+#[cfg(feature = "mujoco")]
+pub type SceneRecord = std::sync::Arc<std::sync::Mutex<tasl::robots::mujoco::SceneRecord>>;
+/// Without the `mujoco` feature nothing is recorded.
+#[cfg(not(feature = "mujoco"))]
+pub type SceneRecord = std::convert::Infallible;
+
+/// Robot and scene record.
+pub type MujocoSetup = (Box<dyn Robot>, Option<SceneRecord>);
+
+/// Writes `out/scene.csv` from the record and returns its statistics for summary.json.
+#[cfg(feature = "mujoco")]
+pub fn write_scene_record(
+    record: Option<&SceneRecord>,
+    out: &Path,
+) -> Result<BTreeMap<String, BTreeMap<String, SeriesStats>>, RunError> {
+    let Some(record) = record else {
+        return Ok(BTreeMap::new());
+    };
+    let record = record.lock().map(|r| r.clone()).unwrap_or_default();
+    let path = out.join("scene.csv");
+    let io = |source| RunError::Io {
+        what: "writing",
+        path: path.clone(),
+        source,
+    };
+    let file = std::fs::File::create(&path).map_err(io)?;
+    let mut w = std::io::BufWriter::new(file);
+    record.write_csv(&mut w).map_err(io)?;
+    std::io::Write::flush(&mut w).map_err(io)?;
+    Ok(record.stats())
+}
+
+/// Without the `mujoco` feature nothing is recorded.
+#[cfg(not(feature = "mujoco"))]
+pub fn write_scene_record(
+    _record: Option<&SceneRecord>,
+    _out: &Path,
+) -> Result<BTreeMap<String, BTreeMap<String, SeriesStats>>, RunError> {
+    Ok(BTreeMap::new())
+}
 
 /// The MuJoCo robot of `args` (`--scene`, `--ft-site`), at rest at `q` (task joint order).
 #[cfg(feature = "mujoco")]
 pub fn robot(
     args: &RunArgs,
     model: Option<RobotModel>,
+    environment: Option<&Environment>,
     stepper: &Stepper,
     joints: &[(String, tasl::expr::VarId)],
     q: &[f64],
-) -> Result<Box<dyn Robot>, RunError> {
+) -> Result<MujocoSetup, RunError> {
     use nalgebra::Isometry3;
+    use nalgebra::Vector3;
     use tasl::expr::Type;
     use tasl::mujoco::{
-        FtNoise, FtSensorSpec, MujocoWorld, RobotPlacement, SiteSpec, WorldOptions,
+        contact_tool, FtNoise, FtSensorSpec, MujocoWorld, RobotPlacement, SiteSpec, WorldOptions,
     };
     use tasl::robots::mujoco::MujocoRobot;
 
@@ -53,9 +103,30 @@ pub fn robot(
             )));
         }
     }
+    let noise = |k: usize| {
+        let [f_sd, t_sd] = args.ft_noise.unwrap_or([0.0, 0.0]);
+        let d = args.ft_drift.unwrap_or([0.0; 6]);
+        FtNoise {
+            force_std: f_sd,
+            torque_std: t_sd,
+            force_drift: Vector3::new(d[0], d[1], d[2]),
+            torque_drift: Vector3::new(d[3], d[4], d[5]),
+            seed: args.ft_seed.wrapping_add(k as u64),
+        }
+    };
     let mut sites = Vec::new();
     let mut ft_sensors = Vec::new();
-    for input in &wrench_inputs {
+    let mut tools = Vec::new();
+    for (k, input) in wrench_inputs.iter().enumerate() {
+        let explicit = args.ft_site.iter().any(|(i, _)| i == input);
+        if let Some(env) = environment.filter(|e| e.setup.channel == *input && !explicit) {
+            let tool =
+                contact_tool(&model, &env.setup, noise(k)).map_err(|e| err(e.to_string()))?;
+            tools.push(tool.tool);
+            sites.push(tool.site);
+            ft_sensors.push(tool.sensor);
+            continue;
+        }
         let at = args
             .ft_site
             .iter()
@@ -77,29 +148,67 @@ pub fn robot(
         ft_sensors.push(FtSensorSpec {
             name: input.clone(),
             site,
-            noise: FtNoise::default(),
+            noise: noise(k),
         });
     }
     let options = WorldOptions {
         robot: Some(RobotPlacement {
             model,
             base: Isometry3::identity(),
-            mesh_search_path: args
-                .file
-                .parent()
-                .map(|p| vec![p.to_path_buf()])
-                .unwrap_or_default(),
+            mesh_search_path: mesh_search_path(args),
         }),
+        tools,
         sites,
         ft_sensors,
         ..WorldOptions::default()
     };
-    let world = MujocoWorld::load(scene, options).map_err(|e| err(e.to_string()))?;
+    let file = scene.display().to_string();
+    let text =
+        std::fs::read_to_string(scene).map_err(|e| err(format!("{file}: cannot read: {e}")))?;
+    let text = super::scene_template::instantiate(&text, &file, &args.scene_set)
+        .map_err(|e| err(e.to_string()))?;
+    let dir = scene
+        .canonicalize()
+        .ok()
+        .and_then(|p| p.parent().map(std::path::Path::to_path_buf))
+        .unwrap_or_else(|| std::path::PathBuf::from("."));
+    let world =
+        MujocoWorld::from_scene_str(&text, &file, &dir, options).map_err(|e| err(e.to_string()))?;
+    // Refuse a tick that is not whole MuJoCo steps before the run starts, not at its first tick.
+    world.substeps(args.dt).map_err(|e| err(e.to_string()))?;
     let names = joints.iter().map(|(n, _)| n.clone()).collect();
     let mut robot =
         MujocoRobot::new(world, names, wrench_inputs).map_err(|e| err(e.to_string()))?;
     robot.set_positions(q).map_err(|e| err(e.to_string()))?;
-    Ok(Box::new(robot))
+    let record = if args.record.is_empty() {
+        None
+    } else {
+        let what = args
+            .record
+            .iter()
+            .map(|r| tasl::robots::mujoco::Recorded::parse(r))
+            .collect::<Result<Vec<_>, _>>()
+            .map_err(|e| err(format!("--record: {e}")))?;
+        Some(
+            robot
+                .record(&what)
+                .map_err(|e| err(format!("--record: {e}")))?,
+        )
+    };
+    Ok((Box::new(robot), record))
+}
+
+/// Where meshes are looked for: `--package-path` folders, then ROS_PACKAGE_PATH's (ROS style,
+/// `:`-separated), then the task file's folder. (Paths relative to the URDF come first, in
+/// the exporter.)
+#[cfg(feature = "mujoco")]
+fn mesh_search_path(args: &RunArgs) -> Vec<std::path::PathBuf> {
+    let mut dirs = args.package_path.clone();
+    if let Some(ros) = std::env::var_os("ROS_PACKAGE_PATH") {
+        dirs.extend(std::env::split_paths(&ros).filter(|p| !p.as_os_str().is_empty()));
+    }
+    dirs.extend(args.file.parent().map(|p| p.to_path_buf()));
+    dirs
 }
 
 /// Without the `mujoco` feature: a clear error.
@@ -107,10 +216,11 @@ pub fn robot(
 pub fn robot(
     _args: &RunArgs,
     _model: Option<RobotModel>,
+    _environment: Option<&Environment>,
     _stepper: &Stepper,
     _joints: &[(String, tasl::expr::VarId)],
     _q: &[f64],
-) -> Result<Box<dyn Robot>, RunError> {
+) -> Result<MujocoSetup, RunError> {
     Err(RunError::Mujoco(
         "this tasl was built without the `mujoco` feature: run `bash scripts/setup-mujoco.sh`, \
          then build with `cargo build --features mujoco`"

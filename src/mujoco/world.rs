@@ -33,9 +33,17 @@ pub struct ToolSpec {
     pub geometry: Geometry,
     /// Pose of the geom in the tool body frame.
     pub geometry_origin: Isometry3<f64>,
-    /// Mass of the tool, kg (inertia from the shape, uniform density).
+    /// Mass of the tool, kg.
     pub mass: f64,
+    /// Centre of mass in the tool body frame, m. `None`: the geom's centre, with the inertia of
+    /// the shape at uniform density. `Some`: the mass sits there, with the inertia of a solid
+    /// sphere of [`TOOL_INERTIA_RADIUS`] (a tool whose mass is not where it touches, such as a
+    /// bearing on a heavy holder).
+    pub com: Option<Vector3<f64>>,
 }
+
+/// Radius (m) of the solid sphere whose inertia a tool with an explicit centre of mass gets.
+pub const TOOL_INERTIA_RADIUS: f64 = 0.03;
 
 /// A named frame (MJCF site) on a link, tool or scene body.
 #[derive(Clone, Debug)]
@@ -384,22 +392,30 @@ impl MujocoWorld {
         Ok(())
     }
 
-    /// Advances by `dt`, which must be an integer number n of MuJoCo timesteps: n substeps,
-    /// each with the servo torque computed from the state at its start. Afterwards MuJoCo's
-    /// time equals the sum of the `dt`s stepped (checked).
-    pub fn step(&mut self, dt: f64) -> Result<(), MujocoError> {
+    /// The number of MuJoCo timesteps in `dt`, which must be a positive integer multiple of
+    /// the timestep.
+    pub fn substeps(&self, dt: f64) -> Result<u64, MujocoError> {
         let h = self.timestep();
         let n = (dt / h).round();
         if !dt.is_finite() || n < 1.0 || (n * h - dt).abs() > 1e-9 * dt.max(h) {
             return Err(MujocoError::StepNotMultiple { dt, timestep: h });
         }
+        Ok(n as u64)
+    }
+
+    /// Advances by `dt`, which must be an integer number n of MuJoCo timesteps: n substeps,
+    /// each with the servo torque computed from the state at its start. Afterwards MuJoCo's
+    /// time equals the sum of the `dt`s stepped (checked).
+    pub fn step(&mut self, dt: f64) -> Result<(), MujocoError> {
+        let n = self.substeps(dt)?;
+        let h = self.timestep();
         let wn = std::f64::consts::TAU * self.servo.natural_frequency_hz;
         let kp = wn * wn;
         let kd = 2.0 * self.servo.damping_ratio * wn;
         let dof = self.joint_names.len();
         let nv = self.mass_matrix.len().isqrt();
         let mut accel = vec![0.0; dof];
-        for _ in 0..n as u64 {
+        for _ in 0..n {
             // step1 computes M(q) and the bias force c(q, q̇) at the current state.
             self.data.step1();
             if dof > 0 {
@@ -441,7 +457,7 @@ impl MujocoWorld {
         // integration; one forward pass makes positions, contacts and F/T readings those of the
         // state the caller reads (cost: one extra pass per tick, not per substep).
         self.data.forward();
-        self.tick_time += n * h;
+        self.tick_time += n as f64 * h;
         let time = self.data.time();
         if (time - self.tick_time).abs() > 1e-9 * self.tick_time.max(1.0) {
             return Err(MujocoError::TimeBase {
@@ -530,6 +546,55 @@ impl MujocoWorld {
             Translation3::new(p[0], p[1], p[2]),
             UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(r)),
         ))
+    }
+
+    /// World pose of the body `name` (any body of the scene or the robot).
+    pub fn body_pose(&self, name: &str) -> Result<Isometry3<f64>, MujocoError> {
+        let id = self.body_id(name)?;
+        let p = self.data.xpos()[id];
+        let q = self.data.xquat()[id];
+        Ok(Isometry3::from_parts(
+            Translation3::new(p[0], p[1], p[2]),
+            UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(q[0], q[1], q[2], q[3])),
+        ))
+    }
+
+    /// The index of body `name` in MuJoCo's model.
+    pub fn body_id(&self, name: &str) -> Result<usize, MujocoError> {
+        self.data
+            .model()
+            .name_to_id(MjtObjBase::mjOBJ_BODY, name)
+            .ok_or_else(|| MujocoError::NotFound {
+                what: "body",
+                name: name.to_string(),
+                hint: format!(" in {}", self.scene_file),
+            })
+    }
+
+    /// The position (`qpos`) of a one-degree-of-freedom joint of the scene or the robot (a
+    /// hinge in rad, a slide in m), e.g. a cork's hinge or a mount's spring.
+    pub fn scene_joint_position(&self, name: &str) -> Result<f64, MujocoError> {
+        let model = self.data.model();
+        let id = model
+            .name_to_id(MjtObjBase::mjOBJ_JOINT, name)
+            .ok_or_else(|| MujocoError::NotFound {
+                what: "joint",
+                name: name.to_string(),
+                hint: format!(" in {}", self.scene_file),
+            })?;
+        use mujoco_rs::mujoco_c::mjtJoint;
+        if !matches!(
+            model.jnt_type()[id],
+            mjtJoint::mjJNT_HINGE | mjtJoint::mjJNT_SLIDE
+        ) {
+            return Err(MujocoError::Scene {
+                file: self.scene_file.clone(),
+                message: format!(
+                    "joint `{name}` is not a hinge or slide joint (record its body instead)"
+                ),
+            });
+        }
+        Ok(self.data.qpos()[model.jnt_qposadr()[id] as usize])
     }
 
     /// World pose of the F/T sensor `name`'s frame.

@@ -110,6 +110,8 @@ pub(crate) struct Checker<'a> {
     environment: Option<crate::contact::Environment>,
     constraint_names: HashMap<String, Span>,
     monitor_names: HashMap<String, Span>,
+    /// `tare on EVENT` events, checked against the monitors' events once all are declared.
+    tare_events: Vec<Ident>,
     output_names: HashMap<String, Span>,
     bound_vars: HashMap<VarId, Span>,
     functions: Vec<UserFunction>,
@@ -117,7 +119,19 @@ pub(crate) struct Checker<'a> {
     call_stack: Vec<usize>,
     /// Function expansions so far (nested calls can grow exponentially; see `MAX_EXPANSIONS`).
     expansions: usize,
+    /// Nesting of [`Checker::eval`] now, and whether its limit was reported.
+    eval_depth: usize,
+    eval_too_deep: bool,
 }
+
+/// Nesting of expression evaluation allowed, user function bodies included: far above any
+/// written task (an expression is limited to [`crate::lang::parser::MAX_OPERATOR_DEPTH`]
+/// operators), low enough to stay fast and small.
+pub(super) const MAX_EVAL_DEPTH: usize = 20_000;
+/// Stack left (bytes) below which evaluation continues on a new stack segment.
+pub(super) const STACK_RED_ZONE: usize = 128 * 1024;
+/// Size of each new stack segment (bytes).
+pub(super) const STACK_GROWTH: usize = 4 * 1024 * 1024;
 
 /// Function expansions allowed per task: far above any hand-written task, low enough that
 /// `f2(x) = f1(x) + f1(x)`-style doubling is refused in well under a second.
@@ -169,11 +183,14 @@ impl<'a> Checker<'a> {
             environment: None,
             constraint_names: HashMap::new(),
             monitor_names: HashMap::new(),
+            tare_events: Vec::new(),
             output_names: HashMap::new(),
             bound_vars: HashMap::new(),
             functions: Vec::new(),
             call_stack: Vec::new(),
             expansions: 0,
+            eval_depth: 0,
+            eval_too_deep: false,
         }
     }
 
@@ -195,6 +212,7 @@ impl<'a> Checker<'a> {
             self.stmt(s);
         }
         self.check_overrides();
+        self.check_tare_events();
         if !self.diags.is_empty() {
             return Err(self.diags);
         }

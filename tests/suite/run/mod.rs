@@ -10,3 +10,4 @@ mod network;
 mod readme_example;
 mod runtime;
 mod solvers;
+mod sweep;
