@@ -9,4 +9,5 @@ mod link_stop;
 mod network;
 mod readme_example;
 mod runtime;
+mod solvers;
 mod sweep;
