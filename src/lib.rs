@@ -71,8 +71,10 @@ pub mod csv;
 pub mod expr;
 pub mod lang;
 pub mod lfd;
+pub mod metrics;
 #[cfg(feature = "mujoco")]
 pub mod mujoco;
+pub mod plot;
 pub mod robot;
 pub mod robots;
 pub mod runtime;

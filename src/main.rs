@@ -30,6 +30,11 @@ enum Command {
     Learn(cli::learn::LearnArgs),
     /// Sample a learned model (optionally conditioned on a position) into a CSV.
     Generate(cli::generate::GenerateArgs),
+    /// Plot a trace (or a demonstration) against time as SVG or PNG, with monitor events.
+    Plot(cli::plot::PlotArgs),
+    /// Force-imitation metrics between demonstrations and executions: equal-mass weighted
+    /// statistics and the Wasserstein-1 distance with a bootstrap confidence interval.
+    Eval(cli::eval::EvalArgs),
 }
 
 fn main() -> ExitCode {
@@ -41,5 +46,7 @@ fn main() -> ExitCode {
         Command::RobotSim(args) => cli::robot_sim::run(&args),
         Command::Learn(args) => cli::learn::run(args),
         Command::Generate(args) => cli::generate::run(args),
+        Command::Plot(args) => cli::plot::run(&args),
+        Command::Eval(args) => cli::eval::run(&args),
     }
 }

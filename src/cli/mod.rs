@@ -1,8 +1,10 @@
 //! Command-line subcommands: each module owns one `tasl` subcommand.
 pub mod assign;
 pub mod check;
+pub mod eval;
 pub mod generate;
 pub mod learn;
+pub mod plot;
 pub mod realtime;
 pub mod robot_sim;
 pub mod run;

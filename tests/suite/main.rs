@@ -14,6 +14,7 @@ mod control;
 mod expr;
 mod lang;
 mod lfd;
+mod metrics;
 #[cfg(feature = "mujoco")]
 mod mujoco;
 #[cfg(feature = "mujoco")]
