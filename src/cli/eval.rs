@@ -153,6 +153,14 @@ fn run_inner(args: &EvalArgs) -> Result<Report, EvalError> {
     }
     let demos = load(&expand(&args.demos)?, &args.demo_column)?;
     let runs = load(&expand(&args.runs)?, &args.column)?;
+    for (what, e) in [("demonstration", &demos), ("execution", &runs)] {
+        if e.len() < 2 {
+            eprintln!(
+                "warning: one {what} only: the bootstrap cannot vary that side, so the \
+                 interval of W1 shows the other side's variability alone"
+            );
+        }
+    }
     let values = |e: &[Episode]| -> Vec<Vec<f64>> { e.iter().map(|e| e.values.clone()).collect() };
     let (u, v) = (values(&demos), values(&runs));
     let su = WeightedSample::equal_mass(&u)?;

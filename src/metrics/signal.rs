@@ -1,5 +1,6 @@
 //! The signal of one episode: a named column, or the force norm.
 
+use super::table::Column;
 use super::{MetricsError, Table};
 use std::path::{Path, PathBuf};
 
@@ -135,14 +136,17 @@ fn named_columns(table: &Table, name: &str) -> Result<(String, Vec<String>), Met
             return Ok((format!("‖{name}‖"), cols));
         }
     }
-    if table.column(name).is_some() {
-        // A text column, e.g. `event`.
-        return Err(MetricsError::TextColumn {
+    match table.column(name) {
+        Some(Column::Text(_)) => Err(MetricsError::TextColumn {
             file: table.file().to_path_buf(),
             column: name.to_string(),
-        });
+        }),
+        Some(_) => Err(MetricsError::EmptyEpisode {
+            file: table.file().to_path_buf(),
+            signal: name.to_string(),
+        }),
+        None => Err(table.unknown_column(name)),
     }
-    Err(table.unknown_column(name))
 }
 
 #[cfg(test)]
@@ -166,7 +170,7 @@ mod tests {
 
     #[test]
     fn unknown_and_missing_columns_are_errors() {
-        let t = table("time,f_normal,event\n0,1,\n");
+        let t = table("time,f_normal,event\n0,1,\n1,2,hit\n");
         let e = episode_signal(&t, &SignalChoice::Column("f_norml".into())).unwrap_err();
         assert!(e.to_string().contains("did you mean `f_normal`"), "{e}");
         let e = episode_signal(&t, &SignalChoice::ForceNorm).unwrap_err();

@@ -16,6 +16,9 @@ pub enum Column {
     Numbers(Vec<f64>),
     /// Text fields, as written.
     Text(Vec<String>),
+    /// Only empty fields: a trace's `event` column when no event fired, or an output that
+    /// was never evaluated. Neither numbers nor text.
+    Empty,
 }
 
 /// The columns of a CSV file, by name.
@@ -91,8 +94,7 @@ impl Table {
         let columns = (0..names.len())
             .map(|k| match numeric[k] {
                 Some(true) => Column::Numbers(std::mem::take(&mut numbers[k])),
-                // An all-empty column has no numbers to offer but is not text either.
-                None => Column::Numbers(vec![f64::NAN; rows]),
+                None => Column::Empty,
                 Some(false) => Column::Text(raw[k].iter().map(|s| s.to_string()).collect()),
             })
             .collect();
@@ -131,7 +133,7 @@ impl Table {
     pub fn numbers(&self, name: &str) -> Option<&[f64]> {
         match self.column(name)? {
             Column::Numbers(x) => Some(x),
-            Column::Text(_) => None,
+            _ => None,
         }
     }
 
@@ -139,7 +141,7 @@ impl Table {
     pub fn text(&self, name: &str) -> Option<&[String]> {
         match self.column(name)? {
             Column::Text(x) => Some(x),
-            Column::Numbers(_) => None,
+            _ => None,
         }
     }
 
@@ -169,12 +171,13 @@ mod tests {
 
     #[test]
     fn numeric_text_and_empty_columns() {
-        let t = Table::parse(Path::new("a.csv"), "time,x,event\n0,1,\n0.5,,hit\n").unwrap();
+        let t = Table::parse(Path::new("a.csv"), "time,x,event,none\n0,1,,\n0.5,,hit,\n").unwrap();
         assert_eq!(t.rows(), 2);
         assert_eq!(t.numbers("time"), Some(&[0.0, 0.5][..]));
         assert!(t.numbers("x").unwrap()[1].is_nan());
         assert_eq!(t.text("event").unwrap(), ["", "hit"]);
         assert_eq!(t.numeric_names().collect::<Vec<_>>(), ["time", "x"]);
+        assert_eq!(t.column("none"), Some(&Column::Empty));
     }
 
     #[test]

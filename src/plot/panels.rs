@@ -1,7 +1,7 @@
 //! Choosing a trace's columns for the panels of a plot.
 
 use super::PlotError;
-use crate::metrics::Table;
+use crate::metrics::{MetricsError, Table};
 use crate::suggest::did_you_mean;
 
 /// One panel: a title and the numeric columns drawn in it.
@@ -136,7 +136,7 @@ pub fn panels_from_patterns(table: &Table, patterns: &[String]) -> Result<Vec<Pa
                 } else {
                     did_you_mean(pattern, table.names().iter().map(String::as_str))
                 };
-                return Err(crate::metrics::MetricsError::UnknownColumn {
+                return Err(MetricsError::UnknownColumn {
                     file: table.file().to_path_buf(),
                     column: pattern.to_string(),
                     hint: hint.map(str::to_string),
@@ -145,13 +145,21 @@ pub fn panels_from_patterns(table: &Table, patterns: &[String]) -> Result<Vec<Pa
             }
             for name in matched {
                 if table.numbers(name).is_none() {
-                    // A pattern may sweep over `event`; a text column named alone is an error.
+                    // A pattern may sweep over `event`; a column named alone must have numbers.
                     if pattern.contains('*') {
                         continue;
                     }
-                    return Err(crate::metrics::MetricsError::TextColumn {
-                        file: table.file().to_path_buf(),
-                        column: name.clone(),
+                    let file = table.file().to_path_buf();
+                    return Err(if table.text(name).is_some() {
+                        MetricsError::TextColumn {
+                            file,
+                            column: name.clone(),
+                        }
+                    } else {
+                        MetricsError::EmptyEpisode {
+                            file,
+                            signal: name.clone(),
+                        }
                     }
                     .into());
                 }

@@ -393,3 +393,30 @@ fn eval_errors_name_file_row_and_column() {
         text(&o)
     );
 }
+
+#[test]
+fn a_trace_without_events_plots_no_event_series() {
+    let dir = tempfile::tempdir().unwrap();
+    let trace = dir.path().join("quiet.csv");
+    std::fs::write(
+        &trace,
+        "time,f_normal,never,event\n0,1,,\n0.1,2,,\n0.2,3,,\n",
+    )
+    .unwrap();
+    let out = dir.path().join("quiet.svg");
+    let o = tasl(&["plot", s(&trace), "-o", s(&out)]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(
+        text(&o).contains("1 panel, 0 event/phase markers"),
+        "{}",
+        text(&o)
+    );
+    let doc = std::fs::read_to_string(&out).unwrap();
+    assert!(doc.contains("f_normal") && !doc.contains(">event<") && !doc.contains(">never<"));
+    let o = tasl(&["plot", s(&trace), "--columns", "never"]);
+    assert!(
+        !o.status.success() && text(&o).contains("no finite value of `never`"),
+        "{}",
+        text(&o)
+    );
+}
