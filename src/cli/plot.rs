@@ -38,10 +38,11 @@ fn run_inner(args: &PlotArgs) -> Result<(PathBuf, usize, usize), PlotError> {
     } else {
         plot::panels_from_patterns(&table, &args.columns)?
     };
-    let markers = plot::markers(&table)?;
+    let mut markers = plot::markers(&table)?;
     let time = table
         .numbers(plot::time_column(&table)?)
         .expect("the time column is numeric");
+    markers.extend(exit_marker(&args.trace, time));
     let drawn: Vec<TracePanel> = panels
         .iter()
         .map(|p| TracePanel {
@@ -64,6 +65,22 @@ fn run_inner(args: &PlotArgs) -> Result<(PathBuf, usize, usize), PlotError> {
         .unwrap_or_else(|| args.trace.display().to_string());
     plot::render_trace(&out, &title, time, &drawn, &markers)?;
     Ok((out, panels.len(), markers.len()))
+}
+
+/// An exit monitor stops the run without writing to the `event` column; the `summary.json`
+/// that `tasl run` writes beside the trace names it (`stop_reason: "monitor:NAME"`). Marked at
+/// the last time; nothing if there is no such summary.
+fn exit_marker(trace: &std::path::Path, time: &[f64]) -> Option<plot::Marker> {
+    let summary = trace.with_file_name("summary.json");
+    let doc: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(summary).ok()?).ok()?;
+    let name = doc["stop_reason"].as_str()?.strip_prefix("monitor:")?;
+    let last = *time.iter().rev().find(|t| t.is_finite())?;
+    Some(plot::Marker {
+        time: last,
+        label: format!("{name} (exit)"),
+        phase: false,
+    })
 }
 
 /// Runs `tasl plot`: exit 0 after writing the figure, 1 with the error on stderr.

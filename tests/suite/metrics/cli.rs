@@ -420,3 +420,21 @@ fn a_trace_without_events_plots_no_event_series() {
         text(&o)
     );
 }
+
+#[test]
+fn an_exit_monitor_from_the_summary_is_marked() {
+    let dir = tempfile::tempdir().unwrap();
+    let trace = dir.path().join("trace.csv");
+    write_trace(&trace, 200, 5.0, false);
+    std::fs::write(
+        dir.path().join("summary.json"),
+        r#"{"stop_reason": "monitor:finished", "ticks": 200}"#,
+    )
+    .unwrap();
+    let out = dir.path().join("t.svg");
+    let o = tasl(&["plot", s(&trace), "-o", s(&out)]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(text(&o).contains("2 event/phase markers"), "{}", text(&o));
+    let doc = std::fs::read_to_string(&out).unwrap();
+    assert!(doc.contains("finished (exit)") && doc.contains("touched"));
+}
