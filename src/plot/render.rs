@@ -3,6 +3,7 @@
 use super::{Marker, PlotError};
 use plotters::coord::Shift;
 use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
 use std::path::Path;
 use std::sync::Once;
 
@@ -264,7 +265,15 @@ fn draw_trace<DB: DrawingBackend>(
                     m.label.clone(),
                     // Staggered, so that labels of simultaneous markers do not overlap.
                     (m.time, hi - (j % 4) as f64 * 0.12 * (hi - lo)),
-                    (FONT, 11).into_font().color(&color),
+                    // Labels right of the middle end at their line, so they stay inside.
+                    (FONT, 11).into_font().color(&color).pos(Pos::new(
+                        if m.time > 0.5 * (t_range.0 + t_range.1) {
+                            HPos::Right
+                        } else {
+                            HPos::Left
+                        },
+                        VPos::Top,
+                    )),
                 )))?;
             }
         }
