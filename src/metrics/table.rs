@@ -3,7 +3,8 @@
 //! Read with the crate's CSV reader ([`crate::csv`]). A column is numeric when its first
 //! non-empty field is a number; every later field of it must then be a number or empty (an
 //! empty field, which traces write for a non-finite value, reads as NaN). Other columns (a
-//! trace's `event`, a text `phase`) are kept as text.
+//! trace's `event`, always, and a text `phase`) are kept as text; a column of empty fields
+//! only is [`Column::Empty`].
 
 use super::MetricsError;
 use crate::csv::Csv;
@@ -16,8 +17,7 @@ pub enum Column {
     Numbers(Vec<f64>),
     /// Text fields, as written.
     Text(Vec<String>),
-    /// Only empty fields: a trace's `event` column when no event fired, or an output that
-    /// was never evaluated. Neither numbers nor text.
+    /// Only empty fields (an output that was never evaluated): neither numbers nor text.
     Empty,
 }
 
@@ -53,8 +53,12 @@ impl Table {
                 });
             }
         }
-        // None until the column's first non-empty field decides its kind.
-        let mut numeric: Vec<Option<bool>> = vec![None; names.len()];
+        // None until the column's first non-empty field decides its kind. A trace's `event`
+        // column is text even if an event were called `inf` or `nan`.
+        let mut numeric: Vec<Option<bool>> = names
+            .iter()
+            .map(|n| (n == "event").then_some(false))
+            .collect();
         let mut raw: Vec<Vec<&str>> = vec![Vec::new(); names.len()];
         let mut numbers: Vec<Vec<f64>> = vec![Vec::new(); names.len()];
         let mut fields = Vec::new();
@@ -66,7 +70,10 @@ impl Table {
             })?;
             rows += 1;
             for (k, f) in fields.iter().enumerate() {
-                raw[k].push(f);
+                // Text is kept only for columns that are not (yet) known to be numeric.
+                if numeric[k] != Some(true) {
+                    raw[k].push(f);
+                }
                 if f.is_empty() {
                     numbers[k].push(f64::NAN);
                     continue;
@@ -76,6 +83,9 @@ impl Table {
                     (None, p) => {
                         numeric[k] = Some(p.is_some());
                         numbers[k].push(p.unwrap_or(f64::NAN));
+                        if p.is_some() {
+                            raw[k] = Vec::new();
+                        }
                     }
                     (Some(true), Some(x)) => numbers[k].push(x),
                     (Some(true), None) => {
@@ -178,6 +188,8 @@ mod tests {
         assert_eq!(t.text("event").unwrap(), ["", "hit"]);
         assert_eq!(t.numeric_names().collect::<Vec<_>>(), ["time", "x"]);
         assert_eq!(t.column("none"), Some(&Column::Empty));
+        let t = Table::parse(Path::new("a.csv"), "time,event\n0,\n1,nan\n").unwrap();
+        assert_eq!(t.text("event").unwrap(), ["", "nan"]);
     }
 
     #[test]
