@@ -557,6 +557,16 @@ pub fn execute(args: &RunArgs) -> Result<Finished, RunError> {
         None => Vec::new(),
     };
     let warning_nodes = ctrl.task().graph().user_node_objects();
+    let limits = ctrl.task().limits();
+    let gain_warning = (limits.position && limits.gain * args.dt > 1.0).then(|| {
+        format!(
+            "limits gain {} with --dt {} s: K·dt > 1 would step past the position limits; \
+             the limit rows act with the gain 1/dt = {}",
+            limits.gain,
+            args.dt,
+            1.0 / args.dt
+        )
+    });
     let mut stepper = Stepper::new(ctrl, joints.clone(), settings)?;
     if let (Some(replay), Some(timeout)) = (&replay, args.input_timeout) {
         for input in replay.channels() {
@@ -673,7 +683,10 @@ pub fn execute(args: &RunArgs) -> Result<Finished, RunError> {
         link: link.as_ref().map(LinkSession::link_summary),
         realtime: link.as_ref().and_then(LinkSession::pacing_summary),
         scene: super::run_mujoco::write_scene_record(scene_record.as_ref(), &args.out)?,
-        warnings: warning_nodes.iter().flat_map(|n| n.warnings()).collect(),
+        warnings: gain_warning
+            .into_iter()
+            .chain(warning_nodes.iter().flat_map(|n| n.warnings()))
+            .collect(),
     };
     for w in &summary.warnings {
         eprintln!("warning: {w}");

@@ -175,7 +175,10 @@ impl MotionLimits {
         let mut b = v;
         if let Some((lo, hi)) = j.position {
             let q = state.positions[var.index()];
-            let (mut pl, mut pu) = (self.gain * (lo - q), self.gain * (hi - q));
+            // With explicit Euler at dt a row K·(hi − q) keeps q inside only while K·dt ≤ 1;
+            // a larger gain would overshoot the limit, so it acts as 1/dt (`tasl run` warns).
+            let k = self.gain.min(1.0 / state.dt);
+            let (mut pl, mut pu) = (k * (lo - q), k * (hi - q));
             // Outside, K · excess alone would only approach the limit exponentially; a small
             // extra speed brings the joint inside in finite time.
             if q > hi {

@@ -310,3 +310,40 @@ fn randomized_runs_respect_position_velocity_and_acceleration_limits() {
     let panda = randomized("panda.urdf", "panda_hand", 1.2, 200, 9);
     eprintln!("worst |Δq̇|/(a·dt): planar {planar:.9}, panda {panda:.9}");
 }
+
+/// A position-limit gain with K·dt > 1 would step past the limit (explicit Euler overshoots
+/// by (K·dt − 1)·(q − lo) each tick); it acts as 1/dt, so the limit holds exactly. Joint 4 of
+/// the Panda is driven hard at its upper limit, with acceleration limits off so the braking
+/// rows do not hide the position rows.
+#[test]
+fn a_position_gain_above_one_over_dt_never_crosses_the_limit() {
+    let task = r#"
+robot arm = urdf("../urdf/panda.urdf") initial [0, -0.3, 0, -1.0, 0, 1.2, 0.785]
+constraint push: error arm.joint("panda_joint4") = 1.0 gain 50 weight 1
+limits gain 2000 acceleration off
+"#;
+    let loaded = load(task);
+    let q4 = loaded
+        .joints
+        .iter()
+        .find(|(n, _)| n == "panda_joint4")
+        .map(|(_, v)| *v)
+        .unwrap();
+    let hi = loaded.task.graph().variables()[q4.index()]
+        .position_limits
+        .unwrap()
+        .1;
+    let settings = ControllerSettings {
+        damping: 0.0,
+        ..ControllerSettings::default()
+    };
+    let mut ctrl = Controller::new(loaded.task, &settings).unwrap();
+    let run = simulate(&mut ctrl, 1.0, 0.001);
+    assert_eq!(run.failed, 0);
+    let top = run.q.iter().map(|q| q[q4.index()]).fold(f64::MIN, f64::max);
+    assert!(top <= hi + 1e-12, "joint 4 reached {top}, limit {hi}");
+    assert!(
+        top > hi - 1e-3,
+        "the joint reaches its limit: {top} vs {hi}"
+    );
+}

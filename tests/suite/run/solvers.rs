@@ -117,3 +117,42 @@ fn every_example_gives_the_same_trajectory_on_both_solvers() {
     }
     assert!(bad.is_empty(), "{bad:#?}");
 }
+
+/// A task of soft rows and box bounds only is feasible by construction, so no tick may fail,
+/// at pose weights of 100 and 1e4, reaching a goal or straining at the joint limits for one
+/// out of reach. (Heavy weights once made Clarabel stop with MaxIterations on most ticks; on
+/// these tasks neither solver fails today, so this guards the property rather than showing a
+/// fix.)
+#[test]
+fn soft_only_tasks_with_heavy_weights_never_fail() {
+    let dir = tempfile::tempdir().unwrap();
+    let urdf = crate::run_common::root().join("urdf/panda.urdf");
+    for (goal, what) in [
+        ("vector(0.45, 0.1, 0.4)", "reachable"),
+        ("vector(1.5, 0.0, 0.3)", "out of reach"),
+    ] {
+        for weight in ["100", "1e4"] {
+            let task = dir.path().join("heavy.task");
+            std::fs::write(
+                &task,
+                format!(
+                    r#"robot arm = urdf("{}") initial [0, -0.3, 0, -2.2, 0, 2.0, 0.8]
+let tcp = arm.frame("tcp")
+let goal = frame(rot_x(pi) * rot_z(0.3), {goal})
+constraint reach: error tcp = goal gain 4 weight {weight}
+constraint posture: error arm.joints() = [0, -0.3, 0, -2.2, 0, 2.0, 0.8] gain 1 weight 0.01
+duration 1
+"#,
+                    urdf.display()
+                ),
+            )
+            .unwrap();
+            let out = dir.path().join(format!("out-{what}-{weight}"));
+            let o = crate::run_common::tasl_run(&task, &out, &["-q"]);
+            assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+            let s = crate::run_common::summary(&out);
+            assert_eq!(s["ticks"], 1001, "{s}");
+            assert_eq!(s["solver_failures"], 0, "{what} goal, weight {weight}: {s}");
+        }
+    }
+}
