@@ -9,10 +9,7 @@
 //! that everything else reproduces the recorded behaviour exactly.
 
 use std::path::{Path, PathBuf};
-use tasl::control::{Controller, ControllerSettings};
-use tasl::robots::KinematicArm;
-use tasl::runtime::trace::TraceRecorder;
-use tasl::runtime::{Runner, SimClock, Stepper, StepperSettings};
+use tasl::control::ControllerSettings;
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -35,31 +32,8 @@ fn run(task: &Path) -> (String, u64, String) {
         },
         ..ControllerSettings::default()
     };
-    let duration = loaded.duration.unwrap_or(10.0);
-    let features = loaded.features.clone();
-    let joints = loaded.joints.clone();
-    let ctrl = Controller::new(loaded.task, &settings).unwrap();
-    let q0 = joints
-        .iter()
-        .map(|(_, v)| ctrl.positions()[v.index()])
-        .collect();
-    let mut arm = KinematicArm::new(joints.iter().map(|(n, _)| n.clone()).collect(), q0).unwrap();
-    let settings = StepperSettings {
-        max_consecutive_failures: 10,
-    };
-    let mut stepper = Stepper::new(ctrl, joints, settings).unwrap();
-    let mut trace = TraceRecorder::new(Vec::new(), &stepper, &features).unwrap();
-    let out = Runner::new(duration)
-        .run(
-            &mut stepper,
-            &mut arm,
-            &mut SimClock::new(0.001),
-            &mut [],
-            &mut [&mut trace],
-        )
-        .unwrap();
-    let text = String::from_utf8(trace.finish().unwrap()).unwrap();
-    (text, out.ticks, out.stop.to_string())
+    let r = crate::run_common::run_in_process(loaded, &settings);
+    (r.trace, r.ticks, r.stop)
 }
 
 fn same_cell(a: &str, b: &str) -> bool {

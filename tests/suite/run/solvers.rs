@@ -5,10 +5,7 @@
 //! never falls back to Clarabel on them.
 
 use std::path::{Path, PathBuf};
-use tasl::control::{Controller, ControllerSettings};
-use tasl::robots::KinematicArm;
-use tasl::runtime::trace::TraceRecorder;
-use tasl::runtime::{Runner, SimClock, Stepper, StepperSettings};
+use tasl::control::ControllerSettings;
 use tasl::solver::{SolverKind, SolverSettings};
 
 fn tasks() -> Vec<PathBuf> {
@@ -40,32 +37,8 @@ fn run(task: &Path, solver: SolverKind) -> (String, u64, String, u64) {
         solver: tight,
         ..ControllerSettings::default()
     };
-    let duration = loaded.duration.unwrap_or(10.0);
-    let features = loaded.features.clone();
-    let joints = loaded.joints.clone();
-    let ctrl = Controller::new(loaded.task, &settings).unwrap();
-    let q0 = joints
-        .iter()
-        .map(|(_, v)| ctrl.positions()[v.index()])
-        .collect();
-    let mut arm = KinematicArm::new(joints.iter().map(|(n, _)| n.clone()).collect(), q0).unwrap();
-    let settings = StepperSettings {
-        max_consecutive_failures: 10,
-    };
-    let mut stepper = Stepper::new(ctrl, joints, settings).unwrap();
-    let mut trace = TraceRecorder::new(Vec::new(), &stepper, &features).unwrap();
-    let out = Runner::new(duration)
-        .run(
-            &mut stepper,
-            &mut arm,
-            &mut SimClock::new(0.001),
-            &mut [],
-            &mut [&mut trace],
-        )
-        .unwrap();
-    let fallbacks = stepper.controller().solver_fallbacks();
-    let text = String::from_utf8(trace.finish().unwrap()).unwrap();
-    (text, out.ticks, out.stop.to_string(), fallbacks)
+    let r = crate::run_common::run_in_process(loaded, &settings);
+    (r.trace, r.ticks, r.stop, r.fallbacks)
 }
 
 #[test]

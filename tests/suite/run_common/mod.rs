@@ -170,3 +170,55 @@ pub fn panda_tcp(q: &[f64]) -> (Matrix3<f64>, Vector3<f64>) {
         t.translation.vector,
     )
 }
+
+/// A run made in-process through the library.
+pub struct InProcessRun {
+    /// trace.csv as text.
+    pub trace: String,
+    /// Ticks run.
+    pub ticks: u64,
+    /// The stop reason, as summary.json writes it.
+    pub stop: String,
+    /// Ticks the fast QP path handed to Clarabel.
+    pub fallbacks: u64,
+}
+
+/// Runs `loaded` in-process as `tasl run` does by default on the built-in arm (runner,
+/// kinematic arm, trace recorder, dt = 0.001 s, 10 consecutive failures), with `settings`.
+pub fn run_in_process(
+    loaded: tasl::lang::LoadedTask,
+    settings: &tasl::control::ControllerSettings,
+) -> InProcessRun {
+    use tasl::runtime::{Runner, SimClock, Stepper, StepperSettings};
+    let duration = loaded.duration.unwrap_or(10.0);
+    let features = loaded.features.clone();
+    let joints = loaded.joints.clone();
+    let ctrl = tasl::control::Controller::new(loaded.task, settings).unwrap();
+    let q0 = joints
+        .iter()
+        .map(|(_, v)| ctrl.positions()[v.index()])
+        .collect();
+    let names = joints.iter().map(|(n, _)| n.clone()).collect();
+    let mut arm = tasl::robots::KinematicArm::new(names, q0).unwrap();
+    let stepper_settings = StepperSettings {
+        max_consecutive_failures: 10,
+    };
+    let mut stepper = Stepper::new(ctrl, joints, stepper_settings).unwrap();
+    let mut trace =
+        tasl::runtime::trace::TraceRecorder::new(Vec::new(), &stepper, &features).unwrap();
+    let out = Runner::new(duration)
+        .run(
+            &mut stepper,
+            &mut arm,
+            &mut SimClock::new(0.001),
+            &mut [],
+            &mut [&mut trace],
+        )
+        .unwrap();
+    InProcessRun {
+        trace: String::from_utf8(trace.finish().unwrap()).unwrap(),
+        ticks: out.ticks,
+        stop: out.stop.to_string(),
+        fallbacks: stepper.controller().solver_fallbacks(),
+    }
+}
