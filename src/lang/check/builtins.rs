@@ -215,6 +215,56 @@ pub(crate) static BUILTINS: &[Builtin] = &[
         "absolute value",
     ),
     row(
+        "floor",
+        &[X],
+        Returns::Is(S),
+        |g, a| {
+            g.call(crate::expr::rounding::floor(), &[sc(a, 0)?])
+                .map(Into::into)
+        },
+        "the largest integer ≤ x (zero derivative)",
+    ),
+    row(
+        "ceil",
+        &[X],
+        Returns::Is(S),
+        |g, a| {
+            g.call(crate::expr::rounding::ceil(), &[sc(a, 0)?])
+                .map(Into::into)
+        },
+        "the smallest integer ≥ x (zero derivative)",
+    ),
+    row(
+        "round",
+        &[X],
+        Returns::Is(S),
+        |g, a| {
+            g.call(crate::expr::rounding::round(), &[sc(a, 0)?])
+                .map(Into::into)
+        },
+        "the nearest integer, halves away from zero (zero derivative)",
+    ),
+    row(
+        "sign",
+        &[X],
+        Returns::Is(S),
+        |g, a| {
+            g.call(crate::expr::rounding::sign(), &[sc(a, 0)?])
+                .map(Into::into)
+        },
+        "−1, 0 or 1 (zero derivative)",
+    ),
+    row(
+        "fmod",
+        &[("a", Param::Is(S)), ("b", Param::Is(S))],
+        Returns::Is(S),
+        |g, a| {
+            g.call(crate::expr::rounding::fmod(), &[sc(a, 0)?, sc(a, 1)?])
+                .map(Into::into)
+        },
+        "a − b·trunc(a/b), the remainder with the sign of a (C's fmod)",
+    ),
+    row(
         "atan2",
         &[Y, X],
         Returns::Is(S),

@@ -814,3 +814,103 @@ fn evaluator_for_roots_computes_what_the_roots_need() {
     // never computed: still the zero it was allocated with
     assert_eq!(ev.scalar(unrelated), 0.0);
 }
+
+/// `floor`, `ceil`, `round`, `sign` and `fmod` against Rust's own functions and C's fmod
+/// semantics, their derivatives against central differences away from the jumps, and the
+/// language builtins reach the same functions.
+#[test]
+fn rounding_functions_and_fmod() {
+    use tasl::expr::rounding;
+    use tasl::expr::{Evaluator, ExprGraph, Type, VarInfo, VarKind};
+    let cases = [
+        (2.7, 0.8),
+        (-2.7, 0.8),
+        (2.7, -0.8),
+        (-0.3, 2.0),
+        (5.3, 1.1),
+        (0.4, 3.0),
+    ];
+    for (a0, b0) in cases {
+        let value_and_grad = |a: f64, b: f64| {
+            let mut g = ExprGraph::new();
+            let (_, a_) = g.add_variable(VarInfo::new("a", VarKind::Feature, a));
+            let (_, b_) = g.add_variable(VarInfo::new("b", VarKind::Feature, b));
+            let outs = [
+                g.call(rounding::floor(), &[a_]).unwrap(),
+                g.call(rounding::ceil(), &[a_]).unwrap(),
+                g.call(rounding::round(), &[a_]).unwrap(),
+                g.call(rounding::sign(), &[a_]).unwrap(),
+                g.call(rounding::fmod(), &[a_, b_]).unwrap(),
+            ];
+            let mut ev = Evaluator::for_all(&g);
+            ev.evaluate(&g, 0.0);
+            outs.map(|o| {
+                let v = ev.raw_value(o.id(), Type::Scalar)[0];
+                let t = ev.tangent(o.id(), Type::Scalar, 0);
+                (v, [t[0], ev.tangent(o.id(), Type::Scalar, 1)[0]])
+            })
+        };
+        let r = value_and_grad(a0, b0);
+        let sign = if a0 > 0.0 {
+            1.0
+        } else if a0 < 0.0 {
+            -1.0
+        } else {
+            0.0
+        };
+        let expected = [
+            a0.floor(),
+            a0.ceil(),
+            a0.round(),
+            sign,
+            a0 - b0 * (a0 / b0).trunc(),
+        ];
+        for (k, (&(v, _), want)) in r.iter().zip(expected).enumerate() {
+            assert!(
+                (v - want).abs() < 1e-12,
+                "case ({a0}, {b0}) fn {k}: {v} vs {want}"
+            );
+        }
+        // fmod keeps the sign of a.
+        assert!(r[4].0 == 0.0 || r[4].0.signum() == a0.signum());
+        // Derivatives: central differences (no case sits on a jump).
+        let h = 1e-6;
+        for k in 0..5 {
+            let da =
+                (value_and_grad(a0 + h, b0)[k].0 - value_and_grad(a0 - h, b0)[k].0) / (2.0 * h);
+            let db =
+                (value_and_grad(a0, b0 + h)[k].0 - value_and_grad(a0, b0 - h)[k].0) / (2.0 * h);
+            let (_, grad) = r[k];
+            assert!(
+                (grad[0] - da).abs() < 1e-6 && (grad[1] - db).abs() < 1e-6,
+                "case ({a0}, {b0}) fn {k}: AD {grad:?}, FD [{da}, {db}]"
+            );
+        }
+    }
+    // Literal values at the ties and signs: halves round away from zero, fmod keeps a's sign.
+    let mut g0 = [0.0];
+    let mut g1 = [0.0, 0.0];
+    for (x, floor, ceil, round, sign) in [
+        (0.5, 0.0, 1.0, 1.0, 1.0),
+        (-0.5, -1.0, -0.0, -1.0, -1.0),
+        (2.5, 2.0, 3.0, 3.0, 1.0),
+        (0.0, 0.0, 0.0, 0.0, 0.0),
+    ] {
+        assert_eq!(rounding::floor().eval(&[x], &mut g0), floor);
+        assert_eq!(rounding::ceil().eval(&[x], &mut g0), ceil);
+        assert_eq!(rounding::round().eval(&[x], &mut g0), round);
+        assert_eq!(rounding::sign().eval(&[x], &mut g0), sign);
+    }
+    assert_eq!(rounding::fmod().eval(&[-7.0, 3.0], &mut g1), -1.0);
+    assert_eq!(rounding::fmod().eval(&[7.0, -3.0], &mut g1), 1.0);
+    assert!(rounding::fmod().eval(&[1.0, 0.0], &mut g1).is_nan());
+    // The language's builtins are these functions.
+    let t = tasl::lang::load_source(
+        std::path::Path::new("r.task"),
+        "feature a = 2.7\noutput r = floor(a) + ceil(a) + round(a) + sign(a) + fmod(a, 0.8)\n",
+        std::path::Path::new("."),
+        &[],
+    )
+    .unwrap();
+    assert_eq!(t.task.outputs().len(), 1);
+}
