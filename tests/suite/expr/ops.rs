@@ -875,12 +875,11 @@ fn rounding_functions_and_fmod() {
         assert!(r[4].0 == 0.0 || r[4].0.signum() == a0.signum());
         // Derivatives: central differences (no case sits on a jump).
         let h = 1e-6;
-        for k in 0..5 {
-            let da =
-                (value_and_grad(a0 + h, b0)[k].0 - value_and_grad(a0 - h, b0)[k].0) / (2.0 * h);
-            let db =
-                (value_and_grad(a0, b0 + h)[k].0 - value_and_grad(a0, b0 - h)[k].0) / (2.0 * h);
-            let (_, grad) = r[k];
+        let (ap, am) = (value_and_grad(a0 + h, b0), value_and_grad(a0 - h, b0));
+        let (bp, bm) = (value_and_grad(a0, b0 + h), value_and_grad(a0, b0 - h));
+        for (k, &(_, grad)) in r.iter().enumerate() {
+            let da = (ap[k].0 - am[k].0) / (2.0 * h);
+            let db = (bp[k].0 - bm[k].0) / (2.0 * h);
             assert!(
                 (grad[0] - da).abs() < 1e-6 && (grad[1] - db).abs() < 1e-6,
                 "case ({a0}, {b0}) fn {k}: AD {grad:?}, FD [{da}, {db}]"
