@@ -167,11 +167,7 @@ pub fn robot(
         std::fs::read_to_string(scene).map_err(|e| err(format!("{file}: cannot read: {e}")))?;
     let text = super::scene_template::instantiate(&text, &file, &args.scene_set)
         .map_err(|e| err(e.to_string()))?;
-    let dir = scene
-        .canonicalize()
-        .ok()
-        .and_then(|p| p.parent().map(std::path::Path::to_path_buf))
-        .unwrap_or_else(|| std::path::PathBuf::from("."));
+    let dir = MujocoWorld::scene_dir(scene);
     let world =
         MujocoWorld::from_scene_str(&text, &file, &dir, options).map_err(|e| err(e.to_string()))?;
     // Refuse a tick that is not whole MuJoCo steps before the run starts, not at its first tick.

@@ -66,7 +66,8 @@ pub struct SweepArgs {
     pub run_options: Vec<String>,
 }
 
-fn parse_axis(s: &str) -> Result<(String, Vec<String>), String> {
+/// Parse `--scene-grid NAME=V1,V2,...` (any text without commas).
+pub fn parse_scene_axis(s: &str) -> Result<(String, Vec<String>), String> {
     match s.split_once('=') {
         Some((n, vs)) if !n.trim().is_empty() && !vs.trim().is_empty() => Ok((
             n.trim().to_string(),
@@ -78,7 +79,7 @@ fn parse_axis(s: &str) -> Result<(String, Vec<String>), String> {
 
 /// Parse `--grid NAME=V1,V2,...` (finite numbers).
 pub fn parse_param_axis(s: &str) -> Result<(String, Vec<f64>), String> {
-    let (name, values) = parse_axis(s)?;
+    let (name, values) = parse_scene_axis(s)?;
     let values = values
         .iter()
         .map(|v| {
@@ -89,11 +90,6 @@ pub fn parse_param_axis(s: &str) -> Result<(String, Vec<f64>), String> {
         })
         .collect::<Result<_, _>>()?;
     Ok((name, values))
-}
-
-/// Parse `--scene-grid NAME=V1,V2,...` (any text without commas).
-pub fn parse_scene_axis(s: &str) -> Result<(String, Vec<String>), String> {
-    parse_axis(s)
 }
 
 /// A condition on a number in summary.json.
@@ -219,30 +215,28 @@ fn cells(args: &SweepArgs) -> Vec<Cell> {
         scene: vec![],
     }];
     for (name, values) in &args.grid {
-        cells = cells
-            .into_iter()
-            .flat_map(|c| {
-                values.iter().map(move |v| {
-                    let mut c = c.clone();
-                    c.params.push((name.clone(), *v));
-                    c
-                })
-            })
-            .collect();
+        cells = times(cells, values, |c, v| c.params.push((name.clone(), *v)));
     }
     for (name, values) in &args.scene_grid {
-        cells = cells
-            .into_iter()
-            .flat_map(|c| {
-                values.iter().map(move |v| {
-                    let mut c = c.clone();
-                    c.scene.push((name.clone(), v.clone()));
-                    c
-                })
-            })
-            .collect();
+        cells = times(cells, values, |c, v| {
+            c.scene.push((name.clone(), v.clone()))
+        });
     }
     cells
+}
+
+/// Every cell once per value of one more axis, `set` adding the value to the cell.
+fn times<T>(cells: Vec<Cell>, values: &[T], set: impl Fn(&mut Cell, &T)) -> Vec<Cell> {
+    cells
+        .iter()
+        .flat_map(|c| {
+            values.iter().map(|v| {
+                let mut c = c.clone();
+                set(&mut c, v);
+                c
+            })
+        })
+        .collect()
 }
 
 /// The value following `--name` (or in `--name=value`) among the run options.

@@ -34,26 +34,21 @@ impl ScalarFunction for Rounding {
 
     fn eval(&self, args: &[f64], grad: &mut [f64]) -> f64 {
         let x = args[0];
+        grad[0] = 0.0;
         match self {
-            Rounding::Floor | Rounding::Ceil | Rounding::Round | Rounding::Sign => {
-                grad[0] = 0.0;
-                match self {
-                    Rounding::Floor => x.floor(),
-                    Rounding::Ceil => x.ceil(),
-                    // Half away from zero, as C's and Lua's round.
-                    Rounding::Round => x.round(),
-                    _ if x > 0.0 => 1.0,
-                    _ if x < 0.0 => -1.0,
-                    _ => 0.0,
-                }
-            }
+            Rounding::Floor => x.floor(),
+            Rounding::Ceil => x.ceil(),
+            // Half away from zero, as C's and Lua's round.
+            Rounding::Round => x.round(),
+            Rounding::Sign if x > 0.0 => 1.0,
+            Rounding::Sign if x < 0.0 => -1.0,
+            Rounding::Sign => 0.0,
             Rounding::Fmod => {
                 // C's fmod (and eTaSL's): a − b·trunc(a/b), the sign of a; NaN for b = 0,
                 // which the tick then reports as a non-finite value.
                 let (a, b) = (x, args[1]);
-                let q = (a / b).trunc();
                 grad[0] = 1.0;
-                grad[1] = -q;
+                grad[1] = -(a / b).trunc();
                 a % b
             }
         }

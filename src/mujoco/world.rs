@@ -186,12 +186,16 @@ impl MujocoWorld {
             file: file.clone(),
             source,
         })?;
-        let dir = scene
+        MujocoWorld::from_scene_str(&text, &file, &MujocoWorld::scene_dir(scene), options)
+    }
+
+    /// The folder a scene file's relative asset paths are resolved against: its own.
+    pub fn scene_dir(scene: &Path) -> PathBuf {
+        scene
             .canonicalize()
             .ok()
             .and_then(|p| p.parent().map(Path::to_path_buf))
-            .unwrap_or_else(|| PathBuf::from("."));
-        MujocoWorld::from_scene_str(&text, &file, &dir, options)
+            .unwrap_or_else(|| PathBuf::from("."))
     }
 
     /// Like [`load`](Self::load) from text: `scene_file` names it in errors, `scene_dir`
@@ -550,13 +554,17 @@ impl MujocoWorld {
 
     /// World pose of the body `name` (any body of the scene or the robot).
     pub fn body_pose(&self, name: &str) -> Result<Isometry3<f64>, MujocoError> {
-        let id = self.body_id(name)?;
+        Ok(self.body_pose_at(self.body_id(name)?))
+    }
+
+    /// World pose of the body with index `id` (from [`body_id`](Self::body_id)).
+    pub fn body_pose_at(&self, id: usize) -> Isometry3<f64> {
         let p = self.data.xpos()[id];
         let q = self.data.xquat()[id];
-        Ok(Isometry3::from_parts(
+        Isometry3::from_parts(
             Translation3::new(p[0], p[1], p[2]),
             UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(q[0], q[1], q[2], q[3])),
-        ))
+        )
     }
 
     /// The index of body `name` in MuJoCo's model.
@@ -571,9 +579,9 @@ impl MujocoWorld {
             })
     }
 
-    /// The position (`qpos`) of a one-degree-of-freedom joint of the scene or the robot (a
-    /// hinge in rad, a slide in m), e.g. a cork's hinge or a mount's spring.
-    pub fn scene_joint_position(&self, name: &str) -> Result<f64, MujocoError> {
+    /// The `qpos` address of a one-degree-of-freedom joint of the scene or the robot (a hinge
+    /// or a slide), for [`qpos_at`](Self::qpos_at).
+    pub fn scene_joint_address(&self, name: &str) -> Result<usize, MujocoError> {
         let model = self.data.model();
         let id = model
             .name_to_id(MjtObjBase::mjOBJ_JOINT, name)
@@ -594,7 +602,18 @@ impl MujocoWorld {
                 ),
             });
         }
-        Ok(self.data.qpos()[model.jnt_qposadr()[id] as usize])
+        Ok(model.jnt_qposadr()[id] as usize)
+    }
+
+    /// `qpos` at `address` (from [`scene_joint_address`](Self::scene_joint_address)).
+    pub fn qpos_at(&self, address: usize) -> f64 {
+        self.data.qpos()[address]
+    }
+
+    /// The position (`qpos`) of a one-degree-of-freedom joint of the scene or the robot (a
+    /// hinge in rad, a slide in m), e.g. a cork's hinge or a mount's spring.
+    pub fn scene_joint_position(&self, name: &str) -> Result<f64, MujocoError> {
+        Ok(self.qpos_at(self.scene_joint_address(name)?))
     }
 
     /// World pose of the F/T sensor `name`'s frame.

@@ -42,9 +42,10 @@ impl Recorded {
     }
 }
 
+#[derive(Debug)]
 enum Resolved {
     Body { id: usize, start: Isometry3<f64> },
-    Joint { name: String },
+    Joint { address: usize },
 }
 
 /// The series recorded by [`MujocoRobot::record`], one row per step (and one at the start).
@@ -106,15 +107,6 @@ pub struct MujocoRobot {
     record: Option<Arc<Mutex<SceneRecord>>>,
 }
 
-impl std::fmt::Debug for Resolved {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            Resolved::Body { id, .. } => write!(f, "Body({id})"),
-            Resolved::Joint { name } => write!(f, "Joint({name})"),
-        }
-    }
-}
-
 fn driver(e: MujocoError) -> RobotError {
     RobotError::Driver(Box::new(e))
 }
@@ -166,16 +158,16 @@ impl MujocoRobot {
             match r {
                 Recorded::Body(name) => {
                     let id = self.world.body_id(name).map_err(driver)?;
-                    let start = self.world.body_pose(name).map_err(driver)?;
+                    let start = self.world.body_pose_at(id);
                     for q in ["x", "y", "z", "displacement", "rotation"] {
                         columns.push((name.clone(), q.to_string()));
                     }
                     resolved.push(Resolved::Body { id, start });
                 }
                 Recorded::Joint(name) => {
-                    self.world.scene_joint_position(name).map_err(driver)?;
+                    let address = self.world.scene_joint_address(name).map_err(driver)?;
                     columns.push((name.clone(), "position".to_string()));
-                    resolved.push(Resolved::Joint { name: name.clone() });
+                    resolved.push(Resolved::Joint { address });
                 }
             }
         }
@@ -185,43 +177,31 @@ impl MujocoRobot {
         }));
         self.recorded = resolved;
         self.record = Some(record.clone());
-        self.push_record()?;
+        self.push_record();
         Ok(record)
     }
 
-    fn push_record(&mut self) -> Result<(), RobotError> {
-        let Some(record) = &self.record else {
-            return Ok(());
-        };
-        let Ok(mut record) = record.lock() else {
-            return Ok(());
+    fn push_record(&mut self) {
+        let Some(Ok(mut record)) = self.record.as_ref().map(|r| r.lock()) else {
+            return;
         };
         record.time.push(self.world.time());
-        let data = self.world.data();
         for r in &self.recorded {
             match r {
                 Resolved::Body { id, start } => {
-                    let p = data.xpos()[*id];
-                    let q = data.xquat()[*id];
-                    let rot = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
-                        q[0], q[1], q[2], q[3],
-                    ));
-                    let p = nalgebra::Vector3::new(p[0], p[1], p[2]);
+                    let pose = self.world.body_pose_at(*id);
+                    let p = pose.translation.vector;
                     record.values.extend([
                         p.x,
                         p.y,
                         p.z,
                         (p - start.translation.vector).norm(),
-                        start.rotation.angle_to(&rot),
+                        start.rotation.angle_to(&pose.rotation),
                     ]);
                 }
-                Resolved::Joint { name } => {
-                    let v = self.world.scene_joint_position(name).map_err(driver)?;
-                    record.values.push(v);
-                }
+                Resolved::Joint { address } => record.values.push(self.world.qpos_at(*address)),
             }
         }
-        Ok(())
     }
 
     /// The simulated world.
@@ -313,6 +293,7 @@ impl Robot for MujocoRobot {
             return Err(RobotError::BadTimeStep(dt));
         }
         self.world.step(dt).map_err(driver)?;
-        self.push_record()
+        self.push_record();
+        Ok(())
     }
 }
