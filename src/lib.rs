@@ -78,6 +78,7 @@ pub mod plot;
 pub mod robot;
 pub mod robots;
 pub mod runtime;
+pub mod scene_template;
 pub mod solver;
 pub mod suggest;
 pub mod task;

@@ -23,7 +23,7 @@ enum Command {
     Urdf(cli::urdf::UrdfArgs),
     /// Run a task on the built-in simulated arm or a network robot; writes trace.csv and
     /// summary.json.
-    Run(cli::run::RunArgs),
+    Run(Box<cli::run::RunArgs>),
     /// Run a task over a grid of parameter overrides and scene perturbations, several trials
     /// per cell, in parallel; writes sweep.json, sweep.md and the failed runs' traces.
     Sweep(cli::sweep::SweepArgs),

@@ -9,6 +9,5 @@ pub mod realtime;
 pub mod robot_sim;
 pub mod run;
 pub mod run_mujoco;
-pub mod scene_template;
 pub mod sweep;
 pub mod urdf;

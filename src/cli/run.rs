@@ -120,6 +120,39 @@ pub struct RunArgs {
     /// With `--robot mujoco`: seed of the F/T sensor noise (sensor k uses SEED + k).
     #[arg(long = "ft-seed", value_name = "SEED", default_value_t = 0)]
     pub ft_seed: u64,
+    /// With `--robot mujoco`: a simulated vision system feeding the task's `vector` input
+    /// CHANNEL with the world position of the scene site SITE, seen once at the start, plus an
+    /// error drawn uniformly in the ball of radius ERROR m (default 0) (repeatable): seed
+    /// 002's contact point p* from a 3D camera, e.g. `p_star=cork_edge,0.005` for ± 5 mm.
+    #[arg(long = "vision", value_name = "CHANNEL=SITE[,ERROR]", value_parser = parse_vision)]
+    pub vision: Vec<(String, String, f64)>,
+    /// With `--vision`: seed of the vision error (channel k uses SEED + k) [default: --ft-seed,
+    /// so each trial of `tasl sweep --seed` sees its own error].
+    #[arg(long = "vision-seed", value_name = "SEED")]
+    pub vision_seed: Option<u64>,
+}
+
+/// Parse `--vision CHANNEL=SITE[,ERROR]`.
+pub fn parse_vision(s: &str) -> Result<(String, String, f64), String> {
+    let bad = || format!("expected CHANNEL=SITE or CHANNEL=SITE,ERROR (ERROR in m), got `{s}`");
+    let (channel, rest) = s.split_once('=').ok_or_else(bad)?;
+    let (site, error) = match rest.split_once(',') {
+        Some((site, e)) => {
+            let e: f64 = e.trim().parse().map_err(|_| bad())?;
+            if !(e.is_finite() && e >= 0.0) {
+                return Err(format!(
+                    "--vision {s}: the error radius must be a non-negative number of metres"
+                ));
+            }
+            (site, e)
+        }
+        None => (rest, 0.0),
+    };
+    let (channel, site) = (channel.trim(), site.trim());
+    if channel.is_empty() || site.is_empty() {
+        return Err(bad());
+    }
+    Ok((channel.to_string(), site.to_string(), error))
 }
 
 /// Parse `--scene-set NAME=VALUE` (VALUE any text, e.g. `0.1` or `5 0 0`).
@@ -422,6 +455,9 @@ pub fn execute(args: &RunArgs) -> Result<Finished, RunError> {
         }
         if !args.record.is_empty() {
             return Err(RunError::NeedsMujoco("--record"));
+        }
+        if !args.vision.is_empty() {
+            return Err(RunError::NeedsMujoco("--vision"));
         }
     }
     if matches!(args.robot, RobotTarget::Sim | RobotTarget::Mujoco) {

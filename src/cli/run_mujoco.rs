@@ -165,7 +165,7 @@ pub fn robot(
     let file = scene.display().to_string();
     let text =
         std::fs::read_to_string(scene).map_err(|e| err(format!("{file}: cannot read: {e}")))?;
-    let text = super::scene_template::instantiate(&text, &file, &args.scene_set)
+    let text = tasl::scene_template::instantiate(&text, &file, &args.scene_set)
         .map_err(|e| err(e.to_string()))?;
     let dir = MujocoWorld::scene_dir(scene);
     let world =
@@ -176,6 +176,31 @@ pub fn robot(
     let mut robot =
         MujocoRobot::new(world, names, wrench_inputs).map_err(|e| err(e.to_string()))?;
     robot.set_positions(q).map_err(|e| err(e.to_string()))?;
+    let vector_inputs: Vec<&str> = stepper
+        .controller()
+        .task()
+        .graph()
+        .inputs()
+        .iter()
+        .filter(|i| i.default.ty() == Type::Vector)
+        .map(|i| i.name.as_str())
+        .collect();
+    for (k, (channel, site, radius)) in args.vision.iter().enumerate() {
+        if !vector_inputs.contains(&channel.as_str()) {
+            return Err(err(format!(
+                "--vision {channel}=...: the task has no vector input `{channel}` (its vector inputs: [{}])",
+                vector_inputs.join(", ")
+            )));
+        }
+        let seed = args
+            .vision_seed
+            .unwrap_or(args.ft_seed)
+            .wrapping_add(k as u64);
+        let error = tasl::mujoco::uniform_in_ball(*radius, seed);
+        robot
+            .add_vision(channel, site, error)
+            .map_err(|e| err(format!("--vision {channel}={site}: {e}")))?;
+    }
     let record = if args.record.is_empty() {
         None
     } else {

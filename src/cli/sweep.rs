@@ -275,7 +275,7 @@ fn preflight(args: &SweepArgs, cells: &[Cell]) -> Result<(), String> {
         };
         let text = std::fs::read_to_string(scene).map_err(|e| format!("{scene}: {e}"))?;
         let values: Vec<(String, String)> = cells[0].scene.clone();
-        super::scene_template::instantiate(&text, scene, &values).map_err(|e| e.to_string())?;
+        tasl::scene_template::instantiate(&text, scene, &values).map_err(|e| e.to_string())?;
     }
     Ok(())
 }

@@ -116,6 +116,8 @@ struct Exporter<'a> {
     unit: AngleUnit,
     assets: Vec<xml::Element>,
     equalities: Vec<xml::Element>,
+    /// Links whose collision geometry a tool carries (see [`ToolSpec::absorbed_links`]).
+    absorbed: Vec<&'a str>,
 }
 
 impl Exporter<'_> {
@@ -209,7 +211,8 @@ impl Exporter<'_> {
                 ],
             ));
         }
-        for (k, c) in l.collisions.iter().enumerate() {
+        let absorbed = self.absorbed.contains(&l.name.as_str());
+        for (k, c) in l.collisions.iter().enumerate().filter(|_| !absorbed) {
             let mut gattrs: Vec<(&str, String)> = Vec::new();
             let asset_name = format!("{}_collision_{k}", l.name);
             if let Geometry::Mesh { filename, scale } = &c.geometry {
@@ -334,6 +337,14 @@ fn tool_body(tool: &ToolSpec) -> xml::Element {
         }
     }
     body.tag(element("geom", &gattrs));
+    for (k, (geometry, origin)) in tool.extra_geoms.iter().enumerate() {
+        let mut gattrs = vec![("name", format!("{}_geom_{}", tool.name, k + 1))];
+        gattrs.extend(geom_shape(geometry, None));
+        gattrs.extend(pose_attrs(origin));
+        // The tool's mass model is its declared mass; the extra shapes only touch.
+        gattrs.push(("density", "0".into()));
+        body.tag(element("geom", &gattrs));
+    }
     body
 }
 
@@ -405,6 +416,11 @@ pub(crate) fn merged_scene(
             unit: AngleUnit { degrees },
             assets: Vec::new(),
             equalities: Vec::new(),
+            absorbed: options
+                .tools
+                .iter()
+                .flat_map(|t| t.absorbed_links.iter().map(String::as_str))
+                .collect(),
         };
         let body = exporter.link_body(robot.model.root(), &robot.base)?;
         assets = exporter.assets;

@@ -16,12 +16,13 @@
 mod error;
 mod mjcf;
 mod noise;
+pub mod teacher;
 mod tool;
 mod world;
 
 pub use error::MujocoError;
-pub use noise::FtNoise;
-pub use tool::{contact_tool, ContactTool};
+pub use noise::{uniform_in_ball, FtNoise};
+pub use tool::{contact_tool, tool_from_urdf, ContactTool, UrdfTool};
 pub use world::{
     FtSensorSpec, MujocoWorld, RobotPlacement, ServoGains, SiteSpec, ToolSpec, WorldOptions,
     Wrench, TOOL_INERTIA_RADIUS,

@@ -79,3 +79,20 @@ impl Gaussian {
         Vector3::new(self.sample(), self.sample(), self.sample()) * std
     }
 }
+
+/// A point drawn uniformly from the ball of `radius` around the origin, from `seed`: the error
+/// of a simulated vision system whose accuracy is "± radius" (seed 002's p*, ± 5 mm).
+pub fn uniform_in_ball(radius: f64, seed: u64) -> Vector3<f64> {
+    if radius <= 0.0 {
+        return Vector3::zeros();
+    }
+    // A separate stream from the F/T noise of the same seed.
+    let mut rng = Gaussian::new(seed ^ 0x5649_5349_4F4E_0001);
+    let direction = loop {
+        let v = rng.vector(1.0);
+        if v.norm() > 1e-12 {
+            break v.normalize();
+        }
+    };
+    direction * radius * rng.uniform().cbrt()
+}

@@ -40,6 +40,13 @@ pub struct ToolSpec {
     /// sphere of [`TOOL_INERTIA_RADIUS`] (a tool whose mass is not where it touches, such as a
     /// bearing on a heavy holder).
     pub com: Option<Vector3<f64>>,
+    /// Further massless collision shapes of the tool (a hook, a bearing holder), each with its
+    /// pose in the tool body frame: the collision geometry of the URDF links rigidly attached
+    /// beyond the sensor link (see [`contact_tool`](super::contact_tool)).
+    pub extra_geoms: Vec<(Geometry, Isometry3<f64>)>,
+    /// URDF links whose collision geometry the tool carries instead of them: the robot export
+    /// leaves those links without geoms, so nothing the tool touches escapes its sensor.
+    pub absorbed_links: Vec<String>,
 }
 
 /// Radius (m) of the solid sphere whose inertia a tool with an explicit centre of mass gets.
@@ -614,6 +621,62 @@ impl MujocoWorld {
     /// hinge in rad, a slide in m), e.g. a cork's hinge or a mount's spring.
     pub fn scene_joint_position(&self, name: &str) -> Result<f64, MujocoError> {
         Ok(self.qpos_at(self.scene_joint_address(name)?))
+    }
+
+    /// Moves the mocap body `id` (from [`body_id`](Self::body_id)) to `pose`; MuJoCo carries
+    /// its children along at the next step.
+    pub fn set_mocap_pose(&mut self, id: usize, pose: &Isometry3<f64>) -> Result<(), MujocoError> {
+        let mocap = self
+            .data
+            .model()
+            .body_mocapid()
+            .get(id)
+            .copied()
+            .unwrap_or(-1);
+        if mocap < 0 {
+            let name = self
+                .data
+                .model()
+                .id_to_name(MjtObjBase::mjOBJ_BODY, id)
+                .unwrap_or_default()
+                .to_string();
+            return Err(MujocoError::Scene {
+                file: self.scene_file.clone(),
+                message: format!("body `{name}` is not a mocap body (give it mocap=\"true\")"),
+            });
+        }
+        let p = pose.translation.vector;
+        let q = pose.rotation.quaternion();
+        for x in [p.x, p.y, p.z, q.w, q.i, q.j, q.k] {
+            check_finite("mocap pose", x)?;
+        }
+        let m = mocap as usize;
+        self.data.mocap_pos_mut()[m] = [p.x, p.y, p.z];
+        self.data.mocap_quat_mut()[m] = [q.w, q.i, q.j, q.k];
+        Ok(())
+    }
+
+    /// The `sensordata` address and dimension of the scene's MJCF sensor `name` (a touch,
+    /// jointpos, framepos, … sensor), for [`sensor_values`](Self::sensor_values).
+    pub fn sensor_address(&self, name: &str) -> Result<(usize, usize), MujocoError> {
+        let model = self.data.model();
+        let id = model
+            .name_to_id(MjtObjBase::mjOBJ_SENSOR, name)
+            .ok_or_else(|| MujocoError::NotFound {
+                what: "sensor",
+                name: name.to_string(),
+                hint: format!(" in {} (an MJCF <sensor> with that name)", self.scene_file),
+            })?;
+        Ok((
+            model.sensor_adr()[id] as usize,
+            model.sensor_dim()[id] as usize,
+        ))
+    }
+
+    /// The current values of an MJCF sensor at `address` (from
+    /// [`sensor_address`](Self::sensor_address)).
+    pub fn sensor_values(&self, (address, dim): (usize, usize)) -> &[f64] {
+        &self.data.sensordata()[address..address + dim]
     }
 
     /// World pose of the F/T sensor `name`'s frame.

@@ -9,7 +9,7 @@ use crate::mujoco::{MujocoError, MujocoWorld};
 use crate::runtime::summary::SeriesStats;
 use crate::runtime::Robot;
 use crate::runtime::{RobotError, Stepper};
-use nalgebra::{DVector, Isometry3};
+use nalgebra::{DVector, Isometry3, Vector3};
 use std::collections::BTreeMap;
 use std::sync::{Arc, Mutex};
 
@@ -22,21 +22,27 @@ pub enum Recorded {
     Body(String),
     /// A hinge or slide joint: its `position` (rad or m).
     Joint(String),
+    /// An MJCF `<sensor>` of the scene (touch, jointpos, framepos, …): its values, quantities
+    /// `0`, `1`, … (one per dimension).
+    Sensor(String),
 }
 
 impl Recorded {
-    /// `body:NAME`, `joint:NAME`, or a bare `NAME` (a body).
+    /// `body:NAME`, `joint:NAME`, `sensor:NAME`, or a bare `NAME` (a body).
     pub fn parse(s: &str) -> Result<Recorded, String> {
         let (kind, name) = s.split_once(':').unwrap_or(("body", s));
         let name = name.trim();
         if name.is_empty() {
-            return Err(format!("expected body:NAME or joint:NAME, got `{s}`"));
+            return Err(format!(
+                "expected body:NAME, joint:NAME or sensor:NAME, got `{s}`"
+            ));
         }
         match kind.trim() {
             "body" => Ok(Recorded::Body(name.to_string())),
             "joint" => Ok(Recorded::Joint(name.to_string())),
+            "sensor" => Ok(Recorded::Sensor(name.to_string())),
             other => Err(format!(
-                "`{other}:` is not something to record: use body:NAME or joint:NAME"
+                "`{other}:` is not something to record: use body:NAME, joint:NAME or sensor:NAME"
             )),
         }
     }
@@ -46,6 +52,7 @@ impl Recorded {
 enum Resolved {
     Body { id: usize, start: Isometry3<f64> },
     Joint { address: usize },
+    Sensor { address: (usize, usize) },
 }
 
 /// The series recorded by [`MujocoRobot::record`], one row per step (and one at the start).
@@ -105,6 +112,7 @@ pub struct MujocoRobot {
     command: DVector<f64>,
     recorded: Vec<Resolved>,
     record: Option<Arc<Mutex<SceneRecord>>>,
+    vision: Vec<(String, Vector3<f64>)>,
 }
 
 fn driver(e: MujocoError) -> RobotError {
@@ -146,6 +154,7 @@ impl MujocoRobot {
             command,
             recorded: Vec::new(),
             record: None,
+            vision: Vec::new(),
         })
     }
 
@@ -168,6 +177,13 @@ impl MujocoRobot {
                     let address = self.world.scene_joint_address(name).map_err(driver)?;
                     columns.push((name.clone(), "position".to_string()));
                     resolved.push(Resolved::Joint { address });
+                }
+                Recorded::Sensor(name) => {
+                    let address = self.world.sensor_address(name).map_err(driver)?;
+                    for k in 0..address.1 {
+                        columns.push((name.clone(), k.to_string()));
+                    }
+                    resolved.push(Resolved::Sensor { address });
                 }
             }
         }
@@ -200,8 +216,31 @@ impl MujocoRobot {
                     ]);
                 }
                 Resolved::Joint { address } => record.values.push(self.world.qpos_at(*address)),
+                Resolved::Sensor { address } => record
+                    .values
+                    .extend_from_slice(self.world.sensor_values(*address)),
             }
         }
+    }
+
+    /// A simulated vision system: the task's `vector` input `channel` reads the world position
+    /// of the scene site `site` as it is now, plus `error` (seed 002's p* from a 3D camera,
+    /// "± 5 mm"), every tick from now on.
+    pub fn add_vision(
+        &mut self,
+        channel: &str,
+        site: &str,
+        error: Vector3<f64>,
+    ) -> Result<Vector3<f64>, RobotError> {
+        let seen = self
+            .world
+            .site_pose(site)
+            .map_err(driver)?
+            .translation
+            .vector
+            + error;
+        self.vision.push((channel.to_string(), seen));
+        Ok(seen)
     }
 
     /// The simulated world.
@@ -266,6 +305,12 @@ impl Robot for MujocoRobot {
                     torque: w.torque,
                 },
             );
+        }
+        for (name, seen) in &self.vision {
+            let id = inputs
+                .input(name)
+                .map_err(|e| RobotError::Driver(Box::new(e)))?;
+            inputs.set_input(id, t, Value::Vector(*seen));
         }
         Ok(())
     }

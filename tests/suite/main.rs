@@ -21,6 +21,8 @@ mod mujoco;
 mod mujoco_robot;
 #[cfg(feature = "mujoco")]
 mod mujoco_tasks;
+#[cfg(feature = "mujoco")]
+mod mujoco_teacher;
 mod robot;
 mod run;
 

@@ -314,6 +314,8 @@ fn tool_pressing_down_on_a_fixed_box_reads_a_growing_normal_force() {
                 geometry_origin: Isometry3::identity(),
                 mass: tool_mass,
                 com: None,
+                extra_geoms: vec![],
+                absorbed_links: vec![],
             }],
             sites: vec![SiteSpec {
                 name: "ft_site".into(),

@@ -54,6 +54,8 @@ fn press_world() -> MujocoWorld {
             geometry_origin: Isometry3::identity(),
             mass: 0.1,
             com: None,
+            extra_geoms: vec![],
+            absorbed_links: vec![],
         }],
         sites: vec![SiteSpec {
             name: "ft_site".into(),
