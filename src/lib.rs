@@ -68,6 +68,7 @@
 pub mod contact;
 pub mod control;
 pub mod csv;
+pub mod dynamics;
 pub mod expr;
 pub mod lang;
 pub mod lfd;

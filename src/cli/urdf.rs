@@ -19,8 +19,26 @@ pub struct UrdfArgs {
     #[arg(long, requires = "fk")]
     pub frame: Option<String>,
     /// Joint values `name=value,...` (rad or m); joints not named are 0.
-    #[arg(long, requires = "fk", allow_hyphen_values = true)]
+    #[arg(long, allow_hyphen_values = true)]
     pub q: Option<String>,
+    /// Compute the rigid-body dynamics from the URDF's inertials at (--q, --qd, --qdd):
+    /// τ = M q̈ + C q̇ + G, the mass matrix M, the gravity torques G and C q̇.
+    #[arg(long, conflicts_with = "fk")]
+    pub dynamics: bool,
+    /// With --dynamics: joint velocities `name=value,...` (rad/s or m/s); others 0.
+    #[arg(long, requires = "dynamics", allow_hyphen_values = true)]
+    pub qd: Option<String>,
+    /// With --dynamics: joint accelerations `name=value,...` (rad/s² or m/s²); others 0.
+    #[arg(long, requires = "dynamics", allow_hyphen_values = true)]
+    pub qdd: Option<String>,
+    /// With --dynamics: gravity in the root frame, m/s² [default: 0,0,-9.81].
+    #[arg(
+        long,
+        requires = "dynamics",
+        value_name = "GX,GY,GZ",
+        allow_hyphen_values = true
+    )]
+    pub gravity: Option<String>,
 }
 
 /// Runs `tasl urdf`; errors go to stderr as `error: ...` with exit code 1.
@@ -50,6 +68,12 @@ pub fn execute(args: &UrdfArgs) -> Result<String, String> {
     let model = RobotModel::from_file(&args.file).map_err(|e| e.to_string())?;
     for w in model.warnings() {
         eprintln!("warning: {}: {w}", model.source());
+    }
+    if args.q.is_some() && !args.fk && !args.dynamics {
+        return Err("--q needs --fk or --dynamics".into());
+    }
+    if args.dynamics {
+        return dynamics(&model, args);
     }
     if args.fk {
         let frame = args
@@ -279,6 +303,96 @@ fn fk(model: &RobotModel, frame: &str, spec: &str, as_json: bool) -> Result<Stri
         out += " ";
         for k in 0..jac.ncols() {
             out += &format!(" {:>10}", num(jac[(i, k)]));
+        }
+        out.push('\n');
+    }
+    out.truncate(out.trim_end().len());
+    Ok(out)
+}
+
+/// `--gravity GX,GY,GZ`.
+fn parse_gravity(spec: Option<&str>) -> Result<nalgebra::Vector3<f64>, String> {
+    let Some(spec) = spec else {
+        return Ok(tasl::dynamics::standard_gravity());
+    };
+    let v: Vec<f64> = spec
+        .split(',')
+        .map(|x| x.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .map_err(|_| format!("--gravity: expected three numbers GX,GY,GZ, got `{spec}`"))?;
+    match v[..] {
+        [x, y, z] if v.iter().all(|c| c.is_finite()) => Ok(nalgebra::Vector3::new(x, y, z)),
+        _ => Err(format!(
+            "--gravity: expected three finite numbers GX,GY,GZ, got `{spec}`"
+        )),
+    }
+}
+
+fn dynamics(model: &RobotModel, args: &UrdfArgs) -> Result<String, String> {
+    use tasl::dynamics::{bias_torques, check_inertials, gravity_torques, mass_matrix, rnea};
+    for p in check_inertials(model) {
+        eprintln!("warning: {}: {p}", model.source());
+    }
+    let q = parse_q(model, args.q.as_deref().unwrap_or(""))?;
+    let qd =
+        parse_q(model, args.qd.as_deref().unwrap_or("")).map_err(|e| e.replace("--q", "--qd"))?;
+    let qdd =
+        parse_q(model, args.qdd.as_deref().unwrap_or("")).map_err(|e| e.replace("--q", "--qdd"))?;
+    let g = parse_gravity(args.gravity.as_deref())?;
+    let e = |e: tasl::dynamics::DynamicsError| e.to_string();
+    let tau = rnea(model, &q, &qd, &qdd, &g).map_err(e)?;
+    let m = mass_matrix(model, &q).map_err(e)?;
+    let grav = gravity_torques(model, &q, &g).map_err(e)?;
+    let coriolis = bias_torques(model, &q, &qd, &g).map_err(e)? - &grav;
+    let names: Vec<&str> = model
+        .independent_joints()
+        .iter()
+        .map(|&k| model.joints()[k].name.as_str())
+        .collect();
+    let n = names.len();
+    if args.json {
+        let rows: Vec<Vec<f64>> = (0..n)
+            .map(|i| (0..n).map(|k| m[(i, k)]).collect())
+            .collect();
+        let v = json!({
+            "joints": names,
+            "q": q,
+            "qd": qd,
+            "qdd": qdd,
+            "gravity": [g.x, g.y, g.z],
+            "tau": tau.as_slice(),
+            "mass_matrix": rows,
+            "gravity_torques": grav.as_slice(),
+            "coriolis_torques": coriolis.as_slice(),
+        });
+        return Ok(serde_json::to_string_pretty(&v).expect("JSON values serialize"));
+    }
+    let mut out = format!(
+        "dynamics of {} (gravity [{} {} {}] m/s²; N·m for revolute, N for prismatic joints)\n",
+        model.source(),
+        num(g.x),
+        num(g.y),
+        num(g.z)
+    );
+    let width = names.iter().map(|s| s.len()).max().unwrap_or(0);
+    out += &format!(
+        "{:width$}  {:>12} {:>12} {:>12} {:>12}\n",
+        "joint", "tau", "G", "C qd", "q"
+    );
+    for (i, name) in names.iter().enumerate() {
+        out += &format!(
+            "{name:width$}  {:>12} {:>12} {:>12} {:>12}\n",
+            num(tau[i]),
+            num(grav[i]),
+            num(coriolis[i]),
+            num(q[i])
+        );
+    }
+    out += "mass matrix M (kg·m², rows and columns in the joint order above):\n";
+    for i in 0..n {
+        out += " ";
+        for k in 0..n {
+            out += &format!(" {:>10}", num(m[(i, k)]));
         }
         out.push('\n');
     }

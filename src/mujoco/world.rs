@@ -396,6 +396,45 @@ impl MujocoWorld {
         Ok(())
     }
 
+    /// Puts the robot in the state (q, q̇) (servo reference at q) and recomputes everything
+    /// that depends on it, including the mass matrix and the bias forces.
+    pub fn set_joint_state(
+        &mut self,
+        q: &DVector<f64>,
+        qdot: &DVector<f64>,
+    ) -> Result<(), MujocoError> {
+        self.check_length("joint velocities", qdot)?;
+        self.set_joint_positions(q)?;
+        for (k, &a) in self.dof_adr.iter().enumerate() {
+            self.data.qvel_mut()[a] = qdot[k];
+        }
+        self.data.forward();
+        Ok(())
+    }
+
+    /// MuJoCo's joint-space mass matrix M(q) and bias forces C(q, q̇)q̇ + G(q) (`qfrc_bias`) of
+    /// the robot's joints at the current state, in the column order of
+    /// [`joint_names`](Self::joint_names): an independent implementation of the rigid-body
+    /// dynamics to check tasl's against.
+    pub fn robot_dynamics(
+        &mut self,
+    ) -> Result<(nalgebra::DMatrix<f64>, DVector<f64>), MujocoError> {
+        if let Err(e) = self.data.full_m(&mut self.mass_matrix) {
+            return Err(MujocoError::Compile {
+                file: self.scene_file.clone(),
+                message: e.to_string(),
+            });
+        }
+        let nv = self.mass_matrix.len().isqrt();
+        let dof = self.dof_adr.len();
+        let m = nalgebra::DMatrix::from_fn(dof, dof, |i, k| {
+            self.mass_matrix[self.dof_adr[i] * nv + self.dof_adr[k]]
+        });
+        let bias =
+            DVector::from_iterator(dof, self.dof_adr.iter().map(|&a| self.data.qfrc_bias()[a]));
+        Ok((m, bias))
+    }
+
     /// Sets the commanded joint velocity q̇_cmd, held until the next call.
     pub fn set_joint_velocity_command(&mut self, qdot: &DVector<f64>) -> Result<(), MujocoError> {
         self.check_length("joint velocity command", qdot)?;

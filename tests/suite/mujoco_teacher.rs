@@ -440,3 +440,67 @@ fn run_vision_and_scene_sensor_record() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success() && err.contains("[target]"), "{err}");
 }
+
+/// tasl's rigid-body dynamics against MuJoCo's (an independent implementation, on the robot
+/// exported from the same URDF): M(q) and C(q, q̇)q̇ + G(q) on the UR5e and the Panda.
+#[test]
+fn dynamics_match_mujoco() {
+    use tasl::dynamics::{bias_torques, mass_matrix, standard_gravity};
+    let scene = r#"<mujoco><option timestep="0.001"/><worldbody/></mujoco>"#;
+    let mut seed = 5u64;
+    let mut next = || {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (seed >> 11) as f64 / (1u64 << 53) as f64
+    };
+    for name in ["ur5e.urdf", "panda.urdf"] {
+        let model = RobotModel::from_file(root().join("urdf").join(name)).unwrap();
+        let mut world = MujocoWorld::from_scene_str(
+            scene,
+            "empty.xml",
+            Path::new("."),
+            WorldOptions {
+                robot: Some(RobotPlacement {
+                    model: model.clone(),
+                    base: Isometry3::identity(),
+                    mesh_search_path: vec![],
+                }),
+                ..WorldOptions::default()
+            },
+        )
+        .unwrap_or_else(|e| panic!("{e}"));
+        let n = model.dof();
+        for _ in 0..10 {
+            let q: Vec<f64> = model
+                .independent_joints()
+                .iter()
+                .map(|&j| {
+                    let l = &model.joints()[j].limits;
+                    let (lo, hi) = (l.lower.unwrap().max(-3.0), l.upper.unwrap().min(3.0));
+                    lo + (hi - lo) * next()
+                })
+                .collect();
+            let qd: Vec<f64> = (0..n).map(|_| 3.0 * next() - 1.5).collect();
+            world
+                .set_joint_state(
+                    &nalgebra::DVector::from_column_slice(&q),
+                    &nalgebra::DVector::from_column_slice(&qd),
+                )
+                .unwrap();
+            let (m_mj, bias_mj) = world.robot_dynamics().unwrap();
+            let m = mass_matrix(&model, &q).unwrap();
+            let bias = bias_torques(&model, &q, &qd, &standard_gravity()).unwrap();
+            assert!(
+                (&m - &m_mj).amax() < 1e-9,
+                "{name}: M differs by {}",
+                (&m - &m_mj).amax()
+            );
+            assert!(
+                (&bias - &bias_mj).amax() < 1e-9,
+                "{name}: bias differs by {}: {bias} vs {bias_mj}",
+                (&bias - &bias_mj).amax()
+            );
+        }
+    }
+}

@@ -244,3 +244,70 @@ fn closed_output_pipe_is_not_a_panic() {
     assert!(!err.contains("panicked"), "{err}");
     assert_eq!(out.status.code(), Some(0), "{err}");
 }
+
+/// `tasl urdf --dynamics --json` prints the library's τ, M, G and C q̇; the closed-form 2R
+/// Coriolis term checks the numbers independently; bad input is an error naming the option.
+#[test]
+fn dynamics_json_against_the_library_and_closed_form() {
+    use tasl::dynamics::{mass_matrix, rnea};
+    let v = json_ok(&[
+        "urdf",
+        "urdf/panda.urdf",
+        "--dynamics",
+        "--q",
+        "panda_joint2=0.4,panda_joint4=-1.5",
+        "--qd",
+        "panda_joint1=0.3,panda_joint4=-0.2",
+        "--qdd",
+        "panda_joint6=1",
+        "--json",
+    ]);
+    let model = RobotModel::from_file("urdf/panda.urdf").unwrap();
+    let num = |x: &Value| -> Vec<f64> { x.as_array().unwrap().iter().map(f).collect() };
+    let (q, qd, qdd) = (num(&v["q"]), num(&v["qd"]), num(&v["qdd"]));
+    assert_eq!(q[1], 0.4);
+    assert_eq!(qd[3], -0.2);
+    let tau = rnea(&model, &q, &qd, &qdd, &tasl::dynamics::standard_gravity()).unwrap();
+    let m = mass_matrix(&model, &q).unwrap();
+    for (i, t) in num(&v["tau"]).iter().enumerate() {
+        assert!((t - tau[i]).abs() < 1e-12, "tau[{i}]");
+        for (k, x) in num(&v["mass_matrix"][i]).iter().enumerate() {
+            assert!((x - m[(i, k)]).abs() < 1e-12);
+        }
+    }
+    // The 2R arm: C q̇ of joint 2 is m2 l1 lc2 sin(q2) q̇1² (planar_2r.urdf's 0.8 kg, 1 m, 0.4 m).
+    let v = json_ok(&[
+        "urdf",
+        "urdf/planar_2r.urdf",
+        "--dynamics",
+        "--q",
+        "joint2=0.5",
+        "--qd",
+        "joint1=2",
+        "--gravity",
+        "0,0,0",
+        "--json",
+    ]);
+    let c = f(&v["coriolis_torques"][1]);
+    let want = 0.8 * 1.0 * 0.4 * 0.5f64.sin() * 4.0;
+    assert!((c - want).abs() < 1e-12, "{c} vs {want}");
+    assert_eq!(f(&v["gravity_torques"][0]), 0.0);
+    let (code, _, err) = tasl(&[
+        "urdf",
+        "urdf/planar_2r.urdf",
+        "--dynamics",
+        "--qd",
+        "joint3=1",
+    ]);
+    assert_eq!(code, 1);
+    assert!(err.contains("--qd") && err.contains("joint3"), "{err}");
+    let (code, _, err) = tasl(&[
+        "urdf",
+        "urdf/planar_2r.urdf",
+        "--dynamics",
+        "--gravity",
+        "0,0",
+    ]);
+    assert_eq!(code, 1);
+    assert!(err.contains("--gravity"), "{err}");
+}

@@ -1,6 +1,7 @@
 //! URDF loading and validation, kinematics, kinematic expressions, the `tasl urdf` command.
 
 mod cli;
+mod dynamics;
 mod expressions;
 mod kinematics;
 mod pinocchio;

@@ -205,3 +205,125 @@ fn link_poses_and_jacobians_match_pinocchio() {
         );
     }
 }
+
+/// Pinocchio's RNEA, CRBA and generalized gravity, reduced to the independent joints with the
+/// mimic map θ = A q + b (τ_q = Aᵀ τ_θ, M_q = Aᵀ M_θ A), the chain rule tasl applies.
+const DYNAMICS_SCRIPT: &str = r#"
+import json, sys
+import numpy as np
+import pinocchio as pin
+req = json.load(sys.stdin)
+m = pin.buildModelFromUrdf(req["urdf"])
+d = m.createData()
+names = req["joints"]
+A = np.zeros((m.nv, len(names)))
+for c, n in enumerate(names):
+    A[m.joints[m.getJointId(n)].idx_v, c] = 1.0
+for mim in req["mimics"]:
+    A[m.joints[m.getJointId(mim["joint"])].idx_v, names.index(mim["leader"])] += mim["multiplier"]
+def full(vals, offsets):
+    out = np.zeros(m.nq)
+    q = pin.neutral(m)
+    for n, v in zip(names, vals):
+        j = m.joints[m.getJointId(n)]
+        q[j.idx_q] = v
+    for mim in offsets:
+        j = m.joints[m.getJointId(mim["joint"])]
+        q[j.idx_q] = mim["multiplier"] * vals[names.index(mim["leader"])] + mim["offset"]
+    return q
+out = []
+for s in req["states"]:
+    q = full(s["q"], req["mimics"])
+    v = A @ np.array(s["qd"])
+    a = A @ np.array(s["qdd"])
+    tau = pin.rnea(m, d, q, v, a)
+    M = pin.crba(m, d, q)
+    M = np.triu(M) + np.triu(M, 1).T
+    g = pin.computeGeneralizedGravity(m, d, q)
+    out.append({"tau": (A.T @ tau).tolist(), "M": (A.T @ M @ A).tolist(), "G": (A.T @ g).tolist()})
+json.dump(out, sys.stdout)
+"#;
+
+#[test]
+#[ignore = "opt-in: needs Pinocchio (pip install pin); run with `cargo test -- --ignored pinocchio`"]
+fn dynamics_match_pinocchio() {
+    use tasl::dynamics::{gravity_torques, mass_matrix, rnea, standard_gravity};
+    let mut seed = 3;
+    for urdf in [
+        "urdf/ur5e.urdf",
+        "urdf/panda.urdf",
+        "urdf/two_arm_gripper.urdf",
+    ] {
+        let model = RobotModel::from_file(urdf).unwrap_or_else(|e| panic!("{e}"));
+        // Pinocchio 3+ reads revolute joints with nq = 1; continuous joints (nq = 2) are not
+        // used by these arms.
+        let joints: Vec<String> = model
+            .independent_joints()
+            .iter()
+            .map(|&j| model.joints()[j].name.clone())
+            .collect();
+        let mimics: Vec<serde_json::Value> = model
+            .joints()
+            .iter()
+            .filter_map(|j| {
+                j.mimic.as_ref().map(|m| {
+                    serde_json::json!({"joint": j.name, "leader": model.joints()[m.leader].name,
+                        "multiplier": m.multiplier, "offset": m.offset})
+                })
+            })
+            .collect();
+        let n = joints.len();
+        let mut rand = |scale: f64| -> Vec<f64> {
+            (0..n)
+                .map(|_| scale * (2.0 * lcg(&mut seed) - 1.0))
+                .collect()
+        };
+        let states: Vec<serde_json::Value> = (0..20)
+            .map(|_| serde_json::json!({"q": rand(2.5), "qd": rand(1.5), "qdd": rand(3.0)}))
+            .collect();
+        let request =
+            serde_json::json!({"urdf": urdf, "joints": joints, "mimics": mimics, "states": states});
+        let mut child = Command::new("python3")
+            .args(["-c", DYNAMICS_SCRIPT])
+            .stdin(Stdio::piped())
+            .stdout(Stdio::piped())
+            .spawn()
+            .expect("python3");
+        child
+            .stdin
+            .take()
+            .unwrap()
+            .write_all(request.to_string().as_bytes())
+            .unwrap();
+        let out = child.wait_with_output().unwrap();
+        assert!(out.status.success(), "pinocchio script failed for {urdf}");
+        let reference: Vec<serde_json::Value> = serde_json::from_slice(&out.stdout).unwrap();
+        let (mut wt, mut wm, mut wg) = (0.0f64, 0.0f64, 0.0f64);
+        let g = standard_gravity();
+        for (s, r) in states.iter().zip(&reference) {
+            let v = |k: &str| -> Vec<f64> {
+                s[k].as_array()
+                    .unwrap()
+                    .iter()
+                    .map(|x| x.as_f64().unwrap())
+                    .collect()
+            };
+            let (q, qd, qdd) = (v("q"), v("qd"), v("qdd"));
+            let tau = rnea(&model, &q, &qd, &qdd, &g).unwrap();
+            let m = mass_matrix(&model, &q).unwrap();
+            let grav = gravity_torques(&model, &q, &g).unwrap();
+            for i in 0..n {
+                wt = wt.max((tau[i] - r["tau"][i].as_f64().unwrap()).abs());
+                wg = wg.max((grav[i] - r["G"][i].as_f64().unwrap()).abs());
+                for k in 0..n {
+                    wm = wm.max((m[(i, k)] - r["M"][i][k].as_f64().unwrap()).abs());
+                }
+            }
+        }
+        println!("{urdf}: worst |Δτ| {wt:.2e}, |ΔM| {wm:.2e}, |ΔG| {wg:.2e} vs Pinocchio");
+        assert!(
+            wt < 1e-9 && wm < 1e-9 && wg < 1e-9,
+            "{urdf}: {wt} {wm} {wg}"
+        );
+    }
+}
