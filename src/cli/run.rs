@@ -126,10 +126,27 @@ pub struct RunArgs {
     /// 002's contact point p* from a 3D camera, e.g. `p_star=cork_edge,0.005` for ± 5 mm.
     #[arg(long = "vision", value_name = "CHANNEL=SITE[,ERROR]", value_parser = parse_vision)]
     pub vision: Vec<(String, String, f64)>,
+    /// A wrench input estimated from the robot's measured joint torques instead of an F/T
+    /// sensor (seed 000, eq. 9): `CHANNEL=LINK`, the wrench at the URDF link LINK, in its frame,
+    /// with the convention of a wrist sensor there (repeatable). Needs a robot that reports
+    /// joint torques and velocities (`--robot mujoco`).
+    #[arg(long = "wrench-from-torques", value_name = "CHANNEL=LINK", value_parser = parse_ft_site)]
+    pub wrench_from_torques: Vec<(String, String)>,
+    /// With `--wrench-from-torques`: the damping λ of the pseudo-inverse (Jᵀ)⁺ = (JJᵀ + λ²I)⁻¹J.
+    #[arg(long = "torque-damping", value_name = "LAMBDA", default_value_t = tasl::dynamics::DEFAULT_WRENCH_DAMPING, value_parser = parse_nonnegative)]
+    pub torque_damping: f64,
     /// With `--vision`: seed of the vision error (channel k uses SEED + k) [default: --ft-seed,
     /// so each trial of `tasl sweep --seed` sees its own error].
     #[arg(long = "vision-seed", value_name = "SEED")]
     pub vision_seed: Option<u64>,
+}
+
+/// Parse a finite number >= 0.
+pub fn parse_nonnegative(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(v) if v.is_finite() && v >= 0.0 => Ok(v),
+        _ => Err(format!("expected a finite number >= 0, got `{s}`")),
+    }
 }
 
 /// Parse `--vision CHANNEL=SITE[,ERROR]`.
@@ -361,6 +378,9 @@ pub enum RunError {
     /// `--robot mujoco` could not be set up.
     #[error("--robot mujoco: {0}")]
     Mujoco(String),
+    /// `--wrench-from-torques` does not fit the task or its robot.
+    #[error("--wrench-from-torques {0}")]
+    TorqueWrench(String),
     /// An option that needs `--robot mujoco` was given without it.
     #[error("{0} needs --robot mujoco")]
     NeedsMujoco(&'static str),
@@ -496,6 +516,7 @@ pub fn execute(args: &RunArgs) -> Result<Finished, RunError> {
         }
     }
     let (environment, robot_model) = (loaded.environment, loaded.robot);
+    let torque_model = robot_model.clone();
     let settings = ControllerSettings {
         solver: tasl::solver::SolverSettings {
             backend: args.solver,
@@ -534,7 +555,11 @@ pub fn execute(args: &RunArgs) -> Result<Finished, RunError> {
             let mut feeds = Vec::new();
             for (i, info) in ctrl.task().graph().inputs().iter().enumerate() {
                 let ty = info.default.ty();
-                if replayed.contains(&info.name) {
+                let estimated = args
+                    .wrench_from_torques
+                    .iter()
+                    .any(|(c, _)| *c == info.name);
+                if replayed.contains(&info.name) || estimated {
                     continue;
                 }
                 if let Some(wire_ty) = channel_type(ty) {
@@ -560,11 +585,23 @@ pub fn execute(args: &RunArgs) -> Result<Finished, RunError> {
                 lockstep: args.lockstep,
                 ..ClientSettings::default()
             };
+            // The joint torques for --wrench-from-torques come last, after the inputs' channels.
+            let torque_channel = (!args.wrench_from_torques.is_empty()).then(|| {
+                channels.push(tasl::robots::udp::wire::Channel {
+                    name: "joint_torques".into(),
+                    ty: tasl::robots::udp::wire::ChannelType::JointTorques,
+                });
+                channels.len() - 1
+            });
             let robot = UdpRobot::connect(addr, &limits, &channels, settings)?;
             for w in robot.warnings() {
                 eprintln!("warning: {w}");
             }
-            Some(LinkSession::new(robot, args.lockstep, feeds))
+            let session = LinkSession::new(robot, args.lockstep, feeds);
+            if let Some(k) = torque_channel {
+                session.set_torque_channel(k);
+            }
+            Some(session)
         }
     };
     let _realtime = if args.realtime {
@@ -584,6 +621,10 @@ pub fn execute(args: &RunArgs) -> Result<Finished, RunError> {
             .enumerate()
             .filter(|(_, info)| {
                 channel_type(info.default.ty()).is_some()
+                    && !args
+                        .wrench_from_torques
+                        .iter()
+                        .any(|(c, _)| *c == info.name)
                     && !replay
                         .as_ref()
                         .is_some_and(|r| r.inputs().contains(&info.name.as_str()))
@@ -672,6 +713,36 @@ pub fn execute(args: &RunArgs) -> Result<Finished, RunError> {
             (Box::new(r), Box::new(c))
         }
     };
+    if !args.wrench_from_torques.is_empty() {
+        let model = torque_model.ok_or_else(|| {
+            RunError::TorqueWrench("needs the task's robot (`robot NAME = urdf(...)`)".into())
+        })?;
+        let mut channels = Vec::new();
+        for (channel, link) in &args.wrench_from_torques {
+            let id = stepper
+                .input(channel)
+                .map_err(|e| RunError::TorqueWrench(format!("{channel}=...: {e}")))?;
+            if stepper.controller().task().graph().inputs()[id.0 as usize]
+                .default
+                .ty()
+                != tasl::expr::Type::Wrench
+            {
+                return Err(RunError::TorqueWrench(format!(
+                    "{channel}=...: input `{channel}` is not a wrench"
+                )));
+            }
+            channels.push((id, link.clone()));
+        }
+        robot = Box::new(
+            tasl::robots::torque_wrench::TorqueWrench::new(
+                robot,
+                model,
+                &channels,
+                args.torque_damping,
+            )
+            .map_err(|e| RunError::TorqueWrench(format!("(torques to wrench): {e}")))?,
+        );
+    }
     let mut sources: Vec<&mut dyn tasl::runtime::InputSource> = Vec::new();
     if let Some(r) = replay.as_mut() {
         sources.push(r);

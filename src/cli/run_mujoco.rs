@@ -93,6 +93,8 @@ pub fn robot(
         .inputs()
         .iter()
         .filter(|i| i.default.ty() == Type::Wrench)
+        // Inputs estimated from joint torques have no F/T sensor.
+        .filter(|i| !args.wrench_from_torques.iter().any(|(c, _)| *c == i.name))
         .map(|i| i.name.clone())
         .collect();
     for (input, _) in &args.ft_site {

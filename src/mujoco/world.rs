@@ -363,6 +363,14 @@ impl MujocoWorld {
         DVector::from_iterator(self.dof_adr.len(), self.dof_adr.iter().map(|&a| qvel[a]))
     }
 
+    /// The joint torques the servo applied over the last step (MuJoCo's `qfrc_applied`),
+    /// column order of [`joint_names`](Self::joint_names): what a joint torque sensor between
+    /// motor and link reads, as the exported joints have no friction or armature.
+    pub fn joint_torques(&self) -> DVector<f64> {
+        let f = self.data.qfrc_applied();
+        DVector::from_iterator(self.dof_adr.len(), self.dof_adr.iter().map(|&a| f[a]))
+    }
+
     /// The servo reference q_ref (the integral of the commanded velocity).
     pub fn servo_reference(&self) -> &DVector<f64> {
         &self.q_ref

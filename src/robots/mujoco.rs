@@ -291,6 +291,11 @@ impl Robot for MujocoRobot {
         Ok(true)
     }
 
+    fn read_torques(&mut self, tau: &mut [f64]) -> Result<bool, RobotError> {
+        self.gather(&self.world.joint_torques(), tau)?;
+        Ok(true)
+    }
+
     fn read_sensors(&mut self, t: f64, inputs: &mut Stepper) -> Result<(), RobotError> {
         for name in &self.sensors {
             let id = inputs

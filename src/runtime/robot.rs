@@ -65,6 +65,12 @@ pub trait Robot {
     fn read_velocities(&mut self, _qdot: &mut [f64]) -> Result<bool, RobotError> {
         Ok(false)
     }
+    /// Measured joint torques (N·m, or N for prismatic joints) into `tau`, if the robot
+    /// measures them (returns whether it did): the torque each joint transmits, motor side, as
+    /// joint torque sensors report it. The default measures none.
+    fn read_torques(&mut self, _tau: &mut [f64]) -> Result<bool, RobotError> {
+        Ok(false)
+    }
     /// Gives the stepper the sensor samples taken since the last call (see
     /// [`Stepper::set_input`]). The default has no sensors.
     fn read_sensors(&mut self, _t: f64, _inputs: &mut Stepper) -> Result<(), RobotError> {

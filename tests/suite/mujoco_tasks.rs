@@ -429,3 +429,56 @@ fn sweep_over_a_scene_placeholder() {
     assert_eq!(o.status.code(), Some(1), "{err}");
     assert!(err.contains("table_y") && err.contains("table_z"), "{err}");
 }
+
+/// Seed 000's point: the wrench estimated from the Panda's joint torques (eq. 9, the URDF's
+/// inertials) stands in for the wrist F/T sensor. Both read side by side while the Panda
+/// presses the box: the estimate at the flange agrees with MuJoCo's sensor there within 1 %
+/// of the 10 N press (and of the tool's weight) throughout the steady contact.
+#[test]
+fn wrench_from_joint_torques_agrees_with_the_wrist_sensor() {
+    let dir = tempfile::tempdir().unwrap();
+    let task = task_variant(dir.path(), "panda_press.task", |t| {
+        let start = t.find("monitor held").expect("the task has its monitor");
+        let end = t[start..].find("=> exit").unwrap() + start + "=> exit".len();
+        format!(
+            "{}{}\ninput ft_est: wrench\noutput sensed = ft.force\noutput estimated = ft_est.force\n\
+             output sensed_m = ft.torque\noutput estimated_m = ft_est.torque\n",
+            &t[..start],
+            &t[end..]
+        )
+        .replace("duration 10", "duration 5")
+    });
+    let out = dir.path().join("out");
+    let scene = root().join("tasks/scenes/box.xml");
+    run_ok(
+        &task,
+        &out,
+        &[
+            "--robot",
+            "mujoco",
+            "--scene",
+            scene.to_str().unwrap(),
+            "--wrench-from-torques",
+            "ft_est=panda_link8",
+        ],
+    );
+    let trace = Trace::read(&out);
+    let mut worst_f = 0.0f64;
+    let mut worst_m = 0.0f64;
+    for axis in ["x", "y", "z"] {
+        let s = window(&trace, &format!("sensed.{axis}"), 3.5, 5.0);
+        let e = window(&trace, &format!("estimated.{axis}"), 3.5, 5.0);
+        let sm = window(&trace, &format!("sensed_m.{axis}"), 3.5, 5.0);
+        let em = window(&trace, &format!("estimated_m.{axis}"), 3.5, 5.0);
+        for k in 0..s.len() {
+            worst_f = worst_f.max((s[k] - e[k]).abs());
+            worst_m = worst_m.max((sm[k] - em[k]).abs());
+        }
+    }
+    eprintln!("torque-based wrench vs F/T: worst |Δf| {worst_f:.4} N, |Δm| {worst_m:.5} N·m");
+    assert!(worst_f < 0.1, "force differs by up to {worst_f} N");
+    assert!(worst_m < 0.01, "moment differs by up to {worst_m} N·m");
+    // And it is a real reading: the press shows on it.
+    let fz = window(&trace, "estimated.z", 4.0, 5.0);
+    assert!(fz.iter().all(|f| f.abs() > 5.0), "the 10 N press: {fz:?}");
+}

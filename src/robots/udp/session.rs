@@ -64,6 +64,8 @@ struct Inner {
     compute_us: Vec<f64>,
     deadline_misses: u64,
     scratch: Vec<f64>,
+    /// The `HELLO` index of a `joint_torques` channel after the input channels, if asked for.
+    torques: Option<usize>,
 }
 
 /// A network session shared by a [`LinkRobot`] and a [`LinkClock`].
@@ -97,6 +99,12 @@ fn link(e: LinkError) -> RobotError {
 }
 
 impl LinkSession {
+    /// The `HELLO` channel `index` (after the input channels) carries the robot's measured
+    /// joint torques, which [`Robot::read_torques`] then reports.
+    pub fn set_torque_channel(&self, index: usize) {
+        self.0.borrow_mut().torques = Some(index);
+    }
+
     /// Wraps a connected robot. `inputs` gives, for each channel of the `HELLO` (same order),
     /// the task input it feeds and that input's type.
     pub fn new(robot: UdpRobot, lockstep: bool, inputs: Vec<(InputId, Type)>) -> LinkSession {
@@ -116,6 +124,7 @@ impl LinkSession {
             compute_us: Vec::new(),
             deadline_misses: 0,
             scratch: Vec::new(),
+            torques: None,
         })))
     }
 
@@ -195,6 +204,17 @@ impl Robot for LinkRobot {
             Ok(true)
         } else {
             Ok(false)
+        }
+    }
+    fn read_torques(&mut self, tau: &mut [f64]) -> Result<bool, RobotError> {
+        let inner = self.session.0.borrow();
+        // A clear `valid` bit (a dropout) is no measurement this tick.
+        match inner.torques.and_then(|k| inner.robot.channel(k)) {
+            Some(p) if p.len() == tau.len() => {
+                tau.copy_from_slice(p);
+                Ok(true)
+            }
+            _ => Ok(false),
         }
     }
     fn read_sensors(&mut self, t: f64, inputs: &mut Stepper) -> Result<(), RobotError> {

@@ -56,7 +56,8 @@ impl ServedArm for TestArm {
         &self.channels
     }
     fn read_channel(&mut self, _index: usize, out: &mut [f64]) -> bool {
-        out[0] = self.steps as f64;
+        // Every channel (the scalar count, the joint torques) reads the step count.
+        out.fill(self.steps as f64);
         true
     }
     fn step(&mut self, qd: &[f64], dt: f64) {
@@ -82,10 +83,16 @@ impl Served {
         let q0 = vec![0.1, 0.2, 0.3];
         let arm = TestArm {
             inner: KinematicServedArm::new(joints(), q0.clone()),
-            channels: vec![Channel {
-                name: "count".into(),
-                ty: ChannelType::Scalar,
-            }],
+            channels: vec![
+                Channel {
+                    name: "count".into(),
+                    ty: ChannelType::Scalar,
+                },
+                Channel {
+                    name: "joint_torques".into(),
+                    ty: ChannelType::JointTorques,
+                },
+            ],
             steps: 0,
             nan_at,
             q: q0,
@@ -613,4 +620,43 @@ fn duplicated_and_reordered_packets_are_discarded_and_counted() {
         robot_discarded > 10,
         "robot side discarded {robot_discarded}"
     );
+}
+
+/// The `joint_torques` channel after the input channels reaches `Robot::read_torques` (what
+/// `tasl run --wrench-from-torques` asks for), in the task's joint order, one per joint.
+#[test]
+fn joint_torque_channel_reaches_read_torques() {
+    use tasl::runtime::Robot;
+    let served = Served::start(None, 50);
+    let mut channels = channels();
+    channels.push(Channel {
+        name: "joint_torques".into(),
+        ty: ChannelType::JointTorques,
+    });
+    let robot = UdpRobot::connect(
+        &served.addr.to_string(),
+        &task_joints(),
+        &channels,
+        settings(true),
+    )
+    .unwrap();
+    let session = tasl::robots::udp::LinkSession::new(
+        robot,
+        true,
+        vec![(tasl::expr::InputId(0), tasl::expr::Type::Scalar)],
+    );
+    session.set_torque_channel(1);
+    let (mut link, mut clock) = session.split(0.001);
+    let mut tau = [0.0; 3];
+    assert!(
+        link.read_torques(&mut tau).unwrap(),
+        "the first state carries them"
+    );
+    assert_eq!(tau, [0.0; 3]);
+    for k in 1..=3 {
+        link.write_command(&[0.0; 3]).unwrap();
+        tasl::runtime::Clock::wait_next(&mut clock);
+        assert!(link.read_torques(&mut tau).unwrap());
+        assert_eq!(tau, [k as f64; 3]);
+    }
 }
