@@ -35,6 +35,8 @@ enum Command {
     Generate(cli::generate::GenerateArgs),
     /// Plot a trace (or a demonstration) against time as SVG or PNG, with monitor events.
     Plot(cli::plot::PlotArgs),
+    /// Fit a robot's dynamic parameters (gravity, inertia, friction) to a joint recording.
+    Identify(cli::identify::IdentifyArgs),
     /// Force-imitation metrics between demonstrations and executions: equal-mass weighted
     /// statistics and the Wasserstein-1 distance with a bootstrap confidence interval.
     Eval(cli::eval::EvalArgs),
@@ -65,5 +67,6 @@ fn main() -> ExitCode {
         Command::Generate(args) => cli::generate::run(args),
         Command::Plot(args) => cli::plot::run(&args),
         Command::Eval(args) => cli::eval::run(&args),
+        Command::Identify(args) => cli::identify::run(&args),
     }
 }

@@ -105,9 +105,14 @@ pub struct RunArgs {
     #[arg(long = "ft-drift", value_name = "FORCE_RATE,TORQUE_RATE", value_parser = parse_ft_drift)]
     pub ft_drift: Option<[f64; 6]>,
     /// With `--robot mujoco`: record a scene body (`body:NAME` or `NAME`: position,
-    /// displacement, rotation) or joint (`joint:NAME`: position) after every step, into
-    /// scene.csv and summary.json's `scene` (repeatable).
-    #[arg(long = "record", value_name = "body:NAME|joint:NAME")]
+    /// displacement, rotation), joint (`joint:NAME`: position), MJCF sensor (`sensor:NAME`),
+    /// or the robot's joint state and torques (`torques`: `q.J`, `qd.J`, `tau.J`, the input of
+    /// `tasl identify`) after every step, into scene.csv and summary.json's `scene`
+    /// (repeatable).
+    #[arg(
+        long = "record",
+        value_name = "body:NAME|joint:NAME|sensor:NAME|torques"
+    )]
     pub record: Vec<String>,
     /// With `--robot mujoco`: a value for the scene's placeholder `${NAME}` (repeatable),
     /// e.g. a tilt or a position varied by `tasl sweep --scene-grid`.
@@ -132,6 +137,14 @@ pub struct RunArgs {
     /// joint torques and velocities (`--robot mujoco`).
     #[arg(long = "wrench-from-torques", value_name = "CHANNEL=LINK", value_parser = parse_ft_site)]
     pub wrench_from_torques: Vec<(String, String)>,
+    /// With `--wrench-from-torques`: dynamics parameters identified by `tasl identify`, used
+    /// instead of the URDF's inertials (and with its joint friction).
+    #[arg(
+        long = "dynamics-params",
+        value_name = "PARAMS.json",
+        requires = "wrench_from_torques"
+    )]
+    pub dynamics_params: Option<PathBuf>,
     /// With `--wrench-from-torques`: the damping λ of the pseudo-inverse (Jᵀ)⁺ = (JJᵀ + λ²I)⁻¹J.
     #[arg(long = "torque-damping", value_name = "LAMBDA", default_value_t = tasl::dynamics::DEFAULT_WRENCH_DAMPING, value_parser = parse_nonnegative)]
     pub torque_damping: f64,
@@ -733,15 +746,25 @@ pub fn execute(args: &RunArgs) -> Result<Finished, RunError> {
             }
             channels.push((id, link.clone()));
         }
-        robot = Box::new(
-            tasl::robots::torque_wrench::TorqueWrench::new(
-                robot,
-                model,
-                &channels,
-                args.torque_damping,
-            )
-            .map_err(|e| RunError::TorqueWrench(format!("(torques to wrench): {e}")))?,
-        );
+        let fail = |e: String| RunError::TorqueWrench(format!("(torques to wrench): {e}"));
+        let mut wrapped = tasl::robots::torque_wrench::TorqueWrench::new(
+            robot,
+            model,
+            &channels,
+            args.torque_damping,
+        )
+        .map_err(|e| fail(e.to_string()))?;
+        if let Some(path) = &args.dynamics_params {
+            let file = path.display().to_string();
+            let text = std::fs::read_to_string(path)
+                .map_err(|e| fail(format!("{file}: cannot read: {e}")))?;
+            let fit: tasl::dynamics::identify::IdentifiedDynamics = serde_json::from_str(&text)
+                .map_err(|e| fail(format!("{file}: not a `tasl identify` parameter file: {e}")))?;
+            wrapped = wrapped
+                .with_identified(fit)
+                .map_err(|e| fail(format!("{file}: {e}")))?;
+        }
+        robot = Box::new(wrapped);
     }
     let mut sources: Vec<&mut dyn tasl::runtime::InputSource> = Vec::new();
     if let Some(r) = replay.as_mut() {

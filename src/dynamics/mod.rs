@@ -23,7 +23,9 @@ use crate::robot::{JointKind, KinematicsError, RobotModel};
 use nalgebra::{DMatrix, DVector, Matrix3, Matrix6, SVector, Vector3, Vector6};
 use thiserror::Error;
 
+pub mod identify;
 mod inertials;
+pub mod recording;
 pub use inertials::{check_inertials, InertialProblem};
 
 /// Standard gravity, m/s², along the root frame's −z (Pinocchio's and MuJoCo's default).
@@ -65,7 +67,11 @@ pub enum DynamicsError {
     BadDamping(f64),
 }
 
-fn check(model: &RobotModel, what: &'static str, v: &[f64]) -> Result<(), DynamicsError> {
+pub(crate) fn check(
+    model: &RobotModel,
+    what: &'static str,
+    v: &[f64],
+) -> Result<(), DynamicsError> {
     let n = model.dof();
     if v.len() != n {
         return Err(DynamicsError::WrongLength {
@@ -273,6 +279,22 @@ pub fn external_wrench(
     }
     check(model, "torque", tau)?;
     let residual = DVector::from_column_slice(tau) - rnea(model, q, qd, qdd, gravity)?;
+    wrench_from_residual(model, link, q, &residual, damping)
+}
+
+/// The wrench at link `link` (root axes, forces first) that explains the joint-torque
+/// `residual` τ − τ_model at q: (Jᵀ)⁺ residual with the damped pseudo-inverse of
+/// [`external_wrench`], for any model of τ_model (the URDF's, or identified parameters).
+pub fn wrench_from_residual(
+    model: &RobotModel,
+    link: usize,
+    q: &[f64],
+    residual: &DVector<f64>,
+    damping: f64,
+) -> Result<Vector6<f64>, DynamicsError> {
+    if !(damping.is_finite() && damping >= 0.0) {
+        return Err(DynamicsError::BadDamping(damping));
+    }
     let jac = model.jacobian(q, link)?;
     let jjt: Matrix6<f64> = &jac * jac.transpose() + Matrix6::identity() * (damping * damping);
     let rhs: SVector<f64, 6> = &jac * residual;

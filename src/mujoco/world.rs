@@ -401,6 +401,11 @@ impl MujocoWorld {
         }
         self.q_ref.copy_from(q);
         self.data.forward();
+        // At rest the servo holds the arm against its bias forces (gravity): what the joint
+        // torques read before the first step.
+        for &a in &self.dof_adr {
+            self.data.qfrc_applied_mut()[a] = self.data.qfrc_bias()[a];
+        }
         Ok(())
     }
 

@@ -25,11 +25,17 @@ pub enum Recorded {
     /// An MJCF `<sensor>` of the scene (touch, jointpos, framepos, …): its values, quantities
     /// `0`, `1`, … (one per dimension).
     Sensor(String),
+    /// The robot's joints: objects `q`, `qd` and `tau` (the servo's torque), quantity the
+    /// joint name, so scene.csv has `q.J`, `qd.J`, `tau.J` columns (`tasl identify` reads them).
+    Torques,
 }
 
 impl Recorded {
-    /// `body:NAME`, `joint:NAME`, `sensor:NAME`, or a bare `NAME` (a body).
+    /// `body:NAME`, `joint:NAME`, `sensor:NAME`, `torques`, or a bare `NAME` (a body).
     pub fn parse(s: &str) -> Result<Recorded, String> {
+        if s.trim() == "torques" {
+            return Ok(Recorded::Torques);
+        }
         let (kind, name) = s.split_once(':').unwrap_or(("body", s));
         let name = name.trim();
         if name.is_empty() {
@@ -53,6 +59,7 @@ enum Resolved {
     Body { id: usize, start: Isometry3<f64> },
     Joint { address: usize },
     Sensor { address: (usize, usize) },
+    Torques,
 }
 
 /// The series recorded by [`MujocoRobot::record`], one row per step (and one at the start).
@@ -185,6 +192,14 @@ impl MujocoRobot {
                     }
                     resolved.push(Resolved::Sensor { address });
                 }
+                Recorded::Torques => {
+                    for object in ["q", "qd", "tau"] {
+                        for j in self.world.joint_names() {
+                            columns.push((object.to_string(), j.clone()));
+                        }
+                    }
+                    resolved.push(Resolved::Torques);
+                }
             }
         }
         let record = Arc::new(Mutex::new(SceneRecord {
@@ -219,6 +234,11 @@ impl MujocoRobot {
                 Resolved::Sensor { address } => record
                     .values
                     .extend_from_slice(self.world.sensor_values(*address)),
+                Resolved::Torques => {
+                    record.values.extend(self.world.joint_positions().iter());
+                    record.values.extend(self.world.joint_velocities().iter());
+                    record.values.extend(self.world.joint_torques().iter());
+                }
             }
         }
     }

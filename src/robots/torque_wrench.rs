@@ -7,10 +7,12 @@
 //! beyond the link (tool, payload, the world it touches) applies to the link, about the link
 //! origin, in the link frame, so the channel can stand in for a wrist sensor at that link.
 //! It reads the tool's weight as a wrist sensor does, since the URDF does not know the tool.
-use crate::dynamics::{external_wrench, DynamicsError, Motion};
+use crate::dynamics::identify::IdentifiedDynamics;
+use crate::dynamics::{rnea, wrench_from_residual, DynamicsError, Motion};
 use crate::expr::{InputId, Value};
 use crate::robot::RobotModel;
 use crate::runtime::{Robot, RobotError, Stepper};
+use nalgebra::DVector;
 use nalgebra::Vector3;
 use thiserror::Error;
 
@@ -33,6 +35,9 @@ pub enum TorqueWrenchError {
     /// A movable joint of the URDF is not one of the robot's.
     #[error("joint `{0}` of the task's URDF is not driven by the task; estimating a wrench from torques needs every joint")]
     UndrivenJoint(String),
+    /// Identified parameters that belong to another robot.
+    #[error("the dynamics parameters do not fit the task's URDF: {0}")]
+    Parameters(String),
     /// The robot does not measure joint torques (or velocities).
     #[error("the robot does not report joint {0}; the wrench cannot be estimated from torques")]
     NotMeasured(&'static str),
@@ -61,6 +66,8 @@ pub struct TorqueWrench {
     column: Vec<usize>,
     damping: f64,
     gravity: Vector3<f64>,
+    /// Identified parameters replacing the URDF's inertials, if given.
+    identified: Option<IdentifiedDynamics>,
     q: Vec<f64>,
     qd: Vec<f64>,
     qd_prev: Vec<f64>,
@@ -137,6 +144,7 @@ impl TorqueWrench {
             column,
             damping,
             gravity: crate::dynamics::standard_gravity(),
+            identified: None,
             q: vec![0.0; n],
             qd: vec![0.0; n],
             qd_prev: vec![0.0; n],
@@ -146,6 +154,18 @@ impl TorqueWrench {
             measured: false,
             model,
         })
+    }
+
+    /// Uses identified parameters (`tasl identify`) instead of the URDF's inertials.
+    pub fn with_identified(
+        mut self,
+        identified: IdentifiedDynamics,
+    ) -> Result<TorqueWrench, TorqueWrenchError> {
+        identified
+            .fits(&self.model)
+            .map_err(TorqueWrenchError::Parameters)?;
+        self.identified = Some(identified);
+        Ok(self)
     }
 
     fn estimate(&mut self, t: f64, inputs: &mut Stepper) -> Result<(), RobotError> {
@@ -185,21 +205,20 @@ impl TorqueWrench {
             .model
             .forward_kinematics(&self.q)
             .map_err(|e| driver(DynamicsError::from(e).into()))?;
+        let motion = Motion {
+            q: &self.q,
+            qd: &self.qd,
+            qdd: &qdd,
+        };
+        let model_tau = match &self.identified {
+            Some(fit) => fit.torques(&self.model, &motion),
+            None => rnea(&self.model, &self.q, &self.qd, &qdd, &self.gravity),
+        }
+        .map_err(|e| driver(e.into()))?;
+        let residual = DVector::from_column_slice(&self.tau) - model_tau;
         for ch in &self.channels {
-            let motion = Motion {
-                q: &self.q,
-                qd: &self.qd,
-                qdd: &qdd,
-            };
-            let f = external_wrench(
-                &self.model,
-                ch.link,
-                &motion,
-                &self.tau,
-                &self.gravity,
-                self.damping,
-            )
-            .map_err(|e| driver(e.into()))?;
+            let f = wrench_from_residual(&self.model, ch.link, &self.q, &residual, self.damping)
+                .map_err(|e| driver(e.into()))?;
             // Eq. 9's F is what the robot exerts at the link; a wrist sensor reads what the
             // far side exerts on the link: the opposite, turned into the link's axes.
             let to_link = poses[ch.link].rotation.inverse();

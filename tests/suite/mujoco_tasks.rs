@@ -482,3 +482,135 @@ fn wrench_from_joint_torques_agrees_with_the_wrist_sensor() {
     let fz = window(&trace, "estimated.z", 4.0, 5.0);
     assert!(fz.iter().all(|f| f.abs() > 5.0), "the 10 N press: {fz:?}");
 }
+
+/// Identification end to end (seed 000, appendix): the Panda carries a 0.5 kg tool its URDF
+/// does not know. It stops at six poses, then moves, recording its joints and servo torques
+/// (`--record torques`), 2 s at each pose, and in a second recording moves without stopping;
+/// `tasl identify` fits gravity on the stops, inertia and friction on the motion. In a run
+/// that first stops and then moves along another path,
+/// the wrench estimated from torques with the identified parameters reads (almost) nothing
+/// in free space, while with the URDF's inertials it reads the tool's weight, as the wrist
+/// F/T sensor does.
+#[test]
+fn identified_dynamics_absorb_an_unmodelled_tool() {
+    let dir = tempfile::tempdir().unwrap();
+    let urdf = root().join("urdf/panda.urdf");
+    let q0 = [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785];
+    let mut text = format!(
+        "robot arm = urdf(\"{}\") initial [{}]\n\
+         input ft: wrench\ninput ft_est: wrench\n\
+         environment box center [2, 2, -1] size [0.1, 0.1, 0.1] stiffness 5000 friction 0.3\n\
+         \x20   touching \"panda_link8\" radius 0.01 sensor ft in \"panda_link8\" tool mass 0.5 com [0, 0, 0.05]\n\
+         param t_static = 12\n\
+         let hold = 2 * floor(conditional(t_static - time, time, t_static) / 2)\n\
+         let s = conditional(time - t_static, time - t_static, 0)\n\
+         param moving = 0\n\
+         limits velocity on\n",
+        urdf.display(),
+        q0.map(|v| v.to_string()).join(", ")
+    );
+    for (k, q) in q0.iter().enumerate() {
+        let j = k + 1;
+        text += &format!(
+            "constraint m{j}: error arm.joint(\"panda_joint{j}\") = {q} + (1 - moving) * (0.3 * sin(1.7 * hold + {j}) + 0.25 * sin({w} * s)) + moving * 0.3 * (1 - cos({w} * time)) gain 15 weight 1\n",
+            w = 1.1 + 0.3 * k as f64
+        );
+    }
+    text += "output sensed = ft.force\noutput estimated = ft_est.force\nduration 18\n";
+    let task = dir.path().join("identify.task");
+    std::fs::write(&task, text).unwrap();
+    let scene = dir.path().join("empty.xml");
+    std::fs::write(
+        &scene,
+        r#"<mujoco><option timestep="0.001"/><worldbody/></mujoco>"#,
+    )
+    .unwrap();
+    // At 1 kHz the recorded servo torque and the differentiated velocity belong to the same
+    // instant (at 100 Hz the servo's transient within a tick blurs q̈).
+    let mujoco = [
+        "--robot",
+        "mujoco",
+        "--scene",
+        scene.to_str().unwrap(),
+        "--dt",
+        "0.001",
+    ];
+    // The appendix's two modes: stops at poses (gravity), then a continuous motion (inertia).
+    let (stops, moving) = (dir.path().join("stops"), dir.path().join("moving"));
+    let mut args = mujoco.to_vec();
+    args.extend(["--record", "torques", "--duration", "12"]);
+    run_ok(&task, &stops, &args);
+    args.extend(["--set", "moving=1"]);
+    run_ok(&task, &moving, &args);
+    let params = dir.path().join("params.json");
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_tasl"))
+        .args([
+            "identify",
+            "--urdf",
+            urdf.to_str().unwrap(),
+            "-o",
+            params.to_str().unwrap(),
+        ])
+        .arg("--static")
+        .arg(stops.join("scene.csv"))
+        .arg(moving.join("scene.csv"))
+        .output()
+        .unwrap();
+    let msg = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{msg}");
+    eprintln!("{msg}");
+    let fit: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&params).unwrap()).unwrap();
+    assert!(
+        fit["report"]["static_samples"].as_u64().unwrap() > 50,
+        "{}",
+        fit["report"]
+    );
+    // The estimate in a second run, during the motion (t > 13 s), with each model.
+    let estimate = |extra: &[&str]| {
+        let out = dir.path().join(format!("est{}", extra.len()));
+        let mut args = mujoco.to_vec();
+        args.extend(["--wrench-from-torques", "ft_est=panda_link8"]);
+        args.extend(extra);
+        run_ok(&task, &out, &args);
+        let trace = Trace::read(&out);
+        let norm = |name: &str| -> Vec<f64> {
+            let (x, y, z) = (
+                window(&trace, &format!("{name}.x"), 13.0, 18.0),
+                window(&trace, &format!("{name}.y"), 13.0, 18.0),
+                window(&trace, &format!("{name}.z"), 13.0, 18.0),
+            );
+            (0..x.len())
+                .map(|k| (x[k] * x[k] + y[k] * y[k] + z[k] * z[k]).sqrt())
+                .collect()
+        };
+        (norm("estimated"), norm("sensed"))
+    };
+    let (urdf_est, sensed) = estimate(&[]);
+    let (identified, _) = estimate(&["--dynamics-params", params.to_str().unwrap()]);
+    let max = |v: &[f64]| v.iter().fold(0.0f64, |m, x| m.max(*x));
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    eprintln!(
+        "free-space |f|: identified mean {:.3} max {:.3} N; URDF mean {:.3} N; wrist sensor mean {:.3} N",
+        mean(&identified),
+        max(&identified),
+        mean(&urdf_est),
+        mean(&sensed)
+    );
+    // The tool weighs 4.9 N: the URDF-based estimate sees it like the wrist sensor.
+    assert!(
+        (mean(&sensed) - 0.5 * 9.81).abs() < 0.1,
+        "sensor {}",
+        mean(&sensed)
+    );
+    assert!(
+        (mean(&urdf_est) - mean(&sensed)).abs() < 0.1,
+        "URDF estimate {}",
+        mean(&urdf_est)
+    );
+    assert!(
+        max(&identified) < 0.1,
+        "identified estimate up to {}",
+        max(&identified)
+    );
+}

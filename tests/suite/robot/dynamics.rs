@@ -374,3 +374,217 @@ fn non_physical_inertials_are_reported_by_link() {
         "{err}"
     );
 }
+
+mod identification {
+    use super::{lcg, random, random_q, urdf};
+    use nalgebra::DVector;
+    use tasl::dynamics::identify::{
+        identify, regressor, DynamicsParams, IdentifyOptions, LinkParams, Sample, PARAMS_PER_LINK,
+    };
+    use tasl::dynamics::{rnea, standard_gravity, Motion};
+
+    fn gaussian(seed: &mut u64) -> f64 {
+        let (u, v) = (lcg(seed).max(1e-300), lcg(seed));
+        (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
+    }
+
+    /// The regressor (linear parameters about each link origin) times the URDF's parameters
+    /// is the RNEA of the URDF's inertials (about each centre of mass): two parametrizations.
+    #[test]
+    fn regressor_times_urdf_parameters_is_rnea() {
+        for name in ["ur5e.urdf", "panda.urdf", "two_arm_gripper.urdf"] {
+            let model = urdf(name);
+            let n = model.dof();
+            let params = DynamicsParams::from_urdf(&model);
+            let pi = DVector::from_iterator(
+                PARAMS_PER_LINK * params.params.len(),
+                params.params.iter().flat_map(|p| p.to_vector()),
+            );
+            let mut seed = 19;
+            for _ in 0..5 {
+                let q = random_q(&model, &mut seed);
+                let qd = random(&mut seed, n, 1.5);
+                let qdd = random(&mut seed, n, 3.0);
+                let motion = Motion {
+                    q: &q,
+                    qd: &qd,
+                    qdd: &qdd,
+                };
+                let y = regressor(&model, &motion, &standard_gravity()).unwrap();
+                let tau = rnea(&model, &q, &qd, &qdd, &standard_gravity()).unwrap();
+                let err = (&y * &pi - &tau).amax();
+                assert!(err < 1e-10 * (1.0 + tau.amax()), "{name}: {err}");
+            }
+        }
+    }
+
+    /// A UR5e whose inertials differ from the URDF's (masses +20 %, centres of mass moved),
+    /// with joint friction, simulated by the RNEA of those inertials plus 0.05 N·m of torque
+    /// noise: identification from 40 static poses and 150 moving samples predicts held-out
+    /// torques to the noise level, and its residual is the noise.
+    #[test]
+    fn identified_parameters_predict_held_out_torques() {
+        let nominal = urdf("ur5e.urdf");
+        // The "real" robot: every mass 1.2 times the URDF's (its inertia too, the shape kept),
+        // every centre of mass 1 cm further along x.
+        let truth_params: Vec<LinkParams> = nominal
+            .links()
+            .iter()
+            .map(|l| match &l.inertial {
+                Some(i) => {
+                    let mut i = i.clone();
+                    i.mass *= 1.2;
+                    i.inertia *= 1.2;
+                    i.origin.translation.vector.x += 0.01;
+                    LinkParams::from_inertial(&i)
+                }
+                None => LinkParams::from_vector(&[0.0; PARAMS_PER_LINK]),
+            })
+            .collect();
+        let n = nominal.dof();
+        let viscous: Vec<f64> = (0..n).map(|j| 0.5 + 0.1 * j as f64).collect();
+        let coulomb: Vec<f64> = (0..n).map(|j| 0.8 - 0.05 * j as f64).collect();
+        let sigma = 0.05;
+        let mut seed = 23;
+        let simulate = |q: Vec<f64>, qd: Vec<f64>, qdd: Vec<f64>, seed: &mut u64| {
+            let motion = Motion {
+                q: &q,
+                qd: &qd,
+                qdd: &qdd,
+            };
+            let mut tau = tasl::dynamics::identify::rnea_linear(
+                &nominal,
+                &truth_params,
+                &motion,
+                &standard_gravity(),
+            )
+            .unwrap();
+            for j in 0..n {
+                let s = if qd[j] > 0.0 {
+                    1.0
+                } else if qd[j] < 0.0 {
+                    -1.0
+                } else {
+                    0.0
+                };
+                tau[j] += viscous[j] * qd[j] + coulomb[j] * s;
+            }
+            let exact = tau.clone();
+            for j in 0..n {
+                tau[j] += sigma * gaussian(seed);
+            }
+            (
+                Sample {
+                    t: 0.0,
+                    q,
+                    qd,
+                    qdd,
+                    tau: tau.as_slice().to_vec(),
+                },
+                exact,
+            )
+        };
+        let mut samples = Vec::new();
+        for _ in 0..40 {
+            let q = random_q(&nominal, &mut seed);
+            samples.push(simulate(q, vec![0.0; n], vec![0.0; n], &mut seed).0);
+        }
+        for _ in 0..150 {
+            let q = random_q(&nominal, &mut seed);
+            let qd = random(&mut seed, n, 1.5);
+            let qdd = random(&mut seed, n, 3.0);
+            samples.push(simulate(q, qd, qdd, &mut seed).0);
+        }
+        let fit = identify(&nominal, &samples, &IdentifyOptions::default()).unwrap();
+        assert_eq!(fit.report.static_samples, 40);
+        assert_eq!(fit.report.moving_samples, 150);
+        for (j, r) in fit.report.full_rms.iter().enumerate() {
+            assert!(
+                *r < 1.5 * sigma,
+                "joint {j}: residual {r} N·m against noise {sigma}"
+            );
+        }
+        // Held-out motions: the prediction error is at the noise level (or below), while the
+        // URDF's own parameters are off by newtons.
+        let (mut worst, mut urdf_worst) = (0.0f64, 0.0f64);
+        for _ in 0..50 {
+            let q = random_q(&nominal, &mut seed);
+            let qd = random(&mut seed, n, 1.5);
+            let qdd = random(&mut seed, n, 3.0);
+            let (_, exact) = simulate(q.clone(), qd.clone(), qdd.clone(), &mut seed);
+            let motion = Motion {
+                q: &q,
+                qd: &qd,
+                qdd: &qdd,
+            };
+            let predicted = fit.torques(&nominal, &motion).unwrap();
+            worst = worst.max((&predicted - &exact).amax());
+            let urdf_tau = rnea(&nominal, &q, &qd, &qdd, &standard_gravity()).unwrap();
+            urdf_worst = urdf_worst.max((&urdf_tau - &exact).amax());
+        }
+        eprintln!("held-out worst |Δτ|: identified {worst:.4} N·m, URDF {urdf_worst:.3} N·m");
+        assert!(worst < 3.0 * sigma, "identified model off by {worst} N·m");
+        assert!(
+            urdf_worst > 20.0 * worst,
+            "the URDF's parameters are visibly wrong"
+        );
+    }
+
+    /// Recordings: derivatives by central differences when absent (exact for a quadratic
+    /// q(t)), and bad input named by file, row, line and column.
+    #[test]
+    fn recordings_are_read_and_bad_cells_named() {
+        use tasl::dynamics::recording::{read_recording, RecordingError};
+        let model = urdf("planar_2r.urdf");
+        let mut text = String::from("time,q.joint1,q.joint2,tau.joint1,tau.joint2\n");
+        for k in 0..5 {
+            let t = 0.1 * k as f64;
+            // q1 = t², q2 = 1 - t: q̇ = (2t, -1), q̈ = (2, 0).
+            text += &format!("{t},{},{},1,2\n", t * t, 1.0 - t);
+        }
+        let samples = read_recording(&model, &text, "rec.csv").unwrap();
+        assert_eq!(samples.len(), 3, "the ends have no central difference");
+        for s in &samples {
+            assert!((s.qd[0] - 2.0 * s.t).abs() < 1e-9 && (s.qd[1] + 1.0).abs() < 1e-9);
+            assert!(
+                (s.qdd[0] - 2.0).abs() < 1e-6 && s.qdd[1].abs() < 1e-6,
+                "{s:?}"
+            );
+        }
+        let bad = text.replace("0.2,0.04000000000000001,0.8,1,2", "0.2,abc,0.8,1,2");
+        assert_ne!(bad, text);
+        let err = read_recording(&model, &bad, "rec.csv").unwrap_err();
+        assert!(
+            matches!(&err, RecordingError::Value { row: 3, line: 4, column, .. } if column == "q.joint1"),
+            "{err}"
+        );
+        assert!(
+            err.to_string()
+                .starts_with("rec.csv: row 3 (line 4), column `q.joint1`"),
+            "{err}"
+        );
+        let err = read_recording(&model, "time,q.joint1,q.joint2\n0,0,0\n", "rec.csv").unwrap_err();
+        assert!(err.to_string().contains("no column `tau.joint1`"), "{err}");
+        let back =
+            "time,q.joint1,q.joint2,tau.joint1,tau.joint2\n0,0,0,0,0\n0,0,0,0,0\n0.1,0,0,0,0\n";
+        let err = read_recording(&model, back, "rec.csv").unwrap_err();
+        assert!(matches!(err, RecordingError::Time { row: 2, .. }), "{err}");
+    }
+
+    /// Without stops there is nothing to fit gravity on: a clear error, not a guess.
+    #[test]
+    fn identification_without_static_samples_is_an_error() {
+        let model = urdf("planar_2r.urdf");
+        let moving: Vec<Sample> = (0..20)
+            .map(|k| Sample {
+                t: k as f64,
+                q: vec![0.1 * k as f64, 0.0],
+                qd: vec![1.0, 0.5],
+                qdd: vec![0.0, 0.0],
+                tau: vec![0.0, 0.0],
+            })
+            .collect();
+        let err = identify(&model, &moving, &IdentifyOptions::default()).unwrap_err();
+        assert!(err.to_string().contains("0 static samples"), "{err}");
+    }
+}
