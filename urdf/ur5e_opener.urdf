@@ -128,7 +128,7 @@
   <link name="tcp"/>
   <!-- The bottle opener (the demonstrations' tool), rigidly on tool0 beyond the F/T sensor there: a shaft
        65.0 mm along the flange normal, a blade 120 mm along tool0's x, and under it a
-       tooth 11.5 mm deep whose lip points back along +x: lowered beside a crown cork with the
+       tooth 11.5 mm deep whose 4 mm lip points along +x: lowered beside a crown cork with the
        blade on the cork's top, the lip goes under the cork's skirt, and lifting the flange
        about the blade's end (the fulcrum on the cork) pries that edge up. Collision geometry
        only: the tool's mass is the task's `tool mass` clause, the inertials are negligible. -->
@@ -156,8 +156,8 @@
       <geometry><box size="0.0040 0.0160 0.0115"/></geometry>
     </collision>
     <collision>
-      <origin xyz="0.0875 0.0000 0.0825" rpy="0 0 0"/>
-      <geometry><box size="0.0030 0.0160 0.0020"/></geometry>
+      <origin xyz="0.0880 0.0000 0.0825" rpy="0 0 0"/>
+      <geometry><box size="0.0040 0.0160 0.0020"/></geometry>
     </collision>
   </link>
   <!-- The task frame (seed 002 Fig. 2 left): on the tooth's inner face, 5 mm under the blade,

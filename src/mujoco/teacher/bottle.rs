@@ -17,9 +17,10 @@
 //!    `cork_contact` site) and 2 mm further: the lip under the tooth is now under the skirt;
 //! 4. the blade onto the cork's top (2.5 mm lower than the hand's hover);
 //! 5. lever: turn the opener about the blade's end (the fulcrum on the cork, 34 mm beyond the
-//!    hook) by 0.85–1 rad, raising the handle; the lip lifts the skirt and the cork turns
+//!    hook) by 1–1.2 rad, raising the handle; the lip lifts the skirt and the cork turns
 //!    on its hinge;
-//! 6. retract: lift 4 cm, then up and back, out of contact.
+//! 6. retract: back 6 mm along -y (the lip comes out from under the skirt), lift 4 cm, then
+//!    up and back, out of contact.
 //!
 //! The hand's reference is piecewise linear through these points at the session's speed,
 //! smoothed by a critically damped second-order filter (time constant [`HAND_SMOOTHING`]), so
@@ -202,7 +203,7 @@ impl Session {
 
     /// Session `k` of a seeded series of demonstrations: bottles at different places (x
     /// ±5 cm, y ±3 cm), of different sizes (height 0.20–0.24 m, radius 28–34 mm), tilted up to
-    /// ±10° about x and y; speed 0.8–1.25, lever 0.85–1 rad, start within ±1.5 cm.
+    /// ±10° about x and y; speed 0.8–1.25, lever 1–1.2 rad, start within ±1.5 cm.
     pub fn random(seed: u64, k: u64) -> Session {
         let mut r = Uniform::new(seed.wrapping_mul(1_000_003).wrapping_add(k));
         Session {
@@ -216,7 +217,7 @@ impl Session {
             },
             gesture: Gesture::Open,
             speed: r.range(0.8, 1.25),
-            lever: r.range(0.85, 1.0),
+            lever: r.range(1.0, 1.2),
             start_offset: Vector3::new(
                 r.range(-0.015, 0.015),
                 r.range(-0.015, 0.015),
@@ -382,7 +383,8 @@ fn waypoints(session: &Session) -> Vec<Waypoint> {
             w(d.x, d.y + 0.002, d.z, 0.0, 1.0),
             w(d.x, d.y + 0.002, d.z - 0.0025, 0.0, 0.5),
             w(d.x, d.y + 0.002, d.z - 0.0025, -a, 1.5),
-            w(d.x, d.y + 0.002, d.z + 0.040, -a, 1.0),
+            w(d.x, d.y - 0.004, d.z - 0.0025, -a, 0.5),
+            w(d.x, d.y - 0.004, d.z + 0.040, -a, 1.0),
             w(d.x, d.y - 0.018, d.z + 0.080, -a, 1.0),
         ]
     };
