@@ -195,7 +195,7 @@ impl Session {
             bottle: Bottle::default(),
             gesture,
             speed: 1.0,
-            lever: 0.9,
+            lever: 1.1,
             start_offset: Vector3::zeros(),
             seed: 1,
         }
@@ -422,7 +422,8 @@ pub fn teach(setup: &Setup, session: &Session) -> Result<Outcome, TeachError> {
         file: file.clone(),
         source,
     })?;
-    let text = crate::scene_template::instantiate(&template, &file, &session.bottle.scene_values())?;
+    let text =
+        crate::scene_template::instantiate(&template, &file, &session.bottle.scene_values())?;
     let model = RobotModel::from_file(&setup.urdf).map_err(|e| TeachError::Urdf {
         file: setup.urdf.display().to_string(),
         message: e.to_string(),
@@ -472,7 +473,10 @@ pub fn teach(setup: &Setup, session: &Session) -> Result<Outcome, TeachError> {
         let p = hook_b + turn * (-fulcrum) + fulcrum;
         let target = mouth.rotation * turn * level;
         let r = start.rotation.slerp(&target, blend);
-        Isometry3::from_parts(Translation3::from(mouth * nalgebra::Point3::from(p)).into(), r)
+        Isometry3::from_parts(
+            Translation3::from(mouth * nalgebra::Point3::from(p)).into(),
+            r,
+        )
     };
 
     // Settle in the start pose, then balance the sensor (the paper's tare).
@@ -485,11 +489,22 @@ pub fn teach(setup: &Setup, session: &Session) -> Result<Outcome, TeachError> {
     let [jitter, drift, drift_time, orient] = setup.tracker;
     let mut recorder = DemoRecorder::new(
         setup.rate_hz,
-        Tracker::new(jitter, drift, drift_time, orient, session.seed ^ 0x7472_6163_6B65_7201),
+        Tracker::new(
+            jitter,
+            drift,
+            drift_time,
+            orient,
+            session.seed ^ 0x7472_6163_6B65_7201,
+        ),
     );
 
     let plan = waypoints(session);
-    let mut points = vec![(mouth.inverse_transform_point(&start.translation.vector.into()).coords, 0.0)];
+    let mut points = vec![(
+        mouth
+            .inverse_transform_point(&start.translation.vector.into())
+            .coords,
+        0.0,
+    )];
     let mut ends = Vec::new();
     let mut t_end = 0.0;
     for w in &plan {
