@@ -473,10 +473,7 @@ pub fn teach(setup: &Setup, session: &Session) -> Result<Outcome, TeachError> {
         let p = hook_b + turn * (-fulcrum) + fulcrum;
         let target = mouth.rotation * turn * level;
         let r = start.rotation.slerp(&target, blend);
-        Isometry3::from_parts(
-            Translation3::from(mouth * nalgebra::Point3::from(p)).into(),
-            r,
-        )
+        Isometry3::from_parts(Translation3::from(mouth * nalgebra::Point3::from(p)), r)
     };
 
     // Settle in the start pose, then balance the sensor (the paper's tare).
