@@ -12,6 +12,8 @@
 //! ([`Teacher::tare`]), expressed in the task frame. The teacher never sees a controller.
 //!
 //! [`tool_from_urdf`]: super::tool_from_urdf
+pub mod contour;
+
 use super::error::MujocoError;
 use super::noise::Gaussian;
 use super::tool::ContactTool;
