@@ -18,6 +18,8 @@ mod metrics;
 #[cfg(feature = "mujoco")]
 mod mujoco;
 #[cfg(feature = "mujoco")]
+mod mujoco_contour;
+#[cfg(feature = "mujoco")]
 mod mujoco_robot;
 #[cfg(feature = "mujoco")]
 mod mujoco_tasks;

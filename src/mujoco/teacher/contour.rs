@@ -262,6 +262,11 @@ fn smooth(u: f64) -> f64 {
     u * u * u * (10.0 - 15.0 * u + 6.0 * u * u)
 }
 
+/// Duration of the retract, s.
+const RETRACT: f64 = 1.2;
+/// How long before the follow ends the retract starts, s.
+const OVERLAP: f64 = 0.4;
+
 /// The hand's plan: where it holds the task frame at time t.
 struct Plan {
     start: Vector3<f64>,
@@ -286,7 +291,15 @@ impl Plan {
         let arc = (SECTION[1] + stroke.overrun - FIRST_CONTACT) * (CONTOUR_RADIUS + BEARING_RADIUS);
         // A minimum-jerk move's mean speed is its distance over its duration.
         let follow = arc / stroke.speed.max(1e-3);
-        let mut t = [0.3, stroke.approach_time, 1.2, 0.4, follow, 1.2, 0.4];
+        let mut t = [
+            0.3,
+            stroke.approach_time,
+            1.2,
+            0.3,
+            follow,
+            RETRACT - OVERLAP,
+            0.4,
+        ];
         for k in 1..t.len() {
             t[k] += t[k - 1];
         }
@@ -307,9 +320,11 @@ impl Plan {
         self.t[6]
     }
 
+    /// The angle along the contour while following (minimum jerk from the first contact to
+    /// past the section's end).
     fn angle(&self, time: f64) -> f64 {
-        let s = smooth((time - self.t[3]) / (self.t[4] - self.t[3]));
-        FIRST_CONTACT + s * (SECTION[1] + self.stroke.overrun - FIRST_CONTACT)
+        let span = SECTION[1] + self.stroke.overrun - FIRST_CONTACT;
+        FIRST_CONTACT + span * smooth((time - self.t[3]) / (self.t[4] - self.t[3]))
     }
 
     fn target(&self, time: f64) -> Isometry3<f64> {
@@ -331,15 +346,13 @@ impl Plan {
             let s = smooth((time - self.t[1]) / (self.t[2] - self.t[1]));
             let contact = p.on_contour(FIRST_CONTACT, self.inside, dz);
             self.pre + s * (contact - self.pre)
-        } else if time < self.t[4] {
-            let a = self.angle(time);
-            let inside = self.inside + wobble(0.3);
-            p.on_contour(a, inside, dz) + Vector3::new(0.0, 0.0, 0.5 * wobble(0.21))
         } else {
-            let s = smooth((time - self.t[4]) / (self.t[5] - self.t[4]));
-            let a = SECTION[1] + self.stroke.overrun;
-            let end = p.on_contour(a, self.inside, dz);
-            end + s * (0.04 * p.outward(a) + Vector3::new(0.0, 0.0, 0.05))
+            // Along the contour, then away from it and up; the retract starts before the
+            // follow has stopped, so the hand never stands still in contact.
+            let a = self.angle(time);
+            let s = smooth((time - (self.t[4] - OVERLAP)) / RETRACT);
+            let inside = self.inside + wobble(0.3) * (1.0 - s) - 0.04 * s;
+            p.on_contour(a, inside, dz) + Vector3::new(0.0, 0.0, 0.5 * wobble(0.21) + 0.05 * s)
         };
         let position = position + Vector3::new(0.0, 0.0, self.lift);
         Isometry3::from_parts(Translation3::from(position), self.rotation)
@@ -512,8 +525,8 @@ impl Choices {
 }
 
 /// The five demonstrations of a teaching session with seed `seed`, as a person would give
-/// them: the workpiece put down in different places (±40 mm, ±3° of yaw), and each stroke a
-/// little different (7–10 N, 20–35 mm/s, ±3 mm in height, ±1.5° of tilt, a 1 mm wobble, a
+/// them: the workpiece put down in different places (±40 mm, ±1.5° of yaw: the paper's "low variability in the orientation"), and each stroke a
+/// little different (8.5–11 N, 20–35 mm/s, ±3 mm in height, ±1.5° of tilt, a 1 mm wobble, a
 /// start within ±20 mm).
 pub fn session(seed: u64, count: usize) -> Vec<(Placement, Stroke, Sensing)> {
     let mut c = Choices(seed ^ 0xC0_4710_0F01);
@@ -522,10 +535,10 @@ pub fn session(seed: u64, count: usize) -> Vec<(Placement, Stroke, Sensing)> {
             let placement = Placement {
                 x: DEFAULT_WORKPIECE[0] + c.uniform(-0.04, 0.04),
                 y: DEFAULT_WORKPIECE[1] + c.uniform(-0.04, 0.04),
-                yaw: c.uniform(-3.0, 3.0).to_radians(),
+                yaw: c.uniform(-1.5, 1.5).to_radians(),
             };
             let stroke = Stroke {
-                normal_force: c.uniform(7.0, 10.0),
+                normal_force: c.uniform(8.5, 11.0),
                 speed: c.uniform(0.020, 0.035),
                 approach_time: c.uniform(2.0, 3.0),
                 start_offset: Vector3::new(
@@ -535,7 +548,7 @@ pub fn session(seed: u64, count: usize) -> Vec<(Placement, Stroke, Sensing)> {
                 ),
                 radial_offset: 0.0,
                 height_offset: c.uniform(-0.003, 0.003),
-                overrun: c.uniform(8.0, 12.0).to_radians(),
+                overrun: c.uniform(10.0, 14.0).to_radians(),
                 tilt: [
                     c.uniform(-1.5, 1.5).to_radians(),
                     c.uniform(-1.5, 1.5).to_radians(),
