@@ -265,7 +265,7 @@ fn smooth(u: f64) -> f64 {
 /// Duration of the retract, s.
 const RETRACT: f64 = 1.2;
 /// How long before the follow ends the retract starts, s.
-const OVERLAP: f64 = 0.4;
+const OVERLAP: f64 = 0.7;
 
 /// The hand's plan: where it holds the task frame at time t.
 struct Plan {
