@@ -154,3 +154,36 @@ fn reduced_sweep_succeeds_and_detects_a_30_mm_shift() {
         }
     }
 }
+
+/// The shipped demonstrations are what the documented teacher command writes
+/// (`teach_contour --seed 1`): the same session regenerated matches them sample by sample
+/// (within the CSV's rounding, and loosely enough for another machine's floating point).
+#[test]
+fn shipped_demonstrations_come_from_the_seeded_teacher() {
+    let setup = Setup::shipped(&root());
+    for (k, (placement, stroke, sensing)) in tasl::mujoco::teacher::contour::session(1, 5)
+        .into_iter()
+        .enumerate()
+    {
+        let path = root().join(format!("tasks/contour/demos/demo_{:02}.csv", k + 1));
+        let shipped = Demonstration::from_csv_file(&path).unwrap_or_else(|e| panic!("{e}"));
+        let d = perform(&setup, placement, &stroke, &sensing)
+            .unwrap_or_else(|e| panic!("{e}"))
+            .demonstration;
+        assert_eq!(d.len(), shipped.len(), "{}", path.display());
+        for i in 0..d.len() {
+            assert!(
+                (d.t[i] - shipped.t[i]).abs() < 1e-3,
+                "{} t[{i}]",
+                path.display()
+            );
+            let dp = (d.position[i] - shipped.position[i]).norm();
+            let df = (d.force[i] - shipped.force[i]).norm();
+            assert!(
+                dp < 1e-4 && df < 0.05,
+                "{} row {i}: {dp} m, {df} N",
+                path.display()
+            );
+        }
+    }
+}

@@ -80,8 +80,8 @@ fn every_example_gives_the_same_trajectory_on_both_solvers() {
             "laser_band" => 1e-2,
             // A feature reaching its velocity bound: the fast path puts it on the bound
             // (−0.2), Clarabel 8e-7 inside (an interior point), and the acceleration rows
-            // carry the difference on.
-            "litmus_seed002" => 1e-6,
+            // carry the difference on (contour_follow: a latent variable at its bound).
+            "litmus_seed002" | "contour_follow" => 1e-6,
             _ => 1e-7,
         };
         if worst.0 > tolerance {
