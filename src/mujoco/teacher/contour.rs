@@ -1,6 +1,6 @@
 //! The contour-following teacher of seed 002, section V.B: a simulated hand moves the bearing
-//! tool of `urdf/ur5e_bearing.urdf` in `tasks/scenes/contour.xml` — approach, first contact at
-//! the start of the contour section, follow the section pressing the bearing against it
+//! tool of `urdf/ur5e_bearing.urdf` in `tasks/scenes/contour.xml` — approach, first contact just
+//! before the contour section, follow the section pressing the bearing against it
 //! through the hand's compliant wrist, retract — while a tracker and the tool's F/T sensor
 //! record a demonstration. The same strokes, done wrong on purpose, test the scene's success
 //! detectors (coverage of the section, the workpiece not dragged).
@@ -36,14 +36,14 @@ pub const SECTION_SITES: usize = 20;
 pub const TOUCH_THRESHOLD: f64 = 1.0;
 /// The workpiece counts as dragged when it moved farther than this from where it lay, m.
 pub const DRAG_THRESHOLD: f64 = 0.005;
-/// The robot's task-frame pose at the execution task's initial joint positions
-/// `[0, -1.57, 1.57, -1.57, -1.57, 0]` (`tasl urdf urdf/ur5e_bearing.urdf --fk --frame bearing`):
-/// the bearing 0.12 m below the flange, pointing down.
+/// Where the teacher starts: the robot's task frame at the execution task's initial joint
+/// positions `[0, -1.57, 1.57, -1.57, -1.57, 0]`, to 0.02 mm (`tasl urdf
+/// urdf/ur5e_bearing.urdf --fk --frame bearing`), m: the bearing 0.12 m below the flange.
 pub const ROBOT_START: [f64; 3] = [-0.492079, -0.133459, 0.367821];
 /// Default workpiece position in the scene (`wp_x`, `wp_y`), m.
 pub const DEFAULT_WORKPIECE: [f64; 2] = [-0.585, -0.04];
-/// Mass of the sensed tool (bearing holder) and its centre of mass in tool0, as the task's
-/// `tool mass` clause declares them.
+/// Mass of the sensed tool (the bearing and its holder), kg, as the task's `tool mass` clause
+/// declares it.
 pub const TOOL_MASS: f64 = 0.5;
 /// Centre of mass of the sensed tool in the flange frame, m.
 pub const TOOL_COM: [f64; 3] = [0.0, 0.0, 0.06];
@@ -524,10 +524,11 @@ impl Choices {
     }
 }
 
-/// The five demonstrations of a teaching session with seed `seed`, as a person would give
-/// them: the workpiece put down in different places (±40 mm, ±1.5° of yaw: the paper's "low variability in the orientation"), and each stroke a
-/// little different (8.5–11 N, 20–35 mm/s, ±3 mm in height, ±1.5° of tilt, a 1 mm wobble, a
-/// start within ±20 mm).
+/// The `count` demonstrations of a teaching session with seed `seed`, as a person would give
+/// them: the workpiece put down in different places (±40 mm, ±1.5° of yaw: the paper's "low
+/// variability in the orientation"), and each stroke a little different (8.5–11 N, 20–35 mm/s,
+/// ±3 mm in height, ±1.5° of tilt, a 1 mm wobble, a start within ±20 mm, 10–14° past the
+/// section's end).
 pub fn session(seed: u64, count: usize) -> Vec<(Placement, Stroke, Sensing)> {
     let mut c = Choices(seed ^ 0xC0_4710_0F01);
     (0..count)
