@@ -20,6 +20,8 @@ mod mujoco;
 #[cfg(feature = "mujoco")]
 mod mujoco_bottle;
 #[cfg(feature = "mujoco")]
+mod mujoco_contour;
+#[cfg(feature = "mujoco")]
 mod mujoco_robot;
 #[cfg(feature = "mujoco")]
 mod mujoco_tasks;

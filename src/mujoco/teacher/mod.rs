@@ -13,6 +13,7 @@
 //!
 //! [`tool_from_urdf`]: super::tool_from_urdf
 pub mod bottle;
+pub mod contour;
 
 use super::error::MujocoError;
 use super::noise::Gaussian;
