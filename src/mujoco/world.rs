@@ -402,10 +402,12 @@ impl MujocoWorld {
         self.q_ref.copy_from(q);
         self.data.forward();
         // At rest the servo holds the arm against its bias forces (gravity): what the joint
-        // torques read before the first step.
+        // torques read before the first step, and what the F/T sensors must see at t = 0 (a
+        // second pass, or the first tick's reading is that of an arm in free fall).
         for &a in &self.dof_adr {
             self.data.qfrc_applied_mut()[a] = self.data.qfrc_bias()[a];
         }
+        self.data.forward();
         Ok(())
     }
 

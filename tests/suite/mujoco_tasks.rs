@@ -614,3 +614,27 @@ fn identified_dynamics_absorb_an_unmodelled_tool() {
         max(&identified)
     );
 }
+
+/// The first tick reads the arm at rest: its F/T sensor sees the tool's weight as the servo
+/// holds it, not an arm in free fall (a `tare` on tick 0 would otherwise subtract a wrong
+/// bias). tasks/slide.task's compensated reading is zero at t = 0.
+#[test]
+fn first_tick_reads_the_arm_held_at_rest() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let scene = root().join("tasks/scenes/table.xml");
+    run_ok(
+        &root().join("tasks/slide.task"),
+        &out,
+        &[
+            "--robot",
+            "mujoco",
+            "--scene",
+            scene.to_str().unwrap(),
+            "--duration",
+            "0.01",
+        ],
+    );
+    let f0 = Trace::read(&out).series("f_normal")[0];
+    assert!(f0.abs() < 1e-3, "compensated reading at t = 0: {f0} N");
+}
