@@ -12,7 +12,7 @@
 //! planar motion never excites) shrink to zero instead of blowing up, while the combinations
 //! that matter for the torques are fitted. Only those combinations are meaningful; the raw
 //! parameters of an identified model are not the URDF's.
-use super::{DynamicsError, Motion};
+use super::{drive, DynamicsError, Motion};
 use crate::robot::{JointKind, RobotModel};
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
@@ -178,18 +178,6 @@ fn sign(v: f64) -> f64 {
         -1.0
     } else {
         0.0
-    }
-}
-
-/// Per joint: the factor and column of its motion (see `super::drive`).
-fn drive(model: &RobotModel, joint: usize) -> Option<(usize, f64)> {
-    let j = &model.joints()[joint];
-    if j.kind == JointKind::Fixed {
-        return None;
-    }
-    match &j.mimic {
-        Some(m) => model.column(m.leader).map(|c| (c, m.multiplier)),
-        None => model.column(joint).map(|c| (c, 1.0)),
     }
 }
 

@@ -2,8 +2,9 @@
 //! τ = M(q) q̈ + C(q, q̇) q̇ + G(q) + J(q)ᵀ F_ext.
 //!
 //! - [`rnea`]: the recursive Newton–Euler algorithm (Luh, Walker and Paul 1980) in root-frame
-//!   coordinates: one outward pass for link velocities and accelerations, one inward pass for
-//!   the wrenches the joints transmit. Gravity enters as an upward acceleration of the root.
+//!   coordinates ([`identify::rnea_linear`]): one outward pass for link velocities and
+//!   accelerations, one inward pass for the wrenches the joints transmit. Gravity enters as an
+//!   upward acceleration of the root.
 //! - [`mass_matrix`]: M(q) = Σ_links m J_cᵀ J_c + J_ωᵀ I J_ω, from the kinetic energy and the
 //!   links' geometric Jacobians, a second algorithm independent of the RNEA's recursion (so
 //!   each checks the other: RNEA(q, 0, e_j) without gravity is M's column j).
@@ -94,7 +95,7 @@ pub(crate) fn check(
 
 /// Per joint (index of [`RobotModel::joints`]): the factor a and independent column of its
 /// motion θ̇ = a·q̇_c, or `None` for a fixed joint.
-fn drive(model: &RobotModel, joint: usize) -> Option<(usize, f64)> {
+pub(crate) fn drive(model: &RobotModel, joint: usize) -> Option<(usize, f64)> {
     let j = &model.joints()[joint];
     if j.kind == JointKind::Fixed {
         return None;
@@ -110,7 +111,9 @@ fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
 }
 
 /// Joint torques (forces for prismatic joints) τ = M q̈ + C q̇ + G for the motion (q, q̇, q̈)
-/// under `gravity` (root frame, m/s²; [`standard_gravity`] or zero).
+/// under `gravity` (root frame, m/s²; [`standard_gravity`] or zero), from the URDF's
+/// inertials: the RNEA of [`identify::rnea_linear`] with each link's parameters taken from its
+/// `<inertial>`.
 pub fn rnea(
     model: &RobotModel,
     q: &[f64],
@@ -118,80 +121,8 @@ pub fn rnea(
     qdd: &[f64],
     gravity: &Vector3<f64>,
 ) -> Result<DVector<f64>, DynamicsError> {
-    let poses = model.forward_kinematics(q)?;
-    check(model, "velocity", qd)?;
-    check(model, "acceleration", qdd)?;
-    let links = model.links().len();
-    // Root-frame quantities of each link: angular velocity and acceleration, and the linear
-    // velocity and acceleration of the link frame's origin.
-    let mut w = vec![Vector3::zeros(); links];
-    let mut wd = vec![Vector3::zeros(); links];
-    let mut v = vec![Vector3::zeros(); links];
-    let mut a = vec![Vector3::zeros(); links];
-    // Gravity as the root accelerating upwards: every link then feels m·g through its motion.
-    a[model.root()] = -gravity;
-    let mut axes = vec![Vector3::zeros(); model.joints().len()];
-    for (k, j) in model.joints().iter().enumerate() {
-        let (p, c) = (j.parent, j.child);
-        let frame = poses[p] * j.origin;
-        let axis = frame.rotation * j.axis;
-        axes[k] = axis;
-        let r = poses[c].translation.vector - poses[p].translation.vector;
-        let (td, tdd) = drive(model, k).map_or((0.0, 0.0), |(col, f)| (f * qd[col], f * qdd[col]));
-        w[c] = w[p];
-        wd[c] = wd[p];
-        v[c] = v[p] + w[p].cross(&r);
-        a[c] = a[p] + wd[p].cross(&r) + w[p].cross(&w[p].cross(&r));
-        match j.kind {
-            JointKind::Revolute | JointKind::Continuous => {
-                w[c] += axis * td;
-                wd[c] += axis * tdd + w[p].cross(&(axis * td));
-            }
-            JointKind::Prismatic => {
-                v[c] += axis * td;
-                a[c] += axis * tdd + 2.0 * w[p].cross(&(axis * td));
-            }
-            _ => {}
-        }
-    }
-    // Each link's own inertial wrench (force, moment about the link origin), root axes.
-    let mut f = vec![Vector3::zeros(); links];
-    let mut n = vec![Vector3::zeros(); links];
-    for (i, link) in model.links().iter().enumerate() {
-        let Some(inertial) = &link.inertial else {
-            continue;
-        };
-        let com_frame = poses[i] * inertial.origin;
-        let rc = com_frame.translation.vector - poses[i].translation.vector;
-        let rot = com_frame.rotation.to_rotation_matrix();
-        let inertia = rot.matrix() * inertial.inertia * rot.matrix().transpose();
-        let acc = a[i] + wd[i].cross(&rc) + w[i].cross(&w[i].cross(&rc));
-        let force = inertial.mass * acc;
-        let moment = inertia * wd[i] + w[i].cross(&(inertia * w[i]));
-        f[i] = force;
-        n[i] = moment + rc.cross(&force);
-    }
-    // Inward: the wrench a joint transmits to its child holds up the child's whole subtree.
-    let mut tau_joint = vec![0.0; model.joints().len()];
-    for (k, j) in model.joints().iter().enumerate().rev() {
-        let (p, c) = (j.parent, j.child);
-        tau_joint[k] = match j.kind {
-            JointKind::Revolute | JointKind::Continuous => axes[k].dot(&n[c]),
-            JointKind::Prismatic => axes[k].dot(&f[c]),
-            _ => 0.0,
-        };
-        let r = poses[c].translation.vector - poses[p].translation.vector;
-        let (fc, nc) = (f[c], n[c]);
-        f[p] += fc;
-        n[p] += nc + r.cross(&fc);
-    }
-    let mut tau = DVector::zeros(model.dof());
-    for (k, t) in tau_joint.iter().enumerate() {
-        if let Some((col, factor)) = drive(model, k) {
-            tau[col] += factor * t;
-        }
-    }
-    Ok(tau)
+    let params = identify::DynamicsParams::from_urdf(model);
+    identify::rnea_linear(model, &params.params, &Motion { q, qd, qdd }, gravity)
 }
 
 /// The joint-space mass matrix M(q) (symmetric, positive semi-definite; definite when every

@@ -192,17 +192,13 @@ fn pose(x: f64, y: f64, z: f64) -> Isometry3<f64> {
     Isometry3::from_parts(Translation3::new(x, y, z), down())
 }
 
-/// The teacher presses the same tool onto the table through its wrist: the balanced reading
-/// in the task frame equals the mount spring, and the force follows the two springs in series
-/// (wrist 1500 N/m, mount 5000 N/m) from how far the hand goes below the table top.
-#[test]
-fn teacher_presses_through_its_compliant_wrist() {
+/// A teacher with the default wrist holding the hook tool over the table scene, its task frame
+/// at `start`.
+fn teacher_over_table(start: Isometry3<f64>) -> Teacher {
     let dir = tempfile::tempdir().unwrap();
     let model = tool_urdf(dir.path(), false);
-    let wrist = Wrist::default();
     let (text, file) = table_scene();
-    let start = pose(TABLE_XY[0], TABLE_XY[1], TABLE_TOP + 0.05);
-    let mut teacher = Teacher::new(
+    Teacher::new(
         &text,
         &file,
         Path::new("."),
@@ -210,10 +206,20 @@ fn teacher_presses_through_its_compliant_wrist() {
             tool: tool(&model, "ft"),
             task_frame: Isometry3::translation(0.0, 0.0, 0.085),
         },
-        wrist.clone(),
+        Wrist::default(),
         start,
     )
-    .unwrap_or_else(|e| panic!("{e}"));
+    .unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// The teacher presses the same tool onto the table through its wrist: the balanced reading
+/// in the task frame equals the mount spring, and the force follows the two springs in series
+/// (wrist 1500 N/m, mount 5000 N/m) from how far the hand goes below the table top.
+#[test]
+fn teacher_presses_through_its_compliant_wrist() {
+    let wrist = Wrist::default();
+    let start = pose(TABLE_XY[0], TABLE_XY[1], TABLE_TOP + 0.05);
+    let mut teacher = teacher_over_table(start);
     teacher.command(&start).unwrap();
     for _ in 0..500 {
         teacher.step().unwrap();
@@ -290,22 +296,7 @@ fn tracker_noise_has_the_asked_statistics() {
 /// The recorder samples at its rate, in the demonstration CSV format that `tasl learn` reads.
 #[test]
 fn recorder_writes_demonstration_csv_at_its_rate() {
-    let dir = tempfile::tempdir().unwrap();
-    let model = tool_urdf(dir.path(), false);
-    let (text, file) = table_scene();
-    let start = pose(0.2, 0.2, 0.6);
-    let mut teacher = Teacher::new(
-        &text,
-        &file,
-        Path::new("."),
-        TeachingTool {
-            tool: tool(&model, "ft"),
-            task_frame: Isometry3::translation(0.0, 0.0, 0.085),
-        },
-        Wrist::default(),
-        start,
-    )
-    .unwrap();
+    let mut teacher = teacher_over_table(pose(0.2, 0.2, 0.6));
     let mut rec = DemoRecorder::new(120.0, Tracker::new(0.0, 0.0, 1.0, 0.0, 1));
     rec.sample(&teacher).unwrap();
     for _ in 0..1000 {

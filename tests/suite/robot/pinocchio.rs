@@ -76,15 +76,14 @@ struct Worst {
     configs: usize,
 }
 
-/// Compares every link of `urdf` at `n_configs` random configurations.
-fn compare(urdf: &Path, n_configs: usize, seed: &mut u64) -> Worst {
-    let model = RobotModel::from_file(urdf).unwrap_or_else(|e| panic!("{e}"));
-    let joints: Vec<String> = model
+/// The independent joints' names, and each mimic joint as the scripts read it.
+fn joints_and_mimics(model: &RobotModel) -> (Vec<String>, Vec<serde_json::Value>) {
+    let joints = model
         .independent_joints()
         .iter()
         .map(|&j| model.joints()[j].name.clone())
         .collect();
-    let mimics: Vec<serde_json::Value> = model
+    let mimics = model
         .joints()
         .iter()
         .filter_map(|j| {
@@ -98,6 +97,13 @@ fn compare(urdf: &Path, n_configs: usize, seed: &mut u64) -> Worst {
             })
         })
         .collect();
+    (joints, mimics)
+}
+
+/// Compares every link of `urdf` at `n_configs` random configurations.
+fn compare(urdf: &Path, n_configs: usize, seed: &mut u64) -> Worst {
+    let model = RobotModel::from_file(urdf).unwrap_or_else(|e| panic!("{e}"));
+    let (joints, mimics) = joints_and_mimics(&model);
     let links: Vec<String> = model.links().iter().map(|l| l.name.clone()).collect();
     let configs: Vec<Vec<f64>> = (0..n_configs)
         .map(|_| {
@@ -257,21 +263,7 @@ fn dynamics_match_pinocchio() {
         let model = RobotModel::from_file(urdf).unwrap_or_else(|e| panic!("{e}"));
         // Pinocchio 3+ reads revolute joints with nq = 1; continuous joints (nq = 2) are not
         // used by these arms.
-        let joints: Vec<String> = model
-            .independent_joints()
-            .iter()
-            .map(|&j| model.joints()[j].name.clone())
-            .collect();
-        let mimics: Vec<serde_json::Value> = model
-            .joints()
-            .iter()
-            .filter_map(|j| {
-                j.mimic.as_ref().map(|m| {
-                    serde_json::json!({"joint": j.name, "leader": model.joints()[m.leader].name,
-                        "multiplier": m.multiplier, "offset": m.offset})
-                })
-            })
-            .collect();
+        let (joints, mimics) = joints_and_mimics(&model);
         let n = joints.len();
         let mut rand = |scale: f64| -> Vec<f64> {
             (0..n)
