@@ -76,6 +76,7 @@ pub mod metrics;
 #[cfg(feature = "mujoco")]
 pub mod mujoco;
 pub mod plot;
+pub mod retarget;
 pub mod robot;
 pub mod robots;
 pub mod runtime;

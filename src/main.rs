@@ -37,6 +37,9 @@ enum Command {
     Plot(cli::plot::PlotArgs),
     /// Fit a robot's dynamic parameters (gravity, inertia, friction) to a joint recording.
     Identify(cli::identify::IdentifyArgs),
+    /// A tool trajectory seen by a camera, through a chain of frames, into a robot joint
+    /// trajectory (tasl's own tracking task as the inverse kinematics).
+    Retarget(cli::retarget::RetargetArgs),
     /// Force-imitation metrics between demonstrations and executions: equal-mass weighted
     /// statistics and the Wasserstein-1 distance with a bootstrap confidence interval.
     Eval(cli::eval::EvalArgs),
@@ -68,5 +71,6 @@ fn main() -> ExitCode {
         Command::Plot(args) => cli::plot::run(&args),
         Command::Eval(args) => cli::eval::run(&args),
         Command::Identify(args) => cli::identify::run(&args),
+        Command::Retarget(args) => cli::retarget::run(&args),
     }
 }

@@ -7,6 +7,7 @@ pub mod identify;
 pub mod learn;
 pub mod plot;
 pub mod realtime;
+pub mod retarget;
 pub mod robot_sim;
 pub mod run;
 pub mod run_mujoco;

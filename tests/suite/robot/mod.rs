@@ -6,5 +6,6 @@ mod expressions;
 mod kinematics;
 mod pinocchio;
 mod real_world;
+mod retarget;
 pub(crate) mod udp;
 mod validation;
