@@ -204,12 +204,15 @@ fn retarget_command_writes_the_joint_trajectory() {
     );
     std::fs::write(
         &traj,
-        csv.replacen(",0\n", ",0\n", 1)
-            .replace("\n0.2,", "\n0.2,oops,"),
+        // Row 3's px becomes `oops…`, not a number.
+        csv.replace("\n0.2,", "\n0.2,oops"),
     )
     .unwrap();
     let o = run(&traj);
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success(), "a bad file fails");
-    assert!(err.contains("tool.csv") && err.contains("row"), "{err}");
+    assert!(
+        err.contains("tool.csv: row 3 (line 4), column `px`"),
+        "{err}"
+    );
 }
