@@ -4,3 +4,4 @@
 mod closed_form;
 mod examples;
 mod frames;
+mod gripper;
