@@ -46,8 +46,10 @@ pub struct ControllerSettings {
     /// the first tick (relative to a robot at rest) and when `t` does not advance.
     pub period: f64,
     /// Singularity-robust damping factor λ: each tick, every joint's regularization weight
-    /// becomes `w_i + λ · E` with `E = ½ Σ w_c r_c²` over the soft rows (weight `w_c`,
-    /// right-hand side `r_c`, the velocity the row asks for): the Levenberg–Marquardt damping
+    /// becomes `w_i + λ · E` with `E = ½ Σ w_c r_c²` over the soft rows whose Jacobian involves
+    /// a joint (weight `w_c`, right-hand side `r_c`, the velocity the row asks for; a row on
+    /// feature variables alone, such as seed 002's ξ̇ = ξ̇_f, is not the robot's task error):
+    /// the Levenberg–Marquardt damping
     /// of Sugihara (IEEE T-RO 27(5), 2011), which is large far from a goal (an unreachable
     /// target near a singular, stretched-out pose) and vanishes as the task converges. 0 turns
     /// it off.

@@ -138,6 +138,10 @@ pub(crate) struct Row {
     lb_row: Option<usize>,
     /// The slack column of a soft row.
     pub(crate) slack: Option<usize>,
+    /// Whether the row's Jacobian has a joint column: only such rows are the robot's task
+    /// error in the singularity-robust damping (a row on feature variables alone, such as
+    /// ξ̇ = ξ̇_f, asks nothing of the joints).
+    pub(crate) moves_joints: bool,
 }
 
 /// The slack weight of one soft row: its column of `P` takes the constraint's weight.
@@ -196,6 +200,10 @@ pub(crate) fn build(
                 )
             })
             .collect();
+        let moves_joints = eval.dependencies(id).iter().any(|&c| {
+            (c as usize) < nvars
+                && task.graph().variables()[c as usize].kind == crate::expr::VarKind::Joint
+        });
         let mut slack = None;
         if p.soft {
             let column = layout.add_slack();
@@ -220,6 +228,7 @@ pub(crate) fn build(
             ub_row: None,
             lb_row: None,
             slack,
+            moves_joints,
         };
         if p.equality {
             row.eq_row = Some(builder.push_eq(entries));

@@ -247,12 +247,13 @@ impl<B: QpBackend> Controller<B> {
 }
 
 impl<B: QpBackend> Controller<B> {
-    /// Sets every joint's weight to `w_i + λ E`, `E = ½ Σ w_c r_c²` over the soft rows (see
+    /// Sets every joint's weight to `w_i + λ E`, `E = ½ Σ w_c r_c²` over the soft rows that
+    /// involve a joint (see
     /// [`ControllerSettings::damping`](super::ControllerSettings::damping)). Needs this tick's
     /// slack weights in `P` and right-hand sides in `b`.
     fn damp_joints(&mut self) {
         let mut energy = 0.0;
-        for row in &self.rows {
+        for row in self.rows.iter().filter(|r| r.moves_joints) {
             if let Some(s) = row.slack {
                 let r = row.demand(&self.b);
                 energy += 0.5 * self.p[s] * r * r;
