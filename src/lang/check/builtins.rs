@@ -604,6 +604,37 @@ pub(crate) fn find(name: &str) -> Option<&'static Builtin> {
     BUILTINS.iter().find(|b| b.name == name)
 }
 
+/// eTaSL's (KDL expression graph's) names for what tasl spells otherwise, and the help to
+/// show when a task uses one: an eTaSL user's first habit.
+const ETASL_NAMES: &[(&str, &str)] = &[
+    ("maximum", "eTaSL's `maximum(a, b)` is `max(a, b)` in tasl"),
+    ("minimum", "eTaSL's `minimum(a, b)` is `min(a, b)` in tasl"),
+    ("getRotVec", "eTaSL's `getRotVec(R)` is `rotvec(R)` in tasl (the axis-angle vector)"),
+    (
+        "getRPY",
+        "tasl has no `getRPY` yet: `rotvec(R)` gives the axis-angle vector, and `rpy(roll, pitch, yaw)` builds a rotation from angles",
+    ),
+    ("inv", "eTaSL's `inv(T)` is `inverse(T)` in tasl"),
+    ("make_vector", "eTaSL's `make_vector(x, y, z)` is `vector(x, y, z)` in tasl"),
+    ("make_frame", "eTaSL's `make_frame(R, p)` is `frame(R, p)` in tasl"),
+    ("make_twist", "eTaSL's `make_twist(v, w)` is `twist(v, w)` in tasl"),
+    ("make_wrench", "eTaSL's `make_wrench(f, m)` is `wrench(f, m)` in tasl"),
+    ("constant", "eTaSL's `constant(x)` is just `x` in tasl; `make_constant(e)` freezes an expression's derivative"),
+    ("rot", "eTaSL's `rot(axis, angle)` is `rot_axis(axis, angle)` in tasl"),
+    ("translate_x", "tasl writes a translation as `frame(rot_x(0), vector(x, 0, 0))`"),
+    ("translate_y", "tasl writes a translation as `frame(rot_x(0), vector(0, y, 0))`"),
+    ("translate_z", "tasl writes a translation as `frame(rot_x(0), vector(0, 0, z))`"),
+    ("time", "`time` is a variable in tasl, not a function: write `time`"),
+];
+
+/// The help for `name` if it is one of eTaSL's names for a tasl built-in.
+pub(crate) fn etasl_name(name: &str) -> Option<&'static str> {
+    ETASL_NAMES
+        .iter()
+        .find(|(n, _)| *n == name)
+        .map(|(_, help)| *help)
+}
+
 /// The names of every built-in, for suggestions.
 pub(crate) fn names() -> impl Iterator<Item = &'static str> {
     BUILTINS.iter().map(|b| b.name)
@@ -771,6 +802,27 @@ mod tests {
         for b in BUILTINS.iter().filter(|b| b.field.is_some()) {
             assert_eq!(b.params.len(), 1, "{}", b.name);
             assert!(matches!(b.params[0].1, Param::Is(_)), "{}", b.name);
+        }
+    }
+}
+
+#[cfg(test)]
+mod etasl_names {
+    use super::{etasl_name, find, ETASL_NAMES};
+
+    /// Every hint that names a tasl function (`… is \`name(…\``) names one that exists, and no
+    /// eTaSL name shadows a tasl built-in.
+    #[test]
+    fn hints_point_at_existing_builtins() {
+        for (etasl, help) in ETASL_NAMES {
+            assert!(find(etasl).is_none(), "`{etasl}` is a tasl built-in");
+            assert_eq!(etasl_name(etasl), Some(*help));
+            if let Some(rest) = help.split(" is `").nth(1) {
+                let name = rest.split('(').next().unwrap();
+                if rest.contains('(') && !name.contains(' ') && name != "x" {
+                    assert!(find(name).is_some(), "`{etasl}` points at `{name}`");
+                }
+            }
         }
     }
 }

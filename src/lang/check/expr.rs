@@ -419,6 +419,8 @@ impl Checker<'_> {
             );
             if self.env.contains_key(name) {
                 d = d.with_note(format!("'{name}' is a value, not a function"));
+            } else if let Some(help) = builtins::etasl_name(name) {
+                d = d.with_help(help);
             } else {
                 d = d.with_help_opt(did_you_mean(name, builtins::names()));
             }

@@ -60,6 +60,10 @@ case!(
     "feature speed = 0\nconstraint c: velocity sped = 1\n"
 );
 case!(unknown_function, "let a = sine(1)\n");
+// eTaSL's names get a hint with tasl's own, not the nearest spelling.
+case!(etasl_maximum, "let a = maximum(1, 2)\n");
+case!(etasl_get_rot_vec, "let a = getRotVec(rot_x(1))\n");
+case!(etasl_get_rpy, "let a = getRPY(rot_x(1))\n");
 case!(function_used_as_value, "let a = sin + 1\n");
 case!(
     unknown_link,
