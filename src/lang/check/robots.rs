@@ -148,8 +148,42 @@ impl Checker<'_> {
                         format!("expected {} values", self.joints.len()),
                     ));
                 } else {
-                    for ((_, v), x) in self.joints.iter().zip(vals) {
+                    let elements = match &init.kind {
+                        crate::lang::ast::ExprKind::Array(items) => Some(items),
+                        _ => None,
+                    };
+                    for (k, ((joint, v), x)) in self.joints.clone().iter().zip(vals).enumerate() {
                         self.graph.variable_info_mut(*v).initial = x;
+                        let Some((lo, hi)) = self.graph.variables()[v.index()].position_limits
+                        else {
+                            continue;
+                        };
+                        // The same slack the tick's limit rows allow for rounding.
+                        let tol = 1e-9 * (1.0 + lo.abs().max(hi.abs()));
+                        if x >= lo - tol && x <= hi + tol {
+                            continue;
+                        }
+                        let at = elements
+                            .and_then(|e| e.get(k))
+                            .map_or(init.span, |e| e.span);
+                        let mut d = Diagnostic::warning(
+                            Code::BadValue,
+                            format!(
+                                "initial position {x} of joint '{joint}' is outside its URDF limits [{lo}, {hi}]"
+                            ),
+                            Some(at),
+                        )
+                        .with_label(format!("outside [{lo}, {hi}]"))
+                        .with_note(
+                            "the run would start by bringing the joint back inside its limits, at a bounded speed",
+                        );
+                        if x.abs() > std::f64::consts::TAU {
+                            d = d.with_help(format!(
+                                "this looks like degrees: {x}° is {:.4} rad",
+                                x.to_radians()
+                            ));
+                        }
+                        self.warnings.push(d);
                     }
                 }
             }

@@ -64,6 +64,7 @@ case!(unknown_function, "let a = sine(1)\n");
 case!(etasl_maximum, "let a = maximum(1, 2)\n");
 case!(etasl_get_rot_vec, "let a = getRotVec(rot_x(1))\n");
 case!(etasl_get_rpy, "let a = getRPY(rot_x(1))\n");
+
 case!(function_used_as_value, "let a = sin + 1\n");
 case!(
     unknown_link,
@@ -342,4 +343,34 @@ fn urdf_remarks_are_warnings_at_the_robot_path() {
     let shown = t.render_warnings(src, false).expect("one warning");
     assert!(shown.contains("tasl::urdf"), "{shown}");
     assert!(shown.contains("1 warning in case.task"), "{shown}");
+}
+
+/// An initial configuration outside the URDF's limits, typed in degrees: a warning at each
+/// value, with the conversion (the controller would first bring the joints back inside).
+#[test]
+fn initial_outside_limits_in_degrees() {
+    let src = "robot arm = urdf(\"../../urdf/ur5e.urdf\") initial [0, -90, 90, -90, -90, 0]\n";
+    let t = load_source(
+        Path::new("case.task"),
+        src,
+        Path::new("tests/lang_fixtures"),
+        &[],
+    )
+    .unwrap_or_else(|d| panic!("{d}"));
+    assert_eq!(t.warnings().len(), 4, "{:?}", t.warnings());
+    insta::assert_snapshot!(
+        "initial_outside_limits_in_degrees",
+        t.render_warnings(src, false).expect("warnings")
+    );
+    // Inside the limits: nothing.
+    let ok =
+        "robot arm = urdf(\"../../urdf/ur5e.urdf\") initial [0, -1.57, 1.57, -1.57, -1.57, 0]\n";
+    let t = load_source(
+        Path::new("case.task"),
+        ok,
+        Path::new("tests/lang_fixtures"),
+        &[],
+    )
+    .unwrap();
+    assert!(t.warnings().is_empty(), "{:?}", t.warnings());
 }
