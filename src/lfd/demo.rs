@@ -38,6 +38,19 @@ pub struct Demonstration {
 }
 
 impl Demonstration {
+    /// A demonstration without samples, labelled `source`, to be filled sample by sample.
+    pub fn empty(source: impl Into<String>) -> Demonstration {
+        Demonstration {
+            source: source.into(),
+            t: Vec::new(),
+            position: Vec::new(),
+            orientation: Vec::new(),
+            force: Vec::new(),
+            moment: Vec::new(),
+            ignored_columns: Vec::new(),
+        }
+    }
+
     /// Number of samples.
     pub fn len(&self) -> usize {
         self.t.len()

@@ -372,15 +372,7 @@ pub fn synthesize_linear(cfg: &LinearSynthConfig) -> (Vec<Demonstration>, Ground
                 rng.range(-1.0, 1.0),
                 rng.range(-PI, PI),
             );
-            let mut demo = Demonstration {
-                source: format!("linear-{k}"),
-                t: Vec::new(),
-                position: Vec::new(),
-                orientation: Vec::new(),
-                force: Vec::new(),
-                moment: Vec::new(),
-                ignored_columns: Vec::new(),
-            };
+            let mut demo = Demonstration::empty(format!("linear-{k}"));
             let mut t = 0.0;
             for seg in 0..2 {
                 let (w, b) = truth.affine(seg, seg as f64);

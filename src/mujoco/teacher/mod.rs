@@ -304,15 +304,7 @@ impl DemoRecorder {
             next: None,
             start: 0.0,
             last: 0.0,
-            demo: Demonstration {
-                source: String::new(),
-                t: Vec::new(),
-                position: Vec::new(),
-                orientation: Vec::new(),
-                force: Vec::new(),
-                moment: Vec::new(),
-                ignored_columns: Vec::new(),
-            },
+            demo: Demonstration::empty(String::new()),
         }
     }
 

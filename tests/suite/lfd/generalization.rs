@@ -32,15 +32,7 @@ fn stroke(rng: &mut Rng, k: usize) -> Demonstration {
     let duration = rng.range(1.2, 1.6);
     let origin = Vector3::new(rng.range(-0.2, 0.2), rng.range(-0.2, 0.2), 0.1);
     let n = (duration * 100.0) as usize + 1;
-    let mut d = Demonstration {
-        source: format!("stroke-{k}"),
-        t: Vec::new(),
-        position: Vec::new(),
-        orientation: Vec::new(),
-        force: Vec::new(),
-        moment: Vec::new(),
-        ignored_columns: Vec::new(),
-    };
+    let mut d = Demonstration::empty(format!("stroke-{k}"));
     for i in 0..n {
         let tau = i as f64 / (n - 1) as f64;
         let s = tau - a * (2.0 * PI * tau).sin() / (2.0 * PI);
