@@ -62,17 +62,15 @@ fn execute(args: &IdentifyArgs) -> Result<String, String> {
     for path in &args.recordings {
         samples.extend(read(path)?);
     }
-    let stops = match &args.stops {
-        Some(path) => read(path)?,
-        None => samples.clone(),
-    };
+    let stops = args.stops.as_ref().map(read).transpose()?;
     let options = IdentifyOptions {
         ridge: args.ridge,
         static_velocity: args.static_velocity,
         static_acceleration: args.static_acceleration,
         ..IdentifyOptions::default()
     };
-    let fit = identify_split(&model, &stops, &samples, &options).map_err(|e| e.to_string())?;
+    let stops = stops.as_deref().unwrap_or(&samples);
+    let fit = identify_split(&model, stops, &samples, &options).map_err(|e| e.to_string())?;
     let json = serde_json::to_string_pretty(&fit).expect("parameters serialize");
     std::fs::write(&args.output, json)
         .map_err(|e| format!("{}: cannot write: {e}", args.output.display()))?;

@@ -181,15 +181,23 @@ fn sign(v: f64) -> f64 {
     }
 }
 
-/// τ = M q̈ + C q̇ + G for per-link parameters in the linear form (friction not included):
-/// the RNEA with each link's wrench about its origin,
-/// f = m a_o + α × h + ω × (ω × h), n = I_o α + ω × (I_o ω) + h × a_o (root axes).
-pub fn rnea_linear(
+/// The outward pass of the RNEA: each link's pose, and its angular velocity ω, angular
+/// acceleration α and origin's linear acceleration a_o (gravity as an upward acceleration of
+/// the root), root axes; each joint's axis. It depends on the motion only, not on the
+/// parameters, so a regressor computes it once for all its columns.
+struct LinkMotion {
+    poses: Vec<nalgebra::Isometry3<f64>>,
+    axes: Vec<Vector3<f64>>,
+    w: Vec<Vector3<f64>>,
+    wd: Vec<Vector3<f64>>,
+    a: Vec<Vector3<f64>>,
+}
+
+fn link_motion(
     model: &RobotModel,
-    params: &[LinkParams],
     motion: &Motion<'_>,
     gravity: &Vector3<f64>,
-) -> Result<DVector<f64>, DynamicsError> {
+) -> Result<LinkMotion, DynamicsError> {
     let Motion { q, qd, qdd } = *motion;
     let poses = model.forward_kinematics(q)?;
     super::check(model, "velocity", qd)?;
@@ -220,24 +228,37 @@ pub fn rnea_linear(
             _ => {}
         }
     }
+    Ok(LinkMotion {
+        poses,
+        axes,
+        w,
+        wd,
+        a,
+    })
+}
+
+/// The inward pass of the RNEA: the joint torques of `params` moving as `m`.
+fn joint_torques(model: &RobotModel, m: &LinkMotion, params: &[LinkParams]) -> DVector<f64> {
+    let links = model.links().len();
     let mut f = vec![Vector3::zeros(); links];
     let mut n = vec![Vector3::zeros(); links];
     for (i, p) in params.iter().enumerate().take(links) {
-        let r = poses[i].rotation.to_rotation_matrix();
+        let r = m.poses[i].rotation.to_rotation_matrix();
         let h = r * p.h();
         let io = r.matrix() * p.inertia_matrix() * r.matrix().transpose();
-        f[i] = p.mass * a[i] + wd[i].cross(&h) + w[i].cross(&w[i].cross(&h));
-        n[i] = io * wd[i] + w[i].cross(&(io * w[i])) + h.cross(&a[i]);
+        let (w, wd, a) = (m.w[i], m.wd[i], m.a[i]);
+        f[i] = p.mass * a + wd.cross(&h) + w.cross(&w.cross(&h));
+        n[i] = io * wd + w.cross(&(io * w)) + h.cross(&a);
     }
     let mut tau_joint = vec![0.0; model.joints().len()];
     for (k, j) in model.joints().iter().enumerate().rev() {
         let (p, c) = (j.parent, j.child);
         tau_joint[k] = match j.kind {
-            JointKind::Revolute | JointKind::Continuous => axes[k].dot(&n[c]),
-            JointKind::Prismatic => axes[k].dot(&f[c]),
+            JointKind::Revolute | JointKind::Continuous => m.axes[k].dot(&n[c]),
+            JointKind::Prismatic => m.axes[k].dot(&f[c]),
             _ => 0.0,
         };
-        let r = poses[c].translation.vector - poses[p].translation.vector;
+        let r = m.poses[c].translation.vector - m.poses[p].translation.vector;
         let (fc, nc) = (f[c], n[c]);
         f[p] += fc;
         n[p] += nc + r.cross(&fc);
@@ -248,61 +269,74 @@ pub fn rnea_linear(
             tau[col] += factor * t;
         }
     }
-    Ok(tau)
+    tau
 }
 
-/// The full regressor Y(q, q̇, q̈): n × 10·links, column 10·l + k the torque of a unit value of
-/// link l's parameter k (order of [`LinkParams::to_vector`]), so τ = Y π. τ is linear in π, so
-/// each column is one [`rnea_linear`] with a unit parameter.
-pub fn regressor(
+/// τ = M q̈ + C q̇ + G for per-link parameters in the linear form (friction not included):
+/// the RNEA with each link's wrench about its origin,
+/// f = m a_o + α × h + ω × (ω × h), n = I_o α + ω × (I_o ω) + h × a_o (root axes).
+pub fn rnea_linear(
+    model: &RobotModel,
+    params: &[LinkParams],
+    motion: &Motion<'_>,
+    gravity: &Vector3<f64>,
+) -> Result<DVector<f64>, DynamicsError> {
+    Ok(joint_torques(
+        model,
+        &link_motion(model, motion, gravity)?,
+        params,
+    ))
+}
+
+/// The first `per_link` columns of each link's block of the regressor: one outward pass,
+/// then one inward pass per unit parameter (τ is linear in the parameters).
+fn regressor_columns(
     model: &RobotModel,
     motion: &Motion<'_>,
     gravity: &Vector3<f64>,
+    per_link: usize,
 ) -> Result<DMatrix<f64>, DynamicsError> {
+    let m = link_motion(model, motion, gravity)?;
     let links = model.links().len();
-    let mut y = DMatrix::zeros(model.dof(), PARAMS_PER_LINK * links);
+    let mut y = DMatrix::zeros(model.dof(), per_link * links);
     let zero = LinkParams::from_vector(&[0.0; PARAMS_PER_LINK]);
     let mut params = vec![zero.clone(); links];
     for l in 0..links {
-        for k in 0..PARAMS_PER_LINK {
+        for k in 0..per_link {
             let mut unit = [0.0; PARAMS_PER_LINK];
             unit[k] = 1.0;
             params[l] = LinkParams::from_vector(&unit);
-            let col = rnea_linear(model, &params, motion, gravity)?;
-            y.set_column(PARAMS_PER_LINK * l + k, &col);
+            y.set_column(per_link * l + k, &joint_torques(model, &m, &params));
         }
         params[l] = zero.clone();
     }
     Ok(y)
 }
 
-/// The gravity regressor Y_g(q): n × 4·links, G(q) = Y_g φ with φ = (m, h) per link.
+/// The full regressor Y(q, q̇, q̈): n × 10·links, column 10·l + k the torque of a unit value of
+/// link l's parameter k (order of [`LinkParams::to_vector`]), so τ = Y π.
+pub fn regressor(
+    model: &RobotModel,
+    motion: &Motion<'_>,
+    gravity: &Vector3<f64>,
+) -> Result<DMatrix<f64>, DynamicsError> {
+    regressor_columns(model, motion, gravity, PARAMS_PER_LINK)
+}
+
+/// The gravity regressor Y_g(q): n × 4·links, G(q) = Y_g φ with φ = (m, h) per link (the
+/// first four parameters of each link; at rest the inertia's columns vanish).
 pub fn gravity_regressor(
     model: &RobotModel,
     q: &[f64],
     gravity: &Vector3<f64>,
 ) -> Result<DMatrix<f64>, DynamicsError> {
     let zero = vec![0.0; model.dof()];
-    let y = regressor(
-        model,
-        &Motion {
-            q,
-            qd: &zero,
-            qdd: &zero,
-        },
-        gravity,
-    )?;
-    let links = model.links().len();
-    let mut yg = DMatrix::zeros(model.dof(), GRAVITY_PARAMS_PER_LINK * links);
-    for l in 0..links {
-        for k in 0..GRAVITY_PARAMS_PER_LINK {
-            yg.set_column(
-                GRAVITY_PARAMS_PER_LINK * l + k,
-                &y.column(PARAMS_PER_LINK * l + k),
-            );
-        }
-    }
-    Ok(yg)
+    let motion = Motion {
+        q,
+        qd: &zero,
+        qdd: &zero,
+    };
+    regressor_columns(model, &motion, gravity, GRAVITY_PARAMS_PER_LINK)
 }
 
 /// Ridge least squares on unit-norm columns: argmin ‖Yπ − τ‖² + λ²‖Dπ‖², D the column norms.

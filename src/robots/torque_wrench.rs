@@ -7,8 +7,8 @@
 //! beyond the link (tool, payload, the world it touches) applies to the link, about the link
 //! origin, in the link frame, so the channel can stand in for a wrist sensor at that link.
 //! It reads the tool's weight as a wrist sensor does, since the URDF does not know the tool.
-use crate::dynamics::identify::IdentifiedDynamics;
-use crate::dynamics::{rnea, wrench_from_residual, DynamicsError, Motion};
+use crate::dynamics::identify::{rnea_linear, DynamicsParams, IdentifiedDynamics, LinkParams};
+use crate::dynamics::{wrench_from_residual, DynamicsError, Motion};
 use crate::expr::{InputId, Value};
 use crate::robot::RobotModel;
 use crate::runtime::{Robot, RobotError, Stepper};
@@ -66,6 +66,8 @@ pub struct TorqueWrench {
     column: Vec<usize>,
     damping: f64,
     gravity: Vector3<f64>,
+    /// The URDF's inertials in the linear form, converted once rather than every tick.
+    urdf_params: Vec<LinkParams>,
     /// Identified parameters replacing the URDF's inertials, if given.
     identified: Option<IdentifiedDynamics>,
     q: Vec<f64>,
@@ -144,6 +146,7 @@ impl TorqueWrench {
             column,
             damping,
             gravity: crate::dynamics::standard_gravity(),
+            urdf_params: DynamicsParams::from_urdf(&model).params,
             identified: None,
             q: vec![0.0; n],
             qd: vec![0.0; n],
@@ -212,7 +215,7 @@ impl TorqueWrench {
         };
         let model_tau = match &self.identified {
             Some(fit) => fit.torques(&self.model, &motion),
-            None => rnea(&self.model, &self.q, &self.qd, &qdd, &self.gravity),
+            None => rnea_linear(&self.model, &self.urdf_params, &motion, &self.gravity),
         }
         .map_err(|e| driver(e.into()))?;
         let residual = DVector::from_column_slice(&self.tau) - model_tau;
