@@ -2,7 +2,7 @@
 # Seed 002 section V in MuJoCo, every sweep in one command: for both applications the three
 # constraint sets (motion + wrench, motion only, wrench only) x 10 trials with p* from vision
 # (± 5 mm), the bottle's Table II (scripts/table2.sh) and its speed-up (the 1.5x opener with
-# xi_dot_f x 3.5). Success criteria are the scenes' detectors (docs/applications/*.md).
+# xi_dot_f x 3.5, from vision and from the ground truth). Success criteria are the scenes' detectors (docs/applications/*.md).
 #   cargo build --release --features mujoco && source .mujoco/env.sh
 #   bash scripts/section_v.sh [OUT]          (default OUT=sweeps/section_v)
 # Prints each sweep's table and the total wall time.
@@ -32,6 +32,11 @@ done
 TASL="$TASL" bash scripts/table2.sh "$OUT/table2" > /dev/null
 "$TASL" sweep tasks/bottle_open_long.task --grid xi_speed=1,3.5 --trials 10 --seed 1 \
   "${bottle[@]}" --out "$OUT/bottle_speedup" "${bottle_run[@]}"
+# The paper's speed-up (Fig. 4d) is one of its robustness experiments from the ground-truth
+# contact point, as Table II is; the sweep above adds the vision error on top.
+"$TASL" sweep tasks/bottle_open_long.task --grid xi_speed=1,3.5 --trials 10 --seed 1 \
+  "${bottle[@]}" --out "$OUT/bottle_speedup_truth" -- --robot mujoco \
+  --scene tasks/scenes/bottle.xml --vision p_star=cork_contact,0 --record joint:cork_hinge
 
 echo "== contour following: constraint_set 0 motion + wrench, 1 motion only, 2 wrench only"
 grep '^| ' "$OUT/contour_sets/sweep.md"
@@ -43,6 +48,8 @@ for axis in dx dy dz tilt_x tilt_y; do
   echo "== bottle Table II, $axis"
   grep '^| ' "$OUT/table2/$axis/sweep.md"
 done
-echo "== bottle speed-up (1.5x opener)"
+echo "== bottle speed-up (1.5x opener), p* from vision"
 grep '^| ' "$OUT/bottle_speedup/sweep.md"
+echo "== bottle speed-up (1.5x opener), p* the ground truth"
+grep '^| ' "$OUT/bottle_speedup_truth/sweep.md"
 echo "section V sweeps: $SECONDS s of wall time"

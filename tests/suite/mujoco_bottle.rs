@@ -105,3 +105,36 @@ fn reduced_table2_sweep_detects_a_forced_failure() {
         "{report:#}"
     );
 }
+
+/// The speed-up of seed 002 (Fig. 4d): the 1.5× opener with ξ̇_f × 3.5, toward the ground-truth
+/// contact point, with the model and Table I parameters unchanged, opens the cork. It failed
+/// (hook short of the cork) while the w₄ ramp was 1 s of clock time instead of a stretch of ξ.
+#[test]
+fn sped_up_long_opener_opens_the_cork() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_tasl"))
+        .args([
+            "run",
+            "tasks/bottle_open_long.task",
+            "--set",
+            "xi_speed=3.5",
+        ])
+        .args(["--robot", "mujoco", "--scene", "tasks/scenes/bottle.xml"])
+        .args(["--vision", "p_star=cork_contact,0"])
+        .args(["--record", "joint:cork_hinge"])
+        .args(["--out", dir.path().to_str().unwrap()])
+        .current_dir(root())
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("summary.json")).unwrap())
+            .unwrap();
+    assert_eq!(summary["stop_reason"], "monitor:finished", "{summary:#}");
+    let opened = summary["scene"]["cork_hinge"]["position"]["max"]
+        .as_f64()
+        .unwrap();
+    assert!(opened > 0.5, "cork hinge reached {opened} rad");
+    // The run is sped up: it ends in well under half the 1× run's 9 s.
+    assert!(summary["sim_time_s"].as_f64().unwrap() < 4.0, "{summary:#}");
+}
