@@ -71,6 +71,7 @@ pub mod csv;
 pub mod dynamics;
 pub mod expr;
 pub mod gripper;
+pub mod input_file;
 pub mod lang;
 pub mod lfd;
 pub mod metrics;

@@ -54,8 +54,8 @@ fn execute(args: &IdentifyArgs) -> Result<String, String> {
     let model = RobotModel::from_file(&args.urdf).map_err(|e| e.to_string())?;
     let read = |path: &PathBuf| -> Result<Vec<_>, String> {
         let file = path.display().to_string();
-        let text =
-            std::fs::read_to_string(path).map_err(|e| format!("{file}: cannot read: {e}"))?;
+        let text = tasl::input_file::read_text(tasl::input_file::FileKind::Csv, path)
+            .map_err(|e| format!("{file}: cannot read: {e}"))?;
         read_recording(&model, &text, &file).map_err(|e| e.to_string())
     };
     let mut samples = Vec::new();

@@ -50,7 +50,8 @@ pub fn run(args: &RetargetArgs) -> ExitCode {
 /// A frame from `x,y,z,qx,qy,qz,qw` or from a file holding that text (`#` comments allowed).
 fn frame(option: &str, value: &str) -> Result<nalgebra::Isometry3<f64>, String> {
     let text = if Path::new(value).is_file() {
-        let raw = std::fs::read_to_string(value).map_err(|e| format!("--{option} {value}: {e}"))?;
+        let raw = tasl::input_file::read_text(tasl::input_file::FileKind::Csv, value)
+            .map_err(|e| format!("--{option} {value}: {e}"))?;
         raw.lines()
             .map(|l| l.split('#').next().unwrap_or("").trim())
             .filter(|l| !l.is_empty())
@@ -64,7 +65,8 @@ fn frame(option: &str, value: &str) -> Result<nalgebra::Isometry3<f64>, String> 
 
 fn read_trajectory(path: &Path) -> Result<Vec<(f64, nalgebra::Isometry3<f64>)>, String> {
     let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| format!("{file}: cannot read: {e}"))?;
+    let text = tasl::input_file::read_text(tasl::input_file::FileKind::Csv, path)
+        .map_err(|e| format!("{file}: cannot read: {e}"))?;
     let mut csv = Csv::new(&text).ok_or_else(|| format!("{file}: empty"))?;
     let header: Vec<String> = csv
         .header()

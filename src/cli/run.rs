@@ -756,7 +756,7 @@ pub fn execute(args: &RunArgs) -> Result<Finished, RunError> {
         .map_err(|e| fail(e.to_string()))?;
         if let Some(path) = &args.dynamics_params {
             let file = path.display().to_string();
-            let text = std::fs::read_to_string(path)
+            let text = tasl::input_file::read_text(tasl::input_file::FileKind::Json, path)
                 .map_err(|e| fail(format!("{file}: cannot read: {e}")))?;
             let fit: tasl::dynamics::identify::IdentifiedDynamics = serde_json::from_str(&text)
                 .map_err(|e| fail(format!("{file}: not a `tasl identify` parameter file: {e}")))?;

@@ -165,8 +165,8 @@ pub fn robot(
         ..WorldOptions::default()
     };
     let file = scene.display().to_string();
-    let text =
-        std::fs::read_to_string(scene).map_err(|e| err(format!("{file}: cannot read: {e}")))?;
+    let text = tasl::input_file::read_text(tasl::input_file::FileKind::Xml, scene)
+        .map_err(|e| err(format!("{file}: cannot read: {e}")))?;
     let text = tasl::scene_template::instantiate(&text, &file, &args.scene_set)
         .map_err(|e| err(e.to_string()))?;
     let dir = MujocoWorld::scene_dir(scene);

@@ -273,7 +273,8 @@ fn preflight(args: &SweepArgs, cells: &[Cell]) -> Result<(), String> {
         let Some(scene) = scene else {
             return Err("--scene-grid needs `-- --robot mujoco --scene SCENE.xml`".into());
         };
-        let text = std::fs::read_to_string(scene).map_err(|e| format!("{scene}: {e}"))?;
+        let text = tasl::input_file::read_text(tasl::input_file::FileKind::Xml, scene)
+            .map_err(|e| format!("{scene}: {e}"))?;
         let values: Vec<(String, String)> = cells[0].scene.clone();
         tasl::scene_template::instantiate(&text, scene, &values).map_err(|e| e.to_string())?;
     }

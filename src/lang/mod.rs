@@ -66,7 +66,7 @@ impl LoadedTask {
 /// Parse, check and elaborate a .task file. `overrides` are `--set name=value` parameter
 /// overrides. Relative paths in the file (URDFs, models) are relative to its folder.
 pub fn load_task(path: &Path, overrides: &[(String, f64)]) -> Result<LoadedTask, Diagnostics> {
-    let source = match std::fs::read_to_string(path) {
+    let source = match crate::input_file::read_text(crate::input_file::FileKind::Task, path) {
         Ok(s) => s,
         Err(e) => {
             return Err(Diagnostics::new(

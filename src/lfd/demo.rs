@@ -188,10 +188,12 @@ impl Demonstration {
     /// Read and parse one CSV file.
     pub fn from_csv_file(path: &Path) -> Result<Self, LfdError> {
         let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| LfdError::Io {
-            file: file.clone(),
-            source,
-        })?;
+        let text = crate::input_file::read_text(crate::input_file::FileKind::Csv, path).map_err(
+            |source| LfdError::Io {
+                file: file.clone(),
+                source,
+            },
+        )?;
         Self::from_csv_str(&file, &text)
     }
 

@@ -461,10 +461,12 @@ impl LearnedModel {
     /// Load a model file.
     pub fn load(path: &Path) -> Result<Self, LfdError> {
         let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| LfdError::Io {
-            file: file.clone(),
-            source,
-        })?;
+        let text = crate::input_file::read_text(crate::input_file::FileKind::Json, path).map_err(
+            |source| LfdError::Io {
+                file: file.clone(),
+                source,
+            },
+        )?;
         Self::from_json_str(&file, &text)
     }
 

@@ -33,10 +33,12 @@ pub struct Table {
 impl Table {
     /// Reads `path`.
     pub fn load(path: &Path) -> Result<Table, MetricsError> {
-        let text = std::fs::read_to_string(path).map_err(|source| MetricsError::Io {
-            file: path.to_path_buf(),
-            source,
-        })?;
+        let text = crate::input_file::read_text(crate::input_file::FileKind::Csv, path).map_err(
+            |source| MetricsError::Io {
+                file: path.to_path_buf(),
+                source,
+            },
+        )?;
         Table::parse(path, &text)
     }
 

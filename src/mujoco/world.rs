@@ -189,10 +189,12 @@ impl MujocoWorld {
     ) -> Result<MujocoWorld, MujocoError> {
         let scene = scene.as_ref();
         let file = scene.display().to_string();
-        let text = std::fs::read_to_string(scene).map_err(|source| MujocoError::Io {
-            file: file.clone(),
-            source,
-        })?;
+        let text = crate::input_file::read_text(crate::input_file::FileKind::Xml, scene).map_err(
+            |source| MujocoError::Io {
+                file: file.clone(),
+                source,
+            },
+        )?;
         MujocoWorld::from_scene_str(&text, &file, &MujocoWorld::scene_dir(scene), options)
     }
 

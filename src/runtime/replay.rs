@@ -305,10 +305,13 @@ impl InputReplay {
         ctrl: &Controller,
     ) -> Result<InputReplay, InputFileError> {
         let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| InputFileError::Io {
-            file: file.clone(),
-            message: e.to_string(),
-        })?;
+        let text =
+            crate::input_file::read_text(crate::input_file::FileKind::Csv, path).map_err(|e| {
+                InputFileError::Io {
+                    file: file.clone(),
+                    message: e.to_string(),
+                }
+            })?;
         Self::from_csv_str(&file, &text, ctrl)
     }
 

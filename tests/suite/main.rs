@@ -12,6 +12,7 @@ mod bridges;
 mod contact;
 mod control;
 mod expr;
+mod hardening;
 mod lang;
 mod lfd;
 mod metrics;

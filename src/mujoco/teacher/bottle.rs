@@ -418,10 +418,11 @@ pub fn teach(setup: &Setup, session: &Session) -> Result<Outcome, TeachError> {
         });
     }
     let file = setup.scene.display().to_string();
-    let template = std::fs::read_to_string(&setup.scene).map_err(|source| TeachError::Io {
-        file: file.clone(),
-        source,
-    })?;
+    let template = crate::input_file::read_text(crate::input_file::FileKind::Xml, &setup.scene)
+        .map_err(|source| TeachError::Io {
+            file: file.clone(),
+            source,
+        })?;
     let text =
         crate::scene_template::instantiate(&template, &file, &session.bottle.scene_values())?;
     let model = RobotModel::from_file(&setup.urdf).map_err(|e| TeachError::Urdf {

@@ -392,10 +392,11 @@ fn rigid_offset(model: &RobotModel, from: &str, to: &str) -> Result<Isometry3<f6
 /// The scene text of `setup` for `placement`.
 fn scene_text(setup: &Setup, placement: Placement) -> Result<String, MujocoError> {
     let file = setup.scene.display().to_string();
-    let text = std::fs::read_to_string(&setup.scene).map_err(|e| MujocoError::Scene {
-        file: file.clone(),
-        message: format!("cannot read: {e}"),
-    })?;
+    let text = crate::input_file::read_text(crate::input_file::FileKind::Xml, &setup.scene)
+        .map_err(|e| MujocoError::Scene {
+            file: file.clone(),
+            message: format!("cannot read: {e}"),
+        })?;
     crate::scene_template::instantiate(&text, &file, &placement.scene_values()).map_err(|e| {
         MujocoError::Scene {
             file,
