@@ -815,6 +815,7 @@ pub fn execute(args: &RunArgs) -> Result<Finished, RunError> {
         scene: super::run_mujoco::write_scene_record(scene_record.as_ref(), &args.out)?,
         warnings: gain_warning
             .into_iter()
+            .chain(solver_size_warning(stepper.controller().backend()))
             .chain(warning_nodes.iter().flat_map(|n| n.warnings()))
             .collect(),
     };
@@ -952,4 +953,14 @@ mod tests {
         assert_eq!(c.run.solver, tasl::solver::SolverKind::Clarabel);
         assert!(T::try_parse_from(["x", "a.task", "--solver", "osqp"]).is_err());
     }
+}
+
+/// The size rule of the default solver, when it sent every tick to Clarabel.
+fn solver_size_warning(qp: &tasl::solver::DefaultQp) -> Option<String> {
+    qp.fast_path_declined().map(|(n, limit)| {
+        format!(
+            "the tick QP has {n} variables, more than the fast path's {limit}: \
+             Clarabel solved every tick (faster at this size; see docs/speed.md)"
+        )
+    })
 }

@@ -287,6 +287,12 @@ impl<B: QpBackend> Controller<B> {
         self.solver_fallbacks
     }
 
+    /// The QP backend (for what it reports about itself, e.g.
+    /// [`DefaultQp::fast_path_declined`]).
+    pub fn backend(&self) -> &B {
+        &self.qp
+    }
+
     /// The report of the last tick.
     pub fn report(&self) -> &TickReport {
         &self.report

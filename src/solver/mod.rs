@@ -176,6 +176,14 @@ pub struct SolverSettings {
     /// Iteration limit (active-set changes) of one fast-path solve; when reached the fast
     /// path fails with [`QpStatus::MaxIterations`] (and [`DefaultQp`] falls back to Clarabel).
     pub active_set_max_iter: u32,
+    /// Largest QP the fast path takes, counted in its own variables (the decision variables
+    /// less the eliminated slacks of soft equality rows). Its dense factorizations cost O(n³)
+    /// per solve, Clarabel's sparse ones far less on large sparse tasks: measured on serial
+    /// chains with a pose goal and joint limits, the two are even at about 100 to 150
+    /// variables and the fast path is 5 times slower at 200 and 9 times at 800
+    /// (docs/speed.md). Above this size [`DefaultQp`] uses Clarabel for every solve and says
+    /// so ([`DefaultQp::fast_path_declined`]).
+    pub active_set_max_variables: usize,
     /// Absolute duality-gap tolerance.
     pub tol_gap_abs: f64,
     /// Relative duality-gap tolerance.
@@ -192,6 +200,7 @@ impl Default for SolverSettings {
             backend: SolverKind::Fast,
             max_iter: 100,
             active_set_max_iter: 1000,
+            active_set_max_variables: 128,
             tol_gap_abs: 1e-10,
             tol_gap_rel: 1e-10,
             tol_feas: 1e-10,
@@ -202,6 +211,13 @@ impl Default for SolverSettings {
 impl SolverSettings {
     /// Checks the ranges: at least one iteration, tolerances positive and finite.
     pub fn validate(&self) -> Result<(), QpError> {
+        if self.active_set_max_variables == 0 {
+            return Err(QpError::Settings {
+                name: "active_set_max_variables",
+                rule: "at least 1",
+                value: 0.0,
+            });
+        }
         for (name, value) in [
             ("max_iter", self.max_iter),
             ("active_set_max_iter", self.active_set_max_iter),
@@ -259,6 +275,20 @@ impl QpStructure {
     pub fn nnz(&self) -> usize {
         self.a_rowval.len()
     }
+
+    /// Number of variables once the slacks of soft equality rows are eliminated (the size of
+    /// the fast path's problem): a slack column whose rows are all equalities is eliminated.
+    pub fn reduced_variables(&self) -> usize {
+        let eliminated = self
+            .slacks
+            .iter()
+            .filter(|&&s| {
+                let rows = &self.a_rowval[self.a_colptr[s]..self.a_colptr[s + 1]];
+                !rows.is_empty() && rows.iter().all(|&r| r < self.n_eq)
+            })
+            .count();
+        self.nx - eliminated
+    }
 }
 
 /// A QP backend: made once for a fixed structure, then solves for new values each tick.
@@ -292,7 +322,12 @@ pub trait QpBackend: std::fmt::Debug + Sized {
 #[derive(Debug)]
 pub struct DefaultQp {
     kind: SolverKind,
-    fast: ActiveSetQp,
+    /// The fast path, unless Clarabel alone was asked for or the QP is over
+    /// [`SolverSettings::active_set_max_variables`] (then it is never built: its dense storage
+    /// alone grows with the square of the size).
+    fast: Option<ActiveSetQp>,
+    /// (the QP's size, the limit) when the size rule declined the fast path.
+    declined: Option<(usize, usize)>,
     clarabel: ClarabelQp,
     /// Whether Clarabel produced the last answer.
     from_clarabel: bool,
@@ -301,23 +336,32 @@ pub struct DefaultQp {
 
 impl QpBackend for DefaultQp {
     fn new(structure: &QpStructure, settings: &SolverSettings) -> Result<DefaultQp, QpError> {
+        let n = structure.reduced_variables();
+        let declined = (settings.backend == SolverKind::Fast
+            && n > settings.active_set_max_variables)
+            .then_some((n, settings.active_set_max_variables));
+        let fast = match (settings.backend, declined) {
+            (SolverKind::Fast, None) => Some(ActiveSetQp::new(structure, settings)?),
+            _ => None,
+        };
         Ok(DefaultQp {
             kind: settings.backend,
-            fast: ActiveSetQp::new(structure, settings)?,
+            fast,
+            declined,
             clarabel: ClarabelQp::new(structure, settings)?,
-            from_clarabel: settings.backend == SolverKind::Clarabel,
+            from_clarabel: true,
             info: SolveInfo::default(),
         })
     }
 
     fn solve(&mut self, p: &[f64], a: &[f64], b: &[f64]) -> Result<&[f64], QpError> {
         self.info = SolveInfo::default();
-        if self.kind == SolverKind::Fast {
-            match self.fast.solve(p, a, b) {
+        if let Some(fast) = self.fast.as_mut() {
+            match fast.solve(p, a, b) {
                 Ok(_) => {
                     self.from_clarabel = false;
-                    self.info.iterations = self.fast.iterations();
-                    return Ok(self.fast.duals_and_x().1);
+                    self.info.iterations = fast.iterations();
+                    return Ok(fast.duals_and_x().1);
                 }
                 Err(QpError::Status(QpStatus::PrimalInfeasible)) => {
                     self.from_clarabel = false;
@@ -331,14 +375,26 @@ impl QpBackend for DefaultQp {
     }
 
     fn duals(&self) -> &[f64] {
-        if self.from_clarabel {
-            self.clarabel.duals()
-        } else {
-            self.fast.duals()
+        match (&self.fast, self.from_clarabel) {
+            (Some(fast), false) => fast.duals(),
+            _ => self.clarabel.duals(),
         }
     }
 
     fn info(&self) -> SolveInfo {
         self.info
+    }
+}
+
+impl DefaultQp {
+    /// The method asked for ([`SolverSettings::backend`]).
+    pub fn kind(&self) -> SolverKind {
+        self.kind
+    }
+
+    /// `Some((size, limit))` when the fast path was asked for but the QP has more variables
+    /// than [`SolverSettings::active_set_max_variables`], so Clarabel solves every tick.
+    pub fn fast_path_declined(&self) -> Option<(usize, usize)> {
+        self.declined
     }
 }

@@ -552,3 +552,70 @@ fn a_singular_hessian_falls_back_to_clarabel_and_is_counted() {
     // The soft row on y is met as Clarabel meets it: ẏ = 0.5 w / (w + μ).
     assert!((v[1] - 0.5 / (1.0 + 1e-4)).abs() < 1e-6, "{v:?}");
 }
+
+/// A QP of `n` joint columns (weight 1e-2), one soft equality row per joint with its slack
+/// (eliminated by the fast path) and a velocity box per joint: `x_j - s_j = t_j`, |x_j| ≤ 1.
+fn diagonal_qp(n: usize) -> (QpStructure, Vec<f64>, Vec<f64>, Vec<f64>) {
+    // Columns: n joints, then n slacks. Rows: n equalities, then 2n box inequalities.
+    let mut colptr = vec![0];
+    let mut rowval = Vec::new();
+    let mut a = Vec::new();
+    for j in 0..n {
+        rowval.extend([j, n + 2 * j, n + 2 * j + 1]);
+        a.extend([1.0, 1.0, -1.0]);
+        colptr.push(rowval.len());
+    }
+    for j in 0..n {
+        rowval.push(j);
+        a.push(-1.0);
+        colptr.push(rowval.len());
+    }
+    let structure = QpStructure {
+        nx: 2 * n,
+        n_eq: n,
+        n_ineq: 2 * n,
+        a_colptr: colptr,
+        a_rowval: rowval,
+        slacks: (n..2 * n).collect(),
+    };
+    let p: Vec<f64> = (0..2 * n).map(|k| if k < n { 1e-2 } else { 1.0 }).collect();
+    let mut b: Vec<f64> = (0..n).map(|j| 2.0 * ((j as f64) * 0.37).sin()).collect();
+    b.extend(std::iter::repeat_n(1.0, 2 * n));
+    (structure, p, a, b)
+}
+
+/// The size rule: up to `active_set_max_variables` (counted after eliminating the soft
+/// equality slacks) the fast path solves; above it Clarabel solves every tick and the backend
+/// says so. Both give the closed-form answer x_j = clamp(t_j / 1.01, ±1).
+#[test]
+fn the_fast_path_is_declined_above_its_size_limit() {
+    use tasl::solver::DefaultQp;
+    let settings = SolverSettings::default();
+    for (n, declined) in [(100, false), (128, false), (129, true), (300, true)] {
+        let (structure, p, a, b) = diagonal_qp(n);
+        assert_eq!(structure.reduced_variables(), n);
+        let mut qp = DefaultQp::new(&structure, &settings).unwrap();
+        assert_eq!(
+            qp.fast_path_declined(),
+            declined.then_some((n, settings.active_set_max_variables)),
+            "n = {n}"
+        );
+        let x = qp.solve(&p, &a, &b).unwrap().to_vec();
+        for j in 0..n {
+            let expect = (b[j] / 1.01).clamp(-1.0, 1.0);
+            assert!((x[j] - expect).abs() < 1e-7, "n = {n}, x[{j}] = {}", x[j]);
+        }
+        // Clarabel alone is never "declined": it was asked for.
+        let clarabel = SolverSettings {
+            backend: SolverKind::Clarabel,
+            ..settings.clone()
+        };
+        let qp = DefaultQp::new(&structure, &clarabel).unwrap();
+        assert_eq!(qp.fast_path_declined(), None);
+    }
+    let zero = SolverSettings {
+        active_set_max_variables: 0,
+        ..settings
+    };
+    assert!(zero.validate().is_err());
+}

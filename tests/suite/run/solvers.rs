@@ -129,3 +129,57 @@ duration 1
         }
     }
 }
+
+/// `tasl run` on a 150-joint serial chain: more variables than the fast path takes, so Clarabel
+/// solves every tick, and the run says so on stderr and in summary.json's warnings; a 20-joint
+/// chain runs on the fast path without the warning.
+#[test]
+fn a_large_task_runs_on_clarabel_and_says_so() {
+    let dir = tempfile::tempdir().unwrap();
+    for (n, warned) in [(20, false), (150, true)] {
+        let mut urdf = String::from("<robot name=\"chain\"><link name=\"l0\"/>");
+        for i in 1..=n {
+            let axis = if i % 2 == 1 { "0 0 1" } else { "0 1 0" };
+            urdf.push_str(&format!(
+                "<link name=\"l{i}\"/><joint name=\"j{i}\" type=\"revolute\"><parent \
+                 link=\"l{p}\"/><child link=\"l{i}\"/><origin xyz=\"0 0 {h}\"/><axis \
+                 xyz=\"{axis}\"/><limit lower=\"-3\" upper=\"3\" effort=\"1\" \
+                 velocity=\"2\"/></joint>",
+                p = i - 1,
+                h = 1.0 / n as f64
+            ));
+        }
+        urdf.push_str("</robot>");
+        std::fs::write(dir.path().join("chain.urdf"), urdf).unwrap();
+        let initial = vec!["0.01"; n].join(", ");
+        let task = dir.path().join("chain.task");
+        std::fs::write(
+            &task,
+            format!(
+                "robot arm = urdf(\"chain.urdf\") initial [{initial}]\n\
+                 let tip = arm.frame(\"l{n}\")\n\
+                 constraint reach: error tip.origin = vector(0.3, 0.2, 0.7) gain 1 soft\n\
+                 duration 0.01\n"
+            ),
+        )
+        .unwrap();
+        let out_dir = dir.path().join(format!("out{n}"));
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_tasl"))
+            .arg("run")
+            .arg(&task)
+            .arg("--out")
+            .arg(&out_dir)
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&o.stderr);
+        assert!(o.status.success(), "{stderr}");
+        let summary: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out_dir.join("summary.json")).unwrap())
+                .unwrap();
+        let warnings = summary["warnings"].to_string();
+        let says = "more than the fast path's 128: Clarabel solved every tick";
+        assert_eq!(warnings.contains(says), warned, "n = {n}: {warnings}");
+        assert_eq!(stderr.contains(says), warned, "n = {n}: {stderr}");
+        assert_eq!(summary["solver_failures"], 0, "{summary:#}");
+    }
+}
