@@ -843,6 +843,16 @@ pub struct Finished {
     pub tick_us: Option<tasl::runtime::stats::TimingStats>,
 }
 
+/// The size rule of the default solver, when it sent every tick to Clarabel.
+fn solver_size_warning(qp: &tasl::solver::DefaultQp) -> Option<String> {
+    qp.fast_path_declined().map(|(n, limit)| {
+        format!(
+            "the tick QP has {n} variables, more than the fast path's {limit}: \
+             Clarabel solved every tick (faster at this size; see docs/speed.md)"
+        )
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -953,14 +963,4 @@ mod tests {
         assert_eq!(c.run.solver, tasl::solver::SolverKind::Clarabel);
         assert!(T::try_parse_from(["x", "a.task", "--solver", "osqp"]).is_err());
     }
-}
-
-/// The size rule of the default solver, when it sent every tick to Clarabel.
-fn solver_size_warning(qp: &tasl::solver::DefaultQp) -> Option<String> {
-    qp.fast_path_declined().map(|(n, limit)| {
-        format!(
-            "the tick QP has {n} variables, more than the fast path's {limit}: \
-             Clarabel solved every tick (faster at this size; see docs/speed.md)"
-        )
-    })
 }
