@@ -27,6 +27,12 @@ pub enum FailureReason {
         /// The input channel.
         channel: String,
     },
+    /// The solver failed while an input channel held a finite value out of any physical
+    /// range (see [`super::stepper::INPUT_OUT_OF_RANGE`]).
+    InputOutOfRange {
+        /// The input channel.
+        channel: String,
+    },
     /// A constraint weight evaluated negative or non-finite.
     BadWeight,
     /// Joint limits and velocity bounds of a variable contradict each other.
@@ -64,6 +70,7 @@ impl FailureReason {
             FailureReason::InvalidInput { .. } => "invalid_input",
             FailureReason::InputDropout { .. } => "input_dropout",
             FailureReason::StaleInput { .. } => "stale_input",
+            FailureReason::InputOutOfRange { .. } => "input_out_of_range",
             FailureReason::BadWeight => "bad_weight",
             FailureReason::InfeasibleBounds => "infeasible_bounds",
             FailureReason::NonFinitePosition => "non_finite_position",
@@ -77,7 +84,8 @@ impl FailureReason {
         match self {
             FailureReason::InvalidInput { channel }
             | FailureReason::InputDropout { channel }
-            | FailureReason::StaleInput { channel } => Some(channel),
+            | FailureReason::StaleInput { channel }
+            | FailureReason::InputOutOfRange { channel } => Some(channel),
             _ => None,
         }
     }

@@ -23,6 +23,20 @@ use thiserror::Error;
 /// Event name written on a tick that failed (kept from the first trace format).
 pub const FAILURE_EVENT: &str = "solver_failure";
 
+/// An input sample whose largest entry exceeds this in magnitude is out of range: when the tick
+/// then fails in the solver, the failure names the input ([`FailureReason::InputOutOfRange`]).
+/// It is far above any pose (m), wrench (N, N·m) or other physical signal a task reads, and
+/// below where a QP's numbers (squared in its objective) lose every digit.
+pub const INPUT_OUT_OF_RANGE: f64 = 1e6;
+
+/// The largest magnitude in a value (0 for an empty one).
+fn value_magnitude(value: &Value) -> f64 {
+    value.to_flat().iter().fold(
+        0.0_f64,
+        |m, x| if x.is_finite() { m.max(x.abs()) } else { m },
+    )
+}
+
 /// Settings of the safety policy.
 #[derive(Debug, Clone, PartialEq)]
 pub struct StepperSettings {
@@ -130,6 +144,9 @@ struct Channel {
     dropout: bool,
     /// The channel was stale at the last step.
     stale: bool,
+    /// The largest magnitude in the newest finite sample (to name an input that is finite but
+    /// out of range when the QP then fails).
+    magnitude: f64,
 }
 
 /// The control step: controller plus safety policy, no I/O.
@@ -176,6 +193,7 @@ impl Stepper {
                 pending: None,
                 dropout: false,
                 stale: false,
+                magnitude: 0.0,
             })
             .collect();
         let n = joints.len();
@@ -367,6 +385,7 @@ impl Stepper {
             }
             if let Some(value) = ch.pending.take() {
                 ch.dropout = !value.is_finite();
+                ch.magnitude = value_magnitude(&value);
                 // A refused value marks the input invalid inside the controller, with the
                 // reason; the tick then fails, which is the point.
                 let _ = self.ctrl.set_input(ch.input, value);
@@ -395,10 +414,30 @@ impl Stepper {
                 }
             }
         }
-        Failure {
+        let mut message = e.to_string();
+        if matches!(
             reason,
-            message: e.to_string(),
+            FailureReason::SolverStatus | FailureReason::NonFiniteValue
+        ) {
+            // A finite input far outside any physical range (a sensor glitch, a unit error)
+            // makes the QP's numbers unsolvable; the solver's own status does not say why.
+            let inputs = self.ctrl.task().graph().inputs();
+            if let Some(ch) = self
+                .channels
+                .iter()
+                .filter(|c| !c.dropout && c.magnitude > INPUT_OUT_OF_RANGE)
+                .max_by(|a, b| a.magnitude.total_cmp(&b.magnitude))
+            {
+                let channel = inputs[ch.input.index()].name.clone();
+                message = format!(
+                    "input '{channel}' holds {:e}, out of range (more than {INPUT_OUT_OF_RANGE:e} \
+                     in magnitude); {message}",
+                    ch.magnitude
+                );
+                reason = FailureReason::InputOutOfRange { channel };
+            }
         }
+        Failure { reason, message }
     }
 
     /// Copies the controller's velocities into the command, refusing non-finite ones.

@@ -456,3 +456,57 @@ fn a_robot_with_other_joints_is_refused() {
         .unwrap_err();
     assert!(err.to_string().contains("do not match"), "{err}");
 }
+
+/// The planar arm with joint velocity limits and a hard constraint tying joint 1 to a scalar
+/// input: a large target asks for more than the velocity box allows, so the QP is infeasible.
+fn planar_follow_stepper() -> (Stepper, InputId) {
+    let source = r#"
+        robot arm = urdf("../urdf/planar_2r.urdf") initial [0.1, 0.2]
+        input target: scalar = 0.1
+        constraint follow: error arm.joint("joint1") = target gain 2 hard
+        limits position off velocity on
+    "#;
+    let base = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tasks");
+    let loaded = tasl::lang::load_source(std::path::Path::new("t.task"), source, &base, &[])
+        .unwrap_or_else(|d| panic!("{d}"));
+    let ctrl = Controller::new(loaded.task, &ControllerSettings::default()).unwrap();
+    let s = Stepper::new(ctrl, loaded.joints, StepperSettings::default()).unwrap();
+    let input = s.input("target").unwrap();
+    (s, input)
+}
+
+#[test]
+fn an_input_out_of_range_is_named_when_the_qp_fails() {
+    for (value, named) in [(1e7, true), (1e200, true), (-1e300, true), (50.0, false)] {
+        let (mut s, input) = planar_follow_stepper();
+        let q = [0.1, 0.2];
+        let ok = s.step(0.0, JointState::positions(&q)).unwrap();
+        assert!(ok.failure.is_none());
+        s.advance(0.001);
+        s.set_input(input, 0.001, Value::Scalar(value));
+        let step = s.step(0.001, JointState::positions(&q)).unwrap();
+        let failure = step.failure.clone().expect("the hard row cannot be met");
+        assert!(s.command().iter().all(|c| *c == 0.0));
+        if named {
+            assert_eq!(
+                failure.reason,
+                FailureReason::InputOutOfRange {
+                    channel: "target".into()
+                },
+                "{value:e}: {}",
+                failure.message
+            );
+            let expect = format!("input 'target' holds {:e}, out of range", value.abs());
+            assert!(failure.message.starts_with(&expect), "{}", failure.message);
+        } else {
+            // 50 rad is unreachable within the velocity box but not out of range: the
+            // solver's own status is the reason.
+            assert_eq!(
+                failure.reason,
+                FailureReason::SolverStatus,
+                "{}",
+                failure.message
+            );
+        }
+    }
+}
