@@ -83,6 +83,7 @@ pub mod robots;
 pub mod runtime;
 pub mod scene_template;
 pub mod solver;
+pub mod stream;
 pub mod suggest;
 pub mod task;
 

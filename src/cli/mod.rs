@@ -11,5 +11,6 @@ pub mod retarget;
 pub mod robot_sim;
 pub mod run;
 pub mod run_mujoco;
+pub mod stream;
 pub mod sweep;
 pub mod urdf;

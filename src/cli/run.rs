@@ -148,6 +148,9 @@ pub struct RunArgs {
     /// With `--wrench-from-torques`: the damping λ of the pseudo-inverse (Jᵀ)⁺ = (JJᵀ + λ²I)⁻¹J.
     #[arg(long = "torque-damping", value_name = "LAMBDA", default_value_t = tasl::dynamics::DEFAULT_WRENCH_DAMPING, value_parser = parse_nonnegative)]
     pub torque_damping: f64,
+    /// The reference stream (`--stream`, `--stream-file`, docs/streaming.md).
+    #[command(flatten)]
+    pub stream: super::stream::StreamArgs,
     /// With `--vision`: seed of the vision error (channel k uses SEED + k) [default: --ft-seed,
     /// so each trial of `tasl sweep --seed` sees its own error].
     #[arg(long = "vision-seed", value_name = "SEED")]
@@ -397,6 +400,9 @@ pub enum RunError {
     /// An option that needs `--robot mujoco` was given without it.
     #[error("{0} needs --robot mujoco")]
     NeedsMujoco(&'static str),
+    /// The reference stream could not be set up.
+    #[error("stream: {0}")]
+    Stream(#[from] tasl::stream::StreamError),
     /// The real-time scheduling request was refused.
     #[error("--realtime: {0}")]
     Realtime(#[from] super::realtime::RealtimeError),
@@ -428,6 +434,10 @@ pub fn run(args: &RunArgs) -> ExitCode {
                 StopReason::Robot { message, .. } => {
                     eprintln!("error: {message}; the robot was told to hold");
                     ExitCode::from(EXIT_ROBOT_STOP)
+                }
+                StopReason::Watchdog { message, .. } => {
+                    eprintln!("error: {message}; the robot was commanded zero velocity");
+                    ExitCode::from(super::stream::EXIT_STREAM_STOP)
                 }
                 s if s.is_normal() => ExitCode::SUCCESS,
                 _ => ExitCode::from(EXIT_SOLVER_FAILURES),
@@ -552,6 +562,14 @@ pub fn execute(args: &RunArgs) -> Result<Finished, RunError> {
         Some(path) => Some(InputReplay::from_file(path, &ctrl)?),
         None => None,
     };
+    let stream_map = super::stream::resolve_map(&args.stream, &ctrl)?;
+    let streamed = |name: &str| stream_map.iter().any(|(_, _, n)| n == name);
+    if let Some(name) = replay
+        .as_ref()
+        .and_then(|r| r.inputs().into_iter().find(|n| streamed(n)))
+    {
+        return Err(tasl::stream::StreamError::FedTwice(name.to_string()).into());
+    }
     // A network robot: every task input the protocol carries and --inputs does not feed is a
     // robot channel, in declaration order.
     let link = match &args.robot {
@@ -572,7 +590,7 @@ pub fn execute(args: &RunArgs) -> Result<Finished, RunError> {
                     .wrench_from_torques
                     .iter()
                     .any(|(c, _)| *c == info.name);
-                if replayed.contains(&info.name) || estimated {
+                if replayed.contains(&info.name) || estimated || streamed(&info.name) {
                     continue;
                 }
                 if let Some(wire_ty) = channel_type(ty) {
@@ -641,6 +659,7 @@ pub fn execute(args: &RunArgs) -> Result<Finished, RunError> {
                     && !replay
                         .as_ref()
                         .is_some_and(|r| r.inputs().contains(&info.name.as_str()))
+                    && !streamed(&info.name)
             })
             .map(|(i, _)| tasl::expr::InputId(i as u32))
             .collect(),
@@ -691,6 +710,15 @@ pub fn execute(args: &RunArgs) -> Result<Finished, RunError> {
     let bar = progress_bar(ticks, !args.quiet && std::io::stderr().is_terminal());
     let mut progress = Progress(&bar);
     let mut scene_record = None;
+    // A live stream paces the simulated robots in real time, as the policy runs.
+    let mut stream = super::stream::open(&args.stream, &stream_map, &stepper)?;
+    let sim_clock = |dt| -> Box<dyn Clock> {
+        if args.stream.live() {
+            Box::new(tasl::runtime::WallClock::new(dt))
+        } else {
+            Box::new(SimClock::new(dt))
+        }
+    };
     let (mut robot, mut clock): (Box<dyn Robot>, Box<dyn Clock>) = match &link {
         None if args.robot == RobotTarget::Mujoco => {
             // The scene's objects replace the declared obstacles; the declared tool (sphere,
@@ -704,7 +732,7 @@ pub fn execute(args: &RunArgs) -> Result<Finished, RunError> {
                 &q_start,
             )?;
             scene_record = record;
-            (robot, Box::new(SimClock::new(args.dt)))
+            (robot, sim_clock(args.dt))
         }
         None => {
             let arm = KinematicArm::new(joints.iter().map(|(n, _)| n.clone()).collect(), q_start)?;
@@ -713,7 +741,7 @@ pub fn execute(args: &RunArgs) -> Result<Finished, RunError> {
                 (Some(env), Some(model)) => Box::new(env.wrap(arm, model)?),
                 _ => Box::new(arm),
             };
-            (robot, Box::new(SimClock::new(args.dt)))
+            (robot, sim_clock(args.dt))
         }
         Some(session) => {
             if environment.is_some() {
@@ -770,6 +798,9 @@ pub fn execute(args: &RunArgs) -> Result<Finished, RunError> {
     if let Some(r) = replay.as_mut() {
         sources.push(r);
     }
+    if let Some(s) = stream.as_mut() {
+        sources.push(s);
+    }
     let result = runner.run(
         &mut stepper,
         robot.as_mut(),
@@ -787,6 +818,16 @@ pub fn execute(args: &RunArgs) -> Result<Finished, RunError> {
                 "run stopped"
             },
         );
+    }
+    drop(sources);
+    if let (Some(s), Ok(out)) = (stream.as_mut(), &result) {
+        super::stream::finish(s, out.sim_time, &out.stop, &stream_map, &args.out).map_err(
+            |source| RunError::Io {
+                what: "writing",
+                path: args.out.join("stream.json"),
+                source,
+            },
+        )?;
     }
     bar.set_position(stepper.tally().ticks);
     bar.finish_and_clear();

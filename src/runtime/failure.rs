@@ -123,12 +123,25 @@ pub enum StopReason {
         /// What happened, in words.
         message: String,
     },
+    /// An input source's watchdog stopped the run (e.g. a reference stream that stopped
+    /// sending, see [`crate::stream`]); the robot was commanded zero velocity.
+    Watchdog {
+        /// A stable snake_case code (e.g. `stream_timeout`).
+        code: String,
+        /// What happened, in words.
+        message: String,
+    },
+    /// The input stream said it has ended (a normal end).
+    StreamEnd,
 }
 
 impl StopReason {
     /// True for the stops that count as a normal end of the run (exit code 0).
     pub fn is_normal(&self) -> bool {
-        !matches!(self, StopReason::Failures { .. } | StopReason::Robot { .. })
+        !matches!(
+            self,
+            StopReason::Failures { .. } | StopReason::Robot { .. } | StopReason::Watchdog { .. }
+        )
     }
 }
 
@@ -143,6 +156,8 @@ impl fmt::Display for StopReason {
                 last.message
             ),
             StopReason::Robot { code, .. } => write!(f, "robot:{code}"),
+            StopReason::Watchdog { code, .. } => write!(f, "watchdog:{code}"),
+            StopReason::StreamEnd => write!(f, "stream_end"),
         }
     }
 }

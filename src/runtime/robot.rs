@@ -164,6 +164,11 @@ impl Clock for WallClock {
 pub trait InputSource {
     /// Gives `inputs` the samples available at time `t` (see [`Stepper::set_input`]).
     fn poll(&mut self, t: f64, inputs: &mut Stepper);
+    /// Asks the run to stop after the last poll (a source's own watchdog, or the end of a
+    /// stream). The default never does.
+    fn stop(&self) -> Option<super::StopReason> {
+        None
+    }
 }
 
 #[cfg(test)]

@@ -144,6 +144,9 @@ impl Runner {
             for source in inputs.iter_mut() {
                 source.poll(t, stepper);
             }
+            if let Some(stop) = inputs.iter().find_map(|s| s.stop()) {
+                break stop;
+            }
             let state = JointState {
                 positions: &q,
                 velocities: measured.then_some(qdot.as_slice()),
