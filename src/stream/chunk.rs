@@ -122,6 +122,13 @@ pub fn quaternion(x: f64, y: f64, z: f64, w: f64) -> Result<UnitQuaternion<f64>,
 /// Spherical linear interpolation from `a` (u = 0) to `b` (u = 1) along the shortest arc
 /// (`b` and `−b` are the same rotation; the one nearer `a` is used).
 pub fn slerp(a: &UnitQuaternion<f64>, b: &UnitQuaternion<f64>, u: f64) -> UnitQuaternion<f64> {
+    // The ends exactly, so that a held sample keeps its value bit for bit.
+    if u <= 0.0 {
+        return *a;
+    }
+    if u >= 1.0 {
+        return *b;
+    }
     let (qa, mut qb) = (a.into_inner(), b.into_inner());
     let mut dot = qa.dot(&qb);
     if dot < 0.0 {

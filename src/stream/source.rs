@@ -230,7 +230,7 @@ pub enum StreamError {
 pub struct StreamCounts {
     /// Chunks by what the buffer did with them.
     pub arrivals: ArrivalCounts,
-    /// Messages refused (malformed, or lacking a mapped field).
+    /// Messages refused (malformed, or carrying none of the mapped fields).
     pub refused: u64,
 }
 
@@ -322,12 +322,14 @@ impl StreamSource {
 
     fn take(&mut self, t: f64, seq: Option<u64>, chunk: &Chunk) {
         let fields = chunk.fields();
-        if let Some((missing, _)) = self.map.iter().find(|(f, _)| !fields.contains(&f.name())) {
+        // A chunk may leave out mapped fields (their inputs keep their last value), but one
+        // with none of them cannot be meant for this run.
+        if !self.map.iter().any(|(f, _)| fields.contains(&f.name())) {
             self.refused += 1;
             let message = format!(
-                "chunk{}: lacks the field `{}` the run maps to an input (it has [{}])",
+                "chunk{}: carries none of the fields the run maps to inputs ([{}]); it has [{}]",
                 seq.map(|s| format!(" {s}")).unwrap_or_default(),
-                missing.name(),
+                self.settings.fields.join(", "),
                 fields.join(", ")
             );
             self.feed.reply(

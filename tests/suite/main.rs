@@ -29,6 +29,7 @@ mod mujoco_tasks;
 mod mujoco_teacher;
 mod robot;
 mod run;
+mod stream;
 
 #[global_allocator]
 static GLOBAL: alloc_count::Counting = alloc_count::Counting;
