@@ -3,6 +3,7 @@ pub mod assign;
 pub mod check;
 pub mod eval;
 pub mod generate;
+pub mod gripper;
 pub mod identify;
 pub mod learn;
 pub mod plot;

@@ -151,6 +151,9 @@ pub struct RunArgs {
     /// The reference stream (`--stream`, `--stream-file`, docs/streaming.md).
     #[command(flatten)]
     pub stream: super::stream::StreamArgs,
+    /// The dual-mode gripper (`--gripper JOINT`).
+    #[command(flatten)]
+    pub gripper: super::gripper::GripperArgs,
     /// With `--vision`: seed of the vision error (channel k uses SEED + k) [default: --ft-seed,
     /// so each trial of `tasl sweep --seed` sees its own error].
     #[arg(long = "vision-seed", value_name = "SEED")]
@@ -400,6 +403,9 @@ pub enum RunError {
     /// An option that needs `--robot mujoco` was given without it.
     #[error("{0} needs --robot mujoco")]
     NeedsMujoco(&'static str),
+    /// The gripper could not be set up.
+    #[error("--gripper: {0}")]
+    Gripper(String),
     /// The reference stream could not be set up.
     #[error("stream: {0}")]
     Stream(#[from] tasl::stream::StreamError),
@@ -794,6 +800,16 @@ pub fn execute(args: &RunArgs) -> Result<Finished, RunError> {
         }
         robot = Box::new(wrapped);
     }
+    let gripper_records = match super::gripper::config(&args.gripper).map_err(RunError::Gripper)? {
+        Some(cfg) => {
+            let g = tasl::robots::gripper::GripperJoint::new(robot, &stepper, cfg)
+                .map_err(|e| RunError::Gripper(e.to_string()))?;
+            let records = g.records();
+            robot = Box::new(g);
+            Some(records)
+        }
+        None => None,
+    };
     let mut sources: Vec<&mut dyn tasl::runtime::InputSource> = Vec::new();
     if let Some(r) = replay.as_mut() {
         sources.push(r);
@@ -828,6 +844,15 @@ pub fn execute(args: &RunArgs) -> Result<Finished, RunError> {
                 source,
             },
         )?;
+    }
+    if let Some(records) = &gripper_records {
+        super::gripper::write_records(&records.borrow(), &args.out).map_err(|source| {
+            RunError::Io {
+                what: "writing",
+                path: args.out.join("gripper.csv"),
+                source,
+            }
+        })?;
     }
     bar.set_position(stepper.tally().ticks);
     bar.finish_and_clear();

@@ -4,6 +4,7 @@
 
 mod admittance;
 mod buffer;
+mod gripper;
 mod interpolation;
 mod python;
 mod watchdog;
