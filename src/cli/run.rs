@@ -717,6 +717,7 @@ pub fn execute(args: &RunArgs) -> Result<Finished, RunError> {
     let mut progress = Progress(&bar);
     let mut scene_record = None;
     // A live stream paces the simulated robots in real time, as the policy runs.
+    let mut follow = super::stream::open_follow(&args.stream, &stepper, &q_start)?;
     let mut stream = super::stream::open(&args.stream, &stream_map, &stepper)?;
     let sim_clock = |dt| -> Box<dyn Clock> {
         if args.stream.live() {
@@ -816,6 +817,9 @@ pub fn execute(args: &RunArgs) -> Result<Finished, RunError> {
     }
     if let Some(s) = stream.as_mut() {
         sources.push(s);
+    }
+    if let Some(f) = follow.as_mut() {
+        sources.push(f);
     }
     let result = runner.run(
         &mut stepper,

@@ -49,6 +49,10 @@ pub struct StreamArgs {
     /// Time over which a late chunk is joined from the current reference (s).
     #[arg(long = "stream-blend", value_name = "S", default_value_t = tasl::stream::chunk::DEFAULT_BLEND, value_parser = super::run::parse_positive)]
     pub stream_blend: f64,
+    /// Replay a joint trajectory (`time,q.JOINT,…`, as `tasl retarget` writes it) into the
+    /// task's scalar inputs `q_ref_JOINT` and `qd_ref_JOINT` (tasks/follow_ur5e.task).
+    #[arg(long = "follow", value_name = "Q.csv")]
+    pub follow: Option<PathBuf>,
     /// With --stream: how long to wait for the client to connect (s).
     #[arg(long = "stream-wait", value_name = "S", default_value_t = 30.0, value_parser = super::run::parse_positive)]
     pub stream_wait: f64,
@@ -180,4 +184,28 @@ pub fn finish(
         out.join("stream.json"),
         serde_json::to_string_pretty(&json).unwrap_or_default() + "\n",
     )
+}
+
+/// The `--follow` trajectory, if given; warns when it does not start where the robot is.
+pub fn open_follow(
+    args: &StreamArgs,
+    stepper: &Stepper,
+    q_start: &[f64],
+) -> Result<Option<tasl::stream::joints::JointTrajectory>, StreamError> {
+    let Some(path) = &args.follow else {
+        return Ok(None);
+    };
+    let traj = tasl::stream::joints::JointTrajectory::from_file(path, stepper)?;
+    for (c, name) in traj.joints().iter().enumerate() {
+        if let Some(k) = stepper.joints().iter().position(|(n, _)| n == name) {
+            let gap = (traj.start()[c] - q_start[k]).abs();
+            if gap > 1e-3 {
+                eprintln!(
+                    "warning: --follow starts joint {name} at {}, {gap:.4} away from where the run starts; give --q0 the first row to start on the trajectory",
+                    traj.start()[c]
+                );
+            }
+        }
+    }
+    Ok(Some(traj))
 }

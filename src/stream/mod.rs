@@ -15,8 +15,11 @@
 //! * The feeds: [`tcp`] (the socket protocol of docs/streaming.md), [`FileFeed`] (a file of
 //!   the same messages) and [`channel`] (chunks from the library API).
 //! * [`wire`]: the line-delimited JSON.
+//! * [`joints`]: a joint trajectory (the output of `tasl retarget`) replayed into `q_ref_J`
+//!   / `qd_ref_J` inputs.
 
 pub mod chunk;
+pub mod joints;
 pub mod source;
 pub mod tcp;
 pub mod wire;

@@ -212,6 +212,9 @@ pub enum StreamError {
         /// The task's inputs.
         known: String,
     },
+    /// A joint trajectory file (`--follow`) is malformed or does not fit the task.
+    #[error("--follow: {0}")]
+    Follow(#[from] super::joints::JointTrajectoryError),
     /// An input fed by both the stream and `--inputs`.
     #[error("input `{0}` is fed both by the stream and by --inputs")]
     FedTwice(String),

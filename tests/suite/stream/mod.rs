@@ -4,6 +4,7 @@
 
 mod admittance;
 mod buffer;
+mod follow;
 mod gripper;
 mod interpolation;
 mod python;
