@@ -32,7 +32,7 @@ fn path(t: f64) -> [f64; 6] {
 #[test]
 fn a_retargeted_trajectory_replayed_on_the_arm_follows_the_tool_trajectory() {
     let dir = tempfile::tempdir().unwrap();
-    let model = RobotModel::from_file(&root().join("urdf/ur5e.urdf")).unwrap();
+    let model = RobotModel::from_file(root().join("urdf/ur5e.urdf")).unwrap();
     let tool0 = model.link_index("tool0").unwrap();
     // The camera sees the tool (10 cm beyond tool0) from a pose of its own.
     let camera_in_base = Isometry3::from_parts(
