@@ -27,12 +27,19 @@ pub struct GripperArgs {
     pub gripper_rate: f64,
     /// With --gripper: the contact threshold (N; force control when both the target and the
     /// measured force are below it; grip forces are negative).
-    #[arg(long = "gripper-threshold", value_name = "N", default_value_t = -0.5, allow_negative_numbers = true, requires = "gripper")]
+    #[arg(long = "gripper-threshold", value_name = "N", default_value_t = -0.5, allow_negative_numbers = true, value_parser = parse_finite, requires = "gripper")]
     pub gripper_threshold: f64,
     /// With --gripper: a simulated compliant object between the fingers, its width (m) and
     /// stiffness (N/m); it feeds the measured-force input.
     #[arg(long = "grip-object", value_name = "WIDTH,STIFFNESS", value_parser = parse_object, requires = "gripper")]
     pub grip_object: Option<GraspedObject>,
+}
+
+fn parse_finite(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(v) if v.is_finite() => Ok(v),
+        _ => Err(format!("expected a finite number, got `{s}`")),
+    }
 }
 
 fn parse_inputs(s: &str) -> Result<(String, String, String), String> {
@@ -65,16 +72,8 @@ fn parse_object(s: &str) -> Result<GraspedObject, String> {
 }
 
 /// The gripper's configuration, if `--gripper` is given.
-pub fn config(args: &GripperArgs) -> Result<Option<GripperConfig>, String> {
-    let Some(joint) = &args.gripper else {
-        return Ok(None);
-    };
-    if !args.gripper_threshold.is_finite() {
-        return Err(format!(
-            "--gripper-threshold must be finite, got {}",
-            args.gripper_threshold
-        ));
-    }
+pub fn config(args: &GripperArgs) -> Option<GripperConfig> {
+    let joint = args.gripper.as_ref()?;
     let mut c = GripperConfig::new(joint);
     c.width_per_position = args.gripper_scale;
     if let Some((w, f, m)) = &args.gripper_inputs {
@@ -86,7 +85,7 @@ pub fn config(args: &GripperArgs) -> Result<Option<GripperConfig>, String> {
         ..GripperSettings::default()
     };
     c.object = args.grip_object;
-    Ok(Some(c))
+    Some(c)
 }
 
 /// Writes `gripper.csv`: one row per controller update.

@@ -405,7 +405,7 @@ pub enum RunError {
     NeedsMujoco(&'static str),
     /// The gripper could not be set up.
     #[error("--gripper: {0}")]
-    Gripper(String),
+    Gripper(#[from] tasl::robots::gripper::GripperJointError),
     /// The reference stream could not be set up.
     #[error("stream: {0}")]
     Stream(#[from] tasl::stream::StreamError),
@@ -716,9 +716,9 @@ pub fn execute(args: &RunArgs) -> Result<Finished, RunError> {
     let bar = progress_bar(ticks, !args.quiet && std::io::stderr().is_terminal());
     let mut progress = Progress(&bar);
     let mut scene_record = None;
-    // A live stream paces the simulated robots in real time, as the policy runs.
     let mut follow = super::stream::open_follow(&args.stream, &stepper, &q_start)?;
     let mut stream = super::stream::open(&args.stream, &stream_map, &stepper)?;
+    // A live stream paces the simulated robots in real time, as the policy runs.
     let sim_clock = |dt| -> Box<dyn Clock> {
         if args.stream.live() {
             Box::new(tasl::runtime::WallClock::new(dt))
@@ -801,10 +801,9 @@ pub fn execute(args: &RunArgs) -> Result<Finished, RunError> {
         }
         robot = Box::new(wrapped);
     }
-    let gripper_records = match super::gripper::config(&args.gripper).map_err(RunError::Gripper)? {
+    let gripper_records = match super::gripper::config(&args.gripper) {
         Some(cfg) => {
-            let g = tasl::robots::gripper::GripperJoint::new(robot, &stepper, cfg)
-                .map_err(|e| RunError::Gripper(e.to_string()))?;
+            let g = tasl::robots::gripper::GripperJoint::new(robot, &stepper, cfg)?;
             let records = g.records();
             robot = Box::new(g);
             Some(records)

@@ -4,6 +4,7 @@
 
 mod admittance;
 mod buffer;
+mod cli;
 mod follow;
 mod gripper;
 mod interpolation;
