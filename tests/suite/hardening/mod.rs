@@ -2,3 +2,4 @@
 //! generator of hostile tasks, evaluator memory on huge graphs, and a randomized soak.
 
 mod input_size;
+mod soak;
