@@ -1,5 +1,6 @@
 //! Hardening (issue: no crash on any input): size limits on input files, a structure-aware
 //! generator of hostile tasks, evaluator memory on huge graphs, and a randomized soak.
 
+mod generated;
 mod input_size;
 mod soak;
