@@ -168,7 +168,7 @@ fn generated_hostile_tasks_load_or_give_diagnostics_within_budget() {
             refused += 1;
         }
         largest.push((src.len(), src));
-        largest.sort_by(|a, b| b.0.cmp(&a.0));
+        largest.sort_by_key(|x| std::cmp::Reverse(x.0));
         largest.truncate(4);
     }
     eprintln!("generated: {loaded} loaded, {refused} refused");
