@@ -70,6 +70,7 @@ pub mod control;
 pub mod csv;
 pub mod dynamics;
 pub mod expr;
+pub mod geometry;
 pub mod gripper;
 pub mod lang;
 pub mod lfd;
