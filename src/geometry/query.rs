@@ -77,14 +77,27 @@ pub fn signed_distance(
                 continue;
             }
             let (qa, qb) = (wa * pa.pose, wb * pb.pose);
-            match query::contact(&qa, pa.shape.as_ref(), &qb, pb.shape.as_ref(), prediction) {
+            // parry 0.31 reports a wrong `dist` for (shape, half-space) though its points are
+            // right; (half-space, shape) is correct, so a plane always goes first.
+            let flipped = pb.kind == ShapeKind::Plane;
+            let c = if flipped {
+                query::contact(&qb, pb.shape.as_ref(), &qa, pa.shape.as_ref(), prediction)
+            } else {
+                query::contact(&qa, pa.shape.as_ref(), &qb, pb.shape.as_ref(), prediction)
+            };
+            match c {
                 Ok(Some(c)) if c.dist.is_finite() => {
+                    let (point_a, point_b, normal) = if flipped {
+                        (to_na(c.point2), to_na(c.point1), -to_na(c.normal1))
+                    } else {
+                        (to_na(c.point1), to_na(c.point2), to_na(c.normal1))
+                    };
                     if best.is_none_or(|p| c.dist < p.distance) {
                         best = Some(Proximity {
                             distance: c.dist,
-                            point_a: to_na(c.point1),
-                            point_b: to_na(c.point2),
-                            normal: to_na(c.normal1),
+                            point_a,
+                            point_b,
+                            normal,
                             active: true,
                         });
                     }

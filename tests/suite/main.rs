@@ -15,6 +15,7 @@ mod expr;
 mod lang;
 mod lfd;
 mod metrics;
+mod proximity;
 #[cfg(feature = "mujoco")]
 mod mujoco;
 #[cfg(feature = "mujoco")]

@@ -1,0 +1,1 @@
+//! The task language: obstacles and distance constraints.

@@ -1,0 +1,17 @@
+//! Proximity: collision bodies, signed distances against closed forms, the distance node's
+//! Jacobian against finite differences, self-collision pairs, the language's obstacles and
+//! distance constraints, and closed-loop avoidance runs.
+
+mod distance;
+mod geometry;
+mod language;
+mod runs;
+
+use std::path::PathBuf;
+
+/// A file of tests/data/proximity.
+pub(crate) fn data(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data/proximity")
+        .join(name)
+}
