@@ -410,6 +410,9 @@ impl Checker<'_> {
         {
             return self.call_user(*index, span, args);
         }
+        if Self::is_proximity_function(name) {
+            return self.proximity_call(span, func, args);
+        }
         let Some(builtin) = builtins::find(name) else {
             let mut d = Diagnostic::new(
                 Code::UnknownFunction,

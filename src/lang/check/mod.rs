@@ -8,6 +8,7 @@ pub use builtins::builtins_markdown;
 mod constraint;
 mod expr;
 mod function;
+mod proximity;
 mod robots;
 mod scope;
 mod stmt;
@@ -59,6 +60,8 @@ enum Val {
     Model(usize),
     /// A user function: index into the checker's functions.
     Function(usize),
+    /// A collision body (a robot link or an obstacle): index into the checker's bodies.
+    Body(usize),
     /// A name whose definition failed; uses are silently errors.
     Poison,
 }
@@ -72,6 +75,7 @@ impl Val {
             Val::Robot => "a robot".into(),
             Val::Model(_) => "a learned model".into(),
             Val::Function(_) => "a function".into(),
+            Val::Body(_) => "a collision body".into(),
             Val::Poison => "an erroneous value".into(),
         }
     }
@@ -95,6 +99,9 @@ pub(crate) struct Checker<'a> {
     env: HashMap<String, Binding>,
     robot: Option<RobotState>,
     models: Vec<Generator>,
+    /// Collision bodies (links and obstacles), and the body of each link used so far.
+    bodies: Vec<proximity::BodyRef>,
+    link_bodies: HashMap<usize, usize>,
     joints: Vec<(String, VarId)>,
     features: Vec<(String, VarId)>,
     inputs: Vec<(String, InputId)>,
@@ -169,6 +176,8 @@ impl<'a> Checker<'a> {
             env: HashMap::new(),
             robot: None,
             models: Vec::new(),
+            bodies: Vec::new(),
+            link_bodies: HashMap::new(),
             joints: Vec::new(),
             features: Vec::new(),
             inputs: Vec::new(),

@@ -239,7 +239,16 @@ impl Checker<'_> {
                 .collect();
             return Ok(Val::Array(items));
         }
-        if m != "frame" && m != "joint" {
+        if m == "link" {
+            if let [Expr {
+                kind: ExprKind::Str(s),
+                span,
+            }] = args
+            {
+                return self.link_body(s, *span);
+            }
+        }
+        if m != "frame" && m != "joint" && m != "link" {
             self.err(
                 Diagnostic::new(
                     Code::UnknownMethod,
@@ -247,8 +256,8 @@ impl Checker<'_> {
                     method.span,
                     "unknown method",
                 )
-                .with_note("a robot has the methods frame(\"link\"), joint(\"joint\") and joints()")
-                .with_help_opt(did_you_mean(m, ["frame", "joint", "joints"])),
+                .with_note("a robot has the methods frame(\"link\"), link(\"link\"), joint(\"joint\") and joints()")
+                .with_help_opt(did_you_mean(m, ["frame", "link", "joint", "joints"])),
             );
             return Err(());
         }
@@ -257,7 +266,7 @@ impl Checker<'_> {
                 Code::Arity,
                 format!(
                     "{m}(...) takes 1 argument (a {} name), found {}",
-                    if m == "frame" { "link" } else { "joint" },
+                    if m == "joint" { "joint" } else { "link" },
                     args.len()
                 ),
                 method.span,
@@ -271,7 +280,7 @@ impl Checker<'_> {
                     Code::TypeMismatch,
                     format!(
                         "expected a quoted {} name",
-                        if m == "frame" { "link" } else { "joint" }
+                        if m == "joint" { "joint" } else { "link" }
                     ),
                     args[0].span,
                     "not a string",
