@@ -7,6 +7,7 @@ use super::*;
 use crate::expr::{Frame, Node};
 use crate::geometry::{mesh, self_collision_pairs, Body, DistanceNode, GeometryError, Part};
 use nalgebra::{Isometry3, Vector3};
+use std::path::PathBuf;
 use std::sync::Arc;
 
 /// The functions this file handles, with their signatures for diagnostics.
@@ -99,7 +100,7 @@ impl Checker<'_> {
 
     fn geometry_error(&mut self, span: Span, e: GeometryError) {
         self.err(
-            Diagnostic::new(Code::Resource, "cannot build the collision geometry", span, e.to_string())
+            Diagnostic::new(Code::Resource, e.to_string(), span, "here")
                 .with_note("mesh paths are relative to the URDF's (or task's) folder; `package://` paths are looked up in ROS_PACKAGE_PATH"),
         );
     }
@@ -138,13 +139,17 @@ impl Checker<'_> {
                     return Err(());
                 };
                 let pose = self.expect(&args[1], Type::Frame)?;
-                let full = self.resources.source_name(file);
-                let found = mesh::resolve(&full, None, &mesh::ros_package_path())
+                let full = PathBuf::from(self.resources.source_name(file));
+                // Relative to the task's folder, then in the ROS package path.
+                let found = mesh::resolve(&full.to_string_lossy(), None, &[])
                     .or_else(|_| mesh::resolve(file, None, &mesh::ros_package_path()))
                     .map_err(|tried| GeometryError::MeshNotFound {
                         what: "obstacle".into(),
                         filename: file.clone(),
-                        tried: tried.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", "),
+                        tried: std::iter::once(format!("{file} in the task's folder"))
+                            .chain(tried.iter().map(|p| p.display().to_string()))
+                            .collect::<Vec<_>>()
+                            .join(", "),
                     })
                     .and_then(|path| {
                         let pts = mesh::load_vertices(&path, None)?;
@@ -282,7 +287,7 @@ impl Checker<'_> {
                 };
                 let full = self.resources.source_name(file);
                 match std::fs::read_to_string(&full) {
-                    Ok(text) => Some((text, full, e.span)),
+                    Ok(text) => Some((text, file.clone(), e.span)),
                     Err(err) => {
                         self.err(Diagnostic::new(Code::Resource, format!("cannot read SRDF '{file}'"), e.span, err.to_string())
                             .with_note(self.resources.path_note()));

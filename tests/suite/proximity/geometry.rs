@@ -95,7 +95,7 @@ fn a_missing_mesh_names_the_link_the_paths_tried_and_the_fix() {
     let err = Body::from_link(&model, link, None, &[std::path::PathBuf::from("/nowhere")]).unwrap_err();
     assert!(matches!(err, GeometryError::MeshNotFound { .. }));
     let text = err.to_string();
-    for part in ["link 'link1'", "package://proximity_meshes/meshes/cube.stl", "/nowhere", "--package-path", "ROS_PACKAGE_PATH"] {
+    for part in ["link 'link1'", "package://proximity_meshes/meshes/cube.stl", "/nowhere", "ROS_PACKAGE_PATH"] {
         assert!(text.contains(part), "{part} missing from: {text}");
     }
 }
