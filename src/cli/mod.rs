@@ -13,3 +13,4 @@ pub mod run;
 pub mod run_mujoco;
 pub mod sweep;
 pub mod urdf;
+pub mod urdf_collision;

@@ -39,6 +39,15 @@ pub struct UrdfArgs {
         allow_hyphen_values = true
     )]
     pub gravity: Option<String>,
+    /// List every self-collision pair's signed distance and witness points at --q.
+    #[arg(long, conflicts_with_all = ["fk", "dynamics"])]
+    pub collision: bool,
+    /// With --collision: an SRDF whose `<disable_collisions>` pairs are left out.
+    #[arg(long, requires = "collision")]
+    pub srdf: Option<PathBuf>,
+    /// With --collision: folders searched for `package://` meshes, before ROS_PACKAGE_PATH.
+    #[arg(long = "package-path", value_name = "DIR", requires = "collision")]
+    pub package_path: Vec<PathBuf>,
 }
 
 /// Runs `tasl urdf`; errors go to stderr as `error: ...` with exit code 1.
@@ -69,8 +78,11 @@ pub fn execute(args: &UrdfArgs) -> Result<String, String> {
     for w in model.warnings() {
         eprintln!("warning: {}: {w}", model.source());
     }
+    if args.collision {
+        return super::urdf_collision::collision(&model, args);
+    }
     if args.q.is_some() && !args.fk && !args.dynamics {
-        return Err("--q needs --fk or --dynamics".into());
+        return Err("--q needs --fk, --dynamics or --collision".into());
     }
     if args.dynamics {
         return dynamics(&model, args);

@@ -244,3 +244,32 @@ fn the_node_tracks_a_variable_obstacle_position() {
     assert!((ev.jacobian(d.into())[(0, xv.index())] - 1.0).abs() < 1e-12);
 }
 
+
+#[test]
+fn sphere_box_is_the_distance_to_the_clamped_point() {
+    // Box of half sides (0.2, 0.1, 0.3) rotated about z by 0.7; the nearest box point of a
+    // centre c is c clamped to the box in the box frame.
+    let r = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 0.7);
+    let pose = Isometry3::from_parts(Translation3::new(0.1, 0.2, 0.3), r);
+    let half = Vector3::new(0.2, 0.1, 0.3);
+    let cube = body(Part::cuboid(Isometry3::identity(), half * 2.0).unwrap());
+    let ball = body(Part::sphere(Isometry3::identity(), 0.05).unwrap());
+    for c in [
+        Vector3::<f64>::new(0.8, 0.1, 0.2),
+        Vector3::new(-0.4, 0.9, 0.9),
+        Vector3::new(0.1, 0.2, -0.5),
+        Vector3::new(0.15, 0.25, 0.3),
+    ] {
+        let local = pose.inverse() * nalgebra::Point3::from(c);
+        let inside = local.coords.iter().zip(half.iter()).all(|(x, h)| x.abs() <= *h);
+        let expected = if inside {
+            // Inside: minus the depth to the nearest face, minus the radius.
+            -(0..3).map(|k| half[k] - local[k].abs()).fold(f64::INFINITY, f64::min) - 0.05
+        } else {
+            let clamped = local.coords.zip_map(&half, |x, h| x.clamp(-h, h));
+            (local.coords - clamped).norm() - 0.05
+        };
+        let p = signed_distance(&cube, &pose, &ball, &at(c.x, c.y, c.z), 10.0);
+        assert!((p.distance - expected).abs() < 1e-9, "{c:?}: {} vs {expected}", p.distance);
+    }
+}

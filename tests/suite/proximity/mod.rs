@@ -2,6 +2,7 @@
 //! Jacobian against finite differences, self-collision pairs, the language's obstacles and
 //! distance constraints, and closed-loop avoidance runs.
 
+mod cli;
 mod distance;
 mod geometry;
 mod language;
