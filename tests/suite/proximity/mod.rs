@@ -6,6 +6,7 @@ mod cli;
 mod distance;
 mod geometry;
 mod language;
+mod randomized;
 mod runs;
 
 use std::path::PathBuf;

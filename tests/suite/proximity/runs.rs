@@ -33,21 +33,26 @@ fn task(avoid: bool, ball: &str) -> String {
     )
 }
 
-fn run(src: &str) -> Trace {
+pub(super) fn run(src: &str) -> Trace {
     let loaded = match tasl::lang::load_source(Path::new("avoid.task"), src, &super::data(""), &[]) {
         Ok(l) => l,
         Err(d) => panic!("{}", d.render(false)),
     };
     let out = run_in_process(loaded, &ControllerSettings::default());
     assert_eq!(out.stop, "duration", "the run stopped early: {}", out.stop);
-    let mut lines = out.trace.lines();
+    parse(&out.trace)
+}
+
+/// A trace.csv text as a [`Trace`].
+pub(super) fn parse(trace: &str) -> Trace {
+    let mut lines = trace.lines();
     let header = lines.next().unwrap().split(',').map(String::from).collect();
     let rows = lines.map(|l| l.split(',').map(String::from).collect()).collect();
     Trace { header, rows }
 }
 
 /// Distance from point `p` to the segment `a`–`b`.
-fn segment_distance(p: Point3<f64>, a: Point3<f64>, b: Point3<f64>) -> f64 {
+pub(super) fn segment_distance(p: Point3<f64>, a: Point3<f64>, b: Point3<f64>) -> f64 {
     let ab = b - a;
     let s = ((p - a).dot(&ab) / ab.norm_squared()).clamp(0.0, 1.0);
     (p - (a + ab * s)).norm()
@@ -83,6 +88,7 @@ fn a_hard_distance_band_keeps_the_arm_off_a_sphere_it_would_cross() {
     let guarded_trace = run(&task(true, &ball));
     let guarded = distances(&guarded_trace, centre);
     let (free_min, guarded_min) = (min_distance(&free), min_distance(&guarded));
+    eprintln!("{} rows", guarded_trace.rows.len());
     eprintln!("minimum distance without the constraint {free_min:.4} m, with it {guarded_min:.4} m");
     assert!(free_min < 0.0, "the unconstrained reach must cross the sphere ({free_min})");
     assert!(guarded_min > MARGIN - 1e-3, "penetrated the margin: {guarded_min}");
