@@ -115,3 +115,35 @@ fn a_sphere_moving_in_time_is_avoided() {
     assert!(free < 0.0, "the sweep must hit the resting hand ({free})");
     assert!(guarded > MARGIN - 1e-3, "penetrated the margin: {guarded}");
 }
+
+#[test]
+fn an_obstacle_faster_than_the_arm_fails_safely_or_yields() {
+    // A sphere flying at 4 m/s through the hand's place; the joints are limited to 2 rad/s.
+    let ball = "vector(0.626 + 2 - 4 * time, 0, 0.871)";
+    let src = task(true, ball).replace("vector(0, 0.626, 0.871)", "vector(0.626, 0, 0.871)");
+    let loaded = tasl::lang::load_source(Path::new("fast.task"), &src, &super::data(""), &[])
+        .unwrap_or_else(|d| panic!("{}", d.render(false)));
+    let out = run_in_process(loaded, &ControllerSettings::default());
+    eprintln!("hard band: stop '{}' after {} ticks", out.stop, out.ticks);
+    assert!(!out.trace.contains("NaN") && !out.trace.contains("inf"));
+    let trace = parse(&out.trace);
+    if out.stop != "duration" {
+        // Failed ticks hold the robot: the last rows command zero velocity.
+        let last = trace.rows.len() - 1;
+        for j in JOINTS {
+            let qd: f64 = trace.rows[last][trace.col(&format!("qdot.{j}"))].parse().unwrap();
+            assert_eq!(qd, 0.0, "joint {j} still commanded at the stop");
+        }
+        assert!(out.stop.contains("fail"), "{}", out.stop);
+    }
+    // The soft band yields: the run goes on to its end without NaN.
+    let soft = src.replace("gain 5 hard", "gain 5 weight 10");
+    let loaded = tasl::lang::load_source(Path::new("fast.task"), &soft, &super::data(""), &[])
+        .unwrap_or_else(|d| panic!("{}", d.render(false)));
+    let out = run_in_process(loaded, &ControllerSettings::default());
+    assert_eq!(out.stop, "duration");
+    let centre = |t: f64| Vector3::new(0.626 + 2.0 - 4.0 * t, 0.0, 0.871);
+    let soft_min = min_distance(&distances(&parse(&out.trace), centre));
+    eprintln!("soft band: minimum distance {soft_min:.4} m");
+    assert!(soft_min < MARGIN, "the soft band was expected to yield ({soft_min})");
+}
