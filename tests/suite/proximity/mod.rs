@@ -8,6 +8,7 @@ mod geometry;
 mod language;
 mod randomized;
 mod runs;
+mod self_collision;
 
 use std::path::PathBuf;
 
