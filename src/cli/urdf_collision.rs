@@ -31,7 +31,8 @@ pub fn collision(model: &RobotModel, args: &UrdfArgs) -> Result<String, String> 
     for &(a, b) in &pairs {
         for k in [a, b] {
             if bodies[k].is_none() {
-                bodies[k] = Some(Body::from_link(model, k, dir, &search).map_err(|e| e.to_string())?);
+                bodies[k] =
+                    Some(Body::from_link(model, k, dir, &search).map_err(|e| e.to_string())?);
             }
         }
     }
@@ -41,7 +42,13 @@ pub fn collision(model: &RobotModel, args: &UrdfArgs) -> Result<String, String> 
         .iter()
         .map(|&(a, b)| {
             let (ba, bb) = (bodies[a].as_ref(), bodies[b].as_ref());
-            let p = signed_distance(ba.expect("built above"), &poses[a], bb.expect("built above"), &poses[b], f64::INFINITY);
+            let p = signed_distance(
+                ba.expect("built above"),
+                &poses[a],
+                bb.expect("built above"),
+                &poses[b],
+                f64::INFINITY,
+            );
             (a, b, p)
         })
         .collect();
@@ -61,14 +68,21 @@ pub fn collision(model: &RobotModel, args: &UrdfArgs) -> Result<String, String> 
             .collect();
         return serde_json::to_string_pretty(&json!({ "pairs": items })).map_err(|e| e.to_string());
     }
-    let mut out = format!("{} self-collision pairs (adjacent links excluded)\n", rows.len());
+    let mut out = format!(
+        "{} self-collision pairs (adjacent links excluded)\n",
+        rows.len()
+    );
     for (a, b, p) in &rows {
         out.push_str(&format!(
             "{:>10.6} m  {} – {}{}\n",
             p.distance,
             links[*a].name,
             links[*b].name,
-            if p.distance < 0.0 { "  (penetrating)" } else { "" }
+            if p.distance < 0.0 {
+                "  (penetrating)"
+            } else {
+                ""
+            }
         ));
     }
     Ok(out.trim_end().to_string())

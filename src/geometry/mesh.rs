@@ -7,7 +7,11 @@ use std::path::{Path, PathBuf};
 /// The folders of the ROS-style `ROS_PACKAGE_PATH` (colon-separated), in order.
 pub fn ros_package_path() -> Vec<PathBuf> {
     std::env::var_os("ROS_PACKAGE_PATH")
-        .map(|v| std::env::split_paths(&v).filter(|p| !p.as_os_str().is_empty()).collect())
+        .map(|v| {
+            std::env::split_paths(&v)
+                .filter(|p| !p.as_os_str().is_empty())
+                .collect()
+        })
         .unwrap_or_default()
 }
 

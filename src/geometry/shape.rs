@@ -157,7 +157,8 @@ impl Part {
         let r = positive("cylinder", "radius", radius)?;
         let l = positive("cylinder", "length", length)?;
         // parry's cylinder is along y: turn +y onto +z.
-        let y_to_z = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::FRAC_PI_2);
+        let y_to_z =
+            UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::FRAC_PI_2);
         let mut part = Part::new(
             origin,
             ShapeKind::Cylinder,

@@ -15,7 +15,6 @@ mod expr;
 mod lang;
 mod lfd;
 mod metrics;
-mod proximity;
 #[cfg(feature = "mujoco")]
 mod mujoco;
 #[cfg(feature = "mujoco")]
@@ -28,6 +27,7 @@ mod mujoco_robot;
 mod mujoco_tasks;
 #[cfg(feature = "mujoco")]
 mod mujoco_teacher;
+mod proximity;
 mod robot;
 mod run;
 

@@ -44,10 +44,22 @@ impl Checker<'_> {
         if allowed.contains(&args.len()) {
             return Ok(());
         }
-        let signature = FUNCTIONS.iter().find(|(n, _)| *n == name).map(|f| f.1).unwrap_or(name);
+        let signature = FUNCTIONS
+            .iter()
+            .find(|(n, _)| *n == name)
+            .map(|f| f.1)
+            .unwrap_or(name);
         self.err(Diagnostic::new(
             Code::Arity,
-            format!("{name} takes {} arguments, found {}", allowed.iter().map(|a| a.to_string()).collect::<Vec<_>>().join(" or "), args.len()),
+            format!(
+                "{name} takes {} arguments, found {}",
+                allowed
+                    .iter()
+                    .map(|a| a.to_string())
+                    .collect::<Vec<_>>()
+                    .join(" or "),
+                args.len()
+            ),
             span,
             format!("expected {signature}"),
         ));
@@ -57,7 +69,10 @@ impl Checker<'_> {
     /// A constant positive length.
     fn length(&mut self, e: &Expr, what: &str) -> R<f64> {
         let tv = self.expect(e, Type::Scalar)?;
-        let v = self.const_value(tv, e.span, what)?.as_scalar().unwrap_or(f64::NAN);
+        let v = self
+            .const_value(tv, e.span, what)?
+            .as_scalar()
+            .unwrap_or(f64::NAN);
         if !(v.is_finite() && v > 0.0) {
             self.err(Diagnostic::new(
                 Code::BadValue,
@@ -129,13 +144,22 @@ impl Checker<'_> {
                 }
                 let d = self.distance_expr(a, b, activation);
                 let konst = self.bodies[a].konst && self.bodies[b].konst;
-                Ok(Val::Expr(Tv { e: d.into(), konst, var: None }))
+                Ok(Val::Expr(Tv {
+                    e: d.into(),
+                    konst,
+                    var: None,
+                }))
             }
             "self_distances" => self.self_distances(span, args),
             "mesh" => {
                 self.arity(span, name, args, &[2])?;
                 let ExprKind::Str(file) = &args[0].kind else {
-                    self.err(Diagnostic::new(Code::TypeMismatch, "expected a quoted mesh file name", args[0].span, "not a string"));
+                    self.err(Diagnostic::new(
+                        Code::TypeMismatch,
+                        "expected a quoted mesh file name",
+                        args[0].span,
+                        "not a string",
+                    ));
                     return Err(());
                 };
                 let pose = self.expect(&args[1], Type::Frame)?;
@@ -157,7 +181,9 @@ impl Checker<'_> {
                     });
                 match found {
                     Ok(part) => {
-                        let AnyExpr::Frame(f) = pose.e else { return Err(()) };
+                        let AnyExpr::Frame(f) = pose.e else {
+                            return Err(());
+                        };
                         Ok(self.push_body(Body::new(file.clone(), vec![part]), f, pose.konst))
                     }
                     Err(e) => {
@@ -175,7 +201,9 @@ impl Checker<'_> {
                 self.arity(span, name, args, &[sizes + 1])?;
                 let part = match name {
                     "plane" => Ok(Part::plane(Isometry3::identity())),
-                    "sphere" => Part::sphere(Isometry3::identity(), self.length(&args[0], "the radius")?),
+                    "sphere" => {
+                        Part::sphere(Isometry3::identity(), self.length(&args[0], "the radius")?)
+                    }
                     "box" => {
                         let tv = self.expect(&args[0], Type::Vector)?;
                         let v = self.const_value(tv, args[0].span, "the box size")?;
@@ -199,11 +227,18 @@ impl Checker<'_> {
                 let pose = self.expect(&args[sizes], Type::Frame)?;
                 match part {
                     Ok(part) => {
-                        let AnyExpr::Frame(f) = pose.e else { return Err(()) };
+                        let AnyExpr::Frame(f) = pose.e else {
+                            return Err(());
+                        };
                         Ok(self.push_body(Body::new(name, vec![part]), f, pose.konst))
                     }
                     Err(e) => {
-                        self.err(Diagnostic::new(Code::BadValue, e.to_string(), args[0].span, "not a valid size"));
+                        self.err(Diagnostic::new(
+                            Code::BadValue,
+                            e.to_string(),
+                            args[0].span,
+                            "not a valid size",
+                        ));
                         Err(())
                     }
                 }
@@ -214,10 +249,16 @@ impl Checker<'_> {
     /// One distance node between bodies `a` and `b`.
     fn distance_expr(&mut self, a: usize, b: usize, activation: f64) -> Scalar {
         let (ba, bb) = (&self.bodies[a], &self.bodies[b]);
-        let node: Arc<dyn Node> = Arc::new(DistanceNode::new(ba.body.clone(), bb.body.clone(), activation));
+        let node: Arc<dyn Node> = Arc::new(DistanceNode::new(
+            ba.body.clone(),
+            bb.body.clone(),
+            activation,
+        ));
         let (fa, fb) = (ba.frame, bb.frame);
         match self.graph.node(node, &[fa.into(), fb.into()]) {
-            Ok(out) => out[0].as_scalar().expect("the distance node has one scalar output"),
+            Ok(out) => out[0]
+                .as_scalar()
+                .expect("the distance node has one scalar output"),
             Err(e) => unreachable!("the distance node takes two frames: {e}"),
         }
     }
@@ -229,8 +270,13 @@ impl Checker<'_> {
         let Some(index) = model.link_index(link) else {
             let links = robot.binding.link_names();
             let help = did_you_mean(link, links.iter().map(|l| l.as_str()));
-            let d = Diagnostic::new(Code::UnknownLink, format!("unknown link '{link}' in {}", robot.path), span, "no such link")
-                .with_help_opt(help);
+            let d = Diagnostic::new(
+                Code::UnknownLink,
+                format!("unknown link '{link}' in {}", robot.path),
+                span,
+                "no such link",
+            )
+            .with_help_opt(help);
             self.err(d);
             return Err(());
         };
@@ -273,7 +319,12 @@ impl Checker<'_> {
             Val::Robot => {}
             Val::Poison => return Err(()),
             other => {
-                self.err(Diagnostic::new(Code::TypeMismatch, format!("expected a robot, found {}", other.describe()), args[0].span, format!("this is {}", other.describe())));
+                self.err(Diagnostic::new(
+                    Code::TypeMismatch,
+                    format!("expected a robot, found {}", other.describe()),
+                    args[0].span,
+                    format!("this is {}", other.describe()),
+                ));
                 return Err(());
             }
         }
@@ -282,26 +333,46 @@ impl Checker<'_> {
             None => None,
             Some(e) => {
                 let ExprKind::Str(file) = &e.kind else {
-                    self.err(Diagnostic::new(Code::TypeMismatch, "expected a quoted SRDF file name", e.span, "not a string"));
+                    self.err(Diagnostic::new(
+                        Code::TypeMismatch,
+                        "expected a quoted SRDF file name",
+                        e.span,
+                        "not a string",
+                    ));
                     return Err(());
                 };
                 let full = self.resources.source_name(file);
                 match std::fs::read_to_string(&full) {
                     Ok(text) => Some((text, file.clone(), e.span)),
                     Err(err) => {
-                        self.err(Diagnostic::new(Code::Resource, format!("cannot read SRDF '{file}'"), e.span, err.to_string())
-                            .with_note(self.resources.path_note()));
+                        self.err(
+                            Diagnostic::new(
+                                Code::Resource,
+                                format!("cannot read SRDF '{file}'"),
+                                e.span,
+                                err.to_string(),
+                            )
+                            .with_note(self.resources.path_note()),
+                        );
                         return Err(());
                     }
                 }
             }
         };
         let robot = self.robot.as_ref().ok_or(())?;
-        let pairs = match self_collision_pairs(robot.binding.model(), srdf.as_ref().map(|(t, n, _)| (t.as_str(), n.as_str()))) {
+        let pairs = match self_collision_pairs(
+            robot.binding.model(),
+            srdf.as_ref().map(|(t, n, _)| (t.as_str(), n.as_str())),
+        ) {
             Ok(p) => p,
             Err(e) => {
                 let at = srdf.as_ref().map(|s| s.2).unwrap_or(span);
-                self.err(Diagnostic::new(Code::Resource, "invalid SRDF", at, e.to_string()));
+                self.err(Diagnostic::new(
+                    Code::Resource,
+                    "invalid SRDF",
+                    at,
+                    e.to_string(),
+                ));
                 return Err(());
             }
         };
@@ -314,11 +385,17 @@ impl Checker<'_> {
             .collect();
         let mut items = Vec::with_capacity(names.len());
         for (a, b) in names {
-            let (Val::Body(ka), Val::Body(kb)) = (self.link_body(&a, span)?, self.link_body(&b, span)?) else {
+            let (Val::Body(ka), Val::Body(kb)) =
+                (self.link_body(&a, span)?, self.link_body(&b, span)?)
+            else {
                 return Err(());
             };
             let d = self.distance_expr(ka, kb, activation);
-            items.push(Tv { e: d.into(), konst: false, var: None });
+            items.push(Tv {
+                e: d.into(),
+                konst: false,
+                var: None,
+            });
         }
         Ok(Val::Array(items))
     }

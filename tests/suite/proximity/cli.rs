@@ -3,14 +3,21 @@
 use std::process::Command;
 
 fn tasl(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_tasl")).args(args).output().unwrap()
+    Command::new(env!("CARGO_BIN_EXE_tasl"))
+        .args(args)
+        .output()
+        .unwrap()
 }
 
 #[test]
 fn collision_lists_the_pairs_with_their_distances() {
     let urdf = super::data("arm3.urdf");
     let out = tasl(&["urdf", urdf.to_str().unwrap(), "--collision", "--json"]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let pairs = v["pairs"].as_array().unwrap();
     assert_eq!(pairs.len(), 6);
@@ -29,7 +36,13 @@ fn collision_lists_the_pairs_with_their_distances() {
     assert!((find("link1", "link3") - 0.365).abs() < 1e-6);
     // With the SRDF the link2–hand pair is gone; a bad joint name is an error.
     let srdf = super::data("arm3.srdf");
-    let out = tasl(&["urdf", urdf.to_str().unwrap(), "--collision", "--srdf", srdf.to_str().unwrap()]);
+    let out = tasl(&[
+        "urdf",
+        urdf.to_str().unwrap(),
+        "--collision",
+        "--srdf",
+        srdf.to_str().unwrap(),
+    ]);
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(text.starts_with("5 self-collision pairs"), "{text}");
     let out = tasl(&["urdf", urdf.to_str().unwrap(), "--collision", "--q", "j9=1"]);
@@ -44,5 +57,7 @@ fn collision_reports_a_missing_mesh_and_finds_it_with_the_package_path() {
     // One link with geometry: no pair, so no mesh is needed.
     assert!(out.status.success());
     let model = tasl::robot::RobotModel::from_file(&urdf).unwrap();
-    assert!(tasl::geometry::self_collision_pairs(&model, None).unwrap().is_empty());
+    assert!(tasl::geometry::self_collision_pairs(&model, None)
+        .unwrap()
+        .is_empty());
 }

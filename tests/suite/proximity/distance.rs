@@ -19,7 +19,10 @@ fn body(part: Part) -> Body {
 fn sphere_sphere_matches_the_centre_distance_minus_radii() {
     let a = body(Part::sphere(Isometry3::identity(), 0.3).unwrap());
     let b = body(Part::sphere(Isometry3::identity(), 0.2).unwrap());
-    for (c, _) in [(Vector3::new(1.0, 0.5, -0.2), ()), (Vector3::new(0.1, 0.2, 0.05), ())] {
+    for (c, _) in [
+        (Vector3::new(1.0, 0.5, -0.2), ()),
+        (Vector3::new(0.1, 0.2, 0.05), ()),
+    ] {
         let pb = at(c.x, c.y, c.z);
         let p = signed_distance(&a, &at(0.0, 0.0, 0.0), &b, &pb, f64::INFINITY);
         assert!((p.distance - (c.norm() - 0.5)).abs() < 1e-9, "{p:?}");
@@ -46,7 +49,11 @@ fn box_plane_is_the_lowest_corner_height() {
                 })
                 .sum::<f64>();
         let p = signed_distance(&cube, &pose, &plane, &Isometry3::identity(), f64::INFINITY);
-        assert!((p.distance - lowest).abs() < 1e-9, "h {h}: {} vs {lowest}", p.distance);
+        assert!(
+            (p.distance - lowest).abs() < 1e-9,
+            "h {h}: {} vs {lowest}",
+            p.distance
+        );
         assert!((p.normal + Vector3::z()).norm() < 1e-9, "{:?}", p.normal);
     }
 }
@@ -64,8 +71,18 @@ fn capsule_sphere_is_the_segment_distance_minus_radii() {
     ] {
         let nearest = Vector3::new(0.0, 0.0, c.z.clamp(-0.2, 0.2));
         let expected = (c - nearest).norm() - 0.15;
-        let p = signed_distance(&cap, &Isometry3::identity(), &ball, &at(c.x, c.y, c.z), 10.0);
-        assert!((p.distance - expected).abs() < 1e-9, "{c:?}: {} vs {expected}", p.distance);
+        let p = signed_distance(
+            &cap,
+            &Isometry3::identity(),
+            &ball,
+            &at(c.x, c.y, c.z),
+            10.0,
+        );
+        assert!(
+            (p.distance - expected).abs() < 1e-9,
+            "{c:?}: {} vs {expected}",
+            p.distance
+        );
     }
 }
 
@@ -118,7 +135,9 @@ fn node_and_differences(
         tasl::expr::AnyExpr::Frame(f) => f,
         _ => unreachable!(),
     };
-    let out = g.node(node.clone(), &[frame.into(), Frame::into(ob)]).unwrap();
+    let out = g
+        .node(node.clone(), &[frame.into(), Frame::into(ob)])
+        .unwrap();
     let d = out[0].as_scalar().unwrap();
     let mut ev = Evaluator::new(&g, &[d.id()]);
     let vars: Vec<_> = robot.joint_vars().iter().map(|(v, _)| *v).collect();
@@ -149,7 +168,10 @@ fn node_and_differences(
 
 fn assert_close(analytic: &[f64], numeric: &[f64], tol: f64, what: &str) {
     for (a, n) in analytic.iter().zip(numeric) {
-        assert!((a - n).abs() < tol, "{what}: analytic {analytic:?} vs numeric {numeric:?}");
+        assert!(
+            (a - n).abs() < tol,
+            "{what}: analytic {analytic:?} vs numeric {numeric:?}"
+        );
     }
 }
 
@@ -169,14 +191,25 @@ fn jacobian_matches_finite_differences_at_random_configurations() {
         let c = Vector3::new(uniform(-0.8, 0.8), uniform(-0.8, 0.8), uniform(0.2, 1.2));
         for (link, obstacle) in [
             ("link3", Part::sphere(Isometry3::identity(), 0.1).unwrap()),
-            ("hand", Part::cuboid(Isometry3::identity(), Vector3::new(0.2, 0.1, 0.3)).unwrap()),
-            ("link2", Part::capsule(Isometry3::identity(), 0.05, 0.3).unwrap()),
+            (
+                "hand",
+                Part::cuboid(Isometry3::identity(), Vector3::new(0.2, 0.1, 0.3)).unwrap(),
+            ),
+            (
+                "link2",
+                Part::capsule(Isometry3::identity(), 0.05, 0.3).unwrap(),
+            ),
         ] {
             let (d, a, n) = node_and_differences(link, body(obstacle), at(c.x, c.y, c.z), &q);
             if d > 0.0 {
                 // GJK (box, capsule pairs) stops with witness points good to about 1e-5 m
                 // along flat or straight features, hence the looser tolerance.
-                assert_close(&a, &n, 1e-4, &format!("{link} at {q:?}, obstacle {c:?}, d {d}"));
+                assert_close(
+                    &a,
+                    &n,
+                    1e-4,
+                    &format!("{link} at {q:?}, obstacle {c:?}, d {d}"),
+                );
                 checked += 1;
             }
         }
@@ -200,7 +233,12 @@ fn jacobian_stays_defined_when_penetrating() {
     // A box obstacle the hand sphere sinks into through a face.
     let box_centre = hand.translation.vector + Vector3::new(0.0, 0.0, 0.12);
     let cube = body(Part::cuboid(Isometry3::identity(), Vector3::new(0.4, 0.4, 0.2)).unwrap());
-    let (d, a, n) = node_and_differences("hand", cube, at(box_centre.x, box_centre.y, box_centre.z), &q);
+    let (d, a, n) = node_and_differences(
+        "hand",
+        cube,
+        at(box_centre.x, box_centre.y, box_centre.z),
+        &q,
+    );
     assert!((d + 0.03).abs() < 1e-9, "depth {d}");
     assert_close(&a, &n, 1e-5, "penetrating box");
 }
@@ -220,7 +258,10 @@ fn at_a_non_smooth_point_the_value_is_finite_and_the_derivative_one_of_the_sides
     let ball = body(Part::sphere(Isometry3::identity(), 0.1).unwrap());
     let hv = hand.translation.vector;
     let (d, a, _) = node_and_differences("hand", ball, at(hv.x, hv.y, hv.z), &q);
-    assert!((d + 0.15).abs() < 1e-9 && a.iter().all(|x| x.is_finite()), "{d} {a:?}");
+    assert!(
+        (d + 0.15).abs() < 1e-9 && a.iter().all(|x| x.is_finite()),
+        "{d} {a:?}"
+    );
 }
 
 #[test]
@@ -235,7 +276,10 @@ fn the_node_tracks_a_variable_obstacle_position() {
     let (fa, fb) = (g.frame(rot, o), g.frame(rot, p));
     let a = Arc::new(body(Part::sphere(Isometry3::identity(), 0.2).unwrap()));
     let out = g
-        .node(Arc::new(DistanceNode::new(a.clone(), a, 1.0)), &[fa.into(), fb.into()])
+        .node(
+            Arc::new(DistanceNode::new(a.clone(), a, 1.0)),
+            &[fa.into(), fb.into()],
+        )
         .unwrap();
     let d = out[0].as_scalar().unwrap();
     let mut ev = Evaluator::new(&g, &[d.id()]);
@@ -243,7 +287,6 @@ fn the_node_tracks_a_variable_obstacle_position() {
     assert!((ev.scalar(d) - 0.3).abs() < 1e-12);
     assert!((ev.jacobian(d.into())[(0, xv.index())] - 1.0).abs() < 1e-12);
 }
-
 
 #[test]
 fn sphere_box_is_the_distance_to_the_clamped_point() {
@@ -261,15 +304,26 @@ fn sphere_box_is_the_distance_to_the_clamped_point() {
         Vector3::new(0.15, 0.25, 0.3),
     ] {
         let local = pose.inverse() * nalgebra::Point3::from(c);
-        let inside = local.coords.iter().zip(half.iter()).all(|(x, h)| x.abs() <= *h);
+        let inside = local
+            .coords
+            .iter()
+            .zip(half.iter())
+            .all(|(x, h)| x.abs() <= *h);
         let expected = if inside {
             // Inside: minus the depth to the nearest face, minus the radius.
-            -(0..3).map(|k| half[k] - local[k].abs()).fold(f64::INFINITY, f64::min) - 0.05
+            -(0..3)
+                .map(|k| half[k] - local[k].abs())
+                .fold(f64::INFINITY, f64::min)
+                - 0.05
         } else {
             let clamped = local.coords.zip_map(&half, |x, h| x.clamp(-h, h));
             (local.coords - clamped).norm() - 0.05
         };
         let p = signed_distance(&cube, &pose, &ball, &at(c.x, c.y, c.z), 10.0);
-        assert!((p.distance - expected).abs() < 1e-9, "{c:?}: {} vs {expected}", p.distance);
+        assert!(
+            (p.distance - expected).abs() < 1e-9,
+            "{c:?}: {} vs {expected}",
+            p.distance
+        );
     }
 }

@@ -44,7 +44,10 @@ fn self_collision_pairs_exclude_adjacent_links() {
 fn an_srdf_disables_its_pairs() {
     let model = arm();
     let srdf = std::fs::read_to_string(super::data("arm3.srdf")).unwrap();
-    let pairs = names(&model, &self_collision_pairs(&model, Some((&srdf, "arm3.srdf"))).unwrap());
+    let pairs = names(
+        &model,
+        &self_collision_pairs(&model, Some((&srdf, "arm3.srdf"))).unwrap(),
+    );
     assert_eq!(pairs.len(), 5);
     assert!(!pairs.contains(&("link2".into(), "hand".into())));
     let bad = r#"<robot><disable_collisions link1="link2" link2="nose"/></robot>"#;
@@ -58,10 +61,25 @@ fn link_bodies_have_the_urdf_shapes() {
     // The cylinder of link1: radius 0.05 from z 0 to 0.3 of its frame. A unit sphere far along
     // x at height 0.15 is 1 − 0.05 − 0.1 away; one above the top at 0.5 is 0.2 − 0.1.
     let body = Body::from_link(&model, model.link_index("link1").unwrap(), None, &[]).unwrap();
-    let ball = Body::new("ball", vec![Part::sphere(Isometry3::identity(), 0.1).unwrap()]);
-    let side = signed_distance(&body, &Isometry3::identity(), &ball, &Isometry3::translation(1.0, 0.0, 0.15), 10.0);
+    let ball = Body::new(
+        "ball",
+        vec![Part::sphere(Isometry3::identity(), 0.1).unwrap()],
+    );
+    let side = signed_distance(
+        &body,
+        &Isometry3::identity(),
+        &ball,
+        &Isometry3::translation(1.0, 0.0, 0.15),
+        10.0,
+    );
     assert!((side.distance - 0.85).abs() < 1e-9, "{side:?}");
-    let top = signed_distance(&body, &Isometry3::identity(), &ball, &Isometry3::translation(0.0, 0.0, 0.5), 10.0);
+    let top = signed_distance(
+        &body,
+        &Isometry3::identity(),
+        &ball,
+        &Isometry3::translation(0.0, 0.0, 0.5),
+        10.0,
+    );
     assert!((top.distance - 0.1).abs() < 1e-9, "{top:?}");
     let marker = Body::from_link(&model, model.link_index("marker").unwrap(), None, &[]).unwrap();
     assert!(!marker.has_geometry());
@@ -74,8 +92,17 @@ fn package_meshes_resolve_through_the_search_path_and_become_convex_hulls() {
     let search = [super::data("")];
     let body = Body::from_link(&model, link, None, &search).unwrap();
     // The scaled cube has half side 0.1: a sphere of radius 0.1 at x = 1 is 0.8 away.
-    let ball = Body::new("ball", vec![Part::sphere(Isometry3::identity(), 0.1).unwrap()]);
-    let p = signed_distance(&body, &Isometry3::identity(), &ball, &Isometry3::translation(1.0, 0.0, 0.0), 10.0);
+    let ball = Body::new(
+        "ball",
+        vec![Part::sphere(Isometry3::identity(), 0.1).unwrap()],
+    );
+    let p = signed_distance(
+        &body,
+        &Isometry3::identity(),
+        &ball,
+        &Isometry3::translation(1.0, 0.0, 0.0),
+        10.0,
+    );
     assert!((p.distance - 0.8).abs() < 1e-9, "{p:?}");
     // OBJ: the same cube.
     let pts = tasl::geometry::mesh::load_vertices(
@@ -83,8 +110,17 @@ fn package_meshes_resolve_through_the_search_path_and_become_convex_hulls() {
         Some(Vector3::new(0.1, 0.1, 0.1)),
     )
     .unwrap();
-    let hull = Body::new("hull", vec![Part::convex_hull(Isometry3::identity(), &pts, "cube.obj").unwrap()]);
-    let p = signed_distance(&hull, &Isometry3::identity(), &ball, &Isometry3::translation(0.0, 0.0, -0.7), 10.0);
+    let hull = Body::new(
+        "hull",
+        vec![Part::convex_hull(Isometry3::identity(), &pts, "cube.obj").unwrap()],
+    );
+    let p = signed_distance(
+        &hull,
+        &Isometry3::identity(),
+        &ball,
+        &Isometry3::translation(0.0, 0.0, -0.7),
+        10.0,
+    );
     assert!((p.distance - 0.5).abs() < 1e-9, "{p:?}");
 }
 
@@ -92,10 +128,16 @@ fn package_meshes_resolve_through_the_search_path_and_become_convex_hulls() {
 fn a_missing_mesh_names_the_link_the_paths_tried_and_the_fix() {
     let model = RobotModel::from_file(super::data("arm3_mesh.urdf")).unwrap();
     let link = model.link_index("link1").unwrap();
-    let err = Body::from_link(&model, link, None, &[std::path::PathBuf::from("/nowhere")]).unwrap_err();
+    let err =
+        Body::from_link(&model, link, None, &[std::path::PathBuf::from("/nowhere")]).unwrap_err();
     assert!(matches!(err, GeometryError::MeshNotFound { .. }));
     let text = err.to_string();
-    for part in ["link 'link1'", "package://proximity_meshes/meshes/cube.stl", "/nowhere", "ROS_PACKAGE_PATH"] {
+    for part in [
+        "link 'link1'",
+        "package://proximity_meshes/meshes/cube.stl",
+        "/nowhere",
+        "ROS_PACKAGE_PATH",
+    ] {
         assert!(text.contains(part), "{part} missing from: {text}");
     }
 }

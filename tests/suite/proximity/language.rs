@@ -96,7 +96,11 @@ case!(
 fn a_missing_urdf_mesh_is_a_clear_error() {
     let src = "robot arm = urdf(\"arm3_mesh.urdf\")\nlet b = arm.link(\"link1\")\n";
     let text = diag(src);
-    for part in ["link 'link1'", "package://proximity_meshes", "ROS_PACKAGE_PATH"] {
+    for part in [
+        "link 'link1'",
+        "package://proximity_meshes",
+        "ROS_PACKAGE_PATH",
+    ] {
         assert!(text.contains(part), "{part} missing from:\n{text}");
     }
 }

@@ -43,18 +43,45 @@ fn a_thousand_random_reaches_never_penetrate() {
     let mut worst = f64::INFINITY;
     let mut free_penetrations = 0;
     while runs < 1000 {
-        let q0 = [rng.uniform(-1.0, 1.0), rng.uniform(0.2, 0.8), rng.uniform(0.4, 1.2)];
-        let qg = [q0[0] + rng.uniform(0.8, 2.0) * if rng.uniform(0.0, 1.0) < 0.5 { -1.0 } else { 1.0 }, rng.uniform(0.2, 0.8), rng.uniform(0.4, 1.2)];
-        let start = model.forward_kinematics(&q0).unwrap()[hand].translation.vector;
-        let goal = model.forward_kinematics(&qg).unwrap()[hand].translation.vector;
+        let q0 = [
+            rng.uniform(-1.0, 1.0),
+            rng.uniform(0.2, 0.8),
+            rng.uniform(0.4, 1.2),
+        ];
+        let qg = [
+            q0[0]
+                + rng.uniform(0.8, 2.0)
+                    * if rng.uniform(0.0, 1.0) < 0.5 {
+                        -1.0
+                    } else {
+                        1.0
+                    },
+            rng.uniform(0.2, 0.8),
+            rng.uniform(0.4, 1.2),
+        ];
+        let start = model.forward_kinematics(&q0).unwrap()[hand]
+            .translation
+            .vector;
+        let goal = model.forward_kinematics(&qg).unwrap()[hand]
+            .translation
+            .vector;
         let radius = rng.uniform(0.04, 0.09);
         let centre = (start + goal) / 2.0
-            + Vector3::new(rng.uniform(-0.03, 0.03), rng.uniform(-0.03, 0.03), rng.uniform(-0.03, 0.03));
+            + Vector3::new(
+                rng.uniform(-0.03, 0.03),
+                rng.uniform(-0.03, 0.03),
+                rng.uniform(-0.03, 0.03),
+            );
         // Placements that already touch the arm at the start or at the goal are drawn again.
-        if clearance(&model, &q0, centre, radius) < MARGIN + 0.01 || clearance(&model, &qg, centre, radius) < 0.0 {
+        if clearance(&model, &q0, centre, radius) < MARGIN + 0.01
+            || clearance(&model, &qg, centre, radius) < 0.0
+        {
             continue;
         }
-        let ball = format!("sphere({radius}, frame(rot_z(0), vector({}, {}, {})))", centre.x, centre.y, centre.z);
+        let ball = format!(
+            "sphere({radius}, frame(rot_z(0), vector({}, {}, {})))",
+            centre.x, centre.y, centre.z
+        );
         let avoid: String = ["hand", "link3", "link2"]
             .iter()
             .map(|l| format!("constraint avoid_{l}: error distance(arm.link(\"{l}\"), ball, 0.25) target_lower {MARGIN} gain 5 hard\n"))
@@ -72,7 +99,13 @@ fn a_thousand_random_reaches_never_penetrate() {
         };
         if runs < 100 {
             // The same reach without the band: the placements must be in the way.
-            let free = parse(&run_in_process(load(&src.replace(&avoid, "")), &ControllerSettings::default()).trace);
+            let free = parse(
+                &run_in_process(
+                    load(&src.replace(&avoid, "")),
+                    &ControllerSettings::default(),
+                )
+                .trace,
+            );
             let min = (0..free.rows.len())
                 .step_by(5)
                 .map(|i| clearance(&model, &free.q(i, &["j1", "j2", "j3"]), centre, radius))
@@ -101,7 +134,10 @@ fn a_thousand_random_reaches_never_penetrate() {
         runs += 1;
     }
     eprintln!("without the band, {free_penetrations} of the first 100 reaches penetrate");
-    assert!(free_penetrations >= 50, "the placements are rarely in the way: {free_penetrations}");
+    assert!(
+        free_penetrations >= 50,
+        "the placements are rarely in the way: {free_penetrations}"
+    );
     eprintln!(
         "{runs} runs: {penetrations} penetrations beyond 1 mm, {below_margin} below the margin by more than 1 mm, {early_stops} stopped early, worst clearance {worst:.4} m"
     );

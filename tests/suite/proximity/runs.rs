@@ -34,7 +34,8 @@ fn task(avoid: bool, ball: &str) -> String {
 }
 
 pub(super) fn run(src: &str) -> Trace {
-    let loaded = match tasl::lang::load_source(Path::new("avoid.task"), src, &super::data(""), &[]) {
+    let loaded = match tasl::lang::load_source(Path::new("avoid.task"), src, &super::data(""), &[])
+    {
         Ok(l) => l,
         Err(d) => panic!("{}", d.render(false)),
     };
@@ -47,7 +48,9 @@ pub(super) fn run(src: &str) -> Trace {
 pub(super) fn parse(trace: &str) -> Trace {
     let mut lines = trace.lines();
     let header = lines.next().unwrap().split(',').map(String::from).collect();
-    let rows = lines.map(|l| l.split(',').map(String::from).collect()).collect();
+    let rows = lines
+        .map(|l| l.split(',').map(String::from).collect())
+        .collect();
     Trace { header, rows }
 }
 
@@ -61,7 +64,10 @@ pub(super) fn segment_distance(p: Point3<f64>, a: Point3<f64>, b: Point3<f64>) -
 /// (hand, link3) distances to a ball centred at `centre(t)`, per trace row.
 fn distances(trace: &Trace, centre: impl Fn(f64) -> Vector3<f64>) -> Vec<(f64, f64)> {
     let model = RobotModel::from_file(super::data("arm3.urdf")).unwrap();
-    let (hand, link3) = (model.link_index("hand").unwrap(), model.link_index("link3").unwrap());
+    let (hand, link3) = (
+        model.link_index("hand").unwrap(),
+        model.link_index("link3").unwrap(),
+    );
     let times = trace.series("time");
     (0..trace.rows.len())
         .map(|i| {
@@ -69,7 +75,10 @@ fn distances(trace: &Trace, centre: impl Fn(f64) -> Vector3<f64>) -> Vec<(f64, f
             let c = Point3::from(centre(times[i]));
             let h = poses[hand] * Point3::origin();
             let d_hand = (c - h).norm() - 0.05 - BALL_RADIUS;
-            let (a, b) = (poses[link3] * Point3::new(0.0, 0.0, 0.0), poses[link3] * Point3::new(0.0, 0.0, 0.4));
+            let (a, b) = (
+                poses[link3] * Point3::new(0.0, 0.0, 0.0),
+                poses[link3] * Point3::new(0.0, 0.0, 0.4),
+            );
             let d_link3 = segment_distance(c, a, b) - 0.035 - BALL_RADIUS;
             (d_hand, d_link3)
         })
@@ -77,7 +86,9 @@ fn distances(trace: &Trace, centre: impl Fn(f64) -> Vector3<f64>) -> Vec<(f64, f
 }
 
 fn min_distance(d: &[(f64, f64)]) -> f64 {
-    d.iter().map(|(a, b)| a.min(*b)).fold(f64::INFINITY, f64::min)
+    d.iter()
+        .map(|(a, b)| a.min(*b))
+        .fold(f64::INFINITY, f64::min)
 }
 
 #[test]
@@ -89,16 +100,32 @@ fn a_hard_distance_band_keeps_the_arm_off_a_sphere_it_would_cross() {
     let guarded = distances(&guarded_trace, centre);
     let (free_min, guarded_min) = (min_distance(&free), min_distance(&guarded));
     eprintln!("{} rows", guarded_trace.rows.len());
-    eprintln!("minimum distance without the constraint {free_min:.4} m, with it {guarded_min:.4} m");
-    assert!(free_min < 0.0, "the unconstrained reach must cross the sphere ({free_min})");
-    assert!(guarded_min > MARGIN - 1e-3, "penetrated the margin: {guarded_min}");
+    eprintln!(
+        "minimum distance without the constraint {free_min:.4} m, with it {guarded_min:.4} m"
+    );
+    assert!(
+        free_min < 0.0,
+        "the unconstrained reach must cross the sphere ({free_min})"
+    );
+    assert!(
+        guarded_min > MARGIN - 1e-3,
+        "penetrated the margin: {guarded_min}"
+    );
     // It still gets past the sphere: the hand ends on the goal's side.
     let model = RobotModel::from_file(super::data("arm3.urdf")).unwrap();
     let last = guarded_trace.rows.len() - 1;
-    let hand = model.forward_kinematics(&guarded_trace.q(last, &JOINTS)).unwrap()[model.link_index("hand").unwrap()];
+    let hand = model
+        .forward_kinematics(&guarded_trace.q(last, &JOINTS))
+        .unwrap()[model.link_index("hand").unwrap()];
     let end = hand.translation.vector;
-    eprintln!("hand ends at {end:?}, {:.3} m from the goal", (end - Vector3::new(0.0, 0.626, 0.871)).norm());
-    assert!(end.y > BALL[1], "the hand did not get past the sphere: {end:?}");
+    eprintln!(
+        "hand ends at {end:?}, {:.3} m from the goal",
+        (end - Vector3::new(0.0, 0.626, 0.871)).norm()
+    );
+    assert!(
+        end.y > BALL[1],
+        "the hand did not get past the sphere: {end:?}"
+    );
 }
 
 #[test]
@@ -106,7 +133,13 @@ fn a_sphere_moving_in_time_is_avoided() {
     // The sphere sweeps through the hand's resting place and back; the reach goal is where
     // the hand starts, so without avoidance the hand would stay inside the sweep.
     let ball = "vector(0.626 + 0.3 * cos(1.5 * time), 0.3 * sin(1.5 * time) - 0.15, 0.871)";
-    let centre = |t: f64| Vector3::new(0.626 + 0.3 * (1.5 * t).cos(), 0.3 * (1.5 * t).sin() - 0.15, 0.871);
+    let centre = |t: f64| {
+        Vector3::new(
+            0.626 + 0.3 * (1.5 * t).cos(),
+            0.3 * (1.5 * t).sin() - 0.15,
+            0.871,
+        )
+    };
     let src = task(true, ball).replace("vector(0, 0.626, 0.871)", "vector(0.626, 0, 0.871)");
     let free_src = task(false, ball).replace("vector(0, 0.626, 0.871)", "vector(0.626, 0, 0.871)");
     let free = min_distance(&distances(&run(&free_src), centre));
@@ -131,7 +164,9 @@ fn an_obstacle_faster_than_the_arm_fails_safely_or_yields() {
         // Failed ticks hold the robot: the last rows command zero velocity.
         let last = trace.rows.len() - 1;
         for j in JOINTS {
-            let qd: f64 = trace.rows[last][trace.col(&format!("qdot.{j}"))].parse().unwrap();
+            let qd: f64 = trace.rows[last][trace.col(&format!("qdot.{j}"))]
+                .parse()
+                .unwrap();
             assert_eq!(qd, 0.0, "joint {j} still commanded at the stop");
         }
         assert!(out.stop.contains("fail"), "{}", out.stop);
@@ -145,5 +180,8 @@ fn an_obstacle_faster_than_the_arm_fails_safely_or_yields() {
     let centre = |t: f64| Vector3::new(0.626 + 2.0 - 4.0 * t, 0.0, 0.871);
     let soft_min = min_distance(&distances(&parse(&out.trace), centre));
     eprintln!("soft band: minimum distance {soft_min:.4} m");
-    assert!(soft_min < MARGIN, "the soft band was expected to yield ({soft_min})");
+    assert!(
+        soft_min < MARGIN,
+        "the soft band was expected to yield ({soft_min})"
+    );
 }

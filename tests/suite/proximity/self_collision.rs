@@ -65,6 +65,12 @@ fn self_distances_keep_the_folding_arm_off_itself() {
     assert_eq!(stop, "duration");
     let guarded_min = guarded.iter().copied().fold(f64::INFINITY, f64::min);
     eprintln!("folding: minimum clearance to link1 without self-avoidance {free_min:.4} m, with it {guarded_min:.4} m");
-    assert!(free_min < -0.05, "the fold must hit the column without the band ({free_min})");
-    assert!(guarded_min > MARGIN - 1e-3, "self-penetration: {guarded_min}");
+    assert!(
+        free_min < -0.05,
+        "the fold must hit the column without the band ({free_min})"
+    );
+    assert!(
+        guarded_min > MARGIN - 1e-3,
+        "self-penetration: {guarded_min}"
+    );
 }
