@@ -20,9 +20,11 @@ pub mod mesh;
 pub mod node;
 pub mod pairs;
 pub mod query;
+pub mod ray;
 pub mod shape;
 
 pub use node::DistanceNode;
 pub use pairs::{self_collision_pairs, SrdfError};
 pub use query::{signed_distance, Proximity};
+pub use ray::{RangeSensorNode, RayHit};
 pub use shape::{Body, GeometryError, Part};

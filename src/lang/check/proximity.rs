@@ -5,13 +5,15 @@
 
 use super::*;
 use crate::expr::{Frame, Node};
-use crate::geometry::{mesh, self_collision_pairs, Body, DistanceNode, GeometryError, Part};
+use crate::geometry::{
+    mesh, self_collision_pairs, Body, DistanceNode, GeometryError, Part, RangeSensorNode,
+};
 use nalgebra::{Isometry3, Vector3};
 use std::path::PathBuf;
 use std::sync::Arc;
 
 /// The functions this file handles, with their signatures for diagnostics.
-const FUNCTIONS: [(&str, &str); 8] = [
+const FUNCTIONS: [(&str, &str); 9] = [
     ("sphere", "sphere(radius, pose)"),
     ("box", "box(size, pose)"),
     ("cylinder", "cylinder(radius, length, pose)"),
@@ -19,6 +21,7 @@ const FUNCTIONS: [(&str, &str); 8] = [
     ("plane", "plane(pose)"),
     ("mesh", "mesh(\"file\", pose)"),
     ("distance", "distance(a, b) or distance(a, b, activation)"),
+    ("range_sensor", "range_sensor(frame, max_range, body, ...)"),
     (
         "self_distances",
         "self_distances(robot, activation) or self_distances(robot, activation, \"file.srdf\")",
@@ -151,6 +154,7 @@ impl Checker<'_> {
                 }))
             }
             "self_distances" => self.self_distances(span, args),
+            "range_sensor" => self.range_sensor(span, args),
             "mesh" => {
                 self.arity(span, name, args, &[2])?;
                 let ExprKind::Str(file) = &args[0].kind else {
@@ -243,6 +247,55 @@ impl Checker<'_> {
                     }
                 }
             }
+        }
+    }
+
+    /// `range_sensor(frame, max_range, body, ...)`: the range along the frame's z axis to the
+    /// first body hit, or `max_range`.
+    fn range_sensor(&mut self, span: Span, args: &[Expr]) -> R<Val> {
+        if args.len() < 3 {
+            self.err(Diagnostic::new(
+                Code::Arity,
+                format!("range_sensor takes a frame, a maximum range and at least one body, found {} arguments", args.len()),
+                span,
+                "expected range_sensor(frame, max_range, body, ...)",
+            ));
+            return Err(());
+        }
+        let sensor = self.expect(&args[0], Type::Frame);
+        let max_range = self.length(&args[1], "the maximum range");
+        let mut bodies = Vec::new();
+        let mut failed = false;
+        for a in &args[2..] {
+            match self.body_arg(a) {
+                Ok(k) => bodies.push(k),
+                Err(()) => failed = true,
+            }
+        }
+        let (sensor, max_range) = (sensor?, max_range?);
+        if failed {
+            return Err(());
+        }
+        let AnyExpr::Frame(sf) = sensor.e else {
+            return Err(());
+        };
+        let node: Arc<dyn Node> = Arc::new(RangeSensorNode::new(
+            max_range,
+            bodies
+                .iter()
+                .map(|&k| self.bodies[k].body.clone())
+                .collect(),
+        ));
+        let mut frames: Vec<AnyExpr> = vec![sf.into()];
+        frames.extend(bodies.iter().map(|&k| AnyExpr::from(self.bodies[k].frame)));
+        let konst = sensor.konst && bodies.iter().all(|&k| self.bodies[k].konst);
+        match self.graph.node(node, &frames) {
+            Ok(out) => Ok(Val::Expr(Tv {
+                e: out[0],
+                konst,
+                var: None,
+            })),
+            Err(e) => unreachable!("the range sensor takes frames: {e}"),
         }
     }
 

@@ -9,6 +9,7 @@ mod language;
 mod randomized;
 mod runs;
 mod self_collision;
+mod sensors;
 
 use std::path::PathBuf;
 
