@@ -7,6 +7,7 @@ mod distance;
 mod geometry;
 mod language;
 mod randomized;
+mod replay;
 mod runs;
 mod self_collision;
 mod sensors;
