@@ -16,7 +16,7 @@ use nalgebra::{Isometry3, Translation3, UnitQuaternion};
 use std::hint::black_box;
 use std::sync::Arc;
 use tasl::control::{Controller, ControllerSettings};
-use tasl::expr::{AnyExpr, ExprGraph};
+use tasl::expr::ExprGraph;
 use tasl::geometry::{Body, DistanceNode, Part};
 use tasl::robot::{RobotExpressions, RobotModel};
 use tasl::task::{Constraint, LimitSettings, Priority, Target, Task};

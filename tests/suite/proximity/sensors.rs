@@ -26,7 +26,7 @@ fn rays_hit_planes_and_spheres_where_the_closed_forms_say() {
             Vector3::new(0.1, 0.2, 0.4),
             dir,
             2.0,
-            &[plane.clone()],
+            std::slice::from_ref(&plane),
             &[Isometry3::identity()],
         );
         let hit = hit.expect("the plane is within range");
@@ -39,7 +39,7 @@ fn rays_hit_planes_and_spheres_where_the_closed_forms_say() {
         Vector3::new(0.0, 0.0, 0.4),
         Vector3::z(),
         2.0,
-        &[plane.clone()],
+        std::slice::from_ref(&plane),
         &[Isometry3::identity()],
     );
     assert!(up.is_none(), "looking away from the plane");
@@ -48,7 +48,7 @@ fn rays_hit_planes_and_spheres_where_the_closed_forms_say() {
         Vector3::zeros(),
         Vector3::x(),
         0.5,
-        &[ball.clone()],
+        std::slice::from_ref(&ball),
         &[Isometry3::translation(1.0, 0.0, 0.0)],
     );
     assert!(far.is_none(), "beyond the maximum range");
