@@ -81,7 +81,7 @@ case!(
 case!(unknown_field, "let p = vector(1, 2, 3)\nlet a = p.w\n");
 case!(
     unknown_method,
-    &format!("{ROBOT}let f = arm.link(\"tool0\")\n")
+    &format!("{ROBOT}let f = arm.links(\"tool0\")\n")
 );
 // ---- types
 case!(type_vector_expected, "let a = norm(rot_x(1))\n");
