@@ -5,7 +5,7 @@ use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use tasl::expr::VarKind;
-use tasl::lang::{load_task, LoadedTask};
+use tasl::lang::{load_task_with_package_path, LoadedTask};
 use tasl::task::{ConstraintKind, Priority};
 
 /// Arguments of `tasl check`.
@@ -16,6 +16,10 @@ pub struct CheckArgs {
     /// Override a parameter: `--set k=4` (repeatable).
     #[arg(long = "set", value_name = "NAME=VALUE", value_parser = parse_set)]
     pub set: Vec<(String, f64)>,
+    /// A folder searched for `package://` collision meshes (repeatable): the folder containing
+    /// the package NAME; searched before ROS_PACKAGE_PATH.
+    #[arg(long = "package-path", value_name = "DIR")]
+    pub package_path: Vec<PathBuf>,
 }
 
 /// Parses `name=value` of a `--set` option.
@@ -25,7 +29,7 @@ pub fn parse_set(s: &str) -> Result<(String, f64), String> {
 
 /// Runs `tasl check`: the summary on stdout and exit 0, or diagnostics on stderr and exit 1.
 pub fn run(args: &CheckArgs) -> ExitCode {
-    match load_task(&args.file, &args.set) {
+    match load_task_with_package_path(&args.file, &args.set, &args.package_path) {
         Ok(t) => {
             for w in t.warnings() {
                 eprintln!("warning: {w}");

@@ -10,7 +10,7 @@ use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use tasl::control::{CompileError, Controller, ControllerSettings};
-use tasl::lang::load_task;
+use tasl::lang::load_task_with_package_path;
 use tasl::robots::udp::{channel_type, ClientSettings, ConnectError, LinkSession, UdpRobot};
 use tasl::robots::KinematicArm;
 use tasl::runtime::replay::{InputFileError, InputReplay};
@@ -118,8 +118,9 @@ pub struct RunArgs {
     /// e.g. a tilt or a position varied by `tasl sweep --scene-grid`.
     #[arg(long = "scene-set", value_name = "NAME=VALUE", value_parser = parse_scene_set)]
     pub scene_set: Vec<(String, String)>,
-    /// With `--robot mujoco`: a folder searched for the URDF's meshes (repeatable): for
-    /// `package://NAME/rest`, the folder containing NAME; searched before ROS_PACKAGE_PATH.
+    /// A folder searched for the URDF's meshes (repeatable; collision meshes of distance
+    /// constraints, and MuJoCo's): for `package://NAME/rest`, the folder containing NAME;
+    /// searched before ROS_PACKAGE_PATH.
     #[arg(long = "package-path", value_name = "DIR")]
     pub package_path: Vec<PathBuf>,
     /// With `--robot mujoco`: seed of the F/T sensor noise (sensor k uses SEED + k).
@@ -449,7 +450,8 @@ pub fn run(args: &RunArgs) -> ExitCode {
 /// Load, set up, run and record; everything `run` does except reporting.
 pub fn execute(args: &RunArgs) -> Result<Finished, RunError> {
     let color = std::io::stderr().is_terminal();
-    let loaded = load_task(&args.file, &args.set).map_err(|d| RunError::Task(d.render(color)))?;
+    let loaded = load_task_with_package_path(&args.file, &args.set, &args.package_path)
+        .map_err(|d| RunError::Task(d.render(color)))?;
     for w in loaded.warnings() {
         eprintln!("warning: {w}");
     }
@@ -479,9 +481,6 @@ pub fn execute(args: &RunArgs) -> Result<Finished, RunError> {
         }
         if args.ft_drift.is_some() {
             return Err(RunError::NeedsMujoco("--ft-drift"));
-        }
-        if !args.package_path.is_empty() {
-            return Err(RunError::NeedsMujoco("--package-path"));
         }
         if !args.scene_set.is_empty() {
             return Err(RunError::NeedsMujoco("--scene-set"));

@@ -23,7 +23,7 @@ pub enum GeometryError {
         value: f64,
     },
     /// A mesh file was not found.
-    #[error("{what}: mesh '{filename}' not found (tried {tried}); add the folder holding the package (for `package://NAME/...`, the folder containing NAME) to ROS_PACKAGE_PATH")]
+    #[error("{what}: mesh '{filename}' not found (tried {tried}); pass the folder holding the package (for `package://NAME/...`, the folder containing NAME) with `--package-path DIR` or ROS_PACKAGE_PATH")]
     MeshNotFound {
         /// The link or obstacle concerned.
         what: String,

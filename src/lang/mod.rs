@@ -83,6 +83,28 @@ pub fn load_task(path: &Path, overrides: &[(String, f64)]) -> Result<LoadedTask,
     load_source(path, &source, base, overrides)
 }
 
+/// Like [`load_task`], with `package://` collision meshes also searched for in `package_path`
+/// (before ROS_PACKAGE_PATH).
+pub fn load_task_with_package_path(
+    path: &Path,
+    overrides: &[(String, f64)],
+    package_path: &[std::path::PathBuf],
+) -> Result<LoadedTask, Diagnostics> {
+    let source = std::fs::read_to_string(path).map_err(|e| {
+        Diagnostics::new(
+            path,
+            "",
+            vec![Diagnostic::global(
+                Code::Io,
+                format!("cannot read task file: {e}"),
+            )],
+        )
+    })?;
+    let base = path.parent().unwrap_or(Path::new("."));
+    let resources = FileResources::new(base).with_package_path(package_path);
+    load_source_with(path, &source, &resources, overrides)
+}
+
 /// Like [`load_task`] for source text in memory: `path` names it in diagnostics and
 /// `base_dir` resolves its relative paths.
 pub fn load_source(

@@ -23,12 +23,17 @@ pub trait Resources {
     }
     /// How paths are resolved, for the note of a diagnostic about a missing resource.
     fn path_note(&self) -> String;
+    /// Folders searched for `package://` collision meshes: ROS_PACKAGE_PATH's by default.
+    fn package_path(&self) -> Vec<PathBuf> {
+        crate::geometry::mesh::ros_package_path()
+    }
 }
 
 /// Files relative to a folder (the task file's, for [`super::load_task`]).
 #[derive(Clone, Debug)]
 pub struct FileResources {
     base_dir: PathBuf,
+    package_path: Vec<PathBuf>,
 }
 
 impl FileResources {
@@ -36,7 +41,14 @@ impl FileResources {
     pub fn new(base_dir: &Path) -> Self {
         FileResources {
             base_dir: base_dir.to_path_buf(),
+            package_path: Vec::new(),
         }
+    }
+
+    /// Searches `dirs` for `package://` meshes, before ROS_PACKAGE_PATH's folders.
+    pub fn with_package_path(mut self, dirs: &[PathBuf]) -> Self {
+        self.package_path = dirs.to_vec();
+        self
     }
 }
 
@@ -49,6 +61,11 @@ impl Resources for FileResources {
     }
     fn source_name(&self, path: &str) -> String {
         self.base_dir.join(path).display().to_string()
+    }
+    fn package_path(&self) -> Vec<PathBuf> {
+        let mut dirs = self.package_path.clone();
+        dirs.extend(crate::geometry::mesh::ros_package_path());
+        dirs
     }
     fn path_note(&self) -> String {
         format!(

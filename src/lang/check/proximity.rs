@@ -119,7 +119,7 @@ impl Checker<'_> {
     fn geometry_error(&mut self, span: Span, e: GeometryError) {
         self.err(
             Diagnostic::new(Code::Resource, e.to_string(), span, "here")
-                .with_note("mesh paths are relative to the URDF's (or task's) folder; `package://` paths are looked up in ROS_PACKAGE_PATH"),
+                .with_note("mesh paths are relative to the URDF's (or task's) folder; `package://` paths are looked up in --package-path and ROS_PACKAGE_PATH"),
         );
     }
 
@@ -170,7 +170,7 @@ impl Checker<'_> {
                 let full = PathBuf::from(self.resources.source_name(file));
                 // Relative to the task's folder, then in the ROS package path.
                 let found = mesh::resolve(&full.to_string_lossy(), None, &[])
-                    .or_else(|_| mesh::resolve(file, None, &mesh::ros_package_path()))
+                    .or_else(|_| mesh::resolve(file, None, &self.resources.package_path()))
                     .map_err(|tried| GeometryError::MeshNotFound {
                         what: "obstacle".into(),
                         filename: file.clone(),
@@ -338,7 +338,7 @@ impl Checker<'_> {
         }
         let urdf = self.resources.source_name(&robot.path);
         let dir = Path::new(&urdf).parent().map(Path::to_path_buf);
-        let built = Body::from_link(model, index, dir.as_deref(), &mesh::ros_package_path());
+        let built = Body::from_link(model, index, dir.as_deref(), &self.resources.package_path());
         let frame = robot.binding.link_frame(link).ok_or(())?;
         let path = robot.path.clone();
         match built {

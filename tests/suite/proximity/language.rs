@@ -104,3 +104,41 @@ fn a_missing_urdf_mesh_is_a_clear_error() {
         assert!(text.contains(part), "{part} missing from:\n{text}");
     }
 }
+
+#[test]
+fn package_meshes_resolve_through_the_package_path() {
+    let src = "robot arm = urdf(\"arm3_mesh.urdf\")\n\
+               let box_ = box(vector(0.1, 0.1, 0.1), frame(rot_z(0), vector(1, 0, 0)))\n\
+               output d = distance(arm.link(\"link1\"), box_)\n";
+    let resources =
+        tasl::lang::FileResources::new(&super::data("")).with_package_path(&[super::data("")]);
+    let loaded = tasl::lang::load_source_with(Path::new("case.task"), src, &resources, &[]);
+    assert!(
+        loaded.is_ok(),
+        "{}",
+        loaded.err().map(|d| d.render(false)).unwrap_or_default()
+    );
+    // The same through the command line: `tasl check --package-path`.
+    let dir = tempfile::tempdir().unwrap();
+    let task = dir.path().join("mesh.task");
+    let urdf = super::data("arm3_mesh.urdf");
+    std::fs::write(&task, src.replace("arm3_mesh.urdf", urdf.to_str().unwrap())).unwrap();
+    let check = |extra: &[&str]| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_tasl"))
+            .arg("check")
+            .arg(&task)
+            .args(extra)
+            .env_remove("ROS_PACKAGE_PATH")
+            .output()
+            .unwrap()
+    };
+    let without = check(&[]);
+    assert!(!without.status.success());
+    assert!(String::from_utf8_lossy(&without.stderr).contains("--package-path"));
+    let with = check(&["--package-path", super::data("").to_str().unwrap()]);
+    assert!(
+        with.status.success(),
+        "{}",
+        String::from_utf8_lossy(&with.stderr)
+    );
+}

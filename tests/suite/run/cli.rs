@@ -149,7 +149,6 @@ fn mujoco_options_need_the_mujoco_robot() {
         &["--scene", "tasks/scenes/table.xml"][..],
         &["--ft-noise", "2,0.12"],
         &["--ft-drift", "0.1,0.01"],
-        &["--package-path", "urdf"],
     ] {
         let o = tasl_run(&task, &dir.path().join("out"), extra);
         let err = stderr_of(&o);
