@@ -55,6 +55,14 @@ pub fn load_vertices(
     path: &Path,
     scale: Option<Vector3<f64>>,
 ) -> Result<Vec<Vector3<f64>>, GeometryError> {
+    load_triangles(path, scale).map(|(v, _)| v)
+}
+
+/// The vertices (scaled per axis) and triangles of the mesh file at `path`, its meshes merged.
+pub fn load_triangles(
+    path: &Path,
+    scale: Option<Vector3<f64>>,
+) -> Result<(Vec<Vector3<f64>>, Vec<[u32; 3]>), GeometryError> {
     let lower = path.to_string_lossy().to_ascii_lowercase();
     if !(lower.ends_with(".stl") || lower.ends_with(".obj") || lower.ends_with(".dae")) {
         return Err(GeometryError::MeshFormat {
@@ -68,17 +76,21 @@ pub fn load_vertices(
             source,
         })?;
     let s = scale.unwrap_or(Vector3::new(1.0, 1.0, 1.0));
-    let points: Vec<Vector3<f64>> = scene
-        .meshes
-        .iter()
-        .flat_map(|m| m.vertices.iter())
-        .map(|v| {
+    let (mut points, mut triangles) = (Vec::new(), Vec::new());
+    for m in &scene.meshes {
+        let offset = points.len() as u32;
+        points.extend(m.vertices.iter().map(|v| {
             Vector3::new(
                 f64::from(v[0]) * s.x,
                 f64::from(v[1]) * s.y,
                 f64::from(v[2]) * s.z,
             )
-        })
-        .collect();
-    Ok(points)
+        }));
+        triangles.extend(
+            m.faces
+                .iter()
+                .map(|f| [f[0] + offset, f[1] + offset, f[2] + offset]),
+        );
+    }
+    Ok((points, triangles))
 }

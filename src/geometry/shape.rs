@@ -70,6 +70,8 @@ pub enum ShapeKind {
     Plane,
     /// The convex hull of a mesh.
     ConvexMesh,
+    /// A mesh decomposed into convex parts (V-HACD).
+    DecomposedMesh,
 }
 
 /// One convex part of a [`Body`]: a shape at a fixed pose in the body's frame.
@@ -213,6 +215,32 @@ impl Part {
                 file: file.to_string(),
             })?;
         Ok(Part::new(origin, ShapeKind::ConvexMesh, shape))
+    }
+
+    /// The convex parts of the (possibly concave) mesh `points`, `triangles` (in the frame of
+    /// `origin`), found by parry's V-HACD with its default parameters: closer to the surface
+    /// of a concave mesh than its hull, at the cost of one query per part.
+    pub fn convex_decomposition(
+        origin: Isometry3<f64>,
+        points: &[Vector3<f64>],
+        triangles: &[[u32; 3]],
+        file: &str,
+    ) -> Result<Part, GeometryError> {
+        let pts: Vec<Vector> = points.iter().map(|p| Vector::new(p.x, p.y, p.z)).collect();
+        let degenerate = || GeometryError::DegenerateMesh {
+            file: file.to_string(),
+        };
+        if pts.len() < 4 || triangles.is_empty() {
+            return Err(degenerate());
+        }
+        if triangles.iter().flatten().any(|&i| i as usize >= pts.len()) {
+            return Err(degenerate());
+        }
+        let shape = SharedShape::convex_decomposition(&pts, triangles);
+        if shape.as_compound().is_some_and(|c| c.shapes().is_empty()) {
+            return Err(degenerate());
+        }
+        Ok(Part::new(origin, ShapeKind::DecomposedMesh, shape))
     }
 
     /// A radius that bounds the part around its centre (infinite for a plane), and that

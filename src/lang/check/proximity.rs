@@ -19,7 +19,10 @@ const FUNCTIONS: [(&str, &str); 9] = [
     ("cylinder", "cylinder(radius, length, pose)"),
     ("capsule", "capsule(radius, length, pose)"),
     ("plane", "plane(pose)"),
-    ("mesh", "mesh(\"file\", pose)"),
+    (
+        "mesh",
+        "mesh(\"file\", pose) or mesh(\"file\", pose, \"decompose\")",
+    ),
     ("distance", "distance(a, b) or distance(a, b, activation)"),
     ("range_sensor", "range_sensor(frame, max_range, body, ...)"),
     (
@@ -156,7 +159,23 @@ impl Checker<'_> {
             "self_distances" => self.self_distances(span, args),
             "range_sensor" => self.range_sensor(span, args),
             "mesh" => {
-                self.arity(span, name, args, &[2])?;
+                self.arity(span, name, args, &[2, 3])?;
+                let decompose = match args.get(2).map(|a| &a.kind) {
+                    None => false,
+                    Some(ExprKind::Str(s)) if s == "decompose" => true,
+                    Some(_) => {
+                        self.err(
+                            Diagnostic::new(
+                                Code::TypeMismatch,
+                                "the third argument of mesh is \"decompose\"",
+                                args[2].span,
+                                "not \"decompose\"",
+                            )
+                            .with_help("leave it out for the convex hull, or write \"decompose\" for convex parts"),
+                        );
+                        return Err(());
+                    }
+                };
                 let ExprKind::Str(file) = &args[0].kind else {
                     self.err(Diagnostic::new(
                         Code::TypeMismatch,
@@ -180,8 +199,14 @@ impl Checker<'_> {
                             .join(", "),
                     })
                     .and_then(|path| {
-                        let pts = mesh::load_vertices(&path, None)?;
-                        Part::convex_hull(Isometry3::identity(), &pts, &path.display().to_string())
+                        let shown = path.display().to_string();
+                        if decompose {
+                            let (pts, tris) = mesh::load_triangles(&path, None)?;
+                            Part::convex_decomposition(Isometry3::identity(), &pts, &tris, &shown)
+                        } else {
+                            let pts = mesh::load_vertices(&path, None)?;
+                            Part::convex_hull(Isometry3::identity(), &pts, &shown)
+                        }
                     });
                 match found {
                     Ok(part) => {

@@ -148,3 +148,35 @@ fn bad_sizes_are_errors() {
     assert!(Part::cuboid(Isometry3::identity(), Vector3::new(1.0, f64::NAN, 1.0)).is_err());
     assert!(Part::convex_hull(Isometry3::identity(), &[Vector3::zeros(); 3], "flat").is_err());
 }
+
+#[test]
+fn a_concave_mesh_decomposed_follows_its_notch_where_the_hull_fills_it() {
+    // An L-shaped prism: [0,2]×[0,1] ∪ [0,1]×[0,2], z in [0,1]. A sphere of radius 0.1 in the
+    // notch at (1.5, 1.5, 0.5) is 0.5 − 0.1 from the L, but inside its hull.
+    let (pts, tris) =
+        tasl::geometry::mesh::load_triangles(&super::data("proximity_meshes/meshes/ell.obj"), None)
+            .unwrap();
+    let ball = Body::new(
+        "ball",
+        vec![Part::sphere(Isometry3::identity(), 0.1).unwrap()],
+    );
+    let at = Isometry3::translation(1.5, 1.5, 0.5);
+    let hull = Body::new(
+        "hull",
+        vec![Part::convex_hull(Isometry3::identity(), &pts, "ell").unwrap()],
+    );
+    let parts = Body::new(
+        "parts",
+        vec![Part::convex_decomposition(Isometry3::identity(), &pts, &tris, "ell").unwrap()],
+    );
+    let d_hull = signed_distance(&hull, &Isometry3::identity(), &ball, &at, 10.0).distance;
+    let d_parts = signed_distance(&parts, &Isometry3::identity(), &ball, &at, 10.0).distance;
+    eprintln!("notch: hull {d_hull:.4} m, convex parts {d_parts:.4} m, exact 0.4 m");
+    assert!(d_hull < 0.0, "the hull fills the notch ({d_hull})");
+    // V-HACD works on voxels: its parts are within a few centimetres of the surface.
+    assert!((d_parts - 0.4).abs() < 0.05, "{d_parts}");
+    // Outside the notch both agree with the box face: 1 − 0.1 beyond x = 2.
+    let side = Isometry3::translation(3.0, 0.5, 0.5);
+    let d = signed_distance(&parts, &Isometry3::identity(), &ball, &side, 10.0).distance;
+    assert!((d - 0.9).abs() < 0.05, "{d}");
+}

@@ -142,3 +142,14 @@ fn package_meshes_resolve_through_the_package_path() {
         String::from_utf8_lossy(&with.stderr)
     );
 }
+
+#[test]
+fn a_mesh_obstacle_can_be_decomposed() {
+    let src = format!(
+        "{ROBOT}let ell = mesh(\"proximity_meshes/meshes/ell.obj\", frame(rot_z(0), vector(1, 0, 0)), \"decompose\")\n\
+         output d = distance(arm.link(\"hand\"), ell)\n"
+    );
+    assert!(load(&src).is_ok());
+    let bad = format!("{ROBOT}let ell = mesh(\"proximity_meshes/meshes/ell.obj\", frame(rot_z(0), vector(1, 0, 0)), \"split\")\n");
+    assert!(diag(&bad).contains("\"decompose\""));
+}
