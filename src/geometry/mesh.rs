@@ -58,11 +58,14 @@ pub fn load_vertices(
     load_triangles(path, scale).map(|(v, _)| v)
 }
 
+/// Vertices and triangles (indices into the vertices) of a mesh.
+pub type Triangles = (Vec<Vector3<f64>>, Vec<[u32; 3]>);
+
 /// The vertices (scaled per axis) and triangles of the mesh file at `path`, its meshes merged.
 pub fn load_triangles(
     path: &Path,
     scale: Option<Vector3<f64>>,
-) -> Result<(Vec<Vector3<f64>>, Vec<[u32; 3]>), GeometryError> {
+) -> Result<Triangles, GeometryError> {
     let lower = path.to_string_lossy().to_ascii_lowercase();
     if !(lower.ends_with(".stl") || lower.ends_with(".obj") || lower.ends_with(".dae")) {
         return Err(GeometryError::MeshFormat {
