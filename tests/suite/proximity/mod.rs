@@ -6,6 +6,7 @@ mod cli;
 mod distance;
 mod geometry;
 mod language;
+mod panda;
 mod randomized;
 mod replay;
 mod runs;
