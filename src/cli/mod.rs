@@ -15,3 +15,4 @@ pub mod run_mujoco;
 pub mod stream;
 pub mod sweep;
 pub mod urdf;
+pub mod urdf_collision;

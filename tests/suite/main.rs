@@ -28,6 +28,7 @@ mod mujoco_robot;
 mod mujoco_tasks;
 #[cfg(feature = "mujoco")]
 mod mujoco_teacher;
+mod proximity;
 mod robot;
 mod run;
 mod stream;
