@@ -87,10 +87,13 @@ impl JointTrajectory {
         stepper: &Stepper,
     ) -> Result<JointTrajectory, JointTrajectoryError> {
         let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| JointTrajectoryError::Io {
-            file: file.clone(),
-            message: e.to_string(),
-        })?;
+        let text =
+            crate::input_file::read_text(crate::input_file::FileKind::Csv, path).map_err(|e| {
+                JointTrajectoryError::Io {
+                    file: file.clone(),
+                    message: e.to_string(),
+                }
+            })?;
         JointTrajectory::from_text(&file, &text, stepper)
     }
 

@@ -445,10 +445,13 @@ impl FileFeed {
     /// Reads `path`; a malformed line is an error naming it.
     pub fn from_file(path: &Path) -> Result<FileFeed, StreamError> {
         let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| StreamError::File {
-            file: file.clone(),
-            message: format!("cannot read: {e}"),
-        })?;
+        let text =
+            crate::input_file::read_text(crate::input_file::FileKind::Json, path).map_err(|e| {
+                StreamError::File {
+                    file: file.clone(),
+                    message: format!("cannot read: {e}"),
+                }
+            })?;
         FileFeed::from_text(&text).map_err(|message| StreamError::File { file, message })
     }
 

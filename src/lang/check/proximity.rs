@@ -420,7 +420,7 @@ impl Checker<'_> {
                     return Err(());
                 };
                 let full = self.resources.source_name(file);
-                match std::fs::read_to_string(&full) {
+                match crate::input_file::read_text(crate::input_file::FileKind::Xml, &full) {
                     Ok(text) => Some((text, file.clone(), e.span)),
                     Err(err) => {
                         self.err(
