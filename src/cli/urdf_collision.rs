@@ -16,7 +16,7 @@ pub fn collision(model: &RobotModel, args: &UrdfArgs) -> Result<String, String> 
     };
     let srdf = match &args.srdf {
         Some(path) => Some((
-            std::fs::read_to_string(path)
+            tasl::input_file::read_text(tasl::input_file::FileKind::Xml, path)
                 .map_err(|e| format!("cannot read {}: {e}", path.display()))?,
             path.display().to_string(),
         )),

@@ -66,21 +66,7 @@ impl LoadedTask {
 /// Parse, check and elaborate a .task file. `overrides` are `--set name=value` parameter
 /// overrides. Relative paths in the file (URDFs, models) are relative to its folder.
 pub fn load_task(path: &Path, overrides: &[(String, f64)]) -> Result<LoadedTask, Diagnostics> {
-    let source = match crate::input_file::read_text(crate::input_file::FileKind::Task, path) {
-        Ok(s) => s,
-        Err(e) => {
-            return Err(Diagnostics::new(
-                path,
-                "",
-                vec![Diagnostic::global(
-                    Code::Io,
-                    format!("cannot read task file: {e}"),
-                )],
-            ))
-        }
-    };
-    let base = path.parent().unwrap_or(Path::new("."));
-    load_source(path, &source, base, overrides)
+    load_task_with_package_path(path, overrides, &[])
 }
 
 /// Like [`load_task`], with `package://` collision meshes also searched for in `package_path`
@@ -90,16 +76,17 @@ pub fn load_task_with_package_path(
     overrides: &[(String, f64)],
     package_path: &[std::path::PathBuf],
 ) -> Result<LoadedTask, Diagnostics> {
-    let source = std::fs::read_to_string(path).map_err(|e| {
-        Diagnostics::new(
-            path,
-            "",
-            vec![Diagnostic::global(
-                Code::Io,
-                format!("cannot read task file: {e}"),
-            )],
-        )
-    })?;
+    let source =
+        crate::input_file::read_text(crate::input_file::FileKind::Task, path).map_err(|e| {
+            Diagnostics::new(
+                path,
+                "",
+                vec![Diagnostic::global(
+                    Code::Io,
+                    format!("cannot read task file: {e}"),
+                )],
+            )
+        })?;
     let base = path.parent().unwrap_or(Path::new("."));
     let resources = FileResources::new(base).with_package_path(package_path);
     load_source_with(path, &source, &resources, overrides)
