@@ -327,6 +327,9 @@ pub enum StmtKind {
         ty_span: Span,
         /// Default value (constant), zero/identity when absent.
         default: Option<Expr>,
+        /// `with velocity`: the span of that clause; the channel's velocity, estimated from
+        /// successive samples, is its time derivative.
+        velocity: Option<Span>,
     },
     /// `feature chi[4] = 0 weight 0.01`
     Feature {

@@ -279,12 +279,19 @@ fn stmt(p: Pair<Rule>) -> Stmt {
                 "twist" => TypeName::Twist,
                 _ => TypeName::Wrench,
             };
-            let default = it.next().map(expr);
+            let (mut default, mut velocity) = (None, None);
+            for p in it {
+                match p.as_rule() {
+                    Rule::input_velocity => velocity = Some(span_of(&p)),
+                    _ => default = Some(expr(p)),
+                }
+            }
             StmtKind::Input {
                 name,
                 ty,
                 ty_span,
                 default,
+                velocity,
             }
         }
         Rule::feature_decl => {

@@ -147,6 +147,75 @@ struct Channel {
     /// The largest magnitude in the newest finite sample (to name an input that is finite but
     /// out of range when the QP then fails).
     magnitude: f64,
+    /// For an input declared `with velocity`: its velocity from successive samples.
+    velocity: Option<VelocityEstimate>,
+}
+
+/// The velocity of an input channel from its two newest finite samples (a backward
+/// difference, so it lags half a sample period), written into the time column of the input's
+/// Jacobian: rows on the input then see its motion in their ∂/∂t, as they see a time
+/// expression's. For a rotation or frame the angular part is ω = log(R_k R_{k−1}ᵀ)/Δt, in the
+/// base frame, the evaluator's convention for rotation tangents.
+#[derive(Debug, Clone)]
+struct VelocityEstimate {
+    /// The newest finite sample and its time.
+    last: Option<(f64, Value)>,
+    /// The input's Jacobian, `tangent_len × (variables + 1)`, only the time column non-zero.
+    jacobian: Vec<f64>,
+    /// Where the time column starts in `jacobian`.
+    time_offset: usize,
+}
+
+impl VelocityEstimate {
+    fn new(tangent_len: usize, columns: usize) -> VelocityEstimate {
+        VelocityEstimate {
+            last: None,
+            jacobian: vec![0.0; tangent_len * columns],
+            time_offset: tangent_len * (columns - 1),
+        }
+    }
+
+    /// Takes a finite sample; returns whether the velocity changed. A sample at the same time
+    /// as the previous one keeps the velocity.
+    fn update(&mut self, t: f64, value: &Value) -> bool {
+        let previous = self.last.replace((t, value.clone()));
+        let Some((t0, v0)) = previous else {
+            return false;
+        };
+        let dt = t - t0;
+        if dt.is_nan() || dt <= 0.0 {
+            return false;
+        }
+        let out = &mut self.jacobian[self.time_offset..];
+        let angular = |r1: &nalgebra::Matrix3<f64>, r0: &nalgebra::Matrix3<f64>| {
+            crate::expr::so3::log(&(r1 * r0.transpose())) / dt
+        };
+        match (value, &v0) {
+            (Value::Scalar(a), Value::Scalar(b)) => out[0] = (a - b) / dt,
+            (Value::Vector(a), Value::Vector(b)) => {
+                out[..3].copy_from_slice(((a - b) / dt).as_slice())
+            }
+            (Value::Rotation(a), Value::Rotation(b)) => {
+                out[..3].copy_from_slice(angular(a, b).as_slice())
+            }
+            (
+                Value::Frame {
+                    rotation: ra,
+                    origin: pa,
+                },
+                Value::Frame {
+                    rotation: rb,
+                    origin: pb,
+                },
+            ) => {
+                out[..3].copy_from_slice(((pa - pb) / dt).as_slice());
+                out[3..6].copy_from_slice(angular(ra, rb).as_slice());
+            }
+            // The checker allows `with velocity` on these four types only.
+            _ => return false,
+        }
+        out.iter().all(|x| x.is_finite())
+    }
 }
 
 /// The control step: controller plus safety policy, no I/O.
@@ -185,8 +254,14 @@ impl Stepper {
             .filter(|&i| vars[i].kind == VarKind::Feature)
             .map(|i| VarId(i as u32))
             .collect();
-        let channels = (0..ctrl.task().graph().inputs().len())
-            .map(|i| Channel {
+        let columns = vars.len() + 1;
+        let channels = ctrl
+            .task()
+            .graph()
+            .inputs()
+            .iter()
+            .enumerate()
+            .map(|(i, info)| Channel {
                 input: InputId(i as u32),
                 timeout: None,
                 sample_time: None,
@@ -194,6 +269,9 @@ impl Stepper {
                 dropout: false,
                 stale: false,
                 magnitude: 0.0,
+                velocity: info
+                    .has_time_derivative
+                    .then(|| VelocityEstimate::new(info.default.ty().tangent_len(), columns)),
             })
             .collect();
         let n = joints.len();
@@ -386,6 +464,14 @@ impl Stepper {
             if let Some(value) = ch.pending.take() {
                 ch.dropout = !value.is_finite();
                 ch.magnitude = value_magnitude(&value);
+                if let (Some(est), Some(at), false) =
+                    (ch.velocity.as_mut(), ch.sample_time, ch.dropout)
+                {
+                    if est.update(at, &value) {
+                        // Finite by construction; a refusal would mark the input invalid.
+                        let _ = self.ctrl.set_input_jacobian(ch.input, &est.jacobian);
+                    }
+                }
                 // A refused value marks the input invalid inside the controller, with the
                 // reason; the tick then fails, which is the point.
                 let _ = self.ctrl.set_input(ch.input, value);

@@ -69,6 +69,7 @@ impl Checker<'_> {
                 ty,
                 ty_span,
                 default,
+                velocity,
             } => {
                 let ty = type_of_name(*ty);
                 let dv = match default {
@@ -78,9 +79,37 @@ impl Checker<'_> {
                         .and_then(|tv| self.const_value(tv, d.span, "an input's default")),
                 };
                 let _ = ty_span;
+                // A velocity is estimated for positions and orientations; a twist or a wrench
+                // has no pose to differentiate.
+                let velocity_ok = match velocity {
+                    Some(span)
+                        if !matches!(
+                            ty,
+                            Type::Scalar | Type::Vector | Type::Rotation | Type::Frame
+                        ) =>
+                    {
+                        self.err(
+                            Diagnostic::new(
+                                Code::TypeMismatch,
+                                format!("`with velocity` on a {ty} input"),
+                                *span,
+                                "no velocity is estimated for this type",
+                            )
+                            .with_help(
+                                "`with velocity` applies to scalar, vector, rotation and frame \
+                                 inputs: a tracked pose whose motion should enter the rows",
+                            ),
+                        );
+                        false
+                    }
+                    Some(_) => true,
+                    None => false,
+                };
                 let v = match dv {
                     Ok(value) => {
-                        let (id, e) = self.graph.input(&name.name, value);
+                        let (id, e) =
+                            self.graph
+                                .input_with_jacobian(&name.name, value, &[], velocity_ok);
                         self.inputs.push((name.name.clone(), id));
                         Val::Expr(Tv {
                             e,

@@ -180,8 +180,15 @@ fn generated_hostile_tasks_load_or_give_diagnostics_within_budget() {
     #[cfg(target_os = "linux")]
     for (k, (_, src)) in largest.iter().enumerate() {
         let dir = tempfile::tempdir().unwrap();
-        let file = base.join(format!(".gen_{}_{k}.task", std::process::id()));
-        std::fs::write(&file, src).unwrap();
+        // Outside tasks/ (tests that list tasks/*.task run in parallel): the robot's path
+        // made absolute.
+        let file = dir.path().join(format!("gen_{k}.task"));
+        let urdf = base.join("../urdf/planar_2r.urdf");
+        std::fs::write(
+            &file,
+            src.replace("../urdf/planar_2r.urdf", urdf.to_str().unwrap()),
+        )
+        .unwrap();
         let o = std::process::Command::new("sh")
             .arg("-c")
             .arg("ulimit -v 3000000; exec \"$0\" check \"$1\"")
@@ -190,7 +197,6 @@ fn generated_hostile_tasks_load_or_give_diagnostics_within_budget() {
             .current_dir(dir.path())
             .output()
             .unwrap();
-        let _ = std::fs::remove_file(&file);
         let code = o.status.code();
         assert!(
             code == Some(0) || code == Some(1),

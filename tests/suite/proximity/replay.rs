@@ -7,10 +7,16 @@ use crate::run_common::{root, tasl_run, Trace};
 use nalgebra::{Point3, Vector3};
 use tasl::robot::RobotModel;
 
-#[test]
-fn the_arm_gives_way_to_a_replayed_hand() {
+/// The worst clearance (m) of a run of `task_text` against
+/// the replayed hand, and of the arm held still.
+fn replayed_clearance(task_text: &str) -> (f64, f64) {
     let dir = tempfile::tempdir().unwrap();
-    let task = root().join("tasks/avoid_hand.task");
+    // In a folder of its own (tests that list tasks/*.task run in parallel), with the robot's
+    // path made absolute.
+    let arm = root().join("tests/data/proximity/arm3.urdf");
+    let task = dir.path().join("avoid_hand.task");
+    let text = task_text.replace("../tests/data/proximity/arm3.urdf", arm.to_str().unwrap());
+    std::fs::write(&task, text).unwrap();
     let recording = root().join("tasks/proximity/hand.csv");
     let out = tasl_run(
         &task,
@@ -63,14 +69,29 @@ fn the_arm_gives_way_to_a_replayed_hand() {
         .iter()
         .map(|s| clearance(&[0.0, 0.5, 0.8], Point3::from(s.1)))
         .fold(f64::INFINITY, f64::min);
+    (worst, still)
+}
+
+/// The shipped task: the hand is an input `with velocity`, so the bands see its motion in
+/// their ∂/∂t and hold the 3 cm margin to within 1 mm at gain 5. The same task without
+/// `with velocity` lags by v/gain (0.36 m/s / 5 ≈ 7 cm) and the shapes touch.
+#[test]
+fn the_arm_gives_way_to_a_replayed_hand() {
+    let shipped = std::fs::read_to_string(root().join("tasks/avoid_hand.task")).unwrap();
+    assert!(
+        shipped.contains(" with velocity"),
+        "the shipped task declares the velocity"
+    );
+    let (worst, still) = replayed_clearance(&shipped);
+    let (lagging, _) = replayed_clearance(&shipped.replace(" with velocity", ""));
     eprintln!(
-        "replayed hand: clearance of the arm held still {still:.4} m, of the run {worst:.4} m"
+        "replayed hand: clearance of the arm held still {still:.4} m, of the run {worst:.4} m, \
+         without the velocity {lagging:.4} m"
     );
     assert!(
         still < 0.0,
         "the recording never reaches the resting arm ({still})"
     );
-    // The margin is 3 cm; a replayed input carries no velocity, so the band lags by v/gain
-    // (0.36 m/s / 20 = 1.8 cm) but never lets the shapes touch.
-    assert!(worst > 0.01, "clearance {worst}");
+    assert!(worst > 0.029, "clearance {worst}");
+    assert!(lagging < 0.005, "without the velocity: {lagging}");
 }

@@ -510,3 +510,76 @@ fn an_input_out_of_range_is_named_when_the_qp_fails() {
         }
     }
 }
+
+/// The planar arm's joint 1 tracks a scalar input ramp target(t) = 0.2 + v·t through a hard
+/// constraint q = target at gain K. Without `with velocity` the row sees the ramp only through
+/// its error, and the closed form of q̇ = −K(q − target) lags by v/K; with it the row's ∂/∂t
+/// carries the ramp's velocity (a backward difference of the samples, exact on a ramp), so
+/// q̇ = v − K(q − target) and the error decays to zero.
+#[test]
+fn an_input_with_velocity_feeds_its_rate_into_the_rows() {
+    let (v, k, dt) = (0.3, 2.0, 0.001);
+    for velocity in [false, true] {
+        let source = format!(
+            r#"
+            robot arm = urdf("../urdf/planar_2r.urdf") initial [0.2, 0.2]
+            input target: scalar = 0.2{}
+            constraint follow: error arm.joint("joint1") = target gain {k} hard
+            limits position off velocity off acceleration off
+            "#,
+            if velocity { " with velocity" } else { "" }
+        );
+        let base = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tasks");
+        let loaded = tasl::lang::load_source(std::path::Path::new("t.task"), &source, &base, &[])
+            .unwrap_or_else(|d| panic!("{d}"));
+        let ctrl = Controller::new(loaded.task, &ControllerSettings::default()).unwrap();
+        let mut s = Stepper::new(ctrl, loaded.joints, StepperSettings::default()).unwrap();
+        let input = s.input("target").unwrap();
+        let mut q = [0.2, 0.2];
+        let steps: i32 = 3000;
+        for n in 0..steps {
+            let t = n as f64 * dt;
+            s.set_input(input, t, Value::Scalar(0.2 + v * t));
+            let step = s.step(t, JointState::positions(&q)).unwrap();
+            assert!(step.failure.is_none(), "{:?}", step.failure);
+            q[0] += dt * s.command()[0];
+            q[1] += dt * s.command()[1];
+            s.advance(dt);
+        }
+        // After the last step q is at t = steps·dt; the target there:
+        let t_end = steps as f64 * dt;
+        let error = q[0] - (0.2 + v * t_end);
+        // Euler on q_{n+1} = q_n + dt(r − K(q_n − target_n)) along a ramp of slope v: with the
+        // rate, the first tick has no previous sample (r = 0), then r = v, so the error is
+        // that first tick's −v·dt decayed over 6 time constants.
+        if velocity {
+            let expect = -v * dt * (1.0 - k * dt).powi(steps - 1);
+            assert!(
+                (error - expect).abs() < 1e-9,
+                "with velocity: {error} vs {expect}"
+            );
+        } else {
+            // e_{n+1} = (1 − K dt) e_n − v dt from e_0 = 0: the lag −v/K, not yet fully reached.
+            let expect = -v / k * (1.0 - (1.0 - k * dt).powi(steps));
+            assert!(
+                (error - expect).abs() < 1e-9,
+                "without: {error} vs {expect}"
+            );
+        }
+    }
+}
+
+/// `with velocity` on a twist or wrench input is refused, naming the clause.
+#[test]
+fn with_velocity_on_a_wrench_input_is_refused() {
+    let source = r#"
+        robot arm = urdf("../urdf/planar_2r.urdf")
+        input ft: wrench with velocity
+    "#;
+    let base = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tasks");
+    let e = tasl::lang::load_source(std::path::Path::new("t.task"), source, &base, &[])
+        .map(|_| ())
+        .expect_err("refused")
+        .render(false);
+    assert!(e.contains("`with velocity` on a wrench input"), "{e}");
+}
