@@ -18,6 +18,7 @@ pub fn ros_package_path() -> Vec<PathBuf> {
 /// Finds a mesh file: `package://NAME/rest` as `DIR/NAME/rest` or `DIR/rest` for each folder
 /// of `search`, `file://` and absolute paths as they are, relative paths beside `base_dir`
 /// (the URDF's or the task's folder) and then in `search`. On failure, the candidates tried.
+/// The MuJoCo export resolves its meshes with it too.
 pub fn resolve(
     filename: &str,
     base_dir: Option<&Path>,

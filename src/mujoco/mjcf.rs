@@ -59,40 +59,6 @@ fn geom_shape(geometry: &Geometry, mesh_asset: Option<&str>) -> Vec<(&'static st
     }
 }
 
-/// Finds a URDF mesh file: `package://NAME/rest` in `search/NAME/rest` or `search/rest`,
-/// `file://` and absolute paths as they are, relative paths beside the URDF, then in `search`.
-pub(crate) fn resolve_mesh(
-    filename: &str,
-    urdf_dir: Option<&Path>,
-    search: &[PathBuf],
-) -> Result<PathBuf, Vec<PathBuf>> {
-    let mut candidates = Vec::new();
-    if let Some(rest) = filename.strip_prefix("package://") {
-        let without_package = rest.split_once('/').map(|(_, r)| r).unwrap_or(rest);
-        for dir in search {
-            candidates.push(dir.join(rest));
-            candidates.push(dir.join(without_package));
-        }
-    } else {
-        let plain = filename.strip_prefix("file://").unwrap_or(filename);
-        let path = Path::new(plain);
-        if path.is_absolute() {
-            candidates.push(path.to_path_buf());
-        } else {
-            if let Some(dir) = urdf_dir {
-                candidates.push(dir.join(path));
-            }
-            for dir in search {
-                candidates.push(dir.join(path));
-            }
-        }
-    }
-    match candidates.iter().find(|c| c.is_file()) {
-        Some(found) => Ok(found.clone()),
-        None => Err(candidates),
-    }
-}
-
 /// Angles in the scene's unit: MJCF reads `range` in degrees unless `<compiler angle="radian">`.
 #[derive(Clone, Copy)]
 struct AngleUnit {
@@ -224,18 +190,18 @@ impl Exporter<'_> {
                         "MuJoCo reads STL, OBJ and MSH meshes only; convert it or give a primitive collision shape",
                     ));
                 }
-                let file = resolve_mesh(filename, self.urdf_dir.as_deref(), self.search).map_err(
-                    |tried| MujocoError::MeshNotFound {
-                        urdf: model.source().to_string(),
-                        link: l.name.clone(),
-                        filename: filename.clone(),
-                        tried: tried
-                            .iter()
-                            .map(|p| p.display().to_string())
-                            .collect::<Vec<_>>()
-                            .join(", "),
-                    },
-                )?;
+                let file =
+                    crate::geometry::mesh::resolve(filename, self.urdf_dir.as_deref(), self.search)
+                        .map_err(|tried| MujocoError::MeshNotFound {
+                            urdf: model.source().to_string(),
+                            link: l.name.clone(),
+                            filename: filename.clone(),
+                            tried: tried
+                                .iter()
+                                .map(|p| p.display().to_string())
+                                .collect::<Vec<_>>()
+                                .join(", "),
+                        })?;
                 let mut mattrs = vec![
                     ("name", asset_name.clone()),
                     ("file", file.display().to_string()),
