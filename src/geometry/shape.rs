@@ -298,6 +298,18 @@ impl Body {
         base_dir: Option<&Path>,
         search: &[PathBuf],
     ) -> Result<Body, GeometryError> {
+        Body::from_link_meshes(model, link, base_dir, search, false)
+    }
+
+    /// [`from_link`](Self::from_link), with the link's meshes split into convex parts
+    /// (V-HACD) when `decompose` is set, for a concave link (a gripper's fingers, a tray).
+    pub fn from_link_meshes(
+        model: &RobotModel,
+        link: usize,
+        base_dir: Option<&Path>,
+        search: &[PathBuf],
+        decompose: bool,
+    ) -> Result<Body, GeometryError> {
         let l = &model.links()[link];
         let what = format!("link '{}'", l.name);
         let mut parts = Vec::with_capacity(l.collisions.len());
@@ -319,8 +331,14 @@ impl Body {
                                 .join(", "),
                         }
                     })?;
-                    let points = mesh::load_vertices(&file, *scale)?;
-                    Part::convex_hull(c.origin, &points, &file.display().to_string())
+                    let shown = file.display().to_string();
+                    if decompose {
+                        let (points, triangles) = mesh::load_triangles(&file, *scale)?;
+                        Part::convex_decomposition(c.origin, &points, &triangles, &shown)
+                    } else {
+                        let points = mesh::load_vertices(&file, *scale)?;
+                        Part::convex_hull(c.origin, &points, &shown)
+                    }
                 }
             }
             .map_err(|e| match e {

@@ -101,7 +101,7 @@ pub(crate) struct Checker<'a> {
     models: Vec<Generator>,
     /// Collision bodies (links and obstacles), and the body of each link used so far.
     bodies: Vec<proximity::BodyRef>,
-    link_bodies: HashMap<usize, usize>,
+    link_bodies: HashMap<(usize, bool), usize>,
     joints: Vec<(String, VarId)>,
     features: Vec<(String, VarId)>,
     inputs: Vec<(String, InputId)>,

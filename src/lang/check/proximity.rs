@@ -341,8 +341,9 @@ impl Checker<'_> {
         }
     }
 
-    /// `arm.link("name")`: the link's collision geometry at its frame.
-    pub(super) fn link_body(&mut self, link: &str, span: Span) -> R<Val> {
+    /// `arm.link("name")`: the link's collision geometry at its frame; with `decompose`
+    /// (`arm.link("name", "decompose")`) its meshes split into convex parts.
+    pub(super) fn link_body(&mut self, link: &str, span: Span, decompose: bool) -> R<Val> {
         let robot = self.robot.as_ref().ok_or(())?;
         let model = robot.binding.model();
         let Some(index) = model.link_index(link) else {
@@ -358,19 +359,25 @@ impl Checker<'_> {
             self.err(d);
             return Err(());
         };
-        if let Some(&k) = self.link_bodies.get(&index) {
+        if let Some(&k) = self.link_bodies.get(&(index, decompose)) {
             return Ok(Val::Body(k));
         }
         let urdf = self.resources.source_name(&robot.path);
         let dir = Path::new(&urdf).parent().map(Path::to_path_buf);
-        let built = Body::from_link(model, index, dir.as_deref(), &self.resources.package_path());
+        let built = Body::from_link_meshes(
+            model,
+            index,
+            dir.as_deref(),
+            &self.resources.package_path(),
+            decompose,
+        );
         let frame = robot.binding.link_frame(link).ok_or(())?;
         let path = robot.path.clone();
         match built {
             Ok(body) if body.has_geometry() => {
                 let v = self.push_body(body, frame, false);
                 if let Val::Body(k) = v {
-                    self.link_bodies.insert(index, k);
+                    self.link_bodies.insert((index, decompose), k);
                 }
                 Ok(v)
             }
@@ -463,9 +470,10 @@ impl Checker<'_> {
             .collect();
         let mut items = Vec::with_capacity(names.len());
         for (a, b) in names {
-            let (Val::Body(ka), Val::Body(kb)) =
-                (self.link_body(&a, span)?, self.link_body(&b, span)?)
-            else {
+            let (Val::Body(ka), Val::Body(kb)) = (
+                self.link_body(&a, span, false)?,
+                self.link_body(&b, span, false)?,
+            ) else {
                 return Err(());
             };
             let d = self.distance_expr(ka, kb, activation);

@@ -240,12 +240,33 @@ impl Checker<'_> {
             return Ok(Val::Array(items));
         }
         if m == "link" {
-            if let [Expr {
-                kind: ExprKind::Str(s),
-                span,
-            }] = args
-            {
-                return self.link_body(s, *span);
+            match args {
+                [Expr {
+                    kind: ExprKind::Str(s),
+                    span,
+                }] => return self.link_body(s, *span, false),
+                [Expr {
+                    kind: ExprKind::Str(s),
+                    span,
+                }, flag] => {
+                    if matches!(&flag.kind, ExprKind::Str(f) if f == "decompose") {
+                        return self.link_body(s, *span, true);
+                    }
+                    self.err(
+                        Diagnostic::new(
+                            Code::BadValue,
+                            "the second argument of link is \"decompose\"",
+                            flag.span,
+                            "not \"decompose\"",
+                        )
+                        .with_help(
+                            "leave it out for the convex hulls of the link's meshes, or write \
+                             \"decompose\" for convex parts",
+                        ),
+                    );
+                    return Err(());
+                }
+                _ => {}
             }
         }
         if m != "frame" && m != "joint" && m != "link" {

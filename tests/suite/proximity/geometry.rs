@@ -180,3 +180,24 @@ fn a_concave_mesh_decomposed_follows_its_notch_where_the_hull_fills_it() {
     let d = signed_distance(&parts, &Isometry3::identity(), &ball, &side, 10.0).distance;
     assert!((d - 0.9).abs() < 0.05, "{d}");
 }
+
+/// A link whose collision mesh is concave: as a URDF link it is a convex hull by default, and
+/// split into convex parts with `Body::from_link_meshes(.., true)` (the language's
+/// `arm.link("tray", "decompose")`), where the sphere in the notch is 0.4 m away.
+#[test]
+fn a_concave_link_mesh_can_be_decomposed() {
+    let model = RobotModel::from_file(super::data("ell_link.urdf")).unwrap();
+    let tray = model.link_index("tray").unwrap();
+    let dir = super::data("ell_link.urdf").parent().unwrap().to_path_buf();
+    let hull = Body::from_link(&model, tray, Some(&dir), &[]).unwrap();
+    let parts = Body::from_link_meshes(&model, tray, Some(&dir), &[], true).unwrap();
+    let ball = Body::new(
+        "ball",
+        vec![Part::sphere(Isometry3::identity(), 0.1).unwrap()],
+    );
+    let at = Isometry3::translation(1.5, 1.5, 0.5);
+    let d_hull = signed_distance(&hull, &Isometry3::identity(), &ball, &at, 10.0).distance;
+    let d_parts = signed_distance(&parts, &Isometry3::identity(), &ball, &at, 10.0).distance;
+    assert!(d_hull < 0.0, "the hull fills the notch ({d_hull})");
+    assert!((d_parts - 0.4).abs() < 0.05, "{d_parts}");
+}

@@ -153,3 +153,27 @@ fn a_mesh_obstacle_can_be_decomposed() {
     let bad = format!("{ROBOT}let ell = mesh(\"proximity_meshes/meshes/ell.obj\", frame(rot_z(0), vector(1, 0, 0)), \"split\")\n");
     assert!(diag(&bad).contains("\"decompose\""));
 }
+
+#[test]
+fn a_link_can_be_decomposed() {
+    let src = "robot arm = urdf(\"ell_link.urdf\")\n\
+               let ball = sphere(0.1, frame(rot_z(0), vector(1.5, 1.5, 0.5)))\n\
+               output hull = distance(arm.link(\"tray\"), ball)\n\
+               output parts = distance(arm.link(\"tray\", \"decompose\"), ball)\n";
+    let loaded = load(src).unwrap_or_else(|d| panic!("{d}"));
+    let outputs = loaded.task.outputs().to_vec();
+    let ctrl =
+        tasl::control::Controller::new(loaded.task, &tasl::control::ControllerSettings::default())
+            .unwrap();
+    let mut ctrl = ctrl;
+    ctrl.tick(0.0).unwrap();
+    let value = |k: usize| ctrl.value(outputs[k].expr).as_scalar().unwrap();
+    assert!(value(0) < 0.0, "hull {}", value(0));
+    assert!((value(1) - 0.4).abs() < 0.05, "parts {}", value(1));
+    let bad = "robot arm = urdf(\"ell_link.urdf\")\noutput d = distance(arm.link(\"tray\", \"split\"), sphere(0.1, frame(rot_z(0), vector(3, 0, 0))))\n";
+    assert!(
+        diag(bad).contains("the second argument of link is \"decompose\""),
+        "{}",
+        diag(bad)
+    );
+}
