@@ -875,6 +875,7 @@ pub fn execute(args: &RunArgs) -> Result<Finished, RunError> {
         tick_us,
         solver_failures: out.failures,
         solver_fallbacks: stepper.controller().solver_fallbacks(),
+        max_box_projection: stepper.controller().max_box_projection(),
         failures_by_reason: out.failures_by_reason.clone(),
         first_failure: out.first_failure.as_ref().map(|f| f.message.clone()),
         events: out.events.clone(),

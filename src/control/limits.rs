@@ -466,12 +466,14 @@ impl BoxRows {
     /// Clamps `x` into this tick's enforced intervals (the solver meets them only to its
     /// tolerance; a fallback solve may not meet the acceleration rows at all). Returns whether
     /// anything moved by more than the solver's round-off.
-    pub(crate) fn clamp(&self, layout: &Layout, x: &mut [f64]) -> bool {
-        let mut moved = false;
+    /// Projects every bounded variable's velocity onto its enforced box, so the command meets
+    /// its bounds exactly whatever the solver's tolerance; returns the largest distance moved.
+    pub(crate) fn clamp(&self, layout: &Layout, x: &mut [f64]) -> f64 {
+        let mut moved: f64 = 0.0;
         for (r, (lo, hi)) in self.rows.iter().zip(&self.enforced) {
             let c = layout.column(r.var.index());
             let v = x[c].clamp(*lo, *hi);
-            moved |= (v - x[c]).abs() > 1e-6;
+            moved = moved.max((v - x[c]).abs());
             x[c] = v;
         }
         moved

@@ -122,6 +122,8 @@ pub struct Controller<B: QpBackend = DefaultQp> {
     report: TickReport,
     /// Solves since compiling in which the fast path fell back to Clarabel.
     solver_fallbacks: u64,
+    /// The largest [`TickReport::box_projection`] since compiling.
+    max_box_projection: f64,
 }
 
 impl Controller<DefaultQp> {
@@ -192,6 +194,7 @@ impl<B: QpBackend> Controller<B> {
             monitor_inside: vec![true; task.monitors().len()],
             report: TickReport::default(),
             solver_fallbacks: 0,
+            max_box_projection: 0.0,
             nz: assembled.nz,
             task,
             eval,
@@ -285,6 +288,12 @@ impl<B: QpBackend> Controller<B> {
     /// Solves since compiling in which the fast path failed and Clarabel solved instead.
     pub fn solver_fallbacks(&self) -> u64 {
         self.solver_fallbacks
+    }
+
+    /// The largest distance the final projection onto the velocity boxes moved a command since
+    /// compiling (how far the solver's answers were outside their bounds).
+    pub fn max_box_projection(&self) -> f64 {
+        self.max_box_projection
     }
 
     /// The QP backend (for what it reports about itself, e.g.

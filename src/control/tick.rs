@@ -39,6 +39,10 @@ pub struct TickReport {
     pub solver_fallback: bool,
     /// Iterations of this tick's solves (active-set changes on the fast path).
     pub qp_iterations: u32,
+    /// How far the solver's answer was outside the velocity box it must meet (the largest
+    /// distance the final projection moved a variable's velocity; usually the solver's
+    /// tolerance, 1e-10 or less). The command itself meets the box exactly.
+    pub box_projection: f64,
 }
 
 impl<B: QpBackend> Controller<B> {
@@ -51,6 +55,7 @@ impl<B: QpBackend> Controller<B> {
         self.report.rate_limited = false;
         self.report.solver_fallback = false;
         self.report.qp_iterations = 0;
+        self.report.box_projection = 0.0;
         match self.tick_inner(t) {
             Ok(()) => Ok(&self.report),
             Err(e) => {
@@ -122,7 +127,10 @@ impl<B: QpBackend> Controller<B> {
                 }
             }
         }
-        if self.boxes.clamp(&self.layout, &mut self.x) {
+        let projection = self.boxes.clamp(&self.layout, &mut self.x);
+        self.report.box_projection = projection;
+        self.max_box_projection = self.max_box_projection.max(projection);
+        if projection > 1e-6 {
             self.report.rate_limited = true;
         }
         for (v, col) in self.velocities.iter_mut().zip(self.layout.var_columns()) {

@@ -25,6 +25,9 @@ pub struct Summary {
     pub solver_failures: u64,
     /// Solves in which the active-set fast path failed and Clarabel solved instead.
     pub solver_fallbacks: u64,
+    /// The largest distance the final projection onto the velocity bounds moved a command (how
+    /// far the solver's answer was outside them; the commands meet them exactly).
+    pub max_box_projection: f64,
     /// Failed ticks by reason code (see [`super::FailureReason::code`]); empty when none failed.
     pub failures_by_reason: BTreeMap<String, u64>,
     /// Message of the first tick failure, if any.
@@ -138,6 +141,7 @@ mod tests {
             tick_us: TimingStats::from_samples(&[1.0, 2.0, 3.0]),
             solver_failures: 0,
             solver_fallbacks: 0,
+            max_box_projection: 0.0,
             failures_by_reason: BTreeMap::from([("stale_input".to_string(), 4)]),
             first_failure: None,
             events: BTreeMap::from([("e".to_string(), 2)]),

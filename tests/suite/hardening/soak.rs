@@ -50,6 +50,7 @@ fn soak(urdf: &str, tcp: &str, reach: f64, runs: usize, seed: u64) -> (usize, us
     );
     let mut rng = Rng(seed);
     let (mut ticks, mut faulted) = (0, 0);
+    let mut worst_projection: f64 = 0.0;
     let dt = 0.001;
     for run in 0..runs {
         let overrides = vec![
@@ -138,10 +139,8 @@ fn soak(urdf: &str, tcp: &str, reach: f64, runs: usize, seed: u64) -> (usize, us
             for (j, v) in joints.iter().enumerate() {
                 let info = &infos[v.index()];
                 let v_max = info.velocity_limit.unwrap();
-                assert!(
-                    cmd[j].abs() <= v_max + 1e-9,
-                    "run {run}, tick {k}, joint {j}"
-                );
+                // Exactly: the command is projected onto its box after the solve.
+                assert!(cmd[j].abs() <= v_max, "run {run}, tick {k}, joint {j}");
                 if !failed && !prev_failed {
                     let da = (cmd[j] - prev[j]).abs();
                     assert!(
@@ -162,7 +161,12 @@ fn soak(urdf: &str, tcp: &str, reach: f64, runs: usize, seed: u64) -> (usize, us
             prev_failed = failed;
             s.advance(dt);
         }
+        worst_projection = worst_projection.max(s.controller().max_box_projection());
     }
+    // The solver's own answers lie within its tolerance of the boxes; the projection only
+    // removes that (a larger value would be a solver defect hidden by the projection).
+    assert!(worst_projection < 1e-6, "projection {worst_projection}");
+    eprintln!("soak {urdf}: largest projection onto the velocity boxes {worst_projection:e}");
     (ticks, faulted)
 }
 
