@@ -23,6 +23,7 @@
 mod eval;
 mod graph;
 mod node;
+pub mod profiles;
 pub mod rounding;
 pub mod so3;
 mod value;

@@ -146,6 +146,33 @@ fn rotated_axis(g: &mut ExprGraph, a: &[AnyExpr], axis: nalgebra::Vector3<f64>) 
     Some(g.rot_apply(r, axis).into())
 }
 
+/// The angles of `rpy`: for R = Rz(yaw)·Ry(pitch)·Rx(roll), R₂₀ = −sin(pitch),
+/// (R₂₁, R₂₂) = cos(pitch)·(sin(roll), cos(roll)) and (R₀₀, R₁₀) = cos(pitch)·(cos(yaw),
+/// sin(yaw)). Built from columns of R, `atan2` and `sqrt`, so the derivatives are exact;
+/// they are singular at gimbal lock (cos(pitch) = 0), as every RPY extraction is.
+fn rpy_angles(g: &mut ExprGraph, a: &[AnyExpr]) -> Option<AnyExpr> {
+    let r = ro(a, 0)?;
+    let column = |g: &mut ExprGraph, axis| {
+        let e = g.const_vector(axis);
+        g.rot_apply(r, e)
+    };
+    let (c0, c1, c2) = (
+        column(g, nalgebra::Vector3::x()),
+        column(g, nalgebra::Vector3::y()),
+        column(g, nalgebra::Vector3::z()),
+    );
+    let (r00, r10, r20) = (g.coord_x(c0), g.coord_y(c0), g.coord_z(c0));
+    let (r21, r22) = (g.coord_z(c1), g.coord_z(c2));
+    let roll = g.atan2(r21, r22);
+    let (a2, b2) = (g.mul(r00, r00), g.mul(r10, r10));
+    let sum = g.add(a2, b2);
+    let cos_pitch = g.sqrt(sum);
+    let minus_r20 = g.neg(r20);
+    let pitch = g.atan2(minus_r20, cos_pitch);
+    let yaw = g.atan2(r10, r00);
+    Some(g.vector(roll, pitch, yaw).into())
+}
+
 const X: (&str, Param) = ("x", Param::Is(S));
 const Y: (&str, Param) = ("y", Param::Is(S));
 
@@ -263,6 +290,32 @@ pub(crate) static BUILTINS: &[Builtin] = &[
                 .map(Into::into)
         },
         "a − b·trunc(a/b), the remainder with the sign of a (C's fmod)",
+    ),
+    row(
+        "near_zero",
+        &[X, ("tol", Param::Is(S))],
+        Returns::Is(S),
+        |g, a| {
+            g.call(crate::expr::profiles::near_zero(), &[sc(a, 0)?, sc(a, 1)?])
+                .map(Into::into)
+        },
+        "1 where |x| < tol, else −1, for conditional and monitors (zero derivative)",
+    ),
+    row(
+        "trapezoid",
+        &[
+            ("t", Param::Is(S)),
+            ("distance", Param::Is(S)),
+            ("v_max", Param::Is(S)),
+            ("a_max", Param::Is(S)),
+        ],
+        Returns::Is(S),
+        |g, a| {
+            let args = [sc(a, 0)?, sc(a, 1)?, sc(a, 2)?, sc(a, 3)?];
+            g.call(crate::expr::profiles::trapezoid_profile(), &args)
+                .map(Into::into)
+        },
+        "the position at time t of a rest-to-rest trapezoidal velocity profile over distance",
     ),
     row(
         "atan2",
@@ -406,6 +459,13 @@ pub(crate) static BUILTINS: &[Builtin] = &[
             Some(g.rot_compose(zy, rx).into())
         },
         "URDF's fixed-axis roll-pitch-yaw, Rz(yaw)·Ry(pitch)·Rx(roll)",
+    ),
+    row(
+        "rpy_angles",
+        &[("R", Param::Is(R))],
+        Returns::Is(V),
+        rpy_angles,
+        "vector(roll, pitch, yaw) with R = rpy(roll, pitch, yaw), pitch in [−π/2, π/2]",
     ),
     row(
         "unit_x",
@@ -612,7 +672,7 @@ const ETASL_NAMES: &[(&str, &str)] = &[
     ("getRotVec", "eTaSL's `getRotVec(R)` is `rotvec(R)` in tasl (the axis-angle vector)"),
     (
         "getRPY",
-        "tasl has no `getRPY` yet: `rotvec(R)` gives the axis-angle vector, and `rpy(roll, pitch, yaw)` builds a rotation from angles",
+        "eTaSL's `getRPY(R)` is `rpy_angles(R)` in tasl (roll, pitch, yaw with R = rpy(roll, pitch, yaw))",
     ),
     ("inv", "eTaSL's `inv(T)` is `inverse(T)` in tasl"),
     ("make_vector", "eTaSL's `make_vector(x, y, z)` is `vector(x, y, z)` in tasl"),

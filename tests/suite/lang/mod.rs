@@ -3,6 +3,7 @@
 mod check_cli;
 mod checker;
 mod diagnostics;
+mod etasl_ops;
 mod fuzz;
 mod limits;
 mod long_chains;
