@@ -26,6 +26,7 @@ mod node;
 pub mod profiles;
 pub mod rounding;
 pub mod so3;
+pub mod spline;
 mod value;
 
 pub use eval::{Evaluator, InputError};

@@ -413,6 +413,9 @@ impl Checker<'_> {
         if Self::is_proximity_function(name) {
             return self.proximity_call(span, func, args);
         }
+        if name == "spline" {
+            return self.spline_call(span, args);
+        }
         let Some(builtin) = builtins::find(name) else {
             let mut d = Diagnostic::new(
                 Code::UnknownFunction,

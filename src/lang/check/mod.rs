@@ -11,6 +11,7 @@ mod function;
 mod proximity;
 mod robots;
 mod scope;
+mod spline;
 mod stmt;
 
 use super::ast::*;

@@ -7,4 +7,5 @@ mod etasl_ops;
 mod fuzz;
 mod limits;
 mod long_chains;
+mod spline;
 mod wrench_diagnostics;
