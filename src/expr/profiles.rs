@@ -91,6 +91,8 @@ impl Neg for Dual {
         self.map(-self.v, -1.0)
     }
 }
+// The product and quotient rules are the point of these impls.
+#[allow(clippy::suspicious_arithmetic_impl)]
 impl Mul for Dual {
     type Output = Dual;
     fn mul(self, o: Dual) -> Dual {
@@ -100,6 +102,7 @@ impl Mul for Dual {
         }
     }
 }
+#[allow(clippy::suspicious_arithmetic_impl)]
 impl Div for Dual {
     type Output = Dual;
     fn div(self, o: Dual) -> Dual {
@@ -121,7 +124,7 @@ struct Trapezoid;
 
 /// The profile on dual numbers.
 fn trapezoid(t: Dual, distance: Dual, v_max: Dual, a_max: Dual) -> Dual {
-    if !(v_max.v > 0.0 && a_max.v > 0.0) || !distance.v.is_finite() {
+    if !(v_max.v > 0.0 && a_max.v > 0.0 && distance.v.is_finite()) {
         return Dual::constant(f64::NAN);
     }
     let sign = if distance.v < 0.0 { -1.0 } else { 1.0 };
