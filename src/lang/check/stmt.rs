@@ -373,19 +373,39 @@ impl Checker<'_> {
             return Err(());
         }
         for v in vars {
-            if let Some(prev) = self.bound_vars.get(&v) {
-                let line = self.line_of(*prev);
-                let vn = self.graph.variables()[v.index()].name.clone();
-                self.err(
-                    Diagnostic::new(
-                        Code::Duplicate,
-                        format!("variable '{vn}' is bounded twice"),
-                        target.span,
-                        "again here",
-                    )
-                    .with_note(format!("first bounded on line {line}")),
-                );
-                return Err(());
+            // A variable bounded again (a joint after its robot's array, say) keeps the
+            // intersection of its intervals: a later bound tightens, never loosens.
+            if let Some(prev) = self.bound_vars.get(&v).copied() {
+                if let Some(i) = self.bounds.iter().position(|b| b.var == v) {
+                    let b = self.bounds[i].clone();
+                    let lower = b.lower.unwrap_or(f64::NEG_INFINITY).max(lo);
+                    let upper = b.upper.unwrap_or(f64::INFINITY).min(hi);
+                    if lower > upper {
+                        let line = self.line_of(prev);
+                        let vn = self.graph.variables()[v.index()].name.clone();
+                        self.err(
+                            Diagnostic::new(
+                                Code::EmptyBand,
+                                format!(
+                                    "the velocity bounds of '{vn}' do not overlap: \
+                                     [{lo}, {hi}] here and [{}, {}] before",
+                                    b.lower.unwrap_or(f64::NEG_INFINITY),
+                                    b.upper.unwrap_or(f64::INFINITY)
+                                ),
+                                target.span,
+                                "no velocity satisfies both",
+                            )
+                            .with_note(format!(
+                                "a variable with several velocity bounds keeps their intersection; \
+                                 the first is on line {line}"
+                            )),
+                        );
+                        return Err(());
+                    }
+                    self.bounds[i].lower = lower.is_finite().then_some(lower);
+                    self.bounds[i].upper = upper.is_finite().then_some(upper);
+                }
+                continue;
             }
             self.bound_vars.insert(v, target.span);
             self.bounds.push(VelocityBound {

@@ -1,5 +1,6 @@
 //! The task language: parser, checker, diagnostics (insta snapshots), `tasl check`.
 
+mod bounds;
 mod check_cli;
 mod checker;
 mod diagnostics;
