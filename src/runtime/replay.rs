@@ -4,7 +4,9 @@
 //! has a `time` column and one column per component of each input it feeds, named as
 //! the trace names values: a scalar `name`, a vector `name.x/.y/.z`, a rotation as its rotation
 //! vector `name.rx/.ry/.rz`, a frame `name.x … name.rz`, a twist `name.vx … name.wz`, a wrench
-//! `name.fx … name.tz`. Inputs the file does not name keep their declared defaults.
+//! `name.fx … name.tz`. Inputs the file does not name keep their declared defaults. A rotation
+//! may instead be given as a quaternion `name.qx, name.qy, name.qz, name.qw` (normalized when
+//! read; any order of the columns), and a frame as `name.x, name.y, name.z` and that quaternion.
 //!
 //! Replay is a zero-order hold: at tick time t every input takes the last row with
 //! `time ≤ t`, stamped with that row's time; before the first row it keeps its default. A
@@ -67,6 +69,16 @@ pub enum InputFileError {
         needed: String,
         /// Those absent.
         missing: String,
+    },
+    /// A rotation given both as a rotation vector and as a quaternion.
+    #[error(
+        "{file}: line 1: input `{input}` has both rotation vector and quaternion columns; give one"
+    )]
+    MixedRotation {
+        /// The file.
+        file: String,
+        /// The input.
+        input: String,
     },
     /// A column appears twice.
     #[error("{file}: line 1: column `{column}` appears more than once")]
@@ -144,6 +156,38 @@ struct Channel {
     offset: usize,
     /// How many components it has.
     len: usize,
+    /// The file columns of its components, in [`value_columns`]' order; with `quaternion`,
+    /// the origin's (for a frame) then the quaternion's x, y, z, w.
+    source: Vec<usize>,
+    /// The rotation is read from quaternion columns and stored as its rotation vector.
+    quaternion: bool,
+}
+
+/// The quaternion columns of a rotation or frame input, the alternative to its rotation
+/// vector columns (a frame keeps its origin columns).
+fn quaternion_columns(name: &str, ty: Type) -> Option<Vec<String>> {
+    let q = ["qx", "qy", "qz", "qw"].map(|c| format!("{name}.{c}"));
+    match ty {
+        Type::Rotation => Some(q.to_vec()),
+        Type::Frame => {
+            let mut cols: Vec<String> = ["x", "y", "z"].map(|c| format!("{name}.{c}")).to_vec();
+            cols.extend(q);
+            Some(cols)
+        }
+        _ => None,
+    }
+}
+
+/// The rotation vector of the quaternion x i + y j + z k + w, normalized (the trace's log
+/// map); NaN, a dropout, unless all four are finite and not all zero.
+fn quaternion_rotvec(q: &[f64]) -> [f64; 3] {
+    let q = nalgebra::Quaternion::new(q[3], q[0], q[1], q[2]);
+    if !q.coords.iter().all(|c| c.is_finite()) || q.norm() == 0.0 {
+        return [f64::NAN; 3];
+    }
+    let r = nalgebra::UnitQuaternion::from_quaternion(q).to_rotation_matrix();
+    let phi = crate::expr::so3::log(r.matrix());
+    [phi[0], phi[1], phi[2]]
 }
 
 /// A recorded input file, ready to be replayed tick by tick.
@@ -185,18 +229,23 @@ impl InputReplay {
         }
         // Every input's columns, to map the header onto.
         let inputs = ctrl.task().graph().inputs();
-        let expected: Vec<(usize, Type, Vec<String>)> = inputs
+        let expected: Vec<(usize, Type, Vec<String>, Option<Vec<String>>)> = inputs
             .iter()
             .enumerate()
             .map(|(i, info)| {
                 let ty = info.default.ty();
-                (i, ty, value_columns(&info.name, ty))
+                let quaternion = quaternion_columns(&info.name, ty);
+                (i, ty, value_columns(&info.name, ty), quaternion)
             })
             .collect();
-        let all: Vec<&str> = expected
-            .iter()
-            .flat_map(|(_, _, c)| c.iter().map(String::as_str))
-            .collect();
+        let mut all: Vec<&str> = Vec::new();
+        for (_, _, cols, quaternion) in &expected {
+            for c in cols.iter().chain(quaternion.iter().flatten()) {
+                if !all.contains(&c.as_str()) {
+                    all.push(c);
+                }
+            }
+        }
         for n in &names[1..] {
             if !all.contains(n) {
                 let hint = crate::suggest::did_you_mean(n, all.iter().copied())
@@ -215,13 +264,28 @@ impl InputReplay {
             }
         }
         let mut channels = Vec::new();
-        // File column of every stored component, channel by channel.
-        let mut order = Vec::new();
-        for (i, ty, cols) in &expected {
-            let found: Vec<Option<usize>> = cols
-                .iter()
-                .map(|c| names.iter().position(|n| n == c))
-                .collect();
+        let mut width = 0;
+        for (i, ty, rotvec_cols, quaternion_cols) in &expected {
+            let find = |cols: &[String]| -> Vec<Option<usize>> {
+                cols.iter()
+                    .map(|c| names.iter().position(|n| n == c))
+                    .collect()
+            };
+            // Quaternion columns when the file names one of them and no rotation vector
+            // column (`name.rx`…): the origin columns of a frame are shared by both.
+            let rotvec_found = find(rotvec_cols);
+            let shared = if *ty == Type::Frame { 3 } else { 0 };
+            let named = |found: &[Option<usize>]| found[shared..].iter().any(Option::is_some);
+            let q_named = quaternion_cols.as_ref().is_some_and(|q| named(&find(q)));
+            if q_named && named(&rotvec_found) {
+                return Err(InputFileError::MixedRotation {
+                    file: f(),
+                    input: inputs[*i].name.clone(),
+                });
+            }
+            let quaternion = quaternion_cols.as_ref().filter(|_| q_named);
+            let cols = quaternion.unwrap_or(rotvec_cols);
+            let found = find(cols);
             if found.iter().all(Option::is_none) {
                 continue;
             }
@@ -240,14 +304,17 @@ impl InputReplay {
                     missing: missing.join(", "),
                 });
             }
+            let len = rotvec_cols.len();
             channels.push(Channel {
                 input: InputId(*i as u32),
                 name: inputs[*i].name.clone(),
                 ty: *ty,
-                offset: order.len(),
-                len: cols.len(),
+                offset: width,
+                len,
+                source: found.into_iter().flatten().collect(),
+                quaternion: quaternion.is_some(),
             });
-            order.extend(found.into_iter().flatten());
+            width += len;
         }
         let mut times = Vec::new();
         let mut cells = Vec::new();
@@ -286,7 +353,17 @@ impl InputReplay {
                 });
             }
             times.push(t);
-            cells.extend(order.iter().map(|&c| parsed[c]));
+            for ch in &channels {
+                let values = ch.source.iter().map(|&c| parsed[c]);
+                if ch.quaternion {
+                    let v: Vec<f64> = values.collect();
+                    let origin = v.len() - 4;
+                    cells.extend_from_slice(&v[..origin]);
+                    cells.extend(quaternion_rotvec(&v[origin..]));
+                } else {
+                    cells.extend(values);
+                }
+            }
         }
         if times.is_empty() {
             return Err(InputFileError::NoRows { file: f() });
@@ -295,7 +372,7 @@ impl InputReplay {
             channels,
             times,
             cells,
-            width: order.len(),
+            width,
         })
     }
 

@@ -8,6 +8,7 @@ mod inputs;
 mod link_stop;
 mod network;
 mod readme_example;
+mod replay_quaternion;
 mod runtime;
 mod solvers;
 mod sweep;
