@@ -163,6 +163,9 @@ struct Channel {
     quaternion: bool,
 }
 
+/// An input of the task: its index, type, columns, and quaternion columns if it has them.
+type ExpectedInput = (usize, Type, Vec<String>, Option<Vec<String>>);
+
 /// The quaternion columns of a rotation or frame input, the alternative to its rotation
 /// vector columns (a frame keeps its origin columns).
 fn quaternion_columns(name: &str, ty: Type) -> Option<Vec<String>> {
@@ -229,7 +232,7 @@ impl InputReplay {
         }
         // Every input's columns, to map the header onto.
         let inputs = ctrl.task().graph().inputs();
-        let expected: Vec<(usize, Type, Vec<String>, Option<Vec<String>>)> = inputs
+        let expected: Vec<ExpectedInput> = inputs
             .iter()
             .enumerate()
             .map(|(i, info)| {

@@ -85,7 +85,9 @@ fn disjoint_bounds_of_one_joint() {
         "{ROBOT}bound velocity arm.joints() in [-1, 1]\n\
          bound velocity arm.joint(\"elbow_joint\") in [1.5, 2]\n"
     );
-    let d = load(&src).err().expect("a diagnostic");
+    let Err(d) = load(&src) else {
+        panic!("expected a diagnostic")
+    };
     assert!(!d.contains("bounded twice"), "{d}");
     insta::assert_snapshot!("disjoint_joint_bounds", d);
 }
