@@ -707,6 +707,17 @@ pub(crate) fn field(ty: Type, field: &str) -> Option<&'static Builtin> {
         .find(|b| b.field == Some(field) && b.params.len() == 1 && b.params[0].1 == Param::Is(ty))
 }
 
+/// The field other libraries (KDL, eTaSL, ROS) call `field` on a value of type `ty`: a frame's
+/// `position`/`translation`/`p` is tasl's `origin`, its `M` or `orientation` the `rotation`.
+/// Edit distance alone would pick `rotation` for `position`.
+pub(crate) fn field_synonym(ty: Type, field: &str) -> Option<&'static str> {
+    match (ty, field) {
+        (F, "position" | "translation" | "p" | "pos") => Some("origin"),
+        (F, "M" | "orientation" | "rot") => Some("rotation"),
+        _ => None,
+    }
+}
+
 /// The fields of a value of type `ty`, in table order.
 pub(crate) fn fields(ty: Type) -> Vec<&'static str> {
     BUILTINS

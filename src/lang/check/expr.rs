@@ -395,7 +395,12 @@ impl Checker<'_> {
                     article(ty),
                     valid.join(", ")
                 ))
-                .with_help_opt(did_you_mean(f, valid.iter().copied()));
+                .with_help_opt(
+                    builtins::field_synonym(ty, f)
+                        .filter(|s| valid.contains(s))
+                        .map(|s| format!("tasl calls it '{s}': write .{s}"))
+                        .or_else(|| did_you_mean(f, valid.iter().copied())),
+                );
         }
         self.err(d);
         Err(())

@@ -208,3 +208,30 @@ fn trapezoid_is_nan_without_positive_limits() {
     let t = load("output s = trapezoid(time, 1, 0, 2)\n");
     assert!(values(&t, output(&t, "s"), &[], 0.5)[0].is_nan());
 }
+
+/// Renders the diagnostics of `src`; panics if it loads.
+fn diagnostics(src: &str) -> String {
+    match load_source(
+        Path::new("case.task"),
+        src,
+        Path::new("tests/lang_fixtures"),
+        &[],
+    ) {
+        Ok(_) => panic!("expected diagnostics for:\n{src}"),
+        Err(d) => d.render(false),
+    }
+}
+
+#[test]
+fn did_you_mean_picks_the_same_name_in_another_case() {
+    let d = diagnostics("let a = rot_Z(1)\n");
+    assert!(d.contains("did you mean 'rot_z'?"), "{d}");
+    insta::assert_snapshot!("did_you_mean_rot_z", d);
+}
+
+#[test]
+fn a_frames_position_hints_origin() {
+    let d = diagnostics("let f = frame(rot_x(0), vector(1, 2, 3))\nlet p = f.position\n");
+    assert!(d.contains("'origin'"), "{d}");
+    insta::assert_snapshot!("frame_position_hints_origin", d);
+}
