@@ -23,8 +23,10 @@
 mod eval;
 mod graph;
 mod node;
+pub mod profiles;
 pub mod rounding;
 pub mod so3;
+pub mod spline;
 mod value;
 
 pub use eval::{Evaluator, InputError};

@@ -1,9 +1,12 @@
 //! The task language: parser, checker, diagnostics (insta snapshots), `tasl check`.
 
+mod bounds;
 mod check_cli;
 mod checker;
 mod diagnostics;
+mod etasl_ops;
 mod fuzz;
 mod limits;
 mod long_chains;
+mod spline;
 mod wrench_diagnostics;
