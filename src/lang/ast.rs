@@ -180,6 +180,8 @@ pub enum Clause {
     Hard,
     /// `soft`
     Soft,
+    /// `priority N`: the strict priority level of a soft constraint.
+    Level(Expr),
     /// `stiffness [kpx, kpy, kpz, kdx, kdy, kdz]` of a wrench constraint (K_x, task frame).
     Stiffness(Expr),
     /// `in F` of a wrench constraint: the frame the sensor reports in.
@@ -210,6 +212,7 @@ impl Clause {
             Clause::Gain(_) => "gain",
             Clause::Weight(_) => "weight",
             Clause::Hard | Clause::Soft => "priority (hard/soft)",
+            Clause::Level(_) => "priority level",
             Clause::Stiffness(_) => "stiffness",
             Clause::SensorFrame(_) => "sensor frame (in)",
             Clause::Axes(_) => "axes",

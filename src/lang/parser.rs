@@ -179,6 +179,7 @@ fn is_keyword_rule(r: Rule) -> bool {
                 | Rule::kw_measured
                 | Rule::kw_gain
                 | Rule::kw_weight
+                | Rule::kw_priority
                 | Rule::kw_lower
                 | Rule::kw_upper
                 | Rule::kw_position
@@ -482,6 +483,7 @@ fn clause(p: Pair<Rule>) -> Spanned<Clause> {
                 Rule::target_lower => Clause::Lower(e),
                 Rule::target_upper => Clause::Upper(e),
                 Rule::gain_clause => Clause::Gain(e),
+                Rule::level_clause => Clause::Level(e),
                 Rule::stiffness_clause => Clause::Stiffness(e),
                 Rule::sensor_frame_clause => Clause::SensorFrame(e),
                 _ => Clause::Weight(e),
@@ -660,6 +662,7 @@ fn rule_name(r: Rule) -> Option<&'static str> {
         | Rule::gain_clause
         | Rule::weight_clause
         | Rule::priority
+        | Rule::level_clause
         | Rule::stiffness_clause
         | Rule::sensor_frame_clause
         | Rule::axes_clause
@@ -672,10 +675,10 @@ fn rule_name(r: Rule) -> Option<&'static str> {
         | Rule::kw_com
         | Rule::kw_tare
         | Rule::kw_in_frame => {
-            "a constraint clause (= target, target_lower, target_upper, gain, weight, hard, soft)"
+            "a constraint clause (= target, target_lower, target_upper, gain, weight, hard, soft, priority)"
         }
-        Rule::kw_lower | Rule::kw_upper | Rule::kw_gain | Rule::kw_weight => {
-            "a constraint clause (= target, target_lower, target_upper, gain, weight, hard, soft)"
+        Rule::kw_lower | Rule::kw_upper | Rule::kw_gain | Rule::kw_weight | Rule::kw_priority => {
+            "a constraint clause (= target, target_lower, target_upper, gain, weight, hard, soft, priority)"
         }
         Rule::kw_urdf => "`urdf(\"file.urdf\")`",
         Rule::kw_load => "`load(\"model.json\")`",

@@ -77,6 +77,8 @@ pub struct Constraint {
     kind: ConstraintKind,
     weight: Scalar,
     priority: Priority,
+    /// Strict priority level: 0 for a hard constraint, 1 (the default) or more for a soft one.
+    level: u32,
     target: Target,
 }
 
@@ -99,10 +101,28 @@ impl Constraint {
             kind,
             weight,
             priority,
+            level: match priority {
+                Priority::Hard => 0,
+                Priority::Soft => 1,
+            },
             target,
         };
         c.validate()?;
         Ok(c)
+    }
+
+    /// The same soft constraint at strict priority level `level` (1 is the default soft level;
+    /// 2, 3, … are optimized in turn without worsening any level above). Refused for a hard
+    /// constraint (always level 0) and for level 0.
+    pub fn with_level(mut self, level: u32) -> Result<Constraint, TaskError> {
+        if self.priority == Priority::Hard || level == 0 {
+            return Err(TaskError::BadLevel {
+                constraint: self.name,
+                level,
+            });
+        }
+        self.level = level;
+        Ok(self)
     }
 
     /// Eq. (11) on `expr` with gain `gain`.
@@ -253,6 +273,12 @@ impl Constraint {
     /// Hard or soft.
     pub fn priority(&self) -> Priority {
         self.priority
+    }
+
+    /// Strict priority level: 0 for hard, 1 (the default) or more for soft; a higher number is
+    /// a lower priority.
+    pub fn level(&self) -> u32 {
+        self.level
     }
 
     /// Equality or band.

@@ -8,6 +8,16 @@ use crate::expr::Type;
 /// [`Task`](super::Task) that exists is valid.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum TaskError {
+    /// A priority level on a hard constraint, or level 0 on a soft one.
+    #[error(
+        "constraint '{constraint}': priority level {level} is only for a soft constraint, at level 1 or more (hard is level 0)"
+    )]
+    BadLevel {
+        /// Constraint.
+        constraint: String,
+        /// The level asked for.
+        level: u32,
+    },
     /// K ≤ 0 or not finite.
     #[error("constraint '{constraint}': the gain K must be positive and finite, got {gain}")]
     BadGain {
@@ -155,6 +165,7 @@ impl TaskError {
     /// A stable snake_case code naming the rule that was broken.
     pub fn code(&self) -> &'static str {
         match self {
+            TaskError::BadLevel { .. } => "bad_level",
             TaskError::BadGain { .. } => "bad_gain",
             TaskError::TargetType { .. } => "target_type",
             TaskError::BandShape { .. } => "band_shape",

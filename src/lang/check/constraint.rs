@@ -12,6 +12,8 @@ struct Clauses<'c> {
     gain: Option<(&'c Expr, Span)>,
     weight: Option<(&'c Expr, Span)>,
     priority: Priority,
+    /// Strict priority level (0 hard, 1 the default soft level) and the span of its clause.
+    level: (u32, Option<Span>),
 }
 
 /// What a constraint constrains: one value, or each scalar of an array (`is_array`), with the
@@ -68,6 +70,7 @@ impl Checker<'_> {
             gain,
             weight,
             clauses.priority,
+            clauses.level,
             targets,
         )
     }
@@ -79,8 +82,8 @@ impl Checker<'_> {
         clauses: &'c [Spanned<Clause>],
     ) -> (Clauses<'c>, bool) {
         let mut seen: HashMap<&'static str, Span> = HashMap::new();
-        let (mut eq, mut lo, mut hi, mut gain, mut weight, mut prio) =
-            (None, None, None, None, None, None);
+        let (mut eq, mut lo, mut hi, mut gain, mut weight, mut prio, mut level) =
+            (None, None, None, None, None, None, None);
         let mut ok = true;
         for c in clauses {
             let key = c.node.keyword();
@@ -107,19 +110,133 @@ impl Checker<'_> {
                 Clause::Weight(e) => weight = Some((e, c.span)),
                 Clause::Hard => prio = Some((Priority::Hard, c.span)),
                 Clause::Soft => prio = Some((Priority::Soft, c.span)),
+                Clause::Level(e) => level = Some((e, c.span)),
                 // The wrench clauses are read by `wrench_clauses`.
                 _ => {}
             }
         }
+        let priority = prio.map_or(Priority::Soft, |p| p.0);
+        let level = match level {
+            None if priority == Priority::Hard => (0, None),
+            None => (1, None),
+            Some((e, span)) => match self.constraint_level(name, prio, e, span) {
+                Ok(l) => (l, Some(span)),
+                Err(()) => {
+                    ok = false;
+                    (1, None)
+                }
+            },
+        };
         let clauses = Clauses {
             eq,
             lo,
             hi,
             gain,
             weight,
-            priority: prio.map_or(Priority::Soft, |p| p.0),
+            priority,
+            level,
         };
         (clauses, ok)
+    }
+
+    /// `priority N`: a whole number ≥ 1 on a soft constraint. Level 0 is `hard`; 1 is the
+    /// default soft level; 2, 3, … are lower levels, each optimized without worsening those
+    /// above it.
+    fn constraint_level(
+        &mut self,
+        name: &Ident,
+        prio: Option<(Priority, Span)>,
+        e: &Expr,
+        span: Span,
+    ) -> R<u32> {
+        if let Some((Priority::Hard, _)) = prio {
+            self.err(
+                Diagnostic::new(
+                    Code::Conflict,
+                    format!("hard constraint '{}' has a priority level", name.name),
+                    span,
+                    "a hard constraint is always level 0",
+                )
+                .with_help("remove `priority`, or drop `hard` to make the constraint soft"),
+            );
+            return Err(());
+        }
+        let x = self.const_finite(e, "a priority level")?;
+        if x.fract() != 0.0 || !(0.0..=1e6).contains(&x) {
+            self.err(
+                Diagnostic::new(
+                    Code::BadValue,
+                    format!("a priority level must be a whole number 1, 2, 3, …, found {x}"),
+                    e.span,
+                    "not a level",
+                )
+                .with_note("1 is the default soft level; 2, 3, … are lower levels"),
+            );
+            return Err(());
+        }
+        if x == 0.0 {
+            self.err(
+                Diagnostic::new(
+                    Code::BadValue,
+                    format!("soft constraint '{}' cannot be at priority 0", name.name),
+                    e.span,
+                    "level 0 is the hard constraints",
+                )
+                .with_help("write `hard` instead of `priority 0` (eTaSL's priorities 0 and 1)"),
+            );
+            return Err(());
+        }
+        Ok(x as u32)
+    }
+
+    /// Soft levels are numbered without gaps from 1: a gap is refused, with eTaSL's habit of
+    /// `priority 2` for "soft" named in the help. Run once every constraint is checked.
+    pub(super) fn check_priority_levels(&mut self) {
+        let mut present: Vec<u32> = self
+            .constraints
+            .iter()
+            .map(Constraint::level)
+            .filter(|&l| l > 0)
+            .collect();
+        present.sort_unstable();
+        present.dedup();
+        let Some(missing) = (1..)
+            .zip(&present)
+            .find(|(want, l)| *want != **l)
+            .map(|p| p.0)
+        else {
+            return;
+        };
+        let next = present[missing as usize - 1];
+        let Some((cname, span)) = self
+            .level_clauses
+            .iter()
+            .find(|(l, _, _)| *l == next)
+            .map(|(_, n, s)| (n.clone(), *s))
+        else {
+            return;
+        };
+        let help = if missing == 1 {
+            format!(
+                "in eTaSL `priority 2` means soft; here soft is level 1, the default: remove \
+                 `priority {next}`, or number the levels from 1"
+            )
+        } else {
+            format!("number the levels without gaps: use `priority {missing}` here")
+        };
+        self.err(
+            Diagnostic::new(
+                Code::BadValue,
+                format!(
+                    "constraint '{cname}' is at priority {next} but no soft constraint is at \
+                     priority {missing}"
+                ),
+                span,
+                "levels skip one here",
+            )
+            .with_note("soft levels are 1 (the default), 2, 3, … without gaps; hard is level 0")
+            .with_help(help),
+        );
     }
 
     /// Step 2: the constrained expression(s). An array of scalars constrains each element:
@@ -452,8 +569,12 @@ impl Checker<'_> {
         gain: Option<f64>,
         weight_expr: Scalar,
         priority: Priority,
+        (level, level_span): (u32, Option<Span>),
         targets: Vec<Target>,
     ) -> R<()> {
+        if let Some(span) = level_span {
+            self.level_clauses.push((level, name.name.clone(), span));
+        }
         let Constrained {
             mains,
             models,
@@ -485,7 +606,8 @@ impl Checker<'_> {
             };
             // The checker's own checks above give the precise spans; the task's constructor
             // is the one authority, and whatever it still refuses is reported here.
-            let built = Constraint::new(cname, ckind, target, priority, weight_expr);
+            let built = Constraint::new(cname, ckind, target, priority, weight_expr)
+                .and_then(|c| with_level(c, level));
             self.push_constraint(built, name.span)?;
         }
         Ok(())
@@ -642,6 +764,10 @@ impl Checker<'_> {
             measured: measured.clone(),
         };
         let (common, mut ok) = self.constraint_clauses(name, clauses);
+        if let Some(span) = common.level.1 {
+            self.level_clauses
+                .push((common.level.0, name.name.clone(), span));
+        }
         if let Some(e) = common.lo.or(common.hi) {
             self.err(
                 Diagnostic::new(
@@ -728,7 +854,8 @@ impl Checker<'_> {
                 Target::Equal(h_star.into()),
                 common.priority,
                 weight,
-            );
+            )
+            .and_then(|c| with_level(c, common.level.0));
             self.push_constraint(built, name.span)?;
         }
         Ok(())
@@ -1293,5 +1420,14 @@ impl Checker<'_> {
                 Err(())
             }
         }
+    }
+}
+
+/// `c` at soft level `level` (levels 0 and 1 are what [`Constraint::new`] gives already).
+fn with_level(c: Constraint, level: u32) -> Result<Constraint, crate::task::TaskError> {
+    if level > 1 {
+        c.with_level(level)
+    } else {
+        Ok(c)
     }
 }

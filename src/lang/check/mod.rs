@@ -119,6 +119,8 @@ pub(crate) struct Checker<'a> {
     monitor_names: HashMap<String, Span>,
     /// `tare on EVENT` events, checked against the monitors' events once all are declared.
     tare_events: Vec<Ident>,
+    /// Each `priority N` clause: its level, constraint name and span.
+    level_clauses: Vec<(u32, String, Span)>,
     output_names: HashMap<String, Span>,
     bound_vars: HashMap<VarId, Span>,
     functions: Vec<UserFunction>,
@@ -193,6 +195,7 @@ impl<'a> Checker<'a> {
             constraint_names: HashMap::new(),
             monitor_names: HashMap::new(),
             tare_events: Vec::new(),
+            level_clauses: Vec::new(),
             output_names: HashMap::new(),
             bound_vars: HashMap::new(),
             functions: Vec::new(),
@@ -222,6 +225,7 @@ impl<'a> Checker<'a> {
         }
         self.check_overrides();
         self.check_tare_events();
+        self.check_priority_levels();
         if !self.diags.is_empty() {
             return Err(self.diags);
         }

@@ -374,3 +374,30 @@ fn initial_outside_limits_in_degrees() {
     .unwrap();
     assert!(t.warnings().is_empty(), "{:?}", t.warnings());
 }
+
+// ---- priority levels
+case!(
+    priority_on_hard,
+    "feature s = 0\nconstraint c: error s gain 2 hard priority 2\n"
+);
+case!(
+    priority_not_whole,
+    "feature s = 0\nconstraint c: error s gain 2 priority 1.5\n"
+);
+case!(
+    priority_zero,
+    "feature s = 0\nconstraint c: error s gain 2 priority 0\n"
+);
+case!(
+    priority_gap,
+    "feature s = 0\nconstraint a: error s gain 2\nconstraint b: error s - 1 gain 2 priority 3\n"
+);
+// eTaSL's `priority 2` for "soft", with no level 1 in the task, gets the eTaSL hint.
+case!(
+    priority_etasl_habit,
+    "feature s = 0\nconstraint a: error s gain 2 priority 2\n"
+);
+case!(
+    priority_not_constant,
+    "feature s = 0\nconstraint a: error s gain 2 priority s\n"
+);
