@@ -19,6 +19,14 @@ pub enum CompileError {
     /// The QP backend refused the structure or the solver settings.
     #[error(transparent)]
     Solver(#[from] QpError),
+    /// A soft band in a task with more than one soft priority level.
+    #[error(
+        "constraint '{constraint}': a soft band (target_lower/target_upper) cannot be used in a task with several priority levels; make it hard, or give it an equality target"
+    )]
+    SoftBandWithLevels {
+        /// Constraint.
+        constraint: String,
+    },
 }
 
 impl CompileError {
@@ -27,6 +35,7 @@ impl CompileError {
         match self {
             CompileError::Settings { .. } => "controller_settings",
             CompileError::Solver(e) => e.code(),
+            CompileError::SoftBandWithLevels { .. } => "soft_band_with_levels",
         }
     }
 }

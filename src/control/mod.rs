@@ -17,6 +17,7 @@
 mod assembly;
 mod error;
 mod layout;
+mod levels;
 mod limits;
 mod rows;
 mod tick;
@@ -110,6 +111,8 @@ pub struct Controller<B: QpBackend = DefaultQp> {
     b: Vec<f64>,
     x: Vec<f64>,
     qp: B,
+    /// The strict priority levels, when the task has more than one soft level.
+    levels: Option<levels::Levels>,
     velocities: Vec<f64>,
     /// Time of the last tick, for the acceleration rows' dt.
     last_time: Option<f64>,
@@ -179,7 +182,16 @@ impl<B: QpBackend> Controller<B> {
             .map(|(i, _)| (layout.column(i), p[layout.column(i)]))
             .collect();
         let qp = B::new(&structure, &settings.solver)?;
+        let levels = levels::Levels::new(
+            &task,
+            &rows,
+            &structure,
+            layout.variables(),
+            settings.regularization,
+            &settings.solver,
+        )?;
         Ok(Controller {
+            levels,
             last_time: None,
             joint_weights,
             period: settings.period,
@@ -204,6 +216,13 @@ impl<B: QpBackend> Controller<B> {
             p,
             qp,
         })
+    }
+
+    /// Number of soft priority levels the tick solves in sequence: 0 when the task has at most
+    /// one soft level (the single weighted QP), otherwise 2 or more (see `priority N` in
+    /// docs/language.md).
+    pub fn priority_levels(&self) -> usize {
+        self.levels.as_ref().map_or(0, |l| l.count())
     }
 
     /// The compiled task.

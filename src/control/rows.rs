@@ -252,6 +252,11 @@ impl Row {
         self.lb_row = self.lb_row.map(|r| r + n_eq);
     }
 
+    /// The equality QP row, if the row is an equality.
+    pub(crate) fn eq_row(&self) -> Option<usize> {
+        self.eq_row
+    }
+
     /// The QP rows this row fills.
     pub(crate) fn qp_rows(&self) -> impl Iterator<Item = usize> {
         [self.eq_row, self.ub_row, self.lb_row]

@@ -2,7 +2,7 @@
 
 use super::limits::MotionState;
 use super::{Controller, TickError};
-use crate::solver::QpBackend;
+use crate::solver::{QpBackend, QpError};
 use crate::task::MonitorAction;
 use std::time::Instant;
 
@@ -81,19 +81,7 @@ impl<B: QpBackend> Controller<B> {
             // Nothing constrains the motion: the minimizer of ½ xᵀ H x is x = 0.
             self.x.iter_mut().for_each(|v| *v = 0.0);
         } else {
-            let first = match self.qp.solve(&self.p, &self.a, &self.b) {
-                Ok(x) => {
-                    self.x.copy_from_slice(x);
-                    Ok(())
-                }
-                Err(e) => Err(e),
-            };
-            let info = self.qp.info();
-            self.report.solver_fallback = info.fallback;
-            self.report.qp_iterations = info.iterations;
-            if info.fallback {
-                self.solver_fallbacks += 1;
-            }
+            let first = self.solve_once();
             match first {
                 Ok(()) => {}
                 Err(e) => {
@@ -104,20 +92,7 @@ impl<B: QpBackend> Controller<B> {
                     // the acceleration rows and rate-limit the result (as libfranka's
                     // `limitRate` does), so the command stays one the arm accepts.
                     self.boxes.write_without_acceleration(&mut self.b);
-                    let second = match self.qp.solve(&self.p, &self.a, &self.b) {
-                        Ok(x) => {
-                            self.x.copy_from_slice(x);
-                            Ok(())
-                        }
-                        Err(e) => Err(e),
-                    };
-                    let info = self.qp.info();
-                    self.report.solver_fallback |= info.fallback;
-                    self.report.qp_iterations += info.iterations;
-                    if info.fallback {
-                        self.solver_fallbacks += 1;
-                    }
-                    second?;
+                    self.solve_once()?;
                     self.report.rate_limited = true;
                 }
             }
@@ -135,6 +110,28 @@ impl<B: QpBackend> Controller<B> {
             solve_ns: (solved - assembled).as_nanos() as u64,
         };
         Ok(())
+    }
+
+    /// One solve of this tick's QP into `x`: the single weighted QP, or the strict priority
+    /// levels when the task has several; the report counts iterations and fallbacks.
+    fn solve_once(&mut self) -> Result<(), QpError> {
+        if let Some(levels) = &mut self.levels {
+            return levels.solve(&self.structure, &self.p, &self.a, &self.b, &mut self.x);
+        }
+        let result = match self.qp.solve(&self.p, &self.a, &self.b) {
+            Ok(x) => {
+                self.x.copy_from_slice(x);
+                Ok(())
+            }
+            Err(e) => Err(e),
+        };
+        let info = self.qp.info();
+        self.report.solver_fallback |= info.fallback;
+        self.report.qp_iterations += info.iterations;
+        if info.fallback {
+            self.solver_fallbacks += 1;
+        }
+        result
     }
 
     /// Positions finite, every input valid, the clock finite.

@@ -31,7 +31,7 @@ pub struct DenseRows {
 pub struct PriorityLevel {
     /// `J` and `r`.
     pub rows: DenseRows,
-    /// Weight of each row (> 0).
+    /// Weight of each row (≥ 0).
     pub weights: Vec<f64>,
 }
 
@@ -52,10 +52,11 @@ pub struct LexicographicQp {
     hard_eq: usize,
     hard_ineq: usize,
     level_rows: Vec<usize>,
-    regularization: f64,
     levels: Vec<LevelQp>,
     /// `J_j x*` of every level so far, concatenated.
     held: Vec<f64>,
+    /// The regularization of each variable (`μ` for all unless set).
+    column_regularization: Vec<f64>,
     x: Vec<f64>,
 }
 
@@ -118,11 +119,26 @@ impl LexicographicQp {
             hard_eq,
             hard_ineq,
             level_rows: level_rows.to_vec(),
-            regularization,
             levels,
             held: vec![0.0; above],
+            column_regularization: vec![regularization; n],
             x: vec![0.0; n],
         })
+    }
+
+    /// Sets the regularization of each variable (`n` values, each ≥ 0 and finite) for the
+    /// next solves, in place of the uniform `μ`: the controller's own diagonal of `P`.
+    pub fn set_regularization(&mut self, diagonal: &[f64]) -> Result<(), QpError> {
+        if diagonal.len() != self.n {
+            return Err(QpError::Update(
+                "regularization does not match the dimensions".to_string(),
+            ));
+        }
+        if let Some(w) = diagonal.iter().find(|w| !(w.is_finite() && **w >= 0.0)) {
+            return Err(QpError::Update(format!("regularization {w}")));
+        }
+        self.column_regularization.copy_from_slice(diagonal);
+        Ok(())
     }
 
     /// Solves the levels in order; returns `x` of the last one.
@@ -180,12 +196,13 @@ impl LexicographicQp {
                 *bq = row_of(q).1;
             }
             for (s, w) in level.weights.iter().enumerate() {
-                if !(w.is_finite() && *w > 0.0) {
+                // A zero weight leaves the row out of its level (as in the single QP).
+                if !(w.is_finite() && *w >= 0.0) {
                     return Err(QpError::Update(format!("level {} weight {w}", k + 1)));
                 }
                 lq.p[n + s] = *w;
             }
-            lq.p[..n].fill(self.regularization);
+            lq.p[..n].copy_from_slice(&self.column_regularization);
             let x = lq.qp.solve(&lq.p, &lq.a, &lq.b)?;
             self.x.copy_from_slice(&x[..n]);
             // Hold this level's rows where they are now.
