@@ -38,6 +38,11 @@ pub(crate) struct Levels {
     solver: LexicographicQp,
 }
 
+// The singularity-robust damping of the single QP (joint weights grown by λ·E) is not used
+// here: E sums the residuals of every level, so it would trade level 1 for the lower levels'
+// errors. Every level gets the task's fixed regularization instead, which biases level k by
+// O(μ) only.
+
 impl Levels {
     /// The levels of a compiled task, or `None` when it has at most one soft level. A soft
     /// band (inequality) in a task with several levels is refused: the levels are
@@ -127,12 +132,13 @@ impl Levels {
         self.levels.len()
     }
 
-    /// Solves the levels for the controller's `P`, `A` (values in `structure`'s pattern) and
-    /// `b`; writes the joint and feature columns of `x` and each level row's slack
+    /// Solves the levels for the variables' regularization `regularization`, the slack
+    /// weights in `p`, `A` (values in `structure`'s pattern) and `b`; writes the joint and feature columns of `x` and each level row's slack
     /// (`J ẋ − b`).
     pub(crate) fn solve(
         &mut self,
         structure: &QpStructure,
+        regularization: &[f64],
         p: &[f64],
         a: &[f64],
         b: &[f64],
@@ -167,7 +173,7 @@ impl Levels {
                 *w = p[col];
             }
         }
-        self.solver.set_regularization(&p[..n])?;
+        self.solver.set_regularization(regularization)?;
         let solution = self
             .solver
             .solve(&self.hard_eq, &self.hard_ineq, &self.levels)?;

@@ -113,6 +113,8 @@ pub struct Controller<B: QpBackend = DefaultQp> {
     qp: B,
     /// The strict priority levels, when the task has more than one soft level.
     levels: Option<levels::Levels>,
+    /// The variables' regularization weights (the first columns of `P`, before damping).
+    base_regularization: Vec<f64>,
     velocities: Vec<f64>,
     /// Time of the last tick, for the acceleration rows' dt.
     last_time: Option<f64>,
@@ -192,6 +194,7 @@ impl<B: QpBackend> Controller<B> {
         )?;
         Ok(Controller {
             levels,
+            base_regularization: p[..layout.variables()].to_vec(),
             last_time: None,
             joint_weights,
             period: settings.period,

@@ -116,7 +116,15 @@ impl<B: QpBackend> Controller<B> {
     /// levels when the task has several; the report counts iterations and fallbacks.
     fn solve_once(&mut self) -> Result<(), QpError> {
         if let Some(levels) = &mut self.levels {
-            return levels.solve(&self.structure, &self.p, &self.a, &self.b, &mut self.x);
+            let regularization = &self.base_regularization;
+            return levels.solve(
+                &self.structure,
+                regularization,
+                &self.p,
+                &self.a,
+                &self.b,
+                &mut self.x,
+            );
         }
         let result = match self.qp.solve(&self.p, &self.a, &self.b) {
             Ok(x) => {
@@ -223,7 +231,7 @@ impl<B: QpBackend> Controller<B> {
                     what: fault.what(),
                 })?;
         }
-        if self.damping > 0.0 {
+        if self.damping > 0.0 && self.levels.is_none() {
             self.damp_joints();
         }
         let positions = self.eval.positions();

@@ -5,3 +5,4 @@ mod fast_path;
 mod motion_limits;
 mod noalloc;
 mod priorities;
+mod task_levels;
