@@ -7,6 +7,9 @@
 //! * `chain14_soft{N}/*`: a 14-joint chain with N soft rows (positions of points on its links,
 //!   then posture rows) and joint limits; N = 25, 50, 100 gives the cost per soft row.
 //!
+//! * `panda_levels2/*`, `panda_levels3/*`: the Panda rows at 2 and 3 strict priority levels
+//!   (the lexicographic solver, whichever backend is named).
+//!
 //! Run with `cargo bench --bench tick -- --warm-up-time 1 --measurement-time 3`.
 
 use criterion::{criterion_group, criterion_main, Criterion};
@@ -22,6 +25,12 @@ use tasl::task::{Constraint, LimitSettings, Priority, Target, Task};
 const Q0: [f64; 7] = [0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.8];
 
 fn panda_task() -> Task {
+    panda_task_with_levels(|_| 1)
+}
+
+/// The Panda task with the pose (constraint 0) and each posture row (1–7) at the priority
+/// level `level(i)` gives.
+fn panda_task_with_levels(level: impl Fn(usize) -> u32) -> Task {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/urdf/panda.urdf");
     let model = RobotModel::from_file(path).expect("urdf/panda.urdf loads");
     let mut g = ExprGraph::new();
@@ -54,7 +63,8 @@ fn panda_task() -> Task {
         Priority::Soft,
         w,
     );
-    task.add_constraint(pose.unwrap()).unwrap();
+    task.add_constraint(pose.unwrap().with_level(level(0)).unwrap())
+        .unwrap();
     for (i, e) in posture.into_iter().enumerate() {
         let c = Constraint::error(
             format!("posture{}", i + 1),
@@ -64,7 +74,8 @@ fn panda_task() -> Task {
             Priority::Soft,
             w_posture,
         );
-        task.add_constraint(c.unwrap()).unwrap();
+        task.add_constraint(c.unwrap().with_level(level(i + 1)).unwrap())
+            .unwrap();
     }
     task
 }
@@ -230,6 +241,24 @@ fn throughput() {
 fn tick(c: &mut Criterion) {
     throughput();
     bench_task(c, "panda", &panda_task(), &Q0);
+    // Strict priorities (`priority N`): the same rows as 2 levels (pose; posture) and 3 levels
+    // (pose; posture of joints 1–3; posture of joints 4–7), solved as a sequence of QPs.
+    bench_task(
+        c,
+        "panda_levels2",
+        &panda_task_with_levels(|i| if i == 0 { 1 } else { 2 }),
+        &Q0,
+    );
+    bench_task(
+        c,
+        "panda_levels3",
+        &panda_task_with_levels(|i| match i {
+            0 => 1,
+            1..=3 => 2,
+            _ => 3,
+        }),
+        &Q0,
+    );
     let chain_q0: Vec<f64> = (0..14).map(|i| 0.2 + 0.05 * i as f64).collect();
     for rows in [25, 50, 100] {
         bench_task(
