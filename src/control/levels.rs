@@ -151,14 +151,14 @@ impl Levels {
             l.rows.a.fill(0.0);
         }
         for c in 0..n {
-            for idx in structure.a_colptr[c]..structure.a_colptr[c + 1] {
-                let q = structure.a_rowval[idx];
+            let span = structure.a_colptr[c]..structure.a_colptr[c + 1];
+            for (&q, &value) in structure.a_rowval[span.clone()].iter().zip(&a[span]) {
                 let target = match self.role[q] {
                     Role::HardEq(i) => &mut self.hard_eq.a[i * n + c],
                     Role::HardIneq(i) => &mut self.hard_ineq.a[i * n + c],
                     Role::Soft(k, i) => &mut self.levels[k].rows.a[i * n + c],
                 };
-                *target = a[idx];
+                *target = value;
             }
         }
         for (q, &bq) in b.iter().enumerate() {
