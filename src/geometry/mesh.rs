@@ -51,6 +51,15 @@ pub fn resolve(
     }
 }
 
+/// The candidates [`resolve`] tried, for an error message.
+pub fn tried_list(tried: &[PathBuf]) -> String {
+    tried
+        .iter()
+        .map(|p| p.display().to_string())
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
 /// Every vertex of the mesh file at `path` (all its meshes), scaled per axis.
 pub fn load_vertices(
     path: &Path,

@@ -324,11 +324,7 @@ impl Body {
                         GeometryError::MeshNotFound {
                             what: what.clone(),
                             filename: filename.clone(),
-                            tried: tried
-                                .iter()
-                                .map(|p| p.display().to_string())
-                                .collect::<Vec<_>>()
-                                .join(", "),
+                            tried: crate::geometry::mesh::tried_list(&tried),
                         }
                     })?;
                     let shown = file.display().to_string();

@@ -196,11 +196,7 @@ impl Exporter<'_> {
                             urdf: model.source().to_string(),
                             link: l.name.clone(),
                             filename: filename.clone(),
-                            tried: tried
-                                .iter()
-                                .map(|p| p.display().to_string())
-                                .collect::<Vec<_>>()
-                                .join(", "),
+                            tried: crate::geometry::mesh::tried_list(&tried),
                         })?;
                 let mut mattrs = vec![
                     ("name", asset_name.clone()),

@@ -29,12 +29,13 @@ pub const FAILURE_EVENT: &str = "solver_failure";
 /// below where a QP's numbers (squared in its objective) lose every digit.
 pub const INPUT_OUT_OF_RANGE: f64 = 1e6;
 
-/// The largest magnitude in a value (0 for an empty one).
-fn value_magnitude(value: &Value) -> f64 {
-    value.to_flat().iter().fold(
-        0.0_f64,
-        |m, x| if x.is_finite() { m.max(x.abs()) } else { m },
-    )
+/// The largest magnitude in a value, or `None` when an entry is not finite (a dropout): one
+/// pass over the sample serves both checks.
+fn finite_magnitude(value: &Value) -> Option<f64> {
+    value
+        .to_flat()
+        .iter()
+        .try_fold(0.0_f64, |m, x| x.is_finite().then(|| m.max(x.abs())))
 }
 
 /// Settings of the safety policy.
@@ -462,8 +463,9 @@ impl Stepper {
                 }
             }
             if let Some(value) = ch.pending.take() {
-                ch.dropout = !value.is_finite();
-                ch.magnitude = value_magnitude(&value);
+                let magnitude = finite_magnitude(&value);
+                ch.dropout = magnitude.is_none();
+                ch.magnitude = magnitude.unwrap_or(0.0);
                 if let (Some(est), Some(at), false) =
                     (ch.velocity.as_mut(), ch.sample_time, ch.dropout)
                 {
