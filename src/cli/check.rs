@@ -31,8 +31,9 @@ pub fn parse_set(s: &str) -> Result<(String, f64), String> {
 pub fn run(args: &CheckArgs) -> ExitCode {
     match load_task_with_package_path(&args.file, &args.set, &args.package_path) {
         Ok(t) => {
-            for w in t.warnings() {
-                eprintln!("warning: {w}");
+            // Rendered where they are, with their help (e.g. "this looks like degrees").
+            if let Some(w) = t.show_warnings(std::io::stderr().is_terminal()) {
+                eprint!("{w}");
             }
             print!("{}", summary(&t));
             ExitCode::SUCCESS

@@ -468,8 +468,8 @@ pub fn execute(args: &RunArgs) -> Result<Finished, RunError> {
     let color = std::io::stderr().is_terminal();
     let loaded = load_task_with_package_path(&args.file, &args.set, &args.package_path)
         .map_err(|d| RunError::Task(d.render(color)))?;
-    for w in loaded.warnings() {
-        eprintln!("warning: {w}");
+    if let Some(w) = loaded.show_warnings(color) {
+        eprint!("{w}");
     }
     let duration = args
         .duration
@@ -693,6 +693,17 @@ pub fn execute(args: &RunArgs) -> Result<Finished, RunError> {
     }
     let runner = Runner::new(duration);
     let ticks = runner.ticks(args.dt).map_err(RunError::Loop)?;
+    let end = runner.end_time(args.dt).map_err(RunError::Loop)?;
+    // The run keeps its period: a duration that is not a whole number of periods ends at the
+    // last tick before it, and says so.
+    let period_warning = (duration - end > 1e-9 * duration.max(1.0)).then(|| {
+        format!(
+            "duration {duration} s is not a whole number of periods of --dt {} s: the last tick \
+             is at t = {} s",
+            args.dt,
+            tasl::runtime::trace::format_number(end)
+        )
+    });
 
     std::fs::create_dir_all(&args.out).map_err(|source| RunError::Io {
         what: "creating output directory",
@@ -884,6 +895,7 @@ pub fn execute(args: &RunArgs) -> Result<Finished, RunError> {
         scene: super::run_mujoco::write_scene_record(scene_record.as_ref(), &args.out)?,
         warnings: gain_warning
             .into_iter()
+            .chain(period_warning)
             .chain(solver_size_warning(stepper.controller().backend()))
             .chain(warning_nodes.iter().flat_map(|n| n.warnings()))
             .collect(),

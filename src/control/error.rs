@@ -1,6 +1,6 @@
 //! Errors of compiling a task and of a tick.
 
-use crate::solver::QpError;
+use crate::solver::{QpError, QpStatus};
 
 /// A task that cannot be compiled. The task itself is valid (see [`crate::task`]); what can
 /// still fail is the controller's own configuration.
@@ -95,6 +95,15 @@ pub enum TickError {
         /// Current position.
         position: f64,
     },
+    /// The hard constraints cannot all hold this tick (the QP is infeasible); `constraints`
+    /// is an irreducible subset that conflicts within the joint limits.
+    #[error("hard constraints {} cannot hold together within the joint limits (QP {status})", quoted(.constraints))]
+    InfeasibleHard {
+        /// The conflicting hard constraints, each needed for the conflict.
+        constraints: Vec<String>,
+        /// The solver's verdict.
+        status: QpStatus,
+    },
     /// The QP solver failed (infeasible hard constraints, iteration limit, numerical trouble).
     #[error(transparent)]
     Qp(#[from] QpError),
@@ -113,12 +122,23 @@ impl TickError {
             TickError::InvalidInput { .. } => "invalid_input",
             TickError::NonFiniteTime { .. } => "non_finite_time",
             TickError::InfeasibleBounds { .. } => "infeasible_bounds",
+            TickError::InfeasibleHard { .. } => "infeasible_hard",
             TickError::Qp(e) => e.code(),
         }
     }
 
     /// Whether a QP was solved (and failed); false for the faults found before the solve.
     pub fn is_solver_failure(&self) -> bool {
-        matches!(self, TickError::Qp(_))
+        matches!(self, TickError::Qp(_) | TickError::InfeasibleHard { .. })
+    }
+}
+
+/// `'a'`, `'a' and 'b'`, `'a', 'b' and 'c'`.
+fn quoted(names: &[String]) -> String {
+    let q: Vec<String> = names.iter().map(|n| format!("'{n}'")).collect();
+    match q.split_last() {
+        None => String::new(),
+        Some((last, [])) => last.clone(),
+        Some((last, rest)) => format!("{} and {last}", rest.join(", ")),
     }
 }

@@ -15,6 +15,7 @@
 //! The task is valid by construction ([`crate::task`]), so compiling checks nothing about it.
 
 mod assembly;
+mod conflict;
 mod error;
 mod layout;
 mod levels;

@@ -283,6 +283,13 @@ impl Row {
 
     /// Writes this row's entries of `b` from the tick's values and tangents (table above).
     #[inline]
+    /// The rows of `b` (and of `A`) this constraint row writes.
+    pub(crate) fn b_rows(&self) -> impl Iterator<Item = usize> {
+        [self.eq_row, self.ub_row, self.lb_row]
+            .into_iter()
+            .flatten()
+    }
+
     pub(crate) fn fill_b(
         &self,
         values: &[f64],

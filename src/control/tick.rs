@@ -91,13 +91,15 @@ impl<B: QpBackend> Controller<B> {
                 Ok(()) => {}
                 Err(e) => {
                     if !self.boxes.limits_acceleration() {
-                        return Err(e.into());
+                        return Err(self.explain(e));
                     }
                     // A hard row asks for a faster change than the arm accepts: solve without
                     // the acceleration rows and rate-limit the result (as libfranka's
                     // `limitRate` does), so the command stays one the arm accepts.
                     self.boxes.write_without_acceleration(&mut self.b);
-                    self.solve_once()?;
+                    if let Err(e) = self.solve_once() {
+                        return Err(self.explain(e));
+                    }
                     self.report.rate_limited = true;
                 }
             }
@@ -118,6 +120,23 @@ impl<B: QpBackend> Controller<B> {
             solve_ns: (solved - assembled).as_nanos() as u64,
         };
         Ok(())
+    }
+
+    /// The tick error for a failed solve: an infeasible QP names the hard constraints in
+    /// conflict (see `conflict.rs`).
+    fn explain(&mut self, e: QpError) -> TickError {
+        if let QpError::Status(status) = &e {
+            if super::conflict::is_infeasible(&e) {
+                let constraints = self.conflicting_hard_constraints();
+                if !constraints.is_empty() {
+                    return TickError::InfeasibleHard {
+                        constraints,
+                        status: *status,
+                    };
+                }
+            }
+        }
+        e.into()
     }
 
     /// One solve of this tick's QP into `x`: the single weighted QP, or the strict priority

@@ -44,6 +44,8 @@ pub struct LoadedTask {
     /// Remarks that do not refuse the task (severity [`Severity::Warning`]), e.g. URDF joints
     /// without a velocity limit, each at the declaration it concerns.
     pub warnings: Vec<Diagnostic>,
+    /// The task's text, for rendering [`LoadedTask::warnings`] where they are.
+    pub source: String,
 }
 
 impl LoadedTask {
@@ -55,11 +57,28 @@ impl LoadedTask {
 
     /// The warnings rendered like errors (with miette, showing where), or `None` if there are
     /// none.
-    pub fn render_warnings(&self, source: &str, color: bool) -> Option<String> {
+    pub fn render_warnings(&self, color: bool) -> Option<String> {
         if self.warnings.is_empty() {
             return None;
         }
-        Some(Diagnostics::new(&self.path, source, self.warnings.clone()).render(color))
+        Some(self.warning_report()?.render(color))
+    }
+
+    /// The warnings with the task's text, or `None` if there are none; its `Display` is the
+    /// plain rustc-style form, for output that is not a terminal.
+    pub fn warning_report(&self) -> Option<Diagnostics> {
+        (!self.warnings.is_empty())
+            .then(|| Diagnostics::new(&self.path, &self.source, self.warnings.clone()))
+    }
+
+    /// The warnings as the command line prints them: graphical on a terminal, plain otherwise.
+    pub fn show_warnings(&self, terminal: bool) -> Option<String> {
+        let report = self.warning_report()?;
+        Some(if terminal {
+            report.render(true)
+        } else {
+            format!("{report}\n")
+        })
     }
 }
 

@@ -640,6 +640,9 @@ fn args(p: Pair<Rule>) -> Vec<Expr> {
     p.into_inner().map(expr).collect()
 }
 
+/// How a monitor compares, in "expected ..." messages.
+const MONITOR_COMPARISON: &str = "`<`, `>` or `outside`";
+
 /// What a rule means to a task author, for "expected ..." messages.
 fn rule_name(r: Rule) -> Option<&'static str> {
     Some(match r {
@@ -694,7 +697,7 @@ fn rule_name(r: Rule) -> Option<&'static str> {
         Rule::robot_initial | Rule::kw_initial => "`initial [q1, q2, ...]`",
         Rule::kw_outside => "`outside`",
         Rule::interval => "an interval `[lower, upper]`",
-        Rule::cond_lt | Rule::cond_gt | Rule::monitor_cond => "`<`, `>` or `outside`",
+        Rule::cond_lt | Rule::cond_gt | Rule::monitor_cond => MONITOR_COMPARISON,
         Rule::exit_action | Rule::event_action | Rule::kw_exit | Rule::kw_event | Rule::action => {
             "`exit` or `event`"
         }
@@ -714,6 +717,9 @@ fn syntax_error(source: &str, e: pest::error::Error<Rule>) -> Diagnostic {
         pest::error::InputLocation::Pos(p) => p,
         pest::error::InputLocation::Span((s, _)) => s,
     };
+    if let Some(d) = missing_punctuation(source, &e, pos) {
+        return d;
+    }
     let mut wanted: BTreeSet<String> = BTreeSet::new();
     let pos_at = pos;
     if let Some(attempts) = e.parse_attempts().filter(|a| a.max_position == pos) {
@@ -741,6 +747,14 @@ fn syntax_error(source: &str, e: pest::error::Error<Rule>) -> Diagnostic {
     }
     if wanted.len() > 1 {
         wanted.remove("an operator");
+    }
+    // A monitor's comparison is named as a whole; its tokens alone would repeat it.
+    let in_monitor = wanted.contains(MONITOR_COMPARISON);
+    if in_monitor {
+        // `(` would make the name before it a call: not what a monitor's author is after.
+        for t in ["`<`", "`>`", "`outside`", "`(`"] {
+            wanted.remove(t);
+        }
     }
     if wanted.iter().any(|w| w.starts_with("a constraint clause")) {
         wanted.remove("`=`");
@@ -818,10 +832,99 @@ fn syntax_error(source: &str, e: pest::error::Error<Rule>) -> Diagnostic {
             "this string has no closing `\"`",
         );
     }
-    if let Some(h) = syntax_hint(source, at) {
+    if let Some(h) = syntax_hint(source, at, in_monitor) {
         d = d.with_help(h);
     }
     d
+}
+
+/// A declaration that stopped at a missing `:` or `=` right after its name, e.g.
+/// `constraint reach error ...`. pest reports such a failure at the start of the statement
+/// (only rules are positions there; the literal after the name is a token), which would read
+/// "expected a declaration" while pointing at one. Its token attempts go further: use them.
+fn missing_punctuation(
+    source: &str,
+    e: &pest::error::Error<Rule>,
+    pos: usize,
+) -> Option<Diagnostic> {
+    let attempts = e.parse_attempts()?;
+    let at = attempts.max_position;
+    if at <= pos || at > source.len() {
+        return None;
+    }
+    let tokens: Vec<String> = attempts
+        .expected_tokens()
+        .iter()
+        .map(|t| t.to_string())
+        .filter(|t| !matches!(t.as_str(), " " | "\t" | "\r" | "\n" | "#" | "//"))
+        .collect();
+    if !matches!(tokens.as_slice(), [t] if t == ":" || t == "=") {
+        return None;
+    }
+    let [token] = tokens.as_slice() else {
+        return None;
+    };
+    let declaration = attempts.call_stacks().iter().find_map(|c| {
+        [c.deepest.get_rule().copied(), c.parent]
+            .into_iter()
+            .flatten()
+            .find_map(declaration_keyword)
+    })?;
+    // The name is the last word before the failure.
+    let before = source[..at].trim_end();
+    let name_start = before
+        .rfind(|c: char| !(c.is_alphanumeric() || c == '_'))
+        .map_or(0, |i| i + 1);
+    let name = &before[name_start..];
+    // Only `KEYWORD NAME` may stand between the statement's start and the failure.
+    let words: Vec<&str> = source[pos..at].split_whitespace().collect();
+    if name.is_empty() || words != [declaration, name] {
+        return None;
+    }
+    let found = found_text(source, at);
+    let found_msg = if found.is_empty() {
+        "the end of the file".to_string()
+    } else {
+        format!("`{found}`")
+    };
+    let example = match declaration {
+        "constraint" => format!("constraint {name}: error ..."),
+        "monitor" => format!("monitor {name}: EXPR < VALUE => exit"),
+        "input" => {
+            let types = ["scalar", "vector", "rotation", "frame", "twist", "wrench"];
+            let ty = types.iter().find(|t| **t == found).unwrap_or(&"frame");
+            format!("input {name}: {ty}")
+        }
+        "robot" => format!("robot {name} = urdf(\"arm.urdf\")"),
+        "model" => format!("model {name} = load(\"model.json\")"),
+        "let" => format!("let {name} = ..."),
+        other => format!("{other} {name} = ..."),
+    };
+    Some(
+        Diagnostic::new(
+            Code::Syntax,
+            format!("syntax error: expected `{token}` after the {declaration} name `{name}`, found {found_msg}"),
+            Span::new(before.len(), before.len()),
+            format!("`{token}` is missing here"),
+        )
+        .with_help(format!("write `{example}`")),
+    )
+}
+
+/// The keyword of a declaration rule that takes a name and then `:` or `=`.
+fn declaration_keyword(rule: Rule) -> Option<&'static str> {
+    Some(match rule {
+        Rule::constraint_decl => "constraint",
+        Rule::monitor_decl => "monitor",
+        Rule::input_decl => "input",
+        Rule::robot_decl => "robot",
+        Rule::model_decl => "model",
+        Rule::param_decl => "param",
+        Rule::const_decl => "const",
+        Rule::let_decl => "let",
+        Rule::output_decl => "output",
+        _ => return None,
+    })
 }
 
 /// The token at `at`, for "found ..." labels.
@@ -844,7 +947,7 @@ fn found_text(source: &str, at: usize) -> String {
 }
 
 /// Targeted advice for frequent slips.
-fn syntax_hint(source: &str, at: usize) -> Option<String> {
+fn syntax_hint(source: &str, at: usize, in_monitor: bool) -> Option<String> {
     let rest = source[at..].trim_start();
     let word: String = rest
         .chars()
@@ -907,6 +1010,13 @@ fn syntax_hint(source: &str, at: usize) -> Option<String> {
                 return Some(h);
             }
         }
+    }
+    if in_monitor && rest.starts_with('=') {
+        return Some(
+            "a monitor's condition is `<`, `>` or `outside [lower, upper]`; for equality, compare \
+             the difference with a tolerance: `abs(a - b) < 1e-6`"
+                .into(),
+        );
     }
     if rest.starts_with("==") {
         return Some("a target is written with a single `=`".into());

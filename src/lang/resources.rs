@@ -68,9 +68,15 @@ impl Resources for FileResources {
         dirs
     }
     fn path_note(&self) -> String {
+        // A task named without a folder has an empty parent: show where that is.
+        let shown = if self.base_dir.as_os_str().is_empty() {
+            std::env::current_dir().unwrap_or_else(|_| PathBuf::from("."))
+        } else {
+            self.base_dir.clone()
+        };
         format!(
             "paths are relative to the task file's folder ({})",
-            self.base_dir.display()
+            shown.display()
         )
     }
 }

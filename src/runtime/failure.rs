@@ -37,6 +37,8 @@ pub enum FailureReason {
     BadWeight,
     /// Joint limits and velocity bounds of a variable contradict each other.
     InfeasibleBounds,
+    /// The hard constraints cannot hold together; the message names them.
+    InfeasibleHard,
     /// A measured or integrated position is NaN or infinite.
     NonFinitePosition,
     /// The clock gave a NaN or infinite time.
@@ -57,6 +59,7 @@ impl FailureReason {
             },
             TickError::InfeasibleBounds { .. } => FailureReason::InfeasibleBounds,
             TickError::NonFiniteTime { .. } => FailureReason::NonFiniteTime,
+            TickError::InfeasibleHard { .. } => FailureReason::InfeasibleHard,
             TickError::Qp(QpError::NonFinite) => FailureReason::NonFiniteValue,
             TickError::Qp(_) => FailureReason::SolverStatus,
         }
@@ -73,6 +76,7 @@ impl FailureReason {
             FailureReason::InputOutOfRange { .. } => "input_out_of_range",
             FailureReason::BadWeight => "bad_weight",
             FailureReason::InfeasibleBounds => "infeasible_bounds",
+            FailureReason::InfeasibleHard => "infeasible_hard",
             FailureReason::NonFinitePosition => "non_finite_position",
             FailureReason::NonFiniteTime => "non_finite_time",
             FailureReason::NonFiniteCommand => "non_finite_command",

@@ -202,6 +202,12 @@ pub struct InputReplay {
     /// that replaying a row reads contiguous slices.
     cells: Vec<f64>,
     width: usize,
+    /// The file, its header and each row's line, to say where a dropout was recorded.
+    file: String,
+    columns: Vec<String>,
+    lines: Vec<usize>,
+    /// The non-finite cells, (row index, file column, the cell was empty), in row order.
+    dropouts: Vec<(usize, usize, bool)>,
 }
 
 impl InputReplay {
@@ -320,6 +326,8 @@ impl InputReplay {
             width += len;
         }
         let mut times = Vec::new();
+        let mut lines = Vec::new();
+        let mut dropouts = Vec::new();
         let mut cells = Vec::new();
         let mut parsed = vec![0.0; names.len()];
         let mut fields = Vec::with_capacity(names.len());
@@ -333,6 +341,7 @@ impl InputReplay {
             })?;
             for (c, text) in fields.iter().enumerate() {
                 parsed[c] = if text.is_empty() && c > 0 {
+                    dropouts.push((times.len(), c, true));
                     f64::NAN
                 } else {
                     text.parse::<f64>().map_err(|_| InputFileError::BadNumber {
@@ -355,7 +364,13 @@ impl InputReplay {
                     previous,
                 });
             }
+            for (c, x) in parsed.iter().enumerate().skip(1) {
+                if !x.is_finite() && !fields[c].is_empty() {
+                    dropouts.push((times.len(), c, false));
+                }
+            }
             times.push(t);
+            lines.push(line);
             for ch in &channels {
                 let values = ch.source.iter().map(|&c| parsed[c]);
                 if ch.quaternion {
@@ -376,6 +391,10 @@ impl InputReplay {
             times,
             cells,
             width,
+            file: f(),
+            columns: names.iter().map(|n| n.to_string()).collect(),
+            lines,
+            dropouts,
         })
     }
 
@@ -420,6 +439,56 @@ impl InputSource for InputReplay {
         for ch in &self.channels {
             let c = &row[ch.offset..ch.offset + ch.len];
             inputs.set_input(ch.input, self.times[r], value_from_cells(ch.ty, c));
+            if c.iter().any(|x| !x.is_finite()) {
+                if let Some(note) = self.dropout_note(r, ch) {
+                    inputs.note_input(ch.input, note);
+                }
+            }
+        }
+    }
+}
+
+impl InputReplay {
+    /// Where a channel's non-finite sample of row `r` comes from, in the file's words.
+    fn dropout_note(&self, r: usize, ch: &Channel) -> Option<String> {
+        let first = self.dropouts.partition_point(|d| d.0 < r);
+        let cells: Vec<String> = self.dropouts[first..]
+            .iter()
+            .take_while(|d| d.0 == r)
+            .filter(|d| ch.source.contains(&d.1))
+            .map(|&(_, c, empty)| {
+                let what = if empty {
+                    "empty".to_string()
+                } else {
+                    format!("`{}`", self.cell_text(r, c))
+                };
+                format!("column `{}` is {what}", self.columns[c])
+            })
+            .collect();
+        (!cells.is_empty()).then(|| {
+            format!(
+                "{} at recording time {} s ({}, line {})",
+                cells.join(", "),
+                self.times[r],
+                self.file,
+                self.lines[r]
+            )
+        })
+    }
+
+    /// A non-finite cell as written: NaN or an infinity (the parse keeps only the value).
+    fn cell_text(&self, r: usize, c: usize) -> &'static str {
+        let ch = self.channels.iter().find(|ch| ch.source.contains(&c));
+        let x = ch.and_then(|ch| {
+            let k = ch.source.iter().position(|&s| s == c)?;
+            // Quaternion channels store a rotation vector: the cell itself is not kept.
+            (!ch.quaternion).then(|| self.cells[r * self.width + ch.offset + k])
+        });
+        match x {
+            Some(x) if x == f64::INFINITY => "inf",
+            Some(x) if x == f64::NEG_INFINITY => "-inf",
+            Some(_) => "NaN",
+            None => "not finite",
         }
     }
 }

@@ -95,7 +95,21 @@ pub trait Clock {
     fn wait_next(&mut self);
 }
 
-/// Simulated time: tick k is at exactly `k·dt`, and waiting takes no time.
+/// The time of tick `k` with period `dt`: `k·dt`, without its rounding noise.
+///
+/// `1001 × 0.001` is `1.0010000000000001` in floating point. When `dt` is a whole number of
+/// nanoseconds, so is every tick time, and rounding to the nanosecond gives `1.001`.
+pub fn tick_time(k: u64, dt: f64) -> f64 {
+    let t = k as f64 * dt;
+    let ns = dt * 1e9;
+    if (ns - ns.round()).abs() < 1e-6 * ns.max(1.0) && t < 1e6 {
+        (t * 1e9).round() / 1e9
+    } else {
+        t
+    }
+}
+
+/// Simulated time: tick k is at `k·dt` ([`tick_time`]), and waiting takes no time.
 #[derive(Debug, Clone)]
 pub struct SimClock {
     dt: f64,
@@ -114,7 +128,7 @@ impl Clock for SimClock {
         self.dt
     }
     fn now(&mut self) -> f64 {
-        self.k as f64 * self.dt
+        tick_time(self.k, self.dt)
     }
     fn wait_next(&mut self) {
         self.k += 1;

@@ -75,7 +75,9 @@ pub struct Outcome {
 /// ([`StopReason::Robot`]), not an error.
 #[derive(Debug, Clone)]
 pub struct Runner {
-    /// Stop once this much time has passed (s): ticks run for `k = 0 ..= round(duration/dt)`.
+    /// Stop once this much time has passed (s): ticks run for `k = 0 ..= floor(duration/dt)`,
+    /// so the last is at `duration` when `dt` divides it and just before it otherwise
+    /// ([`Runner::end_time`]).
     pub duration: f64,
 }
 
@@ -90,11 +92,18 @@ impl Runner {
         if !(dt.is_finite() && dt > 0.0) {
             return Err(RunnerError::BadPeriod(dt));
         }
-        let steps = (self.duration / dt).round();
+        // The last tick is the last one at or before `duration` (the slack absorbs the
+        // rounding of a duration that is a whole number of periods).
+        let steps = (self.duration / dt * (1.0 + 1e-12)).floor();
         if !(steps.is_finite() && steps <= MAX_TICKS) {
             return Err(RunnerError::TooManyTicks(steps));
         }
         Ok(steps as u64 + 1)
+    }
+
+    /// The time of the last tick with period `dt` when nothing stops the run earlier.
+    pub fn end_time(&self, dt: f64) -> Result<f64, RunnerError> {
+        Ok(super::robot::tick_time(self.ticks(dt)? - 1, dt))
     }
 
     /// Runs until a stop. `robot`'s joints must be the stepper's, in the same order.

@@ -143,6 +143,9 @@ struct Channel {
     pending: Option<Value>,
     /// The newest sample was not finite.
     dropout: bool,
+    /// Where the source says the newest sample's non-finite value came from (a replay's file,
+    /// column and recording time), for the failure message.
+    dropout_note: Option<String>,
     /// The channel was stale at the last step.
     stale: bool,
     /// The largest magnitude in the newest finite sample (to name an input that is finite but
@@ -268,6 +271,7 @@ impl Stepper {
                 sample_time: None,
                 pending: None,
                 dropout: false,
+                dropout_note: None,
                 stale: false,
                 magnitude: 0.0,
                 velocity: info
@@ -334,6 +338,14 @@ impl Stepper {
         let ch = &mut self.channels[input.index()];
         ch.sample_time = Some(sample_time);
         ch.pending = Some(value);
+        ch.dropout_note = None;
+    }
+
+    /// Says where the sample just given to [`Stepper::set_input`] for `input` came from when
+    /// it is not finite (e.g. "column `goal.y` is empty at recording time 0.01 s"): the
+    /// failure message of a dropout then names it.
+    pub fn note_input(&mut self, input: InputId, note: String) {
+        self.channels[input.index()].dropout_note = Some(note);
     }
 
     /// The joint velocity command of the last step, in joint order (zero after a failure).
@@ -499,6 +511,12 @@ impl Stepper {
                     reason = FailureReason::InputDropout {
                         channel: channel.clone(),
                     };
+                    if let Some(note) = &ch.dropout_note {
+                        return Failure {
+                            reason,
+                            message: format!("{e}: {note}"),
+                        };
+                    }
                 }
             }
         }

@@ -250,6 +250,7 @@ impl<'a> Checker<'a> {
             duration: self.duration.map(|d| d.0),
             environment: self.environment,
             warnings: self.warnings,
+            source: self.source.to_string(),
         })
     }
 }

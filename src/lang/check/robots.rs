@@ -166,6 +166,28 @@ impl Checker<'_> {
                         let at = elements
                             .and_then(|e| e.get(k))
                             .map_or(init.span, |e| e.span);
+                        // Beyond a turn, and inside the limits once read as degrees: no
+                        // robot starts there, the value was typed in degrees. Refuse it.
+                        let radians = x.to_radians();
+                        if x.abs() > std::f64::consts::TAU
+                            && radians >= lo - tol
+                            && radians <= hi + tol
+                        {
+                            self.err(
+                                Diagnostic::new(
+                                    Code::BadValue,
+                                    format!(
+                                        "initial position {x} of joint '{joint}' is outside its URDF limits [{lo}, {hi}]; it looks like degrees"
+                                    ),
+                                    at,
+                                    format!("{x} rad is outside [{lo}, {hi}]"),
+                                )
+                                .with_help(format!(
+                                    "initial positions are in radians: {x}° is {radians:.4} rad; write `{radians:.4}` or `{x} * pi / 180`"
+                                )),
+                            );
+                            continue;
+                        }
                         let mut d = Diagnostic::warning(
                             Code::BadValue,
                             format!(

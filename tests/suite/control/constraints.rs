@@ -509,10 +509,93 @@ fn infeasible_hard_set_returns_error_and_zero_velocity() {
     assert!((ctl.velocities()[vx.index()] - 1.0).abs() < 1e-7);
     ctl.set_input(v_in, Value::Scalar(-1.0)).unwrap();
     let err = ctl.tick(0.001).unwrap_err();
-    assert!(matches!(err, TickError::Qp(_)), "{err}");
-    assert_eq!(err.code(), "solver_status");
+    match &err {
+        TickError::InfeasibleHard { constraints, .. } => {
+            assert_eq!(constraints, &["a", "b"], "{err}")
+        }
+        other => panic!("expected the conflicting constraints named, got {other}"),
+    }
+    assert_eq!(err.code(), "infeasible_hard");
+    assert!(err.to_string().contains("'a' and 'b'"), "{err}");
     assert!(err.is_solver_failure());
     assert_eq!(ctl.velocities(), &[0.0], "not the previous tick's command");
+}
+
+/// Of five hard constraints, three conflict (ẋ = v, ẋ = 1, and ẋ + ẏ = 1 with ẏ = 0 held
+/// apart): the named set is irreducible. With v = −1, {a, b} conflict on their own, and so do
+/// {a, sum, y0}; the deletion filter drops constraints in declaration order, so it keeps the
+/// last conflict it cannot break: checked here against every subset by brute force.
+#[test]
+fn infeasible_hard_set_names_an_irreducible_subset() {
+    let mut g = ExprGraph::new();
+    let (_vx, x) = feature(&mut g, "x", 0.0);
+    let (_vy, y) = feature(&mut g, "y", 0.0);
+    let (_vz, z) = feature(&mut g, "z", 0.0);
+    let minus_one = g.constant(-1.0);
+    let one = g.constant(1.0);
+    let zero = g.constant(0.0);
+    let w = g.constant(1.0);
+    let sum = g.add(x, y);
+    let mut task = Task::new(g, LimitSettings::default()).unwrap();
+    let specs: [(&str, Scalar, Scalar); 5] = [
+        ("a", x, minus_one),
+        ("z_free", z, one),
+        ("b", x, one),
+        ("sum", sum, one),
+        ("y0", y, zero),
+    ];
+    for (name, expr, target) in specs {
+        task.add_constraint(
+            Constraint::new(
+                name,
+                ConstraintKind::Velocity { expr: expr.into() },
+                Target::Equal(target.into()),
+                Priority::Hard,
+                w,
+            )
+            .unwrap(),
+        )
+        .unwrap();
+    }
+    let mut ctl = Controller::new(task, &ControllerSettings::default()).unwrap();
+    let err = ctl.tick(0.0).unwrap_err();
+    let TickError::InfeasibleHard { constraints, .. } = &err else {
+        panic!("expected the conflicting constraints named, got {err}");
+    };
+    // Independent check: the named set is infeasible, and each proper subset is feasible.
+    // Every constraint fixes a linear combination of (ẋ, ẏ, ż); a set is feasible iff its
+    // rows' targets are consistent, decided here by hand for these rows.
+    let feasible = |set: &[&str]| -> bool {
+        let has = |n: &str| set.contains(&n);
+        let x_values: Vec<f64> = [("a", -1.0), ("b", 1.0)]
+            .iter()
+            .filter(|(n, _)| has(n))
+            .map(|(_, v)| *v)
+            .collect();
+        if x_values.windows(2).any(|p| p[0] != p[1]) {
+            return false;
+        }
+        // ẋ + ẏ = 1 with ẏ = 0 forces ẋ = 1.
+        if has("sum") && has("y0") && x_values.iter().any(|&v| v != 1.0) {
+            return false;
+        }
+        true
+    };
+    let named: Vec<&str> = constraints.iter().map(String::as_str).collect();
+    assert!(!feasible(&named), "{named:?} is not a conflict");
+    for skip in 0..named.len() {
+        let subset: Vec<&str> = named
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| *i != skip)
+            .map(|(_, n)| *n)
+            .collect();
+        assert!(
+            feasible(&subset),
+            "{named:?} is not irreducible: {subset:?} conflicts"
+        );
+    }
+    assert!(!named.contains(&"z_free"), "{named:?}");
 }
 
 #[test]

@@ -136,7 +136,7 @@ fn check_reports_urdf_warnings_without_failing() {
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "{stderr}");
     assert!(
-        stderr.contains("warning:") && stderr.contains("swing"),
+        stderr.contains("warning[tasl::urdf]") && stderr.contains("swing"),
         "the missing velocity limit of 'swing' is reported: {stderr}"
     );
 }

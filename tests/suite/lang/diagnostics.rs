@@ -54,6 +54,26 @@ case!(
     syntax_double_equals,
     "feature s = 0\nconstraint c: error s == 1 gain 2\n"
 );
+// A `:` or `=` missing after a declaration's name points there, not at the declaration.
+case!(
+    syntax_constraint_missing_colon,
+    "feature s = 0\nconstraint reach error s gain 2\n"
+);
+case!(
+    syntax_monitor_missing_colon,
+    "feature s = 0\nmonitor done s < 1 => exit\n"
+);
+case!(syntax_input_missing_colon, "input goal vector\n");
+case!(syntax_param_missing_equals, "param k 3\nlet b = 2\n");
+// `==` (or `=`) in a monitor: its comparisons once each, and a monitor's help.
+case!(
+    syntax_monitor_double_equals,
+    "feature s = 0\nmonitor m: s == 1 => exit\n"
+);
+case!(
+    syntax_monitor_single_equals,
+    "feature s = 0\nmonitor m: s = 1 => exit\n"
+);
 // ---- names
 case!(
     unknown_variable,
@@ -340,16 +360,34 @@ fn urdf_remarks_are_warnings_at_the_robot_path() {
         format!("warning: {}", w[0]),
         "warning: <axis> of joint 'j' has no xyz attribute; using the default 1 0 0"
     );
-    let shown = t.render_warnings(src, false).expect("one warning");
+    let shown = t.render_warnings(false).expect("one warning");
     assert!(shown.contains("tasl::urdf"), "{shown}");
     assert!(shown.contains("1 warning in case.task"), "{shown}");
 }
 
-/// An initial configuration outside the URDF's limits, typed in degrees: a warning at each
-/// value, with the conversion (the controller would first bring the joints back inside).
+/// An initial configuration typed in degrees: an error at each value that lies inside the
+/// limits once read as degrees, with the conversion.
 #[test]
 fn initial_outside_limits_in_degrees() {
     let src = "robot arm = urdf(\"../../urdf/ur5e.urdf\") initial [0, -90, 90, -90, -90, 0]\n";
+    let d = load_source(
+        Path::new("case.task"),
+        src,
+        Path::new("tests/lang_fixtures"),
+        &[],
+    )
+    .expect_err("degrees are refused");
+    assert_eq!(d.len(), 4, "{d}");
+    insta::assert_snapshot!("initial_outside_limits_in_degrees", d.render(false));
+}
+
+/// Outside the limits but not degrees (a small overshoot, or a value that is outside even as
+/// degrees): a warning at the value; the controller first brings the joint back inside.
+#[test]
+fn initial_outside_limits_warns() {
+    // elbow_joint is limited to ±π: 3.3 rad is a small overshoot; 400 is outside even as
+    // degrees (6.98 rad > 2π on shoulder_lift_joint).
+    let src = "robot arm = urdf(\"../../urdf/ur5e.urdf\") initial [0, 400, 3.3, -1.57, -1.57, 0]\n";
     let t = load_source(
         Path::new("case.task"),
         src,
@@ -357,10 +395,10 @@ fn initial_outside_limits_in_degrees() {
         &[],
     )
     .unwrap_or_else(|d| panic!("{d}"));
-    assert_eq!(t.warnings().len(), 4, "{:?}", t.warnings());
+    assert_eq!(t.warnings().len(), 2, "{:?}", t.warnings());
     insta::assert_snapshot!(
-        "initial_outside_limits_in_degrees",
-        t.render_warnings(src, false).expect("warnings")
+        "initial_outside_limits_warns",
+        t.render_warnings(false).expect("warnings")
     );
     // Inside the limits: nothing.
     let ok =
