@@ -2,6 +2,7 @@
 pub mod assign;
 pub mod check;
 pub mod eval;
+pub mod fmt;
 pub mod generate;
 pub mod gripper;
 pub mod identify;

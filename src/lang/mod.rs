@@ -7,6 +7,7 @@
 pub mod ast;
 mod check;
 pub mod diagnostic;
+pub mod format;
 pub mod parser;
 mod resources;
 mod robot_bind;

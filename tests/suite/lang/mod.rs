@@ -5,6 +5,7 @@ mod check_cli;
 mod checker;
 mod diagnostics;
 mod etasl_ops;
+mod format;
 mod fuzz;
 mod limits;
 mod long_chains;
