@@ -142,7 +142,10 @@ fn the_editor_grammar_knows_every_builtin_and_keyword() {
         let name = line.trim_start_matches("| `");
         let name = &name[..name.find('(').unwrap_or(name.len())];
         if name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_') && !name.is_empty() {
-            assert!(functions.contains(&name.to_string()), "`{name}` is not highlighted");
+            assert!(
+                functions.contains(&name.to_string()),
+                "`{name}` is not highlighted"
+            );
             checked += 1;
         }
     }
@@ -152,6 +155,9 @@ fn the_editor_grammar_knows_every_builtin_and_keyword() {
     let block = &pest[start..start + pest[start..].find('}').unwrap()];
     let declarations = alternatives("declaration");
     for kw in block.split('"').skip(1).step_by(2) {
-        assert!(declarations.contains(&kw.to_string()), "`{kw}` is not highlighted");
+        assert!(
+            declarations.contains(&kw.to_string()),
+            "`{kw}` is not highlighted"
+        );
     }
 }
