@@ -4,6 +4,7 @@ mod cli;
 mod conditioning;
 mod generalization;
 mod generator;
+mod lasa;
 mod noise_group;
 mod pipeline;
 mod ppca;

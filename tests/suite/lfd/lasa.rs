@@ -1,0 +1,235 @@
+//! Leave-one-out generalization on the LASA handwriting dataset (opt-in: the dataset is not in
+//! the repository). Convert it with `scripts/lasa_to_csv.py`, then
+//! `TASL_LASA_CSV=/tmp/lasa_csv cargo test --test suite lasa -- --ignored --nocapture`.
+//!
+//! Protocol, as an outside user of `tasl learn --segments 1` / `tasl generate` would run it:
+//! for every shape and every demonstration, learn from the other six, condition on the held-out
+//! demonstration's start (ξ = 0, the origin of the relative pose: the model's mean path) or end
+//! (ξ = 1, its end relative to its start), generate 201 equally spaced ξ (the `tasl generate`
+//! default), and compare with the held-out demonstration at the same ξ of its own degree of
+//! advancement (arc length). The error is the mean Euclidean distance, in mm. A second,
+//! alignment-free figure is the mean distance from each held-out sample to the generated
+//! polyline.
+use nalgebra::Vector3;
+use std::path::PathBuf;
+use tasl::lfd::model::PositionTarget;
+use tasl::lfd::preprocess::preprocess;
+use tasl::lfd::{
+    learn, load_demonstrations, Demonstration, LatentChoice, LearnOptions, LearnedModel,
+    PreprocessOptions,
+};
+
+/// Conditioning noise of one lever.
+#[derive(Clone, Copy, Debug)]
+enum Noise {
+    /// `tasl generate`'s default (the model's σ² in position units).
+    Default,
+    /// This multiple of the model's σ² in position units.
+    Sigma2(f64),
+    /// This multiple of the training reconstruction's position MSE (`--noise residual`).
+    Residual(f64),
+}
+
+struct Lever {
+    name: String,
+    latent: LatentChoice,
+    smooth: f64,
+    noise: Noise,
+}
+
+/// Mean errors (mm) of one fold set: [ξ-aligned start, ξ-aligned end, polyline start,
+/// polyline end].
+type Errors = [f64; 4];
+
+fn shapes() -> Vec<(String, Vec<Demonstration>)> {
+    let dir = std::env::var("TASL_LASA_CSV")
+        .expect("set TASL_LASA_CSV to the output folder of scripts/lasa_to_csv.py");
+    let mut names: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.is_dir())
+        .collect();
+    names.sort();
+    names
+        .into_iter()
+        .map(|p| {
+            let demos = load_demonstrations(std::slice::from_ref(&p)).unwrap();
+            (p.file_name().unwrap().to_string_lossy().into_owned(), demos)
+        })
+        .collect()
+}
+
+/// The held-out position (relative) at ξ, interpolated linearly between its samples.
+fn at_xi(xi: &[f64], p: &[Vector3<f64>], x: f64) -> Vector3<f64> {
+    let j = xi.partition_point(|&v| v < x);
+    if j == 0 {
+        return p[0];
+    }
+    if j >= xi.len() {
+        return *p.last().unwrap();
+    }
+    let (a, b) = (xi[j - 1], xi[j]);
+    let s = if b > a { (x - a) / (b - a) } else { 1.0 };
+    p[j - 1] + (p[j] - p[j - 1]) * s
+}
+
+/// Distance from `q` to the polyline `path`.
+fn to_polyline(path: &[Vector3<f64>], q: &Vector3<f64>) -> f64 {
+    path.windows(2)
+        .map(|w| {
+            let d = w[1] - w[0];
+            let l2 = d.norm_squared();
+            let s = if l2 > 0.0 {
+                ((q - w[0]).dot(&d) / l2).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            (w[0] + d * s - q).norm()
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+fn noise_of(model: &LearnedModel, n: Noise) -> f64 {
+    match n {
+        Noise::Default => model.position_noise(),
+        Noise::Sigma2(f) => f * model.position_noise(),
+        Noise::Residual(f) => f * model.position_residual(),
+    }
+}
+
+/// Per-shape errors of one lever.
+fn evaluate(lever: &Lever, data: &[(String, Vec<Demonstration>)]) -> Vec<Errors> {
+    let options = LearnOptions {
+        latent: lever.latent,
+        preprocess: PreprocessOptions {
+            segments: 1,
+            smooth_window: lever.smooth,
+            ..PreprocessOptions::default()
+        },
+        ..LearnOptions::default()
+    };
+    let samples = 201;
+    data.iter()
+        .map(|(_, demos)| {
+            let mut e = [0.0; 4];
+            for held in 0..demos.len() {
+                let train: Vec<Demonstration> = demos
+                    .iter()
+                    .enumerate()
+                    .filter(|(i, _)| *i != held)
+                    .map(|(_, d)| d.clone())
+                    .collect();
+                let (model, _) = learn(&train, &options).unwrap();
+                let truth = preprocess(&demos[held], &options.preprocess).unwrap();
+                let tp: Vec<Vector3<f64>> = truth
+                    .signals
+                    .iter()
+                    .map(|s| Vector3::new(s[0], s[1], s[2]))
+                    .collect();
+                let end = *tp.last().unwrap();
+                let noise = noise_of(&model, lever.noise);
+                for (c, target) in [(0, (0.0, Vector3::zeros())), (1, (1.0, end))] {
+                    let t = [PositionTarget {
+                        xi: target.0,
+                        position: target.1,
+                    }];
+                    let chi = model.condition(&t, noise, None).chi;
+                    let path: Vec<Vector3<f64>> = (0..samples)
+                        .map(|k| {
+                            let xi = k as f64 / (samples - 1) as f64;
+                            model.generate(xi, &chi).position
+                        })
+                        .collect();
+                    let aligned: f64 = path
+                        .iter()
+                        .enumerate()
+                        .map(|(k, p)| {
+                            let xi = k as f64 / (samples - 1) as f64;
+                            (p - at_xi(&truth.xi, &tp, xi)).norm()
+                        })
+                        .sum::<f64>()
+                        / samples as f64;
+                    let poly: f64 = tp.iter().map(|q| to_polyline(&path, q)).sum::<f64>()
+                        / tp.len() as f64;
+                    e[c] += aligned * 1e3 / demos.len() as f64;
+                    e[2 + c] += poly * 1e3 / demos.len() as f64;
+                }
+            }
+            e
+        })
+        .collect()
+}
+
+fn mean_over(errors: &[Errors], pick: impl Fn(usize) -> bool) -> Errors {
+    let mut m = [0.0; 4];
+    let mut n = 0.0;
+    for (i, e) in errors.iter().enumerate().filter(|(i, _)| pick(*i)) {
+        let _ = i;
+        for k in 0..4 {
+            m[k] += e[k];
+        }
+        n += 1.0;
+    }
+    m.map(|v| v / n)
+}
+
+fn levers() -> Vec<Lever> {
+    let mut v = Vec::new();
+    let l = |name: &str, latent, smooth, noise| Lever {
+        name: name.to_string(),
+        latent,
+        smooth,
+        noise,
+    };
+    v.push(l("default", LatentChoice::Variance(0.95), 0.2, Noise::Default));
+    if std::env::var("TASL_LASA_LEVERS").is_err() {
+        return v;
+    }
+    v.push(l("auto", LatentChoice::HeldOut, 0.2, Noise::Default));
+    v.push(l("auto residual", LatentChoice::HeldOut, 0.2, Noise::Residual(1.0)));
+    v.push(l("0.95 residual", LatentChoice::Variance(0.95), 0.2, Noise::Residual(1.0)));
+    for m in 1..=5 {
+        v.push(l(&format!("M={m}"), LatentChoice::Fixed(m), 0.2, Noise::Default));
+        v.push(l(&format!("M={m} residual"), LatentChoice::Fixed(m), 0.2, Noise::Residual(1.0)));
+    }
+    for f in [0.0, 4.0, 16.0, 64.0] {
+        v.push(l(&format!("auto {f} sigma2"), LatentChoice::HeldOut, 0.2, Noise::Sigma2(f)));
+    }
+    for s in [0.0, 0.1, 0.4] {
+        v.push(l(&format!("auto smooth {s}"), LatentChoice::HeldOut, s, Noise::Default));
+    }
+    v
+}
+
+#[test]
+#[ignore = "needs the LASA dataset: set TASL_LASA_CSV (scripts/lasa_to_csv.py)"]
+fn lasa_leave_one_out() {
+    let data = shapes();
+    assert!(!data.is_empty(), "no shape folders in TASL_LASA_CSV");
+    println!(
+        "{:<24} {:>8} {:>8} {:>8} | {:>8} {:>8} | {:>8} {:>8}   (mm; aligned: start end mean | even/odd shapes mean | polyline start end)",
+        "lever", "start", "end", "mean", "even", "odd", "pstart", "pend"
+    );
+    for lever in levers() {
+        let per = evaluate(&lever, &data);
+        let all = mean_over(&per, |_| true);
+        let even = mean_over(&per, |i| i % 2 == 0);
+        let odd = mean_over(&per, |i| i % 2 == 1);
+        println!(
+            "{:<24} {:8.3} {:8.3} {:8.3} | {:8.3} {:8.3} | {:8.3} {:8.3}",
+            lever.name,
+            all[0],
+            all[1],
+            0.5 * (all[0] + all[1]),
+            0.5 * (even[0] + even[1]),
+            0.5 * (odd[0] + odd[1]),
+            all[2],
+            all[3]
+        );
+        if std::env::var("TASL_LASA_SHAPES").is_ok() {
+            for ((name, _), e) in data.iter().zip(&per) {
+                println!("    {name:<20} {:8.3} {:8.3} {:8.3} {:8.3}", e[0], e[1], e[2], e[3]);
+            }
+        }
+    }
+}
