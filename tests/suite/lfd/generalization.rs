@@ -63,6 +63,8 @@ struct Lever {
     smooth: f64,
     /// Conditioning noise as a multiple of the model's position noise; `None`: 0 (exact).
     noise_factor: Option<f64>,
+    /// Weight of the ξ̇ group in the fit (`tasl learn --weights xidot=W`).
+    xidot_weight: f64,
 }
 
 /// Mean path error (m) over leave-one-out folds of `demos` strokes, for several seeds.
@@ -79,6 +81,7 @@ fn loo_error(lever: &Lever, demos: usize) -> f64 {
                 smooth_window: lever.smooth,
                 ..PreprocessOptions::default()
             },
+            group_weights: [1.0, 1.0, 1.0, 1.0, lever.xidot_weight],
             ..LearnOptions::default()
         };
         for held in 0..demos {
@@ -129,8 +132,9 @@ fn levers() -> Vec<Lever> {
         latent,
         smooth,
         noise_factor,
+        xidot_weight: 1.0,
     };
-    vec![
+    let mut levers = vec![
         l(
             "mean path (no conditioning)",
             LatentChoice::Variance(0.95),
@@ -221,7 +225,19 @@ fn levers() -> Vec<Lever> {
             0.4,
             Some(1.0),
         ),
-    ]
+    ];
+    // The LASA benchmark's best-scoring group weight (tests/suite/lfd/lasa.rs).
+    for w in [0.01, 4.0] {
+        let mut lever = l(
+            "variance 0.95, xidot weight",
+            LatentChoice::Variance(0.95),
+            0.2,
+            Some(1.0),
+        );
+        lever.xidot_weight = w;
+        levers.push(lever);
+    }
+    levers
 }
 
 #[test]
@@ -230,7 +246,11 @@ fn held_out_strokes_benchmark() {
     let mut rows = Vec::new();
     for lever in levers() {
         let e = loo_error(&lever, demos);
-        println!("{:<45} {:8.3} mm", lever.name, e * 1e3);
+        println!(
+            "{:<45} {:8.3} mm",
+            format!("{} ({})", lever.name, lever.xidot_weight),
+            e * 1e3
+        );
         rows.push((lever.name, e));
     }
     let get = |name: &str| rows.iter().find(|r| r.0.starts_with(name)).unwrap().1;

@@ -35,6 +35,8 @@ struct Lever {
     latent: LatentChoice,
     smooth: f64,
     noise: Noise,
+    /// Group weights (position, orientation, force, moment, ξ̇), `tasl learn --weights`.
+    weights: [f64; 5],
 }
 
 /// Mean errors (mm) of one fold set: [ξ-aligned start, ξ-aligned end, polyline start,
@@ -106,6 +108,7 @@ fn evaluate(lever: &Lever, data: &[(String, Vec<Demonstration>)]) -> Vec<Errors>
             smooth_window: lever.smooth,
             ..PreprocessOptions::default()
         },
+        group_weights: lever.weights,
         ..LearnOptions::default()
     };
     let samples = 201;
@@ -149,8 +152,8 @@ fn evaluate(lever: &Lever, data: &[(String, Vec<Demonstration>)]) -> Vec<Errors>
                         })
                         .sum::<f64>()
                         / samples as f64;
-                    let poly: f64 = tp.iter().map(|q| to_polyline(&path, q)).sum::<f64>()
-                        / tp.len() as f64;
+                    let poly: f64 =
+                        tp.iter().map(|q| to_polyline(&path, q)).sum::<f64>() / tp.len() as f64;
                     e[c] += aligned * 1e3 / demos.len() as f64;
                     e[2 + c] += poly * 1e3 / demos.len() as f64;
                 }
@@ -163,8 +166,7 @@ fn evaluate(lever: &Lever, data: &[(String, Vec<Demonstration>)]) -> Vec<Errors>
 fn mean_over(errors: &[Errors], pick: impl Fn(usize) -> bool) -> Errors {
     let mut m = [0.0; 4];
     let mut n = 0.0;
-    for (i, e) in errors.iter().enumerate().filter(|(i, _)| pick(*i)) {
-        let _ = i;
+    for (_, e) in errors.iter().enumerate().filter(|(i, _)| pick(*i)) {
         for k in 0..4 {
             m[k] += e[k];
         }
@@ -173,6 +175,8 @@ fn mean_over(errors: &[Errors], pick: impl Fn(usize) -> bool) -> Errors {
     m.map(|v| v / n)
 }
 
+/// The levers: the default only, or with `TASL_LASA_LEVERS` set the table of
+/// docs/learning-quality.md, or with `TASL_LASA_SPEC` the given ones.
 fn levers() -> Vec<Lever> {
     let mut v = Vec::new();
     let l = |name: &str, latent, smooth, noise| Lever {
@@ -180,23 +184,90 @@ fn levers() -> Vec<Lever> {
         latent,
         smooth,
         noise,
+        weights: [1.0; 5],
     };
-    v.push(l("default", LatentChoice::Variance(0.95), 0.2, Noise::Default));
+    v.push(l(
+        "default",
+        LatentChoice::Variance(0.95),
+        0.2,
+        Noise::Default,
+    ));
+    if let Ok(spec) = std::env::var("TASL_LASA_SPEC") {
+        // `name:latent:noise:smooth:xidot_weight;...`, latent `auto`, `vF` or M; noise `d`,
+        // `sF` (F σ²) or `rF` (F residual).
+        for item in spec.split(';').filter(|s| !s.is_empty()) {
+            let f: Vec<&str> = item.split(':').collect();
+            let latent = match f[1] {
+                "auto" => LatentChoice::HeldOut,
+                t if t.starts_with('v') => LatentChoice::Variance(t[1..].parse().unwrap()),
+                t => LatentChoice::Fixed(t.parse().unwrap()),
+            };
+            let noise = match f[2] {
+                "d" => Noise::Default,
+                t if t.starts_with('s') => Noise::Sigma2(t[1..].parse().unwrap()),
+                t => Noise::Residual(t[1..].parse().unwrap()),
+            };
+            let mut lever = l(f[0], latent, f[3].parse().unwrap(), noise);
+            lever.weights[4] = f[4].parse().unwrap();
+            v.push(lever);
+        }
+        return v;
+    }
     if std::env::var("TASL_LASA_LEVERS").is_err() {
         return v;
     }
     v.push(l("auto", LatentChoice::HeldOut, 0.2, Noise::Default));
-    v.push(l("auto residual", LatentChoice::HeldOut, 0.2, Noise::Residual(1.0)));
-    v.push(l("0.95 residual", LatentChoice::Variance(0.95), 0.2, Noise::Residual(1.0)));
+    v.push(l(
+        "auto residual",
+        LatentChoice::HeldOut,
+        0.2,
+        Noise::Residual(1.0),
+    ));
+    v.push(l(
+        "0.95 residual",
+        LatentChoice::Variance(0.95),
+        0.2,
+        Noise::Residual(1.0),
+    ));
     for m in 1..=5 {
-        v.push(l(&format!("M={m}"), LatentChoice::Fixed(m), 0.2, Noise::Default));
-        v.push(l(&format!("M={m} residual"), LatentChoice::Fixed(m), 0.2, Noise::Residual(1.0)));
+        v.push(l(
+            &format!("M={m}"),
+            LatentChoice::Fixed(m),
+            0.2,
+            Noise::Default,
+        ));
+        v.push(l(
+            &format!("M={m} residual"),
+            LatentChoice::Fixed(m),
+            0.2,
+            Noise::Residual(1.0),
+        ));
     }
     for f in [0.0, 4.0, 16.0, 64.0] {
-        v.push(l(&format!("auto {f} sigma2"), LatentChoice::HeldOut, 0.2, Noise::Sigma2(f)));
+        v.push(l(
+            &format!("auto {f} sigma2"),
+            LatentChoice::HeldOut,
+            0.2,
+            Noise::Sigma2(f),
+        ));
     }
     for s in [0.0, 0.1, 0.4] {
-        v.push(l(&format!("auto smooth {s}"), LatentChoice::HeldOut, s, Noise::Default));
+        v.push(l(
+            &format!("auto smooth {s}"),
+            LatentChoice::HeldOut,
+            s,
+            Noise::Default,
+        ));
+    }
+    for w in [0.01, 0.5, 2.0, 4.0] {
+        let mut lever = l(
+            &format!("xidot weight {w}"),
+            LatentChoice::Variance(0.95),
+            0.2,
+            Noise::Default,
+        );
+        lever.weights[4] = w;
+        v.push(lever);
     }
     v
 }
@@ -207,29 +278,52 @@ fn lasa_leave_one_out() {
     let data = shapes();
     assert!(!data.is_empty(), "no shape folders in TASL_LASA_CSV");
     println!(
-        "{:<24} {:>8} {:>8} {:>8} | {:>8} {:>8} | {:>8} {:>8}   (mm; aligned: start end mean | even/odd shapes mean | polyline start end)",
-        "lever", "start", "end", "mean", "even", "odd", "pstart", "pend"
+        "{:<24} {:>7} {:>7} {:>7} {:>7} | {:>7} {:>7} {:>7} {:>7}",
+        "lever (mm)", "start", "end", "end/ev", "end/odd", "pstart", "pend", "pend/ev", "pend/od"
     );
-    for lever in levers() {
+    println!("(aligned on ξ | to the polyline; ev/odd: the even/odd half of the shapes)");
+    for (k, lever) in levers().into_iter().enumerate() {
         let per = evaluate(&lever, &data);
         let all = mean_over(&per, |_| true);
         let even = mean_over(&per, |i| i % 2 == 0);
         let odd = mean_over(&per, |i| i % 2 == 1);
         println!(
-            "{:<24} {:8.3} {:8.3} {:8.3} | {:8.3} {:8.3} | {:8.3} {:8.3}",
-            lever.name,
-            all[0],
-            all[1],
-            0.5 * (all[0] + all[1]),
-            0.5 * (even[0] + even[1]),
-            0.5 * (odd[0] + odd[1]),
-            all[2],
-            all[3]
+            "{:<24} {:7.3} {:7.3} {:7.3} {:7.3} | {:7.3} {:7.3} {:7.3} {:7.3}",
+            lever.name, all[0], all[1], even[1], odd[1], all[2], all[3], even[3], odd[3]
         );
+        if k == 0 {
+            // The default lever: conditioning on the end must beat the mean path (the start
+            // conditioning carries no information in the relative frame), on both measures.
+            assert!(all[1] < all[0] && all[3] < all[2], "{all:?}");
+        }
         if std::env::var("TASL_LASA_SHAPES").is_ok() {
             for ((name, _), e) in data.iter().zip(&per) {
-                println!("    {name:<20} {:8.3} {:8.3} {:8.3} {:8.3}", e[0], e[1], e[2], e[3]);
+                println!(
+                    "    {name:<20} {:8.3} {:8.3} {:8.3} {:8.3}",
+                    e[0], e[1], e[2], e[3]
+                );
             }
         }
     }
+}
+
+/// The two error measures' helpers against closed forms (this part runs without the dataset).
+#[test]
+fn lasa_measures_closed_forms() {
+    let xi = [0.0, 0.5, 0.5, 1.0];
+    let p = [
+        Vector3::new(0.0, 0.0, 0.0),
+        Vector3::new(1.0, 0.0, 0.0),
+        Vector3::new(1.0, 0.0, 0.0),
+        Vector3::new(1.0, 2.0, 0.0),
+    ];
+    assert!((at_xi(&xi, &p, 0.25) - Vector3::new(0.5, 0.0, 0.0)).norm() < 1e-15);
+    assert!((at_xi(&xi, &p, 0.75) - Vector3::new(1.0, 1.0, 0.0)).norm() < 1e-15);
+    assert_eq!(at_xi(&xi, &p, -1.0), p[0]);
+    assert_eq!(at_xi(&xi, &p, 2.0), p[3]);
+    // Distance to an L-shaped polyline: perpendicular foot, and a corner.
+    let path = [p[0], p[1], p[3]];
+    assert!((to_polyline(&path, &Vector3::new(0.5, 0.3, 0.0)) - 0.3).abs() < 1e-15);
+    assert!((to_polyline(&path, &Vector3::new(2.0, 1.0, 0.0)) - 1.0).abs() < 1e-15);
+    assert!((to_polyline(&path, &Vector3::new(-3.0, -4.0, 0.0)) - 5.0).abs() < 1e-15);
 }
