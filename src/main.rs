@@ -21,6 +21,8 @@ enum Command {
     Check(cli::check::CheckArgs),
     /// Rewrite task files in the canonical layout, keeping comments (`--check` to only test).
     Fmt(cli::fmt::FmtArgs),
+    /// A language server for `.task` files over stdio (diagnostics, hover, go to definition).
+    Lsp,
     /// Inspect a URDF: kinematic tree, or forward kinematics and Jacobian of a link.
     Urdf(cli::urdf::UrdfArgs),
     /// Run a task on the built-in simulated arm or a network robot; writes trace.csv and
@@ -65,6 +67,7 @@ fn main() -> ExitCode {
     match cli.command {
         Command::Check(args) => cli::check::run(&args),
         Command::Fmt(args) => cli::fmt::run(&args),
+        Command::Lsp => cli::lsp::run(),
         Command::Urdf(a) => cli::urdf::run(a),
         Command::Run(args) => cli::run::run(&args),
         Command::Sweep(args) => cli::sweep::run(&args),

@@ -7,6 +7,7 @@ pub mod generate;
 pub mod gripper;
 pub mod identify;
 pub mod learn;
+pub mod lsp;
 pub mod plot;
 pub mod realtime;
 pub mod retarget;

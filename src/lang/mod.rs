@@ -11,6 +11,7 @@ pub mod format;
 pub mod parser;
 mod resources;
 mod robot_bind;
+pub mod service;
 
 pub use check::builtins_markdown;
 pub use diagnostic::{Code, Diagnostic, Diagnostics, Severity};

@@ -9,5 +9,6 @@ mod format;
 mod fuzz;
 mod limits;
 mod long_chains;
+mod lsp;
 mod spline;
 mod wrench_diagnostics;
