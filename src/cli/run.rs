@@ -879,6 +879,7 @@ pub fn execute(args: &RunArgs) -> Result<Finished, RunError> {
         failures_by_reason: out.failures_by_reason.clone(),
         first_failure: out.first_failure.as_ref().map(|f| f.message.clone()),
         events: out.events.clone(),
+        phases: stepper.tally().phases.clone(),
         link: link.as_ref().map(LinkSession::link_summary),
         realtime: link.as_ref().and_then(LinkSession::pacing_summary),
         scene: super::run_mujoco::write_scene_record(scene_record.as_ref(), &args.out)?,

@@ -19,6 +19,7 @@ mod error;
 mod layout;
 mod levels;
 mod limits;
+mod phases;
 mod rows;
 mod tick;
 
@@ -129,6 +130,8 @@ pub struct Controller<B: QpBackend = DefaultQp> {
     solver_fallbacks: u64,
     /// The largest [`TickReport::box_projection`] since compiling.
     max_box_projection: f64,
+    /// The phase machine, when the task has phases.
+    phases: Option<phases::PhaseMachine>,
 }
 
 impl Controller<DefaultQp> {
@@ -176,6 +179,7 @@ impl<B: QpBackend> Controller<B> {
             .for_each(|r| r.shift_inequalities(structure.n_eq));
         boxes.shift_inequalities(structure.n_eq);
         let nz_row = nonzero_rows(&structure, &rows);
+        let phases = phases::PhaseMachine::new(&task, &rows, &assembled.nz, &nz_row);
         let p = regularization(&task, &layout, settings.regularization);
         let joint_weights = task
             .graph()
@@ -210,6 +214,7 @@ impl<B: QpBackend> Controller<B> {
             report: TickReport::default(),
             solver_fallbacks: 0,
             max_box_projection: 0.0,
+            phases,
             nz: assembled.nz,
             task,
             eval,
@@ -300,11 +305,44 @@ impl<B: QpBackend> Controller<B> {
 
     /// Forgets the previous command and tick time, as for a robot at rest: the next tick's
     /// acceleration rows start from zero velocity over [`ControllerSettings::period`]. Call it
-    /// when a run restarts with the same controller.
+    /// when a run restarts with the same controller. A task with phases starts again in its
+    /// initial phase.
     pub fn reset_motion(&mut self) {
         self.velocities.iter_mut().for_each(|v| *v = 0.0);
         self.x.iter_mut().for_each(|v| *v = 0.0);
         self.last_time = None;
+        if let Some(p) = &mut self.phases {
+            p.reset(&self.task);
+        }
+    }
+
+    /// The active phase (index into the task's [`Phases`](crate::task::Phases)), or `None`
+    /// when the task has no phases.
+    pub fn phase(&self) -> Option<usize> {
+        self.phases.as_ref().map(|p| p.active())
+    }
+
+    /// The name of the active phase, or `None` when the task has no phases.
+    pub fn phase_name(&self) -> Option<&str> {
+        let p = self.phases.as_ref()?.active();
+        Some(self.task.phases()?.phases[p].name.as_str())
+    }
+
+    /// Time (s) the active phase was entered; `None` without phases or before the first tick.
+    pub fn phase_entered_at(&self) -> Option<f64> {
+        self.phases.as_ref().and_then(|p| p.entered_at())
+    }
+
+    /// Whether constraint `c` (index into the task's constraints) takes part in the QP in the
+    /// active phase: always for a common constraint or a task without phases.
+    pub fn constraint_active(&self, c: usize) -> bool {
+        self.phases.as_ref().is_none_or(|p| p.constraint_on(c))
+    }
+
+    /// Whether output `o` (index into the task's outputs) is recorded in the active phase:
+    /// always for a common output or a task without phases.
+    pub fn output_active(&self, o: usize) -> bool {
+        self.phases.as_ref().is_none_or(|p| p.output_on(o))
     }
 
     /// Solves since compiling in which the fast path failed and Clarabel solved instead.

@@ -70,11 +70,15 @@ impl<B: QpBackend> Controller<B> {
     fn tick_inner(&mut self, t: f64) -> Result<(), TickError> {
         let start = Instant::now();
         self.check_state(t)?;
+        if let Some(p) = &mut self.phases {
+            p.begin_tick(t);
+        }
         self.eval.evaluate(self.task.graph(), t);
         self.report.evaluated = true;
-        let evaluated = Instant::now();
         // Monitors see this tick's values whatever the solver does.
         self.watch_monitors();
+        self.switch_phase(t);
+        let evaluated = Instant::now();
         let dt = match self.last_time {
             Some(prev) if t > prev => t - prev,
             _ => self.period,
@@ -180,6 +184,12 @@ impl<B: QpBackend> Controller<B> {
     /// Edge-triggered monitors: each fires when its value leaves its band.
     fn watch_monitors(&mut self) {
         for (k, m) in self.task.monitors().iter().enumerate() {
+            // A monitor of another phase is not watched; it starts inside its band again
+            // when its phase is entered.
+            if self.phases.as_ref().is_some_and(|p| !p.monitor_on(k)) {
+                self.monitor_inside[k] = true;
+                continue;
+            }
             let v = self.eval.scalar(m.expr);
             let inside = m.lower.is_none_or(|l| v >= l) && m.upper.is_none_or(|u| v <= u);
             if self.monitor_inside[k] && !inside {
@@ -196,6 +206,9 @@ impl<B: QpBackend> Controller<B> {
                         if let Some(e) = graph.latch_events().iter().position(|n| n == name) {
                             self.eval.relatch(graph, e);
                         }
+                        if let Some(p) = &mut self.phases {
+                            p.event(k, &self.task);
+                        }
                         self.report.events.push(name.clone())
                     }
                 }
@@ -204,10 +217,31 @@ impl<B: QpBackend> Controller<B> {
         }
     }
 
-    /// Fills `P` (slack weights), `A` and `b` from this tick's evaluation.
+    /// Takes the transition the monitors fired, if any: entering a phase evaluates the graph
+    /// again at `t` (its latches were released), a transition to `stop` ends the run.
+    fn switch_phase(&mut self, t: f64) {
+        let Some(p) = &mut self.phases else { return };
+        match p.switch(t, &self.task, &mut self.eval) {
+            super::phases::Switch::None => {}
+            super::phases::Switch::Entered => self.eval.evaluate(self.task.graph(), t),
+            super::phases::Switch::Stop(event) => {
+                if self.report.exit.is_none() {
+                    self.report.exit = Some(event);
+                }
+            }
+        }
+    }
+
+    /// Fills `P` (slack weights), `A` and `b` from this tick's evaluation. The rows of an
+    /// inactive phase's constraints are written as zero (see `phases.rs`).
     fn fill_qp(&mut self, dt: f64) -> Result<(), TickError> {
         let constraints = self.task.constraints();
+        let phases = self.phases.as_ref();
         for s in &self.slacks {
+            if phases.is_some_and(|p| !p.constraint_on(s.constraint)) {
+                self.p[s.column] = 1.0;
+                continue;
+            }
             let w = self.eval.scalar(s.weight);
             if !(w.is_finite() && w >= 0.0) {
                 return Err(TickError::BadWeight {
@@ -219,6 +253,10 @@ impl<B: QpBackend> Controller<B> {
         }
         let tangents = self.eval.tangent_data();
         for (k, nz) in self.nz.iter().enumerate() {
+            if phases.is_some_and(|p| p.nonzero_off(k)) {
+                self.a[k] = 0.0;
+                continue;
+            }
             let v = nz.value(tangents);
             if !v.is_finite() {
                 let r = &self.rows[self.nz_row[k]];
@@ -232,6 +270,10 @@ impl<B: QpBackend> Controller<B> {
         }
         let values = self.eval.value_data();
         for r in &self.rows {
+            if phases.is_some_and(|p| !p.constraint_on(r.constraint)) {
+                r.qp_rows().for_each(|q| self.b[q] = 0.0);
+                continue;
+            }
             r.fill_b(values, tangents, &mut self.b)
                 .map_err(|fault| TickError::NonFinite {
                     constraint: constraints[r.constraint].name().to_string(),

@@ -409,6 +409,29 @@ pub enum StmtKind {
         /// Default run time in seconds.
         value: Expr,
     },
+    /// `[final] phase name { ... }`: declarations active only while the phase is.
+    Phase {
+        /// Name.
+        name: Ident,
+        /// The span of `final`, if the phase is final (it may have no way out).
+        final_span: Option<Span>,
+        /// The declarations of the phase (let, constraint, monitor, output).
+        body: Vec<Stmt>,
+    },
+    /// `transition from -> to when e < c` or `transition from -> to on event`.
+    Transition {
+        /// The phase it leaves.
+        from: Ident,
+        /// The phase it enters, or `stop`.
+        to: Ident,
+        /// What fires it.
+        trigger: TransitionTrigger,
+    },
+    /// `initial phase name` (default: the first phase declared).
+    InitialPhase {
+        /// The phase the run starts in.
+        name: Ident,
+    },
     /// `environment plane normal n offset d stiffness k ...`: an obstacle of the built-in
     /// arm's compliant environment.
     Environment {
@@ -417,6 +440,20 @@ pub enum StmtKind {
         /// Its clauses.
         clauses: Vec<Spanned<EnvClause>>,
     },
+}
+
+/// What fires a phase transition.
+#[derive(Clone, Debug, PartialEq)]
+pub enum TransitionTrigger {
+    /// `when e < c` (or `>`, `outside`): a condition watched while the phase is active.
+    When {
+        /// Watched expression.
+        expr: Expr,
+        /// Condition.
+        cond: MonitorCond,
+    },
+    /// `on NAME`: a monitor event (a monitor's `event NAME`, or its name).
+    On(Ident),
 }
 
 /// The shape of an `environment` obstacle.

@@ -89,11 +89,14 @@ pub enum Code {
     Generator,
     /// A remark of the URDF loader about the robot.
     Urdf,
+    /// Phases that cannot work: an unknown or unreachable phase, a phase without an exit, a
+    /// transition that can never fire.
+    Phase,
 }
 
 impl Code {
     /// Every code, in the order of the documentation.
-    pub const ALL: [Code; 26] = [
+    pub const ALL: [Code; 27] = [
         Code::Syntax,
         Code::TooDeep,
         Code::Io,
@@ -120,6 +123,7 @@ impl Code {
         Code::Resource,
         Code::Generator,
         Code::Urdf,
+        Code::Phase,
     ];
 
     /// The printed form, `tasl::unknown_name`.
@@ -151,6 +155,7 @@ impl Code {
             Code::Resource => "tasl::resource",
             Code::Generator => "tasl::generator",
             Code::Urdf => "tasl::urdf",
+            Code::Phase => "tasl::phase",
         }
     }
 }

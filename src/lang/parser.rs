@@ -165,6 +165,8 @@ fn is_declaration_keyword(r: Rule) -> bool {
             | Rule::kw_output
             | Rule::kw_duration
             | Rule::kw_environment
+            | Rule::kw_phase
+            | Rule::kw_transition
     )
 }
 
@@ -204,6 +206,8 @@ fn is_keyword_rule(r: Rule) -> bool {
                 | Rule::kw_in_frame
                 | Rule::kw_acceleration
                 | Rule::kw_regularization
+                | Rule::kw_final
+                | Rule::kw_when
         )
 }
 
@@ -373,20 +377,7 @@ fn stmt(p: Pair<Rule>) -> Stmt {
         Rule::monitor_decl => {
             let name = ident(take(&mut it));
             let e = expr(take(&mut it));
-            let c = take(&mut it);
-            let crule = c.as_rule();
-            let cond = match crule {
-                Rule::cond_lt => MonitorCond::Below(expr(c.into_inner().next().expect("e"))),
-                Rule::cond_gt => MonitorCond::Above(expr(c.into_inner().next().expect("e"))),
-                _ => {
-                    let iv = significant(c).next().expect("interval");
-                    let mut ii = iv.into_inner();
-                    MonitorCond::Outside(
-                        expr(ii.next().expect("lower")),
-                        expr(ii.next().expect("upper")),
-                    )
-                }
-            };
+            let cond = monitor_cond(take(&mut it));
             let a = take(&mut it);
             let action = match a.as_rule() {
                 Rule::exit_action => MonitorActionAst::Exit,
@@ -454,9 +445,57 @@ fn stmt(p: Pair<Rule>) -> Stmt {
                 .collect();
             StmtKind::Environment { shape, clauses }
         }
+        Rule::phase_decl => {
+            let mut final_span = None;
+            let mut first = take(&mut it);
+            if first.as_rule() == Rule::phase_final {
+                final_span = Some(span_of(&first));
+                first = take(&mut it);
+            }
+            StmtKind::Phase {
+                name: ident(first),
+                final_span,
+                body: it.map(stmt).collect(),
+            }
+        }
+        Rule::transition_decl => {
+            let from = ident(take(&mut it));
+            let to = ident(take(&mut it));
+            let t = take(&mut it);
+            let trigger = if t.as_rule() == Rule::transition_on {
+                TransitionTrigger::On(ident(significant(t).next().expect("event name")))
+            } else {
+                let mut ti = significant(t);
+                let e = expr(ti.next().expect("watched expression"));
+                TransitionTrigger::When {
+                    expr: e,
+                    cond: monitor_cond(ti.next().expect("condition")),
+                }
+            };
+            StmtKind::Transition { from, to, trigger }
+        }
+        Rule::initial_phase_decl => StmtKind::InitialPhase {
+            name: ident(take(&mut it)),
+        },
         r => unreachable!("not a statement rule: {r:?}"),
     };
     Stmt { kind, span }
+}
+
+/// `< c`, `> c` or `outside [lo, hi]` of a monitor or a transition.
+fn monitor_cond(c: Pair<Rule>) -> MonitorCond {
+    match c.as_rule() {
+        Rule::cond_lt => MonitorCond::Below(expr(c.into_inner().next().expect("e"))),
+        Rule::cond_gt => MonitorCond::Above(expr(c.into_inner().next().expect("e"))),
+        _ => {
+            let iv = significant(c).next().expect("interval");
+            let mut ii = iv.into_inner();
+            MonitorCond::Outside(
+                expr(ii.next().expect("lower")),
+                expr(ii.next().expect("upper")),
+            )
+        }
+    }
 }
 
 fn take<'i>(it: &mut impl Iterator<Item = Pair<'i, Rule>>) -> Pair<'i, Rule> {
@@ -702,6 +741,10 @@ fn rule_name(r: Rule) -> Option<&'static str> {
             "a limits clause (position on|off, velocity on|off, margin, gain)"
         }
         Rule::on_off => "`on` or `off`",
+        Rule::transition_when | Rule::transition_on | Rule::kw_when => {
+            "`when <condition>` or `on <event>`"
+        }
+        Rule::phase_stmt => "a phase declaration (let, constraint, monitor, output)",
         Rule::array_size => "`[size]`",
         Rule::method_call | Rule::field => "`.`",
         Rule::index => "`[`",

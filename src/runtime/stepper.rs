@@ -130,6 +130,9 @@ pub struct Tally {
     pub events: BTreeMap<String, u64>,
     /// Failed steps since the last successful one.
     pub consecutive_failures: u64,
+    /// The phases entered so far, in order, with the time of the entering tick (empty for a
+    /// task without phases).
+    pub phases: Vec<super::summary::PhaseEntry>,
 }
 
 /// Watchdog state of one input channel.
@@ -583,6 +586,20 @@ impl Stepper {
             None => tally.consecutive_failures = 0,
         }
         if self.ticked {
+            // A phase entered on this tick (or the initial one, on the first).
+            if let Some(name) = self.ctrl.phase_name() {
+                let entered = self.ctrl.phase_entered_at().unwrap_or(0.0);
+                let new = tally
+                    .phases
+                    .last()
+                    .is_none_or(|e| e.phase != name || e.time_s != entered);
+                if new {
+                    tally.phases.push(super::summary::PhaseEntry {
+                        phase: name.to_string(),
+                        time_s: entered,
+                    });
+                }
+            }
             if let Some(m) = &self.ctrl.report().exit {
                 return Some(StopReason::Monitor(m.clone()));
             }

@@ -34,6 +34,10 @@ pub struct Summary {
     pub first_failure: Option<String>,
     /// How many ticks each monitor event fired on, by event name.
     pub events: BTreeMap<String, u64>,
+    /// The phases the run went through, in order, each with the time it was entered; absent
+    /// for a task without phases.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub phases: Vec<PhaseEntry>,
     /// The link to a network robot (`--robot udp://…`); absent for the simulated arm.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub link: Option<LinkSummary>,
@@ -49,6 +53,15 @@ pub struct Summary {
     /// demonstrations); absent when there are none.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub warnings: Vec<String>,
+}
+
+/// One entry of the phase sequence of a run.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PhaseEntry {
+    /// The phase's name.
+    pub phase: String,
+    /// Time of the tick that entered it (s).
+    pub time_s: f64,
 }
 
 /// First, last, smallest and largest value of a recorded series.
@@ -145,6 +158,10 @@ mod tests {
             failures_by_reason: BTreeMap::from([("stale_input".to_string(), 4)]),
             first_failure: None,
             events: BTreeMap::from([("e".to_string(), 2)]),
+            phases: vec![PhaseEntry {
+                phase: "approach".into(),
+                time_s: 0.0,
+            }],
             link: None,
             realtime: None,
             scene: BTreeMap::new(),
@@ -161,5 +178,7 @@ mod tests {
         assert_eq!(v["events"]["e"], 2);
         assert_eq!(v["failures_by_reason"]["stale_input"], 4);
         assert!(v.get("link").is_none() && v.get("realtime").is_none());
+        assert_eq!(v["phases"][0]["phase"], "approach");
+        assert_eq!(v["phases"][0]["time_s"], 0.0);
     }
 }

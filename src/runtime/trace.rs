@@ -3,7 +3,8 @@
 //! One header row, then one row per tick. Numbers are written in Rust's shortest round-trip
 //! form (scientific notation outside 1e-5 ≤ |x| < 1e15); a non-finite number is written as an
 //! empty cell, so the file never contains `NaN` or `inf`. The last column, `event`, holds
-//! the names of the events of that tick separated by `;`.
+//! the names of the events of that tick separated by `;`. A task with phases has a `phase`
+//! column before it: the phase whose rows produced the tick's command.
 
 use super::runner::{Observer, RecordError};
 use super::stepper::{Step, Stepper};
@@ -128,20 +129,37 @@ pub fn format_number(x: f64) -> String {
     }
 }
 
+/// Name of the trace column holding the active phase (tasks with phases only).
+pub const PHASE_COLUMN: &str = "phase";
+
 /// Streams the trace to a writer.
 pub struct TraceWriter<W: Write> {
     out: W,
     columns: usize,
+    /// Whether the rows have a `phase` column (before `event`).
+    phase_column: bool,
     line: String,
 }
 
 impl<W: Write> TraceWriter<W> {
     /// Write the header: `time`, the given numeric columns, then `event`.
-    pub fn new(mut out: W, columns: &[String]) -> Result<Self, TraceError> {
+    pub fn new(out: W, columns: &[String]) -> Result<Self, TraceError> {
+        Self::with_phase_column(out, columns, false)
+    }
+
+    /// Write the header: `time`, the given numeric columns, then `phase` (the active phase's
+    /// name, when `phase_column`) and `event`.
+    pub fn with_phase_column(
+        mut out: W,
+        columns: &[String],
+        phase_column: bool,
+    ) -> Result<Self, TraceError> {
         let mut seen = HashSet::new();
+        let phase = phase_column.then_some(PHASE_COLUMN);
         for c in ["time", "event"]
             .iter()
             .copied()
+            .chain(phase)
             .chain(columns.iter().map(String::as_str))
         {
             if c.contains([',', '"', '\n', '\r']) {
@@ -156,17 +174,34 @@ impl<W: Write> TraceWriter<W> {
             line.push(',');
             line.push_str(c);
         }
+        if phase_column {
+            line.push(',');
+            line.push_str(PHASE_COLUMN);
+        }
         line.push_str(",event\n");
         out.write_all(line.as_bytes())?;
         Ok(TraceWriter {
             out,
             columns: columns.len(),
+            phase_column,
             line,
         })
     }
 
     /// Write one row: time, numeric cells (same order as the header), events.
     pub fn row(&mut self, time: f64, cells: &[f64], events: &[&str]) -> Result<(), TraceError> {
+        self.row_in_phase(time, cells, None, events)
+    }
+
+    /// Write one row: time, numeric cells (same order as the header), the phase (written only
+    /// when the header has a `phase` column), events.
+    pub fn row_in_phase(
+        &mut self,
+        time: f64,
+        cells: &[f64],
+        phase: Option<&str>,
+        events: &[&str],
+    ) -> Result<(), TraceError> {
         if cells.len() != self.columns {
             return Err(TraceError::RowLength {
                 expected: self.columns,
@@ -178,6 +213,11 @@ impl<W: Write> TraceWriter<W> {
         for &c in cells {
             self.line.push(',');
             self.line.push_str(&format_number(c));
+        }
+        if self.phase_column {
+            self.line.push(',');
+            // Phase names are identifiers.
+            self.line.push_str(phase.unwrap_or(""));
         }
         self.line.push(',');
         for (i, e) in events.iter().enumerate() {
@@ -204,7 +244,8 @@ impl<W: Write> TraceWriter<W> {
 
 /// Trace columns for a run: `q.<joint>` for every joint, then `qdot.<joint>`, then every
 /// feature's value, then every feature's `.dot`, then the outputs (expanded by type; an output
-/// whose column would clash with an earlier one is written as `out.<name>`).
+/// whose column would clash with an earlier one is written as `out.<name>`). A task with
+/// phases also gets the text column `phase` before `event` ([`TraceWriter::with_phase_column`]).
 pub fn trace_columns(
     task: &crate::task::Task,
     joints: &[(String, VarId)],
@@ -218,11 +259,12 @@ pub fn trace_columns(
     // An output named like a joint/feature column (e.g. `output xi = xi`) gets an `out.`
     // prefix instead of failing the run.
     let taken: HashSet<String> = cols.iter().cloned().collect();
+    let phased = task.phases().is_some();
     for o in task.outputs() {
         let c = value_columns(&o.name, o.expr.ty());
-        if c.iter()
-            .any(|c| taken.contains(c) || c == "time" || c == "event")
-        {
+        if c.iter().any(|c| {
+            taken.contains(c) || c == "time" || c == "event" || (phased && c == PHASE_COLUMN)
+        }) {
             cols.extend(value_columns(&format!("out.{}", o.name), o.expr.ty()));
         } else {
             cols.extend(c);
@@ -251,7 +293,7 @@ impl<W: Write> TraceRecorder<W> {
         let task = stepper.controller().task();
         let columns = trace_columns(task, stepper.joints(), features);
         Ok(TraceRecorder {
-            writer: TraceWriter::new(out, &columns)?,
+            writer: TraceWriter::with_phase_column(out, &columns, task.phases().is_some())?,
             joints: stepper.joints().iter().map(|(_, v)| *v).collect(),
             features: features.iter().map(|(_, v)| *v).collect(),
             outputs: task.outputs().iter().map(|o| o.expr).collect(),
@@ -279,16 +321,19 @@ impl<W: Write> Observer for TraceRecorder<W> {
             .extend(self.features.iter().map(|v| pos[v.index()]));
         self.cells
             .extend(self.features.iter().map(|v| vel[v.index()]));
-        for &o in &self.outputs {
+        let ctrl = stepper.controller();
+        for (k, &o) in self.outputs.iter().enumerate() {
             let before = self.cells.len();
             push_value_cells(&stepper.value(o), &mut self.cells);
-            // Not evaluated this tick: empty cells rather than the last tick's values.
-            if !evaluated {
+            // Not evaluated this tick, or an output of another phase: empty cells rather
+            // than values that mean nothing now.
+            if !evaluated || !ctrl.output_active(k) {
                 self.cells[before..].iter_mut().for_each(|c| *c = f64::NAN);
             }
         }
         let events: Vec<&str> = stepper.events().collect();
-        self.writer.row(step.time, &self.cells, &events)?;
+        self.writer
+            .row_in_phase(step.time, &self.cells, ctrl.phase_name(), &events)?;
         Ok(())
     }
 }

@@ -159,6 +159,13 @@ pub enum TaskError {
         /// Upper end.
         upper: Option<f64>,
     },
+    /// The phases refer to a constraint, monitor, output or phase that does not exist, put one
+    /// item in two phases, or have no phase to start in.
+    #[error("phases: {reason}")]
+    BadPhases {
+        /// What is wrong.
+        reason: String,
+    },
 }
 
 impl TaskError {
@@ -182,6 +189,7 @@ impl TaskError {
             TaskError::BadAccelerationLimit { .. } => "bad_acceleration_limit",
             TaskError::AccelerationNotOnJoint { .. } => "acceleration_not_on_joint",
             TaskError::MonitorBand { .. } => "monitor_band",
+            TaskError::BadPhases { .. } => "bad_phases",
         }
     }
 }

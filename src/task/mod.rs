@@ -10,9 +10,11 @@
 
 mod constraint;
 mod error;
+mod phases;
 
 pub use constraint::{velocity_target_type, Constraint, ConstraintKind, Priority, Target};
 pub use error::TaskError;
+pub use phases::{Phase, PhaseTarget, Phases, Transition, PHASE_ENTRY_EVENT};
 
 use crate::expr::{AnyExpr, ExprGraph, Scalar, VarId, VarKind};
 
@@ -160,6 +162,8 @@ pub struct TaskParts {
     pub monitors: Vec<Monitor>,
     /// Outputs.
     pub outputs: Vec<Output>,
+    /// Phases (task switching), if the task has any.
+    pub phases: Option<Phases>,
 }
 
 /// A checked task, ready to compile.
@@ -171,6 +175,7 @@ pub struct Task {
     limits: LimitSettings,
     monitors: Vec<Monitor>,
     outputs: Vec<Output>,
+    phases: Option<Phases>,
 }
 
 impl Task {
@@ -184,6 +189,7 @@ impl Task {
             limits: LimitSettings::default(),
             monitors: Vec::new(),
             outputs: Vec::new(),
+            phases: None,
         };
         task.set_limits(limits)?;
         Ok(task)
@@ -204,7 +210,61 @@ impl Task {
         for o in parts.outputs {
             task.add_output(o)?;
         }
+        if let Some(p) = parts.phases {
+            task.set_phases(p)?;
+        }
         Ok(task)
+    }
+
+    /// Sets the phases, over the constraints, monitors and outputs added so far. Refused when
+    /// there is no phase, a phase index (initial, a transition's ends) or an item index is out
+    /// of range, or an item belongs to two phases. The task is unchanged on error.
+    pub fn set_phases(&mut self, phases: Phases) -> Result<(), TaskError> {
+        let bad = |reason: String| Err(TaskError::BadPhases { reason });
+        let n = phases.phases.len();
+        if n == 0 {
+            return bad("no phase is declared".into());
+        }
+        if phases.initial >= n {
+            return bad(format!("initial phase {} of {n}", phases.initial));
+        }
+        for t in &phases.transitions {
+            let to_ok = match t.to {
+                PhaseTarget::Phase(p) => p < n,
+                PhaseTarget::Stop => true,
+            };
+            if t.from >= n || !to_ok {
+                return bad(format!(
+                    "transition on '{}' to or from an unknown phase",
+                    t.event
+                ));
+            }
+        }
+        let lists: [(&str, usize, fn(&Phase) -> &Vec<usize>); 3] = [
+            ("constraint", self.constraints.len(), |p| &p.constraints),
+            ("monitor", self.monitors.len(), |p| &p.monitors),
+            ("output", self.outputs.len(), |p| &p.outputs),
+        ];
+        for (what, len, list) in lists {
+            let mut seen = vec![false; len];
+            for p in &phases.phases {
+                for &i in list(p) {
+                    if i >= len {
+                        return bad(format!("phase '{}': no {what} {i}", p.name));
+                    }
+                    if std::mem::replace(&mut seen[i], true) {
+                        return bad(format!("{what} {i} is in two phases"));
+                    }
+                }
+            }
+        }
+        self.phases = Some(phases);
+        Ok(())
+    }
+
+    /// The phases, if the task has any.
+    pub fn phases(&self) -> Option<&Phases> {
+        self.phases.as_ref()
     }
 
     /// Replaces the joint-limit settings. Refused when the margin is negative or not finite,

@@ -212,6 +212,21 @@ impl Checker<'_> {
                     var: None,
                 }));
             }
+            // Time since the active phase was entered: `time` less its value latched at
+            // the entry (∂/∂t = 1); without phases, the time since the first tick.
+            "phase_time" => {
+                let t = self.graph.time();
+                let entry = self
+                    .graph
+                    .latched_on(t.into(), crate::task::PHASE_ENTRY_EVENT);
+                let entry = entry.as_scalar().expect("a latch keeps the type");
+                let since = self.graph.sub(t, entry);
+                return Ok(Val::Expr(Tv {
+                    e: since.into(),
+                    konst: false,
+                    var: None,
+                }));
+            }
             "pi" => return Ok(konst(self.graph.constant(std::f64::consts::PI).into())),
             "inf" => return Ok(konst(self.graph.constant(f64::INFINITY).into())),
             _ => {}
@@ -504,7 +519,13 @@ impl Checker<'_> {
         }
         let k = tvs.iter().all(|t| t.konst);
         let e: Vec<AnyExpr> = tvs.iter().map(|t| t.e).collect();
-        let r = (builtin.build)(&mut self.graph, &e).ok_or(())?;
+        // Inside a phase, `initial_value` is taken again each time the phase is entered.
+        let r = match (builtin.name, self.phases.current, e.first()) {
+            ("initial_value", Some(_), Some(&a)) => {
+                self.graph.latched_on(a, crate::task::PHASE_ENTRY_EVENT)
+            }
+            _ => (builtin.build)(&mut self.graph, &e).ok_or(())?,
+        };
         Ok(with_konst(r, k))
     }
 }

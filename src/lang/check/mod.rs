@@ -8,6 +8,7 @@ pub use builtins::builtins_markdown;
 mod constraint;
 mod expr;
 mod function;
+mod phases;
 mod proximity;
 mod robots;
 mod scope;
@@ -34,7 +35,7 @@ use std::path::Path;
 const MAX_ARRAY: usize = 1000;
 
 /// Names with a fixed meaning.
-const BUILTIN_NAMES: &[&str] = &["time", "pi", "inf"];
+const BUILTIN_NAMES: &[&str] = &["time", "phase_time", "pi", "inf"];
 
 /// "a scalar", "an array of 4 scalars", ...
 fn article(ty: Type) -> String {
@@ -116,7 +117,8 @@ pub(crate) struct Checker<'a> {
     duration: Option<(f64, Span)>,
     /// The compliant environment declared with `environment`.
     environment: Option<crate::contact::Environment>,
-    constraint_names: HashMap<String, Span>,
+    /// Phases, transitions and the constraint names with their phases.
+    phases: phases::PhaseState,
     monitor_names: HashMap<String, Span>,
     /// `tare on EVENT` events, checked against the monitors' events once all are declared.
     tare_events: Vec<Ident>,
@@ -193,7 +195,7 @@ impl<'a> Checker<'a> {
             outputs: Vec::new(),
             duration: None,
             environment: None,
-            constraint_names: HashMap::new(),
+            phases: phases::PhaseState::default(),
             monitor_names: HashMap::new(),
             tare_events: Vec::new(),
             level_clauses: Vec::new(),
@@ -225,6 +227,7 @@ impl<'a> Checker<'a> {
             self.stmt(s);
         }
         self.check_overrides();
+        let phases = self.finish_phases();
         self.check_tare_events();
         self.check_priority_levels();
         if !self.diags.is_empty() {
@@ -236,6 +239,7 @@ impl<'a> Checker<'a> {
             limits: self.limits,
             monitors: self.monitors,
             outputs: self.outputs,
+            phases,
         };
         let task = Task::from_parts(self.graph, parts)
             .map_err(|e| vec![Diagnostic::global(Code::BadValue, e.to_string())])?;

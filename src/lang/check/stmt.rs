@@ -164,11 +164,7 @@ impl Checker<'_> {
                 kind_span,
                 clauses,
             } => {
-                if let Some(d) =
-                    Self::unique(&mut self.constraint_names, name, "constraint", self.source)
-                {
-                    self.err(d);
-                }
+                self.constraint_name(name);
                 let _ = self.constraint_decl(name, kind, *kind_span, clauses);
             }
             StmtKind::Bound {
@@ -214,6 +210,15 @@ impl Checker<'_> {
                     Err(()) => {}
                 }
             }
+            StmtKind::Phase {
+                name,
+                final_span,
+                body,
+            } => self.phase_decl(name, *final_span, body),
+            StmtKind::Transition { from, to, trigger } => {
+                self.transition_decl(s.span, from, to, trigger)
+            }
+            StmtKind::InitialPhase { name } => self.initial_phase_decl(s.span, name),
             StmtKind::Duration { value } => {
                 if let Some((_, prev)) = self.duration {
                     let line = self.line_of(prev);

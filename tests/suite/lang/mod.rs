@@ -8,5 +8,6 @@ mod etasl_ops;
 mod fuzz;
 mod limits;
 mod long_chains;
+mod phases;
 mod spline;
 mod wrench_diagnostics;
