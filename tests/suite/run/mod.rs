@@ -7,6 +7,7 @@ mod input_fuzz;
 mod inputs;
 mod link_stop;
 mod network;
+mod phases;
 mod readme_example;
 mod replay_quaternion;
 mod runtime;
