@@ -167,6 +167,8 @@ fn is_declaration_keyword(r: Rule) -> bool {
             | Rule::kw_environment
             | Rule::kw_phase
             | Rule::kw_transition
+            | Rule::kw_initial_phase
+            | Rule::kw_final
     )
 }
 
@@ -206,7 +208,6 @@ fn is_keyword_rule(r: Rule) -> bool {
                 | Rule::kw_in_frame
                 | Rule::kw_acceleration
                 | Rule::kw_regularization
-                | Rule::kw_final
                 | Rule::kw_when
         )
 }

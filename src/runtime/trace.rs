@@ -416,6 +416,27 @@ mod tests {
     }
 
     #[test]
+    fn the_phase_column_comes_before_the_events() {
+        let cols = vec!["q.a".to_string()];
+        let mut w = TraceWriter::with_phase_column(Vec::new(), &cols, true).unwrap();
+        w.row_in_phase(0.0, &[1.0], Some("approach"), &[]).unwrap();
+        w.row_in_phase(0.001, &[2.0], Some("press"), &["approach->press"])
+            .unwrap();
+        let text = String::from_utf8(w.finish().unwrap()).unwrap();
+        assert_eq!(
+            text,
+            "time,q.a,phase,event\n0,1,approach,\n0.001,2,press,approach->press\n"
+        );
+        let clash = vec!["phase".to_string()];
+        assert!(matches!(
+            TraceWriter::with_phase_column(Vec::new(), &clash, true),
+            Err(TraceError::DuplicateColumn(c)) if c == "phase"
+        ));
+        // Without phases the column is neither written nor reserved.
+        assert!(TraceWriter::new(Vec::new(), &clash).is_ok());
+    }
+
+    #[test]
     fn rejects_duplicate_and_bad_columns() {
         let dup = vec!["s".to_string(), "s".to_string()];
         assert!(matches!(

@@ -326,8 +326,11 @@ impl Checker<'_> {
                     span: t.from.span.join(t.to.span),
                 };
                 let before = self.monitors.len();
-                self.monitor_decl(&id, expr, cond, &MonitorActionAst::Event(None))
-                    .ok()?;
+                // The condition is watched in `from`: its `initial_value`s latch on entry.
+                self.phases.current = from;
+                let ok = self.monitor_decl(&id, expr, cond, &MonitorActionAst::Event(None));
+                self.phases.current = None;
+                ok.ok()?;
                 if let Some(f) = from {
                     self.phases.decls[f].monitors.push(before);
                 }

@@ -205,3 +205,111 @@ fn without_acceleration_limits_the_switch_jumps() {
         "the unlimited switch jumps only {jump}"
     );
 }
+
+/// Two phases whose hard velocity rows contradict each other (s rises at 1, s falls at 1): the
+/// run is feasible only if the inactive phase's rows take no part. A common monitor's event
+/// sends `down` back to `up`, and fires at the start too, where `up` has no transition on it.
+const SEESAW: &str = "feature s = 0
+monitor low: s < 0.1 => event low
+phase up { constraint rise: velocity s = 1 hard }
+phase down { constraint fall: velocity s = -1 hard
+             output falling = 1 }
+transition up -> down when s > 0.5
+transition down -> up on low
+duration 2
+";
+
+/// The seesaw by hand: explicit Euler at 1 ms, the monitors as docs/language.md says
+/// (edge-triggered, a phase's own monitor starts inside its band on entry, the switch is
+/// the firing tick's). Returns (phase name, s velocity) per tick.
+fn seesaw_by_hand(ticks: usize) -> Vec<(&'static str, f64)> {
+    let (mut s, mut up) = (0.0_f64, true);
+    let mut low_inside = true;
+    let mut high_inside = true;
+    let mut out = Vec::new();
+    for _ in 0..ticks {
+        let low_fires = low_inside && s < 0.1;
+        low_inside = s >= 0.1;
+        if up {
+            let high_fires = high_inside && s > 0.5;
+            high_inside = s <= 0.5;
+            if high_fires {
+                up = false;
+            }
+        } else if low_fires {
+            up = true;
+            high_inside = true;
+        }
+        let v = if up { 1.0 } else { -1.0 };
+        out.push((if up { "up" } else { "down" }, v));
+        s += 0.001 * v;
+    }
+    out
+}
+
+#[test]
+fn inactive_phase_rows_take_no_part_with_either_solver() {
+    use tasl::solver::{SolverKind, SolverSettings};
+    for backend in [SolverKind::Fast, SolverKind::Clarabel] {
+        let loaded = tasl::lang::load_source(Path::new("seesaw.task"), SEESAW, Path::new("."), &[])
+            .expect("loads");
+        let settings = tasl::control::ControllerSettings {
+            solver: SolverSettings {
+                backend,
+                ..SolverSettings::default()
+            },
+            ..Default::default()
+        };
+        let run = run_in_process(loaded, &settings);
+        let mut lines = run.trace.lines();
+        let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+        let col = |n: &str| header.iter().position(|h| *h == n).unwrap();
+        let (ph, sdot, falling) = (col("phase"), col("s.dot"), col("falling"));
+        let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+        let expect = seesaw_by_hand(rows.len());
+        let mut switches = 0;
+        for (i, (r, (phase, v))) in rows.iter().zip(&expect).enumerate() {
+            assert_eq!(r[ph], *phase, "{backend:?} row {i}");
+            let got: f64 = r[sdot].parse().unwrap();
+            assert!(
+                (got - v).abs() < 1e-6,
+                "{backend:?} row {i}: ṡ {got}, want {v}"
+            );
+            assert_eq!(r[falling].is_empty(), *phase == "up", "{backend:?} row {i}");
+            switches += usize::from(i > 0 && expect[i - 1].0 != *phase);
+        }
+        assert!(switches >= 4, "only {switches} switches");
+        assert_eq!(run.stop, "duration");
+    }
+}
+
+/// A tick allocates nothing with phases either, the switching ticks aside (a firing monitor
+/// names its event).
+#[test]
+fn phased_ticks_do_not_allocate() {
+    use crate::alloc_count::{ALLOCATIONS, COUNTING};
+    let loaded = tasl::lang::load_source(Path::new("seesaw.task"), SEESAW, Path::new("."), &[])
+        .expect("loads");
+    let mut ctl = tasl::control::Controller::new(loaded.task, &Default::default()).unwrap();
+    ctl.tick(0.0).unwrap();
+    ctl.integrate(1e-3);
+    let (mut quiet, mut switches) = (0, 0);
+    for k in 1..2000 {
+        let before = ALLOCATIONS.with(|n| n.get());
+        COUNTING.with(|c| c.set(true));
+        let events = ctl.tick(k as f64 * 1e-3).unwrap().events.len();
+        COUNTING.with(|c| c.set(false));
+        let n = ALLOCATIONS.with(|n| n.get()) - before;
+        if events == 0 {
+            assert_eq!(n, 0, "tick {k} allocated {n} times without an event");
+            quiet += 1;
+        } else {
+            switches += 1;
+        }
+        ctl.integrate(1e-3);
+    }
+    assert!(
+        switches >= 4 && quiet > 1900,
+        "{switches} switches, {quiet} quiet ticks"
+    );
+}
