@@ -448,9 +448,9 @@ pub enum TransitionTrigger {
     /// `when e < c` (or `>`, `outside`): a condition watched while the phase is active.
     When {
         /// Watched expression.
-        expr: Expr,
+        expr: Box<Expr>,
         /// Condition.
-        cond: MonitorCond,
+        cond: Box<MonitorCond>,
     },
     /// `on NAME`: a monitor event (a monitor's `event NAME`, or its name).
     On(Ident),

@@ -469,8 +469,8 @@ fn stmt(p: Pair<Rule>) -> Stmt {
                 let mut ti = significant(t);
                 let e = expr(ti.next().expect("watched expression"));
                 TransitionTrigger::When {
-                    expr: e,
-                    cond: monitor_cond(ti.next().expect("condition")),
+                    expr: Box::new(e),
+                    cond: Box::new(monitor_cond(ti.next().expect("condition"))),
                 }
             };
             StmtKind::Transition { from, to, trigger }

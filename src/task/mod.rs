@@ -166,6 +166,9 @@ pub struct TaskParts {
     pub phases: Option<Phases>,
 }
 
+/// The list of one kind of item (constraints, monitors, outputs) of a phase.
+type PhaseItems = fn(&Phase) -> &Vec<usize>;
+
 /// A checked task, ready to compile.
 #[derive(Clone, Debug)]
 pub struct Task {
@@ -240,7 +243,7 @@ impl Task {
                 ));
             }
         }
-        let lists: [(&str, usize, fn(&Phase) -> &Vec<usize>); 3] = [
+        let lists: [(&str, usize, PhaseItems); 3] = [
             ("constraint", self.constraints.len(), |p| &p.constraints),
             ("monitor", self.monitors.len(), |p| &p.monitors),
             ("output", self.outputs.len(), |p| &p.outputs),

@@ -420,10 +420,9 @@ impl Checker<'_> {
             }
         }
         let initial_name = self.phases.decls[initial].name.name.clone();
-        for p in 0..n {
-            let d = &self.phases.decls[p];
-            let name = d.name.clone();
-            if !reached[p] {
+        for (p, &is_reached) in reached.iter().enumerate() {
+            let name = self.phases.decls[p].name.clone();
+            if !is_reached {
                 let entering: Vec<String> = transitions
                     .iter()
                     .filter(|(t, _)| t.to == PhaseTarget::Phase(p))
