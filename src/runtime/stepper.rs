@@ -587,8 +587,9 @@ impl Stepper {
         }
         if self.ticked {
             // A phase entered on this tick (or the initial one, on the first).
-            if let Some(name) = self.ctrl.phase_name() {
-                let entered = self.ctrl.phase_entered_at().unwrap_or(0.0);
+            if let (Some(name), Some(entered)) =
+                (self.ctrl.phase_name(), self.ctrl.phase_entered_at())
+            {
                 let new = tally
                     .phases
                     .last()
