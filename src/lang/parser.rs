@@ -862,10 +862,47 @@ fn syntax_error(source: &str, e: pest::error::Error<Rule>) -> Diagnostic {
             "this string has no closing `\"`",
         );
     }
-    if let Some(h) = syntax_hint(source, at) {
+    if let Some(h) = syntax_hint(source, at).or_else(|| phase_body_hint(source, at)) {
         d = d.with_help(h);
     }
     d
+}
+
+/// A declaration a phase body cannot hold, written inside one (an unclosed `{` before it).
+fn phase_body_hint(source: &str, at: usize) -> Option<String> {
+    let before = &source[..at];
+    let code: String = before
+        .lines()
+        .map(|l| l.split('#').next().unwrap_or(""))
+        .collect();
+    if code.matches('{').count() <= code.matches('}').count() {
+        return None;
+    }
+    let word: String = source[at..]
+        .trim_start()
+        .chars()
+        .take_while(|c| c.is_alphanumeric() || *c == '_')
+        .collect();
+    let common_only = [
+        "robot",
+        "model",
+        "param",
+        "const",
+        "input",
+        "feature",
+        "bound",
+        "limits",
+        "duration",
+        "environment",
+        "phase",
+        "transition",
+        "initial",
+    ];
+    common_only.contains(&word.as_str()).then(|| {
+        format!(
+            "a phase holds only let, constraint, monitor and output declarations; write `{word}` outside the phase (it is then common to all phases)"
+        )
+    })
 }
 
 /// The token at `at`, for "found ..." labels.

@@ -137,6 +137,24 @@ transition approach -> stop when s > 0.9
 "
 );
 
+case!(
+    bound_inside_a_phase,
+    "feature s = 0
+phase a {
+    bound velocity s in [0, 1]
+    constraint c: error s gain 1
+}
+transition a -> stop when s > 1
+"
+);
+case!(
+    transition_without_trigger,
+    "feature s = 0
+phase a { constraint c: error s gain 1 }
+transition a -> stop s > 1
+"
+);
+
 /// The codes of the phase-machine errors are `tasl::phase`, clashes `tasl::duplicate`.
 #[test]
 fn phase_errors_have_their_codes() {
