@@ -77,6 +77,7 @@ const STATEMENT_KEYWORDS: &[&str] = &[
     "phase",
     "transition",
     "initial",
+    "final",
 ];
 
 /// Lexes one line; `None` when the line has a character the language does not have or an

@@ -165,6 +165,10 @@ fn is_declaration_keyword(r: Rule) -> bool {
             | Rule::kw_output
             | Rule::kw_duration
             | Rule::kw_environment
+            | Rule::kw_phase
+            | Rule::kw_transition
+            | Rule::kw_initial_phase
+            | Rule::kw_final
     )
 }
 
@@ -204,6 +208,7 @@ fn is_keyword_rule(r: Rule) -> bool {
                 | Rule::kw_in_frame
                 | Rule::kw_acceleration
                 | Rule::kw_regularization
+                | Rule::kw_when
         )
 }
 
@@ -373,20 +378,7 @@ fn stmt(p: Pair<Rule>) -> Stmt {
         Rule::monitor_decl => {
             let name = ident(take(&mut it));
             let e = expr(take(&mut it));
-            let c = take(&mut it);
-            let crule = c.as_rule();
-            let cond = match crule {
-                Rule::cond_lt => MonitorCond::Below(expr(c.into_inner().next().expect("e"))),
-                Rule::cond_gt => MonitorCond::Above(expr(c.into_inner().next().expect("e"))),
-                _ => {
-                    let iv = significant(c).next().expect("interval");
-                    let mut ii = iv.into_inner();
-                    MonitorCond::Outside(
-                        expr(ii.next().expect("lower")),
-                        expr(ii.next().expect("upper")),
-                    )
-                }
-            };
+            let cond = monitor_cond(take(&mut it));
             let a = take(&mut it);
             let action = match a.as_rule() {
                 Rule::exit_action => MonitorActionAst::Exit,
@@ -454,9 +446,57 @@ fn stmt(p: Pair<Rule>) -> Stmt {
                 .collect();
             StmtKind::Environment { shape, clauses }
         }
+        Rule::phase_decl => {
+            let mut final_span = None;
+            let mut first = take(&mut it);
+            if first.as_rule() == Rule::phase_final {
+                final_span = Some(span_of(&first));
+                first = take(&mut it);
+            }
+            StmtKind::Phase {
+                name: ident(first),
+                final_span,
+                body: it.map(stmt).collect(),
+            }
+        }
+        Rule::transition_decl => {
+            let from = ident(take(&mut it));
+            let to = ident(take(&mut it));
+            let t = take(&mut it);
+            let trigger = if t.as_rule() == Rule::transition_on {
+                TransitionTrigger::On(ident(significant(t).next().expect("event name")))
+            } else {
+                let mut ti = significant(t);
+                let e = expr(ti.next().expect("watched expression"));
+                TransitionTrigger::When {
+                    expr: Box::new(e),
+                    cond: Box::new(monitor_cond(ti.next().expect("condition"))),
+                }
+            };
+            StmtKind::Transition { from, to, trigger }
+        }
+        Rule::initial_phase_decl => StmtKind::InitialPhase {
+            name: ident(take(&mut it)),
+        },
         r => unreachable!("not a statement rule: {r:?}"),
     };
     Stmt { kind, span }
+}
+
+/// `< c`, `> c` or `outside [lo, hi]` of a monitor or a transition.
+fn monitor_cond(c: Pair<Rule>) -> MonitorCond {
+    match c.as_rule() {
+        Rule::cond_lt => MonitorCond::Below(expr(c.into_inner().next().expect("e"))),
+        Rule::cond_gt => MonitorCond::Above(expr(c.into_inner().next().expect("e"))),
+        _ => {
+            let iv = significant(c).next().expect("interval");
+            let mut ii = iv.into_inner();
+            MonitorCond::Outside(
+                expr(ii.next().expect("lower")),
+                expr(ii.next().expect("upper")),
+            )
+        }
+    }
 }
 
 fn take<'i>(it: &mut impl Iterator<Item = Pair<'i, Rule>>) -> Pair<'i, Rule> {
@@ -705,6 +745,10 @@ fn rule_name(r: Rule) -> Option<&'static str> {
             "a limits clause (position on|off, velocity on|off, margin, gain)"
         }
         Rule::on_off => "`on` or `off`",
+        Rule::transition_when | Rule::transition_on | Rule::kw_when => {
+            "`when <condition>` or `on <event>`"
+        }
+        Rule::phase_stmt => "a phase declaration (let, constraint, monitor, output)",
         Rule::array_size => "`[size]`",
         Rule::method_call | Rule::field => "`.`",
         Rule::index => "`[`",
@@ -832,7 +876,7 @@ fn syntax_error(source: &str, e: pest::error::Error<Rule>) -> Diagnostic {
             "this string has no closing `\"`",
         );
     }
-    if let Some(h) = syntax_hint(source, at, in_monitor) {
+    if let Some(h) = syntax_hint(source, at, in_monitor).or_else(|| phase_body_hint(source, at)) {
         d = d.with_help(h);
     }
     d
@@ -924,6 +968,43 @@ fn declaration_keyword(rule: Rule) -> Option<&'static str> {
         Rule::let_decl => "let",
         Rule::output_decl => "output",
         _ => return None,
+    })
+}
+
+/// A declaration a phase body cannot hold, written inside one (an unclosed `{` before it).
+fn phase_body_hint(source: &str, at: usize) -> Option<String> {
+    let before = &source[..at];
+    let code: String = before
+        .lines()
+        .map(|l| l.split('#').next().unwrap_or(""))
+        .collect();
+    if code.matches('{').count() <= code.matches('}').count() {
+        return None;
+    }
+    let word: String = source[at..]
+        .trim_start()
+        .chars()
+        .take_while(|c| c.is_alphanumeric() || *c == '_')
+        .collect();
+    let common_only = [
+        "robot",
+        "model",
+        "param",
+        "const",
+        "input",
+        "feature",
+        "bound",
+        "limits",
+        "duration",
+        "environment",
+        "phase",
+        "transition",
+        "initial",
+    ];
+    common_only.contains(&word.as_str()).then(|| {
+        format!(
+            "a phase holds only let, constraint, monitor and output declarations; write `{word}` outside the phase (it is then common to all phases)"
+        )
     })
 }
 

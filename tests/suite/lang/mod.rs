@@ -10,5 +10,6 @@ mod fuzz;
 mod limits;
 mod long_chains;
 mod lsp;
+mod phases;
 mod spline;
 mod wrench_diagnostics;
