@@ -37,17 +37,42 @@ pub enum InputError {
     },
 }
 
+/// A run of consecutive columns `start..end` a node depends on; its derivatives for these
+/// columns are stored from slot `slot` on (a node's slots count its columns in order).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct ColRange {
+    start: u32,
+    end: u32,
+    slot: u32,
+}
+
 /// Values and derivatives of a graph's nodes, recomputed by [`Evaluator::evaluate`].
+///
+/// Storage follows the structure, not nodes × columns: a node stores derivatives only for
+/// the columns it structurally depends on, and a column it does not depend on reads a shared
+/// zero block. The derivatives of a node that is not a root are needed only until its last
+/// consumer has been evaluated, so its storage is reused by later nodes (a serial chain of n
+/// links then needs O(n) numbers, not O(n²)); only the roots' derivatives can be read after
+/// [`evaluate`](Self::evaluate). Values are kept for every node.
 #[derive(Clone, Debug)]
 pub struct Evaluator {
     nvars: usize,
     ncols: usize,
     order: Vec<u32>,
     voff: Vec<usize>,
+    /// Start of each node's derivative block in `tangents`.
     toff: Vec<usize>,
-    dep_range: Vec<Range<usize>>,
-    deps: Vec<u32>,
+    /// Length of each node's derivative block (slots × tangent length).
+    tlen: Vec<usize>,
+    /// Each node's column runs, in `col_ranges`.
+    col_span: Vec<Range<usize>>,
+    col_ranges: Vec<ColRange>,
+    /// Whether a node's derivatives survive the evaluation (roots, variables and time).
+    retained: Vec<bool>,
+    /// What the derivatives would take without reuse: the structural nonzeros' numbers.
+    structural_len: usize,
     values: Vec<f64>,
+    /// The zero block (`0..zero_len`) followed by the nodes' blocks.
     tangents: Vec<f64>,
     positions: Vec<f64>,
     input_voff: Vec<usize>,
@@ -86,46 +111,131 @@ fn refs<const N: usize>(operands: &[ExprId]) -> [&ExprId; N] {
     std::array::from_fn(|k| &operands[k])
 }
 
-fn merge_sorted(a: &[u32], b: &[u32], out: &mut Vec<u32>) {
+/// A node's own (slot, column) pairs, in order.
+#[inline(always)]
+fn own_cols(ranges: &[ColRange]) -> impl Iterator<Item = (usize, usize)> + '_ {
+    ranges
+        .iter()
+        .flat_map(|r| r.start as usize..r.end as usize)
+        .enumerate()
+}
+
+/// The slot of column `c` in a node's runs, if the node depends on it.
+#[inline(always)]
+fn slot_of(ranges: &[ColRange], c: usize) -> Option<usize> {
+    // Runs are few (one per branch of a kinematic tree, plus time): a scan beats a search.
+    for r in ranges {
+        if c < r.start as usize {
+            return None;
+        }
+        if c < r.end as usize {
+            return Some(r.slot as usize + c - r.start as usize);
+        }
+    }
+    None
+}
+
+/// The union of two sorted lists of disjoint, non-adjacent runs (`slot` is filled later).
+fn merge_runs(a: &[ColRange], b: &[ColRange], out: &mut Vec<ColRange>) {
+    out.clear();
     let (mut i, mut j) = (0, 0);
     while i < a.len() || j < b.len() {
         let next = match (a.get(i), b.get(j)) {
-            (Some(&x), Some(&y)) if x == y => {
+            (Some(x), Some(y)) if x.start <= y.start => {
                 i += 1;
-                j += 1;
-                x
+                *x
             }
-            (Some(&x), Some(&y)) if x < y => {
+            (_, Some(y)) => {
+                j += 1;
+                *y
+            }
+            (Some(x), None) => {
                 i += 1;
-                x
-            }
-            (Some(_), Some(&y)) => {
-                j += 1;
-                y
-            }
-            (Some(&x), None) => {
-                i += 1;
-                x
-            }
-            (None, Some(&y)) => {
-                j += 1;
-                y
+                *x
             }
             (None, None) => unreachable!(),
         };
-        out.push(next);
+        match out.last_mut() {
+            Some(last) if next.start <= last.end => last.end = last.end.max(next.end),
+            _ => out.push(next),
+        }
+    }
+}
+
+/// Runs of a sorted, deduplicated column list.
+fn runs_of(cols: &[u32], out: &mut Vec<ColRange>) {
+    out.clear();
+    for &c in cols {
+        match out.last_mut() {
+            Some(last) if last.end == c => last.end += 1,
+            _ => out.push(ColRange {
+                start: c,
+                end: c + 1,
+                slot: 0,
+            }),
+        }
+    }
+}
+
+/// First-fit placement of derivative blocks whose lifetimes are known in advance.
+struct BlockPlanner {
+    /// Free blocks (start, len), sorted by start, never adjacent.
+    free: Vec<(usize, usize)>,
+    top: usize,
+}
+
+impl BlockPlanner {
+    fn alloc(&mut self, len: usize) -> usize {
+        if let Some(k) = self.free.iter().position(|&(_, l)| l >= len) {
+            let (start, l) = self.free[k];
+            if l == len {
+                self.free.remove(k);
+            } else {
+                self.free[k] = (start + len, l - len);
+            }
+            return start;
+        }
+        // Grow the last free block if it ends at the top, else take fresh space.
+        match self.free.last() {
+            Some(&(start, l)) if start + l == self.top => {
+                self.free.pop();
+                self.top = start + len;
+                start
+            }
+            _ => {
+                self.top += len;
+                self.top - len
+            }
+        }
+    }
+
+    fn release(&mut self, start: usize, len: usize) {
+        let k = self.free.partition_point(|&(s, _)| s < start);
+        self.free.insert(k, (start, len));
+        // Coalesce with the next, then with the previous block.
+        if k + 1 < self.free.len() && start + len == self.free[k + 1].0 {
+            self.free[k].1 += self.free[k + 1].1;
+            self.free.remove(k + 1);
+        }
+        if k > 0 && self.free[k - 1].0 + self.free[k - 1].1 == start {
+            self.free[k - 1].1 += self.free[k].1;
+            self.free.remove(k);
+        }
     }
 }
 
 impl Evaluator {
-    /// An evaluator for the nodes `roots` depend on. Nodes outside that set are never computed.
+    /// An evaluator for the nodes `roots` depend on. Nodes outside that set are never
+    /// computed, and only the roots' derivatives are kept after an evaluation.
     pub fn new(graph: &ExprGraph, roots: &[ExprId]) -> Evaluator {
         let n = graph.nodes.len();
         let nvars = graph.variables.len();
         let ncols = nvars + 1;
         let mut needed = vec![false; n];
+        let mut retained = vec![false; n];
         for r in roots {
             needed[r.index()] = true;
+            retained[r.index()] = true;
         }
         for i in (0..n).rev() {
             if needed[i] {
@@ -134,57 +244,100 @@ impl Evaluator {
                 }
             }
         }
-        // One extra offset at the end, so every node's storage is `off[i]..off[i + 1]`.
+        // One extra offset at the end, so every node's values are `voff[i]..voff[i + 1]`.
         let mut voff = Vec::with_capacity(n + 1);
-        let mut toff = Vec::with_capacity(n + 1);
-        let (mut vsum, mut tsum) = (0, 0);
+        let mut vsum = 0;
+        let tangent_len = |node: &super::graph::Entry| match node.op {
+            Op::Node(k) => {
+                let l = &graph.user_node(k).layout;
+                (l.output_value_len(), l.output_tangent_len())
+            }
+            _ => (node.ty.value_len(), node.ty.tangent_len()),
+        };
+        let mut zero_len = 1;
         for node in &graph.nodes {
             voff.push(vsum);
-            toff.push(tsum);
-            let (vl, tl) = match node.op {
-                Op::Node(k) => {
-                    let l = &graph.user_node(k).layout;
-                    (l.output_value_len(), l.output_tangent_len())
-                }
-                _ => (node.ty.value_len(), node.ty.tangent_len()),
-            };
+            let (vl, tl) = tangent_len(node);
             vsum += vl;
-            tsum += tl * ncols;
+            zero_len = zero_len.max(tl);
         }
         voff.push(vsum);
-        toff.push(tsum);
-        // Structural dependencies, children before parents.
-        let mut dep_range: Vec<Range<usize>> = Vec::with_capacity(n);
-        let mut deps: Vec<u32> = Vec::new();
-        let (mut tmp, mut merged) = (Vec::new(), Vec::new());
+        // Structural dependencies of the needed nodes, children before parents.
+        let mut col_span: Vec<Range<usize>> = vec![0..0; n];
+        let mut col_ranges: Vec<ColRange> = Vec::new();
+        let mut tlen = vec![0; n];
+        let (mut tmp, mut merged, mut cols) = (Vec::new(), Vec::new(), Vec::new());
         for (i, node) in graph.nodes.iter().enumerate() {
+            if !needed[i] {
+                continue;
+            }
             tmp.clear();
             match &node.op {
-                Op::Var(v) => tmp.push(v.0),
-                Op::Time => tmp.push(nvars as u32),
+                Op::Var(v) => runs_of(&[v.0], &mut tmp),
+                Op::Time => runs_of(&[nvars as u32], &mut tmp),
                 Op::Input(k) => {
                     let info = &graph.inputs[k.index()];
-                    tmp.extend(info.jacobian_vars.iter().map(|v| v.0));
+                    cols.clear();
+                    cols.extend(info.jacobian_vars.iter().map(|v| v.0));
                     if info.has_time_derivative {
-                        tmp.push(nvars as u32);
+                        cols.push(nvars as u32);
                     }
-                    tmp.sort_unstable();
-                    tmp.dedup();
+                    cols.sort_unstable();
+                    cols.dedup();
+                    runs_of(&cols, &mut tmp);
                 }
                 op => {
                     // The union of the differentiated operands' columns.
                     for c in op.differentiated(graph.operands(ExprId(i as u32))) {
-                        let r: Range<usize> = dep_range[c.index()].clone();
-                        merged.clear();
-                        merge_sorted(&tmp, &deps[r], &mut merged);
+                        merge_runs(&tmp, &col_ranges[col_span[c.index()].clone()], &mut merged);
                         std::mem::swap(&mut tmp, &mut merged);
                     }
                 }
             }
-            let start = deps.len();
-            deps.extend_from_slice(&tmp);
-            dep_range.push(start..deps.len());
+            let mut slot = 0;
+            for r in &mut tmp {
+                r.slot = slot;
+                slot += r.end - r.start;
+            }
+            let start = col_ranges.len();
+            col_ranges.extend_from_slice(&tmp);
+            col_span[i] = start..col_ranges.len();
+            tlen[i] = slot as usize * tangent_len(node).1;
+            // A variable's or time's unit derivative is written once, so it is never reused.
+            if matches!(node.op, Op::Var(_) | Op::Time) {
+                retained[i] = true;
+            }
         }
+        let order: Vec<u32> = (0..n as u32).filter(|&i| needed[i as usize]).collect();
+        // Place the blocks: a block is freed after its last consumer is evaluated.
+        let mut last_use = vec![usize::MAX; n];
+        for &i in &order {
+            for c in graph.operands(ExprId(i)) {
+                last_use[c.index()] = i as usize;
+            }
+        }
+        let mut planner = BlockPlanner {
+            free: Vec::new(),
+            top: zero_len,
+        };
+        let mut toff = vec![zero_len; n];
+        let mut structural_len = 0;
+        for &i in &order {
+            let i = i as usize;
+            structural_len += tlen[i];
+            if tlen[i] > 0 {
+                toff[i] = planner.alloc(tlen[i]);
+            }
+            let operands = graph.operands(ExprId(i as u32));
+            for (k, c) in operands.iter().enumerate() {
+                let c = c.index();
+                let first = !operands[..k].iter().any(|o| o.index() == c);
+                if first && last_use[c] == i && !retained[c] && tlen[c] > 0 {
+                    planner.release(toff[c], tlen[c]);
+                }
+            }
+        }
+        let tsum = planner.top;
         let mut input_voff = Vec::new();
         let mut input_toff = Vec::new();
         let (mut iv, mut it) = (0, 0);
@@ -204,11 +357,14 @@ impl Evaluator {
         let mut ev = Evaluator {
             nvars,
             ncols,
-            order: (0..n as u32).filter(|&i| needed[i as usize]).collect(),
+            order,
             voff,
             toff,
-            dep_range,
-            deps,
+            tlen,
+            col_span,
+            col_ranges,
+            retained,
+            structural_len,
             values: vec![0.0; vsum],
             tangents: vec![0.0; tsum],
             positions: graph.variables.iter().map(|v| v.initial).collect(),
@@ -235,8 +391,7 @@ impl Evaluator {
                         ev.values[ev.voff[i] + k] = f64::from_bits(*bits);
                     }
                 }
-                Op::Var(v) => ev.tangents[ev.toff[i] + v.index()] = 1.0,
-                Op::Time => ev.tangents[ev.toff[i] + nvars] = 1.0,
+                Op::Var(_) | Op::Time if needed[i] => ev.tangents[ev.toff[i]] = 1.0,
                 _ => {}
             }
         }
@@ -346,22 +501,51 @@ impl Evaluator {
         self.values[self.voff[s.id().index()]]
     }
 
-    /// The derivative of a node with respect to column `col` (a variable index, or
-    /// [`time_column`](Self::time_column)).
-    pub fn tangent(&self, id: ExprId, ty: Type, col: usize) -> &[f64] {
-        let t = ty.tangent_len();
-        let o = self.toff[id.index()] + col * t;
-        &self.tangents[o..o + t]
-    }
-
-    /// Index of a node's derivative with respect to `col` in [`tangent_data`](Self::tangent_data).
+    /// Where a node's derivative with respect to column `col` is in
+    /// [`tangent_data`](Self::tangent_data): its own block, or the shared zero block when the
+    /// node does not depend on `col`.
+    ///
+    /// # Panics
+    ///
+    /// If `id` is not a root of this evaluator (its derivatives are not kept).
     pub fn tangent_index(&self, id: ExprId, ty: Type, col: usize) -> usize {
-        self.toff[id.index()] + col * ty.tangent_len()
+        let i = id.index();
+        assert!(
+            self.retained[i],
+            "the derivatives of node {i} are not kept: it is not a root of this evaluator"
+        );
+        match slot_of(&self.col_ranges[self.col_span[i].clone()], col) {
+            Some(k) => self.toff[i] + k * ty.tangent_len(),
+            None => 0,
+        }
     }
 
-    /// Every node's derivatives, flat (see [`tangent_index`](Self::tangent_index)).
+    /// The derivative of a root with respect to column `col` (a variable index, or
+    /// [`time_column`](Self::time_column)).
+    ///
+    /// # Panics
+    ///
+    /// If `id` is not a root of this evaluator.
+    pub fn tangent(&self, id: ExprId, ty: Type, col: usize) -> &[f64] {
+        let o = self.tangent_index(id, ty, col);
+        &self.tangents[o..o + ty.tangent_len()]
+    }
+
+    /// Every kept derivative, flat (see [`tangent_index`](Self::tangent_index)).
     pub fn tangent_data(&self) -> &[f64] {
         &self.tangents
+    }
+
+    /// Numbers held for derivatives: the zero block and every node's block, blocks of nodes
+    /// that are not roots sharing storage once their consumers are done.
+    pub fn storage_len(&self) -> usize {
+        self.tangents.len()
+    }
+
+    /// Numbers the needed nodes' derivatives take without sharing: the sum over nodes of
+    /// structural columns × tangent length.
+    pub fn structural_len(&self) -> usize {
+        self.structural_len
     }
 
     /// Index of a node's value in [`value_data`](Self::value_data).
@@ -374,9 +558,13 @@ impl Evaluator {
         &self.values
     }
 
-    /// The columns a node structurally depends on, ascending (time last, if present).
-    pub fn dependencies(&self, id: ExprId) -> &[u32] {
-        &self.deps[self.dep_range[id.index()].clone()]
+    /// The columns a needed node structurally depends on, ascending (time last, if
+    /// present); empty for nodes this evaluator does not compute. Allocates.
+    pub fn dependencies(&self, id: ExprId) -> Vec<u32> {
+        self.col_ranges[self.col_span[id.index()].clone()]
+            .iter()
+            .flat_map(|r| r.start..r.end)
+            .collect()
     }
 
     /// The Jacobian of an expression: `tangent_len × variables` (allocates; for tools and tests).
@@ -396,8 +584,9 @@ impl Evaluator {
             order,
             voff,
             toff,
-            dep_range,
-            deps,
+            tlen,
+            col_span,
+            col_ranges,
             values,
             tangents,
             positions,
@@ -419,28 +608,41 @@ impl Evaluator {
             let operands = graph.operands(ExprId(i as u32));
             let (vlo, vhi) = values.split_at_mut(voff[i]);
             let out = &mut vhi[..voff[i + 1] - voff[i]];
-            let (tlo, thi) = tangents.split_at_mut(toff[i]);
+            // Operands' blocks lie below or above this node's (storage is shared).
+            let (ti, len) = (toff[i], tlen[i]);
+            let (tlo, thi) = tangents.split_at_mut(ti);
+            let (dt, tup) = thi.split_at_mut(len);
+            let (tlo, tup): (&[f64], &[f64]) = (tlo, tup);
+            let read = |o: usize, t: usize| -> &[f64] {
+                if o < ti {
+                    &tlo[o..o + t]
+                } else {
+                    &tup[o - ti - len..o - ti - len + t]
+                }
+            };
             let tl = node.ty.tangent_len();
-            let dt = &mut thi[..toff[i + 1] - toff[i]];
-            let cols = &deps[dep_range[i].clone()];
+            let cols = &col_ranges[col_span[i].clone()];
             let ty_of = |a: ExprId| graph.nodes[a.index()].ty;
             let val = |a: ExprId| &vlo[voff[a.index()]..voff[a.index()] + ty_of(a).value_len()];
             let tan = |a: ExprId, c: usize| {
                 let t = ty_of(a).tangent_len();
-                &tlo[toff[a.index()] + c * t..toff[a.index()] + (c + 1) * t]
+                match slot_of(&col_ranges[col_span[a.index()].clone()], c) {
+                    Some(k) => read(toff[a.index()] + k * t, t),
+                    // The zero block, below every node's block.
+                    None => &tlo[..t],
+                }
             };
             let s = |a: ExprId| vlo[voff[a.index()]];
-            let ts = |a: ExprId, c: usize| tlo[toff[a.index()] + c];
+            let ts = |a: ExprId, c: usize| tan(a, c)[0];
 
             macro_rules! scalar_binary {
                 ($a:expr, $b:expr, |$x:ident, $y:ident| $v:expr, |$dx:ident, $dy:ident, $r:ident| $d:expr) => {{
                     let ($x, $y) = (s($a), s($b));
                     let $r = $v;
                     out[0] = $r;
-                    for &c in cols {
-                        let c = c as usize;
+                    for (slot, c) in own_cols(cols) {
                         let ($dx, $dy) = (ts($a, c), ts($b, c));
-                        dt[c] = $d;
+                        dt[slot] = $d;
                     }
                 }};
             }
@@ -450,9 +652,8 @@ impl Evaluator {
                     let $r = $v;
                     out[0] = $r;
                     let factor = $f;
-                    for &c in cols {
-                        let c = c as usize;
-                        dt[c] = factor * ts($a, c);
+                    for (slot, c) in own_cols(cols) {
+                        dt[slot] = factor * ts($a, c);
                     }
                 }};
             }
@@ -468,10 +669,9 @@ impl Evaluator {
                     let k = k.index();
                     let n = node.ty.value_len();
                     out.copy_from_slice(&input_values[input_voff[k]..input_voff[k] + n]);
-                    for &c in cols {
-                        let c = c as usize;
+                    for (slot, c) in own_cols(cols) {
                         let o = input_toff[k] + c * tl;
-                        dt[c * tl..(c + 1) * tl].copy_from_slice(&input_tangents[o..o + tl]);
+                        dt[slot * tl..(slot + 1) * tl].copy_from_slice(&input_tangents[o..o + tl]);
                     }
                 }
                 Op::Add => {
@@ -518,16 +718,16 @@ impl Evaluator {
                     let [a, b] = refs(operands);
                     let pick = if s(*a) <= s(*b) { *a } else { *b };
                     out[0] = s(pick);
-                    for &c in cols {
-                        dt[c as usize] = ts(pick, c as usize);
+                    for (slot, c) in own_cols(cols) {
+                        dt[slot] = ts(pick, c);
                     }
                 }
                 Op::Max => {
                     let [a, b] = refs(operands);
                     let pick = if s(*a) >= s(*b) { *a } else { *b };
                     out[0] = s(pick);
-                    for &c in cols {
-                        dt[c as usize] = ts(pick, c as usize);
+                    for (slot, c) in own_cols(cols) {
+                        dt[slot] = ts(pick, c);
                     }
                 }
                 Op::Neg => {
@@ -589,17 +789,16 @@ impl Evaluator {
                         *x
                     };
                     out[0] = s(pick);
-                    for &c in cols {
-                        dt[c as usize] = ts(pick, c as usize);
+                    for (slot, c) in own_cols(cols) {
+                        dt[slot] = ts(pick, c);
                     }
                 }
                 Op::Conditional => {
                     let [cond, a, b] = refs(operands);
                     let pick = if s(*cond) >= 0.0 { *a } else { *b };
                     out.copy_from_slice(val(pick));
-                    for &c in cols {
-                        let c = c as usize;
-                        dt[c * tl..(c + 1) * tl].copy_from_slice(tan(pick, c));
+                    for (slot, c) in own_cols(cols) {
+                        dt[slot * tl..(slot + 1) * tl].copy_from_slice(tan(pick, c));
                     }
                 }
                 Op::Call(f) => {
@@ -610,9 +809,8 @@ impl Evaluator {
                         scratch_args[k] = s(*a);
                     }
                     out[0] = f.eval(&scratch_args[..n], &mut scratch_grad[..n]);
-                    for &c in cols {
-                        let c = c as usize;
-                        dt[c] = args
+                    for (slot, c) in own_cols(cols) {
+                        dt[slot] = args
                             .iter()
                             .zip(scratch_grad.iter())
                             .map(|(a, g)| g * ts(*a, c))
@@ -624,19 +822,18 @@ impl Evaluator {
                     out[0] = s(*x);
                     out[1] = s(*y);
                     out[2] = s(*z);
-                    for &c in cols {
-                        let c = c as usize;
-                        dt[3 * c] = ts(*x, c);
-                        dt[3 * c + 1] = ts(*y, c);
-                        dt[3 * c + 2] = ts(*z, c);
+                    for (slot, c) in own_cols(cols) {
+                        dt[3 * slot] = ts(*x, c);
+                        dt[3 * slot + 1] = ts(*y, c);
+                        dt[3 * slot + 2] = ts(*z, c);
                     }
                 }
                 Op::Coord(k) => {
                     let [v] = refs(operands);
                     let k = *k as usize;
                     out[0] = val(*v)[k];
-                    for &c in cols {
-                        dt[c as usize] = tan(*v, c as usize)[k];
+                    for (slot, c) in own_cols(cols) {
+                        dt[slot] = tan(*v, c)[k];
                     }
                 }
                 Op::VAdd | Op::VSub => {
@@ -648,47 +845,42 @@ impl Evaluator {
                     };
                     let (x, y) = (v3(val(*a)), v3(val(*b)));
                     put3(out, &(x + y * sign));
-                    for &c in cols {
-                        let c = c as usize;
+                    for (slot, c) in own_cols(cols) {
                         let d = v3(tan(*a, c)) + v3(tan(*b, c)) * sign;
-                        put3(&mut dt[3 * c..], &d);
+                        put3(&mut dt[3 * slot..], &d);
                     }
                 }
                 Op::VNeg => {
                     let [a] = refs(operands);
                     put3(out, &-v3(val(*a)));
-                    for &c in cols {
-                        let c = c as usize;
-                        put3(&mut dt[3 * c..], &-v3(tan(*a, c)));
+                    for (slot, c) in own_cols(cols) {
+                        put3(&mut dt[3 * slot..], &-v3(tan(*a, c)));
                     }
                 }
                 Op::VScale => {
                     let [k, v] = refs(operands);
                     let (k_, x) = (s(*k), v3(val(*v)));
                     put3(out, &(x * k_));
-                    for &c in cols {
-                        let c = c as usize;
+                    for (slot, c) in own_cols(cols) {
                         let d = x * ts(*k, c) + v3(tan(*v, c)) * k_;
-                        put3(&mut dt[3 * c..], &d);
+                        put3(&mut dt[3 * slot..], &d);
                     }
                 }
                 Op::Dot => {
                     let [a, b] = refs(operands);
                     let (x, y) = (v3(val(*a)), v3(val(*b)));
                     out[0] = x.dot(&y);
-                    for &c in cols {
-                        let c = c as usize;
-                        dt[c] = v3(tan(*a, c)).dot(&y) + x.dot(&v3(tan(*b, c)));
+                    for (slot, c) in own_cols(cols) {
+                        dt[slot] = v3(tan(*a, c)).dot(&y) + x.dot(&v3(tan(*b, c)));
                     }
                 }
                 Op::Cross => {
                     let [a, b] = refs(operands);
                     let (x, y) = (v3(val(*a)), v3(val(*b)));
                     put3(out, &x.cross(&y));
-                    for &c in cols {
-                        let c = c as usize;
+                    for (slot, c) in own_cols(cols) {
                         let d = v3(tan(*a, c)).cross(&y) + x.cross(&v3(tan(*b, c)));
-                        put3(&mut dt[3 * c..], &d);
+                        put3(&mut dt[3 * slot..], &d);
                     }
                 }
                 Op::Norm => {
@@ -696,9 +888,8 @@ impl Evaluator {
                     let x = v3(val(*a));
                     let n = x.norm();
                     out[0] = n;
-                    for &c in cols {
-                        let c = c as usize;
-                        dt[c] = if n > 0.0 {
+                    for (slot, c) in own_cols(cols) {
+                        dt[slot] = if n > 0.0 {
                             x.dot(&v3(tan(*a, c))) / n
                         } else {
                             0.0
@@ -714,9 +905,8 @@ impl Evaluator {
                     );
                     let r = so3::axis_angle(&axis, s(*angle));
                     out.copy_from_slice(r.as_slice());
-                    for &c in cols {
-                        let c = c as usize;
-                        put3(&mut dt[3 * c..], &(axis * ts(*angle, c)));
+                    for (slot, c) in own_cols(cols) {
+                        put3(&mut dt[3 * slot..], &(axis * ts(*angle, c)));
                     }
                 }
                 Op::RotQuaternion => {
@@ -729,14 +919,13 @@ impl Evaluator {
                     ));
                     out.copy_from_slice(uq.to_rotation_matrix().matrix().as_slice());
                     let uv = Vector3::new(u[0], u[1], u[2]);
-                    for &c in cols {
-                        let c = c as usize;
+                    for (slot, c) in own_cols(cols) {
                         let dq = nalgebra::Vector4::new(ts(*x, c), ts(*y, c), ts(*z, c), ts(*w, c));
                         let du = (dq - u * u.dot(&dq)) / n;
                         let dv = Vector3::new(du[0], du[1], du[2]);
                         // ω = 2 (w v̇ − ẇ v + v × v̇) for the unit quaternion (w, v).
                         let omega = (dv * u[3] - uv * du[3] + uv.cross(&dv)) * 2.0;
-                        put3(&mut dt[3 * c..], &omega);
+                        put3(&mut dt[3 * slot..], &omega);
                     }
                 }
                 Op::RotFromRotvec => {
@@ -744,9 +933,8 @@ impl Evaluator {
                     let phi = v3(val(*v));
                     out.copy_from_slice(so3::exp(&phi).as_slice());
                     let jl = so3::left_jacobian(&phi);
-                    for &c in cols {
-                        let c = c as usize;
-                        put3(&mut dt[3 * c..], &(jl * v3(tan(*v, c))));
+                    for (slot, c) in own_cols(cols) {
+                        put3(&mut dt[3 * slot..], &(jl * v3(tan(*v, c))));
                     }
                 }
                 Op::Rotvec => {
@@ -754,28 +942,25 @@ impl Evaluator {
                     let phi = so3::log(&m3(val(*r)));
                     put3(out, &phi);
                     let jinv = so3::left_jacobian_inverse(&phi);
-                    for &c in cols {
-                        let c = c as usize;
-                        put3(&mut dt[3 * c..], &(jinv * v3(tan(*r, c))));
+                    for (slot, c) in own_cols(cols) {
+                        put3(&mut dt[3 * slot..], &(jinv * v3(tan(*r, c))));
                     }
                 }
                 Op::RotCompose => {
                     let [a, b] = refs(operands);
                     let (ra, rb) = (m3(val(*a)), m3(val(*b)));
                     out.copy_from_slice((ra * rb).as_slice());
-                    for &c in cols {
-                        let c = c as usize;
+                    for (slot, c) in own_cols(cols) {
                         let w = v3(tan(*a, c)) + ra * v3(tan(*b, c));
-                        put3(&mut dt[3 * c..], &w);
+                        put3(&mut dt[3 * slot..], &w);
                     }
                 }
                 Op::RotInverse => {
                     let [a] = refs(operands);
                     let rt = m3(val(*a)).transpose();
                     out.copy_from_slice(rt.as_slice());
-                    for &c in cols {
-                        let c = c as usize;
-                        put3(&mut dt[3 * c..], &-(rt * v3(tan(*a, c))));
+                    for (slot, c) in own_cols(cols) {
+                        put3(&mut dt[3 * slot..], &-(rt * v3(tan(*a, c))));
                     }
                 }
                 Op::RotApply => {
@@ -783,36 +968,32 @@ impl Evaluator {
                     let rv = m3(val(*r)) * v3(val(*v));
                     let rm = m3(val(*r));
                     put3(out, &rv);
-                    for &c in cols {
-                        let c = c as usize;
+                    for (slot, c) in own_cols(cols) {
                         let d = v3(tan(*r, c)).cross(&rv) + rm * v3(tan(*v, c));
-                        put3(&mut dt[3 * c..], &d);
+                        put3(&mut dt[3 * slot..], &d);
                     }
                 }
                 Op::Frame => {
                     let [r, p] = refs(operands);
                     out[..9].copy_from_slice(val(*r));
                     out[9..12].copy_from_slice(val(*p));
-                    for &c in cols {
-                        let c = c as usize;
-                        dt[6 * c..6 * c + 3].copy_from_slice(tan(*p, c));
-                        dt[6 * c + 3..6 * c + 6].copy_from_slice(tan(*r, c));
+                    for (slot, c) in own_cols(cols) {
+                        dt[6 * slot..6 * slot + 3].copy_from_slice(tan(*p, c));
+                        dt[6 * slot + 3..6 * slot + 6].copy_from_slice(tan(*r, c));
                     }
                 }
                 Op::Origin => {
                     let [f] = refs(operands);
                     out.copy_from_slice(&val(*f)[9..12]);
-                    for &c in cols {
-                        let c = c as usize;
-                        dt[3 * c..3 * c + 3].copy_from_slice(&tan(*f, c)[..3]);
+                    for (slot, c) in own_cols(cols) {
+                        dt[3 * slot..3 * slot + 3].copy_from_slice(&tan(*f, c)[..3]);
                     }
                 }
                 Op::FrameRotation => {
                     let [f] = refs(operands);
                     out.copy_from_slice(&val(*f)[..9]);
-                    for &c in cols {
-                        let c = c as usize;
-                        dt[3 * c..3 * c + 3].copy_from_slice(&tan(*f, c)[3..6]);
+                    for (slot, c) in own_cols(cols) {
+                        dt[3 * slot..3 * slot + 3].copy_from_slice(&tan(*f, c)[3..6]);
                     }
                 }
                 Op::FrameCompose => {
@@ -822,14 +1003,13 @@ impl Evaluator {
                     let rpb = ra * pb;
                     out[..9].copy_from_slice((ra * rb).as_slice());
                     put3(&mut out[9..], &(pa + rpb));
-                    for &c in cols {
-                        let c = c as usize;
+                    for (slot, c) in own_cols(cols) {
                         let (ta, tb) = (tan(*a, c), tan(*b, c));
                         let wa = v3(&ta[3..]);
                         let dp = v3(ta) + wa.cross(&rpb) + ra * v3(tb);
                         let w = wa + ra * v3(&tb[3..]);
-                        put3(&mut dt[6 * c..], &dp);
-                        put3(&mut dt[6 * c + 3..], &w);
+                        put3(&mut dt[6 * slot..], &dp);
+                        put3(&mut dt[6 * slot + 3..], &w);
                     }
                 }
                 Op::FrameInverse => {
@@ -839,12 +1019,11 @@ impl Evaluator {
                     let rt = r.transpose();
                     out[..9].copy_from_slice(rt.as_slice());
                     put3(&mut out[9..], &-(rt * p));
-                    for &c in cols {
-                        let c = c as usize;
+                    for (slot, c) in own_cols(cols) {
                         let tf = tan(*f, c);
                         let (dp, w) = (v3(tf), v3(&tf[3..]));
-                        put3(&mut dt[6 * c..], &(rt * (w.cross(&p) - dp)));
-                        put3(&mut dt[6 * c + 3..], &-(rt * w));
+                        put3(&mut dt[6 * slot..], &(rt * (w.cross(&p) - dp)));
+                        put3(&mut dt[6 * slot + 3..], &-(rt * w));
                     }
                 }
                 Op::FrameApply => {
@@ -853,30 +1032,27 @@ impl Evaluator {
                     let (r, o) = (m3(fv), v3(&fv[9..]));
                     let rp = r * v3(val(*p));
                     put3(out, &(rp + o));
-                    for &c in cols {
-                        let c = c as usize;
+                    for (slot, c) in own_cols(cols) {
                         let tf = tan(*f, c);
                         let d = v3(tf) + v3(&tf[3..]).cross(&rp) + r * v3(tan(*p, c));
-                        put3(&mut dt[3 * c..], &d);
+                        put3(&mut dt[3 * slot..], &d);
                     }
                 }
                 Op::Pair => {
                     let [a, b] = refs(operands);
                     out[..3].copy_from_slice(val(*a));
                     out[3..].copy_from_slice(val(*b));
-                    for &c in cols {
-                        let c = c as usize;
-                        dt[6 * c..6 * c + 3].copy_from_slice(tan(*a, c));
-                        dt[6 * c + 3..6 * c + 6].copy_from_slice(tan(*b, c));
+                    for (slot, c) in own_cols(cols) {
+                        dt[6 * slot..6 * slot + 3].copy_from_slice(tan(*a, c));
+                        dt[6 * slot + 3..6 * slot + 6].copy_from_slice(tan(*b, c));
                     }
                 }
                 Op::First | Op::Second => {
                     let [x] = refs(operands);
                     let o = if matches!(node.op, Op::First) { 0 } else { 3 };
                     out.copy_from_slice(&val(*x)[o..o + 3]);
-                    for &c in cols {
-                        let c = c as usize;
-                        dt[3 * c..3 * c + 3].copy_from_slice(&tan(*x, c)[o..o + 3]);
+                    for (slot, c) in own_cols(cols) {
+                        dt[3 * slot..3 * slot + 3].copy_from_slice(&tan(*x, c)[o..o + 3]);
                     }
                 }
                 Op::TwistRefPoint | Op::WrenchRefPoint => {
@@ -892,16 +1068,18 @@ impl Evaluator {
                         put3(out, &a);
                         put3(&mut out[3..], &(b + a.cross(&dv)));
                     }
-                    for &c in cols {
-                        let c = c as usize;
+                    for (slot, c) in own_cols(cols) {
                         let tx = tan(*x, c);
                         let (da, db, dd) = (v3(tx), v3(&tx[3..]), v3(tan(*d, c)));
                         if twist {
-                            put3(&mut dt[6 * c..], &(da + db.cross(&dv) + b.cross(&dd)));
-                            put3(&mut dt[6 * c + 3..], &db);
+                            put3(&mut dt[6 * slot..], &(da + db.cross(&dv) + b.cross(&dd)));
+                            put3(&mut dt[6 * slot + 3..], &db);
                         } else {
-                            put3(&mut dt[6 * c..], &da);
-                            put3(&mut dt[6 * c + 3..], &(db + da.cross(&dv) + a.cross(&dd)));
+                            put3(&mut dt[6 * slot..], &da);
+                            put3(
+                                &mut dt[6 * slot + 3..],
+                                &(db + da.cross(&dv) + a.cross(&dd)),
+                            );
                         }
                     }
                 }
@@ -912,12 +1090,11 @@ impl Evaluator {
                     let (ra, rb) = (rm * v3(xv), rm * v3(&xv[3..]));
                     put3(out, &ra);
                     put3(&mut out[3..], &rb);
-                    for &c in cols {
-                        let c = c as usize;
+                    for (slot, c) in own_cols(cols) {
                         let w = v3(tan(*r, c));
                         let tx = tan(*x, c);
-                        put3(&mut dt[6 * c..], &(w.cross(&ra) + rm * v3(tx)));
-                        put3(&mut dt[6 * c + 3..], &(w.cross(&rb) + rm * v3(&tx[3..])));
+                        put3(&mut dt[6 * slot..], &(w.cross(&ra) + rm * v3(tx)));
+                        put3(&mut dt[6 * slot + 3..], &(w.cross(&rb) + rm * v3(&tx[3..])));
                     }
                 }
                 Op::Node(k) => {
@@ -936,13 +1113,15 @@ impl Evaluator {
                     );
                     // Chain rule per column: (output tangents) = J · (input tangents).
                     let x = &mut scratch_node_tangents[..width];
-                    for &c in cols {
-                        let c = c as usize;
+                    for (slot, c) in own_cols(cols) {
                         for (j, a) in operands.iter().enumerate() {
                             x[l.input_tangents[j]..l.input_tangents[j + 1]]
                                 .copy_from_slice(tan(*a, c));
                         }
-                        for (r, d) in dt[c * height..(c + 1) * height].iter_mut().enumerate() {
+                        for (r, d) in dt[slot * height..(slot + 1) * height]
+                            .iter_mut()
+                            .enumerate()
+                        {
                             *d = jac[r * width..(r + 1) * width]
                                 .iter()
                                 .zip(x.iter())
@@ -962,10 +1141,10 @@ impl Evaluator {
                     let height = l.output_tangent_len();
                     let (ev, et) = (voff[e.index()], toff[e.index()]);
                     out.copy_from_slice(&vlo[ev + v0..ev + v0 + out.len()]);
-                    for &c in cols {
-                        let c = c as usize;
-                        let from = et + c * height + t0;
-                        dt[c * tl..(c + 1) * tl].copy_from_slice(&tlo[from..from + tl]);
+                    // An output depends on exactly its node's columns: the slots agree.
+                    for (slot, _) in own_cols(cols) {
+                        let from = et + slot * height + t0;
+                        dt[slot * tl..(slot + 1) * tl].copy_from_slice(read(from, tl));
                     }
                 }
                 Op::MakeConstant => {
