@@ -187,14 +187,17 @@ fn bench_task(c: &mut Criterion, name: &str, task: &Task, q0: &[f64]) {
 /// runs it (kinematic arm, 1 kHz, trace recorded, in memory), on each solver.
 fn throughput() {
     use tasl::robots::KinematicArm;
-    use tasl::runtime::trace::TraceRecorder;
+    use tasl::runtime::trace::{TraceFormat, TraceRecorder};
     use tasl::runtime::{Runner, SimClock, Stepper, StepperSettings};
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tasks/redundancy.task");
-    for (solver, with_trace) in [
-        (SolverKind::Fast, true),
-        (SolverKind::Fast, false),
-        (SolverKind::Clarabel, true),
+    let (csv, bin) = (Some(TraceFormat::Csv), Some(TraceFormat::Binary));
+    for (solver, format) in [
+        (SolverKind::Fast, csv),
+        (SolverKind::Fast, bin),
+        (SolverKind::Fast, None),
+        (SolverKind::Clarabel, csv),
     ] {
+        let with_trace = format.is_some();
         let loaded = tasl::lang::load_task(std::path::Path::new(path), &[]).expect("loads");
         let duration = loaded.duration.unwrap_or(10.0);
         let (features, joints) = (loaded.features.clone(), loaded.joints.clone());
@@ -209,7 +212,9 @@ fn throughput() {
             max_consecutive_failures: 10,
         };
         let mut stepper = Stepper::new(ctrl, joints, settings).unwrap();
-        let mut trace = TraceRecorder::new(Vec::new(), &stepper, &features).unwrap();
+        let mut trace =
+            TraceRecorder::with_format(Vec::new(), &stepper, &features, format.unwrap_or_default())
+                .unwrap();
         let start = std::time::Instant::now();
         let mut recorders: Vec<&mut dyn tasl::runtime::Observer> = Vec::new();
         if with_trace {
@@ -229,7 +234,11 @@ fn throughput() {
         println!(
             "redundancy.task, {}, {}: {} ticks, {:.3} s simulated in {:.3} s wall: {:.0}x real time",
             solver.name(),
-            if with_trace { "trace" } else { "no trace" },
+            match format {
+                Some(TraceFormat::Csv) => "CSV trace",
+                Some(TraceFormat::Binary) => "binary trace",
+                None => "no trace",
+            },
             out.ticks,
             out.sim_time,
             wall,

@@ -16,7 +16,7 @@ use tasl::robots::KinematicArm;
 use tasl::runtime::replay::{InputFileError, InputReplay};
 use tasl::runtime::stats::TickTimes;
 use tasl::runtime::summary::Summary;
-use tasl::runtime::trace::{TraceError, TraceRecorder};
+use tasl::runtime::trace::{TraceError, TraceFormat, TraceRecorder};
 use tasl::runtime::{
     Clock, Observer, Outcome, RecordError, Robot, Runner, RunnerError, SimClock, Step, StepError,
     Stepper, StepperSettings, StopReason,
@@ -54,6 +54,10 @@ pub struct RunArgs {
     /// Output directory for trace.csv and summary.json (created if missing).
     #[arg(long, default_value = "out")]
     pub out: PathBuf,
+    /// The trace's format: `csv` (trace.csv) or `bin` (trace.bin: a header of column names,
+    /// then little-endian f64 rows; read it with `tasl::runtime::trace::read_binary_trace`).
+    #[arg(long, value_name = "csv|bin", default_value = "csv", value_parser = parse_trace_format)]
+    pub trace_format: TraceFormat,
     /// Stop the run after this many consecutive failed ticks (0 = never stop for failures).
     #[arg(long, default_value_t = DEFAULT_MAX_FAILURES)]
     pub max_failures: u64,
@@ -274,6 +278,17 @@ pub fn parse_robot(s: &str) -> Result<RobotTarget, String> {
         }
         _ => Err(format!(
             "expected `sim`, `mujoco` or `udp://HOST:PORT`, got `{s}`"
+        )),
+    }
+}
+
+/// Parses `--trace-format`: `csv` or `bin`.
+pub fn parse_trace_format(s: &str) -> Result<TraceFormat, String> {
+    match s.trim() {
+        "csv" => Ok(TraceFormat::Csv),
+        "bin" => Ok(TraceFormat::Binary),
+        other => Err(format!(
+            "`{other}` is not a trace format: use `csv` or `bin`"
         )),
     }
 }
@@ -699,7 +714,7 @@ pub fn execute(args: &RunArgs) -> Result<Finished, RunError> {
         path: args.out.clone(),
         source,
     })?;
-    let trace_path = args.out.join("trace.csv");
+    let trace_path = args.out.join(args.trace_format.file_name());
     let file = std::fs::File::create(&trace_path).map_err(|source| RunError::Io {
         what: "creating",
         path: trace_path.clone(),
@@ -709,8 +724,13 @@ pub fn execute(args: &RunArgs) -> Result<Finished, RunError> {
         path: trace_path.clone(),
         source,
     };
-    let mut trace = TraceRecorder::new(std::io::BufWriter::new(file), &stepper, &features)
-        .map_err(trace_error)?;
+    let mut trace = TraceRecorder::with_format(
+        std::io::BufWriter::new(file),
+        &stepper,
+        &features,
+        args.trace_format,
+    )
+    .map_err(trace_error)?;
     let mut times = TickTimes::with_capacity(ticks as usize);
     let bar = progress_bar(ticks, !args.quiet && std::io::stderr().is_terminal());
     let mut progress = Progress(&bar);

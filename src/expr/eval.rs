@@ -224,6 +224,29 @@ impl BlockPlanner {
     }
 }
 
+/// Whether no block is written while another live block holds the same numbers.
+fn plan_is_valid(
+    order: &[u32],
+    toff: &[usize],
+    tlen: &[usize],
+    last_use: &[usize],
+    retained: &[bool],
+    tsum: usize,
+) -> bool {
+    let mut owner = vec![usize::MAX; tsum];
+    for &i in order {
+        let i = i as usize;
+        for k in toff[i]..toff[i] + tlen[i] {
+            let o = owner[k];
+            if o != usize::MAX && (retained[o] || last_use[o] >= i) {
+                return false;
+            }
+            owner[k] = i;
+        }
+    }
+    true
+}
+
 impl Evaluator {
     /// An evaluator for the nodes `roots` depend on. Nodes outside that set are never
     /// computed, and only the roots' derivatives are kept after an evaluation.
@@ -303,7 +326,7 @@ impl Evaluator {
             col_ranges.extend_from_slice(&tmp);
             col_span[i] = start..col_ranges.len();
             tlen[i] = slot as usize * tangent_len(node).1;
-            // A variable's or time's unit derivative is written once, so it is never reused.
+            // Variables and time stay readable (the controller reads them as roots anyway).
             if matches!(node.op, Op::Var(_) | Op::Time) {
                 retained[i] = true;
             }
@@ -338,6 +361,10 @@ impl Evaluator {
             }
         }
         let tsum = planner.top;
+        debug_assert!(
+            plan_is_valid(&order, &toff, &tlen, &last_use, &retained, tsum),
+            "derivative blocks of live nodes overlap"
+        );
         let mut input_voff = Vec::new();
         let mut input_toff = Vec::new();
         let (mut iv, mut it) = (0, 0);
@@ -383,16 +410,12 @@ impl Evaluator {
             let o = ev.input_voff[k];
             info.default.write_to(&mut ev.input_values[o..]);
         }
-        // Leaves whose value or derivative never changes are written once.
+        // Constants' values never change: written once.
         for (i, node) in graph.nodes.iter().enumerate() {
-            match &node.op {
-                Op::Const(b) => {
-                    for (k, bits) in b.iter().enumerate() {
-                        ev.values[ev.voff[i] + k] = f64::from_bits(*bits);
-                    }
+            if let Op::Const(b) = &node.op {
+                for (k, bits) in b.iter().enumerate() {
+                    ev.values[ev.voff[i] + k] = f64::from_bits(*bits);
                 }
-                Op::Var(_) | Op::Time if needed[i] => ev.tangents[ev.toff[i]] = 1.0,
-                _ => {}
             }
         }
         ev
@@ -659,12 +682,18 @@ impl Evaluator {
             }
 
             match &node.op {
-                Op::Const(_) | Op::Time => {
-                    if matches!(node.op, Op::Time) {
-                        out[0] = t;
-                    }
+                Op::Const(_) => {}
+                // The unit derivative is written each tick: a block may have held an earlier
+                // node's derivatives during this evaluation, so a write at construction could
+                // be overwritten.
+                Op::Time => {
+                    out[0] = t;
+                    dt[0] = 1.0;
                 }
-                Op::Var(v) => out[0] = positions[v.index()],
+                Op::Var(v) => {
+                    out[0] = positions[v.index()];
+                    dt[0] = 1.0;
+                }
                 Op::Input(k) => {
                     let k = k.index();
                     let n = node.ty.value_len();

@@ -1,9 +1,22 @@
-//! The per-tick CSV trace (`trace.csv`).
+//! The per-tick trace: CSV (`trace.csv`, the default) or binary (`trace.bin`).
 //!
-//! One header row, then one row per tick. Numbers are written in Rust's shortest round-trip
-//! form (scientific notation outside 1e-5 ≤ |x| < 1e15); a non-finite number is written as an
-//! empty cell, so the file never contains `NaN` or `inf`. The last column, `event`, holds
-//! the names of the events of that tick separated by `;`.
+//! CSV: one header row, then one row per tick. Numbers are written in Rust's shortest
+//! round-trip form (scientific notation outside 1e-5 ≤ |x| < 1e15); a non-finite number is
+//! written as an empty cell, so the file never contains `NaN` or `inf`. The last column,
+//! `event`, holds the names of the events of that tick separated by `;`.
+//!
+//! Binary ([`TraceFormat::Binary`]), for runs where formatting numbers would cost more than
+//! the ticks themselves; all integers and floats little-endian:
+//!
+//! | bytes | content |
+//! |---|---|
+//! | 8 | magic `TASLTRC1` |
+//! | 4 | `u32` N, the numeric columns including `time` |
+//! | N × (4 + len) | each column name: `u32` byte length, then UTF-8 (`time` first) |
+//! | per row: 8 N | the row's N numbers as `f64` (an empty CSV cell is NaN) |
+//! | per row: 4 + len | the row's events: `u32` byte length, then the names joined by `;` |
+//!
+//! [`read_binary_trace`] reads it back.
 
 use super::runner::{Observer, RecordError};
 use super::stepper::{Step, Stepper};
@@ -32,6 +45,121 @@ pub enum TraceError {
     /// Writing failed.
     #[error("writing the trace: {0}")]
     Io(#[from] io::Error),
+}
+
+/// Errors reading a binary trace.
+#[derive(Debug, Error, PartialEq, Eq)]
+pub enum TraceReadError {
+    /// The file does not start with the magic `TASLTRC1`.
+    #[error("not a binary tasl trace (it does not start with TASLTRC1)")]
+    NotBinaryTrace,
+    /// The file ends inside the header or a row.
+    #[error("binary trace truncated at byte {0}")]
+    Truncated(usize),
+    /// A column name or event text is not UTF-8.
+    #[error("binary trace: text at byte {0} is not UTF-8")]
+    BadText(usize),
+}
+
+/// How the trace is written.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum TraceFormat {
+    /// Text, one row per line (`trace.csv`).
+    #[default]
+    Csv,
+    /// Little-endian `f64` rows after a header of column names (`trace.bin`; see the module
+    /// documentation).
+    Binary,
+}
+
+impl TraceFormat {
+    /// The file name `tasl run` writes in this format.
+    pub fn file_name(self) -> &'static str {
+        match self {
+            TraceFormat::Csv => "trace.csv",
+            TraceFormat::Binary => "trace.bin",
+        }
+    }
+}
+
+/// A binary trace read back: the header and the rows, numbers row-major.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BinaryTrace {
+    /// Numeric column names, `time` first (no `event` column).
+    pub columns: Vec<String>,
+    /// `rows × columns.len()` numbers, row after row.
+    pub values: Vec<f64>,
+    /// Each row's events, joined by `;` (empty when none).
+    pub events: Vec<String>,
+}
+
+impl BinaryTrace {
+    /// Number of rows.
+    pub fn rows(&self) -> usize {
+        self.events.len()
+    }
+
+    /// Row `r`'s numbers (`time` first).
+    pub fn row(&self, r: usize) -> &[f64] {
+        let n = self.columns.len();
+        &self.values[r * n..(r + 1) * n]
+    }
+}
+
+/// The magic at the start of a binary trace.
+pub const BINARY_TRACE_MAGIC: &[u8; 8] = b"TASLTRC1";
+
+/// Reads a binary trace (the format is in the module documentation).
+pub fn read_binary_trace(bytes: &[u8]) -> Result<BinaryTrace, TraceReadError> {
+    struct Cursor<'a> {
+        bytes: &'a [u8],
+        at: usize,
+    }
+    impl Cursor<'_> {
+        fn take(&mut self, n: usize) -> Result<&[u8], TraceReadError> {
+            let end = self
+                .at
+                .checked_add(n)
+                .filter(|&e| e <= self.bytes.len())
+                .ok_or(TraceReadError::Truncated(self.bytes.len()))?;
+            let s = &self.bytes[self.at..end];
+            self.at = end;
+            Ok(s)
+        }
+        fn u32(&mut self) -> Result<usize, TraceReadError> {
+            let b = self.take(4)?;
+            Ok(u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as usize)
+        }
+        fn text(&mut self) -> Result<String, TraceReadError> {
+            let n = self.u32()?;
+            let at = self.at;
+            let b = self.take(n)?;
+            String::from_utf8(b.to_vec()).map_err(|_| TraceReadError::BadText(at))
+        }
+    }
+    let mut c = Cursor { bytes, at: 0 };
+    if bytes.len() < 8 || &bytes[..8] != BINARY_TRACE_MAGIC {
+        return Err(TraceReadError::NotBinaryTrace);
+    }
+    c.at = 8;
+    let n = c.u32()?;
+    // Each name takes at least its 4-byte length: a larger count is a corrupt file.
+    if n > (bytes.len() - c.at) / 4 {
+        return Err(TraceReadError::Truncated(bytes.len()));
+    }
+    let columns = (0..n).map(|_| c.text()).collect::<Result<Vec<_>, _>>()?;
+    let (mut values, mut events) = (Vec::new(), Vec::new());
+    while c.at < bytes.len() {
+        for chunk in c.take(8 * n)?.chunks_exact(8) {
+            values.push(f64::from_le_bytes(chunk.try_into().expect("8 bytes")));
+        }
+        events.push(c.text()?);
+    }
+    Ok(BinaryTrace {
+        columns,
+        values,
+        events,
+    })
 }
 
 /// Column suffixes of a rotation (rotation vector, rad, base frame).
@@ -117,27 +245,52 @@ pub fn value_from_cells(ty: Type, c: &[f64]) -> Value {
 
 /// Format one number for the trace; non-finite numbers become the empty string.
 pub fn format_number(x: f64) -> String {
+    let mut s = String::new();
+    push_number(&mut s, x);
+    s
+}
+
+/// Append one number as [`format_number`] writes it, without a temporary string (the trace
+/// writes tens of thousands of cells a second).
+pub fn push_number(out: &mut String, x: f64) {
+    use std::fmt::Write as _;
+    // Writing into a String cannot fail.
     if !x.is_finite() {
-        String::new()
     } else if x == 0.0 {
-        "0".to_string()
+        out.push('0');
     } else if (1e-5..1e15).contains(&x.abs()) {
-        format!("{x}")
+        let _ = write!(out, "{x}");
     } else {
-        format!("{x:e}")
+        let _ = write!(out, "{x:e}");
     }
+}
+
+fn push_u32(out: &mut Vec<u8>, n: usize) {
+    // Column counts and names are far below 4 GiB (the task file itself is capped at 1 MiB).
+    out.extend_from_slice(&(n as u32).to_le_bytes());
 }
 
 /// Streams the trace to a writer.
 pub struct TraceWriter<W: Write> {
     out: W,
     columns: usize,
+    format: TraceFormat,
     line: String,
+    bytes: Vec<u8>,
 }
 
 impl<W: Write> TraceWriter<W> {
-    /// Write the header: `time`, the given numeric columns, then `event`.
-    pub fn new(mut out: W, columns: &[String]) -> Result<Self, TraceError> {
+    /// Write the CSV header: `time`, the given numeric columns, then `event`.
+    pub fn new(out: W, columns: &[String]) -> Result<Self, TraceError> {
+        Self::with_format(out, columns, TraceFormat::Csv)
+    }
+
+    /// Write the header in `format`: `time`, the given numeric columns, then (CSV) `event`.
+    pub fn with_format(
+        mut out: W,
+        columns: &[String],
+        format: TraceFormat,
+    ) -> Result<Self, TraceError> {
         let mut seen = HashSet::new();
         for c in ["time", "event"]
             .iter()
@@ -152,16 +305,32 @@ impl<W: Write> TraceWriter<W> {
             }
         }
         let mut line = String::from("time");
-        for c in columns {
-            line.push(',');
-            line.push_str(c);
+        let mut bytes = Vec::new();
+        match format {
+            TraceFormat::Csv => {
+                for c in columns {
+                    line.push(',');
+                    line.push_str(c);
+                }
+                line.push_str(",event\n");
+                out.write_all(line.as_bytes())?;
+            }
+            TraceFormat::Binary => {
+                bytes.extend_from_slice(BINARY_TRACE_MAGIC);
+                push_u32(&mut bytes, columns.len() + 1);
+                for c in std::iter::once("time").chain(columns.iter().map(String::as_str)) {
+                    push_u32(&mut bytes, c.len());
+                    bytes.extend_from_slice(c.as_bytes());
+                }
+                out.write_all(&bytes)?;
+            }
         }
-        line.push_str(",event\n");
-        out.write_all(line.as_bytes())?;
         Ok(TraceWriter {
             out,
             columns: columns.len(),
+            format,
             line,
+            bytes,
         })
     }
 
@@ -173,11 +342,32 @@ impl<W: Write> TraceWriter<W> {
                 got: cells.len(),
             });
         }
+        if self.format == TraceFormat::Binary {
+            self.bytes.clear();
+            for x in std::iter::once(time).chain(cells.iter().copied()) {
+                self.bytes.extend_from_slice(&x.to_le_bytes());
+            }
+            let len_at = self.bytes.len();
+            push_u32(&mut self.bytes, 0);
+            for (i, e) in events.iter().enumerate() {
+                if i > 0 {
+                    self.bytes.push(b';');
+                }
+                self.bytes.extend(
+                    e.bytes()
+                        .filter(|c| !matches!(c, b',' | b';' | b'"' | b'\n' | b'\r')),
+                );
+            }
+            let len = (self.bytes.len() - len_at - 4) as u32;
+            self.bytes[len_at..len_at + 4].copy_from_slice(&len.to_le_bytes());
+            self.out.write_all(&self.bytes)?;
+            return Ok(());
+        }
         self.line.clear();
-        self.line.push_str(&format_number(time));
+        push_number(&mut self.line, time);
         for &c in cells {
             self.line.push(',');
-            self.line.push_str(&format_number(c));
+            push_number(&mut self.line, c);
         }
         self.line.push(',');
         for (i, e) in events.iter().enumerate() {
@@ -242,16 +432,26 @@ pub struct TraceRecorder<W: Write> {
 }
 
 impl<W: Write> TraceRecorder<W> {
-    /// Writes the header (see [`trace_columns`]) for the stepper's joints and `features`.
+    /// Writes the CSV header (see [`trace_columns`]) for the stepper's joints and `features`.
     pub fn new(
         out: W,
         stepper: &Stepper,
         features: &[(String, VarId)],
     ) -> Result<TraceRecorder<W>, TraceError> {
+        Self::with_format(out, stepper, features, TraceFormat::Csv)
+    }
+
+    /// Writes the header (see [`trace_columns`]) in `format`.
+    pub fn with_format(
+        out: W,
+        stepper: &Stepper,
+        features: &[(String, VarId)],
+        format: TraceFormat,
+    ) -> Result<TraceRecorder<W>, TraceError> {
         let task = stepper.controller().task();
         let columns = trace_columns(task, stepper.joints(), features);
         Ok(TraceRecorder {
-            writer: TraceWriter::new(out, &columns)?,
+            writer: TraceWriter::with_format(out, &columns, format)?,
             joints: stepper.joints().iter().map(|(_, v)| *v).collect(),
             features: features.iter().map(|(_, v)| *v).collect(),
             outputs: task.outputs().iter().map(|o| o.expr).collect(),
@@ -368,6 +568,74 @@ mod tests {
             text,
             "time,q.a,p.x,p.y,p.z,event\n0,1,2,,4,\n0.001,1.5,2,3,4,a;b\n"
         );
+    }
+
+    /// The binary trace holds the same numbers as the CSV one (bit for bit, where the CSV
+    /// round-trips them), with NaN for the CSV's empty cells, and the same events.
+    #[test]
+    fn binary_rows_read_back_as_the_csv_rows() {
+        let cols: Vec<String> = ["q.a".to_string()]
+            .into_iter()
+            .chain(expand("p", &VECTOR_SUFFIXES))
+            .collect();
+        let rows: [(f64, [f64; 4], &[&str]); 3] = [
+            (0.0, [1.0, 2.0, f64::NAN, 4.0], &[]),
+            (
+                0.001,
+                [1.5, 0.1 + 0.2, -3.0e-300, f64::INFINITY],
+                &["a", "b"],
+            ),
+            (0.002, [-0.0, 1e17, 7.25e-6, 123456.789], &["x;y"]),
+        ];
+        let mut csv = TraceWriter::new(Vec::new(), &cols).unwrap();
+        let mut bin = TraceWriter::with_format(Vec::new(), &cols, TraceFormat::Binary).unwrap();
+        for (t, cells, events) in &rows {
+            csv.row(*t, cells, events).unwrap();
+            bin.row(*t, cells, events).unwrap();
+        }
+        let text = String::from_utf8(csv.finish().unwrap()).unwrap();
+        let read = read_binary_trace(&bin.finish().unwrap()).unwrap();
+        let mut lines = text.lines();
+        let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+        assert_eq!(read.columns, header[..header.len() - 1]);
+        assert_eq!(read.rows(), rows.len());
+        for (r, line) in lines.enumerate() {
+            let cells: Vec<&str> = line.split(',').collect();
+            let (numbers, event) = cells.split_at(cells.len() - 1);
+            for (k, cell) in numbers.iter().enumerate() {
+                let x = read.row(r)[k];
+                if cell.is_empty() {
+                    assert!(!x.is_finite(), "row {r}, column {k}: {x}");
+                } else {
+                    assert_eq!(cell.parse::<f64>().unwrap(), x, "row {r}, column {k}");
+                }
+            }
+            assert_eq!(read.events[r], event[0]);
+        }
+        assert_eq!(read.row(2)[1].to_bits(), (-0.0f64).to_bits());
+        assert!(read.row(0)[3].is_nan());
+    }
+
+    #[test]
+    fn a_corrupt_binary_trace_is_an_error() {
+        let cols = vec!["s".to_string()];
+        let mut w = TraceWriter::with_format(Vec::new(), &cols, TraceFormat::Binary).unwrap();
+        w.row(0.0, &[1.0], &["e"]).unwrap();
+        let bytes = w.finish().unwrap();
+        assert!(read_binary_trace(&bytes).is_ok());
+        for cut in [0, 7, 9, 14, bytes.len() - 1] {
+            assert!(read_binary_trace(&bytes[..cut]).is_err(), "cut at {cut}");
+        }
+        assert_eq!(
+            read_binary_trace(b"time,s,event\n"),
+            Err(TraceReadError::NotBinaryTrace)
+        );
+        let mut huge = BINARY_TRACE_MAGIC.to_vec();
+        huge.extend_from_slice(&u32::MAX.to_le_bytes());
+        assert!(matches!(
+            read_binary_trace(&huge),
+            Err(TraceReadError::Truncated(_))
+        ));
     }
 
     #[test]

@@ -3,4 +3,5 @@
 
 mod generated;
 mod input_size;
+mod large_chain;
 mod soak;

@@ -1,5 +1,6 @@
 //! Running tasks: `tasl run`, the shipped examples, input replay, the README example.
 
+mod binary_trace;
 mod cli;
 mod examples;
 mod golden;
