@@ -236,12 +236,12 @@ fn plan_is_valid(
     let mut owner = vec![usize::MAX; tsum];
     for &i in order {
         let i = i as usize;
-        for k in toff[i]..toff[i] + tlen[i] {
-            let o = owner[k];
+        for cell in &mut owner[toff[i]..toff[i] + tlen[i]] {
+            let o = *cell;
             if o != usize::MAX && (retained[o] || last_use[o] >= i) {
                 return false;
             }
-            owner[k] = i;
+            *cell = i;
         }
     }
     true
