@@ -97,7 +97,7 @@ pub enum TickError {
     },
     /// The hard constraints cannot all hold this tick (the QP is infeasible); `constraints`
     /// is an irreducible subset that conflicts within the joint limits.
-    #[error("hard constraints {} cannot hold together within the joint limits (QP {status})", quoted(.constraints))]
+    #[error("{}", infeasible_message(.constraints, *.status))]
     InfeasibleHard {
         /// The conflicting hard constraints, each needed for the conflict.
         constraints: Vec<String>,
@@ -130,6 +130,21 @@ impl TickError {
     /// Whether a QP was solved (and failed); false for the faults found before the solve.
     pub fn is_solver_failure(&self) -> bool {
         matches!(self, TickError::Qp(_) | TickError::InfeasibleHard { .. })
+    }
+}
+
+/// "hard constraint 'a' cannot hold …" or "hard constraints 'a' and 'b' cannot hold together …".
+fn infeasible_message(constraints: &[String], status: QpStatus) -> String {
+    if constraints.len() == 1 {
+        format!(
+            "hard constraint {} cannot hold within the joint limits (QP {status})",
+            quoted(constraints)
+        )
+    } else {
+        format!(
+            "hard constraints {} cannot hold together within the joint limits (QP {status})",
+            quoted(constraints)
+        )
     }
 }
 

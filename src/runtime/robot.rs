@@ -102,7 +102,7 @@ pub trait Clock {
 pub fn tick_time(k: u64, dt: f64) -> f64 {
     let t = k as f64 * dt;
     let ns = dt * 1e9;
-    if (ns - ns.round()).abs() < 1e-6 * ns.max(1.0) && t < 1e6 {
+    if (ns - ns.round()).abs() < 1e-6 && t < 1e6 {
         (t * 1e9).round() / 1e9
     } else {
         t
@@ -191,11 +191,17 @@ mod tests {
 
     #[test]
     fn sim_clock_ticks_at_exact_multiples() {
+        // dt a whole number of nanoseconds: tick k is the double nearest to k·dt written in
+        // decimal (0.3, where 3 × 0.1 = 0.30000000000000004).
         let mut c = SimClock::new(0.1);
         for k in 0..5 {
-            assert_eq!(c.now(), k as f64 * 0.1);
+            assert_eq!(c.now(), format!("0.{k}").parse::<f64>().unwrap());
             c.wait_next();
         }
+        assert_eq!(tick_time(1001, 0.001), 1.001);
+        // Otherwise k·dt as computed.
+        let dt = 1.0 / 3000.0;
+        assert_eq!(tick_time(7, dt), 7.0 * dt);
     }
 
     #[test]

@@ -526,7 +526,9 @@ impl Stepper {
         let mut message = e.to_string();
         if matches!(
             reason,
-            FailureReason::SolverStatus | FailureReason::NonFiniteValue
+            FailureReason::SolverStatus
+                | FailureReason::NonFiniteValue
+                | FailureReason::InfeasibleHard
         ) {
             // A finite input far outside any physical range (a sensor glitch, a unit error)
             // makes the QP's numbers unsolvable; the solver's own status does not say why.

@@ -2,6 +2,7 @@
 //! generator of hostile tasks, evaluator memory on huge graphs, and a randomized soak.
 
 mod generated;
+mod high_weight;
 mod input_size;
 mod large_chain;
 mod soak;

@@ -49,7 +49,8 @@ fn next(rx: &mpsc::Receiver<Value>, want: &str) -> Value {
         let m = rx
             .recv_timeout(Duration::from_secs(20))
             .unwrap_or_else(|_| panic!("no `{want}` from tasl lsp"));
-        if m["id"].to_string() == want || m["method"] == want {
+        let id = m["id"].as_u64();
+        if (id.is_some() && id == want.parse::<u64>().ok()) || m["method"] == want {
             return m;
         }
     }

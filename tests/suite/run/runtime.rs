@@ -500,10 +500,17 @@ fn an_input_out_of_range_is_named_when_the_qp_fails() {
             assert!(failure.message.starts_with(&expect), "{}", failure.message);
         } else {
             // 50 rad is unreachable within the velocity box but not out of range: the
-            // solver's own status is the reason.
+            // hard constraint that cannot hold is the reason, by name.
             assert_eq!(
                 failure.reason,
-                FailureReason::SolverStatus,
+                FailureReason::InfeasibleHard,
+                "{}",
+                failure.message
+            );
+            assert!(
+                failure
+                    .message
+                    .starts_with("hard constraint 'follow' cannot hold within the joint limits"),
                 "{}",
                 failure.message
             );
