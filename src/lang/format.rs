@@ -21,6 +21,8 @@
 //!
 //! Written by hand: no formatter crate knows this grammar, and pest keeps no trivia.
 
+use super::parser::STATEMENT_KEYWORDS;
+
 /// One lexical token of a task file.
 #[derive(Clone, Debug, PartialEq)]
 enum Token<'a> {
@@ -57,28 +59,6 @@ struct Lexed<'a> {
     /// Column (in characters) where it starts in the source line.
     column: usize,
 }
-
-/// The statement keywords: a line that starts with one at bracket depth 0 starts a statement.
-const STATEMENT_KEYWORDS: &[&str] = &[
-    "robot",
-    "model",
-    "param",
-    "const",
-    "input",
-    "feature",
-    "let",
-    "constraint",
-    "bound",
-    "limits",
-    "monitor",
-    "output",
-    "duration",
-    "environment",
-    "phase",
-    "transition",
-    "initial",
-    "final",
-];
 
 /// Lexes one line; `None` when the line has a character the language does not have or an
 /// unterminated string (the caller refuses such a file: it does not parse either).
@@ -233,6 +213,7 @@ pub fn format_source(source: &str) -> Result<String, FormatError> {
             continue;
         }
         let first = line[0].token.text();
+        // A statement keyword at bracket depth 0 starts a statement.
         let starts_statement = open.iter().all(|(k, _)| *k == "{")
             && (STATEMENT_KEYWORDS.contains(&first) || first == "}");
         // A line that closes blocks is indented at the block it returns to.

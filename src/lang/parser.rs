@@ -680,6 +680,29 @@ fn args(p: Pair<Rule>) -> Vec<Expr> {
     p.into_inner().map(expr).collect()
 }
 
+/// The words that start a statement: the grammar's reserved `keyword`s, and `initial` and
+/// `final` of `initial phase` and `final phase`.
+pub const STATEMENT_KEYWORDS: &[&str] = &[
+    "robot",
+    "model",
+    "param",
+    "const",
+    "input",
+    "feature",
+    "let",
+    "constraint",
+    "bound",
+    "limits",
+    "monitor",
+    "output",
+    "duration",
+    "environment",
+    "phase",
+    "transition",
+    "initial",
+    "final",
+];
+
 /// How a monitor compares, in "expected ..." messages.
 const MONITOR_COMPARISON: &str = "`<`, `>` or `outside`";
 
@@ -986,22 +1009,10 @@ fn phase_body_hint(source: &str, at: usize) -> Option<String> {
         .chars()
         .take_while(|c| c.is_alphanumeric() || *c == '_')
         .collect();
-    let common_only = [
-        "robot",
-        "model",
-        "param",
-        "const",
-        "input",
-        "feature",
-        "bound",
-        "limits",
-        "duration",
-        "environment",
-        "phase",
-        "transition",
-        "initial",
-    ];
-    common_only.contains(&word.as_str()).then(|| {
+    // What a phase body cannot hold: every statement but its own four kinds.
+    let common_only = STATEMENT_KEYWORDS.contains(&word.as_str())
+        && !matches!(word.as_str(), "let" | "constraint" | "monitor" | "output");
+    common_only.then(|| {
         format!(
             "a phase holds only let, constraint, monitor and output declarations; write `{word}` outside the phase (it is then common to all phases)"
         )
@@ -1034,21 +1045,7 @@ fn syntax_hint(source: &str, at: usize, in_monitor: bool) -> Option<String> {
         .chars()
         .take_while(|c| c.is_alphanumeric() || *c == '_')
         .collect();
-    let reserved = [
-        "robot",
-        "model",
-        "param",
-        "const",
-        "input",
-        "feature",
-        "let",
-        "constraint",
-        "bound",
-        "limits",
-        "monitor",
-        "output",
-        "duration",
-    ];
+    let reserved = STATEMENT_KEYWORDS;
     if reserved.contains(&word.as_str()) {
         let before = source[..at].trim_end();
         if before.ends_with("let")
