@@ -88,11 +88,3 @@ impl<B: QpBackend> Controller<B> {
         }
     }
 }
-
-/// Whether a solver error says the hard rows cannot hold.
-pub(super) fn is_infeasible(e: &QpError) -> bool {
-    matches!(
-        e,
-        QpError::Status(QpStatus::PrimalInfeasible | QpStatus::AlmostPrimalInfeasible)
-    )
-}

@@ -2,7 +2,7 @@
 
 use super::limits::MotionState;
 use super::{Controller, TickError};
-use crate::solver::{QpBackend, QpError};
+use crate::solver::{QpBackend, QpError, QpStatus};
 use crate::task::MonitorAction;
 use std::time::Instant;
 
@@ -129,15 +129,16 @@ impl<B: QpBackend> Controller<B> {
     /// The tick error for a failed solve: an infeasible QP names the hard constraints in
     /// conflict (see `conflict.rs`).
     fn explain(&mut self, e: QpError) -> TickError {
-        if let QpError::Status(status) = &e {
-            if super::conflict::is_infeasible(&e) {
-                let constraints = self.conflicting_hard_constraints();
-                if !constraints.is_empty() {
-                    return TickError::InfeasibleHard {
-                        constraints,
-                        status: *status,
-                    };
-                }
+        if let QpError::Status(
+            status @ (QpStatus::PrimalInfeasible | QpStatus::AlmostPrimalInfeasible),
+        ) = e
+        {
+            let constraints = self.conflicting_hard_constraints();
+            if !constraints.is_empty() {
+                return TickError::InfeasibleHard {
+                    constraints,
+                    status,
+                };
             }
         }
         e.into()
