@@ -2,13 +2,10 @@
 //! either solver, no tick may fail. Reported: Clarabel stopped short (MaxIterations or
 //! InsufficientProgress) on up to 914 of 1,001 ticks with a pose weight of 100.
 
-use std::path::{Path, PathBuf};
+use crate::run_common::root;
+use std::path::Path;
 use tasl::control::{Controller, ControllerSettings};
 use tasl::solver::{SolverKind, SolverSettings};
-
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
 
 /// A Panda pose goal at `weight` and a posture at 1e-3, from a start far from both.
 fn task(weight: f64, goal: [f64; 3]) -> tasl::lang::LoadedTask {

@@ -2,31 +2,13 @@
 //! numbers, robot frames and Jacobians against the robot model's own numeric kinematics, and
 //! the litmus task of seed 002 run in closed loop.
 
+use super::{load_fixture as load, output};
 use nalgebra::Vector3;
 use std::path::Path;
 use tasl::control::{Controller, ControllerSettings};
 use tasl::expr::{AnyExpr, Evaluator, Value};
 use tasl::lang::{load_source, load_task, LoadedTask};
 use tasl::task::{ConstraintKind, Priority, Target};
-
-fn load(src: &str) -> LoadedTask {
-    load_source(
-        Path::new("t.task"),
-        src,
-        Path::new("tests/lang_fixtures"),
-        &[],
-    )
-    .unwrap_or_else(|d| panic!("{d}"))
-}
-
-fn output(t: &LoadedTask, name: &str) -> AnyExpr {
-    t.task
-        .outputs()
-        .iter()
-        .find(|o| o.name == name)
-        .unwrap_or_else(|| panic!("no output {name}"))
-        .expr
-}
 
 fn eval_outputs(t: &LoadedTask, time: f64) -> Evaluator {
     let mut ev = Evaluator::for_all(t.task.graph());

@@ -1,23 +1,8 @@
 //! Snapshots of rendered diagnostics: every case must show the right message and span.
 
+use super::fixture_diagnostics as diag;
 use std::path::Path;
 use tasl::lang::load_source;
-
-/// Renders the diagnostics of `src` (miette, no color); panics if it loads.
-fn diag(src: &str, overrides: &[(String, f64)]) -> String {
-    match load_source(
-        Path::new("case.task"),
-        src,
-        Path::new("tests/lang_fixtures"),
-        overrides,
-    ) {
-        Ok(_) => panic!("expected diagnostics for:\n{src}"),
-        Err(d) => {
-            assert!(!d.is_empty());
-            d.render(false)
-        }
-    }
-}
 
 macro_rules! case {
     ($name:ident, $src:expr) => {

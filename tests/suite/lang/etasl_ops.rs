@@ -2,28 +2,14 @@
 //! values against independent closed forms (nalgebra's Euler angles, a numerically integrated
 //! velocity profile) and exact derivatives against central differences.
 
+use super::{load_fixture as load, output};
 use nalgebra::{Matrix3, Rotation3};
-use std::path::Path;
 use tasl::expr::{AnyExpr, Evaluator};
-use tasl::lang::{load_source, LoadedTask};
+use tasl::lang::LoadedTask;
 
-fn load(src: &str) -> LoadedTask {
-    load_source(
-        Path::new("t.task"),
-        src,
-        Path::new("tests/lang_fixtures"),
-        &[],
-    )
-    .unwrap_or_else(|d| panic!("{}", d.render(false)))
-}
-
-fn output(t: &LoadedTask, name: &str) -> AnyExpr {
-    t.task
-        .outputs()
-        .iter()
-        .find(|o| o.name == name)
-        .unwrap_or_else(|| panic!("no output {name}"))
-        .expr
+/// The rendered diagnostics of `src`; panics if it loads.
+fn diagnostics(src: &str) -> String {
+    super::fixture_diagnostics(src, &[])
 }
 
 fn values(t: &LoadedTask, e: AnyExpr, x: &[f64], time: f64) -> Vec<f64> {
@@ -207,19 +193,6 @@ fn trapezoid_derivatives_in_all_arguments_match_finite_differences() {
 fn trapezoid_is_nan_without_positive_limits() {
     let t = load("output s = trapezoid(time, 1, 0, 2)\n");
     assert!(values(&t, output(&t, "s"), &[], 0.5)[0].is_nan());
-}
-
-/// Renders the diagnostics of `src`; panics if it loads.
-fn diagnostics(src: &str) -> String {
-    match load_source(
-        Path::new("case.task"),
-        src,
-        Path::new("tests/lang_fixtures"),
-        &[],
-    ) {
-        Ok(_) => panic!("expected diagnostics for:\n{src}"),
-        Err(d) => d.render(false),
-    }
 }
 
 #[test]

@@ -1,13 +1,10 @@
 //! `tasl fmt`: every shipped task is formatted, formatting is a fixed point that keeps every
 //! token (so the file parses to the same tree), and the command refuses what does not parse.
 
+use crate::run_common::root;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use tasl::lang::format::{format_source, tokens};
-
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
 
 fn shipped_tasks() -> Vec<PathBuf> {
     let mut tasks: Vec<PathBuf> = std::fs::read_dir(root().join("tasks"))

@@ -5,20 +5,9 @@ use std::path::Path;
 use tasl::lang::{load_source, Code};
 use tasl::task::PhaseTarget;
 
-/// Renders the diagnostics of `src` (miette, no color); panics if it loads.
+/// The rendered diagnostics of `src`; panics if it loads.
 fn diag(src: &str) -> String {
-    match load_source(
-        Path::new("case.task"),
-        src,
-        Path::new("tests/lang_fixtures"),
-        &[],
-    ) {
-        Ok(_) => panic!("expected diagnostics for:\n{src}"),
-        Err(d) => {
-            assert!(!d.is_empty());
-            d.render(false)
-        }
-    }
+    super::fixture_diagnostics(src, &[])
 }
 
 macro_rules! case {

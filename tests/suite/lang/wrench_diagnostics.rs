@@ -1,18 +1,8 @@
 //! Snapshots of the wrench constraint's and the environment's diagnostics.
 
-use std::path::Path;
-use tasl::lang::load_source;
-
+/// The rendered diagnostics of `src`; panics if it loads.
 fn diag(src: &str) -> String {
-    match load_source(
-        Path::new("case.task"),
-        src,
-        Path::new("tests/lang_fixtures"),
-        &[],
-    ) {
-        Ok(_) => panic!("expected diagnostics for:\n{src}"),
-        Err(d) => d.render(false),
-    }
+    super::fixture_diagnostics(src, &[])
 }
 
 macro_rules! case {

@@ -2,10 +2,6 @@
 
 use crate::run_common::*;
 
-fn stderr_of(o: &std::process::Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
 #[test]
 fn bad_task_file_exits_1_with_a_diagnostic() {
     let dir = tempfile::tempdir().unwrap();

@@ -26,10 +26,6 @@ const JOINTS: [&str; 6] = [
     "wrist_3_joint",
 ];
 
-fn stderr_of(o: &std::process::Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
 /// A robot side process; killed when dropped.
 struct Served {
     child: Child,

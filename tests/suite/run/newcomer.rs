@@ -4,10 +4,6 @@
 use crate::run_common::*;
 use std::path::Path;
 
-fn stderr_of(o: &std::process::Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
 /// A task beside a copy-free URDF path: written into `dir`, which must be two levels below
 /// the repository so that `../../urdf` does not apply; the URDF is named absolutely.
 fn write_task(dir: &Path, name: &str, body: &str) -> std::path::PathBuf {

@@ -24,6 +24,11 @@ pub fn tasl_run(task: &Path, out: &Path, extra: &[&str]) -> Output {
         .expect("the tasl binary starts")
 }
 
+/// A finished process's stderr, as text.
+pub fn stderr_of(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
 /// A parsed trace.csv.
 pub struct Trace {
     pub header: Vec<String>,
