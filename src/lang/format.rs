@@ -150,13 +150,6 @@ fn gap(line: &[Lexed], k: usize) -> &'static str {
     };
     let cur = &line[k];
     let (p, c) = (prev.token.text(), cur.token.text());
-    let binary = |i: usize| {
-        let t = line[i].token.text();
-        matches!(
-            t,
-            "=" | "=>" | "->" | "==" | "!=" | "<" | ">" | "<=" | ">=" | "*" | "/"
-        ) || (matches!(t, "+" | "-") && !is_sign(line, i))
-    };
     if matches!(cur.token, Token::Comment(_)) {
         return " ";
     }
@@ -179,9 +172,8 @@ fn gap(line: &[Lexed], k: usize) -> &'static str {
     if c == "!" || p == "!" {
         return if cur.space_before { " " } else { "" };
     }
-    if binary(k) || binary(k - 1) || matches!(p, "," | ":" | "{" | ";") || c == "{" || c == "}" {
-        return " ";
-    }
+    // Everything else is one space: around binary operators (a sign was handled above),
+    // after `,` `:` `;`, around braces, and between words.
     " "
 }
 
