@@ -1,8 +1,8 @@
 //! `tasl lsp`: a language server for `.task` files over stdio.
 //!
 //! Diagnostics as you type (the checker's errors and warnings, published on open and on each
-//! change), hover (a name's declaration and inferred type, or a built-in's signature) and go
-//! to definition. The answers come from [`tasl::lang::service`]; this module is the protocol.
+//! change), hover (a name's declaration and inferred type, a built-in's signature, or the
+//! type of the expression under the cursor) and go to definition. The answers come from [`tasl::lang::service`]; this module is the protocol.
 
 use lsp_server::{Connection, Message, Notification, Request, Response};
 use lsp_types::notification::{
