@@ -544,10 +544,18 @@ pub fn execute(args: &RunArgs) -> Result<Finished, RunError> {
             None => {
                 return Err(RunError::UnknownJoint {
                     name: name.clone(),
-                    suggestion: did_you_mean(name, joints.iter().map(|(n, _)| n.as_str()))
+                    // With several robots, a bare URDF joint name is the robots' `NAME.joint`.
+                    suggestion: joints
+                        .iter()
+                        .find(|(n, _)| {
+                            n.strip_suffix(name.as_str())
+                                .is_some_and(|r| r.ends_with('.'))
+                        })
+                        .map(|(n, _)| n.as_str())
+                        .or_else(|| did_you_mean(name, joints.iter().map(|(n, _)| n.as_str())))
                         .map(String::from),
                     known: joints.iter().map(|(n, _)| n.clone()).collect(),
-                })
+                });
             }
         }
     }
@@ -556,6 +564,38 @@ pub fn execute(args: &RunArgs) -> Result<Finished, RunError> {
             if *x < lo || *x > hi {
                 eprintln!("warning: --q0 {name}={x} is outside the joint's limits [{lo}, {hi}]");
             }
+        }
+    }
+    // MuJoCo and the torque-to-wrench estimate model one robot; several are refused here,
+    // before anything runs (the built-in arm and the network robot take the joint vector of
+    // all of them).
+    let robot_names: Vec<&str> = loaded.robots.iter().map(|r| r.name.as_str()).collect();
+    let several = (robot_names.len() > 1)
+        .then(|| format!("{} robots ({})", robot_names.len(), robot_names.join(", ")));
+    if let Some(several) = &several {
+        if args.robot == RobotTarget::Mujoco {
+            return Err(RunError::Mujoco(format!(
+                "the MuJoCo backend runs a task with one robot; {path} declares {several}; \
+                 run it on the built-in arm (`--robot sim`) or a network robot"
+            )));
+        }
+        if !args.wrench_from_torques.is_empty() {
+            return Err(RunError::TorqueWrench(format!(
+                "needs a task with one robot; {path} declares {several}"
+            )));
+        }
+    }
+    let base = loaded
+        .robots
+        .first()
+        .map_or_else(nalgebra::Isometry3::identity, |r| r.base);
+    if let Some(r) = loaded.robots.first().filter(|r| !r.at_origin()) {
+        if !args.wrench_from_torques.is_empty() {
+            return Err(RunError::TorqueWrench(format!(
+                "needs the robot at the world origin (its gravity and wrench frames are the \
+                 URDF root's), but '{}' has a `base`",
+                r.name
+            )));
         }
     }
     let (environment, robot_model) = (loaded.environment, loaded.robot);
@@ -763,6 +803,7 @@ pub fn execute(args: &RunArgs) -> Result<Finished, RunError> {
             let (robot, record) = super::run_mujoco::robot(
                 args,
                 robot_model,
+                base,
                 environment.as_ref(),
                 &stepper,
                 &joints,

@@ -57,6 +57,7 @@ pub fn write_scene_record(
 pub fn robot(
     args: &RunArgs,
     model: Option<RobotModel>,
+    base: nalgebra::Isometry3<f64>,
     environment: Option<&Environment>,
     stepper: &Stepper,
     joints: &[(String, tasl::expr::VarId)],
@@ -156,7 +157,7 @@ pub fn robot(
     let options = WorldOptions {
         robot: Some(RobotPlacement {
             model,
-            base: Isometry3::identity(),
+            base,
             mesh_search_path: mesh_search_path(args),
         }),
         tools,
@@ -239,6 +240,7 @@ fn mesh_search_path(args: &RunArgs) -> Vec<std::path::PathBuf> {
 pub fn robot(
     _args: &RunArgs,
     _model: Option<RobotModel>,
+    _base: nalgebra::Isometry3<f64>,
     _environment: Option<&Environment>,
     _stepper: &Stepper,
     _joints: &[(String, tasl::expr::VarId)],

@@ -286,7 +286,7 @@ pub enum MonitorActionAst {
 /// A declaration.
 #[derive(Clone, Debug, PartialEq)]
 pub enum StmtKind {
-    /// `robot arm = urdf("path")`
+    /// `robot arm = urdf("path") [base EXPR] [initial EXPR]`
     Robot {
         /// Binding name.
         name: Ident,
@@ -294,6 +294,9 @@ pub enum StmtKind {
         path: String,
         /// Span of the path string.
         path_span: Span,
+        /// The constant pose of the robot's root in the world frame (`base EXPR`); the
+        /// identity when absent.
+        base: Option<Expr>,
         /// Initial joint positions (`initial [..]`), in URDF column order.
         initial: Option<Expr>,
     },

@@ -29,9 +29,13 @@ pub struct LoadedTask {
     pub task: Task,
     /// The task file.
     pub path: PathBuf,
-    /// The URDF model if the task declares a robot.
+    /// The URDF model if the task declares exactly one robot (see [`LoadedTask::robots`]
+    /// for its base pose, and for tasks with several).
     pub robot: Option<RobotModel>,
-    /// Robot joint variables, URDF column order.
+    /// Every robot, in declaration order.
+    pub robots: Vec<TaskRobot>,
+    /// Robot joint variables: each robot's in URDF column order, the robots in declaration
+    /// order. Named `robot.joint` when the task has several robots, else by the URDF.
     pub joints: Vec<(String, VarId)>,
     /// Feature variables (array elements as `name[i]`), in declaration order.
     pub features: Vec<(String, VarId)>,
@@ -48,6 +52,28 @@ pub struct LoadedTask {
     pub warnings: Vec<Diagnostic>,
     /// The task's text, for rendering [`LoadedTask::warnings`] where they are.
     pub source: String,
+}
+
+/// One robot of a task: `robot NAME = urdf("PATH") base BASE`.
+#[derive(Debug, Clone)]
+pub struct TaskRobot {
+    /// The name it is bound to.
+    pub name: String,
+    /// The URDF path as written in the task.
+    pub path: String,
+    /// The URDF model.
+    pub model: RobotModel,
+    /// The pose of the URDF's root in the task's world frame (identity without `base`).
+    pub base: nalgebra::Isometry3<f64>,
+    /// Its joint variables, URDF column order, with the names the task uses.
+    pub joints: Vec<(String, VarId)>,
+}
+
+impl TaskRobot {
+    /// True when the robot sits at the world origin (no `base`, or an identity one).
+    pub fn at_origin(&self) -> bool {
+        self.base == nalgebra::Isometry3::identity()
+    }
 }
 
 impl LoadedTask {

@@ -193,6 +193,7 @@ fn is_keyword_rule(r: Rule) -> bool {
                 | Rule::kw_exit
                 | Rule::kw_event
                 | Rule::kw_initial
+                | Rule::kw_base
                 | Rule::kw_wrench
                 | Rule::kw_stiffness
                 | Rule::kw_axes
@@ -227,11 +228,20 @@ fn stmt(p: Pair<Rule>) -> Stmt {
             let name = ident(take(&mut it));
             let (path, path_span) = string_lit(take(&mut it));
             if rule == Rule::robot_decl {
-                let initial = it.next().and_then(|q| significant(q).next()).map(expr);
+                let (mut base, mut initial) = (None, None);
+                for clause in it {
+                    let rule = clause.as_rule();
+                    let value = significant(clause).next().map(expr);
+                    match rule {
+                        Rule::robot_base => base = value,
+                        _ => initial = value,
+                    }
+                }
                 StmtKind::Robot {
                     name,
                     path,
                     path_span,
+                    base,
                     initial,
                 }
             } else {
@@ -758,6 +768,7 @@ fn rule_name(r: Rule) -> Option<&'static str> {
         Rule::kw_measured => "`measured`",
         Rule::kw_in => "`in`",
         Rule::robot_initial | Rule::kw_initial => "`initial [q1, q2, ...]`",
+        Rule::robot_base | Rule::kw_base => "`base frame(...)`",
         Rule::kw_outside => "`outside`",
         Rule::interval => "an interval `[lower, upper]`",
         Rule::cond_lt | Rule::cond_gt | Rule::monitor_cond => MONITOR_COMPARISON,

@@ -7,21 +7,28 @@ use crate::robot::{RobotExpressions, UrdfError};
 
 pub(crate) struct RobotBinding {
     model: RobotModel,
-    /// One frame per link, in the model's link order.
+    /// One frame per link, in the model's link order, in the task's world frame.
     frames: Vec<Frame>,
-    /// (name, variable, expression) per independent joint, column order.
+    /// (URDF name, variable, expression) per independent joint, column order.
     vars: Vec<(String, VarId, Scalar)>,
+    /// `robot.` before each joint's name where the user sees it (variables, trace, `--q0`),
+    /// or empty when the task has one robot (its joints keep their URDF names).
+    prefix: String,
 }
 
 impl RobotBinding {
     /// Binds the robot `loaded` from the URDF written `path` in the task (named `source_name`
-    /// in its own errors): adds its joint variables and link frames to `graph`. The error is
-    /// (message, label).
+    /// in its own errors): adds its joint variables and link frames to `graph`. With `base`
+    /// (a constant frame), every link frame is `base ∘ (the URDF's own FK)`; without, the
+    /// URDF's frames are the world's, node for node as before bases existed. `prefix` goes
+    /// before each joint variable's name. The error is (message, label).
     pub(crate) fn bind(
         loaded: Result<RobotModel, UrdfError>,
         path: &str,
         source_name: &str,
         graph: &mut ExprGraph,
+        base: Option<Frame>,
+        prefix: &str,
     ) -> Result<RobotBinding, (String, String)> {
         let model = loaded.map_err(|e| match e {
             UrdfError::Io { source, .. } => (
@@ -48,19 +55,38 @@ impl RobotBinding {
                     graph.variable_info_mut(v).initial = 0.5 * (lo + hi);
                 }
             }
+            if !prefix.is_empty() {
+                graph.variable_info_mut(v).name = format!("{prefix}{}", joint.name);
+            }
             vars.push((joint.name.clone(), v, s));
         }
-        let frames = robot.frames().to_vec();
+        let frames = match base {
+            None => robot.frames().to_vec(),
+            Some(b) => robot
+                .frames()
+                .iter()
+                .map(|&f| graph.frame_compose(b, f))
+                .collect(),
+        };
         Ok(RobotBinding {
             model,
             frames,
             vars,
+            prefix: prefix.to_string(),
         })
     }
 
-    /// Joint variables in column order.
+    /// Joint variables in column order, with the names the user sees (see `prefix`).
     pub(crate) fn joints(&self) -> Vec<(String, VarId)> {
-        self.vars.iter().map(|(n, v, _)| (n.clone(), *v)).collect()
+        self.vars
+            .iter()
+            .map(|(n, v, _)| (format!("{}{n}", self.prefix), *v))
+            .collect()
+    }
+
+    /// The URDF names of the independent joints, column order.
+    pub(crate) fn joint_names(&self) -> Vec<String> {
+        self.vars.iter().map(|(n, _, _)| n.clone()).collect()
     }
 
     /// Joint variables and their scalar expressions, in column order.
@@ -68,7 +94,7 @@ impl RobotBinding {
         self.vars.iter().map(|(_, v, s)| (*v, *s)).collect()
     }
 
-    /// The frame of link `name` in the robot's root frame.
+    /// The frame of link `name` in the world frame (the robot's base composed with its FK).
     pub(crate) fn link_frame(&self, name: &str) -> Option<Frame> {
         self.model.link_index(name).map(|i| self.frames[i])
     }
@@ -96,8 +122,8 @@ impl RobotBinding {
         &self.model
     }
 
-    pub(crate) fn into_model(self) -> Option<RobotModel> {
-        Some(self.model)
+    pub(crate) fn into_model(self) -> RobotModel {
+        self.model
     }
 }
 

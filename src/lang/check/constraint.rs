@@ -1179,6 +1179,7 @@ impl Checker<'_> {
         clauses: &[Spanned<EnvClause>],
     ) -> R<()> {
         use crate::contact::{ContactSetup, Obstacle};
+        self.environment_robot(span)?;
         let (mut stiffness, mut friction, mut touching, mut sensor) = (None, 0.0, None, None);
         for c in clauses {
             match &c.node {
@@ -1322,9 +1323,44 @@ impl Checker<'_> {
         Ok(())
     }
 
+    /// The simulated contact (src/contact) moves one robot whose URDF root is the world
+    /// origin: refuse an environment in a task with several robots or a `base`.
+    fn environment_robot(&mut self, span: Span) -> R<()> {
+        if self.robot_names.len() > 1 {
+            let names = &self.robot_names;
+            self.err(
+                Diagnostic::new(
+                    Code::Conflict,
+                    format!(
+                        "`environment` simulates contact for a task with one robot; this task declares {} ({})",
+                        names.len(),
+                        names.join(", ")
+                    ),
+                    span,
+                    "with several robots",
+                )
+                .with_note("the built-in contact model moves a single arm; run the robots' contact on MuJoCo or a real robot"),
+            );
+            return Err(());
+        }
+        if let Some(r) = self.robots.first().filter(|r| r.base.is_some()) {
+            let msg = format!(
+                "`environment` needs the robot at the world origin, but '{}' has a `base`",
+                r.name
+            );
+            self.err(
+                Diagnostic::new(Code::Conflict, msg, span, "with a based robot").with_help(
+                    "drop the `base` clause and give the obstacles in the robot's root frame",
+                ),
+            );
+            return Err(());
+        }
+        Ok(())
+    }
+
     /// A link named by `environment` must be a link of the task's robot.
     fn environment_link(&mut self, (name, span): &(String, Span)) -> R<()> {
-        let Some(robot) = self.robot.as_ref() else {
+        let Some(robot) = self.robots.first() else {
             self.err(Diagnostic::new(
                 Code::UnknownLink,
                 format!("`environment` names the link '{name}' but the task declares no robot"),

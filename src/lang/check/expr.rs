@@ -358,7 +358,7 @@ impl Checker<'_> {
         // `arm.joints` (or `arm.frame`) without the call: say how to write it.
         if let ExprKind::Name(id) = &base.kind {
             if let Some(Binding {
-                val: Val::Robot, ..
+                val: Val::Robot(_), ..
             }) = self.env.get(&id.name)
             {
                 let f = field.name.as_str();

@@ -19,9 +19,9 @@ use super::ast::*;
 use super::diagnostic::{did_you_mean, Code, Diagnostic};
 use super::resources::Resources;
 use super::robot_bind::RobotBinding;
-use super::LoadedTask;
+use super::{LoadedTask, TaskRobot};
 use crate::expr::{
-    AnyExpr, Evaluator, ExprGraph, InputId, Scalar, Type, Value, VarId, VarInfo, VarKind,
+    AnyExpr, Evaluator, ExprGraph, Frame, InputId, Scalar, Type, Value, VarId, VarInfo, VarKind,
 };
 use crate::lfd::generator::Generator;
 use crate::task::{
@@ -57,7 +57,8 @@ enum Val {
     Expr(Tv),
     Array(Vec<Tv>),
     Str,
-    Robot,
+    /// A robot: index into the checker's robots.
+    Robot(usize),
     /// A learned traPPCA model: index into the checker's models.
     Model(usize),
     /// A user function: index into the checker's functions.
@@ -74,7 +75,7 @@ impl Val {
             Val::Expr(t) => article(t.e.ty()),
             Val::Array(a) => format!("an array of {} scalars", a.len()),
             Val::Str => "a string".into(),
-            Val::Robot => "a robot".into(),
+            Val::Robot(_) => "a robot".into(),
             Val::Model(_) => "a learned model".into(),
             Val::Function(_) => "a function".into(),
             Val::Body(_) => "a collision body".into(),
@@ -99,11 +100,17 @@ pub(crate) struct Checker<'a> {
     /// Remarks that do not refuse the task (severity warning).
     warnings: Vec<Diagnostic>,
     env: HashMap<String, Binding>,
-    robot: Option<RobotState>,
+    /// The robots, in declaration order.
+    robots: Vec<RobotState>,
+    /// The task declares more than one robot: joint variables are named `robot.joint`.
+    multi_robot: bool,
+    /// The names of every robot the task declares, found before checking.
+    robot_names: Vec<String>,
     models: Vec<Generator>,
     /// Collision bodies (links and obstacles), and the body of each link used so far.
     bodies: Vec<proximity::BodyRef>,
-    link_bodies: HashMap<(usize, bool), usize>,
+    /// Keyed by (robot, link, decomposed).
+    link_bodies: HashMap<(usize, usize, bool), usize>,
     joints: Vec<(String, VarId)>,
     features: Vec<(String, VarId)>,
     inputs: Vec<(String, InputId)>,
@@ -162,6 +169,10 @@ struct UserFunction {
 struct RobotState {
     name: String,
     path: String,
+    /// The name's span in the declaration.
+    span: Span,
+    /// The `base` clause's pose; `None` is the identity.
+    base: Option<nalgebra::Isometry3<f64>>,
     binding: RobotBinding,
 }
 
@@ -179,7 +190,9 @@ impl<'a> Checker<'a> {
             diags: Vec::new(),
             warnings: Vec::new(),
             env: HashMap::new(),
-            robot: None,
+            robots: Vec::new(),
+            multi_robot: false,
+            robot_names: Vec::new(),
             models: Vec::new(),
             bodies: Vec::new(),
             link_bodies: HashMap::new(),
@@ -223,6 +236,16 @@ impl<'a> Checker<'a> {
         file: &TaskFile,
         path: &Path,
     ) -> Result<LoadedTask, Vec<Diagnostic>> {
+        // Known before the first robot is bound: its joints are named for the whole task.
+        self.robot_names = file
+            .stmts
+            .iter()
+            .filter_map(|s| match &s.kind {
+                StmtKind::Robot { name, .. } => Some(name.name.clone()),
+                _ => None,
+            })
+            .collect();
+        self.multi_robot = self.robot_names.len() > 1;
         for s in &file.stmts {
             self.stmt(s);
         }
@@ -243,10 +266,22 @@ impl<'a> Checker<'a> {
         };
         let task = Task::from_parts(self.graph, parts)
             .map_err(|e| vec![Diagnostic::global(Code::BadValue, e.to_string())])?;
+        let robots: Vec<TaskRobot> = self
+            .robots
+            .into_iter()
+            .map(|r| TaskRobot {
+                joints: r.binding.joints(),
+                name: r.name,
+                path: r.path,
+                base: r.base.unwrap_or_else(nalgebra::Isometry3::identity),
+                model: r.binding.into_model(),
+            })
+            .collect();
         Ok(LoadedTask {
             task,
             path: path.to_path_buf(),
-            robot: self.robot.and_then(|r| r.binding.into_model()),
+            robot: (robots.len() == 1).then(|| robots[0].model.clone()),
+            robots,
             joints: self.joints,
             features: self.features,
             inputs: self.inputs,

@@ -343,23 +343,20 @@ impl Checker<'_> {
 
     /// `arm.link("name")`: the link's collision geometry at its frame; with `decompose`
     /// (`arm.link("name", "decompose")`) its meshes split into convex parts.
-    pub(super) fn link_body(&mut self, link: &str, span: Span, decompose: bool) -> R<Val> {
-        let robot = self.robot.as_ref().ok_or(())?;
+    pub(super) fn link_body(
+        &mut self,
+        which: usize,
+        link: &str,
+        span: Span,
+        decompose: bool,
+    ) -> R<Val> {
+        let robot = self.robots.get(which).ok_or(())?;
         let model = robot.binding.model();
         let Some(index) = model.link_index(link) else {
-            let links = robot.binding.link_names();
-            let help = did_you_mean(link, links.iter().map(|l| l.as_str()));
-            let d = Diagnostic::new(
-                Code::UnknownLink,
-                format!("unknown link '{link}' in {}", robot.path),
-                span,
-                "no such link",
-            )
-            .with_help_opt(help);
-            self.err(d);
+            self.unknown_link(which, link, span, "link");
             return Err(());
         };
-        if let Some(&k) = self.link_bodies.get(&(index, decompose)) {
+        if let Some(&k) = self.link_bodies.get(&(which, index, decompose)) {
             return Ok(Val::Body(k));
         }
         let urdf = self.resources.source_name(&robot.path);
@@ -377,7 +374,7 @@ impl Checker<'_> {
             Ok(body) if body.has_geometry() => {
                 let v = self.push_body(body, frame, false);
                 if let Val::Body(k) = v {
-                    self.link_bodies.insert((index, decompose), k);
+                    self.link_bodies.insert((which, index, decompose), k);
                 }
                 Ok(v)
             }
@@ -400,8 +397,8 @@ impl Checker<'_> {
     /// an array, one row each.
     fn self_distances(&mut self, span: Span, args: &[Expr]) -> R<Val> {
         self.arity(span, "self_distances", args, &[2, 3])?;
-        match self.eval(&args[0])? {
-            Val::Robot => {}
+        let which = match self.eval(&args[0])? {
+            Val::Robot(k) => k,
             Val::Poison => return Err(()),
             other => {
                 self.err(Diagnostic::new(
@@ -412,7 +409,7 @@ impl Checker<'_> {
                 ));
                 return Err(());
             }
-        }
+        };
         let activation = self.length(&args[1], "the activation distance")?;
         let srdf = match args.get(2) {
             None => None,
@@ -444,7 +441,7 @@ impl Checker<'_> {
                 }
             }
         };
-        let robot = self.robot.as_ref().ok_or(())?;
+        let robot = self.robots.get(which).ok_or(())?;
         let pairs = match self_collision_pairs(
             robot.binding.model(),
             srdf.as_ref().map(|(t, n, _)| (t.as_str(), n.as_str())),
@@ -471,8 +468,8 @@ impl Checker<'_> {
         let mut items = Vec::with_capacity(names.len());
         for (a, b) in names {
             let (Val::Body(ka), Val::Body(kb)) = (
-                self.link_body(&a, span, false)?,
-                self.link_body(&b, span, false)?,
+                self.link_body(which, &a, span, false)?,
+                self.link_body(which, &b, span, false)?,
             ) else {
                 return Err(());
             };

@@ -100,23 +100,63 @@ impl Checker<'_> {
         }))
     }
 
+    /// `robot NAME = urdf("FILE") [base FRAME] [initial [..]]`. A task may declare several
+    /// robots (two arms, an arm and a positioner): each binds its own joint variables, after
+    /// the previous robots' (the controller's joint vector is their concatenation, in
+    /// declaration order), and its link frames in the common world frame, `base ∘ FK`.
     pub(super) fn robot_decl(
         &mut self,
-        span: Span,
         name: &Ident,
         path: &str,
         path_span: Span,
+        base: Option<&Expr>,
         initial: Option<&Expr>,
     ) {
-        if let Some(r) = &self.robot {
-            let msg = format!("a task has one robot; '{}' is already declared", r.name);
-            self.err(Diagnostic::new(Code::Conflict, msg, span, "second robot"));
-            self.define(name, Val::Poison);
+        if let Some(first) = self.robots.iter().find(|r| r.name == name.name) {
+            let line = self.line_of(first.span);
+            self.err(
+                Diagnostic::new(
+                    Code::Duplicate,
+                    format!("robot '{}' is declared twice", name.name),
+                    name.span,
+                    "declared again here",
+                )
+                .with_note(format!("first declared on line {line}"))
+                .with_help(
+                    "give each robot its own name, e.g. `robot left = ...` and `robot right = ...`",
+                ),
+            );
             return;
         }
+        let base = match base {
+            None => None,
+            Some(e) => match self.robot_base(e, &name.name) {
+                Ok(b) => Some(b),
+                Err(()) => {
+                    self.define(name, Val::Poison);
+                    return;
+                }
+            },
+        };
         let loaded = self.resources.robot(path);
         let source_name = self.resources.source_name(path);
-        let binding = match RobotBinding::bind(loaded, path, &source_name, &mut self.graph) {
+        // Joint variables are named `robot.joint` when the task has several robots (two arms
+        // from one URDF have the same joint names), and keep their URDF names otherwise, so a
+        // one-robot task reads and records as it always did.
+        let prefix = if self.multi_robot {
+            format!("{}.", name.name)
+        } else {
+            String::new()
+        };
+        let base_frame = base.as_ref().map(|b| b.0);
+        let binding = match RobotBinding::bind(
+            loaded,
+            path,
+            &source_name,
+            &mut self.graph,
+            base_frame,
+            &prefix,
+        ) {
             Ok(b) => b,
             Err((msg, label)) => {
                 self.err(
@@ -133,26 +173,27 @@ impl Checker<'_> {
                     .with_label("in this URDF"),
             );
         }
-        self.joints = binding.joints();
+        let joints = binding.joints();
+        self.joints.extend(joints.iter().cloned());
         if let Some(init) = initial {
             if let Ok(vals) = self.const_array(init, "the initial joint positions") {
-                if vals.len() != self.joints.len() {
+                if vals.len() != joints.len() {
                     self.err(Diagnostic::new(
                         Code::Shape,
                         format!(
                             "'{path}' has {} joints, but {} initial positions are given",
-                            self.joints.len(),
+                            joints.len(),
                             vals.len()
                         ),
                         init.span,
-                        format!("expected {} values", self.joints.len()),
+                        format!("expected {} values", joints.len()),
                     ));
                 } else {
                     let elements = match &init.kind {
                         crate::lang::ast::ExprKind::Array(items) => Some(items),
                         _ => None,
                     };
-                    for (k, ((joint, v), x)) in self.joints.clone().iter().zip(vals).enumerate() {
+                    for (k, ((joint, v), x)) in joints.iter().zip(vals).enumerate() {
                         self.graph.variable_info_mut(*v).initial = x;
                         let Some((lo, hi)) = self.graph.variables()[v.index()].position_limits
                         else {
@@ -210,12 +251,87 @@ impl Checker<'_> {
                 }
             }
         }
-        self.robot = Some(RobotState {
+        self.robots.push(RobotState {
             name: name.name.clone(),
             path: path.to_string(),
+            span: name.span,
+            base: base.map(|b| b.1),
             binding,
         });
-        self.define(name, Val::Robot);
+        self.define(name, Val::Robot(self.robots.len() - 1));
+    }
+
+    /// The `base` clause of robot `robot`: a constant frame, as a constant node of the graph
+    /// and as its value.
+    fn robot_base(&mut self, e: &Expr, robot: &str) -> R<(Frame, nalgebra::Isometry3<f64>)> {
+        let what = format!("the base pose of robot '{robot}'");
+        let tv = self.eval_tv(e)?;
+        if tv.e.ty() != Type::Frame {
+            self.err(
+                Diagnostic::new(
+                    Code::TypeMismatch,
+                    format!("{what} must be a frame, found {}", article(tv.e.ty())),
+                    e.span,
+                    format!("this is {}", article(tv.e.ty())),
+                )
+                .with_help(
+                    "write a constant frame, e.g. `base frame(rot_z(0.5), vector(0, 0.4, 0))`",
+                ),
+            );
+            return Err(());
+        }
+        let value = self.const_value(tv, e.span, &what)?;
+        let Value::Frame { rotation, origin } = value else {
+            return Err(());
+        };
+        let iso = nalgebra::Isometry3::from_parts(
+            nalgebra::Translation3::from(origin),
+            nalgebra::UnitQuaternion::from_matrix(&rotation),
+        );
+        match self.graph.constant_value(&value) {
+            AnyExpr::Frame(f) => Ok((f, iso)),
+            _ => Err(()),
+        }
+    }
+
+    /// The robots other than `except` that have a link (`link`) or joint variable named
+    /// `name`, for a did-you-mean that names the robot that has it.
+    fn other_robot_with(&self, except: usize, name: &str, link: bool) -> Option<String> {
+        let has = |r: &RobotState| {
+            if link {
+                r.binding.link_frame(name).is_some()
+            } else {
+                r.binding.joint_var(name).is_some()
+            }
+        };
+        self.robots
+            .iter()
+            .enumerate()
+            .find(|(k, r)| *k != except && has(r))
+            .map(|(_, r)| r.name.clone())
+    }
+
+    /// "unknown link 'x' in FILE" with the closest link of this robot, or the robot that has
+    /// it.
+    pub(super) fn unknown_link(&mut self, robot: usize, link: &str, span: Span, method: &str) {
+        let r = &self.robots[robot];
+        let links = r.binding.link_names();
+        let mut d = Diagnostic::new(
+            Code::UnknownLink,
+            format!("unknown link '{link}' in {}", r.path),
+            span,
+            "no such link",
+        );
+        d = match self.other_robot_with(robot, link, true) {
+            Some(other) => d
+                .with_note(format!(
+                    "'{link}' is a link of robot '{other}', not of '{}'",
+                    r.name
+                ))
+                .with_help(format!("did you mean `{other}.{method}(\"{link}\")`?")),
+            None => d.with_help_opt(did_you_mean(link, links.iter().map(|l| l.as_str()))),
+        };
+        self.err(d);
     }
 
     pub(super) fn method(&mut self, recv: &Expr, method: &Ident, args: &[Expr]) -> R<Val> {
@@ -223,7 +339,7 @@ impl Checker<'_> {
         if let Val::Model(index) = rv {
             return self.model_method(index, method, args);
         }
-        if !matches!(rv, Val::Robot) {
+        let Val::Robot(which) = rv else {
             self.err(
                 Diagnostic::new(
                     Code::UnknownMethod,
@@ -234,7 +350,7 @@ impl Checker<'_> {
                 .with_note("methods belong to robots: arm.frame(\"link\"), arm.joint(\"joint\")"),
             );
             return Err(());
-        }
+        };
         let m = method.name.as_str();
         if m == "joints" {
             if !args.is_empty() {
@@ -248,7 +364,7 @@ impl Checker<'_> {
             }
             // Every joint variable, in the robot's column order (mimic and fixed joints have
             // none).
-            let robot = self.robot.as_ref().ok_or(())?;
+            let robot = self.robots.get(which).ok_or(())?;
             let items: Vec<Tv> = robot
                 .binding
                 .joint_scalars()
@@ -266,13 +382,13 @@ impl Checker<'_> {
                 [Expr {
                     kind: ExprKind::Str(s),
                     span,
-                }] => return self.link_body(s, *span, false),
+                }] => return self.link_body(which, s, *span, false),
                 [Expr {
                     kind: ExprKind::Str(s),
                     span,
                 }, flag] => {
                     if matches!(&flag.kind, ExprKind::Str(f) if f == "decompose") {
-                        return self.link_body(s, *span, true);
+                        return self.link_body(which, s, *span, true);
                     }
                     self.err(
                         Diagnostic::new(
@@ -332,7 +448,7 @@ impl Checker<'_> {
             );
             return Err(());
         };
-        let robot = self.robot.as_ref().ok_or(())?;
+        let robot = self.robots.get(which).ok_or(())?;
         if m == "frame" {
             if let Some(f) = robot.binding.link_frame(s) {
                 return Ok(Val::Expr(Tv {
@@ -341,16 +457,7 @@ impl Checker<'_> {
                     var: None,
                 }));
             }
-            let links = robot.binding.link_names();
-            let help = did_you_mean(s, links.iter().map(|l| l.as_str()));
-            let d = Diagnostic::new(
-                Code::UnknownLink,
-                format!("unknown link '{s}' in {}", robot.path),
-                args[0].span,
-                "no such link",
-            )
-            .with_help_opt(help);
-            self.err(d);
+            self.unknown_link(which, s, args[0].span, "frame");
             Err(())
         } else {
             if let Some((v, sc)) = robot.binding.joint_var(s) {
@@ -360,14 +467,34 @@ impl Checker<'_> {
                     var: Some(v),
                 }));
             }
-            let names: Vec<String> = robot.binding.joints().into_iter().map(|j| j.0).collect();
+            let names = robot.binding.joint_names();
             let mut d = Diagnostic::new(
                 Code::UnknownJoint,
                 format!("unknown joint '{s}' in {}", robot.path),
                 args[0].span,
                 "no such joint",
-            )
-            .with_help_opt(did_you_mean(s, names.iter().map(|n| n.as_str())));
+            );
+            // `left.joint("left.shoulder_pan_joint")`: the robot's joints are named as in
+            // its URDF; the prefix is the receiver.
+            let unprefixed = s
+                .strip_prefix(robot.name.as_str())
+                .and_then(|rest| rest.strip_prefix('.'))
+                .filter(|rest| robot.binding.joint_var(rest).is_some());
+            if let Some(rest) = unprefixed {
+                d = d.with_help(format!(
+                    "write `{}.joint(\"{rest}\")`: the robot's joints are named as in its URDF",
+                    robot.name
+                ));
+            } else if let Some(other) = self.other_robot_with(which, s, false) {
+                d = d
+                    .with_note(format!(
+                        "'{s}' is a joint of robot '{other}', not of '{}'",
+                        robot.name
+                    ))
+                    .with_help(format!("did you mean `{other}.joint(\"{s}\")`?"));
+            } else {
+                d = d.with_help_opt(did_you_mean(s, names.iter().map(|n| n.as_str())));
+            }
             if robot.binding.has_passive_joint(s) {
                 d = d.with_note(format!(
                     "'{s}' is a fixed or mimic joint, which has no variable"

@@ -10,8 +10,9 @@ impl Checker<'_> {
                 name,
                 path,
                 path_span,
+                base,
                 initial,
-            } => self.robot_decl(s.span, name, path, *path_span, initial.as_ref()),
+            } => self.robot_decl(name, path, *path_span, base.as_ref(), initial.as_ref()),
             StmtKind::Model {
                 name,
                 path,
@@ -144,7 +145,7 @@ impl Checker<'_> {
                         );
                         Val::Poison
                     }
-                    Ok(Val::Robot) => {
+                    Ok(Val::Robot(_)) => {
                         self.err(Diagnostic::new(
                             Code::TypeMismatch,
                             "a robot cannot be bound with `let`",

@@ -4,6 +4,7 @@ mod cli;
 mod dynamics;
 mod expressions;
 mod kinematics;
+mod multi;
 mod pinocchio;
 mod real_world;
 mod retarget;

@@ -15,3 +15,4 @@ mod replay_quaternion;
 mod runtime;
 mod solvers;
 mod sweep;
+mod two_robots;
