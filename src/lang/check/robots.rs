@@ -311,6 +311,17 @@ impl Checker<'_> {
             .map(|(_, r)| r.name.clone())
     }
 
+    /// How diagnostics name robot `k`: its URDF path, with its name when the task has
+    /// several (two robots may load one file).
+    fn robot_source(&self, k: usize) -> String {
+        let r = &self.robots[k];
+        if self.multi_robot {
+            format!("robot '{}' ({})", r.name, r.path)
+        } else {
+            r.path.clone()
+        }
+    }
+
     /// "unknown link 'x' in FILE" with the closest link of this robot, or the robot that has
     /// it.
     pub(super) fn unknown_link(&mut self, robot: usize, link: &str, span: Span, method: &str) {
@@ -318,7 +329,7 @@ impl Checker<'_> {
         let links = r.binding.link_names();
         let mut d = Diagnostic::new(
             Code::UnknownLink,
-            format!("unknown link '{link}' in {}", r.path),
+            format!("unknown link '{link}' in {}", self.robot_source(robot)),
             span,
             "no such link",
         );
@@ -470,7 +481,7 @@ impl Checker<'_> {
             let names = robot.binding.joint_names();
             let mut d = Diagnostic::new(
                 Code::UnknownJoint,
-                format!("unknown joint '{s}' in {}", robot.path),
+                format!("unknown joint '{s}' in {}", self.robot_source(which)),
                 args[0].span,
                 "no such joint",
             );

@@ -134,9 +134,47 @@ case!(
 // ---- files
 case!(missing_urdf, "robot arm = urdf(\"no_such.urdf\")\n");
 case!(bad_urdf, "robot arm = urdf(\"bad.urdf\")\n");
+// ---- several robots
+const LEFT_RIGHT: &str = "robot left = urdf(\"../../urdf/ur5e.urdf\")\nrobot right = urdf(\"../../urdf/panda.urdf\") base frame(rot_z(pi), vector(1, 0, 0))\n";
 case!(
-    two_robots,
-    &format!("{ROBOT}robot other = urdf(\"../../urdf/ur5e.urdf\")\n")
+    robot_declared_twice,
+    &format!("{ROBOT}robot arm = urdf(\"../../urdf/panda.urdf\")\n")
+);
+case!(
+    robot_base_not_a_frame,
+    "robot arm = urdf(\"../../urdf/ur5e.urdf\") base vector(0, 0.4, 0)\n"
+);
+case!(
+    robot_base_not_constant,
+    "input offset: vector = vector(0, 0.4, 0)\nrobot arm = urdf(\"../../urdf/ur5e.urdf\") base frame(rot_z(0), offset)\n"
+);
+case!(
+    link_of_the_other_robot,
+    &format!("{LEFT_RIGHT}let f = left.frame(\"panda_hand\")\n")
+);
+case!(
+    collision_link_of_the_other_robot,
+    &format!("{LEFT_RIGHT}let b = right.link(\"wrist_3_link\")\n")
+);
+case!(
+    joint_of_the_other_robot,
+    &format!("{LEFT_RIGHT}let q = right.joint(\"elbow_joint\")\n")
+);
+case!(
+    joint_named_with_its_robot,
+    &format!("{LEFT_RIGHT}let q = left.joint(\"left.elbow_joint\")\n")
+);
+case!(
+    unknown_link_of_one_of_two_robots,
+    &format!("{LEFT_RIGHT}let f = left.frame(\"tool1\")\n")
+);
+case!(
+    environment_with_two_robots,
+    &format!("{LEFT_RIGHT}environment plane normal [0, 0, 1] offset 0 stiffness 1000\n")
+);
+case!(
+    environment_with_a_based_robot,
+    "robot arm = urdf(\"../../urdf/ur5e.urdf\") base frame(rot_z(0), vector(0, 0.4, 0))\nenvironment plane normal [0, 0, 1] offset 0 stiffness 1000\n"
 );
 case!(
     initial_wrong_length,
