@@ -15,8 +15,11 @@ use thiserror::Error;
 /// Arguments of `tasl robot-sim`.
 #[derive(Debug, Clone, Args)]
 pub struct RobotSimArgs {
-    /// The URDF whose independent joints are served.
-    pub urdf: PathBuf,
+    /// The URDF whose independent joints are served; for a task with several robots, one
+    /// `NAME=FILE.urdf` per robot, in the task's order: their joints are served as
+    /// `NAME.joint`, as the task names them.
+    #[arg(required = true, num_args = 1.., value_name = "[NAME=]FILE.urdf")]
+    pub urdf: Vec<String>,
     /// The UDP address to listen on.
     #[arg(long, value_name = "HOST:PORT")]
     pub listen: String,
@@ -36,6 +39,14 @@ pub struct RobotSimArgs {
 /// Errors of `tasl robot-sim` (exit code 1).
 #[derive(Debug, Error)]
 pub enum RobotSimError {
+    /// Several URDFs, not each with its robot's name.
+    #[error(
+        "serving several robots needs each as NAME=FILE.urdf (the task's robot names), found `{0}`"
+    )]
+    Unnamed(String),
+    /// Two robots with one name.
+    #[error("robot `{0}` is given twice")]
+    DuplicateRobot(String),
     /// The URDF did not load.
     #[error("{}: {source}", path.display())]
     Urdf {
@@ -77,11 +88,39 @@ pub fn run(args: &RobotSimArgs) -> ExitCode {
 }
 
 fn serve(args: &RobotSimArgs) -> Result<(), RobotSimError> {
-    let model = RobotModel::from_file(&args.urdf).map_err(|source| RobotSimError::Urdf {
-        path: args.urdf.clone(),
-        source: Box::new(source),
-    })?;
-    let joints = joints_of(&model);
+    // `NAME=FILE` names a robot; a bare FILE is a task's only robot, its joints unprefixed.
+    let named = |a: &str| {
+        a.split_once('=')
+            .filter(|(n, _)| {
+                !n.is_empty() && n.chars().all(|c| c.is_ascii_alphanumeric() || c == '_')
+            })
+            .map(|(n, f)| (Some(n.to_string()), PathBuf::from(f)))
+            .unwrap_or((None, PathBuf::from(a)))
+    };
+    let robots: Vec<(Option<String>, PathBuf)> = args.urdf.iter().map(|a| named(a)).collect();
+    let mut joints = Vec::new();
+    let mut seen: Vec<&str> = Vec::new();
+    for (k, (name, path)) in robots.iter().enumerate() {
+        if robots.len() > 1 && name.is_none() {
+            return Err(RobotSimError::Unnamed(args.urdf[k].clone()));
+        }
+        if let Some(n) = name {
+            if seen.contains(&n.as_str()) {
+                return Err(RobotSimError::DuplicateRobot(n.clone()));
+            }
+            seen.push(n);
+        }
+        let model = RobotModel::from_file(path).map_err(|source| RobotSimError::Urdf {
+            path: path.clone(),
+            source: Box::new(source),
+        })?;
+        joints.extend(joints_of(&model).into_iter().map(|mut j| {
+            if let Some(n) = name {
+                j.name = format!("{n}.{}", j.name);
+            }
+            j
+        }));
+    }
     let mut q0: Vec<f64> = joints
         .iter()
         .map(|j| 0.0f64.clamp(j.lower, j.upper))
@@ -114,7 +153,7 @@ fn serve(args: &RobotSimArgs) -> Result<(), RobotSimError> {
     eprintln!(
         "robot-sim: serving {} joints of {} on udp://{local}",
         side.arm().joints().len(),
-        args.urdf.display()
+        args.urdf.join(", ")
     );
     // Runs until the process is interrupted; the robot side holds whenever no controller
     // commands it.

@@ -27,7 +27,7 @@ const JOINTS: [&str; 6] = [
 ];
 
 /// A robot side process; killed when dropped.
-struct Served {
+pub(super) struct Served {
     child: Child,
     addr: String,
     log: Arc<Mutex<Vec<(Instant, String)>>>,
@@ -35,7 +35,7 @@ struct Served {
 
 impl Served {
     /// Starts `program args…`, which prints its address on stderr (`…127.0.0.1:PORT`).
-    fn start(mut cmd: Command) -> Served {
+    pub(super) fn start(mut cmd: Command) -> Served {
         let mut child = cmd
             .current_dir(root())
             .stderr(Stdio::piped())
@@ -72,7 +72,7 @@ impl Served {
         Served::start(cmd)
     }
 
-    fn url(&self) -> String {
+    pub(super) fn url(&self) -> String {
         format!("udp://{}", self.addr)
     }
 }

@@ -210,3 +210,58 @@ fn mujoco_refuses_several_robots_by_name() {
         "{err}"
     );
 }
+
+#[test]
+fn a_network_robot_serving_both_arms_runs_the_two_arm_task_in_lockstep() {
+    // `tasl robot-sim left=FILE right=FILE` serves both arms' joints under the task's names;
+    // in lock-step the run is the built-in arm's, tick for tick.
+    let start = [0.0, -1.5708, 1.5708, 0.0, 1.5708, 0.0];
+    let q0: Vec<String> = ["left", "right"]
+        .iter()
+        .flat_map(|r| {
+            ur5e_joints(r)
+                .into_iter()
+                .zip(start)
+                .map(|(j, x)| format!("{j}={x}"))
+        })
+        .collect();
+    let mut cmd = std::process::Command::new(env!("CARGO_BIN_EXE_tasl"));
+    cmd.args([
+        "robot-sim",
+        "--listen",
+        "127.0.0.1:0",
+        "left=urdf/ur5e.urdf",
+        "right=urdf/ur5e.urdf",
+        "--q0",
+        &q0.join(","),
+    ]);
+    let served = super::network::Served::start(cmd);
+    let dir = tempfile::tempdir().unwrap();
+    let task = root().join("tasks/two_arms.task");
+    let (net, sim) = (dir.path().join("net"), dir.path().join("sim"));
+    let extra = ["--duration", "0.5"];
+    let o = tasl_run(
+        &task,
+        &net,
+        &[&extra[..], &["--robot", &served.url(), "--lockstep"]].concat(),
+    );
+    assert!(o.status.success(), "{}", stderr_of(&o));
+    let o = tasl_run(&task, &sim, &extra);
+    assert!(o.status.success(), "{}", stderr_of(&o));
+    let (a, b) = (Trace::read(&net), Trace::read(&sim));
+    assert_eq!(a.header, b.header);
+    assert_eq!(a.rows.len(), b.rows.len());
+    for robot in ["left", "right"] {
+        for j in ur5e_joints(robot) {
+            for col in [format!("q.{j}"), format!("qdot.{j}")] {
+                let (x, y) = (a.series(&col), b.series(&col));
+                for (k, (u, v)) in x.iter().zip(&y).enumerate() {
+                    assert!((u - v).abs() <= 1e-12, "{col} tick {k}: {u} vs {v}");
+                }
+            }
+        }
+    }
+    // The right arm moved over the network.
+    let q = a.series("q.right.shoulder_pan_joint");
+    assert!((q[q.len() - 1] - q[0]).abs() > 1e-3);
+}
