@@ -62,6 +62,18 @@ pub fn summary(t: &LoadedTask) -> String {
         "variables: {} ({nj} joints, {nf} features)\n",
         vars.len()
     ));
+    // With several robots, which joint is whose (a one-robot summary is as it always was).
+    if t.robots.len() > 1 {
+        for r in &t.robots {
+            let names: Vec<&str> = r.joints.iter().map(|j| j.0.as_str()).collect();
+            out.push_str(&format!(
+                "  robot {} ({}): {}\n",
+                r.name,
+                r.path,
+                names.join(", ")
+            ));
+        }
+    }
     if !t.features.is_empty() {
         let names: Vec<&str> = t.features.iter().map(|f| f.0.as_str()).collect();
         out.push_str(&format!("  features: {}\n", names.join(", ")));

@@ -241,3 +241,55 @@ constraint reach: error tcp.origin = vector(-0.3, 0.2, 0.3) gain 2
     let q_right: Vec<f64> = right.iter().map(|&c| ctl.positions()[c]).collect();
     assert_eq!(q_right, q_right0);
 }
+
+#[test]
+fn self_distances_are_per_robot_and_cross_robot_distances_see_both_bases() {
+    // The right arm's self-distances are its own links' (not the left arm's, which has the
+    // same link names) and do not depend on its base: they equal a one-robot task's at the
+    // same joint positions.
+    let q = [0.4, -0.6, 0.3, -2.0, 0.2, 1.6, 0.5];
+    let one = load(&format!(
+        "robot arm = urdf(\"../tests/data/proximity/panda_spheres.urdf\") initial {q:?}\noutput d = self_distances(arm, 0.3)\n"
+    ));
+    let two = load(&format!(
+        "robot left = urdf(\"../tests/data/proximity/panda_spheres.urdf\")\nrobot right = urdf(\"../tests/data/proximity/panda_spheres.urdf\") base frame(rot_z(2), vector(0.8, 0.3, 0.1)) initial {q:?}\n\
+         output d = self_distances(right, 0.3)\n\
+         output far = distance(left.link(\"panda_link7\"), right.link(\"panda_link7\"))\n\
+         let a = left.frame(\"panda_link7\")\nlet b = right.frame(\"panda_link7\")\noutput gap = norm(a.origin - b.origin)\n"
+    ));
+    // Outputs at the initial joint positions (an array output is `d[0]`, `d[1]`, ...).
+    let value = |t: &LoadedTask, name: &str| -> Vec<f64> {
+        let graph = t.task.graph();
+        let mut ev = Evaluator::for_all(graph);
+        let q0: Vec<f64> = graph.variables().iter().map(|v| v.initial).collect();
+        ev.set_positions(&q0);
+        ev.evaluate(graph, 0.0);
+        let prefix = format!("{name}[");
+        let o: Vec<_> = t
+            .task
+            .outputs()
+            .iter()
+            .filter(|o| o.name == name || o.name.starts_with(&prefix))
+            .collect();
+        assert!(!o.is_empty(), "no output {name}");
+        o.iter()
+            .map(|o| match ev.value(o.expr) {
+                Value::Scalar(x) => x,
+                v => panic!("{v:?}"),
+            })
+            .collect()
+    };
+    let (d1, d2) = (value(&one, "d"), value(&two, "d"));
+    assert!(!d1.is_empty());
+    assert_eq!(d1.len(), d2.len());
+    for (a, b) in d1.iter().zip(&d2) {
+        assert!((a - b).abs() < 1e-9, "{a} vs {b}");
+    }
+    // The two wrists are apart by about their origins' distance less their radii.
+    let (far, gap) = (value(&two, "far")[0], value(&two, "gap")[0]);
+    assert!(gap > 0.3, "the wrists are apart ({gap} m)");
+    assert!(
+        far > 0.0 && far < gap,
+        "distance {far} m, origins {gap} m apart"
+    );
+}

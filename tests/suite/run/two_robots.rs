@@ -265,3 +265,25 @@ fn a_network_robot_serving_both_arms_runs_the_two_arm_task_in_lockstep() {
     let q = a.series("q.right.shoulder_pan_joint");
     assert!((q[q.len() - 1] - q[0]).abs() > 1e-3);
 }
+
+#[test]
+fn check_lists_each_robot_with_its_joints() {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_tasl"))
+        .args(["check", "tasks/two_arms.task"])
+        .current_dir(root())
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", stderr_of(&out));
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains("variables: 12 (12 joints, 0 features)"),
+        "{text}"
+    );
+    for robot in ["left", "right"] {
+        let line = format!(
+            "  robot {robot} (../urdf/ur5e.urdf): {}\n",
+            ur5e_joints(robot).join(", ")
+        );
+        assert!(text.contains(&line), "{line} in\n{text}");
+    }
+}
