@@ -7,6 +7,10 @@ use crate::run_common::*;
 use nalgebra::{Isometry3, Matrix3, Translation3, UnitQuaternion, Vector3};
 use tasl::robot::RobotModel;
 
+/// The tasks' `1.5708`, written as they write it (it is not π/2).
+#[allow(clippy::approx_constant)]
+const RIGHT_ANGLE: f64 = 1.5708;
+
 fn iso(r: UnitQuaternion<f64>, p: [f64; 3]) -> Isometry3<f64> {
     Isometry3::from_parts(Translation3::new(p[0], p[1], p[2]), r)
 }
@@ -189,7 +193,7 @@ fn joints_are_named_per_robot_in_the_trace_and_for_q0() {
     }
     assert_eq!(t.header[..25], expected[..]);
     assert_eq!(t.series("q.right.elbow_joint")[0], 1.4);
-    assert_eq!(t.series("q.left.elbow_joint")[0], 1.5708);
+    assert_eq!(t.series("q.left.elbow_joint")[0], RIGHT_ANGLE);
     // A bare URDF name is not a joint of a two-robot task; the error says what is.
     let out = tasl_run(&task, dir.path(), &["--q0", "elbow_joint=1.4"]);
     assert!(!out.status.success());
@@ -215,7 +219,7 @@ fn mujoco_refuses_several_robots_by_name() {
 fn a_network_robot_serving_both_arms_runs_the_two_arm_task_in_lockstep() {
     // `tasl robot-sim left=FILE right=FILE` serves both arms' joints under the task's names;
     // in lock-step the run is the built-in arm's, tick for tick.
-    let start = [0.0, -1.5708, 1.5708, 0.0, 1.5708, 0.0];
+    let start = [0.0, -RIGHT_ANGLE, RIGHT_ANGLE, 0.0, RIGHT_ANGLE, 0.0];
     let q0: Vec<String> = ["left", "right"]
         .iter()
         .flat_map(|r| {
