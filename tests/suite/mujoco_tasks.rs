@@ -638,3 +638,92 @@ fn first_tick_reads_the_arm_held_at_rest() {
     let f0 = Trace::read(&out).series("f_normal")[0];
     assert!(f0.abs() < 1e-3, "compensated reading at t = 0: {f0} N");
 }
+
+/// A robot with a `base` stands at that pose in the MuJoCo scene: the tool0 body MuJoCo
+/// reports is where the task's `arm.frame("tool0")` (base ∘ FK) puts it, on the first tick and
+/// after moving. Two robots are refused by name.
+#[test]
+fn a_based_robot_stands_at_its_base_in_mujoco() {
+    let dir = tempfile::tempdir().unwrap();
+    let urdf = root().join("urdf/ur5e.urdf");
+    let task = dir.path().join("based.task");
+    std::fs::write(
+        &task,
+        format!(
+            "robot arm = urdf(\"{}\") base frame(rot_z(0.5), vector(0.3, -0.2, 0.1)) initial [0, -1.5708, 1.5708, -1.5708, -1.5708, 0]\n\
+             let tcp = arm.frame(\"tool0\")\n\
+             constraint move: velocity arm.joint(\"shoulder_pan_joint\") = 0.5\n\
+             output tool = tcp.origin\n\
+             duration 0.5\n",
+            urdf.display()
+        ),
+    )
+    .unwrap();
+    let scene = dir.path().join("empty.xml");
+    std::fs::write(
+        &scene,
+        "<mujoco model=\"empty\"><option timestep=\"0.001\" gravity=\"0 0 0\"/><worldbody/></mujoco>",
+    )
+    .unwrap();
+    let out = dir.path().join("out");
+    run_ok(
+        &task,
+        &out,
+        &[
+            "--robot",
+            "mujoco",
+            "--scene",
+            scene.to_str().unwrap(),
+            "--record",
+            "body:tool0",
+        ],
+    );
+    let trace = Trace::read(&out);
+    let text = std::fs::read_to_string(out.join("scene.csv")).unwrap();
+    let rows: Vec<Vec<f64>> = text
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+        .collect();
+    let tool = |i: usize| ["tool.x", "tool.y", "tool.z"].map(|c| trace.series(c)[i]);
+    // The first record is the start; the last is after the last tick's motion.
+    let start = tool(0);
+    for k in 0..3 {
+        assert!(
+            (rows[0][k + 1] - start[k]).abs() < 1e-6,
+            "start {k}: {:?} vs {start:?}",
+            rows[0]
+        );
+    }
+    assert!(
+        (start[0] - 0.3).abs() > 0.05,
+        "the base moved the tool off the URDF's own pose"
+    );
+    let moved = (0..3)
+        .map(|k| rows[rows.len() - 1][k + 1] - rows[0][k + 1])
+        .map(|d| d * d)
+        .sum::<f64>();
+    assert!(moved.sqrt() > 0.05, "the arm turned");
+
+    let out2 = dir.path().join("two");
+    let two = dir.path().join("two.task");
+    std::fs::write(
+        &two,
+        format!(
+            "robot a = urdf(\"{0}\")\nrobot b = urdf(\"{0}\") base frame(rot_z(0), vector(1, 0, 0))\n",
+            urdf.display()
+        ),
+    )
+    .unwrap();
+    let o = tasl_run(
+        &two,
+        &out2,
+        &["--robot", "mujoco", "--scene", scene.to_str().unwrap()],
+    );
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("one robot") && err.contains("2 robots (a, b)"),
+        "{err}"
+    );
+}
