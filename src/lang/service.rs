@@ -99,7 +99,7 @@ fn declared(s: &Stmt, text: &str, name: &str) -> Option<Declaration> {
 fn stmt_exprs(s: &Stmt) -> Vec<&Expr> {
     let mut out: Vec<&Expr> = Vec::new();
     match &s.kind {
-        StmtKind::Robot { initial, .. } => out.extend(initial.iter()),
+        StmtKind::Robot { base, initial, .. } => out.extend(base.iter().chain(initial.iter())),
         StmtKind::Param { value, .. }
         | StmtKind::Const { value, .. }
         | StmtKind::Let { value, .. }
