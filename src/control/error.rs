@@ -19,14 +19,6 @@ pub enum CompileError {
     /// The QP backend refused the structure or the solver settings.
     #[error(transparent)]
     Solver(#[from] QpError),
-    /// A soft band in a task with more than one soft priority level.
-    #[error(
-        "constraint '{constraint}': a soft band (target_lower/target_upper) cannot be used in a task with several priority levels; make it hard, or give it an equality target"
-    )]
-    SoftBandWithLevels {
-        /// Constraint.
-        constraint: String,
-    },
 }
 
 impl CompileError {
@@ -35,7 +27,6 @@ impl CompileError {
         match self {
             CompileError::Settings { .. } => "controller_settings",
             CompileError::Solver(e) => e.code(),
-            CompileError::SoftBandWithLevels { .. } => "soft_band_with_levels",
         }
     }
 }

@@ -1,17 +1,25 @@
 //! Strict priority levels of a task with more than one soft level (`priority N`): the tick's
-//! QP rows, split into the hard rows and one least-squares level per soft priority, solved
-//! with [`LexicographicQp`] (a sequence of warm-started fast-path QPs, level k held at its
-//! optimum while level k + 1 is optimized). A task with one soft level never gets here: it is
-//! the single weighted QP of seed 002, eq. 10.
+//! QP rows, split into the hard rows and one level per soft priority (its equalities and its
+//! bands), solved with [`LexicographicQp`] on the controller's backend `B` (a sequence of
+//! warm-started QPs, each level optimized with the levels above held at their optimum). A task
+//! with one soft level never gets here: it is the single weighted QP of seed 002, eq. 10.
 //!
 //! The split is fixed at compile time; each tick copies the values of the compressed `A`
 //! (joint and feature columns only: the slacks are the lexicographic solver's own) and `b`
 //! into the dense rows, so the tick allocates nothing.
+//!
+//! **Damping per level.** The single QP's singularity-robust damping grows every joint's
+//! weight by `λ E`, `E = ½ Σ w_c r_c²` over the soft rows that move a joint. With levels, each
+//! level gets its own: level k's regularization of the change `Δₖ` it makes to the joint
+//! velocities is `w_i + λ Eₖ`, with `Eₖ` summed over level k's rows only. A level is thus damped
+//! by its own task error (large far from its goal, vanishing as it converges) and never by the
+//! errors of the levels below it, and level 1 is exactly the single damped QP of its rows.
 
 use super::rows::Row;
 use super::CompileError;
 use crate::solver::{
-    DenseRows, LexicographicQp, PriorityLevel, QpError, QpStructure, SolverSettings,
+    BandRows, BandSides, DenseRows, LevelShape, LevelsInfo, LexicographicQp, PriorityLevel,
+    QpBackend, QpError, QpStructure, SolverSettings,
 };
 use crate::task::Task;
 
@@ -20,41 +28,48 @@ use crate::task::Task;
 enum Role {
     HardEq(usize),
     HardIneq(usize),
-    /// Row `i` of level `k` (0 = the highest soft level).
+    /// Equality row `i` of level `k` (0 = the highest soft level).
     Soft(usize, usize),
+    /// The upper side `J ẋ − ε ≤ hi` of band row `i` of level `k`.
+    BandUpper(usize, usize),
+    /// The lower side `−J ẋ + ε ≤ −lo` of band row `i` of level `k`.
+    BandLower(usize, usize),
 }
 
 /// The lexicographic form of the controller's QP.
 #[derive(Debug)]
-pub(crate) struct Levels {
+pub(crate) struct Levels<B: QpBackend> {
     /// Joint and feature columns (the first columns of the controller's `x`).
     n: usize,
     role: Vec<Role>,
     hard_eq: DenseRows,
     hard_ineq: DenseRows,
     levels: Vec<PriorityLevel>,
-    /// The controller's slack column of each level row, per level.
+    /// The controller's slack column of each equality row, per level.
     slack_columns: Vec<Vec<usize>>,
-    solver: LexicographicQp,
+    /// The controller's slack column of each band row, per level.
+    band_columns: Vec<Vec<usize>>,
+    /// The rows (indices into the controller's rows) whose error damps each level: its soft
+    /// rows that move a joint.
+    damped_rows: Vec<Vec<usize>>,
+    /// The joint columns, which the damping weighs.
+    joint_columns: Vec<usize>,
+    /// Scratch: one level's regularization.
+    diagonal: Vec<f64>,
+    solver: LexicographicQp<B>,
 }
 
-// The singularity-robust damping of the single QP (joint weights grown by λ·E) is not used
-// here: E sums the residuals of every level, so it would trade level 1 for the lower levels'
-// errors. Every level gets the task's fixed regularization instead, which biases level k by
-// O(μ) only.
-
-impl Levels {
-    /// The levels of a compiled task, or `None` when it has at most one soft level. A soft
-    /// band (inequality) in a task with several levels is refused: the levels are
-    /// least-squares equalities.
+impl<B: QpBackend> Levels<B> {
+    /// The levels of a compiled task, or `None` when it has at most one soft level.
     pub(crate) fn new(
         task: &Task,
         rows: &[Row],
         structure: &QpStructure,
         n: usize,
+        joint_columns: Vec<usize>,
         regularization: f64,
         settings: &SolverSettings,
-    ) -> Result<Option<Levels>, CompileError> {
+    ) -> Result<Option<Levels<B>>, CompileError> {
         let constraints = task.constraints();
         let mut numbers: Vec<u32> = rows
             .iter()
@@ -66,21 +81,39 @@ impl Levels {
         if numbers.len() <= 1 {
             return Ok(None);
         }
+        let levels = numbers.len();
         let mut role: Vec<Option<Role>> = vec![None; structure.rows()];
-        let mut level_rows = vec![0; numbers.len()];
-        let mut slack_columns = vec![Vec::new(); numbers.len()];
-        for r in rows {
+        let mut shapes = vec![LevelShape::default(); levels];
+        let mut slack_columns = vec![Vec::new(); levels];
+        let mut band_columns = vec![Vec::new(); levels];
+        let mut damped_rows = vec![Vec::new(); levels];
+        for (ri, r) in rows.iter().enumerate() {
             let Some(slack) = r.slack else { continue };
             let c = &constraints[r.constraint];
-            let Some(q) = r.eq_row() else {
-                return Err(CompileError::SoftBandWithLevels {
-                    constraint: c.name().to_string(),
-                });
-            };
             let k = numbers.binary_search(&c.level()).unwrap_or(0);
-            role[q] = Some(Role::Soft(k, level_rows[k]));
-            level_rows[k] += 1;
-            slack_columns[k].push(slack);
+            if r.moves_joints {
+                damped_rows[k].push(ri);
+            }
+            let shape = &mut shapes[k];
+            if let Some(q) = r.eq_row() {
+                role[q] = Some(Role::Soft(k, shape.equalities));
+                shape.equalities += 1;
+                slack_columns[k].push(slack);
+                continue;
+            }
+            let i = shape.bands.len();
+            let (upper, lower) = r.band_rows();
+            if let Some(q) = upper {
+                role[q] = Some(Role::BandUpper(k, i));
+            }
+            if let Some(q) = lower {
+                role[q] = Some(Role::BandLower(k, i));
+            }
+            shape.bands.push(BandSides {
+                lower: lower.is_some(),
+                upper: upper.is_some(),
+            });
+            band_columns[k].push(slack);
         }
         let (mut n_eq, mut n_ineq) = (0, 0);
         let role: Vec<Role> = role
@@ -102,11 +135,11 @@ impl Levels {
             a: vec![0.0; m * n],
             b: vec![0.0; m],
         };
-        let solver = LexicographicQp::new(
+        let solver = LexicographicQp::with_shapes(
             n,
             n_eq,
             n_ineq,
-            &level_rows,
+            &shapes,
             regularization.max(1e-12),
             settings,
         )?;
@@ -115,14 +148,27 @@ impl Levels {
             role,
             hard_eq: dense(n_eq),
             hard_ineq: dense(n_ineq),
-            levels: level_rows
+            levels: shapes
                 .iter()
-                .map(|&m| PriorityLevel {
-                    rows: dense(m),
-                    weights: vec![0.0; m],
+                .map(|s| {
+                    let (me, mb) = (s.equalities, s.bands.len());
+                    PriorityLevel {
+                        rows: dense(me),
+                        weights: vec![0.0; me],
+                        bands: BandRows {
+                            a: vec![0.0; mb * n],
+                            lower: vec![f64::NEG_INFINITY; mb],
+                            upper: vec![f64::INFINITY; mb],
+                        },
+                        band_weights: vec![0.0; mb],
+                    }
                 })
                 .collect(),
             slack_columns,
+            band_columns,
+            damped_rows,
+            joint_columns,
+            diagonal: vec![0.0; n],
             solver,
         }))
     }
@@ -132,13 +178,22 @@ impl Levels {
         self.levels.len()
     }
 
-    /// Solves the levels for the variables' regularization `regularization`, the slack
-    /// weights in `p`, `A` (values in `structure`'s pattern) and `b`; writes the joint and feature columns of `x` and each level row's slack
-    /// (`J ẋ − b`).
+    /// Iterations and fallbacks of the last solve.
+    pub(crate) fn info(&self) -> LevelsInfo {
+        self.solver.info()
+    }
+
+    /// Solves the levels for the variables' regularization `regularization`, the damping
+    /// factor `damping` (λ), the slack weights in `p`, `A` (values in `structure`'s pattern)
+    /// and `b`; writes the joint and feature columns of `x` and each level row's slack (`J ẋ
+    /// − b` for an equality, the distance of `J ẋ` from its band for a band).
+    #[allow(clippy::too_many_arguments)]
     pub(crate) fn solve(
         &mut self,
         structure: &QpStructure,
+        rows: &[Row],
         regularization: &[f64],
+        damping: f64,
         p: &[f64],
         a: &[f64],
         b: &[f64],
@@ -149,14 +204,18 @@ impl Levels {
         self.hard_ineq.a.fill(0.0);
         for l in &mut self.levels {
             l.rows.a.fill(0.0);
+            l.bands.a.fill(0.0);
         }
         for c in 0..n {
             let span = structure.a_colptr[c]..structure.a_colptr[c + 1];
             for (&q, &value) in structure.a_rowval[span.clone()].iter().zip(&a[span]) {
-                let target = match self.role[q] {
-                    Role::HardEq(i) => &mut self.hard_eq.a[i * n + c],
-                    Role::HardIneq(i) => &mut self.hard_ineq.a[i * n + c],
-                    Role::Soft(k, i) => &mut self.levels[k].rows.a[i * n + c],
+                let (target, value) = match self.role[q] {
+                    Role::HardEq(i) => (&mut self.hard_eq.a[i * n + c], value),
+                    Role::HardIneq(i) => (&mut self.hard_ineq.a[i * n + c], value),
+                    Role::Soft(k, i) => (&mut self.levels[k].rows.a[i * n + c], value),
+                    // Both sides of a band carry J (the lower one negated).
+                    Role::BandUpper(k, i) => (&mut self.levels[k].bands.a[i * n + c], value),
+                    Role::BandLower(k, i) => (&mut self.levels[k].bands.a[i * n + c], -value),
                 };
                 *target = value;
             }
@@ -166,23 +225,53 @@ impl Levels {
                 Role::HardEq(i) => self.hard_eq.b[i] = bq,
                 Role::HardIneq(i) => self.hard_ineq.b[i] = bq,
                 Role::Soft(k, i) => self.levels[k].rows.b[i] = bq,
+                Role::BandUpper(k, i) => self.levels[k].bands.upper[i] = bq,
+                Role::BandLower(k, i) => self.levels[k].bands.lower[i] = -bq,
             }
         }
-        for (l, columns) in self.levels.iter_mut().zip(&self.slack_columns) {
-            for (w, &col) in l.weights.iter_mut().zip(columns) {
+        for (k, l) in self.levels.iter_mut().enumerate() {
+            for (w, &col) in l.weights.iter_mut().zip(&self.slack_columns[k]) {
+                *w = p[col];
+            }
+            for (w, &col) in l.band_weights.iter_mut().zip(&self.band_columns[k]) {
                 *w = p[col];
             }
         }
-        self.solver.set_regularization(regularization)?;
+        for (k, damped) in self.damped_rows.iter().enumerate() {
+            self.diagonal.copy_from_slice(regularization);
+            if damping > 0.0 {
+                let mut energy = 0.0;
+                for &ri in damped {
+                    let row = &rows[ri];
+                    if let Some(s) = row.slack {
+                        let r = row.demand(b);
+                        energy += 0.5 * p[s] * r * r;
+                    }
+                }
+                for &col in &self.joint_columns {
+                    self.diagonal[col] += damping * energy;
+                }
+            }
+            self.solver.set_level_regularization(k, &self.diagonal)?;
+        }
         let solution = self
             .solver
             .solve(&self.hard_eq, &self.hard_ineq, &self.levels)?;
         x[..n].copy_from_slice(solution);
-        for (l, columns) in self.levels.iter().zip(&self.slack_columns) {
-            for (i, &col) in columns.iter().enumerate() {
-                let row = &l.rows.a[i * n..(i + 1) * n];
-                let jx: f64 = row.iter().zip(&x[..n]).map(|(a, v)| a * v).sum();
-                x[col] = jx - l.rows.b[i];
+        let dot = |a: &[f64], i: usize, x: &[f64]| -> f64 {
+            a[i * n..(i + 1) * n]
+                .iter()
+                .zip(x)
+                .map(|(a, v)| a * v)
+                .sum()
+        };
+        for (k, l) in self.levels.iter().enumerate() {
+            for (i, &col) in self.slack_columns[k].iter().enumerate() {
+                x[col] = dot(&l.rows.a, i, &x[..n]) - l.rows.b[i];
+            }
+            for (i, &col) in self.band_columns[k].iter().enumerate() {
+                let v = dot(&l.bands.a, i, &x[..n]);
+                x[col] = v - v.max(l.bands.lower[i]).min(l.bands.upper[i]);
             }
         }
         Ok(())

@@ -114,7 +114,7 @@ pub struct Controller<B: QpBackend = DefaultQp> {
     x: Vec<f64>,
     qp: B,
     /// The strict priority levels, when the task has more than one soft level.
-    levels: Option<levels::Levels>,
+    levels: Option<levels::Levels<B>>,
     /// The variables' regularization weights (the first columns of `P`, before damping).
     base_regularization: Vec<f64>,
     velocities: Vec<f64>,
@@ -189,13 +189,14 @@ impl<B: QpBackend> Controller<B> {
             .enumerate()
             .filter(|(_, info)| info.kind == VarKind::Joint)
             .map(|(i, _)| (layout.column(i), p[layout.column(i)]))
-            .collect();
+            .collect::<Vec<_>>();
         let qp = B::new(&structure, &settings.solver)?;
         let levels = levels::Levels::new(
             &task,
             &rows,
             &structure,
             layout.variables(),
+            joint_weights.iter().map(|(c, _)| *c).collect(),
             settings.regularization,
             &settings.solver,
         )?;

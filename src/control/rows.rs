@@ -257,6 +257,11 @@ impl Row {
         self.eq_row
     }
 
+    /// The upper and lower inequality QP rows of a band row.
+    pub(crate) fn band_rows(&self) -> (Option<usize>, Option<usize>) {
+        (self.ub_row, self.lb_row)
+    }
+
     /// The QP rows this row fills.
     pub(crate) fn qp_rows(&self) -> impl Iterator<Item = usize> {
         [self.eq_row, self.ub_row, self.lb_row]

@@ -148,15 +148,22 @@ impl<B: QpBackend> Controller<B> {
     /// levels when the task has several; the report counts iterations and fallbacks.
     fn solve_once(&mut self) -> Result<(), QpError> {
         if let Some(levels) = &mut self.levels {
-            let regularization = &self.base_regularization;
-            return levels.solve(
+            let result = levels.solve(
                 &self.structure,
-                regularization,
+                &self.rows,
+                &self.base_regularization,
+                self.damping,
                 &self.p,
                 &self.a,
                 &self.b,
                 &mut self.x,
             );
+            // Each level is one solve of the backend: a level's fallback counts as one.
+            let info = levels.info();
+            self.report.solver_fallback |= info.fallbacks > 0;
+            self.report.qp_iterations += info.iterations;
+            self.solver_fallbacks += u64::from(info.fallbacks);
+            return result;
         }
         let result = match self.qp.solve(&self.p, &self.a, &self.b) {
             Ok(x) => {

@@ -16,8 +16,8 @@
 //! the reference. [`DefaultQp`] is the controller's default: the active-set fast path, falling
 //! back to Clarabel automatically when it fails numerically (counted in [`SolveInfo`]), or
 //! Clarabel alone, as [`SolverSettings::backend`] selects. [`LexicographicQp`] solves strict
-//! priorities among least-squares levels as a sequence of fast-path QPs (module
-//! `lexicographic`).
+//! priorities among soft levels (equalities and bands) as a sequence of QPs of any backend
+//! (module `lexicographic`).
 //!
 //! The fast path is the default because it solves the same problem to the same optimum (the
 //! tests compare both on random QPs of the controller's shape and on every shipped example)
@@ -30,7 +30,9 @@ mod lexicographic;
 
 pub use self::active_set::ActiveSetQp;
 pub use self::clarabel::ClarabelQp;
-pub use self::lexicographic::{DenseRows, LexicographicQp, PriorityLevel};
+pub use self::lexicographic::{
+    BandRows, BandSides, DenseRows, LevelShape, LevelsInfo, LexicographicQp, PriorityLevel,
+};
 
 /// Which QP method the controller uses.
 #[derive(Copy, Clone, Debug, Default, PartialEq, Eq, Hash)]

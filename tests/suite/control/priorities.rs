@@ -12,6 +12,7 @@ fn level(rows: &[&[f64]], r: &[f64]) -> PriorityLevel {
             b: r.to_vec(),
         },
         weights: vec![1.0; r.len()],
+        ..PriorityLevel::default()
     }
 }
 
@@ -118,4 +119,123 @@ fn hard_bounds_hold_at_every_level() {
     assert!(lex
         .solve(&DenseRows::default(), &bound, &levels[..2])
         .is_err());
+}
+
+/// The same levels on Clarabel, level by level, agree with the fast path.
+#[test]
+fn levels_on_clarabel_agree_with_the_fast_path() {
+    use tasl::solver::{ClarabelQp, LevelShape};
+    let n = 5;
+    let levels = three_levels();
+    let shapes: Vec<LevelShape> = [1, 2, 5]
+        .iter()
+        .map(|&m| LevelShape {
+            equalities: m,
+            bands: Vec::new(),
+        })
+        .collect();
+    let bound = DenseRows {
+        a: vec![1.0, 0.0, 0.0, 0.0, 0.0],
+        b: vec![0.2],
+    };
+    for hard in [DenseRows::default(), bound] {
+        let rows = hard.b.len();
+        let mut fast =
+            LexicographicQp::new(n, 0, rows, &[1, 2, 5], 1e-10, &SolverSettings::default())
+                .unwrap();
+        let mut ipm = LexicographicQp::<ClarabelQp>::with_shapes(
+            n,
+            0,
+            rows,
+            &shapes,
+            1e-10,
+            &SolverSettings::default(),
+        )
+        .unwrap();
+        let none = DenseRows::default();
+        let x = fast.solve(&none, &hard, &levels).unwrap().to_vec();
+        let y = ipm.solve(&none, &hard, &levels).unwrap().to_vec();
+        for (a, b) in x.iter().zip(&y) {
+            assert!((a - b).abs() < 1e-7, "{x:?} vs {y:?}");
+        }
+    }
+}
+
+/// A band level: `x₂ ≤ −0.5` and `0.3 ≤ x₃` at level 2, against level 1's row and level 3's
+/// targets. Level 2 meets both in level 1's null space; level 3 (every variable to a target
+/// on the other side of the bands) is held at both bounds; Clarabel agrees.
+#[test]
+fn a_band_level_is_met_and_held_on_both_backends() {
+    use tasl::solver::{BandRows, BandSides, ClarabelQp, LevelShape};
+    let n = 5;
+    let mut levels = three_levels();
+    levels[1] = PriorityLevel {
+        bands: BandRows {
+            a: vec![
+                0.0, 0.0, 1.0, 0.0, 0.0, //
+                0.0, 0.0, 0.0, 1.0, 0.0,
+            ],
+            lower: vec![f64::NEG_INFINITY, 0.3],
+            upper: vec![-0.5, f64::INFINITY],
+        },
+        band_weights: vec![1.0, 1.0],
+        ..PriorityLevel::default()
+    };
+    let shapes = vec![
+        LevelShape {
+            equalities: 1,
+            bands: Vec::new(),
+        },
+        LevelShape {
+            equalities: 0,
+            bands: vec![
+                BandSides {
+                    lower: false,
+                    upper: true,
+                },
+                BandSides {
+                    lower: true,
+                    upper: false,
+                },
+            ],
+        },
+        LevelShape {
+            equalities: 5,
+            bands: Vec::new(),
+        },
+    ];
+    let none = DenseRows::default();
+    let settings = SolverSettings::default();
+    let mut fast = LexicographicQp::<tasl::solver::ActiveSetQp>::with_shapes(
+        n, 0, 0, &shapes, 1e-10, &settings,
+    )
+    .unwrap();
+    let x = fast.solve(&none, &none, &levels).unwrap().to_vec();
+    // Level 3 wants x₂ = 0.8 and x₃ = 0.1: both bands hold it at their bounds.
+    assert!((x[2] + 0.5).abs() < 1e-8, "{x:?}");
+    assert!((x[3] - 0.3).abs() < 1e-8, "{x:?}");
+    assert!((x[0] + x[1] + 0.5 * x[4] - 1.0).abs() < 1e-9, "{x:?}");
+    // The rest is the null-space solution of level 3 with x₂, x₃ fixed: x₀, x₁, x₄ as close
+    // to (0.4, −0.3, −0.6) as the level-1 row allows.
+    let j = DMatrix::from_row_slice(1, 3, &[1.0, 1.0, 0.5]);
+    let target = DVector::from_column_slice(&[0.4, -0.3, -0.6]);
+    let free = &target + pinv(&j) * (DVector::from_element(1, 1.0) - &j * &target);
+    for (i, c) in [0, 1, 4].into_iter().enumerate() {
+        assert!((x[c] - free[i]).abs() < 1e-7, "{x:?} against {free}");
+    }
+    let mut ipm =
+        LexicographicQp::<ClarabelQp>::with_shapes(n, 0, 0, &shapes, 1e-10, &settings).unwrap();
+    let y = ipm.solve(&none, &none, &levels).unwrap().to_vec();
+    for (a, b) in x.iter().zip(&y) {
+        assert!((a - b).abs() < 1e-7, "{x:?} vs {y:?}");
+    }
+    // A band whose bounds cross is refused, not solved.
+    levels[1].bands.lower[1] = 0.3;
+    levels[1].bands.upper[1] = 0.2;
+    let mut both = shapes.clone();
+    both[1].bands[1].upper = true;
+    let mut crossed =
+        LexicographicQp::<tasl::solver::ActiveSetQp>::with_shapes(n, 0, 0, &both, 1e-10, &settings)
+            .unwrap();
+    assert!(crossed.solve(&none, &none, &levels).is_err());
 }
