@@ -11,7 +11,7 @@ use crate::run_common::{panda_tcp, root, tasl_run, Trace};
 use nalgebra::{DMatrix, DVector, Vector3};
 use std::path::Path;
 use tasl::control::{Controller, ControllerSettings};
-use tasl::solver::SolverKind;
+use tasl::solver::{ClarabelQp, SolverKind};
 
 const Q0: [f64; 7] = [0.1, -0.6, 0.2, -2.2, 0.1, 1.8, 0.6];
 const HOME: [f64; 7] = [0.5, -0.2, -0.3, -1.8, 0.4, 1.4, 0.2];
@@ -358,6 +358,12 @@ fn band_case(lo: f64, hi: f64) -> (DVector<f64>, Active, Active) {
         err < 1e-7,
         "fast {qd} against Clarabel {on_clarabel}: {err:e}"
     );
+    // The levels did run on Clarabel: it reports no active-set changes, the fast path does
+    // whenever the band is active at some level.
+    assert_eq!(c.report().qp_iterations, 0);
+    if (level2, level3) != (Active::Neither, Active::Neither) {
+        assert!(ctrl.report().qp_iterations > 0);
+    }
     (qd, level2, level3)
 }
 
@@ -479,6 +485,21 @@ fn levels_on_clarabel_agree_with_the_fast_path() {
             "fast {fast} against Clarabel {on_clarabel}: {err:e}"
         );
     }
+    // A controller compiled for Clarabel itself solves its levels with it.
+    let src = three_level_source(1.0);
+    let (fast, _) = tick_with(&src, &settings());
+    let loaded = load(&src);
+    let joints: Vec<_> = loaded.joints.iter().map(|(_, v)| *v).collect();
+    let mut ctrl = Controller::<ClarabelQp>::with_backend(loaded.task, &settings()).unwrap();
+    ctrl.tick(0.0).unwrap();
+    assert_eq!(ctrl.priority_levels(), 3);
+    let v = ctrl.velocities();
+    let on_clarabel = DVector::from_iterator(7, joints.iter().map(|j| v[j.index()]));
+    let err = (&fast - &on_clarabel).amax();
+    assert!(
+        err < 1e-7,
+        "fast {fast} against Clarabel {on_clarabel}: {err:e}"
+    );
     // With the default regularization and damping too.
     let src = three_level_source(1.0);
     let (fast, _) = tick_with(&src, &ControllerSettings::default());
