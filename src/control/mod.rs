@@ -54,8 +54,9 @@ pub struct ControllerSettings {
     /// feature variables alone, such as seed 002's ξ̇ = ξ̇_f, is not the robot's task error):
     /// the Levenberg–Marquardt damping
     /// of Sugihara (IEEE T-RO 27(5), 2011), which is large far from a goal (an unreachable
-    /// target near a singular, stretched-out pose) and vanishes as the task converges. 0 turns
-    /// it off.
+    /// target near a singular, stretched-out pose) and vanishes as the task converges. With
+    /// several priority levels each level is damped by its own rows only, on the change it
+    /// makes (`levels.rs`). 0 turns it off.
     pub damping: f64,
 }
 

@@ -14,8 +14,9 @@ use tasl::expr::{ExprGraph, VarInfo, VarKind};
 use tasl::solver::{SolverKind, SolverSettings};
 use tasl::task::{Constraint, ConstraintKind, LimitSettings, Priority, Target, Task};
 
-fn arm_task() -> Task {
-    // A 7-joint chain with a 6-D pose constraint, joint limits and a posture row.
+fn arm_task(levels: bool) -> Task {
+    // A 7-joint chain with a 6-D pose constraint, joint limits and a posture row; with
+    // `levels`, the posture and a soft band on q0 at priority level 2.
     let mut g = ExprGraph::new();
     let mut frame = None;
     let mut qs = Vec::new();
@@ -76,6 +77,29 @@ fn arm_task() -> Task {
                 Priority::Soft,
                 small,
             )
+            .unwrap()
+            .with_level(if levels { 2 } else { 1 })
+            .unwrap(),
+        )
+        .unwrap();
+    }
+    if levels {
+        task.add_constraint(
+            Constraint::new(
+                "band",
+                ConstraintKind::Error {
+                    expr: qs[0].into(),
+                    gain: 1.0,
+                },
+                Target::Band {
+                    lower: vec![Some(0.05)],
+                    upper: vec![Some(0.5)],
+                },
+                Priority::Soft,
+                w,
+            )
+            .unwrap()
+            .with_level(2)
             .unwrap(),
         )
         .unwrap();
@@ -84,7 +108,7 @@ fn arm_task() -> Task {
 }
 
 /// Allocations of ticks 1..100 after a first tick, and the fallbacks among them.
-fn allocations(solver: SolverKind) -> (usize, u64) {
+fn allocations(solver: SolverKind, levels: bool) -> (usize, u64) {
     let settings = ControllerSettings {
         solver: SolverSettings {
             backend: solver,
@@ -92,7 +116,8 @@ fn allocations(solver: SolverKind) -> (usize, u64) {
         },
         ..ControllerSettings::default()
     };
-    let mut ctl = Controller::new(arm_task(), &settings).unwrap();
+    let mut ctl = Controller::new(arm_task(levels), &settings).unwrap();
+    assert_eq!(ctl.priority_levels(), if levels { 2 } else { 0 });
     ctl.tick(0.0).unwrap();
     ctl.integrate(1e-3);
     let before = ALLOCATIONS.with(|n| n.get());
@@ -110,12 +135,28 @@ fn allocations(solver: SolverKind) -> (usize, u64) {
 
 #[test]
 fn tick_does_not_allocate_after_the_first() {
-    let (n, fallbacks) = allocations(SolverKind::Fast);
+    let (n, fallbacks) = allocations(SolverKind::Fast, false);
     assert_eq!(fallbacks, 0, "the fast path fell back to Clarabel");
     assert_eq!(n, 0, "{n} allocations in 99 ticks on the fast path");
-    let (n, _) = allocations(SolverKind::Clarabel);
+    let (n, _) = allocations(SolverKind::Clarabel, false);
     assert!(
         n <= 99,
         "{n} allocations in 99 ticks: more than Clarabel's one per solve"
+    );
+}
+
+#[test]
+fn a_tick_of_priority_levels_does_not_allocate_after_the_first() {
+    let (n, fallbacks) = allocations(SolverKind::Fast, true);
+    assert_eq!(fallbacks, 0, "the fast path fell back to Clarabel");
+    assert_eq!(
+        n, 0,
+        "{n} allocations in 99 ticks of two levels on the fast path"
+    );
+    // One Clarabel solve per level.
+    let (n, _) = allocations(SolverKind::Clarabel, true);
+    assert!(
+        n <= 2 * 99,
+        "{n} allocations in 99 ticks of two levels: more than Clarabel's one per solve"
     );
 }
