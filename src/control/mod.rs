@@ -348,7 +348,8 @@ impl<B: QpBackend> Controller<B> {
         self.phases.as_ref().is_none_or(|p| p.output_on(o))
     }
 
-    /// Solves since compiling in which the fast path failed and Clarabel solved instead.
+    /// Solves since compiling in which the fast path failed and Clarabel solved instead (with
+    /// priority levels each level's QP is one solve).
     pub fn solver_fallbacks(&self) -> u64 {
         self.solver_fallbacks
     }

@@ -35,7 +35,7 @@ pub struct TickReport {
     /// the solution without them was clamped into the acceleration limits.
     pub rate_limited: bool,
     /// Whether the fast path failed on this tick and Clarabel solved instead (see
-    /// [`DefaultQp`](crate::solver::DefaultQp)).
+    /// [`DefaultQp`](crate::solver::DefaultQp)), for the single QP or for any priority level.
     pub solver_fallback: bool,
     /// Iterations of this tick's solves (active-set changes on the fast path).
     pub qp_iterations: u32,
