@@ -16,18 +16,17 @@
 //!   band rows       lo*_j ≤ J_j (x*ₖ₋₁ + Δ) ≤ hi*_j,  lo*_j = min(lo, J_j x*_j), hi*_j = max(hi, J_j x*_j)
 //! ```
 //!
-//! A band is held relaxed by exactly the violation its level could not remove (Kanoun et al.,
-//! eq. 13; Escande et al., §3): the slack of a level's optimum is unique (the objective is
-//! strictly convex in `ε`), so the set of points that keep every row of the level within its
-//! relaxed band (or, for an equality, at its reached value) is exactly the set that does not
-//! worsen the level.
+//! A band is held relaxed by exactly the violation its level could not remove (the level's
+//! optimal slack fixed, as in both papers). That slack is unique (the objective is strictly
+//! convex in `ε`), so the points that keep every row of the level within its relaxed band (or,
+//! for an equality, at its reached value) are exactly those that do not worsen the level.
 //!
 //! `Dₖ` is the level's own diagonal regularization of the change it makes: a small `μ` by
 //! default (it makes each QP strictly convex and biases level k by O(μ)), or the controller's
 //! joint weights with its singularity-robust damping for that level's task error
 //! ([`LexicographicQp::set_level_regularization`]). Regularizing `Δ` rather than `x` is the
 //! damped task-priority recursion of Chiaverini (IEEE T-RA 13(3), 1997): with equality levels
-//! only and no hard rows, level k's change is the damped pseudo-inverse of `Jₖ Nₖ₋₁` applied to
+//! only and no active hard rows, level k's change is the damped pseudo-inverse of `Jₖ Nₖ₋₁` applied to
 //! what the level still asks, `Δₖ = (Jₖ Nₖ₋₁)⁺_D (rₖ − Jₖ x*ₖ₋₁)`, which stays bounded near a
 //! singularity of `Jₖ Nₖ₋₁` and tends to the undamped null-space solution as `D → 0`.
 //!
