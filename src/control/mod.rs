@@ -54,8 +54,9 @@ pub struct ControllerSettings {
     /// feature variables alone, such as seed 002's ξ̇ = ξ̇_f, is not the robot's task error):
     /// the Levenberg–Marquardt damping
     /// of Sugihara (IEEE T-RO 27(5), 2011), which is large far from a goal (an unreachable
-    /// target near a singular, stretched-out pose) and vanishes as the task converges. 0 turns
-    /// it off.
+    /// target near a singular, stretched-out pose) and vanishes as the task converges. With
+    /// several priority levels each level is damped by its own rows only, on the change it
+    /// makes (`levels.rs`). 0 turns it off.
     pub damping: f64,
 }
 
@@ -114,7 +115,7 @@ pub struct Controller<B: QpBackend = DefaultQp> {
     x: Vec<f64>,
     qp: B,
     /// The strict priority levels, when the task has more than one soft level.
-    levels: Option<levels::Levels>,
+    levels: Option<levels::Levels<B>>,
     /// The variables' regularization weights (the first columns of `P`, before damping).
     base_regularization: Vec<f64>,
     velocities: Vec<f64>,
@@ -189,13 +190,14 @@ impl<B: QpBackend> Controller<B> {
             .enumerate()
             .filter(|(_, info)| info.kind == VarKind::Joint)
             .map(|(i, _)| (layout.column(i), p[layout.column(i)]))
-            .collect();
+            .collect::<Vec<_>>();
         let qp = B::new(&structure, &settings.solver)?;
         let levels = levels::Levels::new(
             &task,
             &rows,
             &structure,
             layout.variables(),
+            joint_weights.iter().map(|(c, _)| *c).collect(),
             settings.regularization,
             &settings.solver,
         )?;
@@ -346,7 +348,8 @@ impl<B: QpBackend> Controller<B> {
         self.phases.as_ref().is_none_or(|p| p.output_on(o))
     }
 
-    /// Solves since compiling in which the fast path failed and Clarabel solved instead.
+    /// Solves since compiling in which the fast path failed and Clarabel solved instead (with
+    /// priority levels each level's QP is one solve).
     pub fn solver_fallbacks(&self) -> u64 {
         self.solver_fallbacks
     }

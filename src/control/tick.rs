@@ -35,7 +35,7 @@ pub struct TickReport {
     /// the solution without them was clamped into the acceleration limits.
     pub rate_limited: bool,
     /// Whether the fast path failed on this tick and Clarabel solved instead (see
-    /// [`DefaultQp`](crate::solver::DefaultQp)).
+    /// [`DefaultQp`](crate::solver::DefaultQp)), for the single QP or for any priority level.
     pub solver_fallback: bool,
     /// Iterations of this tick's solves (active-set changes on the fast path).
     pub qp_iterations: u32,
@@ -148,15 +148,22 @@ impl<B: QpBackend> Controller<B> {
     /// levels when the task has several; the report counts iterations and fallbacks.
     fn solve_once(&mut self) -> Result<(), QpError> {
         if let Some(levels) = &mut self.levels {
-            let regularization = &self.base_regularization;
-            return levels.solve(
+            let result = levels.solve(
                 &self.structure,
-                regularization,
+                &self.rows,
+                &self.base_regularization,
+                self.damping,
                 &self.p,
                 &self.a,
                 &self.b,
                 &mut self.x,
             );
+            // Each level is one solve of the backend: a level's fallback counts as one.
+            let info = levels.info();
+            self.report.solver_fallback |= info.fallbacks > 0;
+            self.report.qp_iterations += info.iterations;
+            self.solver_fallbacks += u64::from(info.fallbacks);
+            return result;
         }
         let result = match self.qp.solve(&self.p, &self.a, &self.b) {
             Ok(x) => {
