@@ -46,6 +46,34 @@ struct ColRange {
     slot: u32,
 }
 
+/// Operands whose derivative reads a [`Piece`] resolves in advance (every operation has at
+/// most this many, except function calls and user nodes, which look their columns up).
+const PIECE_OPERANDS: usize = 4;
+
+/// A stretch of a node's own slots over which each operand's derivative is either stored
+/// contiguously or zero, so that the evaluation walks it without looking columns up.
+///
+/// For `j < len`, the node's slot `slot + j` is column `col + j`, and operand `k`'s tangent
+/// for it starts at `tangents[src[k] + j * stride[k]]` (the zero block when `stride[k]` is
+/// zero). `src` is absolute: blocks are placed once, at construction.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct Piece {
+    slot: u32,
+    len: u32,
+    col: u32,
+    stride: [u32; PIECE_OPERANDS],
+    src: [usize; PIECE_OPERANDS],
+}
+
+/// Where the evaluation is inside a node's pieces: the node's slot, its column, and each
+/// resolved operand's tangent offset.
+#[derive(Clone, Copy, Debug)]
+struct At {
+    slot: usize,
+    col: usize,
+    src: [usize; PIECE_OPERANDS],
+}
+
 /// Values and derivatives of a graph's nodes, recomputed by [`Evaluator::evaluate`].
 ///
 /// Storage follows the structure, not nodes × columns: a node stores derivatives only for
@@ -67,6 +95,9 @@ pub struct Evaluator {
     /// Each node's column runs, in `col_ranges`.
     col_span: Vec<Range<usize>>,
     col_ranges: Vec<ColRange>,
+    /// Each node's pieces, in `pieces`.
+    piece_span: Vec<Range<usize>>,
+    pieces: Vec<Piece>,
     /// Whether a node's derivatives survive the evaluation (roots, variables and time).
     retained: Vec<bool>,
     /// What the derivatives would take without reuse: the structural nonzeros' numbers.
@@ -109,15 +140,6 @@ fn put3(out: &mut [f64], v: &Vector3<f64>) {
 #[inline(always)]
 fn refs<const N: usize>(operands: &[ExprId]) -> [&ExprId; N] {
     std::array::from_fn(|k| &operands[k])
-}
-
-/// A node's own (slot, column) pairs, in order.
-#[inline(always)]
-fn own_cols(ranges: &[ColRange]) -> impl Iterator<Item = (usize, usize)> + '_ {
-    ranges
-        .iter()
-        .flat_map(|r| r.start as usize..r.end as usize)
-        .enumerate()
 }
 
 /// The slot of column `c` in a node's runs, if the node depends on it.
@@ -365,6 +387,50 @@ impl Evaluator {
             plan_is_valid(&order, &toff, &tlen, &last_use, &retained, tsum),
             "derivative blocks of live nodes overlap"
         );
+        // Each node's slots cut where an operand's runs begin or end (see `Piece`).
+        let mut piece_span: Vec<Range<usize>> = vec![0..0; n];
+        let mut pieces = Vec::new();
+        for &i in &order {
+            let i = i as usize;
+            let operands = graph.operands(ExprId(i as u32));
+            let resolved = if operands.len() <= PIECE_OPERANDS {
+                operands
+            } else {
+                &[]
+            };
+            let start = pieces.len();
+            for run in &col_ranges[col_span[i].clone()] {
+                let mut col = run.start;
+                while col < run.end {
+                    let mut piece = Piece {
+                        slot: run.slot + (col - run.start),
+                        len: 0,
+                        col,
+                        stride: [0; PIECE_OPERANDS],
+                        src: [0; PIECE_OPERANDS],
+                    };
+                    let mut end = run.end;
+                    for (k, a) in resolved.iter().enumerate() {
+                        let a = a.index();
+                        let t = tangent_len(&graph.nodes[a]).1;
+                        let a_runs = &col_ranges[col_span[a].clone()];
+                        match a_runs.iter().find(|r| col < r.end) {
+                            Some(r) if r.start <= col => {
+                                end = end.min(r.end);
+                                piece.stride[k] = t as u32;
+                                piece.src[k] = toff[a] + (r.slot + col - r.start) as usize * t;
+                            }
+                            Some(r) => end = end.min(r.start),
+                            None => {}
+                        }
+                    }
+                    piece.len = end - col;
+                    pieces.push(piece);
+                    col = end;
+                }
+            }
+            piece_span[i] = start..pieces.len();
+        }
         let mut input_voff = Vec::new();
         let mut input_toff = Vec::new();
         let (mut iv, mut it) = (0, 0);
@@ -390,6 +456,8 @@ impl Evaluator {
             tlen,
             col_span,
             col_ranges,
+            piece_span,
+            pieces,
             retained,
             structural_len,
             values: vec![0.0; vsum],
@@ -610,6 +678,8 @@ impl Evaluator {
             tlen,
             col_span,
             col_ranges,
+            piece_span,
+            pieces,
             values,
             tangents,
             positions,
@@ -644,10 +714,16 @@ impl Evaluator {
                 }
             };
             let tl = node.ty.tangent_len();
-            let cols = &col_ranges[col_span[i].clone()];
+            let piece_list = &pieces[piece_span[i].clone()];
             let ty_of = |a: ExprId| graph.nodes[a.index()].ty;
             let val = |a: ExprId| &vlo[voff[a.index()]..voff[a.index()] + ty_of(a).value_len()];
-            let tan = |a: ExprId, c: usize| {
+            // Operand `k`'s derivative at a position of the node's pieces.
+            let tk: [usize; PIECE_OPERANDS] =
+                std::array::from_fn(|k| operands.get(k).map_or(0, |a| ty_of(*a).tangent_len()));
+            let tan = |k: usize, at: &At| read(at.src[k], tk[k]);
+            let ts = |k: usize, at: &At| read(at.src[k], 1)[0];
+            // By column, for the operations with more operands than a piece resolves.
+            let tan_col = |a: ExprId, c: usize| {
                 let t = ty_of(a).tangent_len();
                 match slot_of(&col_ranges[col_span[a.index()].clone()], c) {
                     Some(k) => read(toff[a.index()] + k * t, t),
@@ -656,17 +732,37 @@ impl Evaluator {
                 }
             };
             let s = |a: ExprId| vlo[voff[a.index()]];
-            let ts = |a: ExprId, c: usize| tan(a, c)[0];
+
+            // Runs `$body` for every slot of the node, with `$at` its position.
+            macro_rules! each_slot {
+                (|$at:ident| $body:block) => {
+                    for piece in piece_list {
+                        let mut $at = At {
+                            slot: piece.slot as usize,
+                            col: piece.col as usize,
+                            src: piece.src,
+                        };
+                        for _ in 0..piece.len {
+                            $body
+                            $at.slot += 1;
+                            $at.col += 1;
+                            for k in 0..PIECE_OPERANDS {
+                                $at.src[k] += piece.stride[k] as usize;
+                            }
+                        }
+                    }
+                };
+            }
 
             macro_rules! scalar_binary {
                 ($a:expr, $b:expr, |$x:ident, $y:ident| $v:expr, |$dx:ident, $dy:ident, $r:ident| $d:expr) => {{
                     let ($x, $y) = (s($a), s($b));
                     let $r = $v;
                     out[0] = $r;
-                    for (slot, c) in own_cols(cols) {
-                        let ($dx, $dy) = (ts($a, c), ts($b, c));
-                        dt[slot] = $d;
-                    }
+                    each_slot!(|at| {
+                        let ($dx, $dy) = (ts(0, &at), ts(1, &at));
+                        dt[at.slot] = $d;
+                    });
                 }};
             }
             macro_rules! scalar_unary {
@@ -675,9 +771,9 @@ impl Evaluator {
                     let $r = $v;
                     out[0] = $r;
                     let factor = $f;
-                    for (slot, c) in own_cols(cols) {
-                        dt[slot] = factor * ts($a, c);
-                    }
+                    each_slot!(|at| {
+                        dt[at.slot] = factor * ts(0, &at);
+                    });
                 }};
             }
 
@@ -698,10 +794,11 @@ impl Evaluator {
                     let k = k.index();
                     let n = node.ty.value_len();
                     out.copy_from_slice(&input_values[input_voff[k]..input_voff[k] + n]);
-                    for (slot, c) in own_cols(cols) {
-                        let o = input_toff[k] + c * tl;
-                        dt[slot * tl..(slot + 1) * tl].copy_from_slice(&input_tangents[o..o + tl]);
-                    }
+                    each_slot!(|at| {
+                        let o = input_toff[k] + at.col * tl;
+                        dt[at.slot * tl..(at.slot + 1) * tl]
+                            .copy_from_slice(&input_tangents[o..o + tl]);
+                    });
                 }
                 Op::Add => {
                     let [a, b] = refs(operands);
@@ -745,19 +842,19 @@ impl Evaluator {
                 }
                 Op::Min => {
                     let [a, b] = refs(operands);
-                    let pick = if s(*a) <= s(*b) { *a } else { *b };
-                    out[0] = s(pick);
-                    for (slot, c) in own_cols(cols) {
-                        dt[slot] = ts(pick, c);
-                    }
+                    let pick = if s(*a) <= s(*b) { 0 } else { 1 };
+                    out[0] = s(operands[pick]);
+                    each_slot!(|at| {
+                        dt[at.slot] = ts(pick, &at);
+                    });
                 }
                 Op::Max => {
                     let [a, b] = refs(operands);
-                    let pick = if s(*a) >= s(*b) { *a } else { *b };
-                    out[0] = s(pick);
-                    for (slot, c) in own_cols(cols) {
-                        dt[slot] = ts(pick, c);
-                    }
+                    let pick = if s(*a) >= s(*b) { 0 } else { 1 };
+                    out[0] = s(operands[pick]);
+                    each_slot!(|at| {
+                        dt[at.slot] = ts(pick, &at);
+                    });
                 }
                 Op::Neg => {
                     let [a] = refs(operands);
@@ -811,24 +908,24 @@ impl Evaluator {
                 Op::Saturate => {
                     let [x, lo, hi] = refs(operands);
                     let pick = if s(*x) < s(*lo) {
-                        *lo
+                        1
                     } else if s(*x) > s(*hi) {
-                        *hi
+                        2
                     } else {
-                        *x
+                        0
                     };
-                    out[0] = s(pick);
-                    for (slot, c) in own_cols(cols) {
-                        dt[slot] = ts(pick, c);
-                    }
+                    out[0] = s(operands[pick]);
+                    each_slot!(|at| {
+                        dt[at.slot] = ts(pick, &at);
+                    });
                 }
                 Op::Conditional => {
-                    let [cond, a, b] = refs(operands);
-                    let pick = if s(*cond) >= 0.0 { *a } else { *b };
-                    out.copy_from_slice(val(pick));
-                    for (slot, c) in own_cols(cols) {
-                        dt[slot * tl..(slot + 1) * tl].copy_from_slice(tan(pick, c));
-                    }
+                    let [cond, _, _] = refs(operands);
+                    let pick = if s(*cond) >= 0.0 { 1 } else { 2 };
+                    out.copy_from_slice(val(operands[pick]));
+                    each_slot!(|at| {
+                        dt[at.slot * tl..(at.slot + 1) * tl].copy_from_slice(tan(pick, &at));
+                    });
                 }
                 Op::Call(f) => {
                     let args = operands;
@@ -838,32 +935,32 @@ impl Evaluator {
                         scratch_args[k] = s(*a);
                     }
                     out[0] = f.eval(&scratch_args[..n], &mut scratch_grad[..n]);
-                    for (slot, c) in own_cols(cols) {
-                        dt[slot] = args
+                    each_slot!(|at| {
+                        dt[at.slot] = args
                             .iter()
                             .zip(scratch_grad.iter())
-                            .map(|(a, g)| g * ts(*a, c))
+                            .map(|(a, g)| g * tan_col(*a, at.col)[0])
                             .sum();
-                    }
+                    });
                 }
                 Op::Vector => {
                     let [x, y, z] = refs(operands);
                     out[0] = s(*x);
                     out[1] = s(*y);
                     out[2] = s(*z);
-                    for (slot, c) in own_cols(cols) {
-                        dt[3 * slot] = ts(*x, c);
-                        dt[3 * slot + 1] = ts(*y, c);
-                        dt[3 * slot + 2] = ts(*z, c);
-                    }
+                    each_slot!(|at| {
+                        dt[3 * at.slot] = ts(0, &at);
+                        dt[3 * at.slot + 1] = ts(1, &at);
+                        dt[3 * at.slot + 2] = ts(2, &at);
+                    });
                 }
                 Op::Coord(k) => {
                     let [v] = refs(operands);
                     let k = *k as usize;
                     out[0] = val(*v)[k];
-                    for (slot, c) in own_cols(cols) {
-                        dt[slot] = tan(*v, c)[k];
-                    }
+                    each_slot!(|at| {
+                        dt[at.slot] = tan(0, &at)[k];
+                    });
                 }
                 Op::VAdd | Op::VSub => {
                     let [a, b] = refs(operands);
@@ -874,56 +971,56 @@ impl Evaluator {
                     };
                     let (x, y) = (v3(val(*a)), v3(val(*b)));
                     put3(out, &(x + y * sign));
-                    for (slot, c) in own_cols(cols) {
-                        let d = v3(tan(*a, c)) + v3(tan(*b, c)) * sign;
-                        put3(&mut dt[3 * slot..], &d);
-                    }
+                    each_slot!(|at| {
+                        let d = v3(tan(0, &at)) + v3(tan(1, &at)) * sign;
+                        put3(&mut dt[3 * at.slot..], &d);
+                    });
                 }
                 Op::VNeg => {
                     let [a] = refs(operands);
                     put3(out, &-v3(val(*a)));
-                    for (slot, c) in own_cols(cols) {
-                        put3(&mut dt[3 * slot..], &-v3(tan(*a, c)));
-                    }
+                    each_slot!(|at| {
+                        put3(&mut dt[3 * at.slot..], &-v3(tan(0, &at)));
+                    });
                 }
                 Op::VScale => {
                     let [k, v] = refs(operands);
                     let (k_, x) = (s(*k), v3(val(*v)));
                     put3(out, &(x * k_));
-                    for (slot, c) in own_cols(cols) {
-                        let d = x * ts(*k, c) + v3(tan(*v, c)) * k_;
-                        put3(&mut dt[3 * slot..], &d);
-                    }
+                    each_slot!(|at| {
+                        let d = x * ts(0, &at) + v3(tan(1, &at)) * k_;
+                        put3(&mut dt[3 * at.slot..], &d);
+                    });
                 }
                 Op::Dot => {
                     let [a, b] = refs(operands);
                     let (x, y) = (v3(val(*a)), v3(val(*b)));
                     out[0] = x.dot(&y);
-                    for (slot, c) in own_cols(cols) {
-                        dt[slot] = v3(tan(*a, c)).dot(&y) + x.dot(&v3(tan(*b, c)));
-                    }
+                    each_slot!(|at| {
+                        dt[at.slot] = v3(tan(0, &at)).dot(&y) + x.dot(&v3(tan(1, &at)));
+                    });
                 }
                 Op::Cross => {
                     let [a, b] = refs(operands);
                     let (x, y) = (v3(val(*a)), v3(val(*b)));
                     put3(out, &x.cross(&y));
-                    for (slot, c) in own_cols(cols) {
-                        let d = v3(tan(*a, c)).cross(&y) + x.cross(&v3(tan(*b, c)));
-                        put3(&mut dt[3 * slot..], &d);
-                    }
+                    each_slot!(|at| {
+                        let d = v3(tan(0, &at)).cross(&y) + x.cross(&v3(tan(1, &at)));
+                        put3(&mut dt[3 * at.slot..], &d);
+                    });
                 }
                 Op::Norm => {
                     let [a] = refs(operands);
                     let x = v3(val(*a));
                     let n = x.norm();
                     out[0] = n;
-                    for (slot, c) in own_cols(cols) {
-                        dt[slot] = if n > 0.0 {
-                            x.dot(&v3(tan(*a, c))) / n
+                    each_slot!(|at| {
+                        dt[at.slot] = if n > 0.0 {
+                            x.dot(&v3(tan(0, &at))) / n
                         } else {
                             0.0
                         };
-                    }
+                    });
                 }
                 Op::RotAxisConst(axis) => {
                     let [angle] = refs(operands);
@@ -934,9 +1031,9 @@ impl Evaluator {
                     );
                     let r = so3::axis_angle(&axis, s(*angle));
                     out.copy_from_slice(r.as_slice());
-                    for (slot, c) in own_cols(cols) {
-                        put3(&mut dt[3 * slot..], &(axis * ts(*angle, c)));
-                    }
+                    each_slot!(|at| {
+                        put3(&mut dt[3 * at.slot..], &(axis * ts(0, &at)));
+                    });
                 }
                 Op::RotQuaternion => {
                     let [x, y, z, w] = refs(operands);
@@ -948,82 +1045,83 @@ impl Evaluator {
                     ));
                     out.copy_from_slice(uq.to_rotation_matrix().matrix().as_slice());
                     let uv = Vector3::new(u[0], u[1], u[2]);
-                    for (slot, c) in own_cols(cols) {
-                        let dq = nalgebra::Vector4::new(ts(*x, c), ts(*y, c), ts(*z, c), ts(*w, c));
+                    each_slot!(|at| {
+                        let dq =
+                            nalgebra::Vector4::new(ts(0, &at), ts(1, &at), ts(2, &at), ts(3, &at));
                         let du = (dq - u * u.dot(&dq)) / n;
                         let dv = Vector3::new(du[0], du[1], du[2]);
                         // ω = 2 (w v̇ − ẇ v + v × v̇) for the unit quaternion (w, v).
                         let omega = (dv * u[3] - uv * du[3] + uv.cross(&dv)) * 2.0;
-                        put3(&mut dt[3 * slot..], &omega);
-                    }
+                        put3(&mut dt[3 * at.slot..], &omega);
+                    });
                 }
                 Op::RotFromRotvec => {
                     let [v] = refs(operands);
                     let phi = v3(val(*v));
                     out.copy_from_slice(so3::exp(&phi).as_slice());
                     let jl = so3::left_jacobian(&phi);
-                    for (slot, c) in own_cols(cols) {
-                        put3(&mut dt[3 * slot..], &(jl * v3(tan(*v, c))));
-                    }
+                    each_slot!(|at| {
+                        put3(&mut dt[3 * at.slot..], &(jl * v3(tan(0, &at))));
+                    });
                 }
                 Op::Rotvec => {
                     let [r] = refs(operands);
                     let phi = so3::log(&m3(val(*r)));
                     put3(out, &phi);
                     let jinv = so3::left_jacobian_inverse(&phi);
-                    for (slot, c) in own_cols(cols) {
-                        put3(&mut dt[3 * slot..], &(jinv * v3(tan(*r, c))));
-                    }
+                    each_slot!(|at| {
+                        put3(&mut dt[3 * at.slot..], &(jinv * v3(tan(0, &at))));
+                    });
                 }
                 Op::RotCompose => {
                     let [a, b] = refs(operands);
                     let (ra, rb) = (m3(val(*a)), m3(val(*b)));
                     out.copy_from_slice((ra * rb).as_slice());
-                    for (slot, c) in own_cols(cols) {
-                        let w = v3(tan(*a, c)) + ra * v3(tan(*b, c));
-                        put3(&mut dt[3 * slot..], &w);
-                    }
+                    each_slot!(|at| {
+                        let w = v3(tan(0, &at)) + ra * v3(tan(1, &at));
+                        put3(&mut dt[3 * at.slot..], &w);
+                    });
                 }
                 Op::RotInverse => {
                     let [a] = refs(operands);
                     let rt = m3(val(*a)).transpose();
                     out.copy_from_slice(rt.as_slice());
-                    for (slot, c) in own_cols(cols) {
-                        put3(&mut dt[3 * slot..], &-(rt * v3(tan(*a, c))));
-                    }
+                    each_slot!(|at| {
+                        put3(&mut dt[3 * at.slot..], &-(rt * v3(tan(0, &at))));
+                    });
                 }
                 Op::RotApply => {
                     let [r, v] = refs(operands);
                     let rv = m3(val(*r)) * v3(val(*v));
                     let rm = m3(val(*r));
                     put3(out, &rv);
-                    for (slot, c) in own_cols(cols) {
-                        let d = v3(tan(*r, c)).cross(&rv) + rm * v3(tan(*v, c));
-                        put3(&mut dt[3 * slot..], &d);
-                    }
+                    each_slot!(|at| {
+                        let d = v3(tan(0, &at)).cross(&rv) + rm * v3(tan(1, &at));
+                        put3(&mut dt[3 * at.slot..], &d);
+                    });
                 }
                 Op::Frame => {
                     let [r, p] = refs(operands);
                     out[..9].copy_from_slice(val(*r));
                     out[9..12].copy_from_slice(val(*p));
-                    for (slot, c) in own_cols(cols) {
-                        dt[6 * slot..6 * slot + 3].copy_from_slice(tan(*p, c));
-                        dt[6 * slot + 3..6 * slot + 6].copy_from_slice(tan(*r, c));
-                    }
+                    each_slot!(|at| {
+                        dt[6 * at.slot..6 * at.slot + 3].copy_from_slice(tan(1, &at));
+                        dt[6 * at.slot + 3..6 * at.slot + 6].copy_from_slice(tan(0, &at));
+                    });
                 }
                 Op::Origin => {
                     let [f] = refs(operands);
                     out.copy_from_slice(&val(*f)[9..12]);
-                    for (slot, c) in own_cols(cols) {
-                        dt[3 * slot..3 * slot + 3].copy_from_slice(&tan(*f, c)[..3]);
-                    }
+                    each_slot!(|at| {
+                        dt[3 * at.slot..3 * at.slot + 3].copy_from_slice(&tan(0, &at)[..3]);
+                    });
                 }
                 Op::FrameRotation => {
                     let [f] = refs(operands);
                     out.copy_from_slice(&val(*f)[..9]);
-                    for (slot, c) in own_cols(cols) {
-                        dt[3 * slot..3 * slot + 3].copy_from_slice(&tan(*f, c)[3..6]);
-                    }
+                    each_slot!(|at| {
+                        dt[3 * at.slot..3 * at.slot + 3].copy_from_slice(&tan(0, &at)[3..6]);
+                    });
                 }
                 Op::FrameCompose => {
                     let [a, b] = refs(operands);
@@ -1032,14 +1130,14 @@ impl Evaluator {
                     let rpb = ra * pb;
                     out[..9].copy_from_slice((ra * rb).as_slice());
                     put3(&mut out[9..], &(pa + rpb));
-                    for (slot, c) in own_cols(cols) {
-                        let (ta, tb) = (tan(*a, c), tan(*b, c));
+                    each_slot!(|at| {
+                        let (ta, tb) = (tan(0, &at), tan(1, &at));
                         let wa = v3(&ta[3..]);
                         let dp = v3(ta) + wa.cross(&rpb) + ra * v3(tb);
                         let w = wa + ra * v3(&tb[3..]);
-                        put3(&mut dt[6 * slot..], &dp);
-                        put3(&mut dt[6 * slot + 3..], &w);
-                    }
+                        put3(&mut dt[6 * at.slot..], &dp);
+                        put3(&mut dt[6 * at.slot + 3..], &w);
+                    });
                 }
                 Op::FrameInverse => {
                     let [f] = refs(operands);
@@ -1048,12 +1146,12 @@ impl Evaluator {
                     let rt = r.transpose();
                     out[..9].copy_from_slice(rt.as_slice());
                     put3(&mut out[9..], &-(rt * p));
-                    for (slot, c) in own_cols(cols) {
-                        let tf = tan(*f, c);
+                    each_slot!(|at| {
+                        let tf = tan(0, &at);
                         let (dp, w) = (v3(tf), v3(&tf[3..]));
-                        put3(&mut dt[6 * slot..], &(rt * (w.cross(&p) - dp)));
-                        put3(&mut dt[6 * slot + 3..], &-(rt * w));
-                    }
+                        put3(&mut dt[6 * at.slot..], &(rt * (w.cross(&p) - dp)));
+                        put3(&mut dt[6 * at.slot + 3..], &-(rt * w));
+                    });
                 }
                 Op::FrameApply => {
                     let [f, p] = refs(operands);
@@ -1061,28 +1159,28 @@ impl Evaluator {
                     let (r, o) = (m3(fv), v3(&fv[9..]));
                     let rp = r * v3(val(*p));
                     put3(out, &(rp + o));
-                    for (slot, c) in own_cols(cols) {
-                        let tf = tan(*f, c);
-                        let d = v3(tf) + v3(&tf[3..]).cross(&rp) + r * v3(tan(*p, c));
-                        put3(&mut dt[3 * slot..], &d);
-                    }
+                    each_slot!(|at| {
+                        let tf = tan(0, &at);
+                        let d = v3(tf) + v3(&tf[3..]).cross(&rp) + r * v3(tan(1, &at));
+                        put3(&mut dt[3 * at.slot..], &d);
+                    });
                 }
                 Op::Pair => {
                     let [a, b] = refs(operands);
                     out[..3].copy_from_slice(val(*a));
                     out[3..].copy_from_slice(val(*b));
-                    for (slot, c) in own_cols(cols) {
-                        dt[6 * slot..6 * slot + 3].copy_from_slice(tan(*a, c));
-                        dt[6 * slot + 3..6 * slot + 6].copy_from_slice(tan(*b, c));
-                    }
+                    each_slot!(|at| {
+                        dt[6 * at.slot..6 * at.slot + 3].copy_from_slice(tan(0, &at));
+                        dt[6 * at.slot + 3..6 * at.slot + 6].copy_from_slice(tan(1, &at));
+                    });
                 }
                 Op::First | Op::Second => {
                     let [x] = refs(operands);
                     let o = if matches!(node.op, Op::First) { 0 } else { 3 };
                     out.copy_from_slice(&val(*x)[o..o + 3]);
-                    for (slot, c) in own_cols(cols) {
-                        dt[3 * slot..3 * slot + 3].copy_from_slice(&tan(*x, c)[o..o + 3]);
-                    }
+                    each_slot!(|at| {
+                        dt[3 * at.slot..3 * at.slot + 3].copy_from_slice(&tan(0, &at)[o..o + 3]);
+                    });
                 }
                 Op::TwistRefPoint | Op::WrenchRefPoint => {
                     let [x, d] = refs(operands);
@@ -1097,20 +1195,20 @@ impl Evaluator {
                         put3(out, &a);
                         put3(&mut out[3..], &(b + a.cross(&dv)));
                     }
-                    for (slot, c) in own_cols(cols) {
-                        let tx = tan(*x, c);
-                        let (da, db, dd) = (v3(tx), v3(&tx[3..]), v3(tan(*d, c)));
+                    each_slot!(|at| {
+                        let tx = tan(0, &at);
+                        let (da, db, dd) = (v3(tx), v3(&tx[3..]), v3(tan(1, &at)));
                         if twist {
-                            put3(&mut dt[6 * slot..], &(da + db.cross(&dv) + b.cross(&dd)));
-                            put3(&mut dt[6 * slot + 3..], &db);
+                            put3(&mut dt[6 * at.slot..], &(da + db.cross(&dv) + b.cross(&dd)));
+                            put3(&mut dt[6 * at.slot + 3..], &db);
                         } else {
-                            put3(&mut dt[6 * slot..], &da);
+                            put3(&mut dt[6 * at.slot..], &da);
                             put3(
-                                &mut dt[6 * slot + 3..],
+                                &mut dt[6 * at.slot + 3..],
                                 &(db + da.cross(&dv) + a.cross(&dd)),
                             );
                         }
-                    }
+                    });
                 }
                 Op::Rotate6 => {
                     let [r, x] = refs(operands);
@@ -1119,12 +1217,15 @@ impl Evaluator {
                     let (ra, rb) = (rm * v3(xv), rm * v3(&xv[3..]));
                     put3(out, &ra);
                     put3(&mut out[3..], &rb);
-                    for (slot, c) in own_cols(cols) {
-                        let w = v3(tan(*r, c));
-                        let tx = tan(*x, c);
-                        put3(&mut dt[6 * slot..], &(w.cross(&ra) + rm * v3(tx)));
-                        put3(&mut dt[6 * slot + 3..], &(w.cross(&rb) + rm * v3(&tx[3..])));
-                    }
+                    each_slot!(|at| {
+                        let w = v3(tan(0, &at));
+                        let tx = tan(1, &at);
+                        put3(&mut dt[6 * at.slot..], &(w.cross(&ra) + rm * v3(tx)));
+                        put3(
+                            &mut dt[6 * at.slot + 3..],
+                            &(w.cross(&rb) + rm * v3(&tx[3..])),
+                        );
+                    });
                 }
                 Op::Node(k) => {
                     let user = graph.user_node(*k);
@@ -1142,12 +1243,12 @@ impl Evaluator {
                     );
                     // Chain rule per column: (output tangents) = J · (input tangents).
                     let x = &mut scratch_node_tangents[..width];
-                    for (slot, c) in own_cols(cols) {
+                    each_slot!(|at| {
                         for (j, a) in operands.iter().enumerate() {
                             x[l.input_tangents[j]..l.input_tangents[j + 1]]
-                                .copy_from_slice(tan(*a, c));
+                                .copy_from_slice(tan_col(*a, at.col));
                         }
-                        for (r, d) in dt[slot * height..(slot + 1) * height]
+                        for (r, d) in dt[at.slot * height..(at.slot + 1) * height]
                             .iter_mut()
                             .enumerate()
                         {
@@ -1157,7 +1258,7 @@ impl Evaluator {
                                 .map(|(j, x)| j * x)
                                 .sum();
                         }
-                    }
+                    });
                 }
                 Op::Output(k) => {
                     let [e] = refs(operands);
@@ -1171,10 +1272,10 @@ impl Evaluator {
                     let (ev, et) = (voff[e.index()], toff[e.index()]);
                     out.copy_from_slice(&vlo[ev + v0..ev + v0 + out.len()]);
                     // An output depends on exactly its node's columns: the slots agree.
-                    for (slot, _) in own_cols(cols) {
-                        let from = et + slot * height + t0;
-                        dt[slot * tl..(slot + 1) * tl].copy_from_slice(read(from, tl));
-                    }
+                    each_slot!(|at| {
+                        let from = et + at.slot * height + t0;
+                        dt[at.slot * tl..(at.slot + 1) * tl].copy_from_slice(read(from, tl));
+                    });
                 }
                 Op::MakeConstant => {
                     let [a] = refs(operands);

@@ -1,0 +1,176 @@
+//! A profiling driver for the Panda tick and the `tasl run` loop, for `valgrind --tool=callgrind`
+//! (instruction counts are stable on a loaded machine, wall times are not):
+//!
+//! ```text
+//! cargo build --release --example profile_tick
+//! valgrind --tool=callgrind target/release/examples/profile_tick tick 2000
+//! valgrind --tool=callgrind target/release/examples/profile_tick run csv|bin|none [FILE]
+//! ```
+//!
+//! `tick N` runs N ticks (and prints a hash of the commanded velocities' bits) of the `panda/fast` case of benches/tick.rs; `run` runs
+//! tasks/redundancy.task (5 s at 1 kHz) through the runner and the kinematic arm with the
+//! trace recorded into memory (and written to FILE if given), as the throughput figure of
+//! benches/tick.rs does.
+
+use nalgebra::{Isometry3, Translation3, UnitQuaternion};
+use std::hint::black_box;
+use tasl::control::{Controller, ControllerSettings};
+use tasl::expr::ExprGraph;
+use tasl::robot::{RobotExpressions, RobotModel};
+use tasl::solver::{SolverKind, SolverSettings};
+use tasl::task::{Constraint, LimitSettings, Priority, Target, Task};
+
+const Q0: [f64; 7] = [0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.8];
+
+fn panda_task() -> Task {
+    panda_task_with_levels(|_| 1)
+}
+
+/// The Panda task with the pose (constraint 0) and each posture row (1–7) at the priority
+/// level `level(i)` gives.
+fn panda_task_with_levels(level: impl Fn(usize) -> u32) -> Task {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/urdf/panda.urdf");
+    let model = RobotModel::from_file(path).expect("urdf/panda.urdf loads");
+    let mut g = ExprGraph::new();
+    let robot = RobotExpressions::build(&model, &mut g).expect("kinematics");
+    let qs: Vec<_> = robot.joint_vars().to_vec();
+    for (i, (v, _)) in qs.iter().enumerate() {
+        g.variable_info_mut(*v).initial = Q0[i];
+    }
+    let tool = robot.link_frame("tcp").expect("tcp link");
+    let goal = g.const_frame(&Isometry3::from_parts(
+        Translation3::new(0.45, 0.1, 0.4),
+        UnitQuaternion::from_euler_angles(std::f64::consts::PI, 0.0, 0.3),
+    ));
+    let w = g.constant(1.0);
+    let w_posture = g.constant(1e-2);
+    let posture: Vec<_> = qs
+        .iter()
+        .enumerate()
+        .map(|(i, (_, q))| {
+            let rest = g.constant(Q0[i]);
+            g.sub(*q, rest)
+        })
+        .collect();
+    let mut task = Task::new(g, LimitSettings::default()).unwrap();
+    let pose = Constraint::error(
+        "pose",
+        tool.into(),
+        4.0,
+        Target::Equal(goal.into()),
+        Priority::Soft,
+        w,
+    );
+    task.add_constraint(pose.unwrap().with_level(level(0)).unwrap())
+        .unwrap();
+    for (i, e) in posture.into_iter().enumerate() {
+        let c = Constraint::error(
+            format!("posture{}", i + 1),
+            e.into(),
+            1.0,
+            Target::Zero,
+            Priority::Soft,
+            w_posture,
+        );
+        task.add_constraint(c.unwrap().with_level(level(i + 1)).unwrap())
+            .unwrap();
+    }
+    task
+}
+
+fn settings(solver: SolverKind) -> ControllerSettings {
+    ControllerSettings {
+        solver: SolverSettings {
+            backend: solver,
+            ..SolverSettings::default()
+        },
+        ..ControllerSettings::default()
+    }
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    match args.get(1).map(String::as_str) {
+        Some("tick") => {
+            let n: u64 = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(2000);
+            let mut ctl = Controller::new(panda_task(), &settings(SolverKind::Fast)).unwrap();
+            let dt = 1e-3;
+            // FNV-1a over the bits of every commanded velocity: equal hashes, equal results.
+            let mut hash = 0xcbf2_9ce4_8422_2325u64;
+            for k in 0..n {
+                let r = ctl.tick(black_box(k as f64 * dt)).unwrap();
+                black_box(r.timing);
+                for v in ctl.velocities() {
+                    hash = (hash ^ v.to_bits()).wrapping_mul(0x100_0000_01b3);
+                }
+                ctl.integrate(dt);
+            }
+            assert_eq!(ctl.solver_fallbacks(), 0);
+            println!("{n} ticks, velocity hash {hash:016x}");
+        }
+        Some("run") => {
+            use tasl::runtime::trace::TraceFormat;
+            let format = match args.get(2).map(String::as_str) {
+                Some("bin") => Some(TraceFormat::Binary),
+                Some("none") => None,
+                _ => Some(TraceFormat::Csv),
+            };
+            run(format, args.get(3).map(std::path::Path::new));
+        }
+        _ => eprintln!("usage: profile_tick tick [N] | run [csv|bin|none]"),
+    }
+}
+
+/// Runs the example; with `save`, writes the trace there (to compare runs bit for bit).
+fn run(format: Option<tasl::runtime::trace::TraceFormat>, save: Option<&std::path::Path>) {
+    use tasl::robots::KinematicArm;
+    use tasl::runtime::trace::TraceRecorder;
+    use tasl::runtime::{Runner, SimClock, Stepper, StepperSettings};
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tasks/redundancy.task");
+    let with_trace = format.is_some();
+    let loaded = tasl::lang::load_task(std::path::Path::new(path), &[]).expect("loads");
+    let duration = loaded.duration.unwrap_or(10.0);
+    let (features, joints) = (loaded.features.clone(), loaded.joints.clone());
+    let ctrl = Controller::new(loaded.task, &settings(SolverKind::Fast)).unwrap();
+    let q0 = joints
+        .iter()
+        .map(|(_, v)| ctrl.positions()[v.index()])
+        .collect();
+    let names = joints.iter().map(|(n, _)| n.clone()).collect();
+    let mut arm = KinematicArm::new(names, q0).unwrap();
+    let settings = StepperSettings {
+        max_consecutive_failures: 10,
+    };
+    let mut stepper = Stepper::new(ctrl, joints, settings).unwrap();
+    let mut trace =
+        TraceRecorder::with_format(Vec::new(), &stepper, &features, format.unwrap_or_default())
+            .unwrap();
+    let start = std::time::Instant::now();
+    let mut recorders: Vec<&mut dyn tasl::runtime::Observer> = Vec::new();
+    if with_trace {
+        recorders.push(&mut trace);
+    }
+    let out = Runner::new(duration)
+        .run(
+            &mut stepper,
+            &mut arm,
+            &mut SimClock::new(0.001),
+            &mut [],
+            &mut recorders,
+        )
+        .unwrap();
+    let wall = start.elapsed().as_secs_f64();
+    let bytes = trace.finish().unwrap();
+    if let Some(path) = save {
+        std::fs::write(path, &bytes).expect("writes the trace");
+    }
+    let bytes = bytes.len();
+    println!(
+        "{} ticks, {:.3} s simulated in {:.3} s wall ({:.0}x), trace {} bytes",
+        out.ticks,
+        out.sim_time,
+        wall,
+        out.sim_time / wall,
+        bytes
+    );
+}
