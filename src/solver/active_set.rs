@@ -189,24 +189,31 @@ impl ActiveSetQp {
             self.row.fill(0.0);
             self.scatter_row(q, a, s);
             let mut t = s * b[q];
-            for k in 0..n {
-                let mk = self.row[k];
+            // Row k of R against the row's tail, as slices: no index checks in the sweep.
+            for (k, (rk, dk)) in self
+                .rh
+                .chunks_exact_mut(n)
+                .zip(self.rhs.iter_mut())
+                .enumerate()
+            {
+                let (head, tail) = self.row.split_at_mut(k + 1);
+                let mk = head[k];
                 if mk == 0.0 {
                     continue;
                 }
-                let rkk = self.rh[k * n + k];
+                let rkk = rk[k];
                 let h = rkk.hypot(mk);
                 let (cs, sn) = (rkk / h, mk / h);
-                self.rh[k * n + k] = h;
-                self.row[k] = 0.0;
-                for jj in k + 1..n {
-                    let (rv, mv) = (self.rh[k * n + jj], self.row[jj]);
-                    self.rh[k * n + jj] = cs * rv + sn * mv;
-                    self.row[jj] = cs * mv - sn * rv;
+                rk[k] = h;
+                head[k] = 0.0;
+                for (r, m) in rk[k + 1..].iter_mut().zip(tail.iter_mut()) {
+                    let (rv, mv) = (*r, *m);
+                    *r = cs * rv + sn * mv;
+                    *m = cs * mv - sn * rv;
                 }
-                let dk = self.rhs[k];
-                self.rhs[k] = cs * dk + sn * t;
-                t = cs * t - sn * dk;
+                let d = *dk;
+                *dk = cs * d + sn * t;
+                t = cs * t - sn * d;
             }
         }
         // Constraint rows in G–I form, normalized.
