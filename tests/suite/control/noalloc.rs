@@ -119,3 +119,62 @@ fn tick_does_not_allocate_after_the_first() {
         "{n} allocations in 99 ticks: more than Clarabel's one per solve"
     );
 }
+
+/// Allocations of a whole `tasl run` loop of `tasks/redundancy.task` (kinematic arm, runner,
+/// stepper, and the trace in `format` written to a sink) over `duration` seconds at 1 kHz.
+fn run_allocations(format: Option<tasl::runtime::trace::TraceFormat>, duration: f64) -> usize {
+    use tasl::robots::KinematicArm;
+    use tasl::runtime::trace::TraceRecorder;
+    use tasl::runtime::{Observer, Runner, SimClock, Stepper, StepperSettings};
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tasks/redundancy.task");
+    let loaded = tasl::lang::load_task(std::path::Path::new(path), &[]).expect("loads");
+    let (features, joints) = (loaded.features.clone(), loaded.joints.clone());
+    let ctrl = Controller::new(loaded.task, &ControllerSettings::default()).unwrap();
+    let q0 = joints
+        .iter()
+        .map(|(_, v)| ctrl.positions()[v.index()])
+        .collect();
+    let names = joints.iter().map(|(n, _)| n.clone()).collect();
+    let mut arm = KinematicArm::new(names, q0).unwrap();
+    let mut stepper = Stepper::new(ctrl, joints, StepperSettings::default()).unwrap();
+    let mut trace = TraceRecorder::with_format(
+        std::io::sink(),
+        &stepper,
+        &features,
+        format.unwrap_or_default(),
+    )
+    .unwrap();
+    let mut observers: Vec<&mut dyn Observer> = Vec::new();
+    if format.is_some() {
+        observers.push(&mut trace);
+    }
+    let before = ALLOCATIONS.with(|n| n.get());
+    COUNTING.with(|c| c.set(true));
+    let out = Runner::new(duration)
+        .run(
+            &mut stepper,
+            &mut arm,
+            &mut SimClock::new(1e-3),
+            &mut [],
+            &mut observers,
+        )
+        .unwrap();
+    COUNTING.with(|c| c.set(false));
+    assert_eq!(out.failures, 0);
+    ALLOCATIONS.with(|n| n.get()) - before
+}
+
+/// The run loop allocates per run (its buffers, the outcome), never per tick: a run ten times
+/// as long makes exactly as many allocations, with either trace format or none.
+#[test]
+fn the_run_loop_does_not_allocate_per_tick() {
+    use tasl::runtime::trace::TraceFormat;
+    for format in [None, Some(TraceFormat::Csv), Some(TraceFormat::Binary)] {
+        let short = run_allocations(format, 0.05);
+        let long = run_allocations(format, 0.5);
+        assert_eq!(
+            short, long,
+            "{format:?}: {short} allocations in 51 ticks, {long} in 501"
+        );
+    }
+}
