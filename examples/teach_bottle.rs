@@ -25,6 +25,14 @@ struct Args {
     /// The repository (where tasks/scenes/bottle.xml and urdf/ur5e_opener.urdf are)
     #[arg(long, default_value = ".")]
     root: PathBuf,
+    /// How far the hand presses along the blade past the first contact while hooking, m
+    /// (default: the teacher's `PRESS`, 5 mm)
+    #[arg(long)]
+    press: Option<f64>,
+    /// The press along the blade at the end of the lever, m (default: the teacher's
+    /// `PRESS_LEVER`, 2 mm)
+    #[arg(long)]
+    press_lever: Option<f64>,
     /// Record without tracker and F/T noise (to inspect the gesture itself)
     #[arg(long)]
     noiseless: bool,
@@ -41,7 +49,13 @@ fn main() -> ExitCode {
         return ExitCode::FAILURE;
     }
     for k in 0..args.demos {
-        let session = Session::random(args.seed, k);
+        let mut session = Session::random(args.seed, k);
+        if let Some(press) = args.press {
+            session.press = press;
+        }
+        if let Some(press) = args.press_lever {
+            session.press_lever = press;
+        }
         let outcome = match teach(&setup, &session) {
             Ok(o) => o,
             Err(e) => {

@@ -14,19 +14,31 @@
 //!    outside the cork: the approach avoids the bottle);
 //! 2. down beside the skirt, the blade 1 mm above the cork's top;
 //! 3. slide in along +y until the tooth's face meets the skirt (the first contact, at the
-//!    `cork_contact` site) and 2 mm further: the lip under the tooth is now under the skirt;
-//! 4. the blade onto the cork's top (2.5 mm lower than the hand's hover);
+//!    `cork_contact` site), the hand going [`PRESS`] (5 mm) further along the blade: the tool
+//!    stops at the skirt, the lip under the tooth is under it, and the wrist presses the
+//!    tooth against it (about 6.5 N along the blade);
+//! 4. the blade onto the cork's top (2.5 mm lower than the hand's hover), still pressing;
 //! 5. lever: turn the opener about the blade's end (the fulcrum on the cork, 34 mm beyond the
 //!    hook) by 1–1.2 rad, raising the handle; the lip lifts the skirt and the cork turns
-//!    on its hinge;
-//! 6. retract: back 6 mm along -y (the lip comes out from under the skirt), lift 4 cm, then
-//!    up and back, out of contact.
+//!    on its hinge. The press stays along the turning blade and eases to [`PRESS_LEVER`]
+//!    (2 mm) as the handle rises and the cork gives;
+//! 6. retract: back to 4 mm outside the first contact (the lip comes out from under the
+//!    skirt), lift 4 cm, then up and back, out of contact.
 //!
 //! The hand's reference is piecewise linear through these points at the session's speed,
 //! smoothed by a critically damped second-order filter (time constant [`HAND_SMOOTHING`]), so
 //! the hand never stops between sub-motions, as a person's does not. The hand holds the tool
 //! through the compliant [`Wrist`]: contact forces come from how far the hand goes "into"
-//! the cork (2 mm against the skirt, 2.5 mm onto the top).
+//! the cork (the press along the blade against the skirt, 2.5 mm onto the top).
+//!
+//! The press along the blade is what a person does with an opener (push the hook under the
+//! crimp, then lift), and it is what gives the execution's wrench constraint its reach: at
+//! Table I's stiffness (1800 N/m) and equal weights, constraint 4 moves the hook u_f/K_x
+//! beyond the generated path, 1.4 mm for the 2.6 N of a 2 mm press and about 3.5 mm for the
+//! 6.5 N of this one, so a vision error that puts p* short of the skirt along the blade still
+//! ends with the lip under it. The press is along the tool's blade (it turns with the lever),
+//! not along the mouth's y: held along a fixed direction, the tooth left the skirt halfway
+//! through the lever.
 //!
 //! # Noise
 //!
@@ -59,6 +71,11 @@ pub const CORK_HINGE: &str = "cork_hinge";
 pub const CONTACT_SITE: &str = "cork_contact";
 /// The scene body at the bottle's mouth, tilted with the bottle.
 pub const MOUTH_BODY: &str = "bottle_top";
+/// How far the hand presses along the blade past the first contact while it hooks the skirt
+/// and sets the blade on the cork, m (see [`Session::press`]): about 7 N through the wrist.
+pub const PRESS: f64 = 0.005;
+/// The press along the blade at the end of the lever, m (see [`Session::press_lever`]).
+pub const PRESS_LEVER: f64 = 0.002;
 /// Time constant of the hand's smoothing filter, s.
 pub const HAND_SMOOTHING: f64 = 0.12;
 /// The robot's initial joint positions in tasks/bottle_open.task (the teacher starts there).
@@ -182,6 +199,13 @@ pub struct Session {
     pub speed: f64,
     /// Lever angle, rad (raising the handle about the fulcrum).
     pub lever: f64,
+    /// How far the hand presses along the blade past the first contact while it slides in and
+    /// sets the blade on the cork, m ([`PRESS`] nominal): the whole tool's reference is this
+    /// far inside the skirt along the blade (the tool's x, turning with the lever).
+    pub press: f64,
+    /// The press along the blade at the end of the lever, m ([`PRESS_LEVER`] nominal), eased
+    /// linearly from `press` while the handle rises (the cork gives).
+    pub press_lever: f64,
     /// The hand's start, relative to the hook at the robot's home pose (world, m).
     pub start_offset: Vector3<f64>,
     /// Seed of the tracker and F/T noise.
@@ -196,6 +220,8 @@ impl Session {
             gesture,
             speed: 1.0,
             lever: 1.1,
+            press: PRESS,
+            press_lever: PRESS_LEVER,
             start_offset: Vector3::zeros(),
             seed: 1,
         }
@@ -218,6 +244,8 @@ impl Session {
             gesture: Gesture::Open,
             speed: r.range(0.8, 1.25),
             lever: r.range(1.0, 1.2),
+            press: PRESS,
+            press_lever: PRESS_LEVER,
             start_offset: Vector3::new(
                 r.range(-0.015, 0.015),
                 r.range(-0.015, 0.015),
@@ -361,49 +389,52 @@ fn compensate_weight(
     }
 }
 
-/// A point of the hand's plan: the hook (lever angle 0) relative to the contact site, in the
-/// mouth frame; the lever angle; how long the move to it takes at speed 1.
+/// A point of the hand's plan: the hook (lever angle 0, no press) relative to the contact
+/// site, in the mouth frame; the lever angle; the press along the blade (the tool's x, turning
+/// with the lever); how long the move to it takes at speed 1.
 struct Waypoint {
     hook: Vector3<f64>,
     lever: f64,
+    press: f64,
     duration: f64,
 }
 
 fn waypoints(session: &Session) -> Vec<Waypoint> {
-    let w = |x: f64, y: f64, z: f64, lever: f64, duration: f64| Waypoint {
+    let w = |x: f64, y: f64, z: f64, lever: f64, press: f64, duration: f64| Waypoint {
         hook: Vector3::new(x, y, z),
         lever,
+        press,
         duration,
     };
-    let a = session.lever;
-    let opening = |d: Vector3<f64>| {
+    let (a, d, dl) = (session.lever, session.press, session.press_lever);
+    let opening = |o: Vector3<f64>| {
         vec![
-            w(d.x, d.y - 0.010, d.z + 0.014, 0.0, 2.0),
-            w(d.x, d.y - 0.010, d.z, 0.0, 0.8),
-            w(d.x, d.y + 0.002, d.z, 0.0, 1.0),
-            w(d.x, d.y + 0.002, d.z - 0.0025, 0.0, 0.5),
-            w(d.x, d.y + 0.002, d.z - 0.0025, -a, 1.5),
-            w(d.x, d.y - 0.004, d.z - 0.0025, -a, 0.5),
-            w(d.x, d.y - 0.004, d.z + 0.040, -a, 1.0),
-            w(d.x, d.y - 0.018, d.z + 0.080, -a, 1.0),
+            w(o.x, o.y - 0.010, o.z + 0.014, 0.0, 0.0, 2.0),
+            w(o.x, o.y - 0.010, o.z, 0.0, 0.0, 0.8),
+            w(o.x, o.y, o.z, 0.0, d, 1.0),
+            w(o.x, o.y, o.z - 0.0025, 0.0, d, 0.5),
+            w(o.x, o.y, o.z - 0.0025, -a, dl, 1.5),
+            w(o.x, o.y - 0.004, o.z - 0.0025, -a, 0.0, 0.5),
+            w(o.x, o.y - 0.004, o.z + 0.040, -a, 0.0, 1.0),
+            w(o.x, o.y - 0.018, o.z + 0.080, -a, 0.0, 1.0),
         ]
     };
     match &session.gesture {
         Gesture::Open => opening(Vector3::zeros()),
-        Gesture::Miss(d) => opening(*d),
+        Gesture::Miss(o) => opening(*o),
         // The tooth's tip is 6.5 mm under the hook frame, the cork's top 5 mm above it.
         Gesture::Press => vec![
-            w(0.0, 0.016, 0.030, 0.0, 2.0),
-            w(0.0, 0.016, 0.0115, 0.0, 1.0),
-            w(0.0, 0.016, 0.0035, 0.0, 1.0),
-            w(0.0, 0.016, 0.030, 0.0, 1.0),
+            w(0.0, 0.016, 0.030, 0.0, 0.0, 2.0),
+            w(0.0, 0.016, 0.0115, 0.0, 0.0, 1.0),
+            w(0.0, 0.016, 0.0035, 0.0, 0.0, 1.0),
+            w(0.0, 0.016, 0.030, 0.0, 0.0, 1.0),
         ],
         Gesture::Push => vec![
-            w(0.0, -0.010, 0.014, 0.0, 2.0),
-            w(0.0, -0.010, 0.0, 0.0, 0.8),
-            w(0.0, 0.010, 0.0, 0.0, 1.5),
-            w(0.0, -0.010, 0.0, 0.0, 1.0),
-            w(0.0, -0.010, 0.030, 0.0, 1.0),
+            w(0.0, -0.010, 0.014, 0.0, 0.0, 2.0),
+            w(0.0, -0.010, 0.0, 0.0, 0.0, 0.8),
+            w(0.0, 0.010, 0.0, 0.0, 0.0, 1.5),
+            w(0.0, -0.010, 0.0, 0.0, 0.0, 1.0),
+            w(0.0, -0.010, 0.030, 0.0, 0.0, 1.0),
         ],
     }
 }
@@ -469,9 +500,10 @@ pub fn teach(setup: &Setup, session: &Session) -> Result<Outcome, TeachError> {
     let site_b = mouth.inverse_transform_point(&site.into()).coords;
     let fulcrum = Vector3::from(FULCRUM);
     // The hook in the mouth frame and the tool's orientation in the world, for a reference.
-    let pose_of = |hook_b: &Vector3<f64>, lever: f64, blend: f64| {
+    let pose_of = |hook_b: &Vector3<f64>, lever: f64, press: f64, blend: f64| {
         let turn = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), lever);
-        let p = hook_b + turn * (-fulcrum) + fulcrum;
+        // The press moves the whole tool along its blade (mouth +y when level).
+        let p = hook_b + turn * (Vector3::new(0.0, press, 0.0) - fulcrum) + fulcrum;
         let target = mouth.rotation * turn * level;
         let r = start.rotation.slerp(&target, blend);
         Isometry3::from_parts(Translation3::from(mouth * nalgebra::Point3::from(p)), r)
@@ -502,44 +534,52 @@ pub fn teach(setup: &Setup, session: &Session) -> Result<Outcome, TeachError> {
             .inverse_transform_point(&start.translation.vector.into())
             .coords,
         0.0,
+        0.0,
     )];
     let mut ends = Vec::new();
     let mut t_end = 0.0;
     for w in &plan {
-        points.push((site_b + w.hook, w.lever));
+        points.push((site_b + w.hook, w.lever, w.press));
         t_end += w.duration / session.speed;
         ends.push(t_end);
     }
     let first = ends[0];
-    let reference = |t: f64| -> (Vector3<f64>, f64) {
+    let reference = |t: f64| -> (Vector3<f64>, f64, f64) {
         let mut t0 = 0.0;
         for (i, &t1) in ends.iter().enumerate() {
             if t < t1 {
                 let u = (t - t0) / (t1 - t0);
                 let (a, b) = (&points[i], &points[i + 1]);
-                return (a.0 + (b.0 - a.0) * u, a.1 + (b.1 - a.1) * u);
+                return (
+                    a.0 + (b.0 - a.0) * u,
+                    a.1 + (b.1 - a.1) * u,
+                    a.2 + (b.2 - a.2) * u,
+                );
             }
             t0 = t1;
         }
         *points.last().expect("the plan has points")
     };
-    // Critically damped second-order smoothing of (hook, lever).
-    let (mut x, mut v) = ((points[0].0, 0.0), (Vector3::zeros(), 0.0));
+    // Critically damped second-order smoothing of (hook, lever, press).
+    let (mut x, mut v) = ((points[0].0, 0.0, 0.0), (Vector3::zeros(), 0.0, 0.0));
     let tau = HAND_SMOOTHING;
     let (mut cork_max, mut max_force) = (f64::NEG_INFINITY, 0.0f64);
     let steps = ((t_end + 1.0) / h).round() as usize;
     recorder.sample(&teacher)?;
     for k in 0..steps {
         let t = k as f64 * h;
-        let (rp, ra) = reference(t);
+        let (rp, ra, rd) = reference(t);
         let acc_p = (rp - x.0) / (tau * tau) - v.0 * (2.0 / tau);
         let acc_a = (ra - x.1) / (tau * tau) - v.1 * (2.0 / tau);
+        let acc_d = (rd - x.2) / (tau * tau) - v.2 * (2.0 / tau);
         v.0 += acc_p * h;
         v.1 += acc_a * h;
+        v.2 += acc_d * h;
         x.0 += v.0 * h;
         x.1 += v.1 * h;
+        x.2 += v.2 * h;
         let blend = (t / first).clamp(0.0, 1.0);
-        teacher.command(&pose_of(&x.0, x.1, blend))?;
+        teacher.command(&pose_of(&x.0, x.1, x.2, blend))?;
         teacher.step()?;
         recorder.sample(&teacher)?;
         cork_max = cork_max.max(teacher.world().qpos_at(hinge));
