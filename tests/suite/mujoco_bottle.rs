@@ -11,8 +11,9 @@ fn session(gesture: Gesture) -> Session {
     Session::nominal(gesture)
 }
 
-/// The scripted opening at the true pose levers the cork well past the threshold, and its
-/// recording splits into approach, contact and retract with the paper's thresholds; the same
+/// The scripted opening at the true pose levers the cork well past the threshold, its
+/// recording splits into approach, contact and retract with the paper's thresholds, and it
+/// presses along the blade against the skirt (over 5 N); the same
 /// gesture 3 cm beside the cork, pressing down on the cork and pushing it sideways leave it
 /// closed (below a tenth of the threshold, so the detector is not marginal).
 #[test]
@@ -34,6 +35,19 @@ fn the_cork_opens_only_when_levered() {
         segment_count(&open.demonstration, &options),
         3,
         "approach, contact, retract"
+    );
+    // The hand presses the hook 5 mm along the blade (the task frame's x) into its 1500 N/m
+    // wrist: the skirt pushes back along -x by well over the 2.6-3 N of a 2 mm press, which
+    // is what gives the execution's wrench constraint its reach toward the skirt.
+    let along_blade = open
+        .demonstration
+        .force
+        .iter()
+        .map(|f| -f.x)
+        .fold(f64::NEG_INFINITY, f64::max);
+    assert!(
+        along_blade > 5.0,
+        "the skirt pushed back along the blade with at most {along_blade} N"
     );
 
     for (name, gesture) in [
