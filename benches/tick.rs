@@ -23,7 +23,7 @@ use tasl::task::{Constraint, LimitSettings, Priority, Target, Task};
 
 #[path = "common/panda.rs"]
 mod panda;
-use panda::{panda_task, panda_task_with_levels, settings, Q0};
+use panda::{panda_task, panda_task_with_levels, run_redundancy, settings, Q0};
 
 /// A 14-joint chain (alternating z and y axes, 0.1 m links) with `rows` soft rows: the x, y, z
 /// of the link origins and of points 5 cm along each link towards fixed targets, then
@@ -121,10 +121,7 @@ fn bench_task(c: &mut Criterion, name: &str, task: &Task, q0: &[f64]) {
 /// Simulated time over wall time of the Panda example (tasks/redundancy.task) run as `tasl run`
 /// runs it (kinematic arm, 1 kHz, trace recorded, in memory), on each solver.
 fn throughput() {
-    use tasl::robots::KinematicArm;
-    use tasl::runtime::trace::{TraceFormat, TraceRecorder};
-    use tasl::runtime::{Runner, SimClock, Stepper, StepperSettings};
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tasks/redundancy.task");
+    use tasl::runtime::trace::TraceFormat;
     let (csv, bin) = (Some(TraceFormat::Csv), Some(TraceFormat::Binary));
     for (solver, format) in [
         (SolverKind::Fast, csv),
@@ -132,40 +129,8 @@ fn throughput() {
         (SolverKind::Fast, None),
         (SolverKind::Clarabel, csv),
     ] {
-        let with_trace = format.is_some();
-        let loaded = tasl::lang::load_task(std::path::Path::new(path), &[]).expect("loads");
-        let duration = loaded.duration.unwrap_or(10.0);
-        let (features, joints) = (loaded.features.clone(), loaded.joints.clone());
-        let ctrl = Controller::new(loaded.task, &settings(solver)).unwrap();
-        let q0 = joints
-            .iter()
-            .map(|(_, v)| ctrl.positions()[v.index()])
-            .collect();
-        let names = joints.iter().map(|(n, _)| n.clone()).collect();
-        let mut arm = KinematicArm::new(names, q0).unwrap();
-        let settings = StepperSettings {
-            max_consecutive_failures: 10,
-        };
-        let mut stepper = Stepper::new(ctrl, joints, settings).unwrap();
-        let mut trace =
-            TraceRecorder::with_format(Vec::new(), &stepper, &features, format.unwrap_or_default())
-                .unwrap();
-        let start = std::time::Instant::now();
-        let mut recorders: Vec<&mut dyn tasl::runtime::Observer> = Vec::new();
-        if with_trace {
-            recorders.push(&mut trace);
-        }
-        let out = Runner::new(duration)
-            .run(
-                &mut stepper,
-                &mut arm,
-                &mut SimClock::new(0.001),
-                &mut [],
-                &mut recorders,
-            )
-            .unwrap();
-        let wall = start.elapsed().as_secs_f64();
-        black_box(trace.finish().unwrap().len());
+        let (out, wall, trace) = run_redundancy(solver, format);
+        black_box(trace.len());
         println!(
             "redundancy.task, {}, {}: {} ticks, {:.3} s simulated in {:.3} s wall: {:.0}x real time",
             solver.name(),

@@ -18,7 +18,7 @@ use tasl::solver::SolverKind;
 
 #[path = "../benches/common/panda.rs"]
 mod panda;
-use panda::{panda_task, settings};
+use panda::{panda_task, run_redundancy, settings};
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
@@ -55,44 +55,7 @@ fn main() {
 
 /// Runs the example; with `save`, writes the trace there (to compare runs bit for bit).
 fn run(format: Option<tasl::runtime::trace::TraceFormat>, save: Option<&std::path::Path>) {
-    use tasl::robots::KinematicArm;
-    use tasl::runtime::trace::TraceRecorder;
-    use tasl::runtime::{Runner, SimClock, Stepper, StepperSettings};
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tasks/redundancy.task");
-    let with_trace = format.is_some();
-    let loaded = tasl::lang::load_task(std::path::Path::new(path), &[]).expect("loads");
-    let duration = loaded.duration.unwrap_or(10.0);
-    let (features, joints) = (loaded.features.clone(), loaded.joints.clone());
-    let ctrl = Controller::new(loaded.task, &settings(SolverKind::Fast)).unwrap();
-    let q0 = joints
-        .iter()
-        .map(|(_, v)| ctrl.positions()[v.index()])
-        .collect();
-    let names = joints.iter().map(|(n, _)| n.clone()).collect();
-    let mut arm = KinematicArm::new(names, q0).unwrap();
-    let settings = StepperSettings {
-        max_consecutive_failures: 10,
-    };
-    let mut stepper = Stepper::new(ctrl, joints, settings).unwrap();
-    let mut trace =
-        TraceRecorder::with_format(Vec::new(), &stepper, &features, format.unwrap_or_default())
-            .unwrap();
-    let start = std::time::Instant::now();
-    let mut recorders: Vec<&mut dyn tasl::runtime::Observer> = Vec::new();
-    if with_trace {
-        recorders.push(&mut trace);
-    }
-    let out = Runner::new(duration)
-        .run(
-            &mut stepper,
-            &mut arm,
-            &mut SimClock::new(0.001),
-            &mut [],
-            &mut recorders,
-        )
-        .unwrap();
-    let wall = start.elapsed().as_secs_f64();
-    let bytes = trace.finish().unwrap();
+    let (out, wall, bytes) = run_redundancy(SolverKind::Fast, format);
     if let Some(path) = save {
         std::fs::write(path, &bytes).expect("writes the trace");
     }

@@ -1,5 +1,6 @@
 //! The Panda task of the tick benchmark (benches/tick.rs) and the profiling driver
-//! (examples/profile_tick.rs): one definition, so that what is profiled is what is benchmarked.
+//! (examples/profile_tick.rs), and the run of the Panda example both time: one definition, so
+//! that what is profiled is what is benchmarked.
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion};
 use tasl::control::ControllerSettings;
@@ -74,4 +75,51 @@ pub fn settings(solver: SolverKind) -> ControllerSettings {
         },
         ..ControllerSettings::default()
     }
+}
+
+/// One run of the Panda example (tasks/redundancy.task) as `tasl run` runs it: kinematic arm,
+/// 1 kHz, the trace in `format` recorded into memory (none without a format). Returns the
+/// outcome, the wall time of the run loop in seconds and the trace's bytes.
+pub fn run_redundancy(
+    solver: SolverKind,
+    format: Option<tasl::runtime::trace::TraceFormat>,
+) -> (tasl::runtime::Outcome, f64, Vec<u8>) {
+    use tasl::control::Controller;
+    use tasl::robots::KinematicArm;
+    use tasl::runtime::trace::TraceRecorder;
+    use tasl::runtime::{Runner, SimClock, Stepper, StepperSettings};
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tasks/redundancy.task");
+    let loaded = tasl::lang::load_task(std::path::Path::new(path), &[]).expect("loads");
+    let duration = loaded.duration.unwrap_or(10.0);
+    let (features, joints) = (loaded.features.clone(), loaded.joints.clone());
+    let ctrl = Controller::new(loaded.task, &settings(solver)).unwrap();
+    let q0 = joints
+        .iter()
+        .map(|(_, v)| ctrl.positions()[v.index()])
+        .collect();
+    let names = joints.iter().map(|(n, _)| n.clone()).collect();
+    let mut arm = KinematicArm::new(names, q0).unwrap();
+    let settings = StepperSettings {
+        max_consecutive_failures: 10,
+    };
+    let mut stepper = Stepper::new(ctrl, joints, settings).unwrap();
+    let mut trace =
+        TraceRecorder::with_format(Vec::new(), &stepper, &features, format.unwrap_or_default())
+            .unwrap();
+    let start = std::time::Instant::now();
+    let mut recorders: Vec<&mut dyn tasl::runtime::Observer> = Vec::new();
+    if format.is_some() {
+        recorders.push(&mut trace);
+    }
+    let out = Runner::new(duration)
+        .run(
+            &mut stepper,
+            &mut arm,
+            &mut SimClock::new(0.001),
+            &mut [],
+            &mut recorders,
+        )
+        .unwrap();
+    let wall = start.elapsed().as_secs_f64();
+    (out, wall, trace.finish().unwrap())
 }
