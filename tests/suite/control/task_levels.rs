@@ -34,6 +34,17 @@ fn list(v: &[f64]) -> String {
 /// `home` (more rows than the two freedoms left). Acceleration limits are off so that the
 /// first tick is not rate-limited.
 fn three_level_source(duration: f64) -> String {
+    levels_source(
+        &format!(
+            "constraint some: error [q[0], q[2]] = [home[0], home[2]] gain {K_POST} priority 2"
+        ),
+        duration,
+    )
+}
+
+/// The Panda task of these tests: level 1 the tool's position, then the constraint `level2`
+/// (written in terms of `q`, `home`, `tcp`), then level 3 every joint to `home`.
+fn levels_source(level2: &str, duration: f64) -> String {
     let g = goal();
     format!(
         "robot arm = urdf(\"{urdf}\") initial [{q0}]\n\
@@ -43,7 +54,7 @@ fn three_level_source(duration: f64) -> String {
          const home = [{home}]\n\
          const goal = vector({gx:.17}, {gy:.17}, {gz:.17})\n\
          constraint reach: error origin(tcp) = goal gain {K_POS}\n\
-         constraint some: error [q[0], q[2]] = [home[0], home[2]] gain {K_POST} priority 2\n\
+         {level2}\n\
          constraint posture: error q = home gain {K_POST} priority 3\n\
          duration {duration}\n",
         urdf = root().join("urdf/panda.urdf").display(),
@@ -239,25 +250,12 @@ const K_BAND: f64 = 1.0;
 /// Level 1: the tool's position; level 2: a soft band on joint 2, `lo ≤ q̇₂ ≤ hi` in velocity
 /// (`target_lower`/`target_upper` chosen so); level 3: every joint to `home`.
 fn band_source(lo: f64, hi: f64) -> String {
-    let g = goal();
     let (lower, upper) = (Q0[1] + lo / K_BAND, Q0[1] + hi / K_BAND);
-    format!(
-        "robot arm = urdf(\"{urdf}\") initial [{q0}]\n\
-         limits acceleration off\n\
-         let tcp = arm.frame(\"tcp\")\n\
-         let q = arm.joints()\n\
-         const home = [{home}]\n\
-         const goal = vector({gx:.17}, {gy:.17}, {gz:.17})\n\
-         constraint reach: error origin(tcp) = goal gain {K_POS}\n\
-         constraint band: error q[1] target_lower {lower:.17} target_upper {upper:.17} gain {K_BAND} priority 2\n\
-         constraint posture: error q = home gain {K_POST} priority 3\n\
-         duration 1\n",
-        urdf = root().join("urdf/panda.urdf").display(),
-        q0 = list(&Q0),
-        home = list(&HOME),
-        gx = g.x,
-        gy = g.y,
-        gz = g.z,
+    levels_source(
+        &format!(
+            "constraint band: error q[1] target_lower {lower:.17} target_upper {upper:.17} gain {K_BAND} priority 2"
+        ),
+        1.0,
     )
 }
 
