@@ -2,19 +2,8 @@
 //! the graph's forward-mode Jacobians against `RobotModel::forward_kinematics` / `jacobian`.
 use std::f64::consts::PI;
 use tasl::expr::{AnyExpr, Evaluator, ExprGraph, Value, VarKind};
+use tasl::lfd::synth::Rng;
 use tasl::robot::{RobotExpressions, RobotModel, UrdfError};
-
-struct Rng(u64);
-impl Rng {
-    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^= z >> 31;
-        lo + (hi - lo) * ((z >> 11) as f64 / (1u64 << 53) as f64)
-    }
-}
 
 fn load(name: &str) -> RobotModel {
     RobotModel::from_file(format!("{}/urdf/{name}", env!("CARGO_MANIFEST_DIR"))).unwrap()
@@ -46,7 +35,7 @@ fn graph_frames_and_jacobians_match_numeric_kinematics() {
             assert_eq!(info.velocity_limit, j.limits.velocity);
         }
         let mut ev = Evaluator::for_all(&graph);
-        let mut rng = Rng(seed as u64 + 100);
+        let mut rng = Rng::new(seed as u64 + 100);
         let (mut worst_v, mut worst_j) = (0.0f64, 0.0f64);
         for _ in 0..50 {
             let q: Vec<f64> = model
@@ -54,7 +43,7 @@ fn graph_frames_and_jacobians_match_numeric_kinematics() {
                 .iter()
                 .map(|&k| {
                     let l = &model.joints()[k].limits;
-                    rng.uniform(l.lower.unwrap_or(-PI), l.upper.unwrap_or(PI))
+                    rng.range(l.lower.unwrap_or(-PI), l.upper.unwrap_or(PI))
                 })
                 .collect();
             for (c, &(v, _)) in rx.joint_vars().iter().enumerate() {

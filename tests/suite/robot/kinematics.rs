@@ -3,23 +3,8 @@
 //! poses for a tree-shaped robot with mimic joints.
 use nalgebra::{Isometry3, Matrix3, Matrix4, Rotation3, Vector3};
 use std::f64::consts::PI;
+use tasl::lfd::synth::Rng;
 use tasl::robot::RobotModel;
-
-/// SplitMix64: a tiny deterministic generator so the tests need no extra crate.
-struct Rng(u64);
-impl Rng {
-    fn next_f64(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^= z >> 31;
-        (z >> 11) as f64 / (1u64 << 53) as f64
-    }
-    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.next_f64()
-    }
-}
 
 fn load(name: &str) -> RobotModel {
     let path = format!("{}/urdf/{name}", env!("CARGO_MANIFEST_DIR"));
@@ -33,7 +18,7 @@ fn random_q(model: &RobotModel, rng: &mut Rng) -> Vec<f64> {
         .iter()
         .map(|&k| {
             let l = &model.joints()[k].limits;
-            rng.uniform(l.lower.unwrap_or(-PI), l.upper.unwrap_or(PI))
+            rng.range(l.lower.unwrap_or(-PI), l.upper.unwrap_or(PI))
         })
         .collect()
 }
@@ -70,7 +55,7 @@ fn planar_2r_matches_closed_form() {
     let m = load("planar_2r.urdf");
     assert_eq!(m.dof(), 2);
     let tip = m.link_index("tip").unwrap();
-    let mut rng = Rng(1);
+    let mut rng = Rng::new(1);
     for _ in 0..100 {
         let q = random_q(&m, &mut rng);
         let (q1, q12) = (q[0], q[0] + q[1]);
@@ -135,7 +120,7 @@ fn ur5e_matches_standard_dh() {
     );
     let tool0 = m.link_index("tool0").unwrap();
     let tcp = m.link_index("tcp").unwrap();
-    let mut rng = Rng(2);
+    let mut rng = Rng::new(2);
     let (mut worst_p, mut worst_r) = (0.0f64, 0.0f64);
     for _ in 0..200 {
         let q = random_q(&m, &mut rng);
@@ -181,7 +166,7 @@ fn panda_matches_modified_dh() {
     assert_eq!((j4.lower, j4.upper), (Some(-3.0718), Some(-0.0698)));
     let flange = m.link_index("panda_link8").unwrap();
     let tcp = m.link_index("tcp").unwrap();
-    let mut rng = Rng(3);
+    let mut rng = Rng::new(3);
     let (mut worst_p, mut worst_r) = (0.0f64, 0.0f64);
     for _ in 0..200 {
         let q = random_q(&m, &mut rng);
@@ -226,7 +211,7 @@ fn origin_rpy_is_fixed_axis_roll_pitch_yaw() {
 /// Largest deviation between the geometric Jacobian and central differences of FK for every
 /// link at random configurations; rotation columns from log(R(q+h) R(q-h)ᵀ) / 2h.
 fn jacobian_fd_error(m: &RobotModel, seed: u64, samples: usize) -> f64 {
-    let mut rng = Rng(seed);
+    let mut rng = Rng::new(seed);
     let h = 1e-6;
     let mut worst = 0.0f64;
     for _ in 0..samples {
@@ -302,7 +287,7 @@ fn tree_with_mimic_fingers_by_hand() {
             "right_elbow"
         ]
     );
-    let mut rng = Rng(4);
+    let mut rng = Rng::new(4);
     for _ in 0..50 {
         let q = random_q(&m, &mut rng);
         let (t, s, e, f) = (q[0], q[1], q[2], q[3]);

@@ -7,19 +7,8 @@ use std::path::Path;
 use tasl::control::{Controller, ControllerSettings};
 use tasl::expr::{AnyExpr, Evaluator, Value};
 use tasl::lang::{load_source, LoadedTask};
+use tasl::lfd::synth::Rng;
 use tasl::robot::RobotModel;
-
-struct Rng(u64);
-impl Rng {
-    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^= z >> 31;
-        lo + (hi - lo) * ((z >> 11) as f64 / (1u64 << 53) as f64)
-    }
-}
 
 fn load(src: &str) -> LoadedTask {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("urdf");
@@ -54,7 +43,7 @@ fn random_q(t: &LoadedTask, rng: &mut Rng) -> Vec<f64> {
         .iter()
         .map(|v| {
             let (lo, hi) = v.position_limits.unwrap_or((-PI, PI));
-            rng.uniform(lo.max(-PI), hi.min(PI))
+            rng.range(lo.max(-PI), hi.min(PI))
         })
         .collect()
 }
@@ -109,7 +98,7 @@ fn each_robot_frame_is_its_base_composed_with_its_own_urdf_fk() {
     }
     let graph = t.task.graph();
     let mut ev = Evaluator::for_all(graph);
-    let mut rng = Rng(7);
+    let mut rng = Rng::new(7);
     let (mut worst_p, mut worst_j) = (0.0f64, 0.0f64);
     for _ in 0..30 {
         let q = random_q(&t, &mut rng);
@@ -162,7 +151,7 @@ fn relative_pose_jacobian_of_two_robots_matches_central_differences() {
     let rel = output(&t, "relative");
     let graph = t.task.graph();
     let mut ev = Evaluator::for_all(graph);
-    let mut rng = Rng(11);
+    let mut rng = Rng::new(11);
     let h = 1e-6;
     let mut worst = 0.0f64;
     for _ in 0..20 {
