@@ -41,12 +41,29 @@ pub struct GenerateArgs {
     /// docs/learning-quality.md); default: the model's σ² in position units.
     #[arg(long, value_parser = parse_noise)]
     pub noise: Option<NoiseArg>,
+    /// How conditioning treats the position variation that the model's components do not
+    /// explain: `learned` (default) models it as a random walk from the start with the rate
+    /// `tasl learn` estimated by leave-one-out, so a target is met by a smooth correction that
+    /// grows along the path (it generalizes better, see docs/learning-quality.md); `none` is
+    /// the paper's conditioning, a latent vector alone. Models learned before the rate
+    /// existed condition as with `none`.
+    #[arg(long, value_enum, default_value_t = DriftArg::Learned)]
+    pub drift: DriftArg,
     /// Number of equally spaced ξ samples over the model's range.
     #[arg(long, default_value_t = 201)]
     pub samples: usize,
     /// Output CSV.
     #[arg(short, long)]
     pub output: PathBuf,
+}
+
+/// The `--drift` value.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum DriftArg {
+    /// The model's learned random-walk rate.
+    Learned,
+    /// No random walk: the paper's conditioning.
+    None,
 }
 
 /// The `--noise` value.
@@ -75,8 +92,8 @@ fn run_inner(args: &GenerateArgs) -> Result<(), LfdError> {
             args.samples
         )));
     }
-    let chi = if args.at.is_empty() {
-        vec![0.0; model.latent_dim()]
+    let conditioned = if args.at.is_empty() {
+        None
     } else {
         let (lo, hi) = model.xi_range();
         for &xi in &args.at {
@@ -120,14 +137,24 @@ fn run_inner(args: &GenerateArgs) -> Result<(), LfdError> {
                 position: Vector3::new(p[0], p[1], p[2]),
             })
             .collect();
-        let c = model.condition(&targets, noise, args.max_latent);
+        let drift = match args.drift {
+            DriftArg::Learned => model.position_drift(),
+            DriftArg::None => [0.0; 3],
+        };
+        let c = model.condition_with_drift(&targets, noise, &drift, args.max_latent);
         let lat: Vec<String> = c.chi.iter().map(|v| format!("{v:.6}")).collect();
         println!(
             "latent [{}] (noise variance {noise:.3e} m²)",
             lat.join(", ")
         );
+        if let Some(d) = &c.drift {
+            println!(
+                "random-walk rate ({:.3e}, {:.3e}, {:.3e}) m² per unit xi",
+                d.rate[0], d.rate[1], d.rate[2]
+            );
+        }
         for t in &targets {
-            let g = model.generate(t.xi, &c.chi);
+            let g = model.generate_conditioned(t.xi, &c);
             println!(
                 "  p_f({}) = ({:.5}, {:.5}, {:.5}) m",
                 t.xi, g.position.x, g.position.y, g.position.z
@@ -136,16 +163,20 @@ fn run_inner(args: &GenerateArgs) -> Result<(), LfdError> {
         for w in c.warnings(&targets) {
             eprintln!("warning: {w}");
         }
-        c.chi
+        Some(c)
     };
     let (lo, hi) = model.xi_range();
     let mut s = String::new();
     s.push_str("xi,");
     s.push_str(&SIGNALS.join(","));
     s.push('\n');
+    let zero = vec![0.0; model.latent_dim()];
     for k in 0..args.samples {
         let xi = lo + (hi - lo) * k as f64 / (args.samples - 1) as f64;
-        let g = model.generate(xi, &chi);
+        let g = match &conditioned {
+            Some(c) => model.generate_conditioned(xi, c),
+            None => model.generate(xi, &zero),
+        };
         let q = g.orientation.quaternion().coords;
         let _ = writeln!(
             s,

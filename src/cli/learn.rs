@@ -210,6 +210,12 @@ fn run_inner(args: &LearnArgs) -> Result<(), LfdError> {
         "  reconstruction RMSE: position {:.3e} m, orientation {:.3e} rad, force {:.3e} N, moment {:.3e} Nm, xidot {:.3e} 1/s",
         r.position_m, r.orientation_rad, r.force_n, r.moment_nm, r.xidot_per_s
     );
+    if let Some(b) = model.data().position_drift {
+        println!(
+            "  unexplained position variation (leave-one-out): a random walk of rate ({:.3e}, {:.3e}, {:.3e}) m² per unit xi, used by `tasl generate --at`",
+            b[0], b[1], b[2]
+        );
+    }
     if let Some(path) = &args.report {
         let text = serde_json::to_string_pretty(&report).expect("report always serializes");
         std::fs::write(path, text).map_err(|source| LfdError::Io {

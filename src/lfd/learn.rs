@@ -320,11 +320,14 @@ pub fn learn(
         sources: demos.iter().map(|d| d.source.clone()).collect(),
         training_latent: training_latent.clone(),
         position_residual: None,
+        position_drift: None,
     };
     let model = LearnedModel::from_data("<learned model>", data)?;
     let rmse = reconstruction_rmse(&model, &f, &training_latent, ta);
     let mut data = model.data().clone();
     data.position_residual = Some(rmse.position_m.powi(2));
+    let factors = data.scaling.factors.clone();
+    data.position_drift = position_drift(&scaled, &factors, &data.xi, m, &groups)?;
     let model = LearnedModel::from_data("<learned model>", data)?;
     let mut cum = 0.0;
     let cumulative_variance = fit
@@ -358,6 +361,64 @@ pub fn learn(
         warnings,
     };
     Ok((model, report))
+}
+
+/// Per axis (x, y, z), the rate β (m² per unit of ξ) at which the position variation that M
+/// components do not explain grows along the path, or `None` with fewer than three
+/// demonstrations.
+///
+/// Estimated out of sample, because that is the variation conditioning meets: for every
+/// demonstration n, PPCA with min(M, N − 2) components is fitted to the others, and n's
+/// positions are projected onto that model's position basis by least squares (the best latent
+/// vector n could get). The squared residuals, averaged over n, give a variance v_a(ξ) per axis
+/// on the ξ grid; β_a is the least-squares fit of `v_a(ξ) ≈ β_a ξ`, the variance of a random
+/// walk that starts at 0 at ξ = 0, where every relative position is 0. (The in-sample residual
+/// of the fit itself is far smaller: with six demonstrations the components fit the
+/// training set's own deviations.)
+pub fn position_drift(
+    scaled: &DMatrix<f64>,
+    factors: &[f64],
+    xi: &[f64],
+    m: usize,
+    groups: &[std::ops::Range<usize>],
+) -> Result<Option<[f64; 3]>, LfdError> {
+    let n = scaled.nrows();
+    let ta = xi.len();
+    if n < 3 || m == 0 {
+        return Ok(None);
+    }
+    let inner_m = m.min(n - 2);
+    let mut v = vec![[0.0f64; 3]; ta];
+    for held in 0..n {
+        let rows: Vec<usize> = (0..n).filter(|&i| i != held).collect();
+        let x = DMatrix::from_fn(n - 1, scaled.ncols(), |i, c| scaled[(rows[i], c)]);
+        let fit = ppca::fit_grouped(&x, LatentChoice::Fixed(inner_m), groups)?;
+        // Position rows in metres, ordered (axis, ξ sample).
+        let wp = DMatrix::from_fn(3 * ta, inner_m, |row, c| {
+            let (a, j) = (row / ta, row % ta);
+            fit.w[(a * ta + j, c)] * factors[a]
+        });
+        let r = nalgebra::DVector::from_fn(3 * ta, |row, _| {
+            let (a, j) = (row / ta, row % ta);
+            (scaled[(held, a * ta + j)] - fit.mean[a * ta + j]) * factors[a]
+        });
+        let chi = wp
+            .clone()
+            .svd(true, true)
+            .solve(&r, 1e-12)
+            .map_err(|_| LfdError::Svd)?;
+        let res = &r - &wp * chi;
+        for (row, e) in res.iter().enumerate() {
+            v[row % ta][row / ta] += e * e / n as f64;
+        }
+    }
+    let xx: f64 = xi.iter().map(|x| x * x).sum();
+    let mut beta = [0.0; 3];
+    for (a, b) in beta.iter_mut().enumerate() {
+        let xv: f64 = xi.iter().zip(&v).map(|(x, v)| x * v[a]).sum();
+        *b = if xx > 0.0 { (xv / xx).max(0.0) } else { 0.0 };
+    }
+    Ok(beta.iter().all(|b| b.is_finite()).then_some(beta))
 }
 
 /// RMSE of `W χ_n + b` against F̄ on the grid, per group.

@@ -77,7 +77,18 @@
 //! model-wide position scale are dropped (rounding noise, e.g. at ξ = 0 where every
 //! demonstration starts at its own origin), ‖χ‖ is bounded (default 50·√M), and
 //! [`model::Conditioned::warnings`] says when a target cannot be met.
-//! [`LearnedModel::condition_on_position`] is the one-target form.
+//! [`LearnedModel::condition_on_position`] is the one-target form. This is the paper's
+//! conditioning.
+//!
+//! [`LearnedModel::condition_with_drift`] (what `tasl generate --at` does by default) adds a
+//! model of the position variation the M components leave: a random walk from the common start
+//! with a rate β per axis that learning estimates out of sample ([`learn::position_drift`]:
+//! each demonstration projected onto the model of the others). The result is the posterior
+//! mean of the whole path, `b_p + W_p χ + Δp(ξ)`, where the correction Δp grows from zero at
+//! the start like a Brownian bridge through what χ leaves of the targets. A target is then met
+//! by a smooth correction along the path rather than by a latent vector stretched to fit it;
+//! on held-out demonstrations that cuts the path error by 15 % (LASA) to 28 % (synthetic
+//! strokes), see docs/learning-quality.md. With β = 0 it is exactly the paper's conditioning.
 //! In a task, the model node counts evaluations far outside the demonstrated range and the
 //! run's `summary.json` lists them under `warnings`.
 

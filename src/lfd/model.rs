@@ -115,6 +115,13 @@ pub struct ModelData {
     /// position group's own residual variance; absent in files written before it existed.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub position_residual: Option<f64>,
+    /// Per axis (x, y, z), the rate β (m² per unit of ξ) at which the position variation that
+    /// the M components do not explain grows along the path, estimated by leave-one-out when
+    /// learning ([`crate::lfd::learn::position_drift`]). Conditioning models that variation as a
+    /// random walk from the common start (see [`LearnedModel::condition_with_drift`]). Absent
+    /// in files written before it existed; conditioning is then the paper's.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub position_drift: Option<[f64; 3]>,
 }
 
 #[derive(Clone, Debug)]
@@ -186,9 +193,49 @@ pub struct Conditioned {
     pub dropped_directions: usize,
     /// Noise variance used (m²).
     pub noise: f64,
+    /// The random-walk part of the conditioned position, when conditioning modelled it
+    /// ([`LearnedModel::condition_with_drift`]); `None` for the paper's conditioning.
+    pub drift: Option<DriftCorrection>,
+}
+
+/// The random-walk part of a conditioned position: per axis a,
+/// `Δp_a(ξ) = β_a Σ_k min(ξ, ξ_k) α_{k,a}`, the posterior mean of a random walk with rate β_a
+/// that starts at 0 at ξ = 0 (where every relative position is 0), given what the M components
+/// leave of the targets. It passes through the targets' residuals as a Brownian bridge does:
+/// linear between targets, constant after the last one, and never larger than the largest
+/// residual.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DriftCorrection {
+    /// β per axis (m² per unit of ξ).
+    pub rate: [f64; 3],
+    /// The targets' ξ (clamped to the model's range).
+    pub xi: Vec<f64>,
+    /// α per target (1/m … the whitened residuals; see [`LearnedModel::condition_with_drift`]).
+    pub alpha: Vec<Vector3<f64>>,
+}
+
+impl DriftCorrection {
+    /// Δp(ξ) (m).
+    pub fn at(&self, xi: f64) -> Vector3<f64> {
+        let mut out = Vector3::zeros();
+        for (xk, a) in self.xi.iter().zip(&self.alpha) {
+            let k = xi.min(*xk).max(0.0);
+            for ax in 0..3 {
+                out[ax] += self.rate[ax] * k * a[ax];
+            }
+        }
+        out
+    }
 }
 
 impl Conditioned {
+    /// The random-walk correction Δp(ξ) to add to `p_f(ξ, χ)` (zero without drift).
+    pub fn position_correction(&self, xi: f64) -> Vector3<f64> {
+        self.drift
+            .as_ref()
+            .map_or_else(Vector3::zeros, |d| d.at(xi))
+    }
+
     /// Human-readable warnings: targets that are missed by more than three noise standard
     /// deviations (plus 1 µm), and a latent vector far out in the prior.
     pub fn warnings(&self, targets: &[PositionTarget]) -> Vec<String> {
@@ -393,6 +440,14 @@ impl LearnedModel {
                 "training_latent",
                 format!("every row must have {m} finite values"),
             ));
+        }
+        if let Some(drift) = &data.position_drift {
+            if drift.iter().any(|v| !(v.is_finite() && *v >= 0.0)) {
+                return Err(e(
+                    "position_drift",
+                    format!("must be three finite values >= 0, got {drift:?}"),
+                ));
+            }
         }
         let mut splines = Vec::with_capacity(a);
         for s in 0..a {
@@ -657,7 +712,8 @@ impl LearnedModel {
     /// χ ~ N(0, I) and isotropic observation noise `noise` (m²):
     /// `χ = (W_pᵀ W_p + noise · I)⁻¹ W_pᵀ (p − b_p)` with W_p, b_p the position rows of all
     /// targets stacked (3K × M), computed through the SVD of W_p. With `noise = 0` this is the
-    /// minimum-norm least-squares solution (the limit).
+    /// minimum-norm least-squares solution (the limit). This is the paper's conditioning;
+    /// [`condition_with_drift`](Self::condition_with_drift) adds the learned random walk.
     ///
     /// Singular values of W_p below [`CONDITION_CUTOFF`] times the model-wide position scale
     /// ([`group_scale`](Self::group_scale)) are dropped (as are those below 1e-12 of the largest),
@@ -678,26 +734,15 @@ impl LearnedModel {
         } else {
             0.0
         };
-        let k = targets.len();
-        let mut wp = DMatrix::<f64>::zeros(3 * k, m);
-        let mut r = DVector::<f64>::zeros(3 * k);
-        for (i, t) in targets.iter().enumerate() {
-            let (w, b) = self.basis_at(t.xi);
-            wp.view_mut((3 * i, 0), (3, m)).copy_from(&w.rows(0, 3));
-            for a in 0..3 {
-                r[3 * i + a] = t.position[a] - b[a];
-            }
-        }
+        let (wp, r) = self.stacked_position_rows(targets);
         let mut chi = DVector::<f64>::zeros(m);
         let mut dropped = 0;
         let mut bounded = false;
-        if m > 0 && k > 0 {
+        if m > 0 && !targets.is_empty() {
             let svd = wp.clone().svd(true, true);
             if let (Some(u), Some(vt)) = (svd.u.as_ref(), svd.v_t.as_ref()) {
                 let smax = svd.singular_values.iter().cloned().fold(0.0, f64::max);
-                let cutoff = (1e-12 * smax)
-                    .max(CONDITION_CUTOFF * self.group_scale[0])
-                    .max(f64::MIN_POSITIVE);
+                let cutoff = self.condition_cutoff(smax);
                 // (s_j, u_jᵀ r, v_j) of the kept directions.
                 let kept: Vec<(f64, f64, usize)> = svd
                     .singular_values
@@ -719,25 +764,7 @@ impl LearnedModel {
                     }
                     c
                 };
-                chi = solve(0.0);
-                if chi.norm() > bound {
-                    // ‖χ(λ)‖ decreases monotonically in the extra noise λ: bisect (in log
-                    // space) for ‖χ(λ)‖ = bound.
-                    bounded = true;
-                    let smin2 = kept.iter().map(|k| k.0 * k.0).fold(f64::INFINITY, f64::min);
-                    let (mut lo, mut hi) = ((smin2 * 1e-12).max(f64::MIN_POSITIVE).ln(), 0.0f64);
-                    let smax2 = smax * smax;
-                    hi = hi.max((smax2 * 1e12).ln());
-                    for _ in 0..200 {
-                        let mid = 0.5 * (lo + hi);
-                        if solve(mid.exp()).norm() > bound {
-                            lo = mid;
-                        } else {
-                            hi = mid;
-                        }
-                    }
-                    chi = solve(hi.exp());
-                }
+                (chi, bounded) = solve_within_bound(solve, &kept, smax, bound);
             }
         }
         let chi: Vec<f64> = chi.iter().cloned().collect();
@@ -754,6 +781,209 @@ impl LearnedModel {
             bounded,
             dropped_directions: dropped,
             noise,
+            drift: None,
         }
     }
+
+    /// Per axis, the model's learned random-walk rate β of the position variation the M
+    /// components leave (m² per unit of ξ); zeros for files without it.
+    pub fn position_drift(&self) -> [f64; 3] {
+        self.data.position_drift.unwrap_or([0.0; 3])
+    }
+
+    /// Conditioning with the position variation that the M components leave modelled as a
+    /// random walk from the common start, per axis a with rate `drift[a]` (m² per unit of ξ;
+    /// [`position_drift`](Self::position_drift) is the learned one):
+    ///
+    /// `p(ξ) = b_p(ξ) + W_p(ξ) χ + e(ξ) + ε`, `χ ~ N(0, I)`, `e_a` a random walk with
+    /// `cov(e_a(ξ), e_a(ξ')) = β_a min(ξ, ξ')` (zero at ξ = 0, where every relative position is
+    /// zero), `ε ~ N(0, noise · I)` at the targets.
+    ///
+    /// The result is the posterior mean of the whole path given the targets: with N the
+    /// targets' noise covariance (`noise · I + β K`, K = min(ξ_i, ξ_j) per axis),
+    /// `χ = (W_pᵀ N⁻¹ W_p + I)⁻¹ W_pᵀ N⁻¹ r` and the path `b_p + W_p χ + Δp`, where
+    /// `Δp(ξ) = β k(ξ)ᵀ α`, `α = N⁻¹ (r − W_p χ)` ([`Conditioned::position_correction`],
+    /// [`generate_conditioned`](Self::generate_conditioned)). So a target the components cannot
+    /// meet is met by a smooth correction that grows from the start, instead of by a latent
+    /// vector stretched to fit it. With zero drift this is exactly [`condition`](Self::condition).
+    ///
+    /// χ is solved in N's whitened coordinates, restricted to the directions of W_p that
+    /// [`condition`](Self::condition) keeps (the same cut-off against rounding noise), and
+    /// bounded in the same way. N has `(CONDITION_CUTOFF · position scale)²` added to its
+    /// diagonal, so a target at ξ = 0 with `noise = 0` stays solvable.
+    pub fn condition_with_drift(
+        &self,
+        targets: &[PositionTarget],
+        noise: f64,
+        drift: &[f64; 3],
+        latent_bound: Option<f64>,
+    ) -> Conditioned {
+        let drift = drift.map(|b| if b.is_finite() { b.max(0.0) } else { 0.0 });
+        if drift.iter().all(|b| *b == 0.0) || targets.is_empty() {
+            return self.condition(targets, noise, latent_bound);
+        }
+        let m = self.latent_dim();
+        let bound = latent_bound.unwrap_or(LATENT_BOUND_PER_SQRT_M * (m.max(1) as f64).sqrt());
+        let noise = if noise.is_finite() {
+            noise.max(0.0)
+        } else {
+            0.0
+        };
+        let k = targets.len();
+        let (lo, hi) = self.xi_range();
+        let xs: Vec<f64> = targets.iter().map(|t| t.xi.clamp(lo, hi)).collect();
+        let floor = (CONDITION_CUTOFF * self.group_scale[0])
+            .powi(2)
+            .max(f64::MIN_POSITIVE);
+        let nmat = DMatrix::from_fn(3 * k, 3 * k, |row, col| {
+            let (i, a, j, b) = (row / 3, row % 3, col / 3, col % 3);
+            let mut v = 0.0;
+            if a == b {
+                v += drift[a] * xs[i].min(xs[j]).max(0.0);
+            }
+            if row == col {
+                v += noise + floor;
+            }
+            v
+        });
+        // N is a sum of a positive-definite diagonal and a covariance, so this succeeds for
+        // finite input; the paper's conditioning is the fallback all the same.
+        let Some(chol) = nalgebra::Cholesky::new(nmat) else {
+            return self.condition(targets, noise, latent_bound);
+        };
+        let (wp, r) = self.stacked_position_rows(targets);
+        let mut chi = DVector::<f64>::zeros(m);
+        let mut dropped = 0;
+        let mut bounded = false;
+        if m > 0 {
+            let svd = wp.clone().svd(true, true);
+            if let Some(vt) = svd.v_t.as_ref() {
+                let smax = svd.singular_values.iter().cloned().fold(0.0, f64::max);
+                let cutoff = self.condition_cutoff(smax);
+                let keep: Vec<usize> = (0..svd.singular_values.len())
+                    .filter(|&j| svd.singular_values[j] > cutoff)
+                    .collect();
+                dropped = svd.singular_values.len() - keep.len();
+                if !keep.is_empty() {
+                    // χ = V_k z over the kept directions; whitened rows L⁻¹ W_p V_k, L⁻¹ r.
+                    let vk = DMatrix::from_fn(m, keep.len(), |row, c| vt[(keep[c], row)]);
+                    let wh = chol.l().solve_lower_triangular(&(&wp * &vk));
+                    let rh = chol.l().solve_lower_triangular(&r);
+                    if let (Some(wh), Some(rh)) = (wh, rh) {
+                        let svd_h = wh.svd(true, true);
+                        if let (Some(u), Some(vth)) = (svd_h.u.as_ref(), svd_h.v_t.as_ref()) {
+                            let kept: Vec<(f64, f64, usize)> = svd_h
+                                .singular_values
+                                .iter()
+                                .enumerate()
+                                .map(|(j, &s)| (s, u.column(j).dot(&rh), j))
+                                .collect();
+                            let solve = |extra: f64| {
+                                let mut z = DVector::<f64>::zeros(keep.len());
+                                for &(s, ur, j) in &kept {
+                                    z += vth.row(j).transpose() * (s / (s * s + 1.0 + extra) * ur);
+                                }
+                                &vk * z
+                            };
+                            let smax_h = svd_h.singular_values.iter().cloned().fold(0.0, f64::max);
+                            (chi, bounded) = solve_within_bound(solve, &kept, smax_h, bound);
+                        }
+                    }
+                }
+            }
+        }
+        let alpha = chol.solve(&(&r - &wp * &chi));
+        let correction = DriftCorrection {
+            rate: drift,
+            xi: xs,
+            alpha: (0..k)
+                .map(|i| Vector3::new(alpha[3 * i], alpha[3 * i + 1], alpha[3 * i + 2]))
+                .collect(),
+        };
+        let chi: Vec<f64> = chi.iter().cloned().collect();
+        let misses = targets
+            .iter()
+            .map(|t| {
+                let p = self.generate(t.xi, &chi).position + correction.at(t.xi.clamp(lo, hi));
+                (p - t.position).norm()
+            })
+            .collect();
+        let latent_norm = chi.iter().map(|c| c * c).sum::<f64>().sqrt();
+        Conditioned {
+            chi,
+            misses,
+            latent_norm,
+            latent_bound: bound,
+            bounded,
+            dropped_directions: dropped,
+            noise,
+            drift: Some(correction),
+        }
+    }
+
+    /// The signals of a conditioned model at ξ: [`generate`](Self::generate) at its χ, with the
+    /// random-walk correction added to the position when there is one.
+    pub fn generate_conditioned(&self, xi: f64, c: &Conditioned) -> Generated {
+        let mut g = self.generate(xi, &c.chi);
+        if c.drift.is_some() {
+            let (lo, hi) = self.xi_range();
+            g.position += c.position_correction(xi.clamp(lo, hi));
+        }
+        g
+    }
+
+    /// The position rows of W and the residuals `p_k − b_p(ξ_k)` of all targets, stacked
+    /// (3K × M and 3K).
+    fn stacked_position_rows(&self, targets: &[PositionTarget]) -> (DMatrix<f64>, DVector<f64>) {
+        let m = self.latent_dim();
+        let k = targets.len();
+        let mut wp = DMatrix::<f64>::zeros(3 * k, m);
+        let mut r = DVector::<f64>::zeros(3 * k);
+        for (i, t) in targets.iter().enumerate() {
+            let (w, b) = self.basis_at(t.xi);
+            wp.view_mut((3 * i, 0), (3, m)).copy_from(&w.rows(0, 3));
+            for a in 0..3 {
+                r[3 * i + a] = t.position[a] - b[a];
+            }
+        }
+        (wp, r)
+    }
+
+    /// Singular values of the stacked position basis at or below this are rounding noise.
+    fn condition_cutoff(&self, smax: f64) -> f64 {
+        (1e-12 * smax)
+            .max(CONDITION_CUTOFF * self.group_scale[0])
+            .max(f64::MIN_POSITIVE)
+    }
+}
+
+/// `solve(0)`, the MAP latent vector, and whether it had to be shrunk: if ‖χ‖ exceeds `bound`,
+/// the `solve(λ)` with ‖χ(λ)‖ = `bound`. ‖χ(λ)‖ decreases monotonically in the extra noise λ,
+/// so bisect (in log space) between far below the smallest and far above the largest squared
+/// singular value of `kept` (`(s, uᵀr, j)` triples).
+fn solve_within_bound(
+    solve: impl Fn(f64) -> DVector<f64>,
+    kept: &[(f64, f64, usize)],
+    smax: f64,
+    bound: f64,
+) -> (DVector<f64>, bool) {
+    let chi = solve(0.0);
+    // Written so that a NaN norm is returned as it is, as before the bound existed.
+    let over = chi.norm() > bound;
+    if !over {
+        return (chi, false);
+    }
+    let smin2 = kept.iter().map(|k| k.0 * k.0).fold(f64::INFINITY, f64::min);
+    let (mut lo, mut hi) = ((smin2 * 1e-12).max(f64::MIN_POSITIVE).ln(), 0.0f64);
+    let smax2 = smax * smax;
+    hi = hi.max((smax2 * 1e12).ln());
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if solve(mid.exp()).norm() > bound {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    (solve(hi.exp()), true)
 }

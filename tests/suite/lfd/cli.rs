@@ -111,11 +111,53 @@ fn learn_then_generate() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
+    assert!(
+        String::from_utf8_lossy(&out.stdout).contains("random-walk rate"),
+        "{}",
+        String::from_utf8_lossy(&out.stdout)
+    );
     let (_, rows) = read_csv(&cond_csv);
     let at1 = &rows[50];
     assert_eq!(at1[0], 1.0);
     let err = ((at1[1] - 0.14).powi(2) + (at1[2] + 0.12).powi(2) + (at1[3] - 0.29).powi(2)).sqrt();
     assert!(err < 2e-3, "p_f(1) off by {err} m");
+
+    // `--drift none` is the paper's conditioning: a latent vector alone, which differs.
+    let paper_csv = dir.path().join("paper.csv");
+    let out = tasl()
+        .arg("generate")
+        .arg(&model)
+        .args([
+            "--at",
+            "1",
+            "--position",
+            "0.14,-0.12,0.29",
+            "--samples",
+            "101",
+            "--drift",
+            "none",
+            "-o",
+        ])
+        .arg(&paper_csv)
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    assert!(!String::from_utf8_lossy(&out.stdout).contains("random-walk rate"));
+    let (_, paper) = read_csv(&paper_csv);
+    let moved = rows
+        .iter()
+        .zip(&paper)
+        .map(|(a, b)| (a[2] - b[2]).abs())
+        .fold(0.0, f64::max);
+    assert!(moved > 1e-6, "the drift changed nothing ({moved} m)");
+    let bad = tasl()
+        .arg("generate")
+        .arg(&model)
+        .args(["--drift", "sometimes", "-o"])
+        .arg(&paper_csv)
+        .output()
+        .unwrap();
+    assert_eq!(bad.status.code(), Some(1));
 }
 
 #[test]

@@ -65,6 +65,8 @@ struct Lever {
     noise_factor: Option<f64>,
     /// Weight of the ξ̇ group in the fit (`tasl learn --weights xidot=W`).
     xidot_weight: f64,
+    /// Condition with the model's learned random walk (`tasl generate --drift learned`).
+    drift: bool,
 }
 
 /// Mean path error (m) over leave-one-out folds of `demos` strokes, for several seeds.
@@ -110,13 +112,19 @@ fn loo_error(lever: &Lever, demos: usize) -> f64 {
                     position: Vector3::new(end[0], end[1], end[2]),
                 },
             ];
-            let mut c = model.condition(&targets, noise, None);
+            let drift = if lever.drift {
+                model.position_drift()
+            } else {
+                [0.0; 3]
+            };
+            let mut c = model.condition_with_drift(&targets, noise, &drift, None);
             if lever.noise_factor == Some(f64::INFINITY) {
                 // The mean path: no conditioning.
                 c.chi.iter_mut().for_each(|v| *v = 0.0);
+                c.drift = None;
             }
             for (j, &xi) in model.data().xi.iter().enumerate() {
-                let p = model.generate(xi, &c.chi).position;
+                let p = model.generate_conditioned(xi, &c).position;
                 let r = &truth.resampled[j];
                 total += (p - Vector3::new(r[0], r[1], r[2])).norm();
                 count += 1;
@@ -133,6 +141,7 @@ fn levers() -> Vec<Lever> {
         smooth,
         noise_factor,
         xidot_weight: 1.0,
+        drift: false,
     };
     let mut levers = vec![
         l(
@@ -226,6 +235,24 @@ fn levers() -> Vec<Lever> {
             Some(1.0),
         ),
     ];
+    for (name, latent, noise) in [
+        (
+            "drift: variance 0.95, MAP",
+            LatentChoice::Variance(0.95),
+            Some(1.0),
+        ),
+        ("drift: latent auto, MAP", LatentChoice::HeldOut, Some(1.0)),
+        (
+            "drift: latent auto, noise = training position MSE",
+            LatentChoice::HeldOut,
+            Some(-1.0),
+        ),
+        ("drift: M = 3, MAP", LatentChoice::Fixed(3), Some(1.0)),
+    ] {
+        let mut lever = l(name, latent, 0.2, noise);
+        lever.drift = true;
+        levers.push(lever);
+    }
     // The LASA benchmark's best-scoring group weight (tests/suite/lfd/lasa.rs).
     for w in [0.01, 4.0] {
         let mut lever = l(

@@ -37,6 +37,8 @@ struct Lever {
     noise: Noise,
     /// Group weights (position, orientation, force, moment, ξ̇), `tasl learn --weights`.
     weights: [f64; 5],
+    /// Condition with the model's learned random walk (`tasl generate --drift learned`).
+    drift: bool,
 }
 
 /// Mean errors (mm) of one fold set: [ξ-aligned start, ξ-aligned end, polyline start,
@@ -136,11 +138,16 @@ fn evaluate(lever: &Lever, data: &[(String, Vec<Demonstration>)]) -> Vec<Errors>
                         xi: target.0,
                         position: target.1,
                     }];
-                    let chi = model.condition(&t, noise, None).chi;
+                    let drift = if lever.drift {
+                        model.position_drift()
+                    } else {
+                        [0.0; 3]
+                    };
+                    let cond = model.condition_with_drift(&t, noise, &drift, None);
                     let path: Vec<Vector3<f64>> = (0..samples)
                         .map(|k| {
                             let xi = k as f64 / (samples - 1) as f64;
-                            model.generate(xi, &chi).position
+                            model.generate_conditioned(xi, &cond).position
                         })
                         .collect();
                     let aligned: f64 = path
@@ -185,15 +192,19 @@ fn levers() -> Vec<Lever> {
         smooth,
         noise,
         weights: [1.0; 5],
+        drift: false,
     };
+    let mut default = l("default", LatentChoice::Variance(0.95), 0.2, Noise::Default);
+    default.drift = true;
+    v.push(default);
     v.push(l(
-        "default",
+        "paper (--drift none)",
         LatentChoice::Variance(0.95),
         0.2,
         Noise::Default,
     ));
     if let Ok(spec) = std::env::var("TASL_LASA_SPEC") {
-        // `name:latent:noise:smooth:xidot_weight;...`, latent `auto`, `vF` or M; noise `d`,
+        // `name:latent:noise:smooth:xidot_weight[:drift];...`, latent `auto`, `vF` or M; noise `d`,
         // `sF` (F σ²) or `rF` (F residual).
         for item in spec.split(';').filter(|s| !s.is_empty()) {
             let f: Vec<&str> = item.split(':').collect();
@@ -209,6 +220,7 @@ fn levers() -> Vec<Lever> {
             };
             let mut lever = l(f[0], latent, f[3].parse().unwrap(), noise);
             lever.weights[4] = f[4].parse().unwrap();
+            lever.drift = f.get(5) == Some(&"drift");
             v.push(lever);
         }
         return v;
@@ -282,6 +294,7 @@ fn lasa_leave_one_out() {
         "lever (mm)", "start", "end", "end/ev", "end/odd", "pstart", "pend", "pend/ev", "pend/od"
     );
     println!("(aligned on ξ | to the polyline; ev/odd: the even/odd half of the shapes)");
+    let mut default_end = [f64::NAN; 2];
     for (k, lever) in levers().into_iter().enumerate() {
         let per = evaluate(&lever, &data);
         let all = mean_over(&per, |_| true);
@@ -295,6 +308,14 @@ fn lasa_leave_one_out() {
             // The default lever: conditioning on the end must beat the mean path (the start
             // conditioning carries no information in the relative frame), on both measures.
             assert!(all[1] < all[0] && all[3] < all[2], "{all:?}");
+            default_end = [all[1], all[3]];
+        }
+        if k == 1 {
+            // The learned random walk must beat the paper's conditioning on both measures.
+            assert!(
+                default_end[0] < all[1] && default_end[1] < all[3],
+                "default {default_end:?} against the paper's {all:?}"
+            );
         }
         if std::env::var("TASL_LASA_SHAPES").is_ok() {
             for ((name, _), e) in data.iter().zip(&per) {

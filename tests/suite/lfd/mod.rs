@@ -2,6 +2,7 @@
 
 mod cli;
 mod conditioning;
+mod drift;
 mod generalization;
 mod generator;
 mod lasa;
