@@ -4,7 +4,8 @@
 A NumPy re-implementation of the motion-only pipeline (relative position, ξ = arc-length
 fraction without the pose smoothing, ξ̇, not-a-knot cubic resampling at T samples, each group
 scaled by its RMS deviation, ML PPCA, MAP conditioning on the held-out end point), used to try
-variations the command line does not offer. Its default figure agrees with
+variations the command line does not offer, and as an independent check of the learned random
+walk of `tasl generate` (its figure here is within a few percent of the Rust one). Its default figure agrees with
 tests/suite/lfd/lasa.rs to a few percent; that test is the reference. Prints the mean error
 (mm, at equal ξ, 201 samples) over all shapes and over the even/odd halves.
 
@@ -107,6 +108,87 @@ def cv_latent(train):
     return best[1]
 
 
+def random_walk(train, end, samples=T):
+    """Conditioning with the learned random walk (`tasl generate`'s default, --drift learned):
+    per axis a rate β fitted by least squares to the leave-one-out residual variance, v(ξ) ≈ βξ,
+    and the posterior mean under C = W Wᵀ + σ² I + β min(ξ, ξ')."""
+    g = np.linspace(0.0, 1.0, samples)
+    res = []
+    for j in range(len(train)):
+        inner = [train[i] for i in range(len(train)) if i != j]
+        bp, wp, _ = model(inner, samples=samples)
+        d = train[j][1].T.ravel() - bp
+        res.append(d - wp @ np.linalg.lstsq(wp, d, rcond=None)[0])
+    v = (np.array(res) ** 2).mean(0).reshape(2, samples)
+    beta = v @ g / (g @ g)
+    k = np.minimum.outer(g, g)
+    walk = np.block([[beta[0] * k, 0 * k], [0 * k, beta[1] * k]])
+    bp, wp, noise = model(train, samples=samples)
+    c = wp @ wp.T + noise * np.eye(2 * samples) + walk
+    e = [samples - 1, 2 * samples - 1]
+    y = bp + c[:, e] @ np.linalg.solve(c[np.ix_(e, e)], end - bp[e])
+    return y.reshape(2, samples).T
+
+
+def two_frames(train, end, samples=T):
+    """Start and end frame fused per ξ by their spread (as task-parameterized models do)."""
+    a = np.array([q[1] for q in train])
+    b = a - a[:, -1:, :]
+
+    def marginal(x):
+        m = x.mean(0)
+        c = np.einsum("nti,ntj->tij", x - m, x - m) / (len(x) - 1) + 1e-8 * np.eye(2)
+        return m, np.linalg.inv(c)
+
+    (ma, ia), (mb, ib) = marginal(a), marginal(b)
+    rhs = np.einsum("tij,tj->ti", ia, ma) + np.einsum("tij,tj->ti", ib, mb + end)
+    return np.einsum("tij,tj->ti", np.linalg.inv(ia + ib), rhs)
+
+
+def registered(train, end, samples=T, fine=200, iters=2, smooth=51):
+    """The demonstrations registered in ξ before PCA: each warped onto the mean by dynamic time
+    warping (band 25 %), warps smoothed and centred so that their mean is the identity."""
+    g = np.linspace(0.0, 1.0, fine)
+
+    def arc(p, n):
+        length = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))])
+        x = length / length[-1]
+        keep = np.concatenate([[True], np.diff(x) > 1e-12])
+        return np.column_stack([np.interp(np.linspace(0, 1, n), x[keep], p[keep, k]) for k in range(2)])
+
+    def warp(p, ref):
+        n, w = len(ref), int(0.25 * len(ref))
+        cost = ((p[:, None, :] - ref[None, :, :]) ** 2).sum(2)
+        acc = np.full((n + 1, n + 1), np.inf)
+        acc[0, 0] = 0.0
+        for i in range(1, n + 1):
+            for j in range(max(1, i - w), min(n, i + w) + 1):
+                acc[i, j] = cost[i - 1, j - 1] + min(acc[i - 1, j - 1], acc[i - 1, j], acc[i, j - 1])
+        i, j, path = n, n, [(n - 1, n - 1)]
+        while i > 1 or j > 1:
+            _, i, j = min((acc[i - 1, j - 1], i - 1, j - 1), (acc[i - 1, j], i - 1, j), (acc[i, j - 1], i, j - 1))
+            path.append((i - 1, j - 1))
+        s, c = np.zeros(n), np.zeros(n)
+        for a, b in path:
+            s[b] += a
+            c[b] += 1
+        phi = np.convolve(np.pad(s / c / (n - 1), smooth // 2, mode="edge"), np.ones(smooth) / smooth, "valid")
+        phi = np.maximum.accumulate(phi)
+        phi[0], phi[-1] = 0.0, 1.0
+        return phi
+
+    shapes = [arc(q[1], fine) for q in train]
+    cur = shapes
+    for _ in range(iters):
+        phis = [warp(f, np.mean(cur, axis=0)) for f in shapes]
+        mean_phi = np.mean(phis, axis=0)
+        phis = [np.interp(np.interp(g, mean_phi, g), g, ph) for ph in phis]
+        cur = [np.column_stack([np.interp(ph, g, f[:, k]) for k in range(2)]) for ph, f in zip(phis, shapes)]
+    gt = np.linspace(0.0, 1.0, samples)
+    tr = [(q[0], np.column_stack([np.interp(gt, g, r[:, k]) for k in range(2)]), q[2]) for q, r in zip(train, cur)]
+    return arc(condition(*model(tr, samples=samples), end, samples), samples)
+
+
 def levers():
     def ridge(alpha, m):
         def f(train, end, samples):
@@ -126,7 +208,12 @@ def levers():
     def samples_lever(n):
         return lambda train, end, samples: condition(*model(train, samples=n), end, n)
 
-    yield "defaults", lambda train, end, s: condition(*model(train), end)
+    yield "defaults (the paper's conditioning, --drift none)", lambda train, end, s: condition(
+        *model(train), end
+    )
+    yield "learned random walk (tasl generate's default)", random_walk
+    yield "two frames (start, end) fused per xi", two_frames
+    yield "registered in xi by dynamic time warping (slow)", registered
     for alpha in [0.03, 0.1, 0.3]:
         yield f"ridge alpha {alpha}, M = 5", ridge(alpha, 5)
     yield "M by inner conditioning error", lambda train, end, s: condition(
