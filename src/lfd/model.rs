@@ -767,22 +767,7 @@ impl LearnedModel {
                 (chi, bounded) = solve_within_bound(solve, &kept, smax, bound);
             }
         }
-        let chi: Vec<f64> = chi.iter().cloned().collect();
-        let misses = targets
-            .iter()
-            .map(|t| (self.generate(t.xi, &chi).position - t.position).norm())
-            .collect();
-        let latent_norm = chi.iter().map(|c| c * c).sum::<f64>().sqrt();
-        Conditioned {
-            chi,
-            misses,
-            latent_norm,
-            latent_bound: bound,
-            bounded,
-            dropped_directions: dropped,
-            noise,
-            drift: None,
-        }
+        self.conditioned(targets, &chi, bound, bounded, dropped, noise, None)
     }
 
     /// Per axis, the model's learned random-walk rate β of the position variation the M
@@ -900,25 +885,44 @@ impl LearnedModel {
                 .map(|i| Vector3::new(alpha[3 * i], alpha[3 * i + 1], alpha[3 * i + 2]))
                 .collect(),
         };
-        let chi: Vec<f64> = chi.iter().cloned().collect();
-        let misses = targets
-            .iter()
-            .map(|t| {
-                let p = self.generate(t.xi, &chi).position + correction.at(t.xi.clamp(lo, hi));
-                (p - t.position).norm()
-            })
-            .collect();
-        let latent_norm = chi.iter().map(|c| c * c).sum::<f64>().sqrt();
-        Conditioned {
-            chi,
-            misses,
-            latent_norm,
-            latent_bound: bound,
+        self.conditioned(
+            targets,
+            &chi,
+            bound,
             bounded,
-            dropped_directions: dropped,
+            dropped,
             noise,
-            drift: Some(correction),
-        }
+            Some(correction),
+        )
+    }
+
+    /// The [`Conditioned`] of a solve, with each target's miss by the generated position.
+    #[allow(clippy::too_many_arguments)]
+    fn conditioned(
+        &self,
+        targets: &[PositionTarget],
+        chi: &DVector<f64>,
+        latent_bound: f64,
+        bounded: bool,
+        dropped_directions: usize,
+        noise: f64,
+        drift: Option<DriftCorrection>,
+    ) -> Conditioned {
+        let mut c = Conditioned {
+            chi: chi.iter().cloned().collect(),
+            misses: Vec::new(),
+            latent_norm: chi.iter().map(|c| c * c).sum::<f64>().sqrt(),
+            latent_bound,
+            bounded,
+            dropped_directions,
+            noise,
+            drift,
+        };
+        c.misses = targets
+            .iter()
+            .map(|t| (self.generate_conditioned(t.xi, &c).position - t.position).norm())
+            .collect();
+        c
     }
 
     /// The signals of a conditioned model at ξ: [`generate`](Self::generate) at its χ, with the
