@@ -151,7 +151,7 @@ fn levers() -> Vec<Lever> {
             Some(f64::INFINITY),
         ),
         l(
-            "default (variance 0.95, MAP noise sigma2)",
+            "default (variance 0.95, MAP noise sigma2; --drift none)",
             LatentChoice::Variance(0.95),
             0.2,
             Some(1.0),
@@ -284,7 +284,12 @@ fn held_out_strokes_benchmark() {
     let default = get("default");
     let auto = get("latent auto (held-out");
     let residual = get("latent auto, noise = training position MSE");
-    // Each documented lever must improve on the default on held-out strokes.
+    // Each documented lever must improve on the paper's conditioning on held-out strokes.
     assert!(auto < default, "auto {auto} vs default {default}");
     assert!(residual < auto, "residual noise {residual} vs {auto}");
+    // And the learned random walk (tasl generate's default) on each of them.
+    let drift = get("drift: variance 0.95");
+    let drift_auto = get("drift: latent auto, MAP");
+    assert!(drift < residual, "drift {drift} vs {residual}");
+    assert!(drift_auto < auto, "drift with auto {drift_auto} vs {auto}");
 }
