@@ -86,6 +86,7 @@ struct At {
 pub struct Evaluator {
     nvars: usize,
     ncols: usize,
+    /// The nodes a tick evaluates, in order (constants and constant subgraphs are not).
     order: Vec<u32>,
     voff: Vec<usize>,
     /// Start of each node's derivative block in `tangents`.
@@ -98,6 +99,8 @@ pub struct Evaluator {
     /// Each node's pieces, in `pieces`.
     piece_span: Vec<Range<usize>>,
     pieces: Vec<Piece>,
+    /// Tangent length of each node's first [`PIECE_OPERANDS`] operands (0 past the last).
+    operand_tlen: Vec<[u8; PIECE_OPERANDS]>,
     /// Whether a node's derivatives survive the evaluation (roots, variables and time).
     retained: Vec<bool>,
     /// What the derivatives would take without reuse: the structural nonzeros' numbers.
@@ -447,10 +450,49 @@ impl Evaluator {
             node_in = node_in.max(l.input_value_len()).max(l.input_tangent_len());
             node_jac = node_jac.max(l.input_tangent_len() * l.output_tangent_len());
         }
+        let operand_tlen = (0..n)
+            .map(|i| {
+                let operands = graph.operands(ExprId(i as u32));
+                std::array::from_fn(|k| {
+                    operands
+                        .get(k)
+                        .map_or(0, |a| graph.nodes[a.index()].ty.tangent_len() as u8)
+                })
+            })
+            .collect();
+        // Nodes whose value depends on constants alone (a constant goal's rotation, its
+        // inverse) are computed once, here; the tick skips them, and the constants.
+        let mut constant = vec![false; n];
+        let mut folded = Vec::new();
+        let mut live = Vec::with_capacity(order.len());
+        for &i in &order {
+            let i = i as usize;
+            let node = &graph.nodes[i];
+            constant[i] = match node.op {
+                Op::Const(_) => true,
+                // Leaves that vary, and operations defined outside the engine (which may keep
+                // state or read the clock).
+                Op::Var(_)
+                | Op::Time
+                | Op::Input(_)
+                | Op::Call(_)
+                | Op::Node(_)
+                | Op::Output(_) => false,
+                _ => graph
+                    .operands(ExprId(i as u32))
+                    .iter()
+                    .all(|a| constant[a.index()]),
+            };
+            match (constant[i], &node.op) {
+                (true, Op::Const(_)) => {}
+                (true, _) => folded.push(i as u32),
+                (false, _) => live.push(i as u32),
+            }
+        }
         let mut ev = Evaluator {
             nvars,
             ncols,
-            order,
+            order: folded,
             voff,
             toff,
             tlen,
@@ -458,6 +500,7 @@ impl Evaluator {
             col_ranges,
             piece_span,
             pieces,
+            operand_tlen,
             retained,
             structural_len,
             values: vec![0.0; vsum],
@@ -486,6 +529,8 @@ impl Evaluator {
                 }
             }
         }
+        ev.evaluate(graph, 0.0);
+        ev.order = live;
         ev
     }
 
@@ -670,6 +715,7 @@ impl Evaluator {
     }
 
     /// Evaluates every needed node at the current positions, time `t` and inputs.
+    #[allow(unsafe_code)]
     pub fn evaluate(&mut self, graph: &ExprGraph, t: f64) {
         let Evaluator {
             order,
@@ -680,6 +726,7 @@ impl Evaluator {
             col_ranges,
             piece_span,
             pieces,
+            operand_tlen,
             values,
             tangents,
             positions,
@@ -695,32 +742,39 @@ impl Evaluator {
             scratch_jacobian,
             ..
         } = self;
+        let tsum = tangents.len();
+        let (vbase, tbase) = (values.as_mut_ptr(), tangents.as_mut_ptr());
         for &i in order.iter() {
             let i = i as usize;
             let node = &graph.nodes[i];
             let operands = graph.operands(ExprId(i as u32));
-            let (vlo, vhi) = values.split_at_mut(voff[i]);
-            let out = &mut vhi[..voff[i + 1] - voff[i]];
-            // Operands' blocks lie below or above this node's (storage is shared).
+            // SAFETY (every raw access below): `voff` is a prefix sum over all nodes, so
+            // node `i`'s values `voff[i]..voff[i + 1]` lie inside `values` and are disjoint
+            // from every other node's; operands have smaller indices. `toff`/`tlen` come from
+            // the block planner, which gives a node a block inside `tangents`, above the zero
+            // block, that no live operand's block overlaps (`plan_is_valid` checks it in debug
+            // builds), and pieces only point into operands' blocks or the zero block, which no
+            // node writes. So `out` and `dt` alias nothing that is read while they live.
+            let (vo, vn) = (voff[i], voff[i + 1] - voff[i]);
+            let out: &mut [f64] = unsafe { std::slice::from_raw_parts_mut(vbase.add(vo), vn) };
             let (ti, len) = (toff[i], tlen[i]);
-            let (tlo, thi) = tangents.split_at_mut(ti);
-            let (dt, tup) = thi.split_at_mut(len);
-            let (tlo, tup): (&[f64], &[f64]) = (tlo, tup);
+            debug_assert!(ti + len <= tsum);
+            let dt: &mut [f64] = unsafe { std::slice::from_raw_parts_mut(tbase.add(ti), len) };
             let read = |o: usize, t: usize| -> &[f64] {
-                if o < ti {
-                    &tlo[o..o + t]
-                } else {
-                    &tup[o - ti - len..o - ti - len + t]
-                }
+                debug_assert!(o + t <= tsum && (o + t <= ti || o >= ti + len));
+                unsafe { std::slice::from_raw_parts(tbase.add(o), t) }
             };
             let tl = node.ty.tangent_len();
             let piece_list = &pieces[piece_span[i].clone()];
             let ty_of = |a: ExprId| graph.nodes[a.index()].ty;
-            let val = |a: ExprId| &vlo[voff[a.index()]..voff[a.index()] + ty_of(a).value_len()];
+            let val = |a: ExprId| -> &[f64] {
+                let a = a.index();
+                debug_assert!(a < i);
+                unsafe { std::slice::from_raw_parts(vbase.add(voff[a]), voff[a + 1] - voff[a]) }
+            };
             // Operand `k`'s derivative at a position of the node's pieces.
-            let tk: [usize; PIECE_OPERANDS] =
-                std::array::from_fn(|k| operands.get(k).map_or(0, |a| ty_of(*a).tangent_len()));
-            let tan = |k: usize, at: &At| read(at.src[k], tk[k]);
+            let tk = operand_tlen[i];
+            let tan = |k: usize, at: &At| read(at.src[k], tk[k] as usize);
             let ts = |k: usize, at: &At| read(at.src[k], 1)[0];
             // By column, for the operations with more operands than a piece resolves.
             let tan_col = |a: ExprId, c: usize| {
@@ -728,15 +782,21 @@ impl Evaluator {
                 match slot_of(&col_ranges[col_span[a.index()].clone()], c) {
                     Some(k) => read(toff[a.index()] + k * t, t),
                     // The zero block, below every node's block.
-                    None => &tlo[..t],
+                    None => read(0, t),
                 }
             };
-            let s = |a: ExprId| vlo[voff[a.index()]];
+            let s = |a: ExprId| val(a)[0];
 
             // Runs `$body` for every slot of the node, with `$at` its position.
             macro_rules! each_slot {
                 (|$at:ident| $body:block) => {
+                    each_slot!(|$at, _present| $body)
+                };
+                // `$present[k]`: whether operand `k` has derivatives in this piece (where it
+                // has none its tangent is the zero block, and the terms it enters drop out).
+                (|$at:ident, $present:ident| $body:block) => {
                     for piece in piece_list {
+                        let $present = piece.stride.map(|s| s != 0);
                         let mut $at = At {
                             slot: piece.slot as usize,
                             col: piece.col as usize,
@@ -971,8 +1031,12 @@ impl Evaluator {
                     };
                     let (x, y) = (v3(val(*a)), v3(val(*b)));
                     put3(out, &(x + y * sign));
-                    each_slot!(|at| {
-                        let d = v3(tan(0, &at)) + v3(tan(1, &at)) * sign;
+                    each_slot!(|at, present| {
+                        let d = match present {
+                            [true, false, ..] => v3(tan(0, &at)),
+                            [false, true, ..] => v3(tan(1, &at)) * sign,
+                            _ => v3(tan(0, &at)) + v3(tan(1, &at)) * sign,
+                        };
                         put3(&mut dt[3 * at.slot..], &d);
                     });
                 }
@@ -1077,8 +1141,12 @@ impl Evaluator {
                     let [a, b] = refs(operands);
                     let (ra, rb) = (m3(val(*a)), m3(val(*b)));
                     out.copy_from_slice((ra * rb).as_slice());
-                    each_slot!(|at| {
-                        let w = v3(tan(0, &at)) + ra * v3(tan(1, &at));
+                    each_slot!(|at, present| {
+                        let w = match present {
+                            [true, false, ..] => v3(tan(0, &at)),
+                            [false, true, ..] => ra * v3(tan(1, &at)),
+                            _ => v3(tan(0, &at)) + ra * v3(tan(1, &at)),
+                        };
                         put3(&mut dt[3 * at.slot..], &w);
                     });
                 }
@@ -1130,13 +1198,52 @@ impl Evaluator {
                     let rpb = ra * pb;
                     out[..9].copy_from_slice((ra * rb).as_slice());
                     put3(&mut out[9..], &(pa + rpb));
-                    each_slot!(|at| {
+                    each_slot!(|at, present| {
                         let (ta, tb) = (tan(0, &at), tan(1, &at));
-                        let wa = v3(&ta[3..]);
-                        let dp = v3(ta) + wa.cross(&rpb) + ra * v3(tb);
-                        let w = wa + ra * v3(&tb[3..]);
+                        let (dp, w) = match present {
+                            // A constant right factor (a link offset): the most common case.
+                            [true, false, ..] => {
+                                let wa = v3(&ta[3..]);
+                                (v3(ta) + wa.cross(&rpb), wa)
+                            }
+                            [false, true, ..] => (ra * v3(tb), ra * v3(&tb[3..])),
+                            _ => {
+                                let wa = v3(&ta[3..]);
+                                let dp = v3(ta) + wa.cross(&rpb) + ra * v3(tb);
+                                (dp, wa + ra * v3(&tb[3..]))
+                            }
+                        };
                         put3(&mut dt[6 * at.slot..], &dp);
                         put3(&mut dt[6 * at.slot + 3..], &w);
+                    });
+                }
+                Op::FrameRotAxis(axis) => {
+                    let [f, angle] = refs(operands);
+                    let axis = Vector3::new(
+                        f64::from_bits(axis[0]),
+                        f64::from_bits(axis[1]),
+                        f64::from_bits(axis[2]),
+                    );
+                    let fv = val(*f);
+                    let rb = m3(fv);
+                    out[..9].copy_from_slice((rb * so3::axis_angle(&axis, s(*angle))).as_slice());
+                    out[9..12].copy_from_slice(&fv[9..12]);
+                    // The origin moves with the frame only; ω = ω_f + R_f axis θ̇.
+                    each_slot!(|at, present| {
+                        let o = 6 * at.slot;
+                        let turn = || rb * (axis * ts(1, &at));
+                        match present {
+                            [true, false, ..] => dt[o..o + 6].copy_from_slice(tan(0, &at)),
+                            [false, true, ..] => {
+                                dt[o..o + 3].fill(0.0);
+                                put3(&mut dt[o + 3..], &turn());
+                            }
+                            _ => {
+                                let tf = tan(0, &at);
+                                dt[o..o + 3].copy_from_slice(&tf[..3]);
+                                put3(&mut dt[o + 3..], &(v3(&tf[3..]) + turn()));
+                            }
+                        }
                     });
                 }
                 Op::FrameInverse => {
@@ -1269,8 +1376,8 @@ impl Evaluator {
                     let k = *k as usize;
                     let (v0, t0) = (l.output_values[k], l.output_tangents[k]);
                     let height = l.output_tangent_len();
-                    let (ev, et) = (voff[e.index()], toff[e.index()]);
-                    out.copy_from_slice(&vlo[ev + v0..ev + v0 + out.len()]);
+                    let et = toff[e.index()];
+                    out.copy_from_slice(&val(*e)[v0..v0 + out.len()]);
                     // An output depends on exactly its node's columns: the slots agree.
                     each_slot!(|at| {
                         let from = et + at.slot * height + t0;

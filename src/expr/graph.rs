@@ -270,6 +270,9 @@ pub(crate) enum Op {
     FrameInverse,
     /// Operands: frame, point.
     FrameApply,
+    /// `F ∘ (R(axis, θ), 0)`: a frame turned about a constant unit axis (its bits) of its own,
+    /// through its origin, as a revolute joint turns its child; operands: the frame, θ.
+    FrameRotAxis([u64; 3]),
     // twists and wrenches share the 6-number layout
     Pair,
     First,
@@ -793,12 +796,18 @@ impl ExprGraph {
     pub fn frame(&mut self, r: Rotation, p: Vector) -> Frame {
         self.f(Op::Frame, &[r.0, p.0])
     }
-    /// The origin of a frame.
+    /// The origin of a frame (of `frame(r, p)`, `p` itself: a copy is not worth a node).
     pub fn frame_origin(&mut self, f: Frame) -> Vector {
+        if self.nodes[f.0.index()].op == Op::Frame {
+            return Vector(self.operands(f.0)[1]);
+        }
         self.v(Op::Origin, &[f.0])
     }
-    /// The rotation of a frame.
+    /// The rotation of a frame (of `frame(r, p)`, `r` itself).
     pub fn frame_rotation(&mut self, f: Frame) -> Rotation {
+        if self.nodes[f.0.index()].op == Op::Frame {
+            return Rotation(self.operands(f.0)[0]);
+        }
         self.r(Op::FrameRotation, &[f.0])
     }
     /// a ∘ b
@@ -812,6 +821,17 @@ impl ExprGraph {
     /// F p = R p + origin
     pub fn frame_apply(&mut self, f: Frame, p: Vector) -> Vector {
         self.v(Op::FrameApply, &[f.0, p.0])
+    }
+    /// `f ∘ (R(axis, angle), 0)`, the frame turned about its own constant axis (normalized
+    /// here, as in [`rot_axis_const`](Self::rot_axis_const)): a revolute joint's motion on the
+    /// frame before it, in one node. Equal to
+    /// `frame_compose(f, frame(rot_axis_const(axis, angle), 0))`, without the two nodes
+    /// between and the pass over their derivatives.
+    pub fn frame_rot_axis(&mut self, f: Frame, axis: Vector3<f64>, angle: Scalar) -> Frame {
+        let n = axis.norm();
+        let a = if n > 0.0 { axis / n } else { Vector3::zeros() };
+        let b = bits(a.as_slice());
+        self.f(Op::FrameRotAxis([b[0], b[1], b[2]]), &[f.0, angle.0])
     }
 
     // ----- twists and wrenches ------------------------------------------------------------

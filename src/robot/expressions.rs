@@ -3,7 +3,7 @@
 use super::error::{KinematicsError, UrdfError};
 use super::model::{JointKind, RobotModel};
 use crate::expr::{AnyExpr, ExprGraph, Frame, Scalar, Value, VarId, VarInfo, VarKind};
-use nalgebra::{Isometry3, Matrix3, Vector3};
+use nalgebra::{Isometry3, Matrix3};
 
 /// Joint variables and link-frame expressions of one robot in an [`ExprGraph`].
 #[derive(Clone, Debug)]
@@ -28,8 +28,9 @@ fn constant_frame(graph: &mut ExprGraph, iso: &Isometry3<f64>) -> Frame {
 impl RobotExpressions {
     /// Adds one [`VarKind::Joint`] variable per independent joint (name = joint name, initial 0,
     /// position and velocity limits from the URDF) and builds every link's pose in the root
-    /// frame: parent ∘ origin ∘ motion, with `rot_axis_const` for revolute/continuous joints,
-    /// a translation along the axis for prismatic ones, and `multiplier·leader + offset` as the
+    /// frame: parent ∘ origin ∘ motion, with one `frame_rot_axis` node (the frame before the
+    /// joint turned about its axis) for revolute/continuous joints, a translation along the
+    /// axis for prismatic ones, and `multiplier·leader + offset` as the
     /// position of a mimic joint. Floating and planar joints are rejected.
     pub fn build(model: &RobotModel, graph: &mut ExprGraph) -> Result<RobotExpressions, UrdfError> {
         // The one rule of which joints the kinematics handles lives in `check_kinematics`.
@@ -50,10 +51,8 @@ impl RobotExpressions {
         let identity = Isometry3::identity();
         let root = constant_frame(graph, &identity);
         let mut frames = vec![root; model.links().len()];
-        let identity_rotation = graph.constant_value(&Value::Rotation(Matrix3::identity()));
-        let zero = graph.constant_value(&Value::Vector(Vector3::zeros()));
-        let (AnyExpr::Rotation(identity_rotation), AnyExpr::Vector(zero)) =
-            (identity_rotation, zero)
+        let AnyExpr::Rotation(identity_rotation) =
+            graph.constant_value(&Value::Rotation(Matrix3::identity()))
         else {
             unreachable!("constants keep their types")
         };
@@ -86,9 +85,7 @@ impl RobotExpressions {
             };
             frames[j.child] = match (j.kind, theta) {
                 (JointKind::Revolute | JointKind::Continuous, Some(t)) => {
-                    let r = graph.rot_axis_const(j.axis, t);
-                    let motion = graph.frame(r, zero);
-                    graph.frame_compose(before, motion)
+                    graph.frame_rot_axis(before, j.axis, t)
                 }
                 (JointKind::Prismatic, Some(t)) => {
                     let axis = match graph.constant_value(&Value::Vector(j.axis)) {

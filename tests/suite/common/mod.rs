@@ -146,6 +146,8 @@ pub enum F {
     Make(B<R>, B<V>),
     Compose(B<F>, B<F>),
     Inverse(B<F>),
+    /// `frame_rot_axis`: the frame turned about a constant axis of its own by an angle.
+    RotAxis(B<F>, [f64; 3], B<S>),
     Cond(B<S>, B<F>, B<F>),
     Frozen(Freeze, B<F>),
 }
@@ -372,6 +374,12 @@ impl<'a> Gen<'a> {
     }
 
     fn axis_const(&mut self, angle: S) -> R {
+        let (k, axis) = self.axis();
+        R::AxisConst(k, axis, b(angle))
+    }
+
+    /// A coordinate axis (0, 1, 2) or a random one (3), not normalized.
+    fn axis(&mut self) -> (usize, [f64; 3]) {
         let k = self.pick(4) as usize;
         let axis = if k < 3 {
             let mut a = [0.0; 3];
@@ -384,7 +392,7 @@ impl<'a> Gen<'a> {
             }
             a
         };
-        R::AxisConst(k, axis, b(angle))
+        (k, axis)
     }
 
     pub fn rotation_leaf(&mut self) -> R {
@@ -443,9 +451,14 @@ impl<'a> Gen<'a> {
             return self.frame_leaf();
         }
         let e = d - 1;
-        match self.pick(7) {
+        match self.pick(8) {
             0 => self.frame_leaf(),
             1 | 6 => F::Make(b(self.rotation(e)), b(self.vector(e))),
+            7 => {
+                let f = self.frame(e);
+                let (_, axis) = self.axis();
+                F::RotAxis(b(f), axis, b(self.scalar(e)))
+            }
             2 => F::Compose(b(self.frame(e)), b(self.frame(e))),
             3 => F::Inverse(b(self.frame(e))),
             4 => F::Cond(b(self.scalar(e)), b(self.frame(e)), b(self.frame(e))),
@@ -900,6 +913,11 @@ impl Builder {
                 self.u("frame_inverse");
                 self.g.frame_inverse(a)
             }
+            F::RotAxis(f, axis, a) => {
+                let (f, a) = (self.frame(f), self.scalar(a));
+                self.u("frame_rot_axis");
+                self.g.frame_rot_axis(f, Vector3::from(*axis), a)
+            }
             F::Cond(c, a, b) => {
                 let (c, a, b) = (self.scalar(c), self.frame(a), self.frame(b));
                 match self.cond(c, a.into(), b.into()) {
@@ -1062,6 +1080,7 @@ pub const ALL_OPS: &[&str] = &[
     "frame",
     "frame_compose",
     "frame_inverse",
+    "frame_rot_axis",
     "constant_value",
     "twist",
     "twist_ref_point",
@@ -1561,6 +1580,11 @@ impl<D: Num> Interp<D> {
                 let rt = tr(&r);
                 let q = mv(&rt, &p);
                 (rt, vscale(c(-1.0), &q))
+            }
+            F::RotAxis(f, axis, a) => {
+                let ((r, p), a) = (self.frame(f), self.scalar(a));
+                let u = unit_axis(axis);
+                (mm(&r, &axis_angle_quat(&vconst(u.as_slice()), a)), p)
             }
             F::Cond(cnd, a, b) => {
                 let (cnd, a, b) = (self.scalar(cnd), self.frame(a), self.frame(b));

@@ -309,6 +309,62 @@ fn frame_apply_origin_and_rotation_parts() {
     }
 }
 
+/// `frame_rot_axis(f, axis, θ)` is `frame_compose(f, frame(rot_axis_const(axis, θ), 0))` in
+/// one node: equal values and derivatives (the fused node only leaves out terms that are
+/// exactly zero), whether θ is a column the frame does not depend on (a joint), one it does
+/// (a mimic joint, or a variable used twice), a function of time, or constant; and the
+/// derivatives agree with central differences.
+#[test]
+fn frame_rot_axis_equals_the_graph_it_fuses() {
+    let x = [0.3, -0.7, 1.1, 0.45];
+    let (mut g, v) = graph(&x);
+    let t = g.time();
+    let r0 = g.rot_axis_const(Vector3::new(1.0, 2.0, 0.5), v[0]);
+    let p0 = g.vector(v[1], v[0], t);
+    let moving = g.frame(r0, p0);
+    let fixed = g.const_frame(&Isometry3::from_parts(
+        Translation3::new(0.1, -0.2, 0.3),
+        UnitQuaternion::from_euler_angles(0.4, -0.3, 1.2),
+    ));
+    let c = g.constant(0.8);
+    let mimic = g.mul(c, v[1]);
+    let vt = g.mul(v[2], t);
+    let timed = g.add(vt, v[3]);
+    let zero = g.const_vector(Vector3::zeros());
+    let mut pairs = Vec::new();
+    for (f, axis) in [
+        (moving, Vector3::new(0.3, -0.5, 0.8)),
+        (fixed, Vector3::z()),
+    ] {
+        for angle in [v[2], mimic, v[0], timed, c] {
+            let fused = g.frame_rot_axis(f, axis, angle);
+            let r = g.rot_axis_const(axis, angle);
+            let m = g.frame(r, zero);
+            pairs.push((fused, g.frame_compose(f, m)));
+        }
+    }
+    for tick in 0..4 {
+        let q: Vec<f64> = (0..4)
+            .map(|k| 1.3 * ((3 * tick + k) as f64).sin())
+            .collect();
+        let time = 0.4 * tick as f64 - 0.3;
+        let ev = eval(&g, &q, time);
+        for &(fused, unfused) in &pairs {
+            assert_eq!(ev.value(fused.into()), ev.value(unfused.into()));
+            for col in 0..=4 {
+                assert_eq!(
+                    ev.tangent(fused.id(), Type::Frame, col),
+                    ev.tangent(unfused.id(), Type::Frame, col),
+                    "column {col}, tick {tick}"
+                );
+            }
+            for (k, fd) in fd_jacobian(&g, fused.into(), &q, time).iter().enumerate() {
+                close(&jac_col(&ev, fused.into(), k), fd, 1e-7).unwrap();
+            }
+        }
+    }
+}
+
 // ----- twists and wrenches ------------------------------------------------------------------
 
 #[test]
