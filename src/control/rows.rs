@@ -51,9 +51,9 @@ pub(crate) fn expand(task: &mut Task, roots: &mut Vec<ExprId>) -> Vec<RowSpec> {
                     _ => *expr,
                 };
                 let src: Vec<_> = g
-                    .error_rows(e)
+                    .error_components(e)
                     .iter()
-                    .map(|s| (s.id(), Type::Scalar, 0))
+                    .map(|(e, k)| (e.id(), e.ty(), *k))
                     .collect();
                 (src.clone(), src.into_iter().map(Some).collect())
             }
@@ -74,9 +74,9 @@ pub(crate) fn expand(task: &mut Task, roots: &mut Vec<ExprId>) -> Vec<RowSpec> {
                     _ => *measurement,
                 };
                 let values = g
-                    .error_rows(h)
+                    .error_components(h)
                     .iter()
-                    .map(|s| Some((s.id(), Type::Scalar, 0)))
+                    .map(|(e, k)| Some((e.id(), e.ty(), *k)))
                     .collect();
                 let jac = (0..model.ty().tangent_len())
                     .map(|k| (model.id(), model.ty(), k))

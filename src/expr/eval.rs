@@ -101,6 +101,10 @@ pub struct Evaluator {
     pieces: Vec<Piece>,
     /// Tangent length of each node's first [`PIECE_OPERANDS`] operands (0 past the last).
     operand_tlen: Vec<[u8; PIECE_OPERANDS]>,
+    /// `[a]×` and `[a]×²` of the constant axis `a` of each needed rotation about one, in
+    /// node order; `axis_index` gives a node's entry.
+    axis_skew: Vec<(Matrix3<f64>, Matrix3<f64>)>,
+    axis_index: Vec<u32>,
     /// Whether a node's derivatives survive the evaluation (roots, variables and time).
     retained: Vec<bool>,
     /// What the derivatives would take without reuse: the structural nonzeros' numbers.
@@ -137,6 +141,16 @@ fn put3(out: &mut [f64], v: &Vector3<f64>) {
     out[0] = v.x;
     out[1] = v.y;
     out[2] = v.z;
+}
+
+/// A constant axis from its bits.
+#[inline]
+fn axis_of(bits: &[u64; 3]) -> Vector3<f64> {
+    Vector3::new(
+        f64::from_bits(bits[0]),
+        f64::from_bits(bits[1]),
+        f64::from_bits(bits[2]),
+    )
 }
 
 /// The first N operands, by reference (the builder fixes each operation's operand count).
@@ -489,6 +503,15 @@ impl Evaluator {
                 (false, _) => live.push(i as u32),
             }
         }
+        let (mut axis_skew, mut axis_index) = (Vec::new(), vec![0; n]);
+        for &i in &order {
+            let i = i as usize;
+            if let Op::RotAxisConst(a) | Op::FrameRotAxis(a) = &graph.nodes[i].op {
+                let k = so3::skew(&axis_of(a));
+                axis_index[i] = axis_skew.len() as u32;
+                axis_skew.push((k, k * k));
+            }
+        }
         let mut ev = Evaluator {
             nvars,
             ncols,
@@ -501,6 +524,8 @@ impl Evaluator {
             piece_span,
             pieces,
             operand_tlen,
+            axis_skew,
+            axis_index,
             retained,
             structural_len,
             values: vec![0.0; vsum],
@@ -727,6 +752,8 @@ impl Evaluator {
             piece_span,
             pieces,
             operand_tlen,
+            axis_skew,
+            axis_index,
             values,
             tangents,
             positions,
@@ -1088,12 +1115,9 @@ impl Evaluator {
                 }
                 Op::RotAxisConst(axis) => {
                     let [angle] = refs(operands);
-                    let axis = Vector3::new(
-                        f64::from_bits(axis[0]),
-                        f64::from_bits(axis[1]),
-                        f64::from_bits(axis[2]),
-                    );
-                    let r = so3::axis_angle(&axis, s(*angle));
+                    let axis = axis_of(axis);
+                    let (k, kk) = &axis_skew[axis_index[i] as usize];
+                    let r = so3::axis_angle_skew(k, kk, s(*angle));
                     out.copy_from_slice(r.as_slice());
                     each_slot!(|at| {
                         put3(&mut dt[3 * at.slot..], &(axis * ts(0, &at)));
@@ -1219,14 +1243,12 @@ impl Evaluator {
                 }
                 Op::FrameRotAxis(axis) => {
                     let [f, angle] = refs(operands);
-                    let axis = Vector3::new(
-                        f64::from_bits(axis[0]),
-                        f64::from_bits(axis[1]),
-                        f64::from_bits(axis[2]),
-                    );
+                    let axis = axis_of(axis);
+                    let (k, kk) = &axis_skew[axis_index[i] as usize];
                     let fv = val(*f);
                     let rb = m3(fv);
-                    out[..9].copy_from_slice((rb * so3::axis_angle(&axis, s(*angle))).as_slice());
+                    let rm = so3::axis_angle_skew(k, kk, s(*angle));
+                    out[..9].copy_from_slice((rb * rm).as_slice());
                     out[9..12].copy_from_slice(&fv[9..12]);
                     // The origin moves with the frame only; ω = ω_f + R_f axis θ̇.
                     each_slot!(|at, present| {

@@ -946,6 +946,26 @@ impl ExprGraph {
         }
     }
 
+    /// The scalar rows of [`error_rows`](Self::error_rows) as components of fewer nodes:
+    /// row `k` is component `c` of expression `e` for the `k`-th `(e, c)` (a scalar's own
+    /// value, a vector's coordinates, a twist's or wrench's six numbers). The values and
+    /// derivatives are those of the rows, without a node per coordinate.
+    pub fn error_components(&mut self, e: AnyExpr) -> Vec<(AnyExpr, usize)> {
+        let vec3 = |v: Vector| (0..3).map(move |k| (AnyExpr::Vector(v), k));
+        match e {
+            AnyExpr::Scalar(_) => vec![(e, 0)],
+            AnyExpr::Vector(v) => vec3(v).collect(),
+            AnyExpr::Rotation(r) => vec3(self.rotvec(r)).collect(),
+            AnyExpr::Frame(f) => {
+                let p = self.frame_origin(f);
+                let r = self.frame_rotation(f);
+                let phi = self.rotvec(r);
+                vec3(p).chain(vec3(phi)).collect()
+            }
+            AnyExpr::Twist(_) | AnyExpr::Wrench(_) => (0..6).map(|k| (e, k)).collect(),
+        }
+    }
+
     /// The difference `a ⊖ b` of two expressions of the same type, as an expression whose
     /// [`error_rows`](Self::error_rows) vanish when `a = b`: a − b for scalars, vectors, twists
     /// and wrenches; `a ∘ b⁻¹` for rotations; for frames the origin difference with the rotation

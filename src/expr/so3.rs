@@ -26,9 +26,15 @@ pub fn exp(phi: &Vector3<f64>) -> Matrix3<f64> {
 
 /// The rotation about a unit axis by an angle.
 pub fn axis_angle(axis: &Vector3<f64>, angle: f64) -> Matrix3<f64> {
-    let (s, c) = angle.sin_cos();
     let k = skew(axis);
-    Matrix3::identity() + k * s + k * k * (1.0 - c)
+    axis_angle_skew(&k, &(k * k), angle)
+}
+
+/// [`axis_angle`] from `k = [axis]×` and `kk = k k`, for an axis that does not change: a
+/// caller that keeps them saves the product (the result is the same to the bit).
+pub fn axis_angle_skew(k: &Matrix3<f64>, kk: &Matrix3<f64>, angle: f64) -> Matrix3<f64> {
+    let (s, c) = angle.sin_cos();
+    Matrix3::identity() + k * s + kk * (1.0 - c)
 }
 
 /// The rotation vector (equivalent axis times angle, angle in [0, π]) of a rotation matrix.
