@@ -39,22 +39,26 @@ pub(crate) fn expand(task: &mut Task, roots: &mut Vec<ExprId>) -> Vec<RowSpec> {
     let constraints = task.constraints().to_vec();
     for (ci, c) in constraints.iter().enumerate() {
         let g = task.graph_mut();
-        let difference = |g: &mut crate::expr::ExprGraph, a, t| {
-            g.difference(a, t)
-                .expect("Constraint::new checked that the target has the expression's type")
+        // The rows of `e ⊖ t` (of `e` without a target).
+        let rows = |g: &mut crate::expr::ExprGraph, e, t: Option<&crate::expr::AnyExpr>| {
+            let components = match t {
+                Some(t) => g
+                    .difference_components(e, *t)
+                    .expect("Constraint::new checked that the target has the expression's type"),
+                None => g.error_components(e),
+            };
+            components
+                .iter()
+                .map(|(e, k)| (e.id(), e.ty(), *k))
+                .collect::<Vec<Source>>()
         };
         // (Jacobian sources, value sources), one of each per row.
         let (jacs, values): (Vec<Source>, Vec<Option<Source>>) = match c.kind() {
             ConstraintKind::Error { expr, .. } => {
-                let e = match c.target() {
-                    Target::Equal(t) => difference(g, *expr, *t),
-                    _ => *expr,
+                let src = match c.target() {
+                    Target::Equal(t) => rows(g, *expr, Some(t)),
+                    _ => rows(g, *expr, None),
                 };
-                let src: Vec<_> = g
-                    .error_components(e)
-                    .iter()
-                    .map(|(e, k)| (e.id(), e.ty(), *k))
-                    .collect();
                 (src.clone(), src.into_iter().map(Some).collect())
             }
             ConstraintKind::Velocity { expr } => {
@@ -70,14 +74,10 @@ pub(crate) fn expand(task: &mut Task, roots: &mut Vec<ExprId>) -> Vec<RowSpec> {
                 model, measurement, ..
             } => {
                 let h = match c.target() {
-                    Target::Equal(t) => difference(g, *measurement, *t),
-                    _ => *measurement,
+                    Target::Equal(t) => rows(g, *measurement, Some(t)),
+                    _ => rows(g, *measurement, None),
                 };
-                let values = g
-                    .error_components(h)
-                    .iter()
-                    .map(|(e, k)| Some((e.id(), e.ty(), *k)))
-                    .collect();
+                let values = h.into_iter().map(Some).collect();
                 let jac = (0..model.ty().tangent_len())
                     .map(|k| (model.id(), model.ty(), k))
                     .collect();

@@ -1356,6 +1356,31 @@ impl Evaluator {
                         );
                     });
                 }
+                Op::PoseError => {
+                    let [a, b] = refs(operands);
+                    let (fa, fb) = (val(*a), val(*b));
+                    // As difference() and error_rows() build it: VSub, RotInverse, RotCompose
+                    // and Rotvec, with the same operations in the same order.
+                    let (ra, rbt) = (m3(fa), m3(fb).transpose());
+                    put3(out, &(v3(&fa[9..]) + v3(&fb[9..]) * -1.0));
+                    let phi = so3::log(&(ra * rbt));
+                    put3(&mut out[3..], &phi);
+                    let jinv = so3::left_jacobian_inverse(&phi);
+                    each_slot!(|at, present| {
+                        let (ta, tb) = (tan(0, &at), tan(1, &at));
+                        let (dp, w) = match present {
+                            // A constant goal: the most common case.
+                            [true, false, ..] => (v3(ta), v3(&ta[3..])),
+                            [false, true, ..] => (v3(tb) * -1.0, ra * -(rbt * v3(&tb[3..]))),
+                            _ => (
+                                v3(ta) + v3(tb) * -1.0,
+                                v3(&ta[3..]) + ra * -(rbt * v3(&tb[3..])),
+                            ),
+                        };
+                        put3(&mut dt[6 * at.slot..], &dp);
+                        put3(&mut dt[6 * at.slot + 3..], &(jinv * w));
+                    });
+                }
                 Op::Node(k) => {
                     let user = graph.user_node(*k);
                     let l = &user.layout;

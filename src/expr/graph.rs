@@ -283,6 +283,9 @@ pub(crate) enum Op {
     WrenchRefPoint,
     /// Operands: rotation, twist or wrench.
     Rotate6,
+    /// The pose error of frame `a` against frame `b`: `(p_a − p_b, log(R_a R_bᵀ))`, six
+    /// numbers, the rows of `error_rows(difference(a, b))` in one node; operands: a, b.
+    PoseError,
     // user nodes
     /// One evaluation of the registered [`Node`] at this index; operands: its inputs. Its
     /// storage holds every output, concatenated (see [`NodeLayout`]).
@@ -964,6 +967,24 @@ impl ExprGraph {
             }
             AnyExpr::Twist(_) | AnyExpr::Wrench(_) => (0..6).map(|k| (e, k)).collect(),
         }
+    }
+
+    /// The rows of `error_rows(difference(a, b))` as components of nodes, like
+    /// [`error_components`](Self::error_components): for two frames one node computes all six
+    /// (origin difference, rotation vector of `R_a R_bᵀ`), exactly as the separate nodes
+    /// would. Returns `None` when the types differ.
+    pub fn difference_components(
+        &mut self,
+        a: AnyExpr,
+        b: AnyExpr,
+    ) -> Option<Vec<(AnyExpr, usize)>> {
+        if let (AnyExpr::Frame(fa), AnyExpr::Frame(fb)) = (a, b) {
+            // Six numbers with a six-number tangent: stored as a twist is.
+            let e = Twist(self.push(Op::PoseError, Type::Twist, &[fa.0, fb.0]));
+            return Some((0..6).map(|k| (AnyExpr::Twist(e), k)).collect());
+        }
+        let d = self.difference(a, b)?;
+        Some(self.error_components(d))
     }
 
     /// The difference `a ⊖ b` of two expressions of the same type, as an expression whose

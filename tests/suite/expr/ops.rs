@@ -365,6 +365,70 @@ fn frame_rot_axis_equals_the_graph_it_fuses() {
     }
 }
 
+/// The pose error node of `difference_components` gives the rows of
+/// `error_rows(difference(a, b))`: equal values and derivatives, whichever of the two frames
+/// moves (a robot link against a constant goal, a moving goal, both, on shared columns and
+/// time); and the derivatives agree with central differences.
+#[test]
+fn pose_error_equals_the_rows_of_the_frame_difference() {
+    let x = [0.3, -0.7, 1.1];
+    let (mut g, v) = graph(&x);
+    let t = g.time();
+    let ra = g.rot_axis_const(Vector3::new(1.0, 2.0, 0.5), v[0]);
+    let rb = g.rot_x(v[1]);
+    let r = g.rot_compose(ra, rb);
+    let p = g.vector(v[1], v[0], t);
+    let link = g.frame(r, p);
+    let rg = g.rot_axis_const(Vector3::new(-0.3, 0.2, 1.0), v[2]);
+    let pg = g.vector(v[2], t, v[0]);
+    let moving_goal = g.frame(rg, pg);
+    let goal = g.const_frame(&Isometry3::from_parts(
+        Translation3::new(0.4, -0.2, 0.3),
+        UnitQuaternion::from_euler_angles(2.9, -0.3, 1.2),
+    ));
+    let mut cases = Vec::new();
+    for (a, b) in [
+        (link, goal),
+        (goal, link),
+        (link, moving_goal),
+        (link, link),
+    ] {
+        let fused = g.difference_components(a.into(), b.into()).expect("frames");
+        let d = g.difference(a.into(), b.into()).expect("frames");
+        let rows = g.error_rows(d);
+        assert_eq!(fused.len(), 6);
+        cases.push((fused, rows));
+    }
+    for tick in 0..4 {
+        let q: Vec<f64> = (0..3)
+            .map(|k| 1.4 * ((3 * tick + k) as f64).cos())
+            .collect();
+        let time = 0.3 * tick as f64 - 0.4;
+        let ev = eval(&g, &q, time);
+        for (fused, rows) in &cases {
+            let e = fused[0].0;
+            for (k, ((node, comp), row)) in fused.iter().zip(rows).enumerate() {
+                assert_eq!(*node, e);
+                assert_eq!(
+                    ev.raw_value(e.id(), e.ty())[*comp],
+                    ev.scalar(*row),
+                    "row {k}"
+                );
+                for col in 0..=3 {
+                    assert_eq!(
+                        ev.tangent(e.id(), e.ty(), col)[*comp],
+                        ev.tangent(row.id(), Type::Scalar, col)[0],
+                        "row {k}, column {col}, tick {tick}"
+                    );
+                }
+            }
+            for (k, fd) in fd_jacobian(&g, e, &q, time).iter().enumerate() {
+                close(&jac_col(&ev, e, k), fd, 1e-7).unwrap();
+            }
+        }
+    }
+}
+
 // ----- twists and wrenches ------------------------------------------------------------------
 
 #[test]
