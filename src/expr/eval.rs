@@ -86,8 +86,11 @@ struct At {
 pub struct Evaluator {
     nvars: usize,
     ncols: usize,
-    /// The nodes a tick evaluates, in order (constants and constant subgraphs are not).
+    /// The nodes a tick evaluates, in order (not constants, constant subgraphs, variables or
+    /// time).
     order: Vec<u32>,
+    /// Value index and variable (`usize::MAX` for time) of the variable and time nodes.
+    leaves: Vec<(usize, usize)>,
     voff: Vec<usize>,
     /// Start of each node's derivative block in `tangents`.
     toff: Vec<usize>,
@@ -384,10 +387,19 @@ impl Evaluator {
         };
         let mut toff = vec![zero_len; n];
         let mut structural_len = 0;
+        // Variables and time first: their blocks are never shared, so their unit derivative
+        // is written once, below, and the tick only sets their values.
+        let is_leaf = |i: usize| matches!(graph.nodes[i].op, Op::Var(_) | Op::Time);
+        for &i in &order {
+            let i = i as usize;
+            if is_leaf(i) {
+                toff[i] = planner.alloc(tlen[i]);
+            }
+        }
         for &i in &order {
             let i = i as usize;
             structural_len += tlen[i];
-            if tlen[i] > 0 {
+            if tlen[i] > 0 && !is_leaf(i) {
                 toff[i] = planner.alloc(tlen[i]);
             }
             let operands = graph.operands(ExprId(i as u32));
@@ -479,9 +491,15 @@ impl Evaluator {
         let mut constant = vec![false; n];
         let mut folded = Vec::new();
         let mut live = Vec::with_capacity(order.len());
+        let mut leaves = Vec::new();
         for &i in &order {
             let i = i as usize;
             let node = &graph.nodes[i];
+            match node.op {
+                Op::Var(v) => leaves.push((voff[i], v.index())),
+                Op::Time => leaves.push((voff[i], usize::MAX)),
+                _ => {}
+            }
             constant[i] = match node.op {
                 Op::Const(_) => true,
                 // Leaves that vary, and operations defined outside the engine (which may keep
@@ -498,7 +516,7 @@ impl Evaluator {
                     .all(|a| constant[a.index()]),
             };
             match (constant[i], &node.op) {
-                (true, Op::Const(_)) => {}
+                (true, Op::Const(_)) | (false, Op::Var(_) | Op::Time) => {}
                 (true, _) => folded.push(i as u32),
                 (false, _) => live.push(i as u32),
             }
@@ -516,6 +534,7 @@ impl Evaluator {
             nvars,
             ncols,
             order: folded,
+            leaves,
             voff,
             toff,
             tlen,
@@ -552,6 +571,11 @@ impl Evaluator {
                 for (k, bits) in b.iter().enumerate() {
                     ev.values[ev.voff[i] + k] = f64::from_bits(*bits);
                 }
+            }
+        }
+        for &i in &order {
+            if is_leaf(i as usize) {
+                ev.tangents[ev.toff[i as usize]] = 1.0;
             }
         }
         ev.evaluate(graph, 0.0);
@@ -754,6 +778,7 @@ impl Evaluator {
             operand_tlen,
             axis_skew,
             axis_index,
+            leaves,
             values,
             tangents,
             positions,
@@ -769,6 +794,9 @@ impl Evaluator {
             scratch_jacobian,
             ..
         } = self;
+        for &(o, v) in leaves.iter() {
+            values[o] = if v == usize::MAX { t } else { positions[v] };
+        }
         let tsum = tangents.len();
         let (vbase, tbase) = (values.as_mut_ptr(), tangents.as_mut_ptr());
         for &i in order.iter() {
@@ -865,18 +893,8 @@ impl Evaluator {
             }
 
             match &node.op {
-                Op::Const(_) => {}
-                // The unit derivative is written each tick: a block may have held an earlier
-                // node's derivatives during this evaluation, so a write at construction could
-                // be overwritten.
-                Op::Time => {
-                    out[0] = t;
-                    dt[0] = 1.0;
-                }
-                Op::Var(v) => {
-                    out[0] = positions[v.index()];
-                    dt[0] = 1.0;
-                }
+                // Set before the loop (leaves), or at construction (constants).
+                Op::Const(_) | Op::Time | Op::Var(_) => {}
                 Op::Input(k) => {
                     let k = k.index();
                     let n = node.ty.value_len();
