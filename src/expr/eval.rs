@@ -62,6 +62,8 @@ struct Piece {
     len: u32,
     col: u32,
     stride: [u32; PIECE_OPERANDS],
+    /// `stride[k] != 0`: operand `k` has derivatives here.
+    present: [bool; PIECE_OPERANDS],
     src: [usize; PIECE_OPERANDS],
 }
 
@@ -436,6 +438,7 @@ impl Evaluator {
                         len: 0,
                         col,
                         stride: [0; PIECE_OPERANDS],
+                        present: [false; PIECE_OPERANDS],
                         src: [0; PIECE_OPERANDS],
                     };
                     let mut end = run.end;
@@ -447,6 +450,7 @@ impl Evaluator {
                             Some(r) if r.start <= col => {
                                 end = end.min(r.end);
                                 piece.stride[k] = t as u32;
+                                piece.present[k] = true;
                                 piece.src[k] = toff[a] + (r.slot + col - r.start) as usize * t;
                             }
                             Some(r) => end = end.min(r.start),
@@ -851,7 +855,7 @@ impl Evaluator {
                 // has none its tangent is the zero block, and the terms it enters drop out).
                 (|$at:ident, $present:ident| $body:block) => {
                     for piece in piece_list {
-                        let $present = piece.stride.map(|s| s != 0);
+                        let $present = piece.present;
                         let mut $at = At {
                             slot: piece.slot as usize,
                             col: piece.col as usize,
