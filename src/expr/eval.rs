@@ -62,6 +62,8 @@ struct Piece {
     len: u32,
     col: u32,
     stride: [u32; PIECE_OPERANDS],
+    /// `stride[k] != 0`: operand `k` has derivatives here.
+    present: [bool; PIECE_OPERANDS],
     src: [usize; PIECE_OPERANDS],
 }
 
@@ -86,7 +88,11 @@ struct At {
 pub struct Evaluator {
     nvars: usize,
     ncols: usize,
+    /// The nodes a tick evaluates, in order (not constants, constant subgraphs, variables or
+    /// time).
     order: Vec<u32>,
+    /// Value index and variable (`usize::MAX` for time) of the variable and time nodes.
+    leaves: Vec<(usize, usize)>,
     voff: Vec<usize>,
     /// Start of each node's derivative block in `tangents`.
     toff: Vec<usize>,
@@ -98,6 +104,12 @@ pub struct Evaluator {
     /// Each node's pieces, in `pieces`.
     piece_span: Vec<Range<usize>>,
     pieces: Vec<Piece>,
+    /// Tangent length of each node's first [`PIECE_OPERANDS`] operands (0 past the last).
+    operand_tlen: Vec<[u8; PIECE_OPERANDS]>,
+    /// `[a]×` and `[a]×²` of the constant axis `a` of each needed rotation about one, in
+    /// node order; `axis_index` gives a node's entry.
+    axis_skew: Vec<(Matrix3<f64>, Matrix3<f64>)>,
+    axis_index: Vec<u32>,
     /// Whether a node's derivatives survive the evaluation (roots, variables and time).
     retained: Vec<bool>,
     /// What the derivatives would take without reuse: the structural nonzeros' numbers.
@@ -134,6 +146,16 @@ fn put3(out: &mut [f64], v: &Vector3<f64>) {
     out[0] = v.x;
     out[1] = v.y;
     out[2] = v.z;
+}
+
+/// A constant axis from its bits.
+#[inline]
+fn axis_of(bits: &[u64; 3]) -> Vector3<f64> {
+    Vector3::new(
+        f64::from_bits(bits[0]),
+        f64::from_bits(bits[1]),
+        f64::from_bits(bits[2]),
+    )
 }
 
 /// The first N operands, by reference (the builder fixes each operation's operand count).
@@ -367,10 +389,19 @@ impl Evaluator {
         };
         let mut toff = vec![zero_len; n];
         let mut structural_len = 0;
+        // Variables and time first: their blocks are never shared, so their unit derivative
+        // is written once, below, and the tick only sets their values.
+        let is_leaf = |i: usize| matches!(graph.nodes[i].op, Op::Var(_) | Op::Time);
+        for &i in &order {
+            let i = i as usize;
+            if is_leaf(i) {
+                toff[i] = planner.alloc(tlen[i]);
+            }
+        }
         for &i in &order {
             let i = i as usize;
             structural_len += tlen[i];
-            if tlen[i] > 0 {
+            if tlen[i] > 0 && !is_leaf(i) {
                 toff[i] = planner.alloc(tlen[i]);
             }
             let operands = graph.operands(ExprId(i as u32));
@@ -407,6 +438,7 @@ impl Evaluator {
                         len: 0,
                         col,
                         stride: [0; PIECE_OPERANDS],
+                        present: [false; PIECE_OPERANDS],
                         src: [0; PIECE_OPERANDS],
                     };
                     let mut end = run.end;
@@ -418,6 +450,7 @@ impl Evaluator {
                             Some(r) if r.start <= col => {
                                 end = end.min(r.end);
                                 piece.stride[k] = t as u32;
+                                piece.present[k] = true;
                                 piece.src[k] = toff[a] + (r.slot + col - r.start) as usize * t;
                             }
                             Some(r) => end = end.min(r.start),
@@ -447,10 +480,65 @@ impl Evaluator {
             node_in = node_in.max(l.input_value_len()).max(l.input_tangent_len());
             node_jac = node_jac.max(l.input_tangent_len() * l.output_tangent_len());
         }
+        let operand_tlen = (0..n)
+            .map(|i| {
+                let operands = graph.operands(ExprId(i as u32));
+                std::array::from_fn(|k| {
+                    operands
+                        .get(k)
+                        .map_or(0, |a| graph.nodes[a.index()].ty.tangent_len() as u8)
+                })
+            })
+            .collect();
+        // Nodes whose value depends on constants alone (a constant goal's rotation, its
+        // inverse) are computed once, here; the tick skips them, and the constants.
+        let mut constant = vec![false; n];
+        let mut folded = Vec::new();
+        let mut live = Vec::with_capacity(order.len());
+        let mut leaves = Vec::new();
+        for &i in &order {
+            let i = i as usize;
+            let node = &graph.nodes[i];
+            match node.op {
+                Op::Var(v) => leaves.push((voff[i], v.index())),
+                Op::Time => leaves.push((voff[i], usize::MAX)),
+                _ => {}
+            }
+            constant[i] = match node.op {
+                Op::Const(_) => true,
+                // Leaves that vary, and operations defined outside the engine (which may keep
+                // state or read the clock).
+                Op::Var(_)
+                | Op::Time
+                | Op::Input(_)
+                | Op::Call(_)
+                | Op::Node(_)
+                | Op::Output(_) => false,
+                _ => graph
+                    .operands(ExprId(i as u32))
+                    .iter()
+                    .all(|a| constant[a.index()]),
+            };
+            match (constant[i], &node.op) {
+                (true, Op::Const(_)) | (false, Op::Var(_) | Op::Time) => {}
+                (true, _) => folded.push(i as u32),
+                (false, _) => live.push(i as u32),
+            }
+        }
+        let (mut axis_skew, mut axis_index) = (Vec::new(), vec![0; n]);
+        for &i in &order {
+            let i = i as usize;
+            if let Op::RotAxisConst(a) | Op::FrameRotAxis(a) = &graph.nodes[i].op {
+                let k = so3::skew(&axis_of(a));
+                axis_index[i] = axis_skew.len() as u32;
+                axis_skew.push((k, k * k));
+            }
+        }
         let mut ev = Evaluator {
             nvars,
             ncols,
-            order,
+            order: folded,
+            leaves,
             voff,
             toff,
             tlen,
@@ -458,6 +546,9 @@ impl Evaluator {
             col_ranges,
             piece_span,
             pieces,
+            operand_tlen,
+            axis_skew,
+            axis_index,
             retained,
             structural_len,
             values: vec![0.0; vsum],
@@ -486,6 +577,13 @@ impl Evaluator {
                 }
             }
         }
+        for &i in &order {
+            if is_leaf(i as usize) {
+                ev.tangents[ev.toff[i as usize]] = 1.0;
+            }
+        }
+        ev.evaluate(graph, 0.0);
+        ev.order = live;
         ev
     }
 
@@ -670,6 +768,7 @@ impl Evaluator {
     }
 
     /// Evaluates every needed node at the current positions, time `t` and inputs.
+    #[allow(unsafe_code)]
     pub fn evaluate(&mut self, graph: &ExprGraph, t: f64) {
         let Evaluator {
             order,
@@ -680,6 +779,10 @@ impl Evaluator {
             col_ranges,
             piece_span,
             pieces,
+            operand_tlen,
+            axis_skew,
+            axis_index,
+            leaves,
             values,
             tangents,
             positions,
@@ -695,32 +798,42 @@ impl Evaluator {
             scratch_jacobian,
             ..
         } = self;
+        for &(o, v) in leaves.iter() {
+            values[o] = if v == usize::MAX { t } else { positions[v] };
+        }
+        let tsum = tangents.len();
+        let (vbase, tbase) = (values.as_mut_ptr(), tangents.as_mut_ptr());
         for &i in order.iter() {
             let i = i as usize;
             let node = &graph.nodes[i];
             let operands = graph.operands(ExprId(i as u32));
-            let (vlo, vhi) = values.split_at_mut(voff[i]);
-            let out = &mut vhi[..voff[i + 1] - voff[i]];
-            // Operands' blocks lie below or above this node's (storage is shared).
+            // SAFETY (every raw access below): `voff` is a prefix sum over all nodes, so
+            // node `i`'s values `voff[i]..voff[i + 1]` lie inside `values` and are disjoint
+            // from every other node's; operands have smaller indices. `toff`/`tlen` come from
+            // the block planner, which gives a node a block inside `tangents`, above the zero
+            // block, that no live operand's block overlaps (`plan_is_valid` checks it in debug
+            // builds), and pieces only point into operands' blocks or the zero block, which no
+            // node writes. So `out` and `dt` alias nothing that is read while they live.
+            let (vo, vn) = (voff[i], voff[i + 1] - voff[i]);
+            let out: &mut [f64] = unsafe { std::slice::from_raw_parts_mut(vbase.add(vo), vn) };
             let (ti, len) = (toff[i], tlen[i]);
-            let (tlo, thi) = tangents.split_at_mut(ti);
-            let (dt, tup) = thi.split_at_mut(len);
-            let (tlo, tup): (&[f64], &[f64]) = (tlo, tup);
+            debug_assert!(ti + len <= tsum);
+            let dt: &mut [f64] = unsafe { std::slice::from_raw_parts_mut(tbase.add(ti), len) };
             let read = |o: usize, t: usize| -> &[f64] {
-                if o < ti {
-                    &tlo[o..o + t]
-                } else {
-                    &tup[o - ti - len..o - ti - len + t]
-                }
+                debug_assert!(o + t <= tsum && (o + t <= ti || o >= ti + len));
+                unsafe { std::slice::from_raw_parts(tbase.add(o), t) }
             };
             let tl = node.ty.tangent_len();
             let piece_list = &pieces[piece_span[i].clone()];
             let ty_of = |a: ExprId| graph.nodes[a.index()].ty;
-            let val = |a: ExprId| &vlo[voff[a.index()]..voff[a.index()] + ty_of(a).value_len()];
+            let val = |a: ExprId| -> &[f64] {
+                let a = a.index();
+                debug_assert!(a < i);
+                unsafe { std::slice::from_raw_parts(vbase.add(voff[a]), voff[a + 1] - voff[a]) }
+            };
             // Operand `k`'s derivative at a position of the node's pieces.
-            let tk: [usize; PIECE_OPERANDS] =
-                std::array::from_fn(|k| operands.get(k).map_or(0, |a| ty_of(*a).tangent_len()));
-            let tan = |k: usize, at: &At| read(at.src[k], tk[k]);
+            let tk = operand_tlen[i];
+            let tan = |k: usize, at: &At| read(at.src[k], tk[k] as usize);
             let ts = |k: usize, at: &At| read(at.src[k], 1)[0];
             // By column, for the operations with more operands than a piece resolves.
             let tan_col = |a: ExprId, c: usize| {
@@ -728,15 +841,21 @@ impl Evaluator {
                 match slot_of(&col_ranges[col_span[a.index()].clone()], c) {
                     Some(k) => read(toff[a.index()] + k * t, t),
                     // The zero block, below every node's block.
-                    None => &tlo[..t],
+                    None => read(0, t),
                 }
             };
-            let s = |a: ExprId| vlo[voff[a.index()]];
+            let s = |a: ExprId| val(a)[0];
 
             // Runs `$body` for every slot of the node, with `$at` its position.
             macro_rules! each_slot {
                 (|$at:ident| $body:block) => {
+                    each_slot!(|$at, _present| $body)
+                };
+                // `$present[k]`: whether operand `k` has derivatives in this piece (where it
+                // has none its tangent is the zero block, and the terms it enters drop out).
+                (|$at:ident, $present:ident| $body:block) => {
                     for piece in piece_list {
+                        let $present = piece.present;
                         let mut $at = At {
                             slot: piece.slot as usize,
                             col: piece.col as usize,
@@ -778,18 +897,8 @@ impl Evaluator {
             }
 
             match &node.op {
-                Op::Const(_) => {}
-                // The unit derivative is written each tick: a block may have held an earlier
-                // node's derivatives during this evaluation, so a write at construction could
-                // be overwritten.
-                Op::Time => {
-                    out[0] = t;
-                    dt[0] = 1.0;
-                }
-                Op::Var(v) => {
-                    out[0] = positions[v.index()];
-                    dt[0] = 1.0;
-                }
+                // Set before the loop (leaves), or at construction (constants).
+                Op::Const(_) | Op::Time | Op::Var(_) => {}
                 Op::Input(k) => {
                     let k = k.index();
                     let n = node.ty.value_len();
@@ -971,8 +1080,12 @@ impl Evaluator {
                     };
                     let (x, y) = (v3(val(*a)), v3(val(*b)));
                     put3(out, &(x + y * sign));
-                    each_slot!(|at| {
-                        let d = v3(tan(0, &at)) + v3(tan(1, &at)) * sign;
+                    each_slot!(|at, present| {
+                        let d = match present {
+                            [true, false, ..] => v3(tan(0, &at)),
+                            [false, true, ..] => v3(tan(1, &at)) * sign,
+                            _ => v3(tan(0, &at)) + v3(tan(1, &at)) * sign,
+                        };
                         put3(&mut dt[3 * at.slot..], &d);
                     });
                 }
@@ -1024,12 +1137,9 @@ impl Evaluator {
                 }
                 Op::RotAxisConst(axis) => {
                     let [angle] = refs(operands);
-                    let axis = Vector3::new(
-                        f64::from_bits(axis[0]),
-                        f64::from_bits(axis[1]),
-                        f64::from_bits(axis[2]),
-                    );
-                    let r = so3::axis_angle(&axis, s(*angle));
+                    let axis = axis_of(axis);
+                    let (k, kk) = &axis_skew[axis_index[i] as usize];
+                    let r = so3::axis_angle_skew(k, kk, s(*angle));
                     out.copy_from_slice(r.as_slice());
                     each_slot!(|at| {
                         put3(&mut dt[3 * at.slot..], &(axis * ts(0, &at)));
@@ -1077,8 +1187,12 @@ impl Evaluator {
                     let [a, b] = refs(operands);
                     let (ra, rb) = (m3(val(*a)), m3(val(*b)));
                     out.copy_from_slice((ra * rb).as_slice());
-                    each_slot!(|at| {
-                        let w = v3(tan(0, &at)) + ra * v3(tan(1, &at));
+                    each_slot!(|at, present| {
+                        let w = match present {
+                            [true, false, ..] => v3(tan(0, &at)),
+                            [false, true, ..] => ra * v3(tan(1, &at)),
+                            _ => v3(tan(0, &at)) + ra * v3(tan(1, &at)),
+                        };
                         put3(&mut dt[3 * at.slot..], &w);
                     });
                 }
@@ -1130,13 +1244,50 @@ impl Evaluator {
                     let rpb = ra * pb;
                     out[..9].copy_from_slice((ra * rb).as_slice());
                     put3(&mut out[9..], &(pa + rpb));
-                    each_slot!(|at| {
+                    each_slot!(|at, present| {
                         let (ta, tb) = (tan(0, &at), tan(1, &at));
-                        let wa = v3(&ta[3..]);
-                        let dp = v3(ta) + wa.cross(&rpb) + ra * v3(tb);
-                        let w = wa + ra * v3(&tb[3..]);
+                        let (dp, w) = match present {
+                            // A constant right factor (a link offset): the most common case.
+                            [true, false, ..] => {
+                                let wa = v3(&ta[3..]);
+                                (v3(ta) + wa.cross(&rpb), wa)
+                            }
+                            [false, true, ..] => (ra * v3(tb), ra * v3(&tb[3..])),
+                            _ => {
+                                let wa = v3(&ta[3..]);
+                                let dp = v3(ta) + wa.cross(&rpb) + ra * v3(tb);
+                                (dp, wa + ra * v3(&tb[3..]))
+                            }
+                        };
                         put3(&mut dt[6 * at.slot..], &dp);
                         put3(&mut dt[6 * at.slot + 3..], &w);
+                    });
+                }
+                Op::FrameRotAxis(axis) => {
+                    let [f, angle] = refs(operands);
+                    let axis = axis_of(axis);
+                    let (k, kk) = &axis_skew[axis_index[i] as usize];
+                    let fv = val(*f);
+                    let rb = m3(fv);
+                    let rm = so3::axis_angle_skew(k, kk, s(*angle));
+                    out[..9].copy_from_slice((rb * rm).as_slice());
+                    out[9..12].copy_from_slice(&fv[9..12]);
+                    // The origin moves with the frame only; ω = ω_f + R_f axis θ̇.
+                    each_slot!(|at, present| {
+                        let o = 6 * at.slot;
+                        let turn = || rb * (axis * ts(1, &at));
+                        match present {
+                            [true, false, ..] => dt[o..o + 6].copy_from_slice(tan(0, &at)),
+                            [false, true, ..] => {
+                                dt[o..o + 3].fill(0.0);
+                                put3(&mut dt[o + 3..], &turn());
+                            }
+                            _ => {
+                                let tf = tan(0, &at);
+                                dt[o..o + 3].copy_from_slice(&tf[..3]);
+                                put3(&mut dt[o + 3..], &(v3(&tf[3..]) + turn()));
+                            }
+                        }
                     });
                 }
                 Op::FrameInverse => {
@@ -1227,6 +1378,31 @@ impl Evaluator {
                         );
                     });
                 }
+                Op::PoseError => {
+                    let [a, b] = refs(operands);
+                    let (fa, fb) = (val(*a), val(*b));
+                    // As difference() and error_rows() build it: VSub, RotInverse, RotCompose
+                    // and Rotvec, with the same operations in the same order.
+                    let (ra, rbt) = (m3(fa), m3(fb).transpose());
+                    put3(out, &(v3(&fa[9..]) + v3(&fb[9..]) * -1.0));
+                    let phi = so3::log(&(ra * rbt));
+                    put3(&mut out[3..], &phi);
+                    let jinv = so3::left_jacobian_inverse(&phi);
+                    each_slot!(|at, present| {
+                        let (ta, tb) = (tan(0, &at), tan(1, &at));
+                        let (dp, w) = match present {
+                            // A constant goal: the most common case.
+                            [true, false, ..] => (v3(ta), v3(&ta[3..])),
+                            [false, true, ..] => (v3(tb) * -1.0, ra * -(rbt * v3(&tb[3..]))),
+                            _ => (
+                                v3(ta) + v3(tb) * -1.0,
+                                v3(&ta[3..]) + ra * -(rbt * v3(&tb[3..])),
+                            ),
+                        };
+                        put3(&mut dt[6 * at.slot..], &dp);
+                        put3(&mut dt[6 * at.slot + 3..], &(jinv * w));
+                    });
+                }
                 Op::Node(k) => {
                     let user = graph.user_node(*k);
                     let l = &user.layout;
@@ -1269,8 +1445,8 @@ impl Evaluator {
                     let k = *k as usize;
                     let (v0, t0) = (l.output_values[k], l.output_tangents[k]);
                     let height = l.output_tangent_len();
-                    let (ev, et) = (voff[e.index()], toff[e.index()]);
-                    out.copy_from_slice(&vlo[ev + v0..ev + v0 + out.len()]);
+                    let et = toff[e.index()];
+                    out.copy_from_slice(&val(*e)[v0..v0 + out.len()]);
                     // An output depends on exactly its node's columns: the slots agree.
                     each_slot!(|at| {
                         let from = et + at.slot * height + t0;

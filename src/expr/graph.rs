@@ -270,6 +270,9 @@ pub(crate) enum Op {
     FrameInverse,
     /// Operands: frame, point.
     FrameApply,
+    /// `F ∘ (R(axis, θ), 0)`: a frame turned about a constant unit axis (its bits) of its own,
+    /// through its origin, as a revolute joint turns its child; operands: the frame, θ.
+    FrameRotAxis([u64; 3]),
     // twists and wrenches share the 6-number layout
     Pair,
     First,
@@ -280,6 +283,9 @@ pub(crate) enum Op {
     WrenchRefPoint,
     /// Operands: rotation, twist or wrench.
     Rotate6,
+    /// The pose error of frame `a` against frame `b`: `(p_a − p_b, log(R_a R_bᵀ))`, six
+    /// numbers, the rows of `error_rows(difference(a, b))` in one node; operands: a, b.
+    PoseError,
     // user nodes
     /// One evaluation of the registered [`Node`] at this index; operands: its inputs. Its
     /// storage holds every output, concatenated (see [`NodeLayout`]).
@@ -793,12 +799,18 @@ impl ExprGraph {
     pub fn frame(&mut self, r: Rotation, p: Vector) -> Frame {
         self.f(Op::Frame, &[r.0, p.0])
     }
-    /// The origin of a frame.
+    /// The origin of a frame (of `frame(r, p)`, `p` itself: a copy is not worth a node).
     pub fn frame_origin(&mut self, f: Frame) -> Vector {
+        if self.nodes[f.0.index()].op == Op::Frame {
+            return Vector(self.operands(f.0)[1]);
+        }
         self.v(Op::Origin, &[f.0])
     }
-    /// The rotation of a frame.
+    /// The rotation of a frame (of `frame(r, p)`, `r` itself).
     pub fn frame_rotation(&mut self, f: Frame) -> Rotation {
+        if self.nodes[f.0.index()].op == Op::Frame {
+            return Rotation(self.operands(f.0)[0]);
+        }
         self.r(Op::FrameRotation, &[f.0])
     }
     /// a ∘ b
@@ -812,6 +824,17 @@ impl ExprGraph {
     /// F p = R p + origin
     pub fn frame_apply(&mut self, f: Frame, p: Vector) -> Vector {
         self.v(Op::FrameApply, &[f.0, p.0])
+    }
+    /// `f ∘ (R(axis, angle), 0)`, the frame turned about its own constant axis (normalized
+    /// here, as in [`rot_axis_const`](Self::rot_axis_const)): a revolute joint's motion on the
+    /// frame before it, in one node. Equal to
+    /// `frame_compose(f, frame(rot_axis_const(axis, angle), 0))`, without the two nodes
+    /// between and the pass over their derivatives.
+    pub fn frame_rot_axis(&mut self, f: Frame, axis: Vector3<f64>, angle: Scalar) -> Frame {
+        let n = axis.norm();
+        let a = if n > 0.0 { axis / n } else { Vector3::zeros() };
+        let b = bits(a.as_slice());
+        self.f(Op::FrameRotAxis([b[0], b[1], b[2]]), &[f.0, angle.0])
     }
 
     // ----- twists and wrenches ------------------------------------------------------------
@@ -924,6 +947,44 @@ impl ExprGraph {
                 rows
             }
         }
+    }
+
+    /// The scalar rows of [`error_rows`](Self::error_rows) as components of fewer nodes:
+    /// row `k` is component `c` of expression `e` for the `k`-th `(e, c)` (a scalar's own
+    /// value, a vector's coordinates, a twist's or wrench's six numbers). The values and
+    /// derivatives are those of the rows, without a node per coordinate.
+    pub fn error_components(&mut self, e: AnyExpr) -> Vec<(AnyExpr, usize)> {
+        let vec3 = |v: Vector| (0..3).map(move |k| (AnyExpr::Vector(v), k));
+        match e {
+            AnyExpr::Scalar(_) => vec![(e, 0)],
+            AnyExpr::Vector(v) => vec3(v).collect(),
+            AnyExpr::Rotation(r) => vec3(self.rotvec(r)).collect(),
+            AnyExpr::Frame(f) => {
+                let p = self.frame_origin(f);
+                let r = self.frame_rotation(f);
+                let phi = self.rotvec(r);
+                vec3(p).chain(vec3(phi)).collect()
+            }
+            AnyExpr::Twist(_) | AnyExpr::Wrench(_) => (0..6).map(|k| (e, k)).collect(),
+        }
+    }
+
+    /// The rows of `error_rows(difference(a, b))` as components of nodes, like
+    /// [`error_components`](Self::error_components): for two frames one node computes all six
+    /// (origin difference, rotation vector of `R_a R_bᵀ`), exactly as the separate nodes
+    /// would. Returns `None` when the types differ.
+    pub fn difference_components(
+        &mut self,
+        a: AnyExpr,
+        b: AnyExpr,
+    ) -> Option<Vec<(AnyExpr, usize)>> {
+        if let (AnyExpr::Frame(fa), AnyExpr::Frame(fb)) = (a, b) {
+            // Six numbers with a six-number tangent: stored as a twist is.
+            let e = Twist(self.push(Op::PoseError, Type::Twist, &[fa.0, fb.0]));
+            return Some((0..6).map(|k| (AnyExpr::Twist(e), k)).collect());
+        }
+        let d = self.difference(a, b)?;
+        Some(self.error_components(d))
     }
 
     /// The difference `a ⊖ b` of two expressions of the same type, as an expression whose
