@@ -45,6 +45,33 @@
 
 use super::{QpBackend, QpError, QpStatus, QpStructure, SolverSettings};
 
+/// `x ← R⁻¹ x` by back substitution, `R` the leading `x.len()` square of the upper triangular
+/// row-major `ra` (row length `n`).
+fn back_substitute(ra: &[f64], n: usize, x: &mut [f64]) {
+    let iq = x.len();
+    for i in (0..iq).rev() {
+        let row = &ra[i * n..i * n + iq];
+        let (head, tail) = x.split_at_mut(i + 1);
+        let mut s = head[i];
+        for (a, r) in row[i + 1..].iter().zip(tail.iter()) {
+            s -= a * r;
+        }
+        head[i] = s / row[i];
+    }
+}
+
+/// `x ← R⁻ᵀ x` by forward substitution, `R` as in [`back_substitute`].
+fn forward_substitute_t(ra: &[f64], n: usize, x: &mut [f64]) {
+    for i in 0..x.len() {
+        let (head, tail) = x.split_at_mut(i);
+        let mut s = tail[0];
+        for (a, v) in ra[i..].iter().step_by(n).zip(head.iter()) {
+            s -= a * v;
+        }
+        tail[0] = s / ra[i * n + i];
+    }
+}
+
 /// Feasibility tolerance on a normalized constraint row (a distance, relative to `1 + |b|`).
 const FEAS_TOL: f64 = 1e-12;
 /// A constraint normal whose component outside the active span is below this fraction of its
@@ -78,6 +105,8 @@ pub struct ActiveSetQp {
     /// `row_entries[row_ptr[q]..row_ptr[q + 1]]`.
     row_ptr: Vec<usize>,
     row_entries: Vec<(usize, usize)>,
+    /// Per row of `A`: the span `first..end` of its kept columns in `y` (empty: `(0, 0)`).
+    row_span: Vec<(usize, usize)>,
     /// Per column: whether it is a slack kept in `y` (of a soft inequality row).
     kept_slack: Vec<bool>,
     /// Columns of `y`, in order.
@@ -100,6 +129,8 @@ pub struct ActiveSetQp {
     row: Vec<f64>,
     /// `R` (upper triangular, row-major n × n) of `H = Rᵀ R`, then reused for the active set's R.
     rh: Vec<f64>,
+    /// Per row k of `R`: entries from `r_end[k]` on are zero (built with `R`).
+    r_end: Vec<usize>,
     rhs: Vec<f64>,
     /// The diagonal weights of `y` this solve.
     pw: Vec<f64>,
@@ -150,12 +181,19 @@ impl ActiveSetQp {
         self.warm.clear();
     }
 
-    /// Builds the reduced problem: `R`, the right-hand side and the constraint rows.
+    /// Builds the reduced problem: `R`, the right-hand side and the constraint rows. (This and
+    /// the other phases are kept out of line so that a profile shows what each costs.)
+    #[inline(never)]
     fn build(&mut self, p: &[f64], a: &[f64], b: &[f64]) -> Result<(), QpError> {
         let n = self.n;
         // Zero-weight kept slacks: their rows can always be met, so they are left out and the
         // slack gets a unit weight (its value is set afterwards).
-        for (k, &c) in self.y_cols.iter().enumerate() {
+        for (k, (&c, (pw, rk))) in self
+            .y_cols
+            .iter()
+            .zip(self.pw.iter_mut().zip(self.rh.chunks_exact_mut(n)))
+            .enumerate()
+        {
             let w = p[c];
             if !(w.is_finite() && w >= 0.0) {
                 return Err(QpError::Status(QpStatus::NumericalError));
@@ -165,9 +203,10 @@ impl ActiveSetQp {
             } else {
                 w
             };
-            self.pw[k] = w;
-            self.rh[k * n..(k + 1) * n].fill(0.0);
-            self.rh[k * n + k] = w.sqrt();
+            *pw = w;
+            rk.fill(0.0);
+            rk[k] = w.sqrt();
+            self.r_end[k] = k + 1;
         }
         self.rhs.fill(0.0);
         // Soft equality rows, rotated into R one by one.
@@ -187,48 +226,70 @@ impl ActiveSetQp {
             }
             let s = w.sqrt() / c.abs();
             self.row.fill(0.0);
-            self.scatter_row(q, a, s);
+            for &(yi, k) in &self.row_entries[self.row_ptr[q]..self.row_ptr[q + 1]] {
+                self.row[yi] += s * a[k];
+            }
             let mut t = s * b[q];
-            // Row k of R against the row's tail, as slices: no index checks in the sweep.
-            for (k, (rk, dk)) in self
-                .rh
-                .chunks_exact_mut(n)
-                .zip(self.rhs.iter_mut())
-                .enumerate()
-            {
+            // The row is zero before its first structural column and from `end` on; row k of
+            // R is zero from `r_end[k]` on. A rotation fills both up to the larger end, so the
+            // sweep touches only what can be nonzero (the skipped entries would stay +0).
+            let (first, mut end) = self.row_span[q];
+            for k in first..n {
+                if k >= end {
+                    break;
+                }
                 let (head, tail) = self.row.split_at_mut(k + 1);
                 let mk = head[k];
                 if mk == 0.0 {
                     continue;
                 }
+                let rk = &mut self.rh[k * n..(k + 1) * n];
                 let rkk = rk[k];
                 let h = rkk.hypot(mk);
                 let (cs, sn) = (rkk / h, mk / h);
                 rk[k] = h;
                 head[k] = 0.0;
-                for (r, m) in rk[k + 1..].iter_mut().zip(tail.iter_mut()) {
+                end = end.max(self.r_end[k]);
+                self.r_end[k] = end;
+                for (r, m) in rk[k + 1..end].iter_mut().zip(&mut tail[..end - k - 1]) {
                     let (rv, mv) = (*r, *m);
                     *r = cs * rv + sn * mv;
                     *m = cs * mv - sn * rv;
                 }
+                let dk = &mut self.rhs[k];
                 let d = *dk;
                 *dk = cs * d + sn * t;
                 t = cs * t - sn * d;
             }
         }
-        // Constraint rows in G–I form, normalized.
-        for ci in 0..self.con_rows.len() {
+        // Constraint rows in G–I form, normalized, written straight into `cn` (a skipped
+        // row's entries are never read).
+        for (ci, ((cn, (kind, cnorm)), cb)) in self
+            .cn
+            .chunks_exact_mut(n)
+            .zip(self.ckind.iter_mut().zip(self.cnorm.iter_mut()))
+            .zip(self.cb.iter_mut())
+            .enumerate()
+        {
             let q = self.con_rows[ci];
-            self.row.fill(0.0);
+            cn.fill(0.0);
             let equality = q < self.n_eq;
             let sign = if equality { 1.0 } else { -1.0 };
-            let frees_slack = self.scatter_con(q, a, p);
-            let nrm = self.row.iter().map(|v| v * v).sum::<f64>().sqrt();
+            // A kept slack of zero weight makes the row always satisfiable.
+            let mut frees_slack = false;
+            for &(yi, k) in &self.row_entries[self.row_ptr[q]..self.row_ptr[q + 1]] {
+                cn[yi] += a[k];
+                let c = self.y_cols[yi];
+                if self.kept_slack[c] && p[c] == 0.0 && a[k] != 0.0 {
+                    frees_slack = true;
+                }
+            }
+            let nrm = cn.iter().map(|v| v * v).sum::<f64>().sqrt();
             let bq = b[q];
             if bq.is_nan() {
                 return Err(QpError::Status(QpStatus::NumericalError));
             }
-            let kind = if frees_slack || (!equality && bq == f64::INFINITY) {
+            *kind = if frees_slack || (!equality && bq == f64::INFINITY) {
                 RowKind::Skipped
             } else if nrm == 0.0 {
                 // 0 = b or 0 ≤ b: holds or is infeasible on its own.
@@ -248,43 +309,18 @@ impl ActiveSetQp {
             } else {
                 RowKind::Inequality
             };
-            self.ckind[ci] = kind;
-            self.cnorm[ci] = nrm;
-            if kind != RowKind::Skipped {
+            *cnorm = nrm;
+            if *kind != RowKind::Skipped {
                 let f = sign / nrm;
-                for k in 0..n {
-                    self.cn[ci * n + k] = f * self.row[k];
-                }
-                self.cb[ci] = f * bq;
+                cn.iter_mut().for_each(|v| *v *= f);
+                *cb = f * bq;
             }
         }
         Ok(())
     }
 
-    /// Adds `scale ×` the `y` part of row `q` of `A` into `self.row`.
-    fn scatter_row(&mut self, q: usize, a: &[f64], scale: f64) {
-        for e in self.row_ptr[q]..self.row_ptr[q + 1] {
-            let (yi, k) = self.row_entries[e];
-            self.row[yi] += scale * a[k];
-        }
-    }
-
-    /// Writes the `y` part of constraint row `q` into `self.row`; returns whether the row
-    /// holds a kept slack of zero weight (which makes it always satisfiable).
-    fn scatter_con(&mut self, q: usize, a: &[f64], p: &[f64]) -> bool {
-        let mut frees = false;
-        for e in self.row_ptr[q]..self.row_ptr[q + 1] {
-            let (yi, k) = self.row_entries[e];
-            self.row[yi] += a[k];
-            let c = self.y_cols[yi];
-            if self.kept_slack[c] && p[c] == 0.0 && a[k] != 0.0 {
-                frees = true;
-            }
-        }
-        frees
-    }
-
     /// `J = R⁻¹` and the unconstrained minimizer `x0 = R⁻¹ rhs`. Fails if `R` is singular.
+    #[inline(never)]
     fn factor(&mut self) -> Result<(), QpError> {
         let n = self.n;
         let max_diag = (0..n).map(|k| self.rh[k * n + k]).fold(0.0f64, f64::max);
@@ -294,66 +330,74 @@ impl ActiveSetQp {
                 return Err(QpError::Status(QpStatus::NumericalError));
             }
         }
-        // Column jc of R⁻¹ solves R v = e_jc; v is zero below jc.
+        // Column jc of R⁻¹ solves R v = e_jc; v is zero below jc. Row i of R is zero from
+        // `r_end[i]` on: the skipped products are +0 and `s` starts at +0, so leaving them
+        // out changes no bit.
         self.j.fill(0.0);
-        for jc in 0..n {
+        for (jc, col) in self.j.chunks_exact_mut(n).enumerate() {
             for i in (0..=jc).rev() {
+                let ri = &self.rh[i * n..(i + 1) * n];
+                let end = self.r_end[i].min(jc + 1).max(i + 1);
                 let mut s = if i == jc { 1.0 } else { 0.0 };
-                for k in i + 1..=jc {
-                    s -= self.rh[i * n + k] * self.j[jc * n + k];
+                for (r, v) in ri[i + 1..end].iter().zip(&col[i + 1..end]) {
+                    s -= r * v;
                 }
-                self.j[jc * n + i] = s / self.rh[i * n + i];
+                col[i] = s / ri[i];
             }
         }
-        for i in 0..n {
+        for (i, x) in self.x0.iter_mut().enumerate() {
             let mut s = 0.0;
-            for k in i..n {
-                s += self.j[k * n + i] * self.rhs[k];
+            for (col, r) in self.j.chunks_exact(n).zip(&self.rhs).skip(i) {
+                s += col[i] * r;
             }
-            self.x0[i] = s;
+            *x = s;
         }
         Ok(())
     }
 
-    /// `d = Jᵀ n_c`, then `z = J₂ d₂` (the primal step direction) and `r = R⁻¹ d₁` (the dual
-    /// one). Returns `(‖d₂‖, ‖d‖)`.
-    fn directions(&mut self, c: usize) -> (f64, f64) {
+    /// `d = Jᵀ n_c`. Returns `(‖d₂‖, ‖d‖)`, `d₂ = d[iq..]` (the part of `n_c` outside the
+    /// active normals' span, in `H`'s metric).
+    fn project(&mut self, c: usize) -> (f64, f64) {
         let n = self.n;
         let iq = self.iq;
         let nc = &self.cn[c * n..(c + 1) * n];
         let mut full = 0.0;
         let mut tail = 0.0;
-        for k in 0..n {
-            let col = &self.j[k * n..(k + 1) * n];
+        for (k, (dk, col)) in self.d.iter_mut().zip(self.j.chunks_exact(n)).enumerate() {
             let s: f64 = col.iter().zip(nc).map(|(a, b)| a * b).sum();
-            self.d[k] = s;
+            *dk = s;
             full += s * s;
             if k >= iq {
                 tail += s * s;
             }
         }
-        self.z.fill(0.0);
-        for k in iq..n {
-            let dk = self.d[k];
-            if dk != 0.0 {
-                for i in 0..n {
-                    self.z[i] += dk * self.j[k * n + i];
-                }
-            }
-        }
-        for i in (0..iq).rev() {
-            let mut s = self.d[i];
-            for k in i + 1..iq {
-                s -= self.ra[i * n + k] * self.r[k];
-            }
-            self.r[i] = s / self.ra[i * n + i];
-        }
         (tail.sqrt(), full.sqrt())
     }
 
-    /// Adds constraint `c` to the active set, with `d = Jᵀ n_c` from [`Self::directions`]:
+    /// `d = Jᵀ n_c`, then `z = J₂ d₂` (the primal step direction) and `r = R⁻¹ d₁` (the dual
+    /// one). Returns `(‖d₂‖, ‖d‖)`.
+    #[inline(never)]
+    fn directions(&mut self, c: usize) -> (f64, f64) {
+        let n = self.n;
+        let iq = self.iq;
+        let norms = self.project(c);
+        self.z.fill(0.0);
+        for (&dk, col) in self.d[iq..].iter().zip(self.j.chunks_exact(n).skip(iq)) {
+            if dk != 0.0 {
+                for (z, jv) in self.z.iter_mut().zip(col) {
+                    *z += dk * jv;
+                }
+            }
+        }
+        self.r[..iq].copy_from_slice(&self.d[..iq]);
+        back_substitute(&self.ra, n, &mut self.r[..iq]);
+        norms
+    }
+
+    /// Adds constraint `c` to the active set, with `d = Jᵀ n_c` from [`Self::project`]:
     /// Givens rotations zero `d[iq+1..]`, applied to `J`'s columns; `d[..=iq]` becomes the new
     /// column of the active set's `R`.
+    #[inline(never)]
     fn add(&mut self, c: usize) {
         let n = self.n;
         let iq = self.iq;
@@ -375,18 +419,14 @@ impl ActiveSetQp {
             let xny = ss / (1.0 + cc);
             let (lo, hi) = self.j.split_at_mut(jj * n);
             let a_col = &mut lo[(jj - 1) * n..];
-            let b_col = &mut hi[..n];
-            for k in 0..n {
-                let (t1, t2) = (a_col[k], b_col[k]);
-                a_col[k] = t1 * cc + t2 * ss;
-                b_col[k] = xny * (t1 + a_col[k]) - t2;
+            for (a, b) in a_col.iter_mut().zip(&mut hi[..n]) {
+                let (t1, t2) = (*a, *b);
+                *a = t1 * cc + t2 * ss;
+                *b = xny * (t1 + *a) - t2;
             }
         }
-        for i in 0..=iq {
-            self.ra[i * n + iq] = self.d[i];
-        }
-        for i in iq + 1..n {
-            self.ra[i * n + iq] = 0.0;
+        for (i, row) in self.ra.chunks_exact_mut(n).enumerate() {
+            row[iq] = if i <= iq { self.d[i] } else { 0.0 };
         }
         self.r_norm = self.r_norm.max(self.d[iq].abs());
         self.active[iq] = c;
@@ -396,6 +436,7 @@ impl ActiveSetQp {
 
     /// Removes the active constraint at position `pos` (its multiplier goes with it) and
     /// restores the triangular factor with Givens rotations, applied to `J` as well.
+    #[inline(never)]
     fn drop_at(&mut self, pos: usize) {
         let n = self.n;
         let iq = self.iq;
@@ -446,32 +487,23 @@ impl ActiveSetQp {
 
     /// The minimizer over the active constraints as equalities and its multipliers:
     /// `v = R⁻ᵀ (b_A − Nᵀ x0)`, `y = x0 + J₁ v`, `u = R⁻¹ v`.
+    #[inline(never)]
     fn recompute(&mut self) {
         let n = self.n;
         let iq = self.iq;
-        for i in 0..iq {
-            let c = self.active[i];
+        for (v, &c) in self.v.iter_mut().zip(&self.active[..iq]) {
             let nc = &self.cn[c * n..(c + 1) * n];
-            let mut s = self.cb[c] - nc.iter().zip(&self.x0).map(|(a, b)| a * b).sum::<f64>();
-            for k in 0..i {
-                s -= self.ra[k * n + i] * self.v[k];
-            }
-            self.v[i] = s / self.ra[i * n + i];
+            *v = self.cb[c] - nc.iter().zip(&self.x0).map(|(a, b)| a * b).sum::<f64>();
         }
+        forward_substitute_t(&self.ra, n, &mut self.v[..iq]);
         self.y.copy_from_slice(&self.x0);
-        for k in 0..iq {
-            let vk = self.v[k];
-            for i in 0..n {
-                self.y[i] += vk * self.j[k * n + i];
+        for (&vk, col) in self.v[..iq].iter().zip(self.j.chunks_exact(n)) {
+            for (y, jv) in self.y.iter_mut().zip(col) {
+                *y += vk * jv;
             }
         }
-        for i in (0..iq).rev() {
-            let mut s = self.v[i];
-            for k in i + 1..iq {
-                s -= self.ra[i * n + k] * self.u[k];
-            }
-            self.u[i] = s / self.ra[i * n + i];
-        }
+        self.u[..iq].copy_from_slice(&self.v[..iq]);
+        back_substitute(&self.ra, n, &mut self.u[..iq]);
     }
 
     /// `n_cᵀ y − b_c`.
@@ -496,6 +528,7 @@ impl ActiveSetQp {
 
     /// The dual method from the current state (an S-pair: `y` minimizes over the active set
     /// with non-negative inequality multipliers).
+    #[inline(never)]
     fn iterate(&mut self) -> Result<(), QpError> {
         let m = self.con_rows.len();
         loop {
@@ -552,11 +585,11 @@ impl ActiveSetQp {
                     continue;
                 }
                 let t = t1.min(t2);
-                for i in 0..self.n {
-                    self.y[i] += t * self.z[i];
+                for (y, z) in self.y.iter_mut().zip(&self.z) {
+                    *y += t * z;
                 }
-                for k in 0..self.iq {
-                    self.u[k] -= t * self.r[k];
+                for (u, r) in self.u[..self.iq].iter_mut().zip(&self.r) {
+                    *u -= t * r;
                 }
                 u_p += t;
                 if t2 <= t1 {
@@ -569,6 +602,7 @@ impl ActiveSetQp {
         }
     }
 
+    #[inline(never)]
     fn solve_reduced(&mut self, p: &[f64], a: &[f64], b: &[f64]) -> Result<(), QpError> {
         self.iterations = 0;
         self.build(p, a, b)?;
@@ -584,7 +618,8 @@ impl ActiveSetQp {
             if self.ckind[c] != RowKind::Equality {
                 continue;
             }
-            let (tail, full) = self.directions(c);
+            // Only `d` is needed to add it (`z` and `r` are for the dual steps).
+            let (tail, full) = self.project(c);
             if tail <= DEP_TOL * full || self.iq == self.n {
                 skipped_equality = true;
                 continue;
@@ -614,7 +649,7 @@ impl ActiveSetQp {
             if self.iq == self.n {
                 break;
             }
-            let (tail, full) = self.directions(c);
+            let (tail, full) = self.project(c);
             if tail <= DEP_TOL * full {
                 continue;
             }
@@ -649,11 +684,12 @@ impl ActiveSetQp {
     /// primal one `r_p = b_A − Nᵀ y` directly; with `t = Jᵀ r_d` and `v = R⁻ᵀ r_p` the
     /// correction of the equality-constrained problem is `δy = J₁ v − J₂ t₂`,
     /// `δu = R⁻¹ (v + t₁)` (since `Jᵀ N = [R; 0]` and `Lᵀ J = Q`).
+    #[inline(never)]
     fn refine(&mut self, p: &[f64], a: &[f64], b: &[f64]) {
         let n = self.n;
         let iq = self.iq;
-        for k in 0..n {
-            self.res[k] = self.pw[k] * self.y[k];
+        for ((r, w), y) in self.res.iter_mut().zip(&self.pw).zip(&self.y) {
+            *r = w * y;
         }
         for si in 0..self.soft_rows.len() {
             let q = self.soft_rows[si];
@@ -665,51 +701,42 @@ impl ActiveSetQp {
                 continue;
             }
             let f = w / (c * c) * (self.row_dot_y(q, a) - b[q]);
-            for e in self.row_ptr[q]..self.row_ptr[q + 1] {
-                let (yi, k) = self.row_entries[e];
+            for &(yi, k) in &self.row_entries[self.row_ptr[q]..self.row_ptr[q + 1]] {
                 self.res[yi] += f * a[k];
             }
         }
-        for k in 0..iq {
-            let c = self.active[k];
-            let uk = self.u[k];
-            for i in 0..n {
-                self.res[i] -= uk * self.cn[c * n + i];
+        for (&c, &uk) in self.active[..iq].iter().zip(&self.u) {
+            for (r, nc) in self.res.iter_mut().zip(&self.cn[c * n..(c + 1) * n]) {
+                *r -= uk * nc;
             }
         }
         // t = Jᵀ r_d into d; v = R⁻ᵀ r_p.
-        for k in 0..n {
-            let col = &self.j[k * n..(k + 1) * n];
-            self.d[k] = col.iter().zip(&self.res).map(|(x, y)| x * y).sum();
+        for (dk, col) in self.d.iter_mut().zip(self.j.chunks_exact(n)) {
+            *dk = col.iter().zip(&self.res).map(|(x, y)| x * y).sum();
         }
         for i in 0..iq {
-            let mut s = -self.slack(self.active[i]);
-            for k in 0..i {
-                s -= self.ra[k * n + i] * self.v[k];
-            }
-            self.v[i] = s / self.ra[i * n + i];
+            self.v[i] = -self.slack(self.active[i]);
         }
-        for k in 0..n {
+        forward_substitute_t(&self.ra, n, &mut self.v[..iq]);
+        for (k, col) in self.j.chunks_exact(n).enumerate() {
             let coef = if k < iq { self.v[k] } else { -self.d[k] };
             if coef != 0.0 {
-                for i in 0..n {
-                    self.y[i] += coef * self.j[k * n + i];
+                for (y, jv) in self.y.iter_mut().zip(col) {
+                    *y += coef * jv;
                 }
             }
         }
-        for i in (0..iq).rev() {
-            let mut s = self.v[i] + self.d[i];
-            for k in i + 1..iq {
-                s -= self.ra[i * n + k] * self.r[k];
-            }
-            self.r[i] = s / self.ra[i * n + i];
+        for ((r, v), d) in self.r[..iq].iter_mut().zip(&self.v).zip(&self.d) {
+            *r = v + d;
         }
-        for k in 0..iq {
-            self.u[k] += self.r[k];
+        back_substitute(&self.ra, n, &mut self.r[..iq]);
+        for (u, r) in self.u[..iq].iter_mut().zip(&self.r) {
+            *u += r;
         }
     }
 
     /// Writes the full `x` and the multipliers `z` (`P x + Aᵀ z = 0`) from `y` and `u`.
+    #[inline(never)]
     fn expand(&mut self, p: &[f64], a: &[f64], b: &[f64]) -> Result<(), QpError> {
         for (k, &c) in self.y_cols.iter().enumerate() {
             self.x[c] = self.y[k];
@@ -765,8 +792,7 @@ impl ActiveSetQp {
     /// `a_q · x` over the kept columns (the current `y`).
     fn row_dot_y(&self, q: usize, a: &[f64]) -> f64 {
         let mut s = 0.0;
-        for e in self.row_ptr[q]..self.row_ptr[q + 1] {
-            let (yi, k) = self.row_entries[e];
+        for &(yi, k) in &self.row_entries[self.row_ptr[q]..self.row_ptr[q + 1]] {
             s += a[k] * self.y[yi];
         }
         s
@@ -826,7 +852,11 @@ impl QpBackend for ActiveSetQp {
         }
         let mut row_ptr = vec![0];
         let mut row_entries = Vec::new();
+        let mut row_span = Vec::with_capacity(rows);
         for r in by_row {
+            let first = r.iter().map(|e| e.0).min();
+            let last = r.iter().map(|e| e.0).max();
+            row_span.push(first.zip(last).map_or((0, 0), |(f, l)| (f, l + 1)));
             row_entries.extend(r);
             row_ptr.push(row_entries.len());
         }
@@ -847,6 +877,7 @@ impl QpBackend for ActiveSetQp {
             row_slack,
             row_ptr,
             row_entries,
+            row_span,
             kept_slack,
             y_cols,
             soft_rows,
@@ -860,6 +891,7 @@ impl QpBackend for ActiveSetQp {
             ckind: vec![RowKind::Skipped; m],
             row: vec![0.0; n],
             rh: vec![0.0; n * n],
+            r_end: vec![0; n],
             rhs: vec![0.0; n],
             pw: vec![0.0; n],
             res: vec![0.0; n],
