@@ -160,17 +160,13 @@ impl MotionLimits {
         })
     }
 
-    /// Narrows `v` (the sources' interval of `var`) by the position, braking and acceleration
-    /// rows, by the priority rule of the module documentation. Never empty if `v` is not.
-    fn narrow(
-        &self,
-        var: VarId,
-        v: (f64, f64),
-        state: &MotionState<'_>,
-        with_acceleration: bool,
-    ) -> (f64, f64) {
+    /// Narrows `v` (the sources' interval of `var`) by the position and braking rows, then by
+    /// the acceleration rows, by the priority rule of the module documentation: returns the
+    /// interval without and with the acceleration rows (one pass for both). Never empty if `v`
+    /// is not.
+    fn narrow(&self, var: VarId, v: (f64, f64), state: &MotionState<'_>) -> [(f64, f64); 2] {
         let Some(j) = self.joints.get(var.index()).and_then(Option::as_ref) else {
-            return v;
+            return [v, v];
         };
         let mut b = v;
         if let Some((lo, hi)) = j.position {
@@ -193,12 +189,13 @@ impl MotionLimits {
             }
             b = intersect_or_nearest(b, (pl, pu));
         }
-        if let Some(a) = j.acceleration.filter(|_| with_acceleration) {
+        let mut with_acceleration = b;
+        if let Some(a) = j.acceleration {
             let prev = state.previous[var.index()];
             let step = a * state.dt;
-            b = intersect_or_nearest((prev - step, prev + step), b);
+            with_acceleration = intersect_or_nearest((prev - step, prev + step), b);
         }
-        b
+        [b, with_acceleration]
     }
 }
 
@@ -438,8 +435,8 @@ impl BoxRows {
                     upper: hi,
                 });
             }
-            self.unlimited[k] = self.motion.narrow(r.var, (lo, hi), state, false);
-            let (lo, hi) = self.motion.narrow(r.var, (lo, hi), state, true);
+            let [unlimited, (lo, hi)] = self.motion.narrow(r.var, (lo, hi), state);
+            self.unlimited[k] = unlimited;
             self.enforced[k] = (lo, hi);
             r.write(lo, hi, b);
         }

@@ -45,6 +45,24 @@
 
 use super::{QpBackend, QpError, QpStatus, QpStructure, SolverSettings};
 
+/// Below this, `a² + b²` may have lost precision to underflow (its squares' absolute error,
+/// 2⁻¹⁰⁷⁵ at most, is then no longer far below an ulp of the sum).
+const GIVENS_TINY: f64 = 1e-300;
+
+/// `√(a² + b²)`, the length a Givens rotation of `(a, b)` leaves: the plain formula where the
+/// squares can neither overflow nor underflow, `hypot` only outside that range. This is what
+/// LAPACK's `dlartg` does (E. Anderson, "Algorithm 978: Safe scaling in the Level 1 BLAS",
+/// ACM TOMS 44(1), 2017); the plain formula is within 1.5 ulp, and costs a tenth of `hypot`.
+#[inline]
+fn givens_norm(a: f64, b: f64) -> f64 {
+    let s = a * a + b * b;
+    if (GIVENS_TINY..=f64::MAX).contains(&s) {
+        s.sqrt()
+    } else {
+        a.hypot(b)
+    }
+}
+
 /// `x ← R⁻¹ x` by back substitution, `R` the leading `x.len()` square of the upper triangular
 /// row-major `ra` (row length `n`).
 fn back_substitute(ra: &[f64], n: usize, x: &mut [f64]) {
@@ -186,6 +204,10 @@ impl ActiveSetQp {
     #[inline(never)]
     fn build(&mut self, p: &[f64], a: &[f64], b: &[f64]) -> Result<(), QpError> {
         let n = self.n;
+        // One fill each (not one per row: a short fill is a call to `memset`). The sweep
+        // leaves `row` all zero after each soft row, so it is cleared once per build.
+        self.rh.fill(0.0);
+        self.row.fill(0.0);
         // Zero-weight kept slacks: their rows can always be met, so they are left out and the
         // slack gets a unit weight (its value is set afterwards).
         for (k, (&c, (pw, rk))) in self
@@ -204,7 +226,6 @@ impl ActiveSetQp {
                 w
             };
             *pw = w;
-            rk.fill(0.0);
             rk[k] = w.sqrt();
             self.r_end[k] = k + 1;
         }
@@ -225,7 +246,6 @@ impl ActiveSetQp {
                 return Err(QpError::Status(QpStatus::NumericalError));
             }
             let s = w.sqrt() / c.abs();
-            self.row.fill(0.0);
             for &(yi, k) in &self.row_entries[self.row_ptr[q]..self.row_ptr[q + 1]] {
                 self.row[yi] += s * a[k];
             }
@@ -241,11 +261,13 @@ impl ActiveSetQp {
                 let (head, tail) = self.row.split_at_mut(k + 1);
                 let mk = head[k];
                 if mk == 0.0 {
+                    // (a −0 would survive into the next row's scatter)
+                    head[k] = 0.0;
                     continue;
                 }
                 let rk = &mut self.rh[k * n..(k + 1) * n];
                 let rkk = rk[k];
-                let h = rkk.hypot(mk);
+                let h = givens_norm(rkk, mk);
                 let (cs, sn) = (rkk / h, mk / h);
                 rk[k] = h;
                 head[k] = 0.0;
@@ -262,8 +284,15 @@ impl ActiveSetQp {
                 t = cs * t - sn * d;
             }
         }
-        // Constraint rows in G–I form, normalized, written straight into `cn` (a skipped
-        // row's entries are never read).
+        self.build_constraints(p, a, b)
+    }
+
+    /// The constraint rows in G–I form, normalized, written straight into `cn` (a skipped
+    /// row's entries are never read).
+    #[inline(never)]
+    fn build_constraints(&mut self, p: &[f64], a: &[f64], b: &[f64]) -> Result<(), QpError> {
+        let n = self.n;
+        self.cn.fill(0.0);
         for (ci, ((cn, (kind, cnorm)), cb)) in self
             .cn
             .chunks_exact_mut(n)
@@ -272,7 +301,6 @@ impl ActiveSetQp {
             .enumerate()
         {
             let q = self.con_rows[ci];
-            cn.fill(0.0);
             let equality = q < self.n_eq;
             let sign = if equality { 1.0 } else { -1.0 };
             // A kept slack of zero weight makes the row always satisfiable.
@@ -331,26 +359,23 @@ impl ActiveSetQp {
             }
         }
         // Column jc of R⁻¹ solves R v = e_jc; v is zero below jc. Row i of R is zero from
-        // `r_end[i]` on: the skipped products are +0 and `s` starts at +0, so leaving them
-        // out changes no bit.
+        // `r_end[i]` on, so the products left out are +0 (a diagonal R costs n divisions).
         self.j.fill(0.0);
-        for (jc, col) in self.j.chunks_exact_mut(n).enumerate() {
+        for jc in 0..n {
             for i in (0..=jc).rev() {
-                let ri = &self.rh[i * n..(i + 1) * n];
-                let end = self.r_end[i].min(jc + 1).max(i + 1);
                 let mut s = if i == jc { 1.0 } else { 0.0 };
-                for (r, v) in ri[i + 1..end].iter().zip(&col[i + 1..end]) {
-                    s -= r * v;
+                for k in i + 1..self.r_end[i].min(jc + 1) {
+                    s -= self.rh[i * n + k] * self.j[jc * n + k];
                 }
-                col[i] = s / ri[i];
+                self.j[jc * n + i] = s / self.rh[i * n + i];
             }
         }
-        for (i, x) in self.x0.iter_mut().enumerate() {
+        for i in 0..n {
             let mut s = 0.0;
-            for (col, r) in self.j.chunks_exact(n).zip(&self.rhs).skip(i) {
-                s += col[i] * r;
+            for k in i..n {
+                s += self.j[k * n + i] * self.rhs[k];
             }
-            *x = s;
+            self.x0[i] = s;
         }
         Ok(())
     }
@@ -403,7 +428,7 @@ impl ActiveSetQp {
         let iq = self.iq;
         for jj in (iq + 1..n).rev() {
             let (cc0, ss0) = (self.d[jj - 1], self.d[jj]);
-            let h = cc0.hypot(ss0);
+            let h = givens_norm(cc0, ss0);
             if h == 0.0 {
                 continue;
             }
@@ -455,7 +480,7 @@ impl ActiveSetQp {
         let iq = self.iq;
         for jj in pos..iq {
             let (cc0, ss0) = (self.ra[jj * n + jj], self.ra[(jj + 1) * n + jj]);
-            let h = cc0.hypot(ss0);
+            let h = givens_norm(cc0, ss0);
             if h == 0.0 {
                 continue;
             }
@@ -790,10 +815,17 @@ impl ActiveSetQp {
     }
 
     /// `a_q · x` over the kept columns (the current `y`).
+    #[allow(unsafe_code)]
     fn row_dot_y(&self, q: usize, a: &[f64]) -> f64 {
+        debug_assert_eq!(a.len(), self.rowval.len());
+        debug_assert_eq!(self.y.len(), self.n);
         let mut s = 0.0;
         for &(yi, k) in &self.row_entries[self.row_ptr[q]..self.row_ptr[q + 1]] {
-            s += a[k] * self.y[yi];
+            debug_assert!(k < a.len() && yi < self.y.len());
+            // SAFETY: every `(yi, k)` of `row_entries` was made in `new` from an entry
+            // `k < nnz` of the structure in a kept column `yi < n`; `solve` has checked that
+            // `a.len() == nnz`, and `y` has length `n`.
+            s += unsafe { a.get_unchecked(k) * self.y.get_unchecked(yi) };
         }
         s
     }
@@ -860,7 +892,11 @@ impl QpBackend for ActiveSetQp {
             row_entries.extend(r);
             row_ptr.push(row_entries.len());
         }
-        let soft_rows: Vec<usize> = (0..rows).filter(|q| row_slack[*q].is_some()).collect();
+        // Rows with fewer kept columns are rotated into R first: a row of one column (a
+        // posture or joint row) then meets a diagonal R and fills nothing, where after a
+        // dense row it would take a rotation per column from its own on.
+        let mut soft_rows: Vec<usize> = (0..rows).filter(|q| row_slack[*q].is_some()).collect();
+        soft_rows.sort_by_key(|&q| row_ptr[q + 1] - row_ptr[q]);
         let con_rows: Vec<usize> = (0..rows).filter(|q| row_slack[*q].is_none()).collect();
         let mut con_of_row = vec![usize::MAX; rows];
         for (i, &q) in con_rows.iter().enumerate() {
