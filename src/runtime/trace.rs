@@ -266,17 +266,229 @@ pub fn format_number(x: f64) -> String {
 
 /// Append one number as [`format_number`] writes it, without a temporary string (the trace
 /// writes tens of thousands of cells a second).
+///
+/// The format is Rust's: `{}` (plain decimals) for `1e-5 ≤ |x| < 1e15`, `{:e}` (`1.5e-7`)
+/// outside, both with the shortest digits that read back to the same `f64`. The digits come
+/// from `zmij` (Schubfach, the shortest round-trip digits as the standard library's), about ten
+/// times faster than `write!`; they are laid out here in the standard library's form, so the
+/// output is byte for byte `format!("{x}")` / `format!("{x:e}")`.
 pub fn push_number(out: &mut String, x: f64) {
-    use std::fmt::Write as _;
-    // Writing into a String cannot fail.
-    if !x.is_finite() {
-    } else if x == 0.0 {
-        out.push('0');
-    } else if (1e-5..1e15).contains(&x.abs()) {
-        let _ = write!(out, "{x}");
-    } else {
-        let _ = write!(out, "{x:e}");
+    let mut o = Out {
+        bytes: [0; 48],
+        len: 0,
+    };
+    lay_out_number(x, &mut o);
+    // ASCII by construction, so this never fails.
+    if let Ok(text) = std::str::from_utf8(o.text()) {
+        out.push_str(text);
     }
+}
+
+/// [`push_number`] onto bytes (the CSV rows are written as bytes: no UTF-8 check per cell).
+fn push_number_bytes(out: &mut Vec<u8>, x: f64) {
+    let mut o = Out {
+        bytes: [0; 48],
+        len: 0,
+    };
+    lay_out_number(x, &mut o);
+    out.extend_from_slice(o.text());
+}
+
+/// Writes the text of `x` (see [`push_number`]) into `o`.
+fn lay_out_number(x: f64, o: &mut Out) {
+    if !x.is_finite() {
+        return;
+    }
+    if x == 0.0 {
+        o.put(b"0");
+        return;
+    }
+    if has_short_decimal_near(x) {
+        // A tie between two shortest candidates, or a candidate on the edge of the rounding
+        // interval, can only arise here; zmij and the standard library may break those
+        // differently, so these (rare) numbers take the standard library's path.
+        use std::io::Write as _;
+        let mut cursor = std::io::Cursor::new(&mut o.bytes[..]);
+        let _ = if (1e-5..1e15).contains(&x.abs()) {
+            write!(cursor, "{x}")
+        } else {
+            write!(cursor, "{x:e}")
+        };
+        o.len = cursor.position() as usize;
+        return;
+    }
+    let mut buffer = zmij::Buffer::new();
+    let text = buffer.format_finite(x).as_bytes();
+    let (negative, text) = match text.split_first() {
+        Some((b'-', rest)) => (true, rest),
+        _ => (false, text),
+    };
+    // zmij writes `d.ddd`, `ddd.d`, `0.000ddd` or `d.ddde±XX`: take the digits and the decimal
+    // exponent `point` with x = 0.d₁d₂… × 10^point.
+    let (mantissa, exponent) = match text.iter().position(|&c| c == b'e') {
+        Some(i) => (&text[..i], parse_exponent(&text[i + 1..])),
+        None => (text, 0),
+    };
+    let mut digits = [0u8; 32];
+    let mut len = 0;
+    let mut before_point = None;
+    for &c in mantissa {
+        if c == b'.' {
+            before_point = Some(len);
+        } else if len < digits.len() {
+            digits[len] = c;
+            len += 1;
+        }
+    }
+    let mut point = before_point.unwrap_or(len) as i32 + exponent;
+    let leading = digits[..len].iter().take_while(|&&c| c == b'0').count();
+    point -= leading as i32;
+    let digits = &digits[leading..len];
+    let trailing = digits.iter().rev().take_while(|&&c| c == b'0').count();
+    let digits = &digits[..digits.len() - trailing];
+    if negative {
+        o.put(b"-");
+    }
+    if (1e-5..1e15).contains(&x.abs()) {
+        let nd = digits.len() as i32;
+        if point <= 0 {
+            o.put(b"0.");
+            o.zeros(-point);
+            o.put(digits);
+        } else if point >= nd {
+            o.put(digits);
+            o.zeros(point - nd);
+        } else {
+            o.put(&digits[..point as usize]);
+            o.put(b".");
+            o.put(&digits[point as usize..]);
+        }
+    } else {
+        o.put(&digits[..1]);
+        if digits.len() > 1 {
+            o.put(b".");
+            o.put(&digits[1..]);
+        }
+        o.put(b"e");
+        let e = point - 1;
+        if e < 0 {
+            o.put(b"-");
+        }
+        let mut buf = [0u8; 4];
+        let mut k = buf.len();
+        let mut m = e.unsigned_abs();
+        loop {
+            k -= 1;
+            buf[k] = b'0' + (m % 10) as u8;
+            m /= 10;
+            if m == 0 {
+                break;
+            }
+        }
+        o.put(&buf[k..]);
+    }
+}
+
+/// A number's text being laid out in a stack buffer, to be appended at once (at most 25
+/// bytes: 17 digits, a sign, a point and `0.0000` or an exponent).
+struct Out {
+    bytes: [u8; 48],
+    len: usize,
+}
+
+impl Out {
+    fn text(&self) -> &[u8] {
+        &self.bytes[..self.len]
+    }
+
+    fn put(&mut self, s: &[u8]) {
+        let end = (self.len + s.len()).min(self.bytes.len());
+        self.bytes[self.len..end].copy_from_slice(&s[..end - self.len]);
+        self.len = end;
+    }
+
+    fn zeros(&mut self, n: i32) {
+        let end = (self.len + n.max(0) as usize).min(self.bytes.len());
+        self.bytes[self.len..end].fill(b'0');
+        self.len = end;
+    }
+}
+
+/// Whether `x`, or a midpoint between `x` and a neighbouring `f64` (an end of the interval
+/// that reads back as `x`), is exactly a decimal of at most 18 significant digits.
+///
+/// Shortest round-trip algorithms agree on the digits (the shortest string that reads back,
+/// and of those the nearest to `x`) except where two candidates are equally near, or one lies
+/// exactly on an end of the interval. A tie between two n-digit candidates puts `x` exactly
+/// on the (n+1)-digit decimal between them, and an end of the interval is such a midpoint;
+/// n ≤ 17, so outside these values the digits are unique.
+fn has_short_decimal_near(x: f64) -> bool {
+    let bits = x.to_bits();
+    let raw_exp = ((bits >> 52) & 0x7ff) as i32;
+    let frac = bits & ((1u64 << 52) - 1);
+    // x = m · 2^e exactly.
+    let (m, e) = if raw_exp == 0 {
+        (frac, -1074)
+    } else {
+        (frac | (1u64 << 52), raw_exp - 1075)
+    };
+    if e < -2 {
+        // The midpoints (2m ± 1) · 2^(e−1) and (4m − 1) · 2^(e−2) have an odd part above
+        // 2^53 (or m is subnormal and e = −1074), times 5^(1−e) ≥ 5⁴: more than 18 digits.
+        // Only x itself can be short (the common case, checked without u128 work when not).
+        let tz = m.trailing_zeros() as i32;
+        let k = -(e + tz);
+        if k <= 0 {
+            // An integer below 2^50.
+            return true;
+        }
+        return k <= 25 && u128::from(m >> tz) * 5u128.pow(k as u32) < 1_000_000_000_000_000_000;
+    }
+    // x, the midpoints to either neighbour, and the nearer lower one at a power of two,
+    // all as M · 2^(e − 2).
+    let m4 = u128::from(m) << 2;
+    [m4 - 2, m4 - 1, m4, m4 + 2]
+        .into_iter()
+        .any(|mm| is_short_decimal(mm, e - 2))
+}
+
+/// Whether `mm · 2^e` (mm > 0) is a decimal of at most 18 significant digits.
+fn is_short_decimal(mut mm: u128, mut e: i32) -> bool {
+    const LIMIT: u128 = 1_000_000_000_000_000_000;
+    if mm == 0 {
+        return true;
+    }
+    let tz = mm.trailing_zeros();
+    mm >>= tz;
+    e += tz as i32;
+    if e < 0 {
+        // mm / 2^k = mm · 5^k / 10^k, and mm · 5^k is odd: no trailing zeros to drop.
+        let k = (-e) as u32;
+        if k > 27 {
+            return false;
+        }
+        mm.checked_mul(5u128.pow(k)).is_some_and(|v| v < LIMIT)
+    } else {
+        // An integer: its trailing zeros pair factors 5 of mm with the 2^e.
+        let mut twos = e as u32;
+        while twos > 0 && mm % 5 == 0 {
+            mm /= 5;
+            twos -= 1;
+        }
+        twos < 64 && mm.checked_mul(1u128 << twos).is_some_and(|v| v < LIMIT)
+    }
+}
+
+/// The exponent after zmij's `e`: an optional sign and decimal digits.
+fn parse_exponent(s: &[u8]) -> i32 {
+    let (sign, digits) = match s.split_first() {
+        Some((b'-', rest)) => (-1, rest),
+        Some((b'+', rest)) => (1, rest),
+        _ => (1, s),
+    };
+    sign * digits
+        .iter()
+        .fold(0i32, |acc, &c| acc * 10 + i32::from(c - b'0'))
 }
 
 /// Name of the trace column holding the active phase (tasks with phases only).
@@ -294,7 +506,7 @@ pub struct TraceWriter<W: Write> {
     format: TraceFormat,
     /// Whether the rows have a `phase` column (before `event`).
     phase_column: bool,
-    line: String,
+    /// The row being written (either format).
     bytes: Vec<u8>,
 }
 
@@ -380,7 +592,6 @@ impl<W: Write> TraceWriter<W> {
             columns: columns.len(),
             format,
             phase_column,
-            line,
             bytes,
         })
     }
@@ -431,30 +642,32 @@ impl<W: Write> TraceWriter<W> {
             self.out.write_all(&self.bytes)?;
             return Ok(());
         }
-        self.line.clear();
-        push_number(&mut self.line, time);
+        let line = &mut self.bytes;
+        line.clear();
+        push_number_bytes(line, time);
         for &c in cells {
-            self.line.push(',');
-            push_number(&mut self.line, c);
+            line.push(b',');
+            push_number_bytes(line, c);
         }
         if self.phase_column {
-            self.line.push(',');
+            line.push(b',');
             // Phase names are identifiers.
-            self.line.push_str(phase.unwrap_or(""));
+            line.extend_from_slice(phase.unwrap_or("").as_bytes());
         }
-        self.line.push(',');
+        line.push(b',');
         for (i, e) in events.iter().enumerate() {
             if i > 0 {
-                self.line.push(';');
+                line.push(b';');
             }
-            // Event names are identifiers; strip anything that could break the row anyway.
-            self.line.extend(
-                e.chars()
-                    .filter(|c| !matches!(c, ',' | ';' | '"' | '\n' | '\r')),
+            // Event names are identifiers; strip anything that could break the row anyway
+            // (ASCII bytes, so never part of a multi-byte character).
+            line.extend(
+                e.bytes()
+                    .filter(|c| !matches!(c, b',' | b';' | b'"' | b'\n' | b'\r')),
             );
         }
-        self.line.push('\n');
-        self.out.write_all(self.line.as_bytes())?;
+        line.push(b'\n');
+        self.out.write_all(line)?;
         Ok(())
     }
 
@@ -574,6 +787,91 @@ impl<W: Write> Observer for TraceRecorder<W> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The trace's number format as the standard library writes it (what `push_number` wrote
+    /// before it used zmij's digits).
+    fn std_format(x: f64) -> String {
+        if !x.is_finite() {
+            String::new()
+        } else if x == 0.0 {
+            "0".into()
+        } else if (1e-5..1e15).contains(&x.abs()) {
+            format!("{x}")
+        } else {
+            format!("{x:e}")
+        }
+    }
+
+    #[test]
+    fn numbers_are_written_byte_for_byte_as_the_standard_library_writes_them() {
+        let mut rng = crate::lfd::synth::Rng::new(12);
+        let mut values = vec![
+            0.0,
+            -0.0,
+            1.0,
+            -1.0,
+            0.1,
+            1.0 / 3.0,
+            1e-5,
+            1e15,
+            1e300,
+            -1e-300,
+            1e-300,
+            f64::MIN_POSITIVE,
+            5e-324,
+            -5e-324,
+            f64::MAX,
+            f64::MIN,
+            f64::EPSILON,
+            9007199254740993.0,
+            123456789012345.0,
+            999999999999999.9,
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+        ];
+        // Both ends of the plain range, one ulp either side.
+        for b in [1e-5f64, 1e15] {
+            for k in 1..4u64 {
+                values.push(f64::from_bits(b.to_bits() + k));
+                values.push(f64::from_bits(b.to_bits() - k));
+            }
+        }
+        for _ in 0..200_000 {
+            // Any bit pattern: every exponent, subnormals, NaNs.
+            values.push(f64::from_bits(rng.next_u64()));
+            // Log-uniform over the whole range, either sign.
+            let x = 10f64.powf(rng.range(-323.0, 308.0));
+            values.push(if rng.uniform() < 0.5 { -x } else { x });
+            // Integers, and short decimals as a sensor or a gain would give.
+            values.push((rng.next_u64() >> rng.range(0.0, 60.0) as u32) as f64);
+            values.push((rng.range(-1e4, 1e4) * 1e3).round() / 1e3);
+            // Exact short decimals of 16–18 digits, where two shortest candidates can tie
+            // (1e15 + 0.25 has both …0002e15 and …0003e15 at 17 digits).
+            let big = rng.range(1e14, 1e17).round();
+            for frac in [0.125, 0.25, 0.5, 0.75] {
+                values.push(big + frac);
+            }
+            // Powers of two and their neighbours (the interval is lopsided below them).
+            let p2 = 2f64
+                .powi(rng.range(-1070.0, 1023.0) as i32)
+                .max(f64::MIN_POSITIVE);
+            for x in [
+                p2,
+                f64::from_bits(p2.to_bits() + 1),
+                f64::from_bits(p2.to_bits() - 1),
+            ] {
+                values.push(x);
+            }
+        }
+        let mut out = String::new();
+        for x in values {
+            out.clear();
+            push_number(&mut out, x);
+            assert_eq!(out, std_format(x), "{:#018x}", x.to_bits());
+            assert_eq!(format_number(x), out);
+        }
+    }
 
     #[test]
     fn cells_read_back_to_the_value() {
