@@ -471,7 +471,7 @@ fn is_short_decimal(mut mm: u128, mut e: i32) -> bool {
     } else {
         // An integer: its trailing zeros pair factors 5 of mm with the 2^e.
         let mut twos = e as u32;
-        while twos > 0 && mm % 5 == 0 {
+        while twos > 0 && mm.is_multiple_of(5) {
             mm /= 5;
             twos -= 1;
         }
