@@ -987,3 +987,46 @@ impl QpBackend for ActiveSetQp {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::givens_norm;
+
+    /// `givens_norm` against `hypot` (within 1 ulp ± its own 1.5): in range, where the squares
+    /// would overflow or underflow (the `hypot` branch), and with zeros and subnormals.
+    #[test]
+    fn givens_norm_is_hypot_to_rounding_across_the_whole_range() {
+        let mut rng = crate::lfd::synth::Rng::new(7);
+        let mut pairs = vec![
+            (3e200, 4e200),
+            (3e-200, 4e-200),
+            (1e308, 1e308),
+            (5e-324, 5e-324),
+            (0.0, 0.0),
+            (0.0, -2.5),
+            (-1e-170, 1e-140),
+            (1e150, 1e-150),
+        ];
+        for _ in 0..100_000 {
+            let a = 10f64.powf(rng.range(-320.0, 308.0)) * rng.range(-1.0, 1.0);
+            let b = 10f64.powf(rng.range(-320.0, 308.0)) * rng.range(-1.0, 1.0);
+            pairs.push((a, b));
+            // Close magnitudes, as the sweep's diagonal against a row entry.
+            pairs.push((a, a * rng.range(-3.0, 3.0)));
+        }
+        for (a, b) in pairs {
+            let h = a.hypot(b);
+            let g = givens_norm(a, b);
+            if h.is_infinite() {
+                // The length itself is above f64::MAX.
+                assert_eq!(g, h, "{a:e} {b:e}");
+                continue;
+            }
+            assert!(g >= 0.0, "{a:e} {b:e}: {g:e}");
+            assert!(
+                (g - h).abs() <= 4.0 * f64::EPSILON * h,
+                "{a:e} {b:e}: {g:e} vs {h:e}"
+            );
+        }
+    }
+}
