@@ -119,20 +119,31 @@ fn bench_task(c: &mut Criterion, name: &str, task: &Task, q0: &[f64]) {
 }
 
 /// Simulated time over wall time of the Panda example (tasks/redundancy.task) run as `tasl run`
-/// runs it (kinematic arm, 1 kHz, trace recorded, in memory), on each solver.
+/// runs it (kinematic arm, 1 kHz, trace recorded, in memory), on each solver. One run takes
+/// tens of milliseconds, so a single one is at the mercy of the machine's moment: the figure is
+/// the median over repeated runs, with the slowest and fastest beside it.
 fn throughput() {
     use tasl::runtime::trace::TraceFormat;
     let (csv, bin) = (Some(TraceFormat::Csv), Some(TraceFormat::Binary));
-    for (solver, format) in [
-        (SolverKind::Fast, csv),
-        (SolverKind::Fast, bin),
-        (SolverKind::Fast, None),
-        (SolverKind::Clarabel, csv),
+    for (solver, format, runs) in [
+        (SolverKind::Fast, csv, 21),
+        (SolverKind::Fast, bin, 21),
+        (SolverKind::Fast, None, 21),
+        (SolverKind::Clarabel, csv, 5),
     ] {
-        let (out, wall, trace) = run_redundancy(solver, format);
-        black_box(trace.len());
+        let mut walls = Vec::with_capacity(runs);
+        let mut last = None;
+        for _ in 0..runs {
+            let (out, wall, trace) = run_redundancy(solver, format);
+            black_box(trace.len());
+            walls.push(wall);
+            last = Some(out);
+        }
+        let out = last.expect("at least one run");
+        walls.sort_by(f64::total_cmp);
+        let median = walls[walls.len() / 2];
         println!(
-            "redundancy.task, {}, {}: {} ticks, {:.3} s simulated in {:.3} s wall: {:.0}x real time",
+            "redundancy.task, {}, {}: {} ticks, {:.3} s simulated in {:.4} s wall (median of {runs}): {:.0}x real time ({:.0}x to {:.0}x)",
             solver.name(),
             match format {
                 Some(TraceFormat::Csv) => "CSV trace",
@@ -141,8 +152,10 @@ fn throughput() {
             },
             out.ticks,
             out.sim_time,
-            wall,
-            out.sim_time / wall
+            median,
+            out.sim_time / median,
+            out.sim_time / walls[walls.len() - 1],
+            out.sim_time / walls[0],
         );
     }
 }

@@ -728,12 +728,7 @@ impl LearnedModel {
         latent_bound: Option<f64>,
     ) -> Conditioned {
         let m = self.latent_dim();
-        let bound = latent_bound.unwrap_or(LATENT_BOUND_PER_SQRT_M * (m.max(1) as f64).sqrt());
-        let noise = if noise.is_finite() {
-            noise.max(0.0)
-        } else {
-            0.0
-        };
+        let (bound, noise) = self.bound_and_noise(latent_bound, noise);
         let (wp, r) = self.stacked_position_rows(targets);
         let mut chi = DVector::<f64>::zeros(m);
         let mut dropped = 0;
@@ -808,12 +803,7 @@ impl LearnedModel {
             return self.condition(targets, noise, latent_bound);
         }
         let m = self.latent_dim();
-        let bound = latent_bound.unwrap_or(LATENT_BOUND_PER_SQRT_M * (m.max(1) as f64).sqrt());
-        let noise = if noise.is_finite() {
-            noise.max(0.0)
-        } else {
-            0.0
-        };
+        let (bound, noise) = self.bound_and_noise(latent_bound, noise);
         let k = targets.len();
         let (lo, hi) = self.xi_range();
         let xs: Vec<f64> = targets.iter().map(|t| t.xi.clamp(lo, hi)).collect();
@@ -951,6 +941,19 @@ impl LearnedModel {
             }
         }
         (wp, r)
+    }
+
+    /// The latent bound (default [`LATENT_BOUND_PER_SQRT_M`]·√M) and the noise variance, a
+    /// non-finite one taken as 0.
+    fn bound_and_noise(&self, latent_bound: Option<f64>, noise: f64) -> (f64, f64) {
+        let m = self.latent_dim().max(1) as f64;
+        let bound = latent_bound.unwrap_or(LATENT_BOUND_PER_SQRT_M * m.sqrt());
+        let noise = if noise.is_finite() {
+            noise.max(0.0)
+        } else {
+            0.0
+        };
+        (bound, noise)
     }
 
     /// Singular values of the stacked position basis at or below this are rounding noise.

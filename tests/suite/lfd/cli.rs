@@ -90,22 +90,26 @@ fn learn_then_generate() {
         assert!((qn - 1.0).abs() < 1e-6 && r[14] > 0.0);
     }
     // Conditioned: p_f(1) hits the requested point.
+    let generate_at_1 = |extra: &[&str], csv: &Path| {
+        tasl()
+            .arg("generate")
+            .arg(&model)
+            .args([
+                "--at",
+                "1",
+                "--position",
+                "0.14,-0.12,0.29",
+                "--samples",
+                "101",
+            ])
+            .args(extra)
+            .arg("-o")
+            .arg(csv)
+            .output()
+            .unwrap()
+    };
     let cond_csv = dir.path().join("cond.csv");
-    let out = tasl()
-        .arg("generate")
-        .arg(&model)
-        .args([
-            "--at",
-            "1",
-            "--position",
-            "0.14,-0.12,0.29",
-            "--samples",
-            "101",
-            "-o",
-        ])
-        .arg(&cond_csv)
-        .output()
-        .unwrap();
+    let out = generate_at_1(&[], &cond_csv);
     assert!(
         out.status.success(),
         "{}",
@@ -124,23 +128,7 @@ fn learn_then_generate() {
 
     // `--drift none` is the paper's conditioning: a latent vector alone, which differs.
     let paper_csv = dir.path().join("paper.csv");
-    let out = tasl()
-        .arg("generate")
-        .arg(&model)
-        .args([
-            "--at",
-            "1",
-            "--position",
-            "0.14,-0.12,0.29",
-            "--samples",
-            "101",
-            "--drift",
-            "none",
-            "-o",
-        ])
-        .arg(&paper_csv)
-        .output()
-        .unwrap();
+    let out = generate_at_1(&["--drift", "none"], &paper_csv);
     assert!(out.status.success());
     assert!(!String::from_utf8_lossy(&out.stdout).contains("random-walk rate"));
     let (_, paper) = read_csv(&paper_csv);
