@@ -40,7 +40,7 @@
 //! let joints = loaded.joints.clone();
 //! let ctrl = Controller::new(loaded.task, &ControllerSettings::default())?;
 //! // The robot's state, as your driver would measure it.
-//! let mut q: Vec<f64> = joints.iter().map(|(_, v)| ctrl.positions()[v.index()]).collect();
+//! let mut q = ctrl.joint_positions(&joints);
 //! let mut stepper = Stepper::new(ctrl, joints, StepperSettings::default())?;
 //!
 //! let dt = 0.002;

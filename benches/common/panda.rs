@@ -93,12 +93,7 @@ pub fn run_redundancy(
     let duration = loaded.duration.unwrap_or(10.0);
     let (features, joints) = (loaded.features.clone(), loaded.joints.clone());
     let ctrl = Controller::new(loaded.task, &settings(solver)).unwrap();
-    let q0 = joints
-        .iter()
-        .map(|(_, v)| ctrl.positions()[v.index()])
-        .collect();
-    let names = joints.iter().map(|(n, _)| n.clone()).collect();
-    let mut arm = KinematicArm::new(names, q0).unwrap();
+    let mut arm = KinematicArm::at_start(&joints, &ctrl);
     let settings = StepperSettings {
         max_consecutive_failures: 10,
     };

@@ -614,10 +614,7 @@ pub fn execute(args: &RunArgs) -> Result<Finished, RunError> {
     for (v, _, x) in &q0_over {
         ctrl.set_position(*v, *x);
     }
-    let q_start: Vec<f64> = joints
-        .iter()
-        .map(|(_, v)| ctrl.positions()[v.index()])
-        .collect();
+    let q_start = ctrl.joint_positions(&joints);
     let mut replay = match &args.inputs {
         Some(path) => Some(InputReplay::from_file(path, &ctrl)?),
         None => None,

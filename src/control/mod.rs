@@ -249,6 +249,15 @@ impl<B: QpBackend> Controller<B> {
         self.eval.positions()
     }
 
+    /// The current positions of `joints` (name and variable, in the robot's order), e.g. where a
+    /// robot should start.
+    pub fn joint_positions(&self, joints: &[(String, VarId)]) -> Vec<f64> {
+        joints
+            .iter()
+            .map(|(_, v)| self.positions()[v.index()])
+            .collect()
+    }
+
     /// Sets a variable's position (joint measurement, or a reset).
     pub fn set_position(&mut self, v: VarId, x: f64) {
         self.eval.set_position(v, x);

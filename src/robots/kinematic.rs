@@ -1,5 +1,7 @@
 //! The kinematic simulated arm: joints integrate the commanded velocities (explicit Euler).
 
+use crate::control::Controller;
+use crate::expr::VarId;
 use crate::runtime::{Robot, RobotError};
 
 /// A kinematic simulated arm: its joints follow the commanded velocities exactly.
@@ -25,6 +27,18 @@ impl KinematicArm {
         }
         let qdot = vec![0.0; q0.len()];
         Ok(KinematicArm { names, q: q0, qdot })
+    }
+
+    /// A simulated arm with `joints` (name and variable, in the robot's order,
+    /// [`crate::lang::LoadedTask::joints`]) standing where `ctrl` has them, as `tasl run`
+    /// starts its built-in arm.
+    pub fn at_start(joints: &[(String, VarId)], ctrl: &Controller) -> KinematicArm {
+        let q = ctrl.joint_positions(joints);
+        KinematicArm {
+            names: joints.iter().map(|(n, _)| n.clone()).collect(),
+            qdot: vec![0.0; q.len()],
+            q,
+        }
     }
 
     /// Current joint positions.

@@ -40,13 +40,7 @@ pub fn setup(
         ..ControllerSettings::default()
     };
     let ctrl = Controller::new(task, &settings).unwrap();
-    let q0: Vec<f64> = loaded
-        .joints
-        .iter()
-        .map(|(_, v)| ctrl.positions()[v.index()])
-        .collect();
-    let names: Vec<String> = loaded.joints.iter().map(|(n, _)| n.clone()).collect();
-    let arm = KinematicArm::new(names, q0).unwrap();
+    let arm = KinematicArm::at_start(&loaded.joints, &ctrl);
     let probe = CompliantArm::new(
         arm.clone(),
         model.clone(),

@@ -171,12 +171,7 @@ fn run_allocations(format: Option<tasl::runtime::trace::TraceFormat>, duration: 
     let loaded = tasl::lang::load_task(std::path::Path::new(path), &[]).expect("loads");
     let (features, joints) = (loaded.features.clone(), loaded.joints.clone());
     let ctrl = Controller::new(loaded.task, &ControllerSettings::default()).unwrap();
-    let q0 = joints
-        .iter()
-        .map(|(_, v)| ctrl.positions()[v.index()])
-        .collect();
-    let names = joints.iter().map(|(n, _)| n.clone()).collect();
-    let mut arm = KinematicArm::new(names, q0).unwrap();
+    let mut arm = KinematicArm::at_start(&joints, &ctrl);
     let mut stepper = Stepper::new(ctrl, joints, StepperSettings::default()).unwrap();
     let mut trace = TraceRecorder::with_format(
         std::io::sink(),

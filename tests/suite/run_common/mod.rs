@@ -199,12 +199,7 @@ pub fn run_in_process(
     let features = loaded.features.clone();
     let joints = loaded.joints.clone();
     let ctrl = tasl::control::Controller::new(loaded.task, settings).unwrap();
-    let q0 = joints
-        .iter()
-        .map(|(_, v)| ctrl.positions()[v.index()])
-        .collect();
-    let names = joints.iter().map(|(n, _)| n.clone()).collect();
-    let mut arm = tasl::robots::KinematicArm::new(names, q0).unwrap();
+    let mut arm = tasl::robots::KinematicArm::at_start(&joints, &ctrl);
     let stepper_settings = StepperSettings {
         max_consecutive_failures: 10,
     };

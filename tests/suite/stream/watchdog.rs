@@ -66,14 +66,10 @@ fn setup() -> (Stepper, Recording) {
     let loaded = tasl::load_source(Path::new("t.task"), TASK, root, &[]).unwrap();
     let joints = loaded.joints.clone();
     let ctrl = Controller::new(loaded.task, &ControllerSettings::default()).unwrap();
-    let q0 = joints
-        .iter()
-        .map(|(_, v)| ctrl.positions()[v.index()])
-        .collect();
-    let names = joints.iter().map(|(n, _)| n.clone()).collect();
+    let arm = KinematicArm::at_start(&joints, &ctrl);
     let stepper = Stepper::new(ctrl, joints, StepperSettings::default()).unwrap();
     let robot = Recording {
-        arm: KinematicArm::new(names, q0).unwrap(),
+        arm,
         commands: Vec::new(),
     };
     (stepper, robot)
