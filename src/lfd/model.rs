@@ -919,9 +919,9 @@ impl LearnedModel {
     /// random-walk correction added to the position when there is one.
     pub fn generate_conditioned(&self, xi: f64, c: &Conditioned) -> Generated {
         let mut g = self.generate(xi, &c.chi);
-        if c.drift.is_some() {
+        if let Some(d) = &c.drift {
             let (lo, hi) = self.xi_range();
-            g.position += c.position_correction(xi.clamp(lo, hi));
+            g.position += d.at(xi.clamp(lo, hi));
         }
         g
     }
