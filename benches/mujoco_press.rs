@@ -7,9 +7,9 @@
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::Isometry3;
 use std::path::Path;
+use tasl::backends::mujoco::MujocoRobot;
+use tasl::backends::mujoco::{contact_tool, FtNoise, MujocoWorld, RobotPlacement, WorldOptions};
 use tasl::control::{Controller, ControllerSettings};
-use tasl::mujoco::{contact_tool, FtNoise, MujocoWorld, RobotPlacement, WorldOptions};
-use tasl::robots::mujoco::MujocoRobot;
 use tasl::runtime::{JointState, Robot, Stepper, StepperSettings};
 
 const DT: f64 = 0.001;

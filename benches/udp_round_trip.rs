@@ -7,9 +7,11 @@ use std::net::UdpSocket;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
+use tasl::backends::udp::server::joints_of;
+use tasl::backends::udp::{
+    ClientSettings, KinematicServedArm, RobotSide, ServerSettings, UdpRobot,
+};
 use tasl::robot::RobotModel;
-use tasl::robots::udp::server::joints_of;
-use tasl::robots::udp::{ClientSettings, KinematicServedArm, RobotSide, ServerSettings, UdpRobot};
 
 fn round_trip(c: &mut Criterion) {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/urdf/ur5e.urdf");

@@ -4,7 +4,7 @@
 //! `cargo run --release --features mujoco --example mujoco_step_cost`
 use nalgebra::{DVector, Isometry3, Translation3, UnitQuaternion, Vector3};
 use std::path::Path;
-use tasl::mujoco::{MujocoWorld, RobotPlacement, WorldOptions};
+use tasl::backends::mujoco::{MujocoWorld, RobotPlacement, WorldOptions};
 use tasl::robot::RobotModel;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {

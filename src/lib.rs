@@ -65,33 +65,24 @@
 #![deny(unsafe_code)]
 #![warn(missing_docs)]
 
-pub mod contact;
+pub mod backends;
 pub mod control;
-pub mod csv;
 pub mod dynamics;
 pub mod expr;
 pub mod geometry;
-pub mod gripper;
-pub mod input_file;
 pub mod lang;
 pub mod lfd;
 pub mod metrics;
-#[cfg(feature = "mujoco")]
-pub mod mujoco;
-pub mod plot;
-pub mod retarget;
 pub mod robot;
-pub mod robots;
 pub mod runtime;
-pub mod scene_template;
 pub mod solver;
 pub mod stream;
-pub mod suggest;
+pub mod support;
 pub mod task;
 
+pub use backends::KinematicArm;
 pub use control::{CompileError, Controller, ControllerSettings, TickError};
 pub use lang::{load_source, load_task, LoadedTask};
-pub use robots::KinematicArm;
 pub use runtime::{
     Clock, FailureReason, InputSource, JointState, Observer, Outcome, Robot, Runner, SimClock,
     Step, Stepper, StepperSettings, StopReason, WallClock,

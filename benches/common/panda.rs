@@ -84,8 +84,8 @@ pub fn run_redundancy(
     solver: SolverKind,
     format: Option<tasl::runtime::trace::TraceFormat>,
 ) -> (tasl::runtime::Outcome, f64, Vec<u8>) {
+    use tasl::backends::KinematicArm;
     use tasl::control::Controller;
-    use tasl::robots::KinematicArm;
     use tasl::runtime::trace::TraceRecorder;
     use tasl::runtime::{Runner, SimClock, Stepper, StepperSettings};
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tasks/redundancy.task");

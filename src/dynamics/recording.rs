@@ -3,8 +3,8 @@
 //! (central differences of q, then of q̇, when absent; the first and last rows then have no
 //! estimate and are dropped). This is what `tasl run --record torques` writes to scene.csv.
 use super::identify::Sample;
-use crate::csv::Csv;
 use crate::robot::RobotModel;
+use crate::support::csv::Csv;
 use thiserror::Error;
 
 /// A recording that cannot be read.
@@ -33,7 +33,7 @@ pub enum RecordingError {
         file: String,
         /// The row.
         #[source]
-        source: crate::csv::FieldCount,
+        source: crate::support::csv::FieldCount,
     },
     /// A cell is not a finite number.
     #[error(

@@ -490,12 +490,12 @@ impl miette::Diagnostic for MietteReport<'_> {
     }
 }
 
-/// "did you mean 'x'?" for the candidate [`crate::suggest::did_you_mean`] picks, if any.
+/// "did you mean 'x'?" for the candidate [`crate::support::suggest::did_you_mean`] picks, if any.
 pub fn did_you_mean<'a, I>(name: &str, candidates: I) -> Option<String>
 where
     I: IntoIterator<Item = &'a str>,
 {
-    crate::suggest::did_you_mean(name, candidates).map(|c| format!("did you mean '{c}'?"))
+    crate::support::suggest::did_you_mean(name, candidates).map(|c| format!("did you mean '{c}'?"))
 }
 
 #[cfg(test)]

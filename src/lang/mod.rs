@@ -46,7 +46,7 @@ pub struct LoadedTask {
     /// Optional default duration (s) declared with `duration`.
     pub duration: Option<f64>,
     /// The built-in arm's compliant environment, if the task declares one (`environment`).
-    pub environment: Option<crate::contact::Environment>,
+    pub environment: Option<crate::backends::contact::Environment>,
     /// Remarks that do not refuse the task (severity [`Severity::Warning`]), e.g. URDF joints
     /// without a velocity limit, each at the declaration it concerns.
     pub warnings: Vec<Diagnostic>,
@@ -124,16 +124,17 @@ pub fn load_task_with_package_path(
     package_path: &[std::path::PathBuf],
 ) -> Result<LoadedTask, Diagnostics> {
     let source =
-        crate::input_file::read_text(crate::input_file::FileKind::Task, path).map_err(|e| {
-            Diagnostics::new(
-                path,
-                "",
-                vec![Diagnostic::global(
-                    Code::Io,
-                    format!("cannot read task file: {e}"),
-                )],
-            )
-        })?;
+        crate::support::input_file::read_text(crate::support::input_file::FileKind::Task, path)
+            .map_err(|e| {
+                Diagnostics::new(
+                    path,
+                    "",
+                    vec![Diagnostic::global(
+                        Code::Io,
+                        format!("cannot read task file: {e}"),
+                    )],
+                )
+            })?;
     let base = path.parent().unwrap_or(Path::new("."));
     let resources = FileResources::new(base).with_package_path(package_path);
     load_source_with(path, &source, &resources, overrides)

@@ -1,8 +1,8 @@
 //! Demonstration CSV files: parsing and validation.
 
 use super::error::LfdError;
-use crate::csv::{Csv, Position};
-use crate::suggest::edit_distance;
+use crate::support::csv::{Csv, Position};
+use crate::support::suggest::edit_distance;
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use std::path::{Path, PathBuf};
 
@@ -188,12 +188,12 @@ impl Demonstration {
     /// Read and parse one CSV file.
     pub fn from_csv_file(path: &Path) -> Result<Self, LfdError> {
         let file = path.display().to_string();
-        let text = crate::input_file::read_text(crate::input_file::FileKind::Csv, path).map_err(
-            |source| LfdError::Io {
-                file: file.clone(),
-                source,
-            },
-        )?;
+        let text =
+            crate::support::input_file::read_text(crate::support::input_file::FileKind::Csv, path)
+                .map_err(|source| LfdError::Io {
+                    file: file.clone(),
+                    source,
+                })?;
         Self::from_csv_str(&file, &text)
     }
 

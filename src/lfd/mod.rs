@@ -99,6 +99,7 @@ pub mod learn;
 pub mod model;
 pub mod ppca;
 pub mod preprocess;
+pub mod retarget;
 pub mod spline;
 pub mod synth;
 

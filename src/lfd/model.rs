@@ -516,12 +516,12 @@ impl LearnedModel {
     /// Load a model file.
     pub fn load(path: &Path) -> Result<Self, LfdError> {
         let file = path.display().to_string();
-        let text = crate::input_file::read_text(crate::input_file::FileKind::Json, path).map_err(
-            |source| LfdError::Io {
-                file: file.clone(),
-                source,
-            },
-        )?;
+        let text =
+            crate::support::input_file::read_text(crate::support::input_file::FileKind::Json, path)
+                .map_err(|source| LfdError::Io {
+                    file: file.clone(),
+                    source,
+                })?;
         Self::from_json_str(&file, &text)
     }
 

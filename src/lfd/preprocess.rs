@@ -685,7 +685,7 @@ mod smooth_tests {
 
     #[test]
     fn prefix_sum_smoothing_equals_the_direct_regression() {
-        let mut rng = crate::lfd::synth::Rng::new(3);
+        let mut rng = crate::support::random::SplitMix64::new(3);
         for (n, k) in [(10_000, 143), (500, 12), (20, 15), (7, 2), (5, 1)] {
             let x: Vec<[f64; 3]> = (0..n)
                 .map(|i| {

@@ -8,7 +8,7 @@
 //! 001 reports it (1000 resamples).
 
 use super::{wasserstein1, MetricsError, WeightedSample};
-use crate::lfd::synth::Rng;
+use crate::support::random::SplitMix64 as Rng;
 use serde::Serialize;
 
 /// How to resample.

@@ -26,7 +26,7 @@ pub enum MetricsError {
         /// The file.
         file: PathBuf,
         /// Row, line and counts.
-        source: crate::csv::FieldCount,
+        source: crate::support::csv::FieldCount,
     },
     /// A field of a numeric column is not a number.
     #[error("{}: row {row} (line {line}), column `{column}`: `{text}` is not a number", file.display())]

@@ -1,13 +1,13 @@
 //! A CSV of numbers read by column name: a `tasl run` trace or a demonstration.
 //!
-//! Read with the crate's CSV reader ([`crate::csv`]). A column is numeric when its first
+//! Read with the crate's CSV reader ([`crate::support::csv`]). A column is numeric when its first
 //! non-empty field is a number; every later field of it must then be a number or empty (an
 //! empty field, which traces write for a non-finite value, reads as NaN). Other columns (a
 //! trace's `event`, always, and a text `phase`) are kept as text; a column of empty fields
 //! only is [`Column::Empty`].
 
 use super::MetricsError;
-use crate::csv::Csv;
+use crate::support::csv::Csv;
 use std::path::{Path, PathBuf};
 
 /// A column of a [`Table`].
@@ -33,12 +33,12 @@ pub struct Table {
 impl Table {
     /// Reads `path`.
     pub fn load(path: &Path) -> Result<Table, MetricsError> {
-        let text = crate::input_file::read_text(crate::input_file::FileKind::Csv, path).map_err(
-            |source| MetricsError::Io {
-                file: path.to_path_buf(),
-                source,
-            },
-        )?;
+        let text =
+            crate::support::input_file::read_text(crate::support::input_file::FileKind::Csv, path)
+                .map_err(|source| MetricsError::Io {
+                    file: path.to_path_buf(),
+                    source,
+                })?;
         Table::parse(path, &text)
     }
 
@@ -171,8 +171,11 @@ impl Table {
         MetricsError::UnknownColumn {
             file: self.file.clone(),
             column: name.to_string(),
-            hint: crate::suggest::did_you_mean(name, self.names.iter().map(String::as_str))
-                .map(str::to_string),
+            hint: crate::support::suggest::did_you_mean(
+                name,
+                self.names.iter().map(String::as_str),
+            )
+            .map(str::to_string),
         }
     }
 }

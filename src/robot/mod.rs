@@ -24,7 +24,7 @@ pub use model::{
 };
 
 /// The candidate `name` is plausibly a typo of: the crate's one policy,
-/// [`crate::suggest::did_you_mean`].
+/// [`crate::support::suggest::did_you_mean`].
 pub fn suggest<'a>(name: &str, candidates: impl IntoIterator<Item = &'a str>) -> Option<&'a str> {
-    crate::suggest::did_you_mean(name, candidates)
+    crate::support::suggest::did_you_mean(name, candidates)
 }

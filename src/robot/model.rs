@@ -194,12 +194,12 @@ impl RobotModel {
     pub fn from_file(path: impl AsRef<Path>) -> Result<RobotModel, UrdfError> {
         let path = path.as_ref();
         let file = path.display().to_string();
-        let text = crate::input_file::read_text(crate::input_file::FileKind::Xml, path).map_err(
-            |source| UrdfError::Io {
-                file: file.clone(),
-                source,
-            },
-        )?;
+        let text =
+            crate::support::input_file::read_text(crate::support::input_file::FileKind::Xml, path)
+                .map_err(|source| UrdfError::Io {
+                    file: file.clone(),
+                    source,
+                })?;
         RobotModel::from_str(&text, &file)
     }
 

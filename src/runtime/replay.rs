@@ -1,6 +1,6 @@
 //! Recorded input channels replayed into a run (`tasl run --inputs FILE.csv`).
 //!
-//! The file is read by [`crate::csv`] (comma, tab or semicolon separated, quotes allowed). It
+//! The file is read by [`crate::support::csv`] (comma, tab or semicolon separated, quotes allowed). It
 //! has a `time` column and one column per component of each input it feeds, named as
 //! the trace names values: a scalar `name`, a vector `name.x/.y/.z`, a rotation as its rotation
 //! vector `name.rx/.ry/.rz`, a frame `name.x … name.rz`, a twist `name.vx … name.wz`, a wrench
@@ -19,8 +19,8 @@ use super::robot::InputSource;
 use super::stepper::Stepper;
 use super::trace::{value_columns, value_from_cells};
 use crate::control::Controller;
-use crate::csv::{Csv, Position};
 use crate::expr::{InputId, Type};
+use crate::support::csv::{Csv, Position};
 use thiserror::Error;
 
 /// Problems with an input file, each naming the file and, where it applies, the row.
@@ -257,7 +257,7 @@ impl InputReplay {
         }
         for n in &names[1..] {
             if !all.contains(n) {
-                let hint = crate::suggest::did_you_mean(n, all.iter().copied())
+                let hint = crate::support::suggest::did_you_mean(n, all.iter().copied())
                     .map(|s| format!(" (did you mean `{s}`?)"))
                     .unwrap_or_default();
                 return Err(InputFileError::UnknownColumn {
@@ -405,12 +405,11 @@ impl InputReplay {
     ) -> Result<InputReplay, InputFileError> {
         let file = path.display().to_string();
         let text =
-            crate::input_file::read_text(crate::input_file::FileKind::Csv, path).map_err(|e| {
-                InputFileError::Io {
+            crate::support::input_file::read_text(crate::support::input_file::FileKind::Csv, path)
+                .map_err(|e| InputFileError::Io {
                     file: file.clone(),
                     message: e.to_string(),
-                }
-            })?;
+                })?;
         Self::from_csv_str(&file, &text, ctrl)
     }
 

@@ -804,7 +804,7 @@ mod tests {
 
     #[test]
     fn numbers_are_written_byte_for_byte_as_the_standard_library_writes_them() {
-        let mut rng = crate::lfd::synth::Rng::new(12);
+        let mut rng = crate::support::random::SplitMix64::new(12);
         let mut values = vec![
             0.0,
             -0.0,

@@ -996,7 +996,7 @@ mod tests {
     /// would overflow or underflow (the `hypot` branch), and with zeros and subnormals.
     #[test]
     fn givens_norm_is_hypot_to_rounding_across_the_whole_range() {
-        let mut rng = crate::lfd::synth::Rng::new(7);
+        let mut rng = crate::support::random::SplitMix64::new(7);
         let mut pairs = vec![
             (3e200, 4e200),
             (3e-200, 4e-200),

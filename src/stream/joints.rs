@@ -8,9 +8,9 @@
 //! `velocity q_J = qd_ref_J + k (q_ref_J − q_J)`: the velocity fed forward, the position error
 //! decaying at rate k (tasks/follow_ur5e.task). Before the first row the trajectory holds its
 //! first row, after the last row its last row at zero velocity.
-use crate::csv::Csv;
 use crate::expr::{InputId, Value};
 use crate::runtime::{InputSource, Stepper};
+use crate::support::csv::Csv;
 use std::path::Path;
 use thiserror::Error;
 
@@ -88,12 +88,11 @@ impl JointTrajectory {
     ) -> Result<JointTrajectory, JointTrajectoryError> {
         let file = path.display().to_string();
         let text =
-            crate::input_file::read_text(crate::input_file::FileKind::Csv, path).map_err(|e| {
-                JointTrajectoryError::Io {
+            crate::support::input_file::read_text(crate::support::input_file::FileKind::Csv, path)
+                .map_err(|e| JointTrajectoryError::Io {
                     file: file.clone(),
                     message: e.to_string(),
-                }
-            })?;
+                })?;
         JointTrajectory::from_text(&file, &text, stepper)
     }
 

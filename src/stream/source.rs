@@ -446,12 +446,11 @@ impl FileFeed {
     pub fn from_file(path: &Path) -> Result<FileFeed, StreamError> {
         let file = path.display().to_string();
         let text =
-            crate::input_file::read_text(crate::input_file::FileKind::Json, path).map_err(|e| {
-                StreamError::File {
+            crate::support::input_file::read_text(crate::support::input_file::FileKind::Json, path)
+                .map_err(|e| StreamError::File {
                     file: file.clone(),
                     message: format!("cannot read: {e}"),
-                }
-            })?;
+                })?;
         FileFeed::from_text(&text).map_err(|message| StreamError::File { file, message })
     }
 

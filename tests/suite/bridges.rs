@@ -6,7 +6,7 @@ use std::process::Command;
 
 #[test]
 fn python_robot_side_follows_the_protocol_document() {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("bridges/python");
+    let dir = Path::new(env!("TASL_ROOT")).join("bridges/python");
     let out = Command::new("python3")
         .args(["-m", "unittest", "discover", "-s"])
         .arg(&dir)

@@ -33,5 +33,19 @@ mod robot;
 mod run;
 mod stream;
 
+/// The suite's paths (`tasks/…`, `urdf/…`, `tests/data/…`) and the messages it expects are
+/// relative to the repository root, where `cargo test` is run; cargo starts a test binary in its
+/// package's folder (cli/), so the suite moves to the root before any test runs.
+#[ctor::ctor]
+fn run_from_the_repository_root() {
+    if let Err(e) = std::env::set_current_dir(env!("TASL_ROOT")) {
+        eprintln!(
+            "cannot enter the repository root {}: {e}",
+            env!("TASL_ROOT")
+        );
+        std::process::exit(1);
+    }
+}
+
 #[global_allocator]
 static GLOBAL: alloc_count::Counting = alloc_count::Counting;

@@ -5,7 +5,7 @@
 use nalgebra::{DVector, Isometry3, Rotation3, Translation3, UnitQuaternion, Vector3};
 use std::f64::consts::FRAC_PI_2;
 use std::path::Path;
-use tasl::mujoco::{
+use tasl::backends::mujoco::{
     FtNoise, FtSensorSpec, MujocoError, MujocoWorld, RobotPlacement, ServoGains, SiteSpec,
     ToolSpec, WorldOptions,
 };
@@ -16,7 +16,7 @@ const L1: f64 = 1.0; // planar_2r link lengths
 const L2: f64 = 0.8;
 
 fn planar_2r() -> RobotModel {
-    RobotModel::from_file(Path::new(env!("CARGO_MANIFEST_DIR")).join("urdf/planar_2r.urdf"))
+    RobotModel::from_file(Path::new(env!("TASL_ROOT")).join("urdf/planar_2r.urdf"))
         .expect("planar_2r.urdf loads")
 }
 
@@ -54,11 +54,11 @@ fn tip_site() -> SiteSpec {
 
 #[test]
 fn library_version_equals_bindings_version() {
-    tasl::mujoco::check_library_version().expect("library and bindings agree");
+    tasl::backends::mujoco::check_library_version().expect("library and bindings agree");
     // The pinned version of the issue, not read back from the bindings.
-    assert_eq!(tasl::mujoco::library_version(), "3.17.0");
-    assert_eq!(tasl::mujoco::bindings_version(), "3.17.0");
-    assert_eq!(tasl::mujoco::library_version_number(), 3_017_000);
+    assert_eq!(tasl::backends::mujoco::library_version(), "3.17.0");
+    assert_eq!(tasl::backends::mujoco::bindings_version(), "3.17.0");
+    assert_eq!(tasl::backends::mujoco::library_version_number(), 3_017_000);
 }
 
 #[test]

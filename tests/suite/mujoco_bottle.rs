@@ -5,7 +5,7 @@ use crate::run_common::root;
 use nalgebra::Vector3;
 use tasl::lfd::preprocess::segment_count;
 use tasl::lfd::PreprocessOptions;
-use tasl::mujoco::teacher::bottle::{teach, Gesture, Session, Setup, CORK_OPEN_RAD};
+use tasl_teach::bottle::{teach, Gesture, Session, Setup, CORK_OPEN_RAD};
 
 fn session(gesture: Gesture) -> Session {
     Session::nominal(gesture)

@@ -7,7 +7,7 @@
 //! planned from the true workpiece pose and never see a controller.
 use crate::run_common::root;
 use tasl::lfd::Demonstration;
-use tasl::mujoco::teacher::contour::{
+use tasl_teach::contour::{
     perform, Outcome, Placement, Sensing, Setup, Stroke, DRAG_THRESHOLD, SECTION_SITES,
 };
 
@@ -161,9 +161,8 @@ fn reduced_sweep_succeeds_and_detects_a_30_mm_shift() {
 #[test]
 fn shipped_demonstrations_come_from_the_seeded_teacher() {
     let setup = Setup::shipped(&root());
-    for (k, (placement, stroke, sensing)) in tasl::mujoco::teacher::contour::session(1, 5)
-        .into_iter()
-        .enumerate()
+    for (k, (placement, stroke, sensing)) in
+        tasl_teach::contour::session(1, 5).into_iter().enumerate()
     {
         let path = root().join(format!("tasks/contour/demos/demo_{:02}.csv", k + 1));
         let shipped = Demonstration::from_csv_file(&path).unwrap_or_else(|e| panic!("{e}"));

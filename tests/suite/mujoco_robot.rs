@@ -5,12 +5,12 @@
 //! turned into the world frame with MuJoCo's site pose.
 use nalgebra::{Isometry3, Vector3};
 use std::path::Path;
-use tasl::control::{Controller, ControllerSettings};
-use tasl::mujoco::{
+use tasl::backends::mujoco::MujocoRobot;
+use tasl::backends::mujoco::{
     FtNoise, FtSensorSpec, MujocoWorld, RobotPlacement, SiteSpec, ToolSpec, WorldOptions,
 };
+use tasl::control::{Controller, ControllerSettings};
 use tasl::robot::{Geometry, RobotModel};
-use tasl::robots::mujoco::MujocoRobot;
 use tasl::runtime::{JointState, Robot, Stepper, StepperSettings};
 
 const L1: f64 = 1.0; // planar_2r link lengths
@@ -20,7 +20,7 @@ const RADIUS: f64 = 0.02;
 const GAP: f64 = 0.005;
 
 fn urdf() -> std::path::PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("urdf/planar_2r.urdf")
+    Path::new(env!("TASL_ROOT")).join("urdf/planar_2r.urdf")
 }
 
 /// The arm lies in the horizontal plane (joints about the vertical), so the servo carries no

@@ -145,15 +145,6 @@ fn slide_keeps_contact_over_the_whole_path() {
     assert!((mean - 10.0).abs() < 0.5, "mean normal force {mean} N");
 }
 
-/// A small seeded generator (SplitMix64) for the random poses.
-fn uniform(state: &mut u64) -> f64 {
-    *state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    let mut z = *state;
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-}
-
 /// The language's tool compensation (`tool_weight`, the same nodes the wrench constraint's
 /// `tool` clause subtracts) against MuJoCo's sensor on a 0.6 kg tool with an off-axis centre
 /// of mass, held still in free space at 20 random Panda poses: under 0.05 N and 0.005 N·m.
@@ -177,12 +168,12 @@ fn compensated_tool_reads_nothing_at_20_random_orientations() {
     )
     .unwrap();
     let urdf = root().join("urdf/panda.urdf");
-    let mut seed = 2026u64;
+    let mut seed = tasl::support::random::SplitMix64::new(2026);
     let mut worst = (0.0f64, 0.0f64);
     for k in 0..20 {
         let q: Vec<String> = limits
             .iter()
-            .map(|(lo, hi)| format!("{:.4}", lo + (hi - lo) * uniform(&mut seed)))
+            .map(|(lo, hi)| format!("{:.4}", lo + (hi - lo) * seed.uniform()))
             .collect();
         let task = dir.path().join(format!("hold{k}.task"));
         std::fs::write(

@@ -9,12 +9,12 @@ use crate::run_common::{root, summary, tasl_run, Trace};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use std::f64::consts::PI;
 use std::path::Path;
-use tasl::mujoco::teacher::{in_task_frame, DemoRecorder, Teacher, TeachingTool, Tracker, Wrist};
-use tasl::mujoco::{
+use tasl::backends::mujoco::{
     tool_from_urdf, uniform_in_ball, FtNoise, FtSensorSpec, MujocoWorld, RobotPlacement, SiteSpec,
     UrdfTool, WorldOptions,
 };
 use tasl::robot::RobotModel;
+use tasl_teach::{in_task_frame, DemoRecorder, Teacher, TeachingTool, Tracker, Wrist};
 
 /// The table of tasks/scenes/table.xml: top at z = 0.35 m over (-0.45, -0.133), on a 5000 N/m
 /// mount.
@@ -59,7 +59,7 @@ fn tool_urdf(dir: &Path, lift: bool) -> RobotModel {
 
 const TOOL_MASS: f64 = 0.3;
 
-fn tool(model: &RobotModel, channel: &str) -> tasl::mujoco::ContactTool {
+fn tool(model: &RobotModel, channel: &str) -> tasl::backends::mujoco::ContactTool {
     tool_from_urdf(
         model,
         &UrdfTool {
@@ -78,7 +78,7 @@ fn tool(model: &RobotModel, channel: &str) -> tasl::mujoco::ContactTool {
 fn table_scene() -> (String, String) {
     let path = root().join("tasks/scenes/table.xml");
     let text = std::fs::read_to_string(&path).unwrap();
-    let text = tasl::scene_template::instantiate(&text, "table.xml", &[]).unwrap();
+    let text = tasl::backends::scene_template::instantiate(&text, "table.xml", &[]).unwrap();
     (text, path.display().to_string())
 }
 

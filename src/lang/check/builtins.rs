@@ -647,12 +647,16 @@ pub(crate) static BUILTINS: &[Builtin] = &[
 
 /// The wrench gravity exerts on a tool of mass `mass` with centre of mass `com` (in `sensor`
 /// axes), in `sensor` axes about its origin, as a force/torque sensor at `sensor` reads it:
-/// f_g = R_sᵀ (0, 0, −M g), m_g = c × f_g (g = [`crate::contact::GRAVITY`], along −z of the
+/// f_g = R_sᵀ (0, 0, −M g), m_g = c × f_g (g = [`crate::backends::contact::GRAVITY`], along −z of the
 /// base). The wrench constraint's `tool` clause subtracts exactly this.
 pub(super) fn tool_weight(g: &mut ExprGraph, sensor: Frame, mass: Scalar, com: Vector) -> Wrench {
     let r_s = g.frame_rotation(sensor);
     let r_s_inv = g.rot_inverse(r_s);
-    let down = g.const_vector(nalgebra::Vector3::new(0.0, 0.0, -crate::contact::GRAVITY));
+    let down = g.const_vector(nalgebra::Vector3::new(
+        0.0,
+        0.0,
+        -crate::backends::contact::GRAVITY,
+    ));
     let weight = g.vscale(mass, down);
     let f_g = g.rot_apply(r_s_inv, weight);
     let m_g = g.cross(com, f_g);

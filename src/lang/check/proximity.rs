@@ -424,7 +424,10 @@ impl Checker<'_> {
                     return Err(());
                 };
                 let full = self.resources.source_name(file);
-                match crate::input_file::read_text(crate::input_file::FileKind::Xml, &full) {
+                match crate::support::input_file::read_text(
+                    crate::support::input_file::FileKind::Xml,
+                    &full,
+                ) {
                     Ok(text) => Some((text, file.clone(), e.span)),
                     Err(err) => {
                         self.err(

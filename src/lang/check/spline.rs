@@ -4,7 +4,7 @@
 
 use super::*;
 use crate::expr::spline::CubicSpline;
-use crate::input_file::{read_text, FileKind};
+use crate::support::input_file::{read_text, FileKind};
 use std::sync::Arc;
 
 const SIGNATURE: &str = "spline(\"file.csv\", s) or spline(\"file.csv\", s, \"column\")";
@@ -21,7 +21,7 @@ enum TableError {
     #[error("it has no column '{0}'")]
     NoColumn(String),
     #[error(transparent)]
-    Row(#[from] crate::csv::FieldCount),
+    Row(#[from] crate::support::csv::FieldCount),
     #[error("row {row} (line {line}): '{field}' in column '{column}' is not a number")]
     NotANumber {
         row: usize,
@@ -39,7 +39,7 @@ enum TableError {
 /// The spline through the table of `file`, its value in `column` (or the second column).
 fn read_spline(file: &str, column: Option<&str>) -> Result<CubicSpline, TableError> {
     let text = read_text(FileKind::Csv, file)?;
-    let mut csv = crate::csv::Csv::new(&text).ok_or(TableError::Empty)?;
+    let mut csv = crate::support::csv::Csv::new(&text).ok_or(TableError::Empty)?;
     let header: Vec<String> = csv.header().iter().map(|h| h.to_string()).collect();
     if header.len() < 2 {
         return Err(TableError::OneColumn);

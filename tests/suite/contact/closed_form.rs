@@ -4,10 +4,10 @@
 
 use nalgebra::Vector3;
 use std::path::Path;
-use tasl::contact::{CompliantArm, ContactSetup, Obstacle};
+use tasl::backends::contact::{CompliantArm, ContactSetup, Obstacle};
+use tasl::backends::KinematicArm;
 use tasl::control::{Controller, ControllerSettings};
 use tasl::lang::load_source;
-use tasl::robots::KinematicArm;
 use tasl::runtime::{JointState, Robot, Stepper, StepperSettings};
 
 pub const DT: f64 = 0.002;
@@ -25,7 +25,7 @@ pub fn setup(
         "robot arm = urdf(\"ur5e.urdf\") initial {Q0}\nlet tcp = arm.frame(\"tcp\")\n\
          input ft: wrench\n{body}\n"
     );
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let root = Path::new(env!("TASL_ROOT"));
     let loaded = load_source(Path::new("contact.task"), &src, &root.join("urdf"), &[])
         .unwrap_or_else(|d| panic!("{}", d.render(false)));
     let model = loaded.robot.clone().expect("a robot");

@@ -2,7 +2,7 @@
 //! limits across switches, anti-windup under saturation, and the closed loop against a
 //! simulated compliant object (a spring, a motor with a first-order lag, a noisy force
 //! estimate at the controller's 25 Hz).
-use tasl::gripper::{DualModeGripper, GripMode, GripperError, GripperSettings};
+use tasl::backends::gripper::{DualModeGripper, GripMode, GripperError, GripperSettings};
 
 fn lcg(seed: &mut u64) -> f64 {
     *seed = seed

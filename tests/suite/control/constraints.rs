@@ -1082,7 +1082,7 @@ fn an_extra_limit_source_adds_a_box_row() {
 /// joints' velocities exactly as they are without it, while a joint row's error damps them.
 #[test]
 fn damping_ignores_rows_on_features_alone() {
-    let urdf = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("urdf/ur5e.urdf");
+    let urdf = std::path::Path::new(env!("TASL_ROOT")).join("urdf/ur5e.urdf");
     let base = format!(
         "robot arm = urdf({:?}) initial [0.1, -1.2, 1.3, -1.6, -1.5, 0.2]\n\
          limits acceleration off\n\

@@ -6,7 +6,7 @@ use tasl::control::{Controller, ControllerSettings};
 use tasl::task::LimitSettings;
 
 fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+    PathBuf::from(env!("TASL_ROOT"))
 }
 
 /// One simulated run: per tick the time, positions before the tick and the command.

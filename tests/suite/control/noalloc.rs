@@ -164,10 +164,10 @@ fn a_tick_of_priority_levels_does_not_allocate_after_the_first() {
 /// Allocations of a whole `tasl run` loop of `tasks/redundancy.task` (kinematic arm, runner,
 /// stepper, and the trace in `format` written to a sink) over `duration` seconds at 1 kHz.
 fn run_allocations(format: Option<tasl::runtime::trace::TraceFormat>, duration: f64) -> usize {
-    use tasl::robots::KinematicArm;
+    use tasl::backends::KinematicArm;
     use tasl::runtime::trace::TraceRecorder;
     use tasl::runtime::{Observer, Runner, SimClock, Stepper, StepperSettings};
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tasks/redundancy.task");
+    let path = concat!(env!("TASL_ROOT"), "/tasks/redundancy.task");
     let loaded = tasl::lang::load_task(std::path::Path::new(path), &[]).expect("loads");
     let (features, joints) = (loaded.features.clone(), loaded.joints.clone());
     let ctrl = Controller::new(loaded.task, &ControllerSettings::default()).unwrap();

@@ -14,17 +14,14 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 use tasl::control::{Controller, ControllerSettings};
+use tasl::support::random::SplitMix64;
 
-/// SplitMix64.
-struct Rng(u64);
+/// The crate's SplitMix64, with a pick from a list.
+struct Rng(SplitMix64);
 
 impl Rng {
     fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
+        self.0.next_u64()
     }
     fn pick<'a, T>(&mut self, xs: &'a [T]) -> &'a T {
         &xs[(self.next() % xs.len() as u64) as usize]
@@ -147,8 +144,8 @@ fn exercise(src: String, base: PathBuf) -> bool {
 
 #[test]
 fn generated_hostile_tasks_load_or_give_diagnostics_within_budget() {
-    let base = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tasks");
-    let mut rng = Rng(2026);
+    let base = PathBuf::from(env!("TASL_ROOT")).join("tasks");
+    let mut rng = Rng(SplitMix64::new(2026));
     let (mut loaded, mut refused) = (0, 0);
     let mut largest: Vec<(usize, String)> = Vec::new();
     for case in 0..150 {

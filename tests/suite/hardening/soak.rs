@@ -16,20 +16,14 @@ use std::path::{Path, PathBuf};
 use tasl::control::{Controller, ControllerSettings};
 use tasl::expr::{Value, VarId};
 use tasl::runtime::{JointState, Stepper, StepperSettings};
+use tasl::support::random::SplitMix64;
 
-/// SplitMix64, so the soak is reproducible.
-struct Rng(u64);
+/// The crate's SplitMix64, so the soak is reproducible, with log-uniform draws.
+struct Rng(SplitMix64);
 
 impl Rng {
-    fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-    }
     fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.next()
+        self.0.range(lo, hi)
     }
     fn log_uniform(&mut self, lo: f64, hi: f64) -> f64 {
         self.uniform(lo.ln(), hi.ln()).exp()
@@ -37,7 +31,7 @@ impl Rng {
 }
 
 fn soak(urdf: &str, tcp: &str, reach: f64, runs: usize, seed: u64) -> (usize, usize) {
-    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let root = PathBuf::from(env!("TASL_ROOT"));
     let source = format!(
         r#"robot arm = urdf("../urdf/{urdf}")
         input goal: vector = vector(0.3, 0.1, 0.2)
@@ -48,7 +42,7 @@ fn soak(urdf: &str, tcp: &str, reach: f64, runs: usize, seed: u64) -> (usize, us
         constraint reach: error tcp.origin = goal gain k weight wp
         constraint hold: error tcp.rotation = initial_value(tcp.rotation) gain k weight wo"#
     );
-    let mut rng = Rng(seed);
+    let mut rng = Rng(SplitMix64::new(seed));
     let (mut ticks, mut faulted) = (0, 0);
     let mut worst_projection: f64 = 0.0;
     let dt = 0.001;
@@ -101,7 +95,7 @@ fn soak(urdf: &str, tcp: &str, reach: f64, runs: usize, seed: u64) -> (usize, us
         // Faults on a few random ticks: NaN, +inf, -inf or 1e9 (finite, out of range).
         let faults: Vec<(usize, f64)> = (0..3)
             .map(|k| {
-                let at = 20 + 60 * k + (rng.next() * 50.0) as usize;
+                let at = 20 + 60 * k + (rng.0.uniform() * 50.0) as usize;
                 let v = [f64::NAN, f64::INFINITY, f64::NEG_INFINITY, 1e9][(run + k) % 4];
                 (at, v)
             })

@@ -411,7 +411,7 @@ fn user_functions_rpy_and_unit_axes() {
 /// The reference table of built-ins in docs/language.md is the checker's own table.
 #[test]
 fn docs_list_every_builtin() {
-    let docs = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/docs/language.md"))
+    let docs = std::fs::read_to_string(concat!(env!("TASL_ROOT"), "/docs/language.md"))
         .expect("docs/language.md");
     let table = tasl::lang::builtins_markdown();
     assert!(
@@ -426,7 +426,7 @@ fn docs_list_every_builtin() {
 fn robots_come_from_memory_resources() {
     use tasl::lang::{load_source_with, MemoryResources};
     let src = "robot arm = urdf(\"arm.urdf\") initial [0.1, -1, 1, 0, 0, 0]\nlet tcp = arm.frame(\"tcp\")\noutput p = origin(tcp)\n";
-    let urdf = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/urdf/ur5e.urdf"))
+    let urdf = std::fs::read_to_string(concat!(env!("TASL_ROOT"), "/urdf/ur5e.urdf"))
         .expect("urdf/ur5e.urdf");
     let memory = MemoryResources::new().with_robot("arm.urdf", &urdf);
     let from_memory =
@@ -460,7 +460,7 @@ fn robots_come_from_memory_resources() {
 /// Every diagnostic code is documented in docs/language.md.
 #[test]
 fn docs_list_every_diagnostic_code() {
-    let docs = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/docs/language.md"))
+    let docs = std::fs::read_to_string(concat!(env!("TASL_ROOT"), "/docs/language.md"))
         .expect("docs/language.md");
     for code in tasl::lang::Code::ALL {
         assert!(

@@ -4,7 +4,7 @@ use std::path::{Path, PathBuf};
 use tasl::control::{Controller, ControllerSettings};
 
 fn load(source: &str) -> Result<tasl::lang::LoadedTask, String> {
-    let base = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tasks");
+    let base = PathBuf::from(env!("TASL_ROOT")).join("tasks");
     tasl::lang::load_source(Path::new("t.task"), source, &base, &[]).map_err(|d| d.to_string())
 }
 

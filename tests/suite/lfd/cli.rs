@@ -7,7 +7,7 @@ fn tasl() -> Command {
 }
 
 fn demos_dir() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("tasks/demos")
+    Path::new(env!("TASL_ROOT")).join("tasks/demos")
 }
 
 fn read_csv(path: &Path) -> (Vec<String>, Vec<Vec<f64>>) {

@@ -4,8 +4,9 @@
 use nalgebra::{DMatrix, DVector, UnitQuaternion, Vector3};
 use tasl::lfd::model::{LearnedModel, PositionTarget};
 use tasl::lfd::preprocess::preprocess;
-use tasl::lfd::synth::{synthesize, Rng, SynthConfig};
+use tasl::lfd::synth::{synthesize, SynthConfig};
 use tasl::lfd::{learn, Demonstration, LatentChoice, LearnOptions, PreprocessOptions};
+use tasl::support::random::SplitMix64 as Rng;
 
 fn learned(demos: &[Demonstration], latent: LatentChoice) -> (LearnedModel, LearnOptions) {
     let o = LearnOptions {

@@ -7,8 +7,8 @@ use nalgebra::{UnitQuaternion, Vector3};
 use std::f64::consts::PI;
 use tasl::lfd::model::PositionTarget;
 use tasl::lfd::preprocess::preprocess;
-use tasl::lfd::synth::Rng;
 use tasl::lfd::{learn, Demonstration, LatentChoice, LearnOptions, PreprocessOptions};
+use tasl::support::random::SplitMix64 as Rng;
 
 /// One stroke: a cursive loop-and-tail (about 6 cm × 3 cm) written in 1.2–1.6 s at 100 Hz,
 /// with per-writer variability: scale ±8 %, slant ±0.15, loop height and width, tail length,

@@ -1,8 +1,9 @@
 //! A signal group that never really varies: its tracker noise, scaled to the weight of the real
 //! signals, must not silently take over the choice of M.
 use nalgebra::{Rotation3, UnitQuaternion};
-use tasl::lfd::synth::{synthesize, synthesize_linear, LinearSynthConfig, Rng, SynthConfig};
+use tasl::lfd::synth::{synthesize, synthesize_linear, LinearSynthConfig, SynthConfig};
 use tasl::lfd::{learn, LatentChoice, LearnOptions};
+use tasl::support::random::SplitMix64 as Rng;
 
 /// Demonstrations of the M = 3 ground truth (constant orientation) with tracker orientation
 /// noise of `sigma` rad per axis on every sample from `first_noisy` on.

@@ -2,7 +2,7 @@
 //! on the explicit d × d covariance, and nalgebra's symmetric eigendecomposition.
 use nalgebra::{DMatrix, SymmetricEigen};
 use tasl::lfd::ppca::{fit, LatentChoice};
-use tasl::lfd::synth::Rng;
+use tasl::support::random::SplitMix64 as Rng;
 
 fn data(seed: u64, n: usize, d: usize) -> DMatrix<f64> {
     // Three strong latent directions, a mean, and isotropic noise.

@@ -1,6 +1,6 @@
 //! Cubic splines: exact at the knots, C² across them, cubic-exact (not-a-knot).
 use tasl::lfd::spline::CubicSpline;
-use tasl::lfd::synth::Rng;
+use tasl::support::random::SplitMix64 as Rng;
 
 fn random_knots(rng: &mut Rng, n: usize) -> (Vec<f64>, Vec<f64>) {
     let mut x = vec![0.0];

@@ -1,8 +1,8 @@
 //! The bootstrap interval of W₁: it contains the estimate, narrows with more episodes, is
 //! reproducible from its seed, and covers the true distance.
 
-use tasl::lfd::synth::Rng;
 use tasl::metrics::{bootstrap_wasserstein1, wasserstein1, BootstrapSettings, WeightedSample};
+use tasl::support::random::SplitMix64 as Rng;
 
 /// `count` episodes of random length, normal with mean `mu` (plus a per-episode offset of
 /// spread 0.3, as repeated executions differ) and σ = 1.

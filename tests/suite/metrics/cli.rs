@@ -20,7 +20,7 @@ fn text(o: &Output) -> String {
 }
 
 fn demos() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("tasks/demos")
+    Path::new(env!("TASL_ROOT")).join("tasks/demos")
 }
 
 fn s(p: &Path) -> &str {

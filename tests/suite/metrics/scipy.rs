@@ -5,10 +5,7 @@ use serde_json::Value;
 use tasl::metrics::{wasserstein1, WeightedSample};
 
 fn fixtures() -> Value {
-    let path = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/tests/data/metrics/scipy_fixtures.json"
-    );
+    let path = concat!(env!("TASL_ROOT"), "/tests/data/metrics/scipy_fixtures.json");
     serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
 }
 

@@ -17,7 +17,7 @@ use std::path::PathBuf;
 
 /// A file of tests/data/proximity.
 pub(crate) fn data(name: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+    PathBuf::from(env!("TASL_ROOT"))
         .join("tests/data/proximity")
         .join(name)
 }

@@ -7,7 +7,7 @@ use tasl::robot::RobotModel;
 
 fn tasl(args: &[&str]) -> (i32, String, String) {
     let out = Command::new(env!("CARGO_BIN_EXE_tasl"))
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .current_dir(env!("TASL_ROOT"))
         .args(args)
         .output()
         .expect("run tasl");
@@ -135,8 +135,7 @@ fn fk_json_matches_library_and_dh() {
             assert!((f(&v["rotation"][i][k]) - t[(i, k)]).abs() < 1e-9);
         }
     }
-    let m =
-        RobotModel::from_file(format!("{}/urdf/ur5e.urdf", env!("CARGO_MANIFEST_DIR"))).unwrap();
+    let m = RobotModel::from_file(format!("{}/urdf/ur5e.urdf", env!("TASL_ROOT"))).unwrap();
     let link = m.link_index("tool0").unwrap();
     let j = m.jacobian(&q, link).unwrap();
     let rows = v["jacobian"].as_array().unwrap();

@@ -12,29 +12,26 @@ use tasl::dynamics::{
     standard_gravity, DynamicsError, Motion, DEFAULT_WRENCH_DAMPING,
 };
 use tasl::robot::RobotModel;
+use tasl::support::random::SplitMix64 as Rng;
 
 fn urdf(name: &str) -> RobotModel {
-    RobotModel::from_file(
-        Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("urdf")
-            .join(name),
-    )
-    .unwrap_or_else(|e| panic!("{e}"))
+    RobotModel::from_file(Path::new(env!("TASL_ROOT")).join("urdf").join(name))
+        .unwrap_or_else(|e| panic!("{e}"))
 }
 
-fn lcg(seed: &mut u64) -> f64 {
-    *seed = seed
-        .wrapping_mul(6364136223846793005)
-        .wrapping_add(1442695040888963407);
-    ((*seed >> 11) as f64) / ((1u64 << 53) as f64)
+/// Uniform in [0, 1).
+fn uniform(seed: &mut Rng) -> f64 {
+    seed.uniform()
 }
 
-fn random(seed: &mut u64, n: usize, scale: f64) -> Vec<f64> {
-    (0..n).map(|_| scale * (2.0 * lcg(seed) - 1.0)).collect()
+fn random(seed: &mut Rng, n: usize, scale: f64) -> Vec<f64> {
+    (0..n)
+        .map(|_| scale * (2.0 * uniform(seed) - 1.0))
+        .collect()
 }
 
 /// A random configuration inside the joint limits.
-fn random_q(model: &RobotModel, seed: &mut u64) -> Vec<f64> {
+fn random_q(model: &RobotModel, seed: &mut Rng) -> Vec<f64> {
     model
         .independent_joints()
         .iter()
@@ -44,7 +41,7 @@ fn random_q(model: &RobotModel, seed: &mut u64) -> Vec<f64> {
                 l.lower.unwrap_or(-3.0).max(-3.0),
                 l.upper.unwrap_or(3.0).min(3.0),
             );
-            lo + (hi - lo) * lcg(seed)
+            lo + (hi - lo) * uniform(seed)
         })
         .collect()
 }
@@ -77,7 +74,7 @@ fn two_link_closed_form(q: &[f64], qd: &[f64], qdd: &[f64], g: f64) -> [f64; 2] 
 fn two_link_arm_matches_the_closed_form() {
     let model = urdf("planar_2r.urdf");
     let gravity = Vector3::new(0.0, -9.81, 0.0);
-    let mut seed = 7;
+    let mut seed = Rng::new(7);
     for _ in 0..50 {
         let q = random(&mut seed, 2, 3.0);
         let qd = random(&mut seed, 2, 2.0);
@@ -128,7 +125,7 @@ fn rnea_agrees_with_the_lagrangian_route_on_real_arms() {
     for name in ["ur5e.urdf", "panda.urdf", "two_arm_gripper.urdf"] {
         let model = urdf(name);
         let n = model.dof();
-        let mut seed = 11;
+        let mut seed = Rng::new(11);
         for _ in 0..10 {
             let q = random_q(&model, &mut seed);
             let qd = random(&mut seed, n, 1.5);
@@ -376,16 +373,15 @@ fn non_physical_inertials_are_reported_by_link() {
 }
 
 mod identification {
-    use super::{lcg, random, random_q, urdf};
+    use super::{random, random_q, urdf, Rng};
     use nalgebra::DVector;
     use tasl::dynamics::identify::{
         identify, regressor, DynamicsParams, IdentifyOptions, LinkParams, Sample, PARAMS_PER_LINK,
     };
     use tasl::dynamics::{rnea, standard_gravity, Motion};
 
-    fn gaussian(seed: &mut u64) -> f64 {
-        let (u, v) = (lcg(seed).max(1e-300), lcg(seed));
-        (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
+    fn gaussian(seed: &mut Rng) -> f64 {
+        seed.normal()
     }
 
     /// The regressor (linear parameters about each link origin) times the URDF's parameters
@@ -400,7 +396,7 @@ mod identification {
                 PARAMS_PER_LINK * params.params.len(),
                 params.params.iter().flat_map(|p| p.to_vector()),
             );
-            let mut seed = 19;
+            let mut seed = Rng::new(19);
             for _ in 0..5 {
                 let q = random_q(&model, &mut seed);
                 let qd = random(&mut seed, n, 1.5);
@@ -445,8 +441,8 @@ mod identification {
         let viscous: Vec<f64> = (0..n).map(|j| 0.5 + 0.1 * j as f64).collect();
         let coulomb: Vec<f64> = (0..n).map(|j| 0.8 - 0.05 * j as f64).collect();
         let sigma = 0.05;
-        let mut seed = 23;
-        let simulate = |q: Vec<f64>, qd: Vec<f64>, qdd: Vec<f64>, seed: &mut u64| {
+        let mut seed = Rng::new(23);
+        let simulate = |q: Vec<f64>, qd: Vec<f64>, qdd: Vec<f64>, seed: &mut Rng| {
             let motion = Motion {
                 q: &q,
                 qd: &qd,

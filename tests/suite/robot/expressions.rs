@@ -2,11 +2,11 @@
 //! the graph's forward-mode Jacobians against `RobotModel::forward_kinematics` / `jacobian`.
 use std::f64::consts::PI;
 use tasl::expr::{AnyExpr, Evaluator, ExprGraph, Value, VarKind};
-use tasl::lfd::synth::Rng;
 use tasl::robot::{RobotExpressions, RobotModel, UrdfError};
+use tasl::support::random::SplitMix64 as Rng;
 
 fn load(name: &str) -> RobotModel {
-    RobotModel::from_file(format!("{}/urdf/{name}", env!("CARGO_MANIFEST_DIR"))).unwrap()
+    RobotModel::from_file(format!("{}/urdf/{name}", env!("TASL_ROOT"))).unwrap()
 }
 
 #[test]

@@ -3,11 +3,11 @@
 //! poses for a tree-shaped robot with mimic joints.
 use nalgebra::{Isometry3, Matrix3, Matrix4, Rotation3, Vector3};
 use std::f64::consts::PI;
-use tasl::lfd::synth::Rng;
 use tasl::robot::RobotModel;
+use tasl::support::random::SplitMix64 as Rng;
 
 fn load(name: &str) -> RobotModel {
-    let path = format!("{}/urdf/{name}", env!("CARGO_MANIFEST_DIR"));
+    let path = format!("{}/urdf/{name}", env!("TASL_ROOT"));
     RobotModel::from_file(&path).unwrap_or_else(|e| panic!("{e}"))
 }
 

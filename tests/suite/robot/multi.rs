@@ -7,11 +7,11 @@ use std::path::Path;
 use tasl::control::{Controller, ControllerSettings};
 use tasl::expr::{AnyExpr, Evaluator, Value};
 use tasl::lang::{load_source, LoadedTask};
-use tasl::lfd::synth::Rng;
 use tasl::robot::RobotModel;
+use tasl::support::random::SplitMix64 as Rng;
 
 fn load(src: &str) -> LoadedTask {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("urdf");
+    let dir = Path::new(env!("TASL_ROOT")).join("urdf");
     load_source(Path::new("two.task"), src, &dir, &[])
         .unwrap_or_else(|d| panic!("{}", d.render(false)))
 }
@@ -78,7 +78,7 @@ fn each_robot_frame_is_its_base_composed_with_its_own_urdf_fk() {
     let t = load(TWO);
     assert_eq!(t.robots.len(), 2);
     assert!(t.robot.is_none(), "`robot` is the only robot's model");
-    let urdf = Path::new(env!("CARGO_MANIFEST_DIR")).join("urdf");
+    let urdf = Path::new(env!("TASL_ROOT")).join("urdf");
     let models = [
         RobotModel::from_file(urdf.join("ur5e.urdf")).unwrap(),
         RobotModel::from_file(urdf.join("panda.urdf")).unwrap(),

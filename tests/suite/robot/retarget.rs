@@ -1,15 +1,15 @@
-//! Tool-trajectory retargeting (`tasl::retarget`, `tasl retarget`): the frame chain against
+//! Tool-trajectory retargeting (`tasl::lfd::retarget`, `tasl retarget`): the frame chain against
 //! transforms computed by hand, a reachable trajectory replayed through tasl's tracking task
 //! against the forward kinematics of the joint path that made it, and unreachable samples
 //! reported with their time.
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use std::f64::consts::FRAC_PI_2;
 use std::path::Path;
-use tasl::retarget::{parse_frame, solve, FrameChain, IkSettings, Problem};
+use tasl::lfd::retarget::{parse_frame, solve, FrameChain, IkSettings, Problem};
 use tasl::robot::RobotModel;
 
 fn ur5e() -> (std::path::PathBuf, RobotModel) {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("urdf/ur5e.urdf");
+    let path = Path::new(env!("TASL_ROOT")).join("urdf/ur5e.urdf");
     let model = RobotModel::from_file(&path).unwrap();
     (path, model)
 }
@@ -178,7 +178,7 @@ fn retarget_command_writes_the_joint_trajectory() {
     let out = dir.path().join("robot.csv");
     let run = |traj: &Path| {
         std::process::Command::new(env!("CARGO_BIN_EXE_tasl"))
-            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .current_dir(env!("TASL_ROOT"))
             .arg("retarget")
             .arg(traj)
             .arg("urdf/ur5e.urdf")

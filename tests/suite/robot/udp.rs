@@ -7,8 +7,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
-use tasl::robots::udp::wire::{self, Channel, ChannelType, Header, Hello, JointInfo, Kind};
-use tasl::robots::udp::{
+use tasl::backends::udp::wire::{self, Channel, ChannelType, Header, Hello, JointInfo, Kind};
+use tasl::backends::udp::{
     ClientSettings, ConnectError, KinematicServedArm, LinkError, RobotSide, ServedArm,
     ServerSettings, UdpRobot,
 };
@@ -560,7 +560,7 @@ impl Drop for Relay {
     }
 }
 
-fn run_impaired(imp: Impairment, ticks: usize) -> (tasl::robots::udp::LinkStats, u64) {
+fn run_impaired(imp: Impairment, ticks: usize) -> (tasl::backends::udp::LinkStats, u64) {
     let mut served = Served::start(None, 50);
     let relay = Relay::start(served.addr, imp);
     let mut robot = UdpRobot::connect(
@@ -640,7 +640,7 @@ fn joint_torque_channel_reaches_read_torques() {
         settings(true),
     )
     .unwrap();
-    let session = tasl::robots::udp::LinkSession::new(
+    let session = tasl::backends::udp::LinkSession::new(
         robot,
         true,
         vec![(tasl::expr::InputId(0), tasl::expr::Type::Scalar)],

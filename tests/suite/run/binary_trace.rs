@@ -5,7 +5,7 @@ use tasl::runtime::trace::read_binary_trace;
 
 #[test]
 fn binary_trace_of_a_run_equals_its_csv_trace() {
-    let task = concat!(env!("CARGO_MANIFEST_DIR"), "/tasks/move_to_pose.task");
+    let task = concat!(env!("TASL_ROOT"), "/tasks/move_to_pose.task");
     let dir = tempfile::tempdir().unwrap();
     let run = |format: &str| {
         let out = dir.path().join(format);
@@ -45,7 +45,7 @@ fn binary_trace_of_a_run_equals_its_csv_trace() {
 
 #[test]
 fn an_unknown_trace_format_is_refused() {
-    let task = concat!(env!("CARGO_MANIFEST_DIR"), "/tasks/move_to_pose.task");
+    let task = concat!(env!("TASL_ROOT"), "/tasks/move_to_pose.task");
     let o = Command::new(env!("CARGO_BIN_EXE_tasl"))
         .args(["run", "--trace-format", "parquet", task])
         .output()

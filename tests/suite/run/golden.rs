@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 use tasl::control::ControllerSettings;
 
 fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+    PathBuf::from(env!("TASL_ROOT"))
 }
 
 /// Runs `task` as `tasl run` does by default; returns the trace text, ticks and stop reason.

@@ -9,10 +9,10 @@ use std::process::{Child, Command, Stdio};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
+use tasl::backends::udp::server::joints_of;
+use tasl::backends::udp::wire::{Channel, ChannelType, JointInfo};
+use tasl::backends::udp::{KinematicServedArm, RobotSide, ServedArm, ServerSettings};
 use tasl::robot::RobotModel;
-use tasl::robots::udp::server::joints_of;
-use tasl::robots::udp::wire::{Channel, ChannelType, JointInfo};
-use tasl::robots::udp::{KinematicServedArm, RobotSide, ServedArm, ServerSettings};
 
 const TASK: &str = "tasks/move_to_pose.task";
 /// The task's `initial` joint positions (tasks/move_to_pose.task).
@@ -459,7 +459,7 @@ fn a_channel_of_another_type_is_refused_naming_it() {
 #[test]
 fn a_robot_speaking_another_version_is_refused_with_both_versions() {
     // A robot side of a future version: it answers every HELLO with REJECT(version).
-    use tasl::robots::udp::wire::{self, Header, Kind, Reject, RejectCode};
+    use tasl::backends::udp::wire::{self, Header, Kind, Reject, RejectCode};
     let socket = UdpSocket::bind("127.0.0.1:0").unwrap();
     let url = format!("udp://{}", socket.local_addr().unwrap());
     std::thread::spawn(move || {

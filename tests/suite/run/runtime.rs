@@ -3,9 +3,9 @@
 //! the failure stop and monitors. Expected trajectories are the closed forms of the explicit
 //! Euler loop, not outputs of the code under test.
 
+use tasl::backends::KinematicArm;
 use tasl::control::{Controller, ControllerSettings};
 use tasl::expr::{AnyExpr, ExprGraph, InputId, Scalar, Value, VarId, VarInfo, VarKind};
-use tasl::robots::KinematicArm;
 use tasl::runtime::trace::TraceRecorder;
 use tasl::runtime::{
     FailureReason, InputSource, JointState, Robot, RobotError, Runner, SimClock, Stepper,
@@ -466,7 +466,7 @@ fn planar_follow_stepper() -> (Stepper, InputId) {
         constraint follow: error arm.joint("joint1") = target gain 2 hard
         limits position off velocity on
     "#;
-    let base = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tasks");
+    let base = std::path::PathBuf::from(env!("TASL_ROOT")).join("tasks");
     let loaded = tasl::lang::load_source(std::path::Path::new("t.task"), source, &base, &[])
         .unwrap_or_else(|d| panic!("{d}"));
     let ctrl = Controller::new(loaded.task, &ControllerSettings::default()).unwrap();
@@ -536,7 +536,7 @@ fn an_input_with_velocity_feeds_its_rate_into_the_rows() {
             "#,
             if velocity { " with velocity" } else { "" }
         );
-        let base = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tasks");
+        let base = std::path::PathBuf::from(env!("TASL_ROOT")).join("tasks");
         let loaded = tasl::lang::load_source(std::path::Path::new("t.task"), &source, &base, &[])
             .unwrap_or_else(|d| panic!("{d}"));
         let ctrl = Controller::new(loaded.task, &ControllerSettings::default()).unwrap();
@@ -583,7 +583,7 @@ fn with_velocity_on_a_wrench_input_is_refused() {
         robot arm = urdf("../urdf/planar_2r.urdf")
         input ft: wrench with velocity
     "#;
-    let base = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tasks");
+    let base = std::path::PathBuf::from(env!("TASL_ROOT")).join("tasks");
     let e = tasl::lang::load_source(std::path::Path::new("t.task"), source, &base, &[])
         .map(|_| ())
         .expect_err("refused")

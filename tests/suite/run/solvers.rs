@@ -9,7 +9,7 @@ use tasl::control::ControllerSettings;
 use tasl::solver::{SolverKind, SolverSettings};
 
 fn tasks() -> Vec<PathBuf> {
-    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tasks");
+    let dir = PathBuf::from(env!("TASL_ROOT")).join("tasks");
     let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
         .unwrap()
         .map(|e| e.unwrap().path())

@@ -8,7 +8,7 @@ use std::process::{Command, Output};
 
 /// The repository root.
 pub fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+    PathBuf::from(env!("TASL_ROOT"))
 }
 
 /// Runs `tasl run <task> --out <dir> <extra...>` and returns the process output.
@@ -199,7 +199,7 @@ pub fn run_in_process(
     let features = loaded.features.clone();
     let joints = loaded.joints.clone();
     let ctrl = tasl::control::Controller::new(loaded.task, settings).unwrap();
-    let mut arm = tasl::robots::KinematicArm::at_start(&joints, &ctrl);
+    let mut arm = tasl::backends::KinematicArm::at_start(&joints, &ctrl);
     let stepper_settings = StepperSettings {
         max_consecutive_failures: 10,
     };

@@ -62,7 +62,7 @@ impl Robot for Recording {
 }
 
 fn setup() -> (Stepper, Recording) {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let root = Path::new(env!("TASL_ROOT"));
     let loaded = tasl::load_source(Path::new("t.task"), TASK, root, &[]).unwrap();
     let joints = loaded.joints.clone();
     let ctrl = Controller::new(loaded.task, &ControllerSettings::default()).unwrap();
