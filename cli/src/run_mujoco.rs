@@ -5,10 +5,10 @@
 use super::run::{RunArgs, RunError};
 use std::collections::BTreeMap;
 use std::path::Path;
-use tasl::backends::contact::Environment;
 use tasl::robot::RobotModel;
 use tasl::runtime::summary::SeriesStats;
 use tasl::runtime::{Robot, Stepper};
+use tasl::task::environment::Environment;
 
 /// The scene quantities recorded by `--record` (shared with the robot during the run).
 #[cfg(feature = "mujoco")]

@@ -1,6 +1,7 @@
-//! A compliant environment for the built-in kinematic arm: planes and boxes with a linear
-//! stiffness and Coulomb friction (the stiffness model of seed 002, eq. 19), touched by a
-//! sphere on a robot link, measured by a force/torque sensor on another link.
+//! The built-in kinematic arm in a task's compliant environment ([`crate::task::environment`]):
+//! planes and boxes with a linear stiffness and Coulomb friction (the stiffness model of seed
+//! 002, eq. 19), touched by a sphere on a robot link, measured by a force/torque sensor on
+//! another link. The declaration is the task's; the forces and the sensor are simulated here.
 //!
 //! It is a [`Robot`] wrapper ([`CompliantArm`]) around [`KinematicArm`], not an
 //! [`crate::runtime::InputSource`]: the contact wrench is a function of the robot's own state
@@ -15,10 +16,13 @@
 use crate::backends::KinematicArm;
 use crate::robot::RobotModel;
 use crate::runtime::{Robot, RobotError, Stepper};
+use crate::task::environment::{
+    ContactSetup, Environment, EnvironmentError, Obstacle, Shape, GRAVITY,
+};
 use nalgebra::{Isometry3, Vector3};
 use thiserror::Error;
 
-/// Errors building an environment.
+/// Errors building the simulation of an environment.
 #[derive(Debug, Error)]
 pub enum ContactError {
     /// A link the robot does not have.
@@ -27,206 +31,63 @@ pub enum ContactError {
     /// A joint of the arm is not a joint of the model (or the other way round).
     #[error("joint `{0}` of the model is not a joint of the arm")]
     UnknownJoint(String),
-    /// A stiffness, friction, radius or extent out of range.
-    #[error("{what} must be {must}, found {value}")]
-    BadValue {
-        /// The quantity.
-        what: &'static str,
-        /// The condition it breaks.
-        must: &'static str,
-        /// The value given.
-        value: f64,
-    },
-    /// A plane normal of zero length.
-    #[error("a plane normal must not be zero")]
-    ZeroNormal,
+    /// A value of the declaration out of range.
+    #[error(transparent)]
+    Declaration(#[from] EnvironmentError),
 }
-
-/// The shape of an obstacle, in the robot's base frame.
-#[derive(Debug, Clone, PartialEq)]
-pub enum Shape {
-    /// The half-space `n·x ≤ offset` (n unit, pointing into free space).
-    Plane {
-        /// Unit outward normal.
-        normal: Vector3<f64>,
-        /// Position of the surface along the normal (m).
-        offset: f64,
-    },
-    /// An axis-aligned box.
-    Box {
-        /// Centre (m).
-        center: Vector3<f64>,
-        /// Half extents along x, y, z (m).
-        half: Vector3<f64>,
-    },
-}
-
-/// An obstacle with a linear contact stiffness and Coulomb friction.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Obstacle {
-    /// Its shape.
-    pub shape: Shape,
-    /// Normal stiffness k_e (N/m): the normal force is k_e · penetration.
-    pub stiffness: f64,
-    /// Coulomb friction coefficient μ: tangential force μ·|F_n| against the sliding velocity.
-    pub friction: f64,
-}
-
-/// Standard gravity (m/s²), along −z of the robot's base frame (tool gravity compensation).
-pub const GRAVITY: f64 = 9.81;
 
 /// Sliding speed (m/s) below which friction is scaled down linearly (regularised Coulomb),
 /// so the force is continuous through zero velocity.
 pub const FRICTION_VELOCITY_EPS: f64 = 1e-3;
 
-impl Obstacle {
-    /// A plane `normal·x = offset` (free space on the side `normal` points to).
-    pub fn plane(
-        normal: Vector3<f64>,
-        offset: f64,
-        stiffness: f64,
-        friction: f64,
-    ) -> Result<Obstacle, ContactError> {
-        let len = normal.norm();
-        if !(len.is_finite() && len > 0.0) {
-            return Err(ContactError::ZeroNormal);
-        }
-        finite("the plane offset", offset)?;
-        Obstacle::checked(
-            Shape::Plane {
-                normal: normal / len,
-                offset,
-            },
-            stiffness,
-            friction,
-        )
-    }
-
-    /// An axis-aligned box with centre `center` and half extents `half`.
-    pub fn cuboid(
-        center: Vector3<f64>,
-        half: Vector3<f64>,
-        stiffness: f64,
-        friction: f64,
-    ) -> Result<Obstacle, ContactError> {
-        for &h in half.iter() {
-            positive("a box half extent", h)?;
-        }
-        for &c in center.iter() {
-            finite("the box centre", c)?;
-        }
-        Obstacle::checked(Shape::Box { center, half }, stiffness, friction)
-    }
-
-    fn checked(shape: Shape, stiffness: f64, friction: f64) -> Result<Obstacle, ContactError> {
-        positive("the contact stiffness", stiffness)?;
-        if !(friction.is_finite() && friction >= 0.0) {
-            return Err(ContactError::BadValue {
-                what: "the friction coefficient",
-                must: "finite and not negative",
-                value: friction,
-            });
-        }
-        Ok(Obstacle {
-            shape,
-            stiffness,
-            friction,
-        })
-    }
-
-    /// Penetration depth and outward unit normal of a sphere (centre `c`, radius `r`), if it
-    /// touches.
-    pub fn penetration(&self, c: &Vector3<f64>, r: f64) -> Option<(f64, Vector3<f64>)> {
-        let (depth, n) = match &self.shape {
-            Shape::Plane { normal, offset } => (r + offset - normal.dot(c), *normal),
-            Shape::Box { center, half } => {
-                let local = c - center;
-                let closest = local.zip_map(half, |x, h| x.clamp(-h, h));
-                let gap = local - closest;
-                let dist = gap.norm();
-                if dist > 0.0 {
-                    (r - dist, gap / dist)
-                } else {
-                    // Centre inside: leave through the nearest face.
-                    let depth_to = half - local.abs();
-                    let i = depth_to.imin();
-                    let mut n = Vector3::zeros();
-                    n[i] = if local[i] >= 0.0 { 1.0 } else { -1.0 };
-                    (r + depth_to[i], n)
-                }
+/// Penetration depth and outward unit normal of a sphere (centre `c`, radius `r`) in
+/// `obstacle`, if it touches.
+pub fn penetration(obstacle: &Obstacle, c: &Vector3<f64>, r: f64) -> Option<(f64, Vector3<f64>)> {
+    let (depth, n) = match &obstacle.shape {
+        Shape::Plane { normal, offset } => (r + offset - normal.dot(c), *normal),
+        Shape::Box { center, half } => {
+            let local = c - center;
+            let closest = local.zip_map(half, |x, h| x.clamp(-h, h));
+            let gap = local - closest;
+            let dist = gap.norm();
+            if dist > 0.0 {
+                (r - dist, gap / dist)
+            } else {
+                // Centre inside: leave through the nearest face.
+                let depth_to = half - local.abs();
+                let i = depth_to.imin();
+                let mut n = Vector3::zeros();
+                n[i] = if local[i] >= 0.0 { 1.0 } else { -1.0 };
+                (r + depth_to[i], n)
             }
-        };
-        (depth > 0.0).then_some((depth, n))
-    }
-
-    /// The force on the sphere: k_e·δ·n, plus friction −μ k_e δ v_t/|v_t| (regularised below
-    /// [`FRICTION_VELOCITY_EPS`]) for the sphere's velocity `v`.
-    pub fn force(&self, c: &Vector3<f64>, r: f64, v: &Vector3<f64>) -> Vector3<f64> {
-        let Some((depth, n)) = self.penetration(c, r) else {
-            return Vector3::zeros();
-        };
-        let f_n = self.stiffness * depth;
-        let v_t = v - n * n.dot(v);
-        let speed = v_t.norm();
-        let friction = if speed > 0.0 {
-            -self.friction * f_n * (speed / FRICTION_VELOCITY_EPS).min(1.0) * v_t / speed
-        } else {
-            Vector3::zeros()
-        };
-        n * f_n + friction
-    }
+        }
+    };
+    (depth > 0.0).then_some((depth, n))
 }
 
-fn finite(what: &'static str, value: f64) -> Result<(), ContactError> {
-    if value.is_finite() {
-        Ok(())
+/// The force of `obstacle` on the sphere: k_e·δ·n, plus friction −μ k_e δ v_t/|v_t|
+/// (regularised below [`FRICTION_VELOCITY_EPS`]) for the sphere's velocity `v`.
+pub fn contact_force(
+    obstacle: &Obstacle,
+    c: &Vector3<f64>,
+    r: f64,
+    v: &Vector3<f64>,
+) -> Vector3<f64> {
+    let Some((depth, n)) = penetration(obstacle, c, r) else {
+        return Vector3::zeros();
+    };
+    let f_n = obstacle.stiffness * depth;
+    let v_t = v - n * n.dot(v);
+    let speed = v_t.norm();
+    let friction = if speed > 0.0 {
+        -obstacle.friction * f_n * (speed / FRICTION_VELOCITY_EPS).min(1.0) * v_t / speed
     } else {
-        Err(ContactError::BadValue {
-            what,
-            must: "finite",
-            value,
-        })
-    }
+        Vector3::zeros()
+    };
+    n * f_n + friction
 }
 
-fn positive(what: &'static str, value: f64) -> Result<(), ContactError> {
-    if value.is_finite() && value > 0.0 {
-        Ok(())
-    } else {
-        Err(ContactError::BadValue {
-            what,
-            must: "positive and finite",
-            value,
-        })
-    }
-}
-
-/// What touches and what measures.
-#[derive(Debug, Clone, PartialEq)]
-pub struct ContactSetup {
-    /// The link carrying the contact sphere.
-    pub touching_link: String,
-    /// Sphere centre in that link's frame (m).
-    pub offset: Vector3<f64>,
-    /// Sphere radius (m); 0 for a point.
-    pub radius: f64,
-    /// The link whose frame the sensor reports in.
-    pub sensor_link: String,
-    /// The `wrench` input channel fed.
-    pub channel: String,
-    /// Tool mass (kg) and centre of mass in the sensor frame (m): gravity the sensor reads.
-    pub tool: Option<(f64, Vector3<f64>)>,
-}
-
-/// A task's compliant environment: the obstacles and what touches and measures them.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Environment {
-    /// The obstacles.
-    pub obstacles: Vec<Obstacle>,
-    /// The contact sphere and the sensor.
-    pub setup: ContactSetup,
-}
-
+// Defined beside the simulation, so that the declaration (the task layer) knows nothing of it.
 impl Environment {
     /// The kinematic arm `arm` of `model` in this environment (a bad link or joint is a
     /// [`RobotError::Driver`] carrying the [`ContactError`]).
@@ -268,13 +129,7 @@ impl CompliantArm {
         };
         let touching = link(&setup.touching_link)?;
         let sensor = link(&setup.sensor_link)?;
-        if !(setup.radius.is_finite() && setup.radius >= 0.0) {
-            return Err(ContactError::BadValue {
-                what: "the contact radius",
-                must: "finite and not negative",
-                value: setup.radius,
-            });
-        }
+        setup.check()?;
         let columns = model
             .independent_joints()
             .iter()
@@ -338,8 +193,8 @@ impl CompliantArm {
         let mut force = Vector3::zeros();
         let mut torque = Vector3::zeros();
         for o in &self.obstacles {
-            let f = o.force(c, r, v);
-            if let Some((_, n)) = o.penetration(c, r) {
+            let f = contact_force(o, c, r, v);
+            if let Some((_, n)) = penetration(o, c, r) {
                 // The force acts at the contact point on the sphere's surface.
                 let x = c - n * r;
                 force += f;

@@ -22,7 +22,7 @@ use crate::expr::{InputId, VarId};
 use crate::task::Task;
 use std::path::{Path, PathBuf};
 
-/// A checked task, ready for [`crate::control::Controller`], with the names of its pieces.
+/// A checked task, ready for the controller, with the names of its pieces.
 #[derive(Debug)]
 pub struct LoadedTask {
     /// The elaborated task.
@@ -46,7 +46,7 @@ pub struct LoadedTask {
     /// Optional default duration (s) declared with `duration`.
     pub duration: Option<f64>,
     /// The built-in arm's compliant environment, if the task declares one (`environment`).
-    pub environment: Option<crate::backends::contact::Environment>,
+    pub environment: Option<crate::task::environment::Environment>,
     /// Remarks that do not refuse the task (severity [`Severity::Warning`]), e.g. URDF joints
     /// without a velocity limit, each at the declaration it concerns.
     pub warnings: Vec<Diagnostic>,

@@ -9,6 +9,7 @@
 //! without checking anything again.
 
 mod constraint;
+pub mod environment;
 mod error;
 mod phases;
 

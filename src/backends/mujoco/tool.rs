@@ -2,7 +2,7 @@
 //!
 //! The declaration `environment … touching "LINK" radius r sensor CH in "SENSOR_LINK" [tool
 //! mass M com c]` says what touches (a sphere on a link), where the force/torque sensor sits and
-//! reports, and what the sensor carries. On the built-in arm `src/contact` simulates exactly
+//! reports, and what the sensor carries. On the built-in arm `backends/contact.rs` simulates exactly
 //! that. In MuJoCo the same declaration becomes a tool body welded to the sensor link, with the
 //! sphere where the task says it touches, the tool's mass at its centre of mass, and a six-axis
 //! sensor at the sensor link's origin measuring everything the tool carries and touches. The
@@ -10,8 +10,8 @@
 use super::error::MujocoError;
 use super::noise::FtNoise;
 use super::world::{FtSensorSpec, SiteSpec, ToolSpec};
-use crate::backends::contact::ContactSetup;
 use crate::robot::{Geometry, JointKind, RobotModel};
+use crate::task::environment::ContactSetup;
 use nalgebra::{Isometry3, Vector3};
 
 /// The MuJoCo pieces of one contact declaration: the tool, its sensor site and the sensor.

@@ -647,7 +647,7 @@ pub(crate) static BUILTINS: &[Builtin] = &[
 
 /// The wrench gravity exerts on a tool of mass `mass` with centre of mass `com` (in `sensor`
 /// axes), in `sensor` axes about its origin, as a force/torque sensor at `sensor` reads it:
-/// f_g = R_sᵀ (0, 0, −M g), m_g = c × f_g (g = [`crate::backends::contact::GRAVITY`], along −z of the
+/// f_g = R_sᵀ (0, 0, −M g), m_g = c × f_g (g = [`crate::task::environment::GRAVITY`], along −z of the
 /// base). The wrench constraint's `tool` clause subtracts exactly this.
 pub(super) fn tool_weight(g: &mut ExprGraph, sensor: Frame, mass: Scalar, com: Vector) -> Wrench {
     let r_s = g.frame_rotation(sensor);
@@ -655,7 +655,7 @@ pub(super) fn tool_weight(g: &mut ExprGraph, sensor: Frame, mass: Scalar, com: V
     let down = g.const_vector(nalgebra::Vector3::new(
         0.0,
         0.0,
-        -crate::backends::contact::GRAVITY,
+        -crate::task::environment::GRAVITY,
     ));
     let weight = g.vscale(mass, down);
     let f_g = g.rot_apply(r_s_inv, weight);

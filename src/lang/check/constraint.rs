@@ -1178,7 +1178,7 @@ impl Checker<'_> {
         shape: &EnvShapeAst,
         clauses: &[Spanned<EnvClause>],
     ) -> R<()> {
-        use crate::backends::contact::{ContactSetup, Obstacle};
+        use crate::task::environment::{ContactSetup, Environment, Obstacle};
         self.environment_robot(span)?;
         let (mut stiffness, mut friction, mut touching, mut sensor) = (None, 0.0, None, None);
         for c in clauses {
@@ -1286,7 +1286,7 @@ impl Checker<'_> {
         match (&mut self.environment, touching, sensor) {
             (Some(env), None, None) => env.obstacles.push(obstacle),
             (None, Some((link, radius)), Some((channel, sensor_link, tool))) => {
-                self.environment = Some(crate::backends::contact::Environment {
+                self.environment = Some(Environment {
                     obstacles: vec![obstacle],
                     setup: ContactSetup {
                         sensor_link: sensor_link.unwrap_or_else(|| link.clone()),

@@ -123,7 +123,7 @@ pub(crate) struct Checker<'a> {
     outputs: Vec<Output>,
     duration: Option<(f64, Span)>,
     /// The compliant environment declared with `environment`.
-    environment: Option<crate::backends::contact::Environment>,
+    environment: Option<crate::task::environment::Environment>,
     /// Phases, transitions and the constraint names with their phases.
     phases: phases::PhaseState,
     monitor_names: HashMap<String, Span>,

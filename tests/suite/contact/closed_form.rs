@@ -4,11 +4,12 @@
 
 use nalgebra::Vector3;
 use std::path::Path;
-use tasl::backends::contact::{CompliantArm, ContactSetup, Obstacle};
+use tasl::backends::contact::CompliantArm;
 use tasl::backends::KinematicArm;
 use tasl::control::{Controller, ControllerSettings};
 use tasl::lang::load_source;
 use tasl::runtime::{JointState, Robot, Stepper, StepperSettings};
+use tasl::task::environment::{ContactSetup, Obstacle};
 
 pub const DT: f64 = 0.002;
 const Q0: &str = "[0, -1.57, 1.57, -1.57, -1.57, 0]";
