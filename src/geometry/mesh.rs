@@ -71,23 +71,55 @@ pub fn load_vertices(
 /// Vertices and triangles (indices into the vertices) of a mesh.
 pub type Triangles = (Vec<Vector3<f64>>, Vec<[u32; 3]>);
 
+/// Where a mesh's contents come from: a file, or bytes in memory (a host program that ships
+/// its own meshes, see `lang::MemoryResources`).
+#[derive(Clone, Debug)]
+pub enum MeshSource {
+    /// A file on disk.
+    File(PathBuf),
+    /// The file's bytes; `name` (the name errors give it) ends in the format's extension.
+    Bytes {
+        /// The name, as written where the mesh is named.
+        name: String,
+        /// The file's contents.
+        bytes: std::sync::Arc<[u8]>,
+    },
+}
+
+impl MeshSource {
+    /// The name errors and parts give the mesh: the file's path, or the name in memory.
+    pub fn shown(&self) -> String {
+        match self {
+            MeshSource::File(path) => path.display().to_string(),
+            MeshSource::Bytes { name, .. } => name.clone(),
+        }
+    }
+}
+
 /// The vertices (scaled per axis) and triangles of the mesh file at `path`, its meshes merged.
 pub fn load_triangles(
     path: &Path,
     scale: Option<Vector3<f64>>,
 ) -> Result<Triangles, GeometryError> {
-    let lower = path.to_string_lossy().to_ascii_lowercase();
+    load_source_triangles(&MeshSource::File(path.to_path_buf()), scale)
+}
+
+/// [`load_triangles`] of a mesh from a file or from memory.
+pub fn load_source_triangles(
+    source: &MeshSource,
+    scale: Option<Vector3<f64>>,
+) -> Result<Triangles, GeometryError> {
+    let file = source.shown();
+    let lower = file.to_ascii_lowercase();
     if !(lower.ends_with(".stl") || lower.ends_with(".obj") || lower.ends_with(".dae")) {
-        return Err(GeometryError::MeshFormat {
-            file: path.display().to_string(),
-        });
+        return Err(GeometryError::MeshFormat { file });
     }
-    let scene = mesh_loader::Loader::default()
-        .load(path)
-        .map_err(|source| GeometryError::MeshRead {
-            file: path.display().to_string(),
-            source,
-        })?;
+    let loader = mesh_loader::Loader::default();
+    let scene = match source {
+        MeshSource::File(path) => loader.load(path),
+        MeshSource::Bytes { name, bytes } => loader.load_from_slice(bytes, name),
+    }
+    .map_err(|source| GeometryError::MeshRead { file, source })?;
     let s = scale.unwrap_or(Vector3::new(1.0, 1.0, 1.0));
     let (mut points, mut triangles) = (Vec::new(), Vec::new());
     for m in &scene.meshes {

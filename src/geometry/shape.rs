@@ -310,6 +310,21 @@ impl Body {
         search: &[PathBuf],
         decompose: bool,
     ) -> Result<Body, GeometryError> {
+        Body::from_link_sources(model, link, decompose, &|filename| {
+            mesh::resolve(filename, base_dir, search)
+                .map(mesh::MeshSource::File)
+                .map_err(|tried| mesh::tried_list(&tried))
+        })
+    }
+
+    /// [`from_link_meshes`](Self::from_link_meshes) with each mesh found by `locate`, given
+    /// the file name the URDF writes: the mesh, or the candidates it tried, in words.
+    pub fn from_link_sources(
+        model: &RobotModel,
+        link: usize,
+        decompose: bool,
+        locate: &dyn Fn(&str) -> Result<mesh::MeshSource, String>,
+    ) -> Result<Body, GeometryError> {
         let l = &model.links()[link];
         let what = format!("link '{}'", l.name);
         let mut parts = Vec::with_capacity(l.collisions.len());
@@ -320,19 +335,16 @@ impl Body {
                 Geometry::Cylinder { radius, length } => Part::cylinder(c.origin, *radius, *length),
                 Geometry::Capsule { radius, length } => Part::capsule(c.origin, *radius, *length),
                 Geometry::Mesh { filename, scale } => {
-                    let file = mesh::resolve(filename, base_dir, search).map_err(|tried| {
-                        GeometryError::MeshNotFound {
-                            what: what.clone(),
-                            filename: filename.clone(),
-                            tried: crate::geometry::mesh::tried_list(&tried),
-                        }
+                    let file = locate(filename).map_err(|tried| GeometryError::MeshNotFound {
+                        what: what.clone(),
+                        filename: filename.clone(),
+                        tried,
                     })?;
-                    let shown = file.display().to_string();
+                    let shown = file.shown();
+                    let (points, triangles) = mesh::load_source_triangles(&file, *scale)?;
                     if decompose {
-                        let (points, triangles) = mesh::load_triangles(&file, *scale)?;
                         Part::convex_decomposition(c.origin, &points, &triangles, &shown)
                     } else {
-                        let points = mesh::load_vertices(&file, *scale)?;
                         Part::convex_hull(c.origin, &points, &shown)
                     }
                 }

@@ -8,8 +8,8 @@ use crate::expr::{Frame, Node};
 use crate::geometry::{
     mesh, self_collision_pairs, Body, DistanceNode, GeometryError, Part, RangeSensorNode,
 };
+use crate::lang::resources::DataFile;
 use nalgebra::{Isometry3, Vector3};
-use std::path::PathBuf;
 use std::sync::Arc;
 
 /// The functions this file handles, with their signatures for diagnostics.
@@ -186,25 +186,20 @@ impl Checker<'_> {
                     return Err(());
                 };
                 let pose = self.expect(&args[1], Type::Frame)?;
-                let full = PathBuf::from(self.resources.source_name(file));
-                // Relative to the task's folder, then in the ROS package path.
-                let found = mesh::resolve(&full.to_string_lossy(), None, &[])
-                    .or_else(|_| mesh::resolve(file, None, &self.resources.package_path()))
+                let found = self
+                    .resources
+                    .mesh(file, None)
                     .map_err(|tried| GeometryError::MeshNotFound {
                         what: "obstacle".into(),
                         filename: file.clone(),
-                        tried: std::iter::once(format!("{file} in the task's folder"))
-                            .chain(tried.iter().map(|p| p.display().to_string()))
-                            .collect::<Vec<_>>()
-                            .join(", "),
+                        tried,
                     })
-                    .and_then(|path| {
-                        let shown = path.display().to_string();
+                    .and_then(|source| {
+                        let shown = source.shown();
+                        let (pts, tris) = mesh::load_source_triangles(&source, None)?;
                         if decompose {
-                            let (pts, tris) = mesh::load_triangles(&path, None)?;
                             Part::convex_decomposition(Isometry3::identity(), &pts, &tris, &shown)
                         } else {
-                            let pts = mesh::load_vertices(&path, None)?;
                             Part::convex_hull(Isometry3::identity(), &pts, &shown)
                         }
                     });
@@ -359,15 +354,10 @@ impl Checker<'_> {
         if let Some(&k) = self.link_bodies.get(&(which, index, decompose)) {
             return Ok(Val::Body(k));
         }
-        let urdf = self.resources.source_name(&robot.path);
-        let dir = Path::new(&urdf).parent().map(Path::to_path_buf);
-        let built = Body::from_link_meshes(
-            model,
-            index,
-            dir.as_deref(),
-            &self.resources.package_path(),
-            decompose,
-        );
+        let resources = self.resources;
+        let built = Body::from_link_sources(model, index, decompose, &|filename| {
+            resources.mesh(filename, Some(&robot.path))
+        });
         let frame = robot.binding.link_frame(link).ok_or(())?;
         let path = robot.path.clone();
         match built {
@@ -423,11 +413,7 @@ impl Checker<'_> {
                     ));
                     return Err(());
                 };
-                let full = self.resources.source_name(file);
-                match crate::support::input_file::read_text(
-                    crate::support::input_file::FileKind::Xml,
-                    &full,
-                ) {
+                match self.resources.text(file, DataFile::Srdf) {
                     Ok(text) => Some((text, file.clone(), e.span)),
                     Err(err) => {
                         self.err(

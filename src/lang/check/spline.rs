@@ -4,7 +4,7 @@
 
 use super::*;
 use crate::expr::spline::CubicSpline;
-use crate::support::input_file::{read_text, FileKind};
+use crate::lang::resources::DataFile;
 use std::sync::Arc;
 
 const SIGNATURE: &str = "spline(\"file.csv\", s) or spline(\"file.csv\", s, \"column\")";
@@ -36,10 +36,10 @@ enum TableError {
     },
 }
 
-/// The spline through the table of `file`, its value in `column` (or the second column).
-fn read_spline(file: &str, column: Option<&str>) -> Result<CubicSpline, TableError> {
-    let text = read_text(FileKind::Csv, file)?;
-    let mut csv = crate::support::csv::Csv::new(&text).ok_or(TableError::Empty)?;
+/// The spline through the table `text` of `file`, its value in `column` (or the second
+/// column).
+fn read_spline(file: &str, text: &str, column: Option<&str>) -> Result<CubicSpline, TableError> {
+    let mut csv = crate::support::csv::Csv::new(text).ok_or(TableError::Empty)?;
     let header: Vec<String> = csv.header().iter().map(|h| h.to_string()).collect();
     if header.len() < 2 {
         return Err(TableError::OneColumn);
@@ -126,7 +126,11 @@ impl Checker<'_> {
         };
         let (s, k) = self.scalar(&args[1])?;
         let full = self.resources.source_name(&path);
-        let spline = match read_spline(&full, column.as_deref()) {
+        let table = self.resources.text(&path, DataFile::SplineTable);
+        let spline = match table
+            .map_err(TableError::Io)
+            .and_then(|text| read_spline(&full, &text, column.as_deref()))
+        {
             Ok(spline) => spline,
             Err(e) => {
                 let mut d = Diagnostic::new(

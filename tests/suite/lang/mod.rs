@@ -11,6 +11,7 @@ mod limits;
 mod long_chains;
 mod lsp;
 mod phases;
+mod resources;
 mod spline;
 mod wrench_diagnostics;
 
