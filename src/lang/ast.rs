@@ -29,33 +29,9 @@ pub struct Ident {
     pub span: Span,
 }
 
-/// Binary operators, in the order of the grammar's precedence levels.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum BinOp {
-    /// `+`
-    Add,
-    /// `-`
-    Sub,
-    /// `*` (overloaded: scalar, scaling, composition, application)
-    Mul,
-    /// `/`
-    Div,
-    /// `^` (scalar power, right associative)
-    Pow,
-}
-
-impl BinOp {
-    /// The operator as written.
-    pub fn symbol(self) -> &'static str {
-        match self {
-            BinOp::Add => "+",
-            BinOp::Sub => "-",
-            BinOp::Mul => "*",
-            BinOp::Div => "/",
-            BinOp::Pow => "^",
-        }
-    }
-}
+/// Binary operators, in the order of the grammar's precedence levels: the builder's
+/// operators, so text and code build the same expressions.
+pub use crate::task::builder::Arith as BinOp;
 
 /// An expression node.
 #[derive(Clone, Debug, PartialEq)]

@@ -10,15 +10,16 @@ pub mod diagnostic;
 pub mod format;
 pub mod parser;
 mod resources;
-mod robot_bind;
 pub mod service;
 
-pub use check::builtins_markdown;
+pub use crate::robot::RobotModel;
+pub use crate::task::builder::builtins::builtins_markdown;
+pub use crate::task::builder::TaskRobot;
 pub use diagnostic::{Code, Diagnostic, Diagnostics, Severity};
-pub use resources::{FileResources, MemoryResources, Resources};
-pub use robot_bind::RobotModel;
+pub use resources::{DataFile, FileResources, MemoryResources, Resources};
 
 use crate::expr::{InputId, VarId};
+use crate::task::builder::BuiltTask;
 use crate::task::Task;
 use std::path::{Path, PathBuf};
 
@@ -54,29 +55,43 @@ pub struct LoadedTask {
     pub source: String,
 }
 
-/// One robot of a task: `robot NAME = urdf("PATH") base BASE`.
-#[derive(Debug, Clone)]
-pub struct TaskRobot {
-    /// The name it is bound to.
-    pub name: String,
-    /// The URDF path as written in the task.
-    pub path: String,
-    /// The URDF model.
-    pub model: RobotModel,
-    /// The pose of the URDF's root in the task's world frame (identity without `base`).
-    pub base: nalgebra::Isometry3<f64>,
-    /// Its joint variables, URDF column order, with the names the task uses.
-    pub joints: Vec<(String, VarId)>,
-}
-
-impl TaskRobot {
-    /// True when the robot sits at the world origin (no `base`, or an identity one).
-    pub fn at_origin(&self) -> bool {
-        self.base == nalgebra::Isometry3::identity()
-    }
-}
-
 impl LoadedTask {
+    /// The task `built` (by a [`crate::task::builder::TaskBuilder`]) as loaded from `path`
+    /// with text `source` and remarks `warnings`; a task built in code has no text and names
+    /// itself by `path`, its builder's remarks its warnings.
+    pub fn from_built(
+        built: BuiltTask,
+        path: impl Into<PathBuf>,
+        source: &str,
+        warnings: Vec<Diagnostic>,
+    ) -> LoadedTask {
+        LoadedTask {
+            task: built.task,
+            path: path.into(),
+            robot: built.robot,
+            robots: built.robots,
+            joints: built.joints,
+            features: built.features,
+            inputs: built.inputs,
+            params: built.params,
+            duration: built.duration,
+            environment: built.environment,
+            warnings,
+            source: source.to_string(),
+        }
+    }
+
+    /// A task built in code, named `name` in messages, with its builder's remarks as
+    /// warnings.
+    pub fn from_code(built: BuiltTask, name: impl Into<PathBuf>) -> LoadedTask {
+        let warnings = built
+            .warnings
+            .iter()
+            .map(|w| Diagnostic::warning(Code::BadValue, w.clone(), None))
+            .collect();
+        LoadedTask::from_built(built, name, "", warnings)
+    }
+
     /// Non-fatal remarks about the task's inputs, e.g. URDF joints without a velocity limit.
     /// Each displays as its message, so `eprintln!("warning: {w}")` prints what it always did.
     pub fn warnings(&self) -> &[Diagnostic] {

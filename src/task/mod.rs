@@ -8,6 +8,7 @@
 //! limits). The fields are private, so a `Task` that exists is one the controller can compile
 //! without checking anything again.
 
+pub mod builder;
 mod constraint;
 pub mod environment;
 mod error;

@@ -3,6 +3,7 @@
 //! element.
 
 use super::*;
+use crate::task::builder::make_constraint;
 
 /// The clauses of one constraint, each given at most once.
 struct Clauses<'c> {
@@ -193,6 +194,7 @@ impl Checker<'_> {
     /// `priority 2` for "soft" named in the help. Run once every constraint is checked.
     pub(super) fn check_priority_levels(&mut self) {
         let mut present: Vec<u32> = self
+            .b
             .constraints
             .iter()
             .map(Constraint::level)
@@ -440,7 +442,7 @@ impl Checker<'_> {
         };
         let weight_expr = match weight_expr {
             Some(w) => w,
-            None => self.graph.constant(1.0),
+            None => self.b.graph.constant(1.0),
         };
 
         if !ok {
@@ -606,8 +608,7 @@ impl Checker<'_> {
             };
             // The checker's own checks above give the precise spans; the task's constructor
             // is the one authority, and whatever it still refuses is reported here.
-            let built = Constraint::new(cname, ckind, target, priority, weight_expr)
-                .and_then(|c| with_level(c, level));
+            let built = make_constraint(cname, ckind, target, priority, weight_expr, level);
             self.push_constraint(built, name.span)?;
         }
         Ok(())
@@ -800,7 +801,7 @@ impl Checker<'_> {
         let (AnyExpr::Frame(t_frame), AnyExpr::Wrench(u)) = (task_frame, u) else {
             return Err(());
         };
-        let g = &mut self.graph;
+        let g = &mut self.b.graph;
         let u_task = task_frame_wrench(g, t_frame, u, &wrench);
         let u_f = match target {
             Some(AnyExpr::Wrench(w)) => w,
@@ -848,14 +849,14 @@ impl Checker<'_> {
                 measurement: h.into(),
                 gain,
             };
-            let built = Constraint::new(
+            let built = make_constraint(
                 cname,
                 kind,
                 Target::Equal(h_star.into()),
                 common.priority,
                 weight,
-            )
-            .and_then(|c| with_level(c, common.level.0));
+                common.level.0,
+            );
             self.push_constraint(built, name.span)?;
         }
         Ok(())
@@ -1038,7 +1039,7 @@ impl Checker<'_> {
             Val::Array(a) if a.len() == 3 && a.iter().all(|tv| tv.konst) => {
                 let s: Vec<Scalar> = a.iter().filter_map(|tv| tv.e.as_scalar()).collect();
                 if s.len() == 3 {
-                    Ok(self.graph.vector(s[0], s[1], s[2]))
+                    Ok(self.b.graph.vector(s[0], s[1], s[2]))
                 } else {
                     Err(())
                 }
@@ -1096,7 +1097,7 @@ fn task_frame_wrench(
     let mut u = u;
     if let Some((mass, com)) = w.tool {
         let mass = g.constant(mass);
-        let u_g = super::builtins::tool_weight(g, sensor, mass, com);
+        let u_g = builtins::tool_weight(g, sensor, mass, com);
         let (f_g, m_g) = (g.wrench_force(u_g), g.wrench_torque(u_g));
         let (f, m) = (g.wrench_force(u), g.wrench_torque(u));
         let f = g.vsub(f, f_g);
@@ -1130,6 +1131,7 @@ impl Checker<'_> {
     /// Every `tare on EVENT` names an event some monitor writes.
     pub(super) fn check_tare_events(&mut self) {
         let events: Vec<String> = self
+            .b
             .monitors
             .iter()
             .filter_map(|m| match &m.action {
@@ -1178,7 +1180,7 @@ impl Checker<'_> {
         shape: &EnvShapeAst,
         clauses: &[Spanned<EnvClause>],
     ) -> R<()> {
-        use crate::task::environment::{ContactSetup, Environment, Obstacle};
+        use crate::task::environment::{ContactSetup, Obstacle};
         self.environment_robot(span)?;
         let (mut stiffness, mut friction, mut touching, mut sensor) = (None, 0.0, None, None);
         for c in clauses {
@@ -1213,11 +1215,12 @@ impl Checker<'_> {
                     tool,
                 } => {
                     let wrench_input =
-                        self.inputs
+                        self.b
+                            .inputs
                             .iter()
                             .find(|(n, _)| *n == channel.name)
                             .map(|(_, id)| {
-                                self.graph.inputs()[id.index()].default.ty() == Type::Wrench
+                                self.b.graph.inputs()[id.index()].default.ty() == Type::Wrench
                             });
                     if wrench_input != Some(true) {
                         self.err(
@@ -1283,20 +1286,18 @@ impl Checker<'_> {
                 return Err(());
             }
         };
-        match (&mut self.environment, touching, sensor) {
-            (Some(env), None, None) => env.obstacles.push(obstacle),
+        match (&self.b.environment, touching, sensor) {
+            (Some(_), None, None) => self.b.declare_obstacle(obstacle, None),
             (None, Some((link, radius)), Some((channel, sensor_link, tool))) => {
-                self.environment = Some(Environment {
-                    obstacles: vec![obstacle],
-                    setup: ContactSetup {
-                        sensor_link: sensor_link.unwrap_or_else(|| link.clone()),
-                        touching_link: link,
-                        offset: nalgebra::Vector3::zeros(),
-                        radius,
-                        channel,
-                        tool,
-                    },
-                });
+                let setup = ContactSetup {
+                    sensor_link: sensor_link.unwrap_or_else(|| link.clone()),
+                    touching_link: link,
+                    offset: nalgebra::Vector3::zeros(),
+                    radius,
+                    channel,
+                    tool,
+                };
+                self.b.declare_obstacle(obstacle, Some(setup));
             }
             (None, _, _) => {
                 self.err(
@@ -1343,7 +1344,7 @@ impl Checker<'_> {
             );
             return Err(());
         }
-        if let Some(r) = self.robots.first().filter(|r| r.base.is_some()) {
+        if let Some(r) = self.b.robots.first().filter(|r| r.base.is_some()) {
             let msg = format!(
                 "`environment` needs the robot at the world origin, but '{}' has a `base`",
                 r.name
@@ -1360,7 +1361,7 @@ impl Checker<'_> {
 
     /// A link named by `environment` must be a link of the task's robot.
     fn environment_link(&mut self, (name, span): &(String, Span)) -> R<()> {
-        let Some(robot) = self.robots.first() else {
+        let Some(robot) = self.b.robots.first() else {
             self.err(Diagnostic::new(
                 Code::UnknownLink,
                 format!("`environment` names the link '{name}' but the task declares no robot"),
@@ -1443,7 +1444,7 @@ impl Checker<'_> {
     ) -> R<()> {
         match built {
             Ok(c) => {
-                self.constraints.push(c);
+                self.b.constraints.push(c);
                 Ok(())
             }
             Err(e) => {
@@ -1456,14 +1457,5 @@ impl Checker<'_> {
                 Err(())
             }
         }
-    }
-}
-
-/// `c` at soft level `level` (levels 0 and 1 are what [`Constraint::new`] gives already).
-fn with_level(c: Constraint, level: u32) -> Result<Constraint, crate::task::TaskError> {
-    if level > 1 {
-        c.with_level(level)
-    } else {
-        Ok(c)
     }
 }

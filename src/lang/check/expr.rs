@@ -1,7 +1,8 @@
 //! Expressions: values, names, operators, fields, methods and calls.
 
-use super::builtins::{self, Param};
 use super::*;
+use crate::task::builder::builtins::Param;
+use crate::task::builder::ops;
 
 impl Checker<'_> {
     /// An expression that must be a single value (not an array, string or robot).
@@ -90,7 +91,7 @@ impl Checker<'_> {
     fn eval_node(&mut self, e: &Expr) -> R<Val> {
         match &e.kind {
             ExprKind::Number(x) => {
-                let c = self.graph.constant(*x);
+                let c = self.b.graph.constant(*x);
                 Ok(konst(c.into()))
             }
             ExprKind::Str(_) => Ok(Val::Str),
@@ -160,35 +161,20 @@ impl Checker<'_> {
             }
             ExprKind::Neg(a) => {
                 let tv = self.eval_tv(a)?;
-                let k = tv.konst;
-                let g = &mut self.graph;
-                let r: AnyExpr = match tv.e {
-                    AnyExpr::Scalar(s) => g.neg(s).into(),
-                    AnyExpr::Vector(v) => g.vneg(v).into(),
-                    AnyExpr::Twist(t) => {
-                        let (l, w) = (g.twist_linear(t), g.twist_angular(t));
-                        let (l, w) = (g.vneg(l), g.vneg(w));
-                        g.twist(l, w).into()
-                    }
-                    AnyExpr::Wrench(t) => {
-                        let (l, w) = (g.wrench_force(t), g.wrench_torque(t));
-                        let (l, w) = (g.vneg(l), g.vneg(w));
-                        g.wrench(l, w).into()
-                    }
-                    other => {
-                        self.err(
-                            Diagnostic::new(
-                                Code::TypeMismatch,
-                                format!("cannot negate {}", article(other.ty())),
-                                e.span,
-                                format!("this is {}", article(other.ty())),
-                            )
-                            .with_help("use inverse(...) for the inverse rotation or frame"),
-                        );
-                        return Err(());
-                    }
+                let Some(r) = ops::negate(&mut self.b.graph, tv.e) else {
+                    let ty = tv.e.ty();
+                    self.err(
+                        Diagnostic::new(
+                            Code::TypeMismatch,
+                            format!("cannot negate {}", article(ty)),
+                            e.span,
+                            format!("this is {}", article(ty)),
+                        )
+                        .with_help("use inverse(...) for the inverse rotation or frame"),
+                    );
+                    return Err(());
                 };
-                Ok(with_konst(r, k))
+                Ok(with_konst(r, tv.konst))
             }
             ExprKind::Binary {
                 op,
@@ -205,7 +191,7 @@ impl Checker<'_> {
     pub(super) fn name(&mut self, id: &Ident) -> R<Val> {
         match id.name.as_str() {
             "time" => {
-                let t = self.graph.time();
+                let t = self.b.graph.time();
                 return Ok(Val::Expr(Tv {
                     e: t.into(),
                     konst: false,
@@ -215,20 +201,15 @@ impl Checker<'_> {
             // Time since the active phase was entered: `time` less its value latched at
             // the entry (∂/∂t = 1); without phases, the time since the first tick.
             "phase_time" => {
-                let t = self.graph.time();
-                let entry = self
-                    .graph
-                    .latched_on(t.into(), crate::task::PHASE_ENTRY_EVENT);
-                let entry = entry.as_scalar().expect("a latch keeps the type");
-                let since = self.graph.sub(t, entry);
+                let since = self.b.phase_time();
                 return Ok(Val::Expr(Tv {
                     e: since.into(),
                     konst: false,
                     var: None,
                 }));
             }
-            "pi" => return Ok(konst(self.graph.constant(std::f64::consts::PI).into())),
-            "inf" => return Ok(konst(self.graph.constant(f64::INFINITY).into())),
+            "pi" => return Ok(konst(self.b.graph.constant(std::f64::consts::PI).into())),
+            "inf" => return Ok(konst(self.b.graph.constant(f64::INFINITY).into())),
             _ => {}
         }
         if let Some(b) = self.env.get(&id.name) {
@@ -266,70 +247,7 @@ impl Checker<'_> {
         let b = self.eval_tv(rhs);
         let (a, b) = (a?, b?);
         let k = a.konst && b.konst;
-        let g = &mut self.graph;
-        use AnyExpr as A;
-        let r: Option<AnyExpr> = match (op, a.e, b.e) {
-            (BinOp::Add, A::Scalar(x), A::Scalar(y)) => Some(g.add(x, y).into()),
-            (BinOp::Sub, A::Scalar(x), A::Scalar(y)) => Some(g.sub(x, y).into()),
-            (BinOp::Mul, A::Scalar(x), A::Scalar(y)) => Some(g.mul(x, y).into()),
-            (BinOp::Div, A::Scalar(x), A::Scalar(y)) => Some(g.div(x, y).into()),
-            (BinOp::Pow, A::Scalar(x), A::Scalar(y)) => Some(g.pow(x, y).into()),
-            (BinOp::Add, A::Vector(x), A::Vector(y)) => Some(g.vadd(x, y).into()),
-            (BinOp::Sub, A::Vector(x), A::Vector(y)) => Some(g.vsub(x, y).into()),
-            (BinOp::Mul, A::Scalar(s), A::Vector(v)) | (BinOp::Mul, A::Vector(v), A::Scalar(s)) => {
-                Some(g.vscale(s, v).into())
-            }
-            (BinOp::Div, A::Vector(v), A::Scalar(s)) => {
-                let one = g.constant(1.0);
-                let inv = g.div(one, s);
-                Some(g.vscale(inv, v).into())
-            }
-            (BinOp::Mul, A::Rotation(x), A::Rotation(y)) => Some(g.rot_compose(x, y).into()),
-            (BinOp::Mul, A::Rotation(x), A::Vector(y)) => Some(g.rot_apply(x, y).into()),
-            (BinOp::Mul, A::Rotation(x), A::Twist(y)) => Some(g.twist_rotate(x, y).into()),
-            (BinOp::Mul, A::Rotation(x), A::Wrench(y)) => Some(g.wrench_rotate(x, y).into()),
-            (BinOp::Mul, A::Frame(x), A::Frame(y)) => Some(g.frame_compose(x, y).into()),
-            (BinOp::Mul, A::Frame(x), A::Vector(y)) => Some(g.frame_apply(x, y).into()),
-            (BinOp::Add | BinOp::Sub, A::Twist(x), A::Twist(y)) => {
-                let (l1, w1, l2, w2) = (
-                    g.twist_linear(x),
-                    g.twist_angular(x),
-                    g.twist_linear(y),
-                    g.twist_angular(y),
-                );
-                let (l, w) = if op == BinOp::Add {
-                    (g.vadd(l1, l2), g.vadd(w1, w2))
-                } else {
-                    (g.vsub(l1, l2), g.vsub(w1, w2))
-                };
-                Some(g.twist(l, w).into())
-            }
-            (BinOp::Add | BinOp::Sub, A::Wrench(x), A::Wrench(y)) => {
-                let (l1, w1, l2, w2) = (
-                    g.wrench_force(x),
-                    g.wrench_torque(x),
-                    g.wrench_force(y),
-                    g.wrench_torque(y),
-                );
-                let (l, w) = if op == BinOp::Add {
-                    (g.vadd(l1, l2), g.vadd(w1, w2))
-                } else {
-                    (g.vsub(l1, l2), g.vsub(w1, w2))
-                };
-                Some(g.wrench(l, w).into())
-            }
-            (BinOp::Mul, A::Scalar(s), A::Twist(t)) | (BinOp::Mul, A::Twist(t), A::Scalar(s)) => {
-                let (l, w) = (g.twist_linear(t), g.twist_angular(t));
-                let (l, w) = (g.vscale(s, l), g.vscale(s, w));
-                Some(g.twist(l, w).into())
-            }
-            (BinOp::Mul, A::Scalar(s), A::Wrench(t)) | (BinOp::Mul, A::Wrench(t), A::Scalar(s)) => {
-                let (l, w) = (g.wrench_force(t), g.wrench_torque(t));
-                let (l, w) = (g.vscale(s, l), g.vscale(s, w));
-                Some(g.wrench(l, w).into())
-            }
-            _ => None,
-        };
+        let r = ops::binary(&mut self.b.graph, op, a.e, b.e);
         match r {
             Some(r) => Ok(with_konst(r, k)),
             None => {
@@ -388,7 +306,7 @@ impl Checker<'_> {
         let f = field.name.as_str();
         let ty = tv.e.ty();
         if let Some(b) = builtins::field(ty, f) {
-            let r = (b.build)(&mut self.graph, &[tv.e]).ok_or(())?;
+            let r = (b.build)(&mut self.b.graph, &[tv.e]).ok_or(())?;
             return Ok(with_konst(r, k));
         }
         let valid = builtins::fields(ty);
@@ -522,9 +440,9 @@ impl Checker<'_> {
         // Inside a phase, `initial_value` is taken again each time the phase is entered.
         let r = match (builtin.name, self.phases.current, e.first()) {
             ("initial_value", Some(_), Some(&a)) => {
-                self.graph.latched_on(a, crate::task::PHASE_ENTRY_EVENT)
+                self.b.graph.latched_on(a, crate::task::PHASE_ENTRY_EVENT)
             }
-            _ => (builtin.build)(&mut self.graph, &e).ok_or(())?,
+            _ => (builtin.build)(&mut self.b.graph, &e).ok_or(())?,
         };
         Ok(with_konst(r, k))
     }

@@ -3,8 +3,6 @@
 //! declaration or operand); names whose definition failed are "poisoned" so their later uses
 //! do not repeat the error.
 
-mod builtins;
-pub use builtins::builtins_markdown;
 mod constraint;
 mod expr;
 mod function;
@@ -18,16 +16,11 @@ mod stmt;
 use super::ast::*;
 use super::diagnostic::{did_you_mean, Code, Diagnostic};
 use super::resources::Resources;
-use super::robot_bind::RobotBinding;
-use super::{LoadedTask, TaskRobot};
-use crate::expr::{
-    AnyExpr, Evaluator, ExprGraph, Frame, InputId, Scalar, Type, Value, VarId, VarInfo, VarKind,
-};
+use super::LoadedTask;
+use crate::expr::{AnyExpr, Evaluator, ExprGraph, Scalar, Type, Value, VarId};
 use crate::lfd::generator::Generator;
-use crate::task::{
-    Constraint, ConstraintKind, LimitSettings, Monitor, MonitorAction, Output, Priority, Target,
-    Task, TaskParts, VelocityBound,
-};
+use crate::task::builder::{builtins, BuildError, TaskBuilder};
+use crate::task::{Constraint, ConstraintKind, MonitorAction, Priority, Target};
 use std::collections::HashMap;
 use std::path::Path;
 
@@ -95,13 +88,15 @@ pub(crate) struct Checker<'a> {
     resources: &'a dyn Resources,
     source: &'a str,
     overrides: &'a [(String, f64)],
-    graph: ExprGraph,
+    /// What the task is built with: the graph, the robots, variables, inputs, parameters,
+    /// constraints, bounds, limits, monitors, outputs and environment.
+    b: TaskBuilder,
     diags: Vec<Diagnostic>,
     /// Remarks that do not refuse the task (severity warning).
     warnings: Vec<Diagnostic>,
     env: HashMap<String, Binding>,
-    /// The robots, in declaration order.
-    robots: Vec<RobotState>,
+    /// The span of each robot's name in its declaration, in the builder's order.
+    robot_spans: Vec<Span>,
     /// The task declares more than one robot: joint variables are named `robot.joint`.
     multi_robot: bool,
     /// The names of every robot the task declares, found before checking.
@@ -111,19 +106,8 @@ pub(crate) struct Checker<'a> {
     bodies: Vec<proximity::BodyRef>,
     /// Keyed by (robot, link, decomposed).
     link_bodies: HashMap<(usize, usize, bool), usize>,
-    joints: Vec<(String, VarId)>,
-    features: Vec<(String, VarId)>,
-    inputs: Vec<(String, InputId)>,
-    params: Vec<(String, f64)>,
-    constraints: Vec<Constraint>,
-    bounds: Vec<VelocityBound>,
-    limits: LimitSettings,
     limits_span: Option<Span>,
-    monitors: Vec<Monitor>,
-    outputs: Vec<Output>,
     duration: Option<(f64, Span)>,
-    /// The compliant environment declared with `environment`.
-    environment: Option<crate::task::environment::Environment>,
     /// Phases, transitions and the constraint names with their phases.
     phases: phases::PhaseState,
     monitor_names: HashMap<String, Span>,
@@ -166,16 +150,6 @@ struct UserFunction {
     body: Expr,
 }
 
-struct RobotState {
-    name: String,
-    path: String,
-    /// The name's span in the declaration.
-    span: Span,
-    /// The `base` clause's pose; `None` is the identity.
-    base: Option<nalgebra::Isometry3<f64>>,
-    binding: RobotBinding,
-}
-
 impl<'a> Checker<'a> {
     pub(crate) fn new(
         resources: &'a dyn Resources,
@@ -186,28 +160,18 @@ impl<'a> Checker<'a> {
             resources,
             source,
             overrides,
-            graph: ExprGraph::new(),
+            b: TaskBuilder::new(),
             diags: Vec::new(),
             warnings: Vec::new(),
             env: HashMap::new(),
-            robots: Vec::new(),
+            robot_spans: Vec::new(),
             multi_robot: false,
             robot_names: Vec::new(),
             models: Vec::new(),
             bodies: Vec::new(),
             link_bodies: HashMap::new(),
-            joints: Vec::new(),
-            features: Vec::new(),
-            inputs: Vec::new(),
-            params: Vec::new(),
-            constraints: Vec::new(),
-            bounds: Vec::new(),
-            limits: LimitSettings::default(),
             limits_span: None,
-            monitors: Vec::new(),
-            outputs: Vec::new(),
             duration: None,
-            environment: None,
             phases: phases::PhaseState::default(),
             monitor_names: HashMap::new(),
             tare_events: Vec::new(),
@@ -246,6 +210,9 @@ impl<'a> Checker<'a> {
             })
             .collect();
         self.multi_robot = self.robot_names.len() > 1;
+        if self.multi_robot {
+            self.b.name_joints_by_robot();
+        }
         for s in &file.stmts {
             self.stmt(s);
         }
@@ -256,41 +223,22 @@ impl<'a> Checker<'a> {
         if !self.diags.is_empty() {
             return Err(self.diags);
         }
-        let parts = TaskParts {
-            constraints: self.constraints,
-            velocity_bounds: self.bounds,
-            limits: self.limits,
-            monitors: self.monitors,
-            outputs: self.outputs,
-            phases,
-        };
-        let task = Task::from_parts(self.graph, parts)
-            .map_err(|e| vec![Diagnostic::global(Code::BadValue, e.to_string())])?;
-        let robots: Vec<TaskRobot> = self
-            .robots
-            .into_iter()
-            .map(|r| TaskRobot {
-                joints: r.binding.joints(),
-                name: r.name,
-                path: r.path,
-                base: r.base.unwrap_or_else(nalgebra::Isometry3::identity),
-                model: r.binding.into_model(),
-            })
-            .collect();
-        Ok(LoadedTask {
-            task,
-            path: path.to_path_buf(),
-            robot: (robots.len() == 1).then(|| robots[0].model.clone()),
-            robots,
-            joints: self.joints,
-            features: self.features,
-            inputs: self.inputs,
-            params: self.params,
-            duration: self.duration.map(|d| d.0),
-            environment: self.environment,
-            warnings: self.warnings,
-            source: self.source.to_string(),
-        })
+        if let Some((d, _)) = self.duration {
+            self.b.duration = Some(d);
+        }
+        if let Some(p) = phases {
+            self.b.set_phases(p);
+        }
+        let built = self.b.build().map_err(|e| match e {
+            BuildError::Task(e) => vec![Diagnostic::global(Code::BadValue, e.to_string())],
+            other => vec![Diagnostic::global(Code::BadValue, other.to_string())],
+        })?;
+        Ok(LoadedTask::from_built(
+            built,
+            path,
+            self.source,
+            self.warnings,
+        ))
     }
 }
 

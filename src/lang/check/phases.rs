@@ -94,9 +94,9 @@ impl Checker<'_> {
             outputs: Vec::new(),
         });
         let (c0, m0, o0) = (
-            self.constraints.len(),
-            self.monitors.len(),
-            self.outputs.len(),
+            self.b.constraints.len(),
+            self.b.monitors.len(),
+            self.b.outputs.len(),
         );
         self.phases.current = Some(index);
         let mut locals = Vec::new();
@@ -116,9 +116,9 @@ impl Checker<'_> {
             self.env.remove(&n);
         }
         let d = &mut self.phases.decls[index];
-        d.constraints = (c0..self.constraints.len()).collect();
-        d.monitors = (m0..self.monitors.len()).collect();
-        d.outputs = (o0..self.outputs.len()).collect();
+        d.constraints = (c0..self.b.constraints.len()).collect();
+        d.monitors = (m0..self.b.monitors.len()).collect();
+        d.outputs = (o0..self.b.outputs.len()).collect();
     }
 
     /// A constraint name: unique in the task, with the phases named when the clash is across
@@ -325,7 +325,7 @@ impl Checker<'_> {
                     name: name.clone(),
                     span: t.from.span.join(t.to.span),
                 };
-                let before = self.monitors.len();
+                let before = self.b.monitors.len();
                 // The condition is watched in `from`: its `initial_value`s latch on entry.
                 self.phases.current = from;
                 let ok = self.monitor_decl(&id, expr, cond, &MonitorActionAst::Event(None));
@@ -337,14 +337,15 @@ impl Checker<'_> {
                 Some(name)
             }
             TransitionTrigger::On(event) => {
-                let raisers: Vec<usize> = (0..self.monitors.len())
+                let raisers: Vec<usize> = (0..self.b.monitors.len())
                     .filter(|&k| {
-                        matches!(&self.monitors[k].action,
+                        matches!(&self.b.monitors[k].action,
                             MonitorAction::Event(e) if *e == event.name)
                     })
                     .collect();
                 if raisers.is_empty() {
                     let events: Vec<String> = self
+                        .b
                         .monitors
                         .iter()
                         .filter_map(|m| match &m.action {
@@ -456,7 +457,7 @@ impl Checker<'_> {
             let has_exit = d
                 .monitors
                 .iter()
-                .any(|&k| self.monitors[k].action == MonitorAction::Exit);
+                .any(|&k| self.b.monitors[k].action == MonitorAction::Exit);
             if !(d.is_final || has_transition || has_exit) {
                 self.err(
                     Diagnostic::new(

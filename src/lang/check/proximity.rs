@@ -309,7 +309,7 @@ impl Checker<'_> {
         let mut frames: Vec<AnyExpr> = vec![sf.into()];
         frames.extend(bodies.iter().map(|&k| AnyExpr::from(self.bodies[k].frame)));
         let konst = sensor.konst && bodies.iter().all(|&k| self.bodies[k].konst);
-        match self.graph.node(node, &frames) {
+        match self.b.graph.node(node, &frames) {
             Ok(out) => Ok(Val::Expr(Tv {
                 e: out[0],
                 konst,
@@ -328,7 +328,7 @@ impl Checker<'_> {
             activation,
         ));
         let (fa, fb) = (ba.frame, bb.frame);
-        match self.graph.node(node, &[fa.into(), fb.into()]) {
+        match self.b.graph.node(node, &[fa.into(), fb.into()]) {
             Ok(out) => out[0]
                 .as_scalar()
                 .expect("the distance node has one scalar output"),
@@ -345,7 +345,7 @@ impl Checker<'_> {
         span: Span,
         decompose: bool,
     ) -> R<Val> {
-        let robot = self.robots.get(which).ok_or(())?;
+        let robot = self.b.robots.get(which).ok_or(())?;
         let model = robot.binding.model();
         let Some(index) = model.link_index(link) else {
             self.unknown_link(which, link, span, "link");
@@ -430,7 +430,7 @@ impl Checker<'_> {
                 }
             }
         };
-        let robot = self.robots.get(which).ok_or(())?;
+        let robot = self.b.robots.get(which).ok_or(())?;
         let pairs = match self_collision_pairs(
             robot.binding.model(),
             srdf.as_ref().map(|(t, n, _)| (t.as_str(), n.as_str())),

@@ -1,6 +1,9 @@
 //! Robots and learned models: binding them from the resources, and their methods.
 
 use super::*;
+use crate::robot::UrdfError;
+use crate::task::builder::{BuilderRobot, OutsideLimits, RobotId, RobotSpec};
+use nalgebra::{Matrix3, Vector3};
 
 impl Checker<'_> {
     pub(super) fn model_decl(&mut self, name: &Ident, path: &str, path_span: Span) {
@@ -75,7 +78,7 @@ impl Checker<'_> {
                 return Err(());
             }
         };
-        let generated = match self.models[index].generate(&mut self.graph, xi, &chi) {
+        let generated = match self.models[index].generate(&mut self.b.graph, xi, &chi) {
             Ok(g) => g,
             Err(e) => {
                 self.err(Diagnostic::new(
@@ -112,8 +115,8 @@ impl Checker<'_> {
         base: Option<&Expr>,
         initial: Option<&Expr>,
     ) {
-        if let Some(first) = self.robots.iter().find(|r| r.name == name.name) {
-            let line = self.line_of(first.span);
+        if let Some(k) = self.b.robots.iter().position(|r| r.name == name.name) {
+            let line = self.line_of(self.robot_spans[k]);
             self.err(
                 Diagnostic::new(
                     Code::Duplicate,
@@ -138,132 +141,154 @@ impl Checker<'_> {
                 }
             },
         };
-        let loaded = self.resources.robot(path);
-        let source_name = self.resources.source_name(path);
         // Joint variables are named `robot.joint` when the task has several robots (two arms
         // from one URDF have the same joint names), and keep their URDF names otherwise, so a
-        // one-robot task reads and records as it always did.
-        let prefix = if self.multi_robot {
-            format!("{}.", name.name)
-        } else {
-            String::new()
+        // one-robot task reads and records as it always did (the builder is told so up front).
+        let Ok(robot) = self.bind_robot(name, path, path_span, base) else {
+            self.define(name, Val::Poison);
+            return;
         };
-        let base_frame = base.as_ref().map(|b| b.0);
-        let binding = match RobotBinding::bind(
-            loaded,
-            path,
-            &source_name,
-            &mut self.graph,
-            base_frame,
-            &prefix,
-        ) {
-            Ok(b) => b,
-            Err((msg, label)) => {
-                self.err(
-                    Diagnostic::new(Code::Resource, msg, path_span, label)
-                        .with_note(self.resources.path_note()),
-                );
-                self.define(name, Val::Poison);
-                return;
-            }
-        };
-        for w in binding.model().warnings() {
-            self.warnings.push(
+        let model = self.b.model(robot);
+        let warnings: Vec<Diagnostic> = model
+            .warnings()
+            .iter()
+            .map(|w| {
                 Diagnostic::warning(Code::Urdf, w.clone(), Some(path_span))
-                    .with_label("in this URDF"),
-            );
-        }
-        let joints = binding.joints();
-        self.joints.extend(joints.iter().cloned());
+                    .with_label("in this URDF")
+            })
+            .collect();
+        self.warnings.extend(warnings);
         if let Some(init) = initial {
-            if let Ok(vals) = self.const_array(init, "the initial joint positions") {
-                if vals.len() != joints.len() {
-                    self.err(Diagnostic::new(
-                        Code::Shape,
-                        format!(
-                            "'{path}' has {} joints, but {} initial positions are given",
-                            joints.len(),
-                            vals.len()
-                        ),
-                        init.span,
-                        format!("expected {} values", joints.len()),
-                    ));
-                } else {
-                    let elements = match &init.kind {
-                        crate::lang::ast::ExprKind::Array(items) => Some(items),
-                        _ => None,
-                    };
-                    for (k, ((joint, v), x)) in joints.iter().zip(vals).enumerate() {
-                        self.graph.variable_info_mut(*v).initial = x;
-                        let Some((lo, hi)) = self.graph.variables()[v.index()].position_limits
-                        else {
-                            continue;
-                        };
-                        // The same slack the tick's limit rows allow for rounding.
-                        let tol = 1e-9 * (1.0 + lo.abs().max(hi.abs()));
-                        if x >= lo - tol && x <= hi + tol {
-                            continue;
-                        }
-                        let at = elements
-                            .and_then(|e| e.get(k))
-                            .map_or(init.span, |e| e.span);
-                        // Beyond a turn, and inside the limits once read as degrees: no
-                        // robot starts there, the value was typed in degrees. Refuse it.
-                        let radians = x.to_radians();
-                        if x.abs() > std::f64::consts::TAU
-                            && radians >= lo - tol
-                            && radians <= hi + tol
-                        {
-                            self.err(
-                                Diagnostic::new(
-                                    Code::BadValue,
-                                    format!(
-                                        "initial position {x} of joint '{joint}' is outside its URDF limits [{lo}, {hi}]; it looks like degrees"
-                                    ),
-                                    at,
-                                    format!("{x} rad is outside [{lo}, {hi}]"),
-                                )
-                                .with_help(format!(
-                                    "initial positions are in radians: {x}° is {radians:.4} rad; write `{radians:.4}` or `{x} * pi / 180`"
-                                )),
-                            );
-                            continue;
-                        }
-                        let mut d = Diagnostic::warning(
-                            Code::BadValue,
-                            format!(
-                                "initial position {x} of joint '{joint}' is outside its URDF limits [{lo}, {hi}]"
-                            ),
-                            Some(at),
-                        )
-                        .with_label(format!("outside [{lo}, {hi}]"))
-                        .with_note(
-                            "the run would start by bringing the joint back inside its limits, at a bounded speed",
-                        );
-                        if x.abs() > std::f64::consts::TAU {
-                            d = d.with_help(format!(
-                                "this looks like degrees: {x}° is {:.4} rad",
-                                x.to_radians()
-                            ));
-                        }
-                        self.warnings.push(d);
-                    }
-                }
-            }
+            self.initial_positions(robot, path, init);
         }
-        self.robots.push(RobotState {
-            name: name.name.clone(),
-            path: path.to_string(),
-            span: name.span,
-            base: base.map(|b| b.1),
-            binding,
-        });
-        self.define(name, Val::Robot(self.robots.len() - 1));
+        self.robot_spans.push(name.span);
+        self.define(name, Val::Robot(robot.0));
     }
 
-    /// The `base` clause of robot `robot`: a constant frame, as a constant node of the graph
-    /// and as its value.
-    fn robot_base(&mut self, e: &Expr, robot: &str) -> R<(Frame, nalgebra::Isometry3<f64>)> {
+    /// Loads the URDF written `path` and adds the robot to the task; a model that cannot be
+    /// loaded or bound is reported at `path_span`.
+    fn bind_robot(
+        &mut self,
+        name: &Ident,
+        path: &str,
+        path_span: Span,
+        base: Option<(Matrix3<f64>, Vector3<f64>)>,
+    ) -> R<RobotId> {
+        let source_name = self.resources.source_name(path);
+        let model = self.resources.robot(path).map_err(|e| match e {
+            UrdfError::Io { source, .. } => (
+                format!("cannot read URDF '{path}': {source}"),
+                "this file".to_string(),
+            ),
+            other => (
+                format!("invalid URDF '{path}'"),
+                strip_file(&other.to_string(), &source_name),
+            ),
+        });
+        let mut spec = model.map(|m| RobotSpec::new(name.name.clone(), m).with_path(path));
+        if let (Ok(s), Some((rotation, origin))) = (&mut spec, base) {
+            *s = s.clone().with_base_parts(rotation, origin);
+        }
+        let bound = spec.and_then(|spec| {
+            self.b.robot(spec).map_err(|e| match e {
+                BuildError::UnsupportedRobot { source, .. } => (
+                    format!("unsupported robot in '{path}'"),
+                    strip_file(&source.to_string(), &source_name),
+                ),
+                other => (
+                    format!("cannot add robot '{}'", name.name),
+                    other.to_string(),
+                ),
+            })
+        });
+        bound.map_err(|(msg, label)| {
+            self.err(
+                Diagnostic::new(Code::Resource, msg, path_span, label)
+                    .with_note(self.resources.path_note()),
+            );
+        })
+    }
+
+    /// `initial [..]`: one constant per joint, each inside its limits (a start outside is a
+    /// warning; one that reads as degrees, an error).
+    fn initial_positions(&mut self, robot: RobotId, path: &str, init: &Expr) {
+        let Ok(vals) = self.const_array(init, "the initial joint positions") else {
+            return;
+        };
+        let joints = self.b.joints(robot).len();
+        if vals.len() != joints {
+            self.err(Diagnostic::new(
+                Code::Shape,
+                format!(
+                    "'{path}' has {joints} joints, but {} initial positions are given",
+                    vals.len()
+                ),
+                init.span,
+                format!("expected {joints} values"),
+            ));
+            return;
+        }
+        let Ok(()) = self.b.set_initial(robot, &vals) else {
+            return;
+        };
+        let elements = match &init.kind {
+            crate::lang::ast::ExprKind::Array(items) => Some(items),
+            _ => None,
+        };
+        let names = self.b.robot_ref(robot).binding.joints();
+        for o in self.b.initial_outside_limits(robot) {
+            let at = elements
+                .and_then(|e| e.get(o.column))
+                .map_or(init.span, |e| e.span);
+            self.initial_outside_limits(&names[o.column].0, &o, at);
+        }
+    }
+
+    /// An initial position outside its joint's limits: a warning, or an error when it looks
+    /// like degrees (beyond a turn, and inside the limits once read as degrees: no robot
+    /// starts there, the value was typed in degrees).
+    fn initial_outside_limits(&mut self, joint: &str, o: &OutsideLimits, at: Span) {
+        let (x, lo, hi) = (o.value, o.lower, o.upper);
+        let tol = 1e-9 * (1.0 + lo.abs().max(hi.abs()));
+        let radians = x.to_radians();
+        if x.abs() > std::f64::consts::TAU && radians >= lo - tol && radians <= hi + tol {
+            self.err(
+                Diagnostic::new(
+                    Code::BadValue,
+                    format!(
+                        "initial position {x} of joint '{joint}' is outside its URDF limits [{lo}, {hi}]; it looks like degrees"
+                    ),
+                    at,
+                    format!("{x} rad is outside [{lo}, {hi}]"),
+                )
+                .with_help(format!(
+                    "initial positions are in radians: {x}° is {radians:.4} rad; write `{radians:.4}` or `{x} * pi / 180`"
+                )),
+            );
+            return;
+        }
+        let mut d = Diagnostic::warning(
+            Code::BadValue,
+            format!(
+                "initial position {x} of joint '{joint}' is outside its URDF limits [{lo}, {hi}]"
+            ),
+            Some(at),
+        )
+        .with_label(format!("outside [{lo}, {hi}]"))
+        .with_note(
+            "the run would start by bringing the joint back inside its limits, at a bounded speed",
+        );
+        if x.abs() > std::f64::consts::TAU {
+            d = d.with_help(format!(
+                "this looks like degrees: {x}° is {:.4} rad",
+                x.to_radians()
+            ));
+        }
+        self.warnings.push(d);
+    }
+
+    /// The `base` clause of robot `robot`: a constant frame, as its rotation and origin.
+    fn robot_base(&mut self, e: &Expr, robot: &str) -> R<(Matrix3<f64>, Vector3<f64>)> {
         let what = format!("the base pose of robot '{robot}'");
         let tv = self.eval_tv(e)?;
         if tv.e.ty() != Type::Frame {
@@ -280,16 +305,8 @@ impl Checker<'_> {
             );
             return Err(());
         }
-        let value = self.const_value(tv, e.span, &what)?;
-        let Value::Frame { rotation, origin } = value else {
-            return Err(());
-        };
-        let iso = nalgebra::Isometry3::from_parts(
-            nalgebra::Translation3::from(origin),
-            nalgebra::UnitQuaternion::from_matrix(&rotation),
-        );
-        match self.graph.constant_value(&value) {
-            AnyExpr::Frame(f) => Ok((f, iso)),
+        match self.const_value(tv, e.span, &what)? {
+            Value::Frame { rotation, origin } => Ok((rotation, origin)),
             _ => Err(()),
         }
     }
@@ -297,14 +314,15 @@ impl Checker<'_> {
     /// The robots other than `except` that have a link (`link`) or joint variable named
     /// `name`, for a did-you-mean that names the robot that has it.
     fn other_robot_with(&self, except: usize, name: &str, link: bool) -> Option<String> {
-        let has = |r: &RobotState| {
+        let has = |r: &BuilderRobot| {
             if link {
                 r.binding.link_frame(name).is_some()
             } else {
                 r.binding.joint_var(name).is_some()
             }
         };
-        self.robots
+        self.b
+            .robots
             .iter()
             .enumerate()
             .find(|(k, r)| *k != except && has(r))
@@ -314,7 +332,7 @@ impl Checker<'_> {
     /// How diagnostics name robot `k`: its URDF path, with its name when the task has
     /// several (two robots may load one file).
     fn robot_source(&self, k: usize) -> String {
-        let r = &self.robots[k];
+        let r = &self.b.robots[k];
         if self.multi_robot {
             format!("robot '{}' ({})", r.name, r.path)
         } else {
@@ -325,7 +343,7 @@ impl Checker<'_> {
     /// "unknown link 'x' in FILE" with the closest link of this robot, or the robot that has
     /// it.
     pub(super) fn unknown_link(&mut self, robot: usize, link: &str, span: Span, method: &str) {
-        let r = &self.robots[robot];
+        let r = &self.b.robots[robot];
         let links = r.binding.link_names();
         let mut d = Diagnostic::new(
             Code::UnknownLink,
@@ -375,7 +393,7 @@ impl Checker<'_> {
             }
             // Every joint variable, in the robot's column order (mimic and fixed joints have
             // none).
-            let robot = self.robots.get(which).ok_or(())?;
+            let robot = self.b.robots.get(which).ok_or(())?;
             let items: Vec<Tv> = robot
                 .binding
                 .joint_scalars()
@@ -459,7 +477,7 @@ impl Checker<'_> {
             );
             return Err(());
         };
-        let robot = self.robots.get(which).ok_or(())?;
+        let robot = self.b.robots.get(which).ok_or(())?;
         if m == "frame" {
             if let Some(f) = robot.binding.link_frame(s) {
                 return Ok(Val::Expr(Tv {
@@ -515,4 +533,10 @@ impl Checker<'_> {
             Err(())
         }
     }
+}
+
+/// URDF errors start with the file path; the diagnostic already names the file.
+fn strip_file(msg: &str, source_name: &str) -> String {
+    let prefix = format!("{source_name}: ");
+    msg.strip_prefix(&prefix).unwrap_or(msg).to_string()
 }

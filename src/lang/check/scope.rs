@@ -6,17 +6,17 @@ use super::*;
 impl Checker<'_> {
     pub(super) fn check_overrides(&mut self) {
         for (name, _) in self.overrides {
-            if !self.params.iter().any(|(p, _)| p == name) {
-                let help = did_you_mean(name, self.params.iter().map(|(p, _)| p.as_str()));
+            if !self.b.params.iter().any(|(p, _)| p == name) {
+                let help = did_you_mean(name, self.b.params.iter().map(|(p, _)| p.as_str()));
                 let mut d = Diagnostic::global(
                     Code::UnknownParameter,
                     format!("--set {name}=...: the task has no parameter '{name}'"),
                 )
                 .with_help_opt(help);
-                if self.params.is_empty() {
+                if self.b.params.is_empty() {
                     d = d.with_note("the task declares no `param`");
                 } else {
-                    let names: Vec<&str> = self.params.iter().map(|(p, _)| p.as_str()).collect();
+                    let names: Vec<&str> = self.b.params.iter().map(|(p, _)| p.as_str()).collect();
                     d = d.with_note(format!("parameters: {}", names.join(", ")));
                 }
                 self.err(d);
@@ -92,8 +92,8 @@ impl Checker<'_> {
             );
             return Err(());
         }
-        let mut ev = Evaluator::new(&self.graph, &[tv.e.id()]);
-        ev.evaluate(&self.graph, 0.0);
+        let mut ev = Evaluator::new(&self.b.graph, &[tv.e.id()]);
+        ev.evaluate(&self.b.graph, 0.0);
         let v = ev.value(tv.e);
         if !v.is_finite() && tv.e.ty() != Type::Scalar {
             self.err(Diagnostic::new(

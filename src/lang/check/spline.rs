@@ -146,7 +146,7 @@ impl Checker<'_> {
                 return Err(());
             }
         };
-        let e = self.graph.call(Arc::new(spline), &[s]).ok_or(())?;
+        let e = self.b.graph.call(Arc::new(spline), &[s]).ok_or(())?;
         Ok(with_konst(e.into(), k))
     }
 }

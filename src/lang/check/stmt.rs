@@ -2,6 +2,7 @@
 //! which have their own files.
 
 use super::*;
+use crate::task::builder::BuildError;
 
 impl Checker<'_> {
     pub(super) fn stmt(&mut self, s: &Stmt) {
@@ -26,8 +27,7 @@ impl Checker<'_> {
                         {
                             x = *o;
                         }
-                        self.params.push((name.name.clone(), x));
-                        let c = self.graph.constant(x);
+                        let c = self.b.declare_param(&name.name, x);
                         Val::Expr(Tv {
                             e: c.into(),
                             konst: true,
@@ -108,10 +108,7 @@ impl Checker<'_> {
                 };
                 let v = match dv {
                     Ok(value) => {
-                        let (id, e) =
-                            self.graph
-                                .input_with_jacobian(&name.name, value, &[], velocity_ok);
-                        self.inputs.push((name.name.clone(), id));
+                        let e = self.b.declare_input(&name.name, value, velocity_ok);
                         Val::Expr(Tv {
                             e,
                             konst: false,
@@ -241,7 +238,7 @@ impl Checker<'_> {
 
     /// The one place outputs are built.
     fn push_output(&mut self, name: String, expr: AnyExpr) {
-        self.outputs.push(Output { name, expr });
+        self.b.output(&name, expr);
     }
 
     pub(super) fn feature_decl(
@@ -360,10 +357,7 @@ impl Checker<'_> {
                 Some(_) => format!("{}[{i}]", name.name),
                 None => name.name.clone(),
             };
-            let mut info = VarInfo::new(vname.clone(), VarKind::Feature, *x);
-            info.weight = w;
-            let (v, s) = self.graph.add_variable(info);
-            self.features.push((vname, v));
+            let (v, s) = self.b.declare_feature(&vname, *x, w);
             tvs.push(Tv {
                 e: s.into(),
                 konst: false,
@@ -410,44 +404,35 @@ impl Checker<'_> {
         for v in vars {
             // A variable bounded again (a joint after its robot's array, say) keeps the
             // intersection of its intervals: a later bound tightens, never loosens.
-            if let Some(prev) = self.bound_vars.get(&v).copied() {
-                if let Some(i) = self.bounds.iter().position(|b| b.var == v) {
-                    let b = self.bounds[i].clone();
-                    let lower = b.lower.unwrap_or(f64::NEG_INFINITY).max(lo);
-                    let upper = b.upper.unwrap_or(f64::INFINITY).min(hi);
-                    if lower > upper {
-                        let line = self.line_of(prev);
-                        let vn = self.graph.variables()[v.index()].name.clone();
-                        self.err(
-                            Diagnostic::new(
-                                Code::EmptyBand,
-                                format!(
-                                    "the velocity bounds of '{vn}' do not overlap: \
-                                     [{lo}, {hi}] here and [{}, {}] before",
-                                    b.lower.unwrap_or(f64::NEG_INFINITY),
-                                    b.upper.unwrap_or(f64::INFINITY)
-                                ),
-                                target.span,
-                                "no velocity satisfies both",
-                            )
-                            .with_note(format!(
-                                "a variable with several velocity bounds keeps their intersection; \
-                                 the first is on line {line}"
-                            )),
-                        );
-                        return Err(());
-                    }
-                    self.bounds[i].lower = lower.is_finite().then_some(lower);
-                    self.bounds[i].upper = upper.is_finite().then_some(upper);
+            match self.b.velocity_bound(v, lo, hi) {
+                Ok(()) => {
+                    self.bound_vars.entry(v).or_insert(target.span);
                 }
-                continue;
+                Err(BuildError::EmptyVelocityBound {
+                    var,
+                    previous: Some((before_lo, before_hi)),
+                    ..
+                }) => {
+                    let line = self.line_of(self.bound_vars[&v]);
+                    self.err(
+                        Diagnostic::new(
+                            Code::EmptyBand,
+                            format!(
+                                "the velocity bounds of '{var}' do not overlap: \
+                                 [{lo}, {hi}] here and [{before_lo}, {before_hi}] before",
+                            ),
+                            target.span,
+                            "no velocity satisfies both",
+                        )
+                        .with_note(format!(
+                            "a variable with several velocity bounds keeps their intersection; \
+                             the first is on line {line}"
+                        )),
+                    );
+                    return Err(());
+                }
+                Err(_) => return Err(()),
             }
-            self.bound_vars.insert(v, target.span);
-            self.bounds.push(VelocityBound {
-                var: v,
-                lower: lo.is_finite().then_some(lo),
-                upper: hi.is_finite().then_some(hi),
-            });
         }
         Ok(())
     }
@@ -492,8 +477,8 @@ impl Checker<'_> {
             }
             seen.insert(key, c.span);
             match &c.node {
-                LimitClause::Position(b) => self.limits.position = *b,
-                LimitClause::Velocity(b) => self.limits.velocity = *b,
+                LimitClause::Position(b) => self.b.limits.position = *b,
+                LimitClause::Velocity(b) => self.b.limits.velocity = *b,
                 LimitClause::Margin(e) => {
                     if let Ok(m) = self.const_finite(e, "the limit margin") {
                         if m < 0.0 {
@@ -504,28 +489,30 @@ impl Checker<'_> {
                                 "negative",
                             ));
                         } else {
-                            self.limits.margin = m;
+                            self.b.limits.margin = m;
                         }
                     }
                 }
                 LimitClause::Gain(e) => {
                     if let Ok(k) = self.const_positive(e, "the limit gain") {
-                        self.limits.gain = k;
+                        self.b.limits.gain = k;
                     }
                 }
-                LimitClause::AccelerationRows(b) => self.limits.acceleration = *b,
+                LimitClause::AccelerationRows(b) => self.b.limits.acceleration = *b,
                 LimitClause::Acceleration(e) => {
                     if let Ok(values) = self.per_joint(e, "an acceleration limit") {
                         match values {
-                            PerJoint::All(a) => self.limits.acceleration_all = Some(a),
-                            PerJoint::Each(v) => self.limits.acceleration_per_joint = v,
+                            PerJoint::All(a) => self.b.limits.acceleration_all = Some(a),
+                            PerJoint::Each(v) => self.b.limits.acceleration_per_joint = v,
                         }
                     }
                 }
                 LimitClause::Regularization(e) => {
                     if let Ok(values) = self.per_joint(e, "a joint's regularization weight") {
                         let weights = match values {
-                            PerJoint::All(w) => self.joints.iter().map(|(_, v)| (*v, w)).collect(),
+                            PerJoint::All(w) => {
+                                self.b.joints.iter().map(|(_, v)| (*v, w)).collect()
+                            }
                             PerJoint::Each(v) => v,
                         };
                         if weights.is_empty() {
@@ -540,7 +527,7 @@ impl Checker<'_> {
                             );
                         }
                         for (v, w) in weights {
-                            self.graph.variable_info_mut(v).weight = Some(w);
+                            let _ = self.b.regularization(v, w);
                         }
                     }
                 }
@@ -556,13 +543,13 @@ impl Checker<'_> {
             return self.const_positive(e, what).map(PerJoint::All);
         }
         let values = self.const_array(e, what)?;
-        if values.len() != self.joints.len() {
+        if values.len() != self.b.joints.len() {
             self.err(Diagnostic::new(
                 Code::BadValue,
                 format!(
                     "{what} array has {} values for {} joints",
                     values.len(),
-                    self.joints.len()
+                    self.b.joints.len()
                 ),
                 e.span,
                 "one value per joint, in joint order",
@@ -579,7 +566,7 @@ impl Checker<'_> {
             return Err(());
         }
         Ok(PerJoint::Each(
-            self.joints.iter().map(|(_, v)| *v).zip(values).collect(),
+            self.b.joints.iter().map(|(_, v)| *v).zip(values).collect(),
         ))
     }
 
@@ -623,13 +610,9 @@ impl Checker<'_> {
                 MonitorAction::Event(n.as_ref().map_or(name.name.clone(), |i| i.name.clone()))
             }
         };
-        self.monitors.push(Monitor {
-            name: name.name.clone(),
-            expr: tv.e.as_scalar().ok_or(())?,
-            lower: lower.filter(|x| x.is_finite()),
-            upper: upper.filter(|x| x.is_finite()),
-            action,
-        });
+        let expr = tv.e.as_scalar().ok_or(())?;
+        self.b
+            .declare_monitor(&name.name, expr, lower, upper, action);
         Ok(())
     }
 }

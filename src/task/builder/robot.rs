@@ -1,9 +1,8 @@
-//! The checker's view of a robot: its joint variables and link frames as expressions in the
-//! task's graph ([`RobotExpressions`]), with the names the checker resolves and suggests.
+//! A robot in a task: its joint variables and link frames as expressions in the task's graph
+//! ([`RobotExpressions`]), with the names the task (and the checker) resolves and suggests.
 
 use crate::expr::{ExprGraph, Frame, Scalar, VarId};
-pub use crate::robot::RobotModel;
-use crate::robot::{RobotExpressions, UrdfError};
+use crate::robot::{RobotExpressions, RobotModel, UrdfError};
 
 pub(crate) struct RobotBinding {
     model: RobotModel,
@@ -17,35 +16,17 @@ pub(crate) struct RobotBinding {
 }
 
 impl RobotBinding {
-    /// Binds the robot `loaded` from the URDF written `path` in the task (named `source_name`
-    /// in its own errors): adds its joint variables and link frames to `graph`. With `base`
-    /// (a constant frame), every link frame is `base ∘ (the URDF's own FK)`; without, the
-    /// URDF's frames are the world's, node for node as before bases existed. `prefix` goes
-    /// before each joint variable's name. The error is (message, label).
+    /// Binds `model`: adds its joint variables and link frames to `graph`. With `base` (a
+    /// constant frame), every link frame is `base ∘ (the URDF's own FK)`; without, the URDF's
+    /// frames are the world's, node for node as before bases existed. `prefix` goes before
+    /// each joint variable's name. Refused for a model the kinematics does not handle.
     pub(crate) fn bind(
-        loaded: Result<RobotModel, UrdfError>,
-        path: &str,
-        source_name: &str,
+        model: RobotModel,
         graph: &mut ExprGraph,
         base: Option<Frame>,
         prefix: &str,
-    ) -> Result<RobotBinding, (String, String)> {
-        let model = loaded.map_err(|e| match e {
-            UrdfError::Io { source, .. } => (
-                format!("cannot read URDF '{path}': {source}"),
-                "this file".to_string(),
-            ),
-            other => (
-                format!("invalid URDF '{path}'"),
-                strip_file(&other.to_string(), source_name),
-            ),
-        })?;
-        let robot = RobotExpressions::build(&model, graph).map_err(|e| {
-            (
-                format!("unsupported robot in '{path}'"),
-                strip_file(&e.to_string(), source_name),
-            )
-        })?;
+    ) -> Result<RobotBinding, UrdfError> {
+        let robot = RobotExpressions::build(&model, graph)?;
         let mut vars = Vec::new();
         for (k, &(v, s)) in robot.joint_vars().iter().enumerate() {
             let joint = &model.joints()[model.independent_joints()[k]];
@@ -74,6 +55,14 @@ impl RobotBinding {
             vars,
             prefix: prefix.to_string(),
         })
+    }
+
+    /// Names the joint variables `prefix` + URDF name from now on, in `graph` too.
+    pub(crate) fn set_prefix(&mut self, prefix: &str, graph: &mut ExprGraph) {
+        self.prefix = prefix.to_string();
+        for (name, v, _) in &self.vars {
+            graph.variable_info_mut(*v).name = format!("{prefix}{name}");
+        }
     }
 
     /// Joint variables in column order, with the names the user sees (see `prefix`).
@@ -125,10 +114,4 @@ impl RobotBinding {
     pub(crate) fn into_model(self) -> RobotModel {
         self.model
     }
-}
-
-/// URDF errors start with the file path; the diagnostic already names the file.
-fn strip_file(msg: &str, source_name: &str) -> String {
-    let prefix = format!("{source_name}: ");
-    msg.strip_prefix(&prefix).unwrap_or(msg).to_string()
 }

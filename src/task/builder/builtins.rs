@@ -649,7 +649,7 @@ pub(crate) static BUILTINS: &[Builtin] = &[
 /// axes), in `sensor` axes about its origin, as a force/torque sensor at `sensor` reads it:
 /// f_g = R_sᵀ (0, 0, −M g), m_g = c × f_g (g = [`crate::task::environment::GRAVITY`], along −z of the
 /// base). The wrench constraint's `tool` clause subtracts exactly this.
-pub(super) fn tool_weight(g: &mut ExprGraph, sensor: Frame, mass: Scalar, com: Vector) -> Wrench {
+pub(crate) fn tool_weight(g: &mut ExprGraph, sensor: Frame, mass: Scalar, com: Vector) -> Wrench {
     let r_s = g.frame_rotation(sensor);
     let r_s_inv = g.rot_inverse(r_s);
     let down = g.const_vector(nalgebra::Vector3::new(
