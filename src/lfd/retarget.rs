@@ -3,16 +3,17 @@
 //!
 //! The frame chain: T_tool^task = T_cam^task T_tool^cam; T_tool^base = T_task^base T_tool^task;
 //! T_ee^base = T_tool^base (T_tool^ee)⁻¹. The joint trajectory then comes from tasl itself
-//! (eq. 7's inverse kinematics done as replay): a task whose end-effector frame tracks the
-//! target with an error constraint, the URDF's joint position and velocity limits as hard rows
-//! and the controller's joint-velocity regularization for smoothness, stepped at each sample
-//! from the previous sample's solution until it converges. Samples it cannot reach, or where a
+//! (eq. 7's inverse kinematics done as replay): a task, built in code with the task builder,
+//! whose end-effector frame tracks the target with an error constraint, the URDF's joint
+//! position and velocity limits as hard rows and the controller's joint-velocity
+//! regularization for smoothness, stepped at each sample from the previous sample's solution
+//! until it converges. Samples it cannot reach, or where a
 //! joint sits at a limit, are reported with their time.
 use crate::control::{Controller, ControllerSettings};
-use crate::expr::Value;
-use crate::lang::load_source;
+use crate::expr::{Type, Value};
 use crate::robot::RobotModel;
 use crate::runtime::{JointState, Stepper, StepperSettings};
+use crate::task::builder::{BuildError, RobotSpec, TaskBuilder};
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
 use std::path::Path;
 use thiserror::Error;
@@ -248,20 +249,30 @@ pub fn solve(
         });
     }
     let gain = 1.0 / settings.step;
-    let initial: Vec<String> = q0.iter().map(|v| v.to_string()).collect();
-    let source = format!(
-        "robot arm = urdf({:?}) initial [{}]\n\
-         input target: frame\n\
-         constraint track: error arm.frame({ee:?}) = target gain {gain} weight 1 soft\n\
-         limits position on velocity on gain {gain}\n",
-        urdf.display().to_string(),
-        initial.join(", "),
-    );
-    let loaded = load_source(Path::new("retarget.task"), &source, Path::new("."), &[])
-        .map_err(|d| RetargetError::Task(d.render(false)))?;
-    let joints = loaded.joints.clone();
+    let task_err = |e: BuildError| RetargetError::Task(e.to_string());
+    // The tracking task: the end-effector frame follows the input `target` (an error
+    // constraint, soft), the URDF's position and velocity limits as hard rows.
+    let mut b = TaskBuilder::new();
+    let spec = RobotSpec::new("arm", model.clone())
+        .with_path(urdf.display().to_string())
+        .with_initial(q0);
+    let arm = b.robot(spec).map_err(task_err)?;
+    let target = b
+        .input("target", Value::zero(Type::Frame), false)
+        .map_err(task_err)?;
+    let ee_frame = b.link_frame(arm, ee).map_err(task_err)?;
+    b.error("track", ee_frame, gain)
+        .equal(target)
+        .weight(1.0)
+        .soft()
+        .add()
+        .map_err(task_err)?;
+    let limits = b.limits_mut();
+    (limits.position, limits.velocity, limits.gain) = (true, true, gain);
+    let built = b.build().map_err(task_err)?;
+    let joints = built.joints.clone();
     let names: Vec<String> = joints.iter().map(|(n, _)| n.clone()).collect();
-    let ctrl = Controller::new(loaded.task, &ControllerSettings::default())
+    let ctrl = Controller::new(built.task, &ControllerSettings::default())
         .map_err(|e| RetargetError::Task(e.to_string()))?;
     let mut stepper = Stepper::new(ctrl, joints, StepperSettings::default())
         .map_err(|e| RetargetError::Task(e.to_string()))?;

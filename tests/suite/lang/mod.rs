@@ -1,6 +1,7 @@
 //! The task language: parser, checker, diagnostics (insta snapshots), `tasl check`.
 
 mod bounds;
+mod builder;
 mod check_cli;
 mod checker;
 mod diagnostics;
