@@ -75,6 +75,7 @@ pub mod lfd;
 pub mod metrics;
 pub mod robot;
 pub mod runtime;
+pub mod session;
 pub mod solver;
 pub mod stream;
 pub mod support;

@@ -93,7 +93,7 @@ pub fn run_redundancy(
     let duration = loaded.duration.unwrap_or(10.0);
     let (features, joints) = (loaded.features.clone(), loaded.joints.clone());
     let ctrl = Controller::new(loaded.task, &settings(solver)).unwrap();
-    let mut arm = KinematicArm::at_start(&joints, &ctrl);
+    let mut arm = KinematicArm::at(&joints, ctrl.joint_positions(&joints)).unwrap();
     let settings = StepperSettings {
         max_consecutive_failures: 10,
     };

@@ -24,7 +24,7 @@ pub struct CheckArgs {
 
 /// Parses `name=value` of a `--set` option.
 pub fn parse_set(s: &str) -> Result<(String, f64), String> {
-    super::assign::parse_owned(s).map_err(|e| format!("--set: {e}"))
+    super::parse::parse_owned(s).map_err(|e| format!("--set: {e}"))
 }
 
 /// Runs `tasl check`: the summary on stdout and exit 0, or diagnostics on stderr and exit 1.

@@ -1,10 +1,10 @@
-//! `tasl run --gripper JOINT`: the dual-mode gripper (seed 001, section 4.4) on a joint of the
-//! task, at its own rate in the run loop (src/robots/gripper.rs); `gripper.csv` records it.
+//! `tasl run --gripper JOINT`: the options of the dual-mode gripper (seed 001, section 4.4) on
+//! a joint of the task, run by the library (`tasl::backends::gripper`); `gripper.csv`
+//! records it.
 
+use super::parse::{parse_finite, parse_positive};
 use clap::Args;
-use std::path::Path;
-use tasl::backends::gripper::{GraspedObject, GripperConfig, GripperRecord};
-use tasl::backends::gripper::{GripMode, GripperSettings};
+use tasl::backends::gripper::{GraspedObject, GripperConfig, GripperSettings};
 
 /// The gripper options of `tasl run`.
 #[derive(Debug, Clone, Default, Args)]
@@ -16,14 +16,14 @@ pub struct GripperArgs {
     pub gripper: Option<String>,
     /// With --gripper: the gripper width per unit of the joint's position (2 for a symmetric
     /// mimic pair of fingers).
-    #[arg(long = "gripper-scale", value_name = "F", default_value_t = 1.0, value_parser = super::run::parse_positive, requires = "gripper")]
+    #[arg(long = "gripper-scale", value_name = "F", default_value_t = 1.0, value_parser = parse_positive, requires = "gripper")]
     pub gripper_scale: f64,
     /// With --gripper: the scalar inputs of the target width, the target force and the
     /// measured force.
     #[arg(long = "gripper-inputs", value_name = "WIDTH,FORCE,MEASURED", value_parser = parse_inputs, requires = "gripper")]
     pub gripper_inputs: Option<(String, String, String)>,
     /// With --gripper: the controller's rate (Hz).
-    #[arg(long = "gripper-rate", value_name = "HZ", default_value_t = 25.0, value_parser = super::run::parse_positive, requires = "gripper")]
+    #[arg(long = "gripper-rate", value_name = "HZ", default_value_t = 25.0, value_parser = parse_positive, requires = "gripper")]
     pub gripper_rate: f64,
     /// With --gripper: the contact threshold (N; force control when both the target and the
     /// measured force are below it; grip forces are negative).
@@ -33,13 +33,6 @@ pub struct GripperArgs {
     /// stiffness (N/m); it feeds the measured-force input.
     #[arg(long = "grip-object", value_name = "WIDTH,STIFFNESS", value_parser = parse_object, requires = "gripper")]
     pub grip_object: Option<GraspedObject>,
-}
-
-fn parse_finite(s: &str) -> Result<f64, String> {
-    match s.trim().parse::<f64>() {
-        Ok(v) if v.is_finite() => Ok(v),
-        _ => Err(format!("expected a finite number, got `{s}`")),
-    }
 }
 
 fn parse_inputs(s: &str) -> Result<(String, String, String), String> {
@@ -86,21 +79,4 @@ pub fn config(args: &GripperArgs) -> Option<GripperConfig> {
     };
     c.object = args.grip_object;
     Some(c)
-}
-
-/// Writes `gripper.csv`: one row per controller update.
-pub fn write_records(records: &[GripperRecord], out: &Path) -> std::io::Result<()> {
-    let mut text =
-        String::from("time,mode,target_width,target_force,measured_force,width_command,width\n");
-    for r in records {
-        let mode = match r.mode {
-            GripMode::Position => "position",
-            GripMode::Force => "force",
-        };
-        text.push_str(&format!(
-            "{},{mode},{},{},{},{},{}\n",
-            r.time, r.target_width, r.target_force, r.measured_force, r.command, r.width
-        ));
-    }
-    std::fs::write(out.join("gripper.csv"), text)
 }

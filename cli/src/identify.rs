@@ -26,13 +26,13 @@ pub struct IdentifyArgs {
     #[arg(long, short)]
     pub output: PathBuf,
     /// Ridge parameter λ on unit-norm regressor columns.
-    #[arg(long, default_value_t = DEFAULT_RIDGE, value_parser = super::run::parse_nonnegative)]
+    #[arg(long, default_value_t = DEFAULT_RIDGE, value_parser = super::parse::parse_nonnegative)]
     pub ridge: f64,
     /// A sample is static (gravity fit) when every |q̇| is below this (rad/s)…
-    #[arg(long, default_value_t = 1e-3, value_parser = super::run::parse_nonnegative)]
+    #[arg(long, default_value_t = 1e-3, value_parser = super::parse::parse_nonnegative)]
     pub static_velocity: f64,
     /// …and every |q̈| below this (rad/s²).
-    #[arg(long, default_value_t = 1e-2, value_parser = super::run::parse_nonnegative)]
+    #[arg(long, default_value_t = 1e-2, value_parser = super::parse::parse_nonnegative)]
     pub static_acceleration: f64,
 }
 

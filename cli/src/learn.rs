@@ -89,7 +89,7 @@ fn parse_latent(text: &str) -> Result<LatentChoice, String> {
 fn parse_group_weights(text: &str) -> Result<[f64; 5], String> {
     let names: Vec<&str> = GROUPS.iter().map(|g| g.0).collect();
     let mut w = [1.0; 5];
-    let items = super::assign::parse_assignments(text).map_err(|e| e.to_string())?;
+    let items = super::parse::parse_assignments(text).map_err(|e| e.to_string())?;
     for (name, v) in items {
         let g = names
             .iter()

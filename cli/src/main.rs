@@ -1,5 +1,4 @@
 //! The `tasl` command line.
-mod assign;
 mod check;
 mod eval;
 mod fmt;
@@ -8,13 +7,14 @@ mod gripper;
 mod identify;
 mod learn;
 mod lsp;
+mod parse;
 mod plot;
 mod plotting;
+mod progress;
 mod realtime;
 mod retarget;
 mod robot_sim;
 mod run;
-mod run_mujoco;
 mod stream;
 mod sweep;
 mod urdf;

@@ -25,10 +25,15 @@ pub struct RobotSimArgs {
     pub listen: String,
     /// Initial joint positions by joint name (comma-separated, repeatable); other joints start
     /// at 0, or at the nearest limit if 0 is outside their limits.
-    #[arg(long, value_name = "NAME=VALUE,...", value_delimiter = ',', value_parser = super::assign::parse_owned)]
+    #[arg(long, value_name = "NAME=VALUE,...", value_delimiter = ',', value_parser = super::parse::parse_owned)]
     pub q0: Vec<(String, f64)>,
+    /// Start every joint where this task starts it (its `initial`), so that a run of the
+    /// task on this robot begins where the same run on the built-in arm does; `--q0` still
+    /// overrides single joints.
+    #[arg(long = "initial-from", value_name = "TASK")]
+    pub initial_from: Option<PathBuf>,
     /// The robot's own cycle in real-time mode (s).
-    #[arg(long, default_value_t = 0.001, value_parser = super::run::parse_positive)]
+    #[arg(long, default_value_t = 0.001, value_parser = super::parse::parse_positive)]
     pub period: f64,
     /// The longest watchdog (ms) this robot accepts: it holds position after this long without
     /// a valid command (a HELLO may ask for a shorter one).
@@ -63,6 +68,19 @@ pub enum RobotSimError {
         /// The URDF's independent joints.
         known: Vec<String>,
     },
+    /// The `--initial-from` task did not load.
+    #[error("--initial-from: {0}")]
+    Task(String),
+    /// The `--initial-from` task has a joint this robot does not serve.
+    #[error("--initial-from {task}: the task's joint `{joint}` is not served here; joints: {}", known.join(", "))]
+    TaskJoint {
+        /// The task file.
+        task: String,
+        /// The joint.
+        joint: String,
+        /// The served joints.
+        known: Vec<String>,
+    },
     /// The address could not be bound.
     #[error("--listen {addr}: {source}")]
     Bind {
@@ -85,6 +103,29 @@ pub fn run(args: &RobotSimArgs) -> ExitCode {
             ExitCode::FAILURE
         }
     }
+}
+
+/// The `--initial-from` task's start positions, each checked to be a served joint.
+fn initial_positions(
+    args: &RobotSimArgs,
+    joints: &[tasl::backends::udp::wire::JointInfo],
+) -> Result<Vec<(String, f64)>, RobotSimError> {
+    let Some(task) = &args.initial_from else {
+        return Ok(Vec::new());
+    };
+    let loaded = tasl::load_task(task, &[]).map_err(|d| RobotSimError::Task(d.to_string()))?;
+    let initial = loaded.initial_positions();
+    if let Some((joint, _)) = initial
+        .iter()
+        .find(|(n, _)| !joints.iter().any(|j| j.name == *n))
+    {
+        return Err(RobotSimError::TaskJoint {
+            task: task.display().to_string(),
+            joint: joint.clone(),
+            known: joints.iter().map(|j| j.name.clone()).collect(),
+        });
+    }
+    Ok(initial)
 }
 
 fn serve(args: &RobotSimArgs) -> Result<(), RobotSimError> {
@@ -125,7 +166,7 @@ fn serve(args: &RobotSimArgs) -> Result<(), RobotSimError> {
         .iter()
         .map(|j| 0.0f64.clamp(j.lower, j.upper))
         .collect();
-    for (name, x) in &args.q0 {
+    for (name, x) in initial_positions(args, &joints)?.iter().chain(&args.q0) {
         match joints.iter().position(|j| &j.name == name) {
             Some(k) => q0[k] = *x,
             None => {

@@ -4,8 +4,9 @@
 //!
 //! Each run is a `tasl run` child process of this executable: a run that fails, stops or even
 //! crashes is one row of the table, never the end of the sweep, and runs share nothing.
-use super::assign::parse_owned as parse_assignment;
-use super::run::{parse_positive, progress_bar};
+use super::parse::parse_owned as parse_assignment;
+use super::parse::parse_positive;
+use super::progress::progress_bar;
 use clap::Args;
 use serde::Serialize;
 use std::io::IsTerminal;

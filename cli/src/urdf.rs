@@ -210,7 +210,7 @@ pub fn tree_text(model: &RobotModel) -> String {
 pub fn parse_q(model: &RobotModel, spec: &str) -> Result<Vec<f64>, String> {
     let mut q = vec![0.0; model.dof()];
     let mut given = vec![false; model.dof()];
-    let items = super::assign::parse_assignments(spec).map_err(|e| format!("--q: {e}"))?;
+    let items = super::parse::parse_assignments(spec).map_err(|e| format!("--q: {e}"))?;
     for (name, value) in items {
         let Some(k) = model.joint_index(name) else {
             let names = model

@@ -14,7 +14,7 @@
 
 use crate::backends::KinematicArm;
 use crate::robot::RobotModel;
-use crate::runtime::{Robot, RobotError, Stepper};
+use crate::runtime::{InputSink, Robot, RobotError};
 use nalgebra::{Isometry3, Vector3};
 use thiserror::Error;
 
@@ -368,7 +368,7 @@ impl Robot for CompliantArm {
     fn read_velocities(&mut self, qdot: &mut [f64]) -> Result<bool, RobotError> {
         self.arm.read_velocities(qdot)
     }
-    fn read_sensors(&mut self, t: f64, inputs: &mut Stepper) -> Result<(), RobotError> {
+    fn read_sensors(&mut self, t: f64, inputs: &mut dyn InputSink) -> Result<(), RobotError> {
         let (touch, sensor) = self.poses()?;
         let c = touch * nalgebra::Point3::from(self.setup.offset);
         let c = c.coords;
@@ -380,8 +380,8 @@ impl Robot for CompliantArm {
         let (force, torque) = self.reading(&c, &v, &sensor);
         self.last_wrench = (force, torque);
         let id = inputs
-            .input(&self.setup.channel)
-            .map_err(|e| RobotError::Driver(Box::new(e)))?;
+            .input_id(&self.setup.channel)
+            .ok_or_else(|| RobotError::UnknownInput(self.setup.channel.clone()))?;
         inputs.set_input(id, t, crate::expr::Value::Wrench { force, torque });
         Ok(())
     }

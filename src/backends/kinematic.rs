@@ -1,6 +1,5 @@
 //! The kinematic simulated arm: joints integrate the commanded velocities (explicit Euler).
 
-use crate::control::Controller;
 use crate::expr::VarId;
 use crate::runtime::{Robot, RobotError};
 
@@ -30,15 +29,11 @@ impl KinematicArm {
     }
 
     /// A simulated arm with `joints` (name and variable, in the robot's order,
-    /// [`crate::lang::LoadedTask::joints`]) standing where `ctrl` has them, as `tasl run`
+    /// [`crate::lang::LoadedTask::joints`]) at positions `q` in that order: where the
+    /// controller has them ([`crate::control::Controller::joint_positions`]), as `tasl run`
     /// starts its built-in arm.
-    pub fn at_start(joints: &[(String, VarId)], ctrl: &Controller) -> KinematicArm {
-        let q = ctrl.joint_positions(joints);
-        KinematicArm {
-            names: joints.iter().map(|(n, _)| n.clone()).collect(),
-            qdot: vec![0.0; q.len()],
-            q,
-        }
+    pub fn at(joints: &[(String, VarId)], q: Vec<f64>) -> Result<KinematicArm, RobotError> {
+        KinematicArm::new(joints.iter().map(|(n, _)| n.clone()).collect(), q)
     }
 
     /// Current joint positions.

@@ -8,13 +8,12 @@
 //!   (`docs/robot-protocol.md`), and the robot side that serves an arm with it.
 //! * [`gripper::GripperJoint`]: the dual-mode gripper on a joint, at its own rate.
 //! * [`torque_wrench::TorqueWrench`]: wrench inputs estimated from a robot's joint torques.
-//! * `mujoco` (feature `mujoco`): a MuJoCo world with the task's robot in it
+//! * [`mujoco`]: (feature `mujoco`) a MuJoCo world with the task's robot in it
 //!   (`mujoco::MujocoRobot`); [`scene_template`]: the `${NAME}` placeholders of scene files.
 
 pub mod contact;
 pub mod gripper;
 pub mod kinematic;
-#[cfg(feature = "mujoco")]
 pub mod mujoco;
 pub mod scene_template;
 pub mod torque_wrench;

@@ -11,7 +11,7 @@ use crate::dynamics::identify::{rnea_linear, DynamicsParams, IdentifiedDynamics,
 use crate::dynamics::{wrench_from_residual, DynamicsError, Motion};
 use crate::expr::{InputId, Value};
 use crate::robot::RobotModel;
-use crate::runtime::{Robot, RobotError, Stepper};
+use crate::runtime::{InputSink, Robot, RobotError};
 use nalgebra::DVector;
 use nalgebra::Vector3;
 use thiserror::Error;
@@ -171,7 +171,7 @@ impl TorqueWrench {
         Ok(self)
     }
 
-    fn estimate(&mut self, t: f64, inputs: &mut Stepper) -> Result<(), RobotError> {
+    fn estimate(&mut self, t: f64, inputs: &mut dyn InputSink) -> Result<(), RobotError> {
         self.inner.read_positions(&mut self.scratch)?;
         for (k, &c) in self.column.iter().enumerate() {
             self.q[c] = self.scratch[k];
@@ -246,7 +246,7 @@ impl Robot for TorqueWrench {
     fn read_torques(&mut self, tau: &mut [f64]) -> Result<bool, RobotError> {
         self.inner.read_torques(tau)
     }
-    fn read_sensors(&mut self, t: f64, inputs: &mut Stepper) -> Result<(), RobotError> {
+    fn read_sensors(&mut self, t: f64, inputs: &mut dyn InputSink) -> Result<(), RobotError> {
         self.inner.read_sensors(t, inputs)?;
         self.estimate(t, inputs)
     }
@@ -256,4 +256,41 @@ impl Robot for TorqueWrench {
     fn advance(&mut self, dt: f64) -> Result<(), RobotError> {
         self.inner.advance(dt)
     }
+}
+/// The estimate a run asks for: `channels` (`(input, link)`) of the task whose inputs are
+/// `inputs`, from `robot`'s torques, with `damping` and optionally the parameters identified
+/// by `tasl identify` in `params`. Errors are in the user's words, after the option's name.
+pub fn for_task(
+    robot: Box<dyn Robot>,
+    model: RobotModel,
+    inputs: &[crate::expr::InputInfo],
+    channels: &[(String, String)],
+    damping: f64,
+    params: Option<&std::path::Path>,
+) -> Result<TorqueWrench, String> {
+    let mut resolved = Vec::new();
+    for (channel, link) in channels {
+        let Some(i) = inputs.iter().position(|i| i.name == *channel) else {
+            return Err(format!("{channel}=...: the task has no input `{channel}`"));
+        };
+        if inputs[i].default.ty() != crate::expr::Type::Wrench {
+            return Err(format!("{channel}=...: input `{channel}` is not a wrench"));
+        }
+        resolved.push((InputId(i as u32), link.clone()));
+    }
+    let fail = |e: String| format!("(torques to wrench): {e}");
+    let wrapped =
+        TorqueWrench::new(robot, model, &resolved, damping).map_err(|e| fail(e.to_string()))?;
+    let Some(path) = params else {
+        return Ok(wrapped);
+    };
+    let file = path.display().to_string();
+    let text =
+        crate::support::input_file::read_text(crate::support::input_file::FileKind::Json, path)
+            .map_err(|e| fail(format!("{file}: cannot read: {e}")))?;
+    let fit: IdentifiedDynamics = serde_json::from_str(&text)
+        .map_err(|e| fail(format!("{file}: not a `tasl identify` parameter file: {e}")))?;
+    wrapped
+        .with_identified(fit)
+        .map_err(|e| fail(format!("{file}: {e}")))
 }

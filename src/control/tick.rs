@@ -130,7 +130,7 @@ impl<B: QpBackend> Controller<B> {
     /// conflict (see `conflict.rs`).
     fn explain(&mut self, e: QpError) -> TickError {
         if let QpError::Status(
-            status @ (QpStatus::PrimalInfeasible | QpStatus::AlmostPrimalInfeasible),
+            status @ QpStatus::Infeasible { .. },
         ) = e
         {
             let constraints = self.conflicting_hard_constraints();

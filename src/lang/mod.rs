@@ -99,6 +99,17 @@ impl LoadedTask {
             .then(|| Diagnostics::new(&self.path, &self.source, self.warnings.clone()))
     }
 
+    /// Where the task starts each robot joint (its `initial`), by joint name, in
+    /// [`LoadedTask::joints`] order: what a robot side needs to stand where the task begins
+    /// (`tasl robot-sim --initial-from`).
+    pub fn initial_positions(&self) -> Vec<(String, f64)> {
+        let vars = self.task.graph().variables();
+        self.joints
+            .iter()
+            .map(|(name, v)| (name.clone(), vars[v.index()].initial))
+            .collect()
+    }
+
     /// The warnings as the command line prints them: graphical on a terminal, plain otherwise.
     pub fn show_warnings(&self, terminal: bool) -> Option<String> {
         let report = self.warning_report()?;

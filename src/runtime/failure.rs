@@ -219,7 +219,7 @@ mod tests {
             weight: -1.0,
         };
         assert_eq!(FailureReason::of(&e).code(), "bad_weight");
-        let e = TickError::Qp(QpError::Status(crate::solver::QpStatus::MaxIterations));
+        let e = TickError::Qp(QpError::Status(crate::solver::QpStatus::IterationLimit));
         assert_eq!(FailureReason::of(&e).code(), "solver_status");
         assert_eq!(
             FailureReason::of(&TickError::Qp(QpError::NonFinite)).code(),

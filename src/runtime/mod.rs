@@ -19,6 +19,6 @@ pub mod summary;
 pub mod trace;
 
 pub use failure::{Failure, FailureReason, StopReason};
-pub use robot::{Clock, InputSource, Robot, RobotError, SimClock, WallClock};
-pub use runner::{Observer, Outcome, RecordError, Runner, RunnerError, MAX_TICKS};
+pub use robot::{Clock, InputSink, InputSource, Robot, RobotError, SimClock, WallClock};
+pub use runner::{Observer, Outcome, Periods, RecordError, Runner, RunnerError, MAX_TICKS};
 pub use stepper::{JointState, Step, StepError, Stepper, StepperSettings, Tally, FAILURE_EVENT};

@@ -11,15 +11,15 @@
 //! Replay is a zero-order hold: at tick time t every input takes the last row with
 //! `time ≤ t`, stamped with that row's time; before the first row it keeps its default. A
 //! sensor dropout is written as an empty cell, `nan` or an infinity. Dropouts and staleness are
-//! judged by the [`Stepper`]'s watchdog, as for any live source: a dropout makes the tick
+//! judged by the [`super::Stepper`]'s watchdog, as for any live source: a dropout makes the tick
 //! command zero velocity naming the input, and with a timeout on the channel a row older than
 //! the timeout is stale, so a dead sensor stops the arm instead of holding its last value.
 
-use super::robot::InputSource;
-use super::stepper::Stepper;
+use super::robot::{InputSink, InputSource};
 use super::trace::{value_columns, value_from_cells};
 use crate::control::Controller;
 use crate::expr::{InputId, Type};
+use crate::solver::QpBackend;
 use crate::support::csv::{Csv, Position};
 use thiserror::Error;
 
@@ -212,10 +212,10 @@ pub struct InputReplay {
 
 impl InputReplay {
     /// Parses `text` (named `file` in errors) against the inputs of `ctrl`'s task.
-    pub fn from_csv_str(
+    pub fn from_csv_str<B: QpBackend>(
         file: &str,
         text: &str,
-        ctrl: &Controller,
+        ctrl: &Controller<B>,
     ) -> Result<InputReplay, InputFileError> {
         let f = || file.to_string();
         let Some(mut csv) = Csv::new(text) else {
@@ -399,9 +399,9 @@ impl InputReplay {
     }
 
     /// Reads and parses a file.
-    pub fn from_file(
+    pub fn from_file<B: QpBackend>(
         path: &std::path::Path,
-        ctrl: &Controller,
+        ctrl: &Controller<B>,
     ) -> Result<InputReplay, InputFileError> {
         let file = path.display().to_string();
         let text =
@@ -426,7 +426,7 @@ impl InputReplay {
 
 impl InputSource for InputReplay {
     /// Gives every fed input the row in force at `t`, stamped with the row's time.
-    fn poll(&mut self, t: f64, inputs: &mut Stepper) {
+    fn poll(&mut self, t: f64, inputs: &mut dyn InputSink) {
         // The row in force: the last with time ≤ t; a tiny slack absorbs k·dt rounding
         // against recorded times.
         let slack = 1e-9 * t.abs().max(1.0);

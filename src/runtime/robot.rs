@@ -1,6 +1,6 @@
 //! What the runtime needs from a robot, a clock and an input source.
 
-use super::stepper::Stepper;
+use crate::expr::{InputId, Value};
 use std::time::{Duration, Instant};
 use thiserror::Error;
 
@@ -34,6 +34,9 @@ pub enum RobotError {
         /// The stepper's joint names.
         task: String,
     },
+    /// A sensor feeds an input channel the task does not have.
+    #[error("the task has no input `{0}` for the robot's sensor")]
+    UnknownInput(String),
     /// A driver-specific failure (connection lost, controller fault).
     #[error("robot driver: {0}")]
     Driver(Box<dyn std::error::Error + Send + Sync>),
@@ -71,9 +74,9 @@ pub trait Robot {
     fn read_torques(&mut self, _tau: &mut [f64]) -> Result<bool, RobotError> {
         Ok(false)
     }
-    /// Gives the stepper the sensor samples taken since the last call (see
-    /// [`Stepper::set_input`]). The default has no sensors.
-    fn read_sensors(&mut self, _t: f64, _inputs: &mut Stepper) -> Result<(), RobotError> {
+    /// Gives the task's input channels the sensor samples taken since the last call (see
+    /// [`InputSink::set_input`]). The default has no sensors.
+    fn read_sensors(&mut self, _t: f64, _inputs: &mut dyn InputSink) -> Result<(), RobotError> {
         Ok(())
     }
     /// Sends a joint velocity command; it holds until the next command.
@@ -85,6 +88,24 @@ pub trait Robot {
     }
 }
 
+/// Where robots and input sources deliver samples: the task's input channels, as the
+/// [`super::Stepper`] keeps them (with their watchdogs). A source gets this, not the stepper:
+/// it can give samples and read what the task saw, nothing else.
+pub trait InputSink {
+    /// A sample of channel `input` taken at `sample_time`, applied at the next step. A
+    /// non-finite value is a dropout: the steps fail until a finite sample arrives.
+    fn set_input(&mut self, input: InputId, sample_time: f64, value: Value);
+    /// Says where the sample just given for `input` came from when it is not finite (e.g.
+    /// "column `goal.y` is empty at recording time 0.01 s"): a dropout's failure names it.
+    fn note_input(&mut self, input: InputId, note: String);
+    /// The value of channel `input` as the task saw it at the last step, or `None` when the
+    /// last step did not evaluate the task (before the first step, or after a failure that
+    /// stopped before the evaluation).
+    fn seen(&self, input: InputId) -> Option<Value>;
+    /// The channel called `name`, if the task has one.
+    fn input_id(&self, name: &str) -> Option<InputId>;
+}
+
 /// Where the time of a tick comes from, and how the loop waits for the next one.
 pub trait Clock {
     /// The control period (s).
@@ -93,6 +114,13 @@ pub trait Clock {
     fn now(&mut self) -> f64;
     /// Waits until the next tick (a simulated clock only counts it).
     fn wait_next(&mut self);
+    /// How long the robot moved under the last command, from the tick at time `since` to the
+    /// one [`Clock::wait_next`] just reached: the period for a simulated clock (the default);
+    /// the time that really passed for a wall clock, so that a simulated robot paced in real
+    /// time does not fall behind when a tick is late.
+    fn elapsed(&mut self, _since: f64) -> f64 {
+        self.period()
+    }
 }
 
 /// The time of tick `k` with period `dt`: `k·dt`, without its rounding noise.
@@ -170,14 +198,17 @@ impl Clock for WallClock {
             std::thread::sleep(rest);
         }
     }
+    fn elapsed(&mut self, since: f64) -> f64 {
+        (self.now() - since).max(0.0)
+    }
 }
 
 /// A source of input-channel samples polled before every step (a replayed file, a network
 /// stream). It cannot fail: a source that has nothing fresh gives nothing, and the stepper's
 /// watchdog turns that into a stale channel.
 pub trait InputSource {
-    /// Gives `inputs` the samples available at time `t` (see [`Stepper::set_input`]).
-    fn poll(&mut self, t: f64, inputs: &mut Stepper);
+    /// Gives `inputs` the samples available at time `t` (see [`InputSink::set_input`]).
+    fn poll(&mut self, t: f64, inputs: &mut dyn InputSink);
     /// Asks the run to stop after the last poll (a source's own watchdog, or the end of a
     /// stream). The default never does.
     fn stop(&self) -> Option<super::StopReason> {

@@ -4,6 +4,7 @@ use super::failure::{Failure, StopReason};
 use super::robot::{Clock, InputSource, Robot, RobotError};
 use super::stepper::{JointState, Step, StepError, Stepper};
 use super::trace::TraceError;
+use crate::solver::{DefaultQp, QpBackend};
 use std::collections::BTreeMap;
 use thiserror::Error;
 
@@ -22,9 +23,9 @@ pub enum RecordError {
 }
 
 /// Something that watches the run step by step: the trace, tick statistics, a progress bar.
-pub trait Observer {
+pub trait Observer<B: QpBackend = DefaultQp> {
     /// Called after every step, before the command is sent.
-    fn step(&mut self, stepper: &Stepper, step: &Step) -> Result<(), RecordError>;
+    fn step(&mut self, stepper: &Stepper<B>, step: &Step) -> Result<(), RecordError>;
 }
 
 /// Errors that end a run early (as opposed to tick failures, which the policy handles).
@@ -107,14 +108,31 @@ impl Runner {
     }
 
     /// Runs until a stop. `robot`'s joints must be the stepper's, in the same order.
-    pub fn run(
+    pub fn run<B: QpBackend>(
         &self,
-        stepper: &mut Stepper,
+        stepper: &mut Stepper<B>,
         robot: &mut dyn Robot,
         clock: &mut dyn Clock,
         inputs: &mut [&mut dyn InputSource],
-        observers: &mut [&mut dyn Observer],
+        observers: &mut [&mut dyn Observer<B>],
     ) -> Result<Outcome, RunnerError> {
+        let mut periods = self.start(stepper, robot, clock)?;
+        loop {
+            let stop = periods.period(stepper, robot, clock, inputs, observers)?;
+            if let Some(stop) = stop {
+                return periods.finish(stop, stepper, robot);
+            }
+        }
+    }
+
+    /// The loop of [`Runner::run`], one period at a time: checks the robot and the period,
+    /// and gives the state that [`Periods::period`] advances.
+    pub fn start<B: QpBackend>(
+        &self,
+        stepper: &Stepper<B>,
+        robot: &dyn Robot,
+        clock: &dyn Clock,
+    ) -> Result<Periods, RunnerError> {
         let dt = clock.period();
         let last_k = self.ticks(dt)? - 1;
         let names: Vec<&str> = stepper.joints().iter().map(|(n, _)| n.as_str()).collect();
@@ -126,57 +144,109 @@ impl Runner {
             .into());
         }
         let n = names.len();
-        let mut q = vec![0.0; n];
-        let mut qdot = vec![0.0; n];
-        let mut k = 0u64;
-        let mut t;
-        // A link failure ends the run with a stop reason; other robot errors are errors.
-        macro_rules! link {
-            ($call:expr) => {
-                match $call {
-                    Ok(x) => x,
-                    Err(RobotError::Link { code, message }) => {
-                        break StopReason::Robot {
-                            code: code.to_string(),
-                            message,
-                        }
-                    }
-                    Err(e) => return Err(e.into()),
-                }
-            };
+        Ok(Periods {
+            last_k,
+            k: 0,
+            t: 0.0,
+            q: vec![0.0; n],
+            qdot: vec![0.0; n],
+        })
+    }
+}
+
+/// A run in progress, one period at a time ([`Runner::start`]): what [`Runner::run`] loops
+/// over, for callers that interleave their own work between periods.
+#[derive(Debug, Clone)]
+pub struct Periods {
+    last_k: u64,
+    k: u64,
+    t: f64,
+    q: Vec<f64>,
+    qdot: Vec<f64>,
+}
+
+/// A link failure ends the run with a stop reason; other robot errors are errors.
+fn link<T>(r: Result<T, RobotError>) -> Result<Result<T, StopReason>, RunnerError> {
+    match r {
+        Ok(x) => Ok(Ok(x)),
+        Err(RobotError::Link { code, message }) => Ok(Err(StopReason::Robot {
+            code: code.to_string(),
+            message,
+        })),
+        Err(e) => Err(e.into()),
+    }
+}
+
+/// Unwraps a link result inside [`Periods::period`], returning its stop.
+macro_rules! or_stop {
+    ($call:expr) => {
+        match link($call)? {
+            Ok(x) => x,
+            Err(stop) => return Ok(Some(stop)),
         }
-        let stop = loop {
-            t = clock.now();
-            link!(robot.read_positions(&mut q));
-            let measured = link!(robot.read_velocities(&mut qdot));
-            link!(robot.read_sensors(t, stepper));
-            for source in inputs.iter_mut() {
-                source.poll(t, stepper);
-            }
-            if let Some(stop) = inputs.iter().find_map(|s| s.stop()) {
-                break stop;
-            }
-            let state = JointState {
-                positions: &q,
-                velocities: measured.then_some(qdot.as_slice()),
-            };
-            let step = stepper.step(t, state)?;
-            for o in observers.iter_mut() {
-                o.step(stepper, &step)?;
-            }
-            if let Some(stop) = step.stop {
-                break stop;
-            }
-            if k >= last_k {
-                break StopReason::Duration;
-            }
-            link!(robot.write_command(stepper.command()));
-            clock.wait_next();
-            link!(robot.advance(dt));
-            stepper.advance(dt);
-            k += 1;
+    };
+}
+
+impl Periods {
+    /// Time of the last period's tick (s).
+    pub fn time(&self) -> f64 {
+        self.t
+    }
+
+    /// One period: read the robot's joints and sensors, poll the input sources, step, let the
+    /// observers record; then, unless the run stops (returned), command the robot, wait for
+    /// the clock, let the robot's time pass and advance the features (by the period, or by the
+    /// time that really passed on a wall clock: [`Clock::elapsed`]).
+    pub fn period<B: QpBackend>(
+        &mut self,
+        stepper: &mut Stepper<B>,
+        robot: &mut dyn Robot,
+        clock: &mut dyn Clock,
+        inputs: &mut [&mut dyn InputSource],
+        observers: &mut [&mut dyn Observer<B>],
+    ) -> Result<Option<StopReason>, RunnerError> {
+        self.t = clock.now();
+        let t = self.t;
+        or_stop!(robot.read_positions(&mut self.q));
+        let measured = or_stop!(robot.read_velocities(&mut self.qdot));
+        or_stop!(robot.read_sensors(t, stepper));
+        for source in inputs.iter_mut() {
+            source.poll(t, stepper);
+        }
+        if let Some(stop) = inputs.iter().find_map(|s| s.stop()) {
+            return Ok(Some(stop));
+        }
+        let state = JointState {
+            positions: &self.q,
+            velocities: measured.then_some(self.qdot.as_slice()),
         };
-        match robot.write_command(&vec![0.0; n]) {
+        let step = stepper.step(t, state)?;
+        for o in observers.iter_mut() {
+            o.step(stepper, &step)?;
+        }
+        if let Some(stop) = step.stop {
+            return Ok(Some(stop));
+        }
+        if self.k >= self.last_k {
+            return Ok(Some(StopReason::Duration));
+        }
+        or_stop!(robot.write_command(stepper.command()));
+        clock.wait_next();
+        let h = clock.elapsed(t);
+        or_stop!(robot.advance(h));
+        stepper.advance(h);
+        self.k += 1;
+        Ok(None)
+    }
+
+    /// Ends the run on `stop`: commands zero velocity and says how it went.
+    pub fn finish<B: QpBackend>(
+        self,
+        stop: StopReason,
+        stepper: &Stepper<B>,
+        robot: &mut dyn Robot,
+    ) -> Result<Outcome, RunnerError> {
+        match robot.write_command(&vec![0.0; self.q.len()]) {
             // The link is already down: the robot side's own watchdog holds.
             Ok(()) | Err(RobotError::Link { .. }) => {}
             Err(e) => return Err(e.into()),
@@ -185,7 +255,7 @@ impl Runner {
         Ok(Outcome {
             stop,
             ticks: tally.ticks,
-            sim_time: t,
+            sim_time: self.t,
             failures: tally.failures,
             failures_by_reason: tally.failures_by_reason.clone(),
             first_failure: tally.first_failure.clone(),

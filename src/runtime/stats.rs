@@ -69,8 +69,8 @@ impl TickTimes {
     }
 }
 
-impl Observer for TickTimes {
-    fn step(&mut self, _: &Stepper, step: &Step) -> Result<(), RecordError> {
+impl<B: crate::solver::QpBackend> Observer<B> for TickTimes {
+    fn step(&mut self, _: &Stepper<B>, step: &Step) -> Result<(), RecordError> {
         if let Some(d) = step.tick_time {
             self.samples_us.push(d.as_secs_f64() * 1e6);
         }

@@ -14,8 +14,10 @@
 //! * exit monitors ask to stop, event monitors are counted.
 
 use super::failure::{Failure, FailureReason, StopReason};
+use super::robot::InputSink;
 use crate::control::Controller;
 use crate::expr::{AnyExpr, InputId, Value, VarId, VarKind};
+use crate::solver::{DefaultQp, QpBackend};
 use std::collections::BTreeMap;
 use std::time::{Duration, Instant};
 use thiserror::Error;
@@ -226,8 +228,11 @@ impl VelocityEstimate {
 }
 
 /// The control step: controller plus safety policy, no I/O.
-pub struct Stepper {
-    ctrl: Controller,
+///
+/// Generic over the controller's QP backend, as [`Controller`] is: any [`QpBackend`] runs
+/// under the same policy.
+pub struct Stepper<B: QpBackend = DefaultQp> {
+    ctrl: Controller<B>,
     joints: Vec<(String, VarId)>,
     features: Vec<VarId>,
     channels: Vec<Channel>,
@@ -243,14 +248,14 @@ pub struct Stepper {
     tally: Tally,
 }
 
-impl Stepper {
+impl<B: QpBackend> Stepper<B> {
     /// A stepper for `ctrl` commanding `joints` (name and joint variable, in the robot's
     /// order; [`crate::lang::LoadedTask::joints`] gives them for a loaded task).
     pub fn new(
-        ctrl: Controller,
+        ctrl: Controller<B>,
         joints: Vec<(String, VarId)>,
         settings: StepperSettings,
-    ) -> Result<Stepper, StepError> {
+    ) -> Result<Stepper<B>, StepError> {
         let vars = ctrl.task().graph().variables();
         for (name, v) in &joints {
             if vars.get(v.index()).is_none_or(|i| i.kind != VarKind::Joint) {
@@ -299,7 +304,7 @@ impl Stepper {
     }
 
     /// The controller (task, positions, values of the last tick).
-    pub fn controller(&self) -> &Controller {
+    pub fn controller(&self) -> &Controller<B> {
         &self.ctrl
     }
 
@@ -335,8 +340,8 @@ impl Stepper {
         Ok(())
     }
 
-    /// A sample of channel `input` taken at `sample_time`, applied at the next step.
-    /// A non-finite value is a dropout: the steps fail until a finite sample arrives.
+    /// A sample of channel `input` taken at `sample_time`, applied at the next step
+    /// ([`InputSink::set_input`]).
     pub fn set_input(&mut self, input: InputId, sample_time: f64, value: Value) {
         let ch = &mut self.channels[input.index()];
         ch.sample_time = Some(sample_time);
@@ -344,9 +349,8 @@ impl Stepper {
         ch.dropout_note = None;
     }
 
-    /// Says where the sample just given to [`Stepper::set_input`] for `input` came from when
-    /// it is not finite (e.g. "column `goal.y` is empty at recording time 0.01 s"): the
-    /// failure message of a dropout then names it.
+    /// Where the non-finite sample just given for `input` came from
+    /// ([`InputSink::note_input`]).
     pub fn note_input(&mut self, input: InputId, note: String) {
         self.channels[input.index()].dropout_note = Some(note);
     }
@@ -630,6 +634,28 @@ impl Stepper {
 }
 
 /// Adds one to `map[key]`, allocating the key only the first time.
+impl<B: QpBackend> InputSink for Stepper<B> {
+    fn set_input(&mut self, input: InputId, sample_time: f64, value: Value) {
+        Stepper::set_input(self, input, sample_time, value);
+    }
+
+    fn note_input(&mut self, input: InputId, note: String) {
+        Stepper::note_input(self, input, note);
+    }
+
+    fn seen(&self, input: InputId) -> Option<Value> {
+        let info = self.ctrl.task().graph().inputs().get(input.index())?;
+        self.evaluated().then(|| {
+            self.ctrl
+                .value(AnyExpr::from_id(info.default.ty(), info.node))
+        })
+    }
+
+    fn input_id(&self, name: &str) -> Option<InputId> {
+        self.input(name).ok()
+    }
+}
+
 fn bump(map: &mut BTreeMap<String, u64>, key: &str) {
     match map.get_mut(key) {
         Some(n) => *n += 1,

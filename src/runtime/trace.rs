@@ -25,6 +25,7 @@
 use super::runner::{Observer, RecordError};
 use super::stepper::{Step, Stepper};
 use crate::expr::{so3, AnyExpr, Type, Value, VarId};
+use crate::solver::QpBackend;
 use std::collections::HashSet;
 use std::io::{self, Write};
 use thiserror::Error;
@@ -721,18 +722,18 @@ pub struct TraceRecorder<W: Write> {
 
 impl<W: Write> TraceRecorder<W> {
     /// Writes the CSV header (see [`trace_columns`]) for the stepper's joints and `features`.
-    pub fn new(
+    pub fn new<B: QpBackend>(
         out: W,
-        stepper: &Stepper,
+        stepper: &Stepper<B>,
         features: &[(String, VarId)],
     ) -> Result<TraceRecorder<W>, TraceError> {
         Self::with_format(out, stepper, features, TraceFormat::Csv)
     }
 
     /// Writes the header (see [`trace_columns`]) in `format`.
-    pub fn with_format(
+    pub fn with_format<B: QpBackend>(
         out: W,
-        stepper: &Stepper,
+        stepper: &Stepper<B>,
         features: &[(String, VarId)],
         format: TraceFormat,
     ) -> Result<TraceRecorder<W>, TraceError> {
@@ -753,8 +754,8 @@ impl<W: Write> TraceRecorder<W> {
     }
 }
 
-impl<W: Write> Observer for TraceRecorder<W> {
-    fn step(&mut self, stepper: &Stepper, step: &Step) -> Result<(), RecordError> {
+impl<W: Write, B: QpBackend> Observer<B> for TraceRecorder<W> {
+    fn step(&mut self, stepper: &Stepper<B>, step: &Step) -> Result<(), RecordError> {
         let pos = stepper.controller().positions();
         let vel = stepper.velocities();
         let evaluated = stepper.evaluated();

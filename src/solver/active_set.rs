@@ -38,12 +38,12 @@
 //! the method takes a step in the dual space only and drops a blocking constraint, as the paper
 //! prescribes; a dependent equality is skipped if consistent and reported infeasible if not.
 //! When no step can make the chosen violated constraint feasible the hard set is infeasible
-//! ([`QpStatus::PrimalInfeasible`]). Cycling cannot occur: the chosen constraint is violated by
+//! ([`QpStatus::Infeasible`]). Cycling cannot occur: the chosen constraint is violated by
 //! more than the tolerance, so every full step strictly increases the dual objective, and
 //! between full steps at most `n` constraints are dropped; the iteration limit
 //! ([`SolverSettings::active_set_max_iter`]) bounds the work in any case.
 
-use super::{QpBackend, QpError, QpStatus, QpStructure, SolverSettings};
+use super::{QpBackend, QpError, QpStatus, QpStructure, SolverSettings, Trouble};
 
 /// Below this, `a² + b²` may have lost precision to underflow (its squares' absolute error,
 /// 2⁻¹⁰⁷⁵ at most, is then no longer far below an ulp of the sum).
@@ -218,7 +218,7 @@ impl ActiveSetQp {
         {
             let w = p[c];
             if !(w.is_finite() && w >= 0.0) {
-                return Err(QpError::Status(QpStatus::NumericalError));
+                return Err(QpError::Status(QpStatus::Numerical(Trouble::BadData)));
             }
             let w = if self.kept_slack[c] && w == 0.0 {
                 1.0
@@ -237,13 +237,13 @@ impl ActiveSetQp {
             let c = a[sk];
             let w = p[sc];
             if !(w.is_finite() && w >= 0.0 && c.is_finite() && b[q].is_finite()) {
-                return Err(QpError::Status(QpStatus::NumericalError));
+                return Err(QpError::Status(QpStatus::Numerical(Trouble::BadData)));
             }
             if w == 0.0 {
                 continue;
             }
             if c == 0.0 {
-                return Err(QpError::Status(QpStatus::NumericalError));
+                return Err(QpError::Status(QpStatus::Numerical(Trouble::BadData)));
             }
             let s = w.sqrt() / c.abs();
             for &(yi, k) in &self.row_entries[self.row_ptr[q]..self.row_ptr[q + 1]] {
@@ -315,7 +315,7 @@ impl ActiveSetQp {
             let nrm = cn.iter().map(|v| v * v).sum::<f64>().sqrt();
             let bq = b[q];
             if bq.is_nan() {
-                return Err(QpError::Status(QpStatus::NumericalError));
+                return Err(QpError::Status(QpStatus::Numerical(Trouble::BadData)));
             }
             *kind = if frees_slack || (!equality && bq == f64::INFINITY) {
                 RowKind::Skipped
@@ -327,11 +327,11 @@ impl ActiveSetQp {
                     bq >= -FEAS_TOL
                 };
                 if !holds {
-                    return Err(QpError::Status(QpStatus::PrimalInfeasible));
+                    return Err(QpError::Status(QpStatus::Infeasible { proved: true }));
                 }
                 RowKind::Skipped
             } else if !bq.is_finite() {
-                return Err(QpError::Status(QpStatus::PrimalInfeasible));
+                return Err(QpError::Status(QpStatus::Infeasible { proved: true }));
             } else if equality {
                 RowKind::Equality
             } else {
@@ -355,7 +355,7 @@ impl ActiveSetQp {
         for k in 0..n {
             let rkk = self.rh[k * n + k];
             if !(rkk.is_finite() && rkk > 1e-15 * max_diag && rkk > 0.0) {
-                return Err(QpError::Status(QpStatus::NumericalError));
+                return Err(QpError::Status(QpStatus::Numerical(Trouble::Factorization)));
             }
         }
         // Column jc of R⁻¹ solves R v = e_jc; v is zero below jc. Row i of R is zero from
@@ -546,7 +546,7 @@ impl ActiveSetQp {
     fn count_iteration(&mut self) -> Result<(), QpError> {
         self.iterations += 1;
         if self.iterations > self.max_iter {
-            return Err(QpError::Status(QpStatus::MaxIterations));
+            return Err(QpError::Status(QpStatus::IterationLimit));
         }
         Ok(())
     }
@@ -598,7 +598,7 @@ impl ActiveSetQp {
                     (-s_p / (tail * tail)).max(0.0)
                 };
                 if t1 == f64::INFINITY && t2 == f64::INFINITY {
-                    return Err(QpError::Status(QpStatus::PrimalInfeasible));
+                    return Err(QpError::Status(QpStatus::Infeasible { proved: true }));
                 }
                 if t2 == f64::INFINITY {
                     // Step in the dual space only, then drop the blocking constraint.
@@ -659,7 +659,7 @@ impl ActiveSetQp {
                     && !self.in_active[c]
                     && self.slack(c).abs() > 1e3 * self.tolerance(c)
                 {
-                    return Err(QpError::Status(QpStatus::PrimalInfeasible));
+                    return Err(QpError::Status(QpStatus::Infeasible { proved: true }));
                 }
             }
         }

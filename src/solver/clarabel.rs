@@ -1,6 +1,6 @@
 //! The Clarabel interior-point backend.
 
-use super::{QpBackend, QpError, QpStatus, QpStructure, SolverSettings};
+use super::{QpBackend, QpError, QpStatus, QpStructure, SolverSettings, Trouble};
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
     DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
@@ -49,15 +49,15 @@ fn status(s: SolverStatus) -> QpStatus {
         SolverStatus::Unsolved | SolverStatus::Solved | SolverStatus::AlmostSolved => {
             QpStatus::Unsolved
         }
-        SolverStatus::PrimalInfeasible => QpStatus::PrimalInfeasible,
-        SolverStatus::DualInfeasible => QpStatus::DualInfeasible,
-        SolverStatus::AlmostPrimalInfeasible => QpStatus::AlmostPrimalInfeasible,
-        SolverStatus::AlmostDualInfeasible => QpStatus::AlmostDualInfeasible,
-        SolverStatus::MaxIterations => QpStatus::MaxIterations,
-        SolverStatus::MaxTime => QpStatus::MaxTime,
-        SolverStatus::NumericalError => QpStatus::NumericalError,
-        SolverStatus::InsufficientProgress => QpStatus::InsufficientProgress,
-        SolverStatus::CallbackTerminated => QpStatus::CallbackTerminated,
+        SolverStatus::PrimalInfeasible => QpStatus::Infeasible { proved: true },
+        SolverStatus::AlmostPrimalInfeasible => QpStatus::Infeasible { proved: false },
+        SolverStatus::DualInfeasible => QpStatus::Unbounded { proved: true },
+        SolverStatus::AlmostDualInfeasible => QpStatus::Unbounded { proved: false },
+        SolverStatus::MaxIterations => QpStatus::IterationLimit,
+        SolverStatus::MaxTime => QpStatus::TimeLimit,
+        SolverStatus::NumericalError => QpStatus::Numerical(Trouble::Factorization),
+        SolverStatus::InsufficientProgress => QpStatus::Numerical(Trouble::NoProgress),
+        SolverStatus::CallbackTerminated => QpStatus::Numerical(Trouble::Interrupted),
     }
 }
 

@@ -78,29 +78,46 @@ pub struct SolveInfo {
     pub fallback: bool,
 }
 
-/// How a backend ended a solve that produced no solution. The names are Clarabel's.
+/// How a backend ended a solve that produced no solution, in the controller's terms: what
+/// it does next depends on which (an infeasible hard set is explained by name, a limit or
+/// numerical trouble of the fast path falls back to Clarabel). Every backend maps its own
+/// statuses onto these.
 #[derive(Copy, Clone, Debug, PartialEq, Eq, Hash)]
 pub enum QpStatus {
     /// The solver has not run.
     Unsolved,
-    /// The hard constraints contradict each other.
-    PrimalInfeasible,
-    /// The objective is unbounded below.
-    DualInfeasible,
-    /// Primal infeasible, to reduced accuracy.
-    AlmostPrimalInfeasible,
-    /// Dual infeasible, to reduced accuracy.
-    AlmostDualInfeasible,
+    /// The hard constraints contradict each other; `proved` is false when the backend found
+    /// it only to reduced accuracy.
+    Infeasible {
+        /// Whether the backend proved it (a certificate to full accuracy).
+        proved: bool,
+    },
+    /// The objective is unbounded below (not with the controller's positive-definite
+    /// weights, but a backend may say so); `proved` as for [`QpStatus::Infeasible`].
+    Unbounded {
+        /// Whether the backend proved it.
+        proved: bool,
+    },
     /// The iteration limit ([`SolverSettings::max_iter`]) was reached.
-    MaxIterations,
+    IterationLimit,
     /// The time limit was reached.
-    MaxTime,
-    /// Numerical trouble (e.g. a singular factorization).
-    NumericalError,
+    TimeLimit,
+    /// Numerical trouble: which kind.
+    Numerical(Trouble),
+}
+
+/// The kinds of numerical trouble a backend reports.
+#[derive(Copy, Clone, Debug, PartialEq, Eq, Hash)]
+pub enum Trouble {
+    /// The data has a non-finite or out-of-range entry (a NaN weight, a zero slack
+    /// coefficient).
+    BadData,
+    /// A factorization failed (a singular or indefinite matrix).
+    Factorization,
     /// The iterates stopped improving.
-    InsufficientProgress,
-    /// A user callback stopped the solver.
-    CallbackTerminated,
+    NoProgress,
+    /// The solve was interrupted from outside (a callback).
+    Interrupted,
 }
 
 impl QpStatus {
@@ -108,23 +125,40 @@ impl QpStatus {
     pub fn code(self) -> &'static str {
         match self {
             QpStatus::Unsolved => "unsolved",
-            QpStatus::PrimalInfeasible => "primal_infeasible",
-            QpStatus::DualInfeasible => "dual_infeasible",
-            QpStatus::AlmostPrimalInfeasible => "almost_primal_infeasible",
-            QpStatus::AlmostDualInfeasible => "almost_dual_infeasible",
-            QpStatus::MaxIterations => "max_iterations",
-            QpStatus::MaxTime => "max_time",
-            QpStatus::NumericalError => "numerical_error",
-            QpStatus::InsufficientProgress => "insufficient_progress",
-            QpStatus::CallbackTerminated => "callback_terminated",
+            QpStatus::Infeasible { proved: true } => "infeasible",
+            QpStatus::Infeasible { proved: false } => "almost_infeasible",
+            QpStatus::Unbounded { proved: true } => "unbounded",
+            QpStatus::Unbounded { proved: false } => "almost_unbounded",
+            QpStatus::IterationLimit => "iteration_limit",
+            QpStatus::TimeLimit => "time_limit",
+            QpStatus::Numerical(Trouble::BadData) => "bad_data",
+            QpStatus::Numerical(Trouble::Factorization) => "factorization_failed",
+            QpStatus::Numerical(Trouble::NoProgress) => "no_progress",
+            QpStatus::Numerical(Trouble::Interrupted) => "interrupted",
         }
+    }
+
+    /// Whether the hard constraints contradict each other, proved or not.
+    pub fn is_infeasible(self) -> bool {
+        matches!(self, QpStatus::Infeasible { .. })
     }
 }
 
 impl std::fmt::Display for QpStatus {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        // The variant name, as the messages have always shown it.
-        std::fmt::Debug::fmt(self, f)
+        f.write_str(match self {
+            QpStatus::Unsolved => "not solved",
+            QpStatus::Infeasible { proved: true } => "infeasible",
+            QpStatus::Infeasible { proved: false } => "infeasible to reduced accuracy",
+            QpStatus::Unbounded { proved: true } => "unbounded",
+            QpStatus::Unbounded { proved: false } => "unbounded to reduced accuracy",
+            QpStatus::IterationLimit => "iteration limit reached",
+            QpStatus::TimeLimit => "time limit reached",
+            QpStatus::Numerical(Trouble::BadData) => "data not finite or out of range",
+            QpStatus::Numerical(Trouble::Factorization) => "factorization failed",
+            QpStatus::Numerical(Trouble::NoProgress) => "no progress",
+            QpStatus::Numerical(Trouble::Interrupted) => "interrupted",
+        })
     }
 }
 
@@ -176,7 +210,7 @@ pub struct SolverSettings {
     /// Iteration limit of one Clarabel solve.
     pub max_iter: u32,
     /// Iteration limit (active-set changes) of one fast-path solve; when reached the fast
-    /// path fails with [`QpStatus::MaxIterations`] (and [`DefaultQp`] falls back to Clarabel).
+    /// path fails with [`QpStatus::IterationLimit`] (and [`DefaultQp`] falls back to Clarabel).
     pub active_set_max_iter: u32,
     /// Largest QP the fast path takes, counted in its own variables (the decision variables
     /// less the eliminated slacks of soft equality rows). Its dense factorizations cost O(n³)
@@ -313,6 +347,12 @@ pub trait QpBackend: std::fmt::Debug + Sized {
     fn info(&self) -> SolveInfo {
         SolveInfo::default()
     }
+
+    /// What a run's summary should say about how this backend solved it (e.g. that a size
+    /// rule sent every tick to another solver); `None` when there is nothing to say.
+    fn summary_note(&self) -> Option<String> {
+        None
+    }
 }
 
 /// The controller's default backend: the active-set fast path with Clarabel as automatic
@@ -365,15 +405,24 @@ impl QpBackend for DefaultQp {
                     self.info.iterations = fast.iterations();
                     return Ok(fast.duals_and_x().1);
                 }
-                Err(QpError::Status(QpStatus::PrimalInfeasible)) => {
+                Err(QpError::Status(QpStatus::Infeasible { proved: true })) => {
                     self.from_clarabel = false;
-                    return Err(QpError::Status(QpStatus::PrimalInfeasible));
+                    return Err(QpError::Status(QpStatus::Infeasible { proved: true }));
                 }
                 Err(_) => self.info.fallback = true,
             }
         }
         self.from_clarabel = true;
         self.clarabel.solve(p, a, b)
+    }
+
+    fn summary_note(&self) -> Option<String> {
+        self.declined.map(|(n, limit)| {
+            format!(
+                "the tick QP has {n} variables, more than the fast path's {limit}: \
+                 Clarabel solved every tick (faster at this size; see docs/speed.md)"
+            )
+        })
     }
 
     fn duals(&self) -> &[f64] {

@@ -8,8 +8,8 @@
 //! `velocity q_J = qd_ref_J + k (q_ref_J − q_J)`: the velocity fed forward, the position error
 //! decaying at rate k (tasks/follow_ur5e.task). Before the first row the trajectory holds its
 //! first row, after the last row its last row at zero velocity.
-use crate::expr::{InputId, Value};
-use crate::runtime::{InputSource, Stepper};
+use crate::expr::{InputId, InputInfo, Value};
+use crate::runtime::{InputSink, InputSource};
 use crate::support::csv::Csv;
 use std::path::Path;
 use thiserror::Error;
@@ -81,10 +81,11 @@ pub struct JointTrajectory {
 }
 
 impl JointTrajectory {
-    /// Reads `path` and matches its joints to `stepper`'s inputs.
+    /// Reads `path` and matches its joints to the task's `inputs`
+    /// ([`crate::expr::ExprGraph::inputs`]).
     pub fn from_file(
         path: &Path,
-        stepper: &Stepper,
+        inputs: &[InputInfo],
     ) -> Result<JointTrajectory, JointTrajectoryError> {
         let file = path.display().to_string();
         let text =
@@ -93,14 +94,14 @@ impl JointTrajectory {
                     file: file.clone(),
                     message: e.to_string(),
                 })?;
-        JointTrajectory::from_text(&file, &text, stepper)
+        JointTrajectory::from_text(&file, &text, inputs)
     }
 
     /// Parses the text of a trajectory file named `file`.
     pub fn from_text(
         file: &str,
         text: &str,
-        stepper: &Stepper,
+        inputs: &[InputInfo],
     ) -> Result<JointTrajectory, JointTrajectoryError> {
         let header_error = || JointTrajectoryError::Header {
             file: file.to_string(),
@@ -120,12 +121,11 @@ impl JointTrajectory {
                 })?;
             joints.push(j.to_string());
         }
-        let inputs = stepper.controller().task().graph().inputs();
         let scalar = |name: String| -> Result<Option<InputId>, JointTrajectoryError> {
-            match stepper.input(&name) {
-                Err(_) => Ok(None),
-                Ok(i) if inputs[i.index()].default.as_scalar().is_some() => Ok(Some(i)),
-                Ok(_) => Err(JointTrajectoryError::NotScalar(name)),
+            match inputs.iter().position(|i| i.name == name) {
+                None => Ok(None),
+                Some(i) if inputs[i].default.as_scalar().is_some() => Ok(Some(InputId(i as u32))),
+                Some(_) => Err(JointTrajectoryError::NotScalar(name)),
             }
         };
         let mut feeds = Vec::new();
@@ -195,6 +195,13 @@ impl JointTrajectory {
         })
     }
 
+    /// The task inputs the trajectory feeds (`q_ref_J`, `qd_ref_J`).
+    pub fn inputs(&self) -> impl Iterator<Item = InputId> + '_ {
+        self.feeds
+            .iter()
+            .flat_map(|(q, qd)| q.iter().chain(qd).copied())
+    }
+
     /// The joints of the file, in its column order.
     pub fn joints(&self) -> &[String] {
         &self.joints
@@ -227,7 +234,7 @@ impl JointTrajectory {
 }
 
 impl InputSource for JointTrajectory {
-    fn poll(&mut self, t: f64, inputs: &mut Stepper) {
+    fn poll(&mut self, t: f64, inputs: &mut dyn InputSink) {
         for j in 0..self.joints.len() {
             let (q, qd) = self.at(j, t);
             let (p, v) = self.feeds[j];

@@ -20,6 +20,7 @@
 
 pub mod chunk;
 pub mod joints;
+pub mod options;
 pub mod source;
 pub mod tcp;
 pub mod wire;

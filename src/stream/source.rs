@@ -3,8 +3,8 @@
 
 use super::chunk::{Arrival, ArrivalCounts, BufferError, Chunk, ChunkBuffer, Lookup, Sample};
 use super::wire::{self, Message, WireError};
-use crate::expr::{InputId, Type, Value};
-use crate::runtime::{InputSource, Stepper, StopReason};
+use crate::expr::{InputId, InputInfo, Type, Value};
+use crate::runtime::{InputSink, InputSource, StopReason};
 use std::path::Path;
 use std::sync::mpsc;
 use thiserror::Error;
@@ -252,11 +252,12 @@ pub struct StreamSource {
 }
 
 impl StreamSource {
-    /// A source feeding `map`'s inputs of `stepper`'s task from `feed`.
+    /// A source feeding `map`'s inputs of the task (whose channels are `inputs`,
+    /// [`crate::expr::ExprGraph::inputs`]) from `feed`.
     pub fn new(
         feed: Box<dyn ChunkFeed>,
         map: &[(Field, InputId)],
-        stepper: &Stepper,
+        inputs: &[InputInfo],
         mut settings: StreamSettings,
     ) -> Result<StreamSource, StreamError> {
         if map.is_empty() {
@@ -265,7 +266,6 @@ impl StreamSource {
         if !(settings.timeout.is_finite() && settings.timeout > 0.0) {
             return Err(StreamError::BadTimeout(settings.timeout));
         }
-        let inputs = stepper.controller().task().graph().inputs();
         for (i, (field, input)) in map.iter().enumerate() {
             if map[..i].iter().any(|(f, _)| f == field) {
                 return Err(StreamError::Duplicate(field.name()));
@@ -359,7 +359,7 @@ impl StreamSource {
 }
 
 impl InputSource for StreamSource {
-    fn poll(&mut self, t: f64, inputs: &mut Stepper) {
+    fn poll(&mut self, t: f64, inputs: &mut dyn InputSink) {
         if self.stop.is_some() {
             return;
         }

@@ -24,8 +24,8 @@
 use crate::backends::gripper::controller::{
     DualModeGripper, GripMode, GripperError, GripperSettings,
 };
-use crate::expr::{AnyExpr, InputId, Scalar, Value};
-use crate::runtime::{Robot, RobotError, Stepper};
+use crate::expr::{ExprGraph, InputId, Value, VarId};
+use crate::runtime::{InputSink, Robot, RobotError};
 use std::cell::RefCell;
 use std::rc::Rc;
 use thiserror::Error;
@@ -132,12 +132,32 @@ pub struct GripperRecord {
     pub width: f64,
 }
 
+impl GripperRecord {
+    /// `gripper.csv`: a header, then one row per controller update.
+    pub fn csv(records: &[GripperRecord]) -> String {
+        let mut text = String::from(
+            "time,mode,target_width,target_force,measured_force,width_command,width\n",
+        );
+        for r in records {
+            let mode = match r.mode {
+                GripMode::Position => "position",
+                GripMode::Force => "force",
+            };
+            text.push_str(&format!(
+                "{},{mode},{},{},{},{},{}\n",
+                r.time, r.target_width, r.target_force, r.measured_force, r.command, r.width
+            ));
+        }
+        text
+    }
+}
+
 /// A robot with a dual-mode gripper on one of its joints (see the module docs).
 pub struct GripperJoint {
     inner: Box<dyn Robot>,
     joint: usize,
     scale: f64,
-    inputs: [Scalar; 3],
+    inputs: [InputId; 3],
     measured_id: InputId,
     controller: DualModeGripper,
     period: f64,
@@ -151,10 +171,12 @@ pub struct GripperJoint {
 }
 
 impl GripperJoint {
-    /// Wraps `inner`, whose joints are `stepper`'s.
+    /// Wraps `inner`, whose joints are `joints` (the stepper's, in the robot's order) of the
+    /// task whose expressions are `graph`.
     pub fn new(
         mut inner: Box<dyn Robot>,
-        stepper: &Stepper,
+        graph: &ExprGraph,
+        joints: &[(String, VarId)],
         config: GripperConfig,
     ) -> Result<GripperJoint, GripperJointError> {
         let names = inner.joint_names().to_vec();
@@ -173,21 +195,23 @@ impl GripperJoint {
                 return Err(GripperJointError::Setting { what, value });
             }
         }
-        let graph = stepper.controller().task().graph();
         let scalar = |name: &str| {
-            let i = stepper
-                .input(name)
-                .map_err(|_| GripperJointError::Input(name.to_string()))?;
-            let info = &graph.inputs()[i.index()];
+            let i = graph
+                .inputs()
+                .iter()
+                .position(|i| i.name == name)
+                .ok_or_else(|| GripperJointError::Input(name.to_string()))?;
+            let info = &graph.inputs()[i];
+            let i = InputId(i as u32);
             if info.default.as_scalar().is_none() {
                 return Err(GripperJointError::Input(name.to_string()));
             }
-            Ok((i, Scalar(info.node)))
+            Ok(i)
         };
-        let (_, width) = scalar(&config.width_input)?;
-        let (_, force) = scalar(&config.force_input)?;
-        let (measured_id, measured) = scalar(&config.measured_input)?;
-        let var = &graph.variables()[stepper.joints()[joint].1.index()];
+        let width = scalar(&config.width_input)?;
+        let force = scalar(&config.force_input)?;
+        let measured_id = scalar(&config.measured_input)?;
+        let var = &graph.variables()[joints[joint].1.index()];
         let mut settings = config.settings.clone();
         if let Some((lo, hi)) = var.position_limits {
             let (a, b) = (
@@ -210,7 +234,7 @@ impl GripperJoint {
             inner,
             joint,
             scale: config.width_per_position,
-            inputs: [width, force, measured],
+            inputs: [width, force, measured_id],
             measured_id,
             controller,
             period,
@@ -270,17 +294,12 @@ impl Robot for GripperJoint {
         self.inner.read_torques(tau)
     }
 
-    fn read_sensors(&mut self, t: f64, inputs: &mut Stepper) -> Result<(), RobotError> {
+    fn read_sensors(&mut self, t: f64, inputs: &mut dyn InputSink) -> Result<(), RobotError> {
         self.inner.read_sensors(t, inputs)?;
         // The controller reads the inputs as the task saw them at the last tick.
-        if t + 1e-9 >= self.next_update && inputs.evaluated() {
-            let read = |e: Scalar| {
-                inputs
-                    .value(AnyExpr::Scalar(e))
-                    .as_scalar()
-                    .unwrap_or(f64::NAN)
-            };
-            let [gd, fd, fm] = self.inputs.map(read);
+        let seen = self.inputs.map(|i| inputs.seen(i));
+        if t + 1e-9 >= self.next_update && seen.iter().all(Option::is_some) {
+            let [gd, fd, fm] = seen.map(|v| v.and_then(|v| v.as_scalar()).unwrap_or(f64::NAN));
             match self.controller.update(gd, fd, fm) {
                 Ok(_) => self.last_error = None,
                 Err(e) => self.last_error = Some(e),

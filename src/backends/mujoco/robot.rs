@@ -8,7 +8,7 @@ use crate::backends::mujoco::{MujocoError, MujocoWorld};
 use crate::expr::Value;
 use crate::runtime::summary::SeriesStats;
 use crate::runtime::Robot;
-use crate::runtime::{RobotError, Stepper};
+use crate::runtime::{InputSink, RobotError};
 use nalgebra::{DVector, Isometry3, Vector3};
 use std::collections::BTreeMap;
 use std::sync::{Arc, Mutex};
@@ -316,11 +316,11 @@ impl Robot for MujocoRobot {
         Ok(true)
     }
 
-    fn read_sensors(&mut self, t: f64, inputs: &mut Stepper) -> Result<(), RobotError> {
+    fn read_sensors(&mut self, t: f64, inputs: &mut dyn InputSink) -> Result<(), RobotError> {
         for name in &self.sensors {
             let id = inputs
-                .input(name)
-                .map_err(|e| RobotError::Driver(Box::new(e)))?;
+                .input_id(name)
+                .ok_or_else(|| RobotError::UnknownInput(name.clone()))?;
             let w = self.world.wrench(name).map_err(driver)?;
             inputs.set_input(
                 id,
@@ -333,8 +333,8 @@ impl Robot for MujocoRobot {
         }
         for (name, seen) in &self.vision {
             let id = inputs
-                .input(name)
-                .map_err(|e| RobotError::Driver(Box::new(e)))?;
+                .input_id(name)
+                .ok_or_else(|| RobotError::UnknownInput(name.clone()))?;
             inputs.set_input(id, t, Value::Vector(*seen));
         }
         Ok(())

@@ -7,12 +7,12 @@
 //! reported by the robot's next call as [`RobotError::Link`], which the runner turns into the
 //! stop reason `robot:<code>`.
 
-use super::client::{LinkError, UdpRobot};
-use super::wire::ChannelType;
+use super::client::{ClientSettings, ConnectError, LinkError, UdpRobot};
+use super::wire::{Channel, ChannelType};
 use crate::expr::{InputId, Type, Value};
 use crate::runtime::stats::TimingStats;
 use crate::runtime::summary::{LinkSummary, PacingSummary};
-use crate::runtime::{Clock, Robot, RobotError, Stepper};
+use crate::runtime::{Clock, InputSink, Robot, RobotError};
 use std::cell::RefCell;
 use std::rc::Rc;
 use std::time::Instant;
@@ -128,6 +128,46 @@ impl LinkSession {
         })))
     }
 
+    /// Connects to the robot side at `address` for a task: `limits` by joint name, in
+    /// command order; `feeds` the task inputs the robot's channels carry, in declaration
+    /// order (each input's id, name and type, of a type the protocol carries: see
+    /// [`channel_type`]); `torques` asks for the robot's joint torques after them. Returns the
+    /// session and the robot side's warnings.
+    pub fn connect(
+        address: &str,
+        limits: &[(String, (f64, f64))],
+        feeds: &[(InputId, String, Type)],
+        torques: bool,
+        settings: ClientSettings,
+    ) -> Result<(LinkSession, Vec<String>), ConnectError> {
+        let mut channels: Vec<Channel> = feeds
+            .iter()
+            .filter_map(|(_, name, ty)| {
+                channel_type(*ty).map(|ty| Channel {
+                    name: name.clone(),
+                    ty,
+                })
+            })
+            .collect();
+        // The joint torques come last, after the inputs' channels.
+        let torque_channel = torques.then(|| {
+            channels.push(Channel {
+                name: "joint_torques".into(),
+                ty: ChannelType::JointTorques,
+            });
+            channels.len() - 1
+        });
+        let lockstep = settings.lockstep;
+        let robot = UdpRobot::connect(address, limits, &channels, settings)?;
+        let warnings = robot.warnings().to_vec();
+        let inputs = feeds.iter().map(|(id, _, ty)| (*id, *ty)).collect();
+        let session = LinkSession::new(robot, lockstep, inputs);
+        if let Some(k) = torque_channel {
+            session.set_torque_channel(k);
+        }
+        Ok((session, warnings))
+    }
+
     /// The robot and the clock of the runtime loop, running at the task's `period` (s).
     pub fn split(&self, period: f64) -> (LinkRobot, LinkClock) {
         let joints = {
@@ -217,7 +257,7 @@ impl Robot for LinkRobot {
             _ => Ok(false),
         }
     }
-    fn read_sensors(&mut self, t: f64, inputs: &mut Stepper) -> Result<(), RobotError> {
+    fn read_sensors(&mut self, t: f64, inputs: &mut dyn InputSink) -> Result<(), RobotError> {
         let mut inner = self.session.0.borrow_mut();
         let inner = &mut *inner;
         for (k, &(id, ty)) in inner.inputs.iter().enumerate() {

@@ -40,7 +40,7 @@ pub fn setup(
         ..ControllerSettings::default()
     };
     let ctrl = Controller::new(task, &settings).unwrap();
-    let arm = KinematicArm::at_start(&loaded.joints, &ctrl);
+    let arm = KinematicArm::at(&loaded.joints, ctrl.joint_positions(&loaded.joints)).unwrap();
     let probe = CompliantArm::new(
         arm.clone(),
         model.clone(),

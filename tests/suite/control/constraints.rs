@@ -1029,7 +1029,7 @@ fn solver_iteration_limit_is_a_setting() {
     let err = ctl.tick(0.0).unwrap_err();
     assert_eq!(
         err,
-        TickError::Qp(QpError::Status(QpStatus::MaxIterations)),
+        TickError::Qp(QpError::Status(QpStatus::IterationLimit)),
         "{err}"
     );
     assert_eq!(err.code(), "solver_status");

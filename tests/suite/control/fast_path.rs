@@ -178,7 +178,7 @@ fn random_qp(rng: &mut Rng, infeasible: bool) -> RandomQp {
 fn infeasible(e: &QpError) -> bool {
     matches!(
         e,
-        QpError::Status(QpStatus::PrimalInfeasible | QpStatus::AlmostPrimalInfeasible)
+        QpError::Status(QpStatus::Infeasible { .. })
     )
 }
 
@@ -468,7 +468,7 @@ fn fast_path_iteration_limit_is_a_setting() {
         let qp = random_qp(&mut rng, false);
         let mut fast = ActiveSetQp::new(&qp.structure, &settings).unwrap();
         if let Err(e) = fast.solve(&qp.p, &qp.a, &qp.b) {
-            assert_eq!(e, QpError::Status(QpStatus::MaxIterations));
+            assert_eq!(e, QpError::Status(QpStatus::IterationLimit));
             hit = true;
             // The default backend falls back to Clarabel and says so.
             let mut auto = tasl::solver::DefaultQp::new(&qp.structure, &settings).unwrap();

@@ -171,7 +171,7 @@ fn run_allocations(format: Option<tasl::runtime::trace::TraceFormat>, duration: 
     let loaded = tasl::lang::load_task(std::path::Path::new(path), &[]).expect("loads");
     let (features, joints) = (loaded.features.clone(), loaded.joints.clone());
     let ctrl = Controller::new(loaded.task, &ControllerSettings::default()).unwrap();
-    let mut arm = KinematicArm::at_start(&joints, &ctrl);
+    let mut arm = KinematicArm::at(&joints, ctrl.joint_positions(&joints)).unwrap();
     let mut stepper = Stepper::new(ctrl, joints, StepperSettings::default()).unwrap();
     let mut trace = TraceRecorder::with_format(
         std::io::sink(),

@@ -560,14 +560,23 @@ impl Drop for Relay {
     }
 }
 
+/// The watchdog of the impaired runs (ms). These runs are in real time through a relay of
+/// three threads, and what they test is the counting, not the watchdog: with 50 ms they
+/// failed on a loaded CI machine. A 1 kHz sleep loop on the 2-core machine at load average
+/// 9.5 overslept by at most 12 ms in 20 s; 500 ms is 40 times that.
+pub(crate) const IMPAIRED_WATCHDOG_MS: u32 = 500;
+
 fn run_impaired(imp: Impairment, ticks: usize) -> (tasl::backends::udp::LinkStats, u64) {
-    let mut served = Served::start(None, 50);
+    let mut served = Served::start(None, IMPAIRED_WATCHDOG_MS);
     let relay = Relay::start(served.addr, imp);
     let mut robot = UdpRobot::connect(
         &relay.addr.to_string(),
         &task_joints(),
         &[],
-        settings(false),
+        ClientSettings {
+            watchdog_ms: IMPAIRED_WATCHDOG_MS,
+            ..settings(false)
+        },
     )
     .unwrap();
     for k in 0..ticks {

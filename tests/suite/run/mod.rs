@@ -13,6 +13,7 @@ mod phases;
 mod readme_example;
 mod replay_quaternion;
 mod runtime;
+mod session;
 mod solvers;
 mod sweep;
 mod two_robots;

@@ -124,6 +124,45 @@ fn lockstep_against_robot_sim_gives_the_in_process_trajectory() {
     );
 }
 
+/// `robot-sim --initial-from TASK` stands the arm where the task starts it, so the README's
+/// network run retraces the built-in arm's (without it the arm starts at zero and the same
+/// task takes another path).
+#[test]
+fn a_robot_side_started_from_the_task_retraces_the_built_in_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let task = root().join("tasks/move_to_pose.task");
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_tasl"));
+    cmd.args(["robot-sim", "--listen", "127.0.0.1:0", "urdf/ur5e.urdf"])
+        .arg("--initial-from")
+        .arg(&task);
+    let served = Served::start(cmd);
+    let net = dir.path().join("net");
+    let o = tasl_run(
+        &task,
+        &net,
+        &["--robot", &served.url(), "--lockstep", "--duration", "1"],
+    );
+    assert_eq!(o.status.code(), Some(0), "{}", stderr_of(&o));
+    let sim = dir.path().join("sim");
+    let o = tasl_run(&task, &sim, &["--duration", "1"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr_of(&o));
+    compare_columns(&Trace::read(&net), &Trace::read(&sim), 1e-12);
+    // A task whose joints this robot does not serve is refused before serving.
+    let o = Command::new(env!("CARGO_BIN_EXE_tasl"))
+        .args(["robot-sim", "--listen", "127.0.0.1:0", "urdf/panda.urdf"])
+        .arg("--initial-from")
+        .arg(&task)
+        .current_dir(root())
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("the task's joint `shoulder_pan_joint` is not served here"),
+        "{err}"
+    );
+}
+
 #[test]
 fn a_killed_robot_stops_the_run_within_two_watchdog_times() {
     let dir = tempfile::tempdir().unwrap();
@@ -553,14 +592,24 @@ fn the_python_robot_side_completes_the_task_at_the_in_process_pose() {
 /// A real-time run through a relay that loses, delays, duplicates or reorders packets.
 fn impaired_run(imp: crate::robot::udp::Impairment) -> serde_json::Value {
     let dir = tempfile::tempdir().unwrap();
-    let served = Served::robot_sim(&[]);
+    // A real-time run through a relay: its watchdog has the margin of the relay tests'
+    // (tests/suite/robot/udp.rs, IMPAIRED_WATCHDOG_MS), as what is tested is the counting.
+    let watchdog = crate::robot::udp::IMPAIRED_WATCHDOG_MS.to_string();
+    let served = Served::robot_sim(&["--watchdog-ms", &watchdog]);
     let robot: std::net::SocketAddr = served.addr.parse().unwrap();
     let relay = crate::robot::udp::Relay::start(robot, imp);
     let url = format!("udp://{}", relay.addr);
     let o = tasl_run(
         &root().join(TASK),
         dir.path(),
-        &["--robot", &url, "--duration", "1"],
+        &[
+            "--robot",
+            &url,
+            "--duration",
+            "1",
+            "--watchdog-ms",
+            &watchdog,
+        ],
     );
     assert_eq!(o.status.code(), Some(0), "{}", stderr_of(&o));
     let s = summary(dir.path());

@@ -42,7 +42,7 @@ fn an_infeasible_hard_set_names_its_constraints() {
     assert_eq!(
         first,
         "hard constraints 'up' and 'down' cannot hold together within the joint limits \
-         (QP PrimalInfeasible)",
+         (QP infeasible)",
         "{s}"
     );
     assert_eq!(s["failures_by_reason"]["infeasible_hard"], 6, "{s}");

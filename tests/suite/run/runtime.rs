@@ -184,7 +184,7 @@ struct Live<F: Fn(f64) -> f64> {
 }
 
 impl<F: Fn(f64) -> f64> InputSource for Live<F> {
-    fn poll(&mut self, t: f64, inputs: &mut Stepper) {
+    fn poll(&mut self, t: f64, inputs: &mut dyn tasl::runtime::InputSink) {
         if t < self.until {
             inputs.set_input(self.input, t, Value::Scalar((self.f)(t)));
         }

@@ -199,7 +199,7 @@ pub fn run_in_process(
     let features = loaded.features.clone();
     let joints = loaded.joints.clone();
     let ctrl = tasl::control::Controller::new(loaded.task, settings).unwrap();
-    let mut arm = tasl::backends::KinematicArm::at_start(&joints, &ctrl);
+    let mut arm = tasl::backends::KinematicArm::at(&joints, ctrl.joint_positions(&joints)).unwrap();
     let stepper_settings = StepperSettings {
         max_consecutive_failures: 10,
     };

@@ -66,7 +66,7 @@ fn setup() -> (Stepper, Recording) {
     let loaded = tasl::load_source(Path::new("t.task"), TASK, root, &[]).unwrap();
     let joints = loaded.joints.clone();
     let ctrl = Controller::new(loaded.task, &ControllerSettings::default()).unwrap();
-    let arm = KinematicArm::at_start(&joints, &ctrl);
+    let arm = KinematicArm::at(&joints, ctrl.joint_positions(&joints)).unwrap();
     let stepper = Stepper::new(ctrl, joints, StepperSettings::default()).unwrap();
     let robot = Recording {
         arm,
@@ -81,7 +81,8 @@ fn source(feed: Box<dyn ChunkFeed>, stepper: &Stepper, timeout: f64) -> StreamSo
         timeout,
         ..StreamSettings::default()
     };
-    StreamSource::new(feed, &[(Field::Pose, x_ref)], stepper, settings).unwrap()
+    let inputs = stepper.controller().task().graph().inputs();
+    StreamSource::new(feed, &[(Field::Pose, x_ref)], inputs, settings).unwrap()
 }
 
 /// Runs for up to 5 s at 1 kHz simulated; returns the stop, its time and the commands.

@@ -1,4 +1,5 @@
-//! The one `NAME=VALUE` parser of the command line (`--set`, `--q0`, `--q`, `--weights`).
+//! The command line's value parsers: the one `NAME=VALUE` parser (`--set`, `--q0`, `--q`,
+//! `--weights`) and the number checks shared by the subcommands' options.
 
 use thiserror::Error;
 
@@ -65,6 +66,47 @@ pub fn parse_owned(item: &str) -> Result<(String, f64), String> {
     parse_assignment(item)
         .map(|(n, x)| (n.to_string(), x))
         .map_err(|e| e.to_string())
+}
+
+/// Parses a positive finite number (for `--dt`, `--duration` and other times and rates).
+pub fn parse_positive(s: &str) -> Result<f64, String> {
+    let x: f64 = s
+        .trim()
+        .parse()
+        .map_err(|_| format!("`{s}` is not a number"))?;
+    if !x.is_finite() || x <= 0.0 {
+        return Err(format!("must be a positive finite number, got `{s}`"));
+    }
+    Ok(x)
+}
+
+/// Parses a finite number >= 0.
+pub fn parse_nonnegative(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(v) if v.is_finite() && v >= 0.0 => Ok(v),
+        _ => Err(format!("expected a finite number >= 0, got `{s}`")),
+    }
+}
+
+/// Parses a finite number.
+pub fn parse_finite(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(v) if v.is_finite() => Ok(v),
+        _ => Err(format!("expected a finite number, got `{s}`")),
+    }
+}
+
+/// Parses comma-separated finite numbers, `what` naming them in the error.
+pub fn parse_numbers(s: &str, what: &str) -> Result<Vec<f64>, String> {
+    s.split(',')
+        .map(|x| {
+            x.trim()
+                .parse::<f64>()
+                .ok()
+                .filter(|v| v.is_finite())
+                .ok_or_else(|| format!("{what}: `{}` is not a finite number", x.trim()))
+        })
+        .collect()
 }
 
 #[cfg(test)]
