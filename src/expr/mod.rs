@@ -15,14 +15,18 @@
 //! and outputs, frames with their twist tangents included, and the Jacobian blocks between
 //! them) through [`ExprGraph::node`]. See [`Node`] for the conventions.
 //!
-//! Built-in operations are an enum (`graph::Op`) that holds only non-node parameters; the
-//! operands of every node are stored uniformly by the graph. Adding one takes its variant,
-//! its arm in the evaluator (`eval.rs`) and its builder method on [`ExprGraph`]: the operand
-//! walk and the dependency columns are derived from the operand list.
+//! Built-in operations come in families (`ops/`: scalar arithmetic, selection, vectors,
+//! rotations, frames, twists and wrenches, operations defined outside the engine, time
+//! behaviour), each an enum that holds only non-node parameters; the operands of every node
+//! are stored uniformly by the graph (`graph.rs`). A family's file holds its operations, their
+//! builder methods on [`ExprGraph`] and their forward-mode evaluation, so adding an operation
+//! to a family touches that file only: the operand walk, the dependency columns and the
+//! storage plan (`eval/`) are derived from the operand list.
 
 mod eval;
 mod graph;
 mod node;
+mod ops;
 pub mod profiles;
 pub mod rounding;
 pub mod so3;
