@@ -366,130 +366,8 @@ impl Loader {
                 continue;
             };
             match e.name.as_str() {
-                "link" => {
-                    let Some(name) = e.get_attribute("name", None) else {
-                        return Err(self.malformed("a <link> has no name attribute".into()));
-                    };
-                    let name = name.to_string();
-                    xml_checks::at_most_one(e, "inertial", &format!("link '{name}'"))
-                        .and_then(|()| xml_checks::visuals_and_collisions(e, &name))
-                        .map_err(|m| self.malformed(m))?;
-                    if !version_1_1 {
-                        self.warn_quat(e, &format!("link '{name}'"));
-                    }
-                    if has_inertial.contains_key(&name) {
-                        return Err(UrdfError::DuplicateLink {
-                            file: self.file.clone(),
-                            link: name,
-                        });
-                    }
-                    let mut inertial = false;
-                    for sub in child_elements(e) {
-                        if sub.name == "inertial" {
-                            inertial = true;
-                            for (tag, attr) in [("mass", "value"), ("inertia", "ixx")] {
-                                match sub.get_child(tag, None) {
-                                    None => {
-                                        return Err(self.malformed(format!(
-                                            "<inertial> of link '{name}' has no <{tag}>"
-                                        )))
-                                    }
-                                    Some(m) => {
-                                        let attrs: &[&str] = if tag == "mass" {
-                                            &[attr]
-                                        } else {
-                                            &["ixx", "ixy", "ixz", "iyy", "iyz", "izz"]
-                                        };
-                                        for a in attrs {
-                                            if m.get_attribute(a, None).is_none() {
-                                                return Err(self.malformed(format!(
-                                                    "<{tag}> of link '{name}' has no {a} attribute"
-                                                )));
-                                            }
-                                        }
-                                    }
-                                }
-                            }
-                            xml_checks::inertial(sub, &name).map_err(|m| self.malformed(m))?;
-                        }
-                    }
-                    has_inertial.insert(name, inertial);
-                }
-                "joint" => {
-                    let Some(name) = e.get_attribute("name", None) else {
-                        return Err(self.malformed("a <joint> has no name attribute".into()));
-                    };
-                    let name = name.to_string();
-                    if joints.contains_key(&name) {
-                        return Err(UrdfError::DuplicateJoint {
-                            file: self.file.clone(),
-                            joint: name,
-                        });
-                    }
-                    match e.get_attribute("type", None) {
-                        None => {
-                            return Err(
-                                self.malformed(format!("joint '{name}' has no type attribute"))
-                            )
-                        }
-                        Some(
-                            "revolute" | "continuous" | "prismatic" | "fixed" | "floating"
-                            | "planar",
-                        ) => {}
-                        Some(t) => {
-                            return Err(self.malformed(format!(
-                                "joint '{name}' has type '{t}'; expected one of revolute, continuous, prismatic, fixed, floating, planar"
-                            )))
-                        }
-                    }
-                    for tag in ["parent", "child"] {
-                        let ok = e
-                            .get_child(tag, None)
-                            .and_then(|p| p.get_attribute("link", None))
-                            .is_some();
-                        if !ok {
-                            return Err(self.malformed(format!(
-                                "joint '{name}' has no <{tag} link=\"...\"/>"
-                            )));
-                        }
-                    }
-                    if let Some(m) = e.get_child("mimic", None) {
-                        if m.get_attribute("joint", None).is_none() {
-                            return Err(self.malformed(format!(
-                                "<mimic> of joint '{name}' has no joint attribute"
-                            )));
-                        }
-                    }
-                    xml_checks::joint(e, &name).map_err(|m| self.malformed(m))?;
-                    if !version_1_1 {
-                        self.warn_quat(e, &format!("joint '{name}'"));
-                    }
-                    let mut scan = JointScan::default();
-                    for sub in e.children.iter_mut() {
-                        let xml::Xml::ElementNode(l) = sub else {
-                            continue;
-                        };
-                        if l.name == "axis" && l.get_attribute("xyz", None).is_none() {
-                            // urdfdom's default; urdf-rs would reject the element.
-                            self.warnings.push(format!(
-                                "<axis> of joint '{name}' has no xyz attribute; using the default 1 0 0"
-                            ));
-                            l.set_attribute("xyz".into(), None, "1 0 0".into());
-                        }
-                        if l.name != "limit" {
-                            continue;
-                        }
-                        scan.has_limit = true;
-                        scan.has_lower = l.get_attribute("lower", None).is_some();
-                        scan.has_upper = l.get_attribute("upper", None).is_some();
-                        scan.has_effort = l.get_attribute("effort", None).is_some();
-                        scan.has_velocity = l.get_attribute("velocity", None).is_some();
-                        if !scan.has_velocity {
-                            l.set_attribute("velocity".into(), None, "0".into());
-                        }
-                    }
-                    joints.insert(name, scan);
-                }
+                "link" => self.scan_link(e, version_1_1, &mut has_inertial)?,
+                "joint" => self.scan_joint(e, version_1_1, &mut joints)?,
                 _ => {}
             }
         }
@@ -498,6 +376,145 @@ impl Loader {
             joints,
             has_inertial,
         })
+    }
+
+    /// The prescan of one `<link>`: its name, at most one `<inertial>` with a mass and a full
+    /// inertia, and whether it has one.
+    fn scan_link(
+        &mut self,
+        e: &xml::Element,
+        version_1_1: bool,
+        has_inertial: &mut HashMap<String, bool>,
+    ) -> Result<(), UrdfError> {
+        let Some(name) = e.get_attribute("name", None) else {
+            return Err(self.malformed("a <link> has no name attribute".into()));
+        };
+        let name = name.to_string();
+        xml_checks::at_most_one(e, "inertial", &format!("link '{name}'"))
+            .and_then(|()| xml_checks::visuals_and_collisions(e, &name))
+            .map_err(|m| self.malformed(m))?;
+        if !version_1_1 {
+            self.warn_quat(e, &format!("link '{name}'"));
+        }
+        if has_inertial.contains_key(&name) {
+            return Err(UrdfError::DuplicateLink {
+                file: self.file.clone(),
+                link: name,
+            });
+        }
+        let mut inertial = false;
+        for sub in child_elements(e) {
+            if sub.name == "inertial" {
+                inertial = true;
+                for (tag, attr) in [("mass", "value"), ("inertia", "ixx")] {
+                    match sub.get_child(tag, None) {
+                        None => {
+                            return Err(self
+                                .malformed(format!("<inertial> of link '{name}' has no <{tag}>")))
+                        }
+                        Some(m) => {
+                            let attrs: &[&str] = if tag == "mass" {
+                                &[attr]
+                            } else {
+                                &["ixx", "ixy", "ixz", "iyy", "iyz", "izz"]
+                            };
+                            for a in attrs {
+                                if m.get_attribute(a, None).is_none() {
+                                    return Err(self.malformed(format!(
+                                        "<{tag}> of link '{name}' has no {a} attribute"
+                                    )));
+                                }
+                            }
+                        }
+                    }
+                }
+                xml_checks::inertial(sub, &name).map_err(|m| self.malformed(m))?;
+            }
+        }
+        has_inertial.insert(name, inertial);
+        Ok(())
+    }
+
+    /// The prescan of one `<joint>`: its name, type, parent and child, and what its `<limit>`
+    /// says (patching an `<axis>` without xyz and a `<limit>` without velocity).
+    fn scan_joint(
+        &mut self,
+        e: &mut xml::Element,
+        version_1_1: bool,
+        joints: &mut HashMap<String, JointScan>,
+    ) -> Result<(), UrdfError> {
+        let Some(name) = e.get_attribute("name", None) else {
+            return Err(self.malformed("a <joint> has no name attribute".into()));
+        };
+        let name = name.to_string();
+        if joints.contains_key(&name) {
+            return Err(UrdfError::DuplicateJoint {
+                file: self.file.clone(),
+                joint: name,
+            });
+        }
+        match e.get_attribute("type", None) {
+            None => {
+                return Err(
+                    self.malformed(format!("joint '{name}' has no type attribute"))
+                )
+            }
+            Some(
+                "revolute" | "continuous" | "prismatic" | "fixed" | "floating"
+                | "planar",
+            ) => {}
+            Some(t) => {
+                return Err(self.malformed(format!(
+                    "joint '{name}' has type '{t}'; expected one of revolute, continuous, prismatic, fixed, floating, planar"
+                )))
+            }
+        }
+        for tag in ["parent", "child"] {
+            let ok = e
+                .get_child(tag, None)
+                .and_then(|p| p.get_attribute("link", None))
+                .is_some();
+            if !ok {
+                return Err(self.malformed(format!("joint '{name}' has no <{tag} link=\"...\"/>")));
+            }
+        }
+        if let Some(m) = e.get_child("mimic", None) {
+            if m.get_attribute("joint", None).is_none() {
+                return Err(
+                    self.malformed(format!("<mimic> of joint '{name}' has no joint attribute"))
+                );
+            }
+        }
+        xml_checks::joint(e, &name).map_err(|m| self.malformed(m))?;
+        if !version_1_1 {
+            self.warn_quat(e, &format!("joint '{name}'"));
+        }
+        let mut scan = JointScan::default();
+        for sub in e.children.iter_mut() {
+            let xml::Xml::ElementNode(l) = sub else {
+                continue;
+            };
+            if l.name == "axis" && l.get_attribute("xyz", None).is_none() {
+                // urdfdom's default; urdf-rs would reject the element.
+                self.warnings.push(format!(
+                    "<axis> of joint '{name}' has no xyz attribute; using the default 1 0 0"
+                ));
+                l.set_attribute("xyz".into(), None, "1 0 0".into());
+            }
+            if l.name != "limit" {
+                continue;
+            }
+            scan.has_limit = true;
+            scan.has_lower = l.get_attribute("lower", None).is_some();
+            scan.has_upper = l.get_attribute("upper", None).is_some();
+            scan.has_effort = l.get_attribute("effort", None).is_some();
+            scan.has_velocity = l.get_attribute("velocity", None).is_some();
+            if !scan.has_velocity {
+                l.set_attribute("velocity".into(), None, "0".into());
+            }
+        }
+        joints.insert(name, scan);
+        Ok(())
     }
 
     /// Warns about `quat_xyzw` on `e`'s own `<origin>` or on that of its direct children
@@ -675,7 +692,29 @@ impl Loader {
             }
         }
 
-        let lim = &j.limit;
+        let limits = self.joint_limits(&name, kind, scan, &j.limit)?;
+        let mimic = self.joint_mimic(&name, kind, j.mimic.as_ref())?;
+        Ok(RawJoint {
+            name,
+            kind,
+            parent,
+            child,
+            origin,
+            axis,
+            limits,
+            mimic,
+        })
+    }
+
+    /// A joint's limits: the position bounds a revolute or prismatic joint must have, and the
+    /// velocity and effort limits of a single-DOF joint, as the prescan found them.
+    fn joint_limits(
+        &mut self,
+        name: &str,
+        kind: JointKind,
+        scan: &JointScan,
+        lim: &urdf_rs::JointLimit,
+    ) -> Result<JointLimits, UrdfError> {
         let mut limits = JointLimits::default();
         if matches!(kind, JointKind::Revolute | JointKind::Prismatic) {
             let detail = if !scan.has_limit {
@@ -694,8 +733,8 @@ impl Loader {
             }
             if let Some(detail) = detail {
                 return Err(UrdfError::MissingLimits {
-                    file,
-                    joint: name,
+                    file: self.file.clone(),
+                    joint: name.to_string(),
                     kind: kind.to_string(),
                     detail: detail.into(),
                 });
@@ -704,8 +743,8 @@ impl Loader {
             let upper = self.finite(|| format!("upper limit of joint '{name}'"), lim.upper)?;
             if lower > upper {
                 return Err(UrdfError::LowerAboveUpper {
-                    file,
-                    joint: name,
+                    file: self.file.clone(),
+                    joint: name.to_string(),
                     lower,
                     upper,
                 });
@@ -719,8 +758,8 @@ impl Loader {
                     self.finite(|| format!("velocity limit of joint '{name}'"), lim.velocity)?;
                 if v < 0.0 {
                     return Err(UrdfError::NegativeLimit {
-                        file,
-                        joint: name,
+                        file: self.file.clone(),
+                        joint: name.to_string(),
                         what: "velocity".into(),
                         value: v,
                     });
@@ -740,8 +779,8 @@ impl Loader {
                 let v = self.finite(|| format!("effort limit of joint '{name}'"), lim.effort)?;
                 if v < 0.0 {
                     return Err(UrdfError::NegativeLimit {
-                        file,
-                        joint: name,
+                        file: self.file.clone(),
+                        joint: name.to_string(),
                         what: "effort".into(),
                         value: v,
                     });
@@ -749,8 +788,17 @@ impl Loader {
                 limits.effort = Some(v);
             }
         }
+        Ok(limits)
+    }
 
-        let mimic = match &j.mimic {
+    /// A joint's `<mimic>`: its leader's name, multiplier and offset (ignored on a fixed joint).
+    fn joint_mimic(
+        &mut self,
+        name: &str,
+        kind: JointKind,
+        mimic: Option<&urdf_rs::Mimic>,
+    ) -> Result<Option<(String, f64, f64)>, UrdfError> {
+        Ok(match mimic {
             None => None,
             Some(m) => {
                 let mult = self.finite(
@@ -775,40 +823,16 @@ impl Loader {
                     _ => Some((m.joint.clone(), mult, off)),
                 }
             }
-        };
-        Ok(RawJoint {
-            name,
-            kind,
-            parent,
-            child,
-            origin,
-            axis,
-            limits,
-            mimic,
         })
     }
 
-    fn load(mut self, text: &str) -> Result<RobotModel, UrdfError> {
-        let scan = self.prescan(text)?;
-        let robot = urdf_rs::read_from_string(&scan.patched)
-            .map_err(|e| self.malformed(format!("cannot parse URDF: {e}")))?;
-        if robot.links.is_empty() {
-            return Err(UrdfError::NoLinks { file: self.file });
-        }
-        let mut links = Vec::with_capacity(robot.links.len());
-        let mut link_index: HashMap<&str, usize> = HashMap::new();
-        for l in &robot.links {
-            link_index.insert(&l.name, links.len());
-            let has = scan.has_inertial.get(&l.name).copied().unwrap_or(false);
-            links.push(self.link(l, has)?);
-        }
-        let mut raw = Vec::with_capacity(robot.joints.len());
-        for j in &robot.joints {
-            let s = scan.joints.get(&j.name);
-            let default = JointScan::default();
-            raw.push(self.joint(j, s.unwrap_or(&default), &link_index)?);
-        }
-
+    /// The links and joints in depth-first order from the root: each link has at most one
+    /// parent joint, and exactly one link has none.
+    fn tree_order(
+        &self,
+        raw: &[RawJoint],
+        links: &[Link],
+    ) -> Result<(Vec<usize>, Vec<usize>), UrdfError> {
         // Topology: each link has at most one parent joint; exactly one root.
         let n = links.len();
         let mut parent_of: Vec<Option<usize>> = vec![None; n];
@@ -816,7 +840,7 @@ impl Loader {
         for (k, j) in raw.iter().enumerate() {
             if let Some(first) = parent_of[j.child] {
                 return Err(UrdfError::TwoParents {
-                    file: self.file,
+                    file: self.file.clone(),
                     link: links[j.child].name.clone(),
                     first: raw[first].name.clone(),
                     second: j.name.clone(),
@@ -824,7 +848,7 @@ impl Loader {
             }
             if j.parent == j.child {
                 return Err(UrdfError::Cycle {
-                    file: self.file,
+                    file: self.file.clone(),
                     links: vec![links[j.child].name.clone()],
                 });
             }
@@ -834,7 +858,7 @@ impl Loader {
         let roots: Vec<usize> = (0..n).filter(|&l| parent_of[l].is_none()).collect();
         if roots.len() > 1 {
             return Err(UrdfError::MultipleRoots {
-                file: self.file,
+                file: self.file.clone(),
                 roots: roots.iter().map(|&l| links[l].name.clone()).collect(),
             });
         }
@@ -869,19 +893,15 @@ impl Loader {
             }
             path.reverse();
             return Err(UrdfError::Cycle {
-                file: self.file,
+                file: self.file.clone(),
                 links: path.iter().map(|&l| links[l].name.clone()).collect(),
             });
         }
+        Ok((link_order, joint_order))
+    }
 
-        let mut new_link = vec![0; n];
-        for (i, &l) in link_order.iter().enumerate() {
-            new_link[l] = i;
-        }
-        let mut new_joint = vec![0; raw.len()];
-        for (i, &k) in joint_order.iter().enumerate() {
-            new_joint[k] = i;
-        }
+    /// Loads a mimic of a joint the file does not define as an independent joint.
+    fn drop_undefined_mimics(&mut self, raw: &mut [RawJoint]) {
         // A mimic of a joint the file does not define: urdfdom keeps the name unchecked and
         // Pinocchio (which builds mimic joints only on request) loads the joint as an
         // independent one; do the same, and say so.
@@ -900,6 +920,15 @@ impl Loader {
                 }
             }
         }
+    }
+
+    /// Each mimic joint's independent leader (at its index in the new joint order
+    /// `new_joint`), with the affine maps of a chain of mimics composed.
+    fn resolve_mimics(
+        &mut self,
+        raw: &[RawJoint],
+        new_joint: &[usize],
+    ) -> Result<Vec<Option<Mimic>>, UrdfError> {
         let joint_by_name: HashMap<&str, usize> = raw
             .iter()
             .enumerate()
@@ -974,6 +1003,42 @@ impl Loader {
                 }
             }
         }
+        Ok(resolved)
+    }
+
+    fn load(mut self, text: &str) -> Result<RobotModel, UrdfError> {
+        let scan = self.prescan(text)?;
+        let robot = urdf_rs::read_from_string(&scan.patched)
+            .map_err(|e| self.malformed(format!("cannot parse URDF: {e}")))?;
+        if robot.links.is_empty() {
+            return Err(UrdfError::NoLinks { file: self.file });
+        }
+        let mut links = Vec::with_capacity(robot.links.len());
+        let mut link_index: HashMap<&str, usize> = HashMap::new();
+        for l in &robot.links {
+            link_index.insert(&l.name, links.len());
+            let has = scan.has_inertial.get(&l.name).copied().unwrap_or(false);
+            links.push(self.link(l, has)?);
+        }
+        let mut raw = Vec::with_capacity(robot.joints.len());
+        for j in &robot.joints {
+            let s = scan.joints.get(&j.name);
+            let default = JointScan::default();
+            raw.push(self.joint(j, s.unwrap_or(&default), &link_index)?);
+        }
+
+        let (link_order, joint_order) = self.tree_order(&raw, &links)?;
+        let n = links.len();
+        let mut new_link = vec![0; n];
+        for (i, &l) in link_order.iter().enumerate() {
+            new_link[l] = i;
+        }
+        let mut new_joint = vec![0; raw.len()];
+        for (i, &k) in joint_order.iter().enumerate() {
+            new_joint[k] = i;
+        }
+        self.drop_undefined_mimics(&mut raw);
+        let resolved = self.resolve_mimics(&raw, &new_joint)?;
 
         let mut raw_opt: Vec<Option<RawJoint>> = raw.into_iter().map(Some).collect();
         let mut mimic_opt = resolved;
