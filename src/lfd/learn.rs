@@ -184,13 +184,8 @@ fn scaling_factors(f: &DMatrix<f64>, ta: usize, mode: ScalingMode, weights: &[f6
     out
 }
 
-/// Learn a model from already-parsed demonstrations.
-pub fn learn(
-    demos: &[Demonstration],
-    options: &LearnOptions,
-) -> Result<(LearnedModel, LearnReport), LfdError> {
-    let o = &options.preprocess;
-    o.validate()?;
+/// The options' group weights and latent dimension, and enough demonstrations for it.
+fn check_options(demos: &[Demonstration], options: &LearnOptions) -> Result<(), LfdError> {
     for (&(name, _, _), w) in GROUPS.iter().zip(&options.group_weights) {
         if !(w.is_finite() && *w > 0.0) {
             return Err(LfdError::InvalidOption(format!(
@@ -219,6 +214,14 @@ pub fn learn(
             needed: 2,
         });
     }
+    Ok(())
+}
+
+/// Every demonstration preprocessed; a segment count that differs names every file's count.
+fn preprocess_all(
+    demos: &[Demonstration],
+    o: &PreprocessOptions,
+) -> Result<Vec<Processed>, LfdError> {
     let results: Vec<Result<Processed, LfdError>> =
         demos.iter().map(|d| preprocess(d, o)).collect();
     if results
@@ -239,30 +242,15 @@ pub fn learn(
             counts,
         });
     }
-    let processed: Vec<Processed> = results.into_iter().collect::<Result<_, _>>()?;
-    let ta = o.samples * o.segments;
-    let f = assemble(&processed);
-    let factors = scaling_factors(&f, ta, options.scaling, &options.group_weights);
-    let scaled = DMatrix::from_fn(f.nrows(), f.ncols(), |n, col| {
-        f[(n, col)] / factors[col / ta]
-    });
-    // Noise per signal: within a group the noise can differ too (a quaternion's w barely
-    // moves when x, y, z carry noise).
-    let groups: Vec<std::ops::Range<usize>> = (0..D).map(|d| d * ta..(d + 1) * ta).collect();
-    let fit = ppca::fit_grouped(&scaled, options.latent, &groups)?;
-    let m = fit.w.ncols();
-    let spread: Vec<GroupSpread> = GROUPS[..4]
-        .iter()
-        .map(|&(name, lo, hi)| GroupSpread {
-            group: name.to_string(),
-            spread: group_spread(&f, ta, lo, hi),
-            noise: sample_noise(&processed, lo, hi),
-        })
-        .collect();
+    results.into_iter().collect()
+}
+
+/// A warning for each group that varies across the demonstrations only at its noise level.
+fn noise_warnings(spread: &[GroupSpread], scaling: ScalingMode, m: usize) -> Vec<String> {
     let mut warnings = Vec::new();
-    for g in &spread {
+    for g in spread {
         if g.spread > 0.0 && g.spread < NOISE_SPREAD_RATIO * g.noise {
-            let scaled_note = if options.scaling == ScalingMode::Std {
+            let scaled_note = if scaling == ScalingMode::Std {
                 "; scaled to the weight of the other groups, its noise claims principal components"
             } else {
                 ""
@@ -273,6 +261,20 @@ pub fn learn(
             ));
         }
     }
+    warnings
+}
+
+/// The model's data from the fit on the scaled signals (`factors` undo the scaling).
+fn model_data(
+    demos: &[Demonstration],
+    options: &LearnOptions,
+    fit: &ppca::PpcaFit,
+    factors: Vec<f64>,
+    training_latent: &[Vec<f64>],
+) -> ModelData {
+    let o = &options.preprocess;
+    let ta = o.samples * o.segments;
+    let m = fit.w.ncols();
     let xi = xi_grid(o.samples, o.segments);
     let mean: Vec<Vec<f64>> = (0..ta)
         .map(|j| (0..D).map(|d| fit.mean[d * ta + j] * factors[d]).collect())
@@ -288,10 +290,7 @@ pub fn learn(
                 .collect()
         })
         .collect();
-    let training_latent: Vec<Vec<f64>> = (0..demos.len())
-        .map(|n| fit.latent.row(n).iter().cloned().collect())
-        .collect();
-    let data = ModelData {
+    ModelData {
         format: FORMAT.into(),
         version: 1,
         signals: SIGNALS.iter().map(|s| s.to_string()).collect(),
@@ -318,17 +317,22 @@ pub fn learn(
         },
         options: o.clone(),
         sources: demos.iter().map(|d| d.source.clone()).collect(),
-        training_latent: training_latent.clone(),
+        training_latent: training_latent.to_vec(),
         position_residual: None,
         position_drift: None,
-    };
-    let model = LearnedModel::from_data("<learned model>", data)?;
-    let rmse = reconstruction_rmse(&model, &f, &training_latent, ta);
-    let mut data = model.data().clone();
-    data.position_residual = Some(rmse.position_m.powi(2));
-    let factors = data.scaling.factors.clone();
-    data.position_drift = position_drift(&scaled, &factors, &data.xi, m, &groups)?;
-    let model = LearnedModel::from_data("<learned model>", data)?;
+    }
+}
+
+/// The report of a learned model: per demonstration, its segments and latent vector; the
+/// fit's spectrum; the reconstruction error, the groups' spread and the warnings.
+fn learn_report(
+    demos: &[Demonstration],
+    processed: &[Processed],
+    fit: &ppca::PpcaFit,
+    training_latent: &[Vec<f64>],
+    (rmse, spread, warnings): (GroupRmse, Vec<GroupSpread>, Vec<String>),
+) -> LearnReport {
+    let m = fit.w.ncols();
     let mut cum = 0.0;
     let cumulative_variance = fit
         .variance_explained
@@ -338,11 +342,11 @@ pub fn learn(
             cum
         })
         .collect();
-    let report = LearnReport {
+    LearnReport {
         demonstrations: processed
             .iter()
             .zip(demos)
-            .zip(&training_latent)
+            .zip(training_latent)
             .map(|((p, d), l)| DemoReport {
                 source: p.source.clone(),
                 samples: d.len(),
@@ -353,13 +357,62 @@ pub fn learn(
             .collect(),
         latent_dim: m,
         sigma2: fit.sigma2,
-        eigenvalues: fit.eigenvalues,
-        variance_explained: fit.variance_explained,
+        eigenvalues: fit.eigenvalues.clone(),
+        variance_explained: fit.variance_explained.clone(),
         cumulative_variance,
         rmse,
         spread,
         warnings,
-    };
+    }
+}
+
+/// Learn a model from already-parsed demonstrations.
+pub fn learn(
+    demos: &[Demonstration],
+    options: &LearnOptions,
+) -> Result<(LearnedModel, LearnReport), LfdError> {
+    let o = &options.preprocess;
+    o.validate()?;
+    check_options(demos, options)?;
+    let processed = preprocess_all(demos, o)?;
+    let ta = o.samples * o.segments;
+    let f = assemble(&processed);
+    let factors = scaling_factors(&f, ta, options.scaling, &options.group_weights);
+    let scaled = DMatrix::from_fn(f.nrows(), f.ncols(), |n, col| {
+        f[(n, col)] / factors[col / ta]
+    });
+    // Noise per signal: within a group the noise can differ too (a quaternion's w barely
+    // moves when x, y, z carry noise).
+    let groups: Vec<std::ops::Range<usize>> = (0..D).map(|d| d * ta..(d + 1) * ta).collect();
+    let fit = ppca::fit_grouped(&scaled, options.latent, &groups)?;
+    let m = fit.w.ncols();
+    let spread: Vec<GroupSpread> = GROUPS[..4]
+        .iter()
+        .map(|&(name, lo, hi)| GroupSpread {
+            group: name.to_string(),
+            spread: group_spread(&f, ta, lo, hi),
+            noise: sample_noise(&processed, lo, hi),
+        })
+        .collect();
+    let warnings = noise_warnings(&spread, options.scaling, m);
+    let training_latent: Vec<Vec<f64>> = (0..demos.len())
+        .map(|n| fit.latent.row(n).iter().cloned().collect())
+        .collect();
+    let data = model_data(demos, options, &fit, factors, &training_latent);
+    let model = LearnedModel::from_data("<learned model>", data)?;
+    let rmse = reconstruction_rmse(&model, &f, &training_latent, ta);
+    let mut data = model.data().clone();
+    data.position_residual = Some(rmse.position_m.powi(2));
+    let factors = data.scaling.factors.clone();
+    data.position_drift = position_drift(&scaled, &factors, &data.xi, m, &groups)?;
+    let model = LearnedModel::from_data("<learned model>", data)?;
+    let report = learn_report(
+        demos,
+        &processed,
+        &fit,
+        &training_latent,
+        (rmse, spread, warnings),
+    );
     Ok((model, report))
 }
 

@@ -291,211 +291,264 @@ fn model_err(file: &str, key: &str, message: impl Into<String>) -> LfdError {
     }
 }
 
-impl LearnedModel {
-    /// Build from data, validating it (`file` names the source in errors).
-    pub fn from_data(file: &str, data: ModelData) -> Result<Self, LfdError> {
-        let e = |k: &str, m: String| model_err(file, k, m);
-        if data.format != FORMAT {
-            return Err(e(
-                "format",
-                format!("expected \"{FORMAT}\", got {:?}", data.format),
-            ));
+/// The format, version, signals, units and sizes of a model.
+fn check_header(file: &str, data: &ModelData) -> Result<(), LfdError> {
+    let e = |k: &str, m: String| model_err(file, k, m);
+    if data.format != FORMAT {
+        return Err(e(
+            "format",
+            format!("expected \"{FORMAT}\", got {:?}", data.format),
+        ));
+    }
+    if data.version != 1 {
+        return Err(e(
+            "version",
+            format!("unsupported version {}", data.version),
+        ));
+    }
+    if data.signals.len() != D || data.signals.iter().zip(SIGNALS).any(|(a, b)| a != b) {
+        return Err(e(
+            "signals",
+            format!("expected {:?}, got {:?}", SIGNALS, data.signals),
+        ));
+    }
+    if data.units.len() != D {
+        return Err(e(
+            "units",
+            format!("expected {D} entries, got {}", data.units.len()),
+        ));
+    }
+    let (a, t) = (data.segments, data.samples_per_segment);
+    if a == 0 {
+        return Err(e("segments", "must be at least 1".into()));
+    }
+    if t < 2 {
+        return Err(e("samples_per_segment", "must be at least 2".into()));
+    }
+    Ok(())
+}
+
+/// The progress knots: finite, strictly increasing within each segment, segments in order.
+fn check_xi(file: &str, data: &ModelData) -> Result<(), LfdError> {
+    let e = |k: &str, m: String| model_err(file, k, m);
+    let (a, t) = (data.segments, data.samples_per_segment);
+    let ta = a * t;
+    if data.xi.len() != ta {
+        return Err(e(
+            "xi",
+            format!(
+                "expected {ta} values (segments × samples_per_segment), got {}",
+                data.xi.len()
+            ),
+        ));
+    }
+    if let Some(i) = data.xi.iter().position(|v| !v.is_finite()) {
+        return Err(e("xi", format!("entry {i} is not finite")));
+    }
+    for s in 0..a {
+        let blk = &data.xi[s * t..(s + 1) * t];
+        if blk.windows(2).any(|w| w[1] <= w[0]) {
+            return Err(e("xi", format!("segment {s} is not strictly increasing")));
         }
-        if data.version != 1 {
-            return Err(e(
-                "version",
-                format!("unsupported version {}", data.version),
-            ));
-        }
-        if data.signals.len() != D || data.signals.iter().zip(SIGNALS).any(|(a, b)| a != b) {
-            return Err(e(
-                "signals",
-                format!("expected {:?}, got {:?}", SIGNALS, data.signals),
-            ));
-        }
-        if data.units.len() != D {
-            return Err(e(
-                "units",
-                format!("expected {D} entries, got {}", data.units.len()),
-            ));
-        }
-        let (a, t) = (data.segments, data.samples_per_segment);
-        if a == 0 {
-            return Err(e("segments", "must be at least 1".into()));
-        }
-        if t < 2 {
-            return Err(e("samples_per_segment", "must be at least 2".into()));
-        }
-        let ta = a * t;
-        if data.xi.len() != ta {
+        if s > 0 && blk[0] < data.xi[s * t - 1] {
             return Err(e(
                 "xi",
-                format!(
-                    "expected {ta} values (segments × samples_per_segment), got {}",
-                    data.xi.len()
-                ),
+                format!("segment {s} starts before segment {} ends", s - 1),
             ));
         }
-        if let Some(i) = data.xi.iter().position(|v| !v.is_finite()) {
-            return Err(e("xi", format!("entry {i} is not finite")));
-        }
-        for s in 0..a {
-            let blk = &data.xi[s * t..(s + 1) * t];
-            if blk.windows(2).any(|w| w[1] <= w[0]) {
-                return Err(e("xi", format!("segment {s} is not strictly increasing")));
-            }
-            if s > 0 && blk[0] < data.xi[s * t - 1] {
-                return Err(e(
-                    "xi",
-                    format!("segment {s} starts before segment {} ends", s - 1),
-                ));
-            }
-        }
-        if data.mean.len() != ta {
+    }
+    Ok(())
+}
+
+/// The mean's and the basis's shapes, and that they are finite.
+fn check_mean_and_basis(file: &str, data: &ModelData) -> Result<(), LfdError> {
+    let e = |k: &str, m: String| model_err(file, k, m);
+    let (a, t) = (data.segments, data.samples_per_segment);
+    let ta = a * t;
+    if data.mean.len() != ta {
+        return Err(e(
+            "mean",
+            format!("expected {ta} rows, got {}", data.mean.len()),
+        ));
+    }
+    for (j, row) in data.mean.iter().enumerate() {
+        if row.len() != D {
             return Err(e(
                 "mean",
-                format!("expected {ta} rows, got {}", data.mean.len()),
+                format!("row {j} has {} values, expected {D}", row.len()),
             ));
         }
-        for (j, row) in data.mean.iter().enumerate() {
-            if row.len() != D {
+        if let Some(d) = row.iter().position(|v| !v.is_finite()) {
+            return Err(e(
+                "mean",
+                format!("row {j}, signal {} is not finite", SIGNALS[d]),
+            ));
+        }
+    }
+    let m = data.latent_dim;
+    if data.basis.len() != ta {
+        return Err(e(
+            "basis",
+            format!("expected {ta} rows, got {}", data.basis.len()),
+        ));
+    }
+    for (j, row) in data.basis.iter().enumerate() {
+        if row.len() != D {
+            return Err(e(
+                "basis",
+                format!("row {j} has {} signals, expected {D}", row.len()),
+            ));
+        }
+        for (d, col) in row.iter().enumerate() {
+            if col.len() != m {
                 return Err(e(
-                    "mean",
-                    format!("row {j} has {} values, expected {D}", row.len()),
+                    "basis",
+                    format!(
+                        "row {j}, signal {} has {} components, expected latent_dim = {m}",
+                        SIGNALS[d],
+                        col.len()
+                    ),
                 ));
             }
-            if let Some(d) = row.iter().position(|v| !v.is_finite()) {
+            if col.iter().any(|v| !v.is_finite()) {
                 return Err(e(
-                    "mean",
+                    "basis",
                     format!("row {j}, signal {} is not finite", SIGNALS[d]),
                 ));
             }
         }
-        let m = data.latent_dim;
-        if data.basis.len() != ta {
-            return Err(e(
-                "basis",
-                format!("expected {ta} rows, got {}", data.basis.len()),
-            ));
-        }
-        for (j, row) in data.basis.iter().enumerate() {
-            if row.len() != D {
-                return Err(e(
-                    "basis",
-                    format!("row {j} has {} signals, expected {D}", row.len()),
-                ));
-            }
-            for (d, col) in row.iter().enumerate() {
-                if col.len() != m {
-                    return Err(e(
-                        "basis",
-                        format!(
-                            "row {j}, signal {} has {} components, expected latent_dim = {m}",
-                            SIGNALS[d],
-                            col.len()
-                        ),
-                    ));
-                }
-                if col.iter().any(|v| !v.is_finite()) {
-                    return Err(e(
-                        "basis",
-                        format!("row {j}, signal {} is not finite", SIGNALS[d]),
-                    ));
-                }
-            }
-        }
-        if !(data.sigma2.is_finite() && data.sigma2 >= 0.0) {
-            return Err(e(
-                "sigma2",
-                format!("must be finite and >= 0, got {}", data.sigma2),
-            ));
-        }
-        if data.eigenvalues.iter().any(|v| !v.is_finite()) {
-            return Err(e("eigenvalues", "contains a non-finite value".into()));
-        }
-        if data.variance_explained.iter().any(|v| !v.is_finite()) {
-            return Err(e(
-                "variance_explained",
-                "contains a non-finite value".into(),
-            ));
-        }
-        if data.scaling.factors.len() != D
-            || data
-                .scaling
-                .factors
-                .iter()
-                .any(|v| !(v.is_finite() && *v > 0.0))
-        {
-            return Err(e(
-                "scaling",
-                format!("`factors` must be {D} finite positive values"),
-            ));
-        }
-        if data
-            .training_latent
+    }
+    Ok(())
+}
+
+/// The noise variance, eigenvalues, scaling, training latents and drift bounds.
+fn check_scalars(file: &str, data: &ModelData) -> Result<(), LfdError> {
+    let e = |k: &str, m: String| model_err(file, k, m);
+    let m = data.latent_dim;
+    if !(data.sigma2.is_finite() && data.sigma2 >= 0.0) {
+        return Err(e(
+            "sigma2",
+            format!("must be finite and >= 0, got {}", data.sigma2),
+        ));
+    }
+    if data.eigenvalues.iter().any(|v| !v.is_finite()) {
+        return Err(e("eigenvalues", "contains a non-finite value".into()));
+    }
+    if data.variance_explained.iter().any(|v| !v.is_finite()) {
+        return Err(e(
+            "variance_explained",
+            "contains a non-finite value".into(),
+        ));
+    }
+    if data.scaling.factors.len() != D
+        || data
+            .scaling
+            .factors
             .iter()
-            .any(|r| r.len() != m || r.iter().any(|v| !v.is_finite()))
-        {
+            .any(|v| !(v.is_finite() && *v > 0.0))
+    {
+        return Err(e(
+            "scaling",
+            format!("`factors` must be {D} finite positive values"),
+        ));
+    }
+    if data
+        .training_latent
+        .iter()
+        .any(|r| r.len() != m || r.iter().any(|v| !v.is_finite()))
+    {
+        return Err(e(
+            "training_latent",
+            format!("every row must have {m} finite values"),
+        ));
+    }
+    if let Some(drift) = &data.position_drift {
+        if drift.iter().any(|v| !(v.is_finite() && *v >= 0.0)) {
             return Err(e(
-                "training_latent",
-                format!("every row must have {m} finite values"),
+                "position_drift",
+                format!("must be three finite values >= 0, got {drift:?}"),
             ));
         }
-        if let Some(drift) = &data.position_drift {
-            if drift.iter().any(|v| !(v.is_finite() && *v >= 0.0)) {
-                return Err(e(
-                    "position_drift",
-                    format!("must be three finite values >= 0, got {drift:?}"),
-                ));
+    }
+    Ok(())
+}
+
+/// The mean's and the basis's splines over each segment's knots.
+fn fit_splines(file: &str, data: &ModelData) -> Result<Vec<SegmentSplines>, LfdError> {
+    let e = |k: &str, m: String| model_err(file, k, m);
+    let (a, t) = (data.segments, data.samples_per_segment);
+    let m = data.latent_dim;
+    let mut splines = Vec::with_capacity(a);
+    for s in 0..a {
+        let rows = s * t..(s + 1) * t;
+        let knots = SplineKnots::new(&data.xi[rows.clone()])
+            .ok_or_else(|| e("xi", format!("segment {s} is not a valid knot vector")))?;
+        let mean = (0..D)
+            .map(|d| {
+                let y: Vec<f64> = rows.clone().map(|j| data.mean[j][d]).collect();
+                knots.fit(&y)
+            })
+            .collect();
+        let basis = (0..D)
+            .map(|d| {
+                (0..m)
+                    .map(|c| {
+                        let y: Vec<f64> = rows.clone().map(|j| data.basis[j][d][c]).collect();
+                        knots.fit(&y)
+                    })
+                    .collect()
+            })
+            .collect();
+        splines.push(SegmentSplines {
+            lo: data.xi[s * t],
+            hi: data.xi[(s + 1) * t - 1],
+            mean,
+            basis,
+        });
+    }
+    Ok(splines)
+}
+
+/// The largest norm of each signal group's basis rows.
+fn group_scales(data: &ModelData) -> [f64; 5] {
+    let mut group_scale = [0.0; 5];
+    for (scale, &(_, lo, hi)) in group_scale.iter_mut().zip(GROUPS.iter()) {
+        for row in &data.basis {
+            let f2: f64 = row[lo..hi].iter().flatten().map(|w| w * w).sum();
+            *scale = f64::max(*scale, f2.sqrt());
+        }
+    }
+    group_scale
+}
+
+/// The range of each signal over the training latents and the mean.
+fn signal_ranges(data: &ModelData) -> [[f64; 2]; D] {
+    let m = data.latent_dim;
+    let mut signal_range = [[f64::INFINITY, f64::NEG_INFINITY]; D];
+    let zero = vec![0.0; m];
+    let latents = data.training_latent.iter().chain(std::iter::once(&zero));
+    for chi in latents {
+        for (b, w) in data.mean.iter().zip(&data.basis) {
+            for d in 0..D {
+                let v = b[d] + w[d].iter().zip(chi).map(|(w, c)| w * c).sum::<f64>();
+                signal_range[d][0] = signal_range[d][0].min(v);
+                signal_range[d][1] = signal_range[d][1].max(v);
             }
         }
-        let mut splines = Vec::with_capacity(a);
-        for s in 0..a {
-            let rows = s * t..(s + 1) * t;
-            let knots = SplineKnots::new(&data.xi[rows.clone()])
-                .ok_or_else(|| e("xi", format!("segment {s} is not a valid knot vector")))?;
-            let mean = (0..D)
-                .map(|d| {
-                    let y: Vec<f64> = rows.clone().map(|j| data.mean[j][d]).collect();
-                    knots.fit(&y)
-                })
-                .collect();
-            let basis = (0..D)
-                .map(|d| {
-                    (0..m)
-                        .map(|c| {
-                            let y: Vec<f64> = rows.clone().map(|j| data.basis[j][d][c]).collect();
-                            knots.fit(&y)
-                        })
-                        .collect()
-                })
-                .collect();
-            splines.push(SegmentSplines {
-                lo: data.xi[s * t],
-                hi: data.xi[(s + 1) * t - 1],
-                mean,
-                basis,
-            });
-        }
-        let mut group_scale = [0.0; 5];
-        for (scale, &(_, lo, hi)) in group_scale.iter_mut().zip(GROUPS.iter()) {
-            for row in &data.basis {
-                let f2: f64 = row[lo..hi].iter().flatten().map(|w| w * w).sum();
-                *scale = f64::max(*scale, f2.sqrt());
-            }
-        }
-        let mut signal_range = [[f64::INFINITY, f64::NEG_INFINITY]; D];
-        let zero = vec![0.0; m];
-        let latents = data.training_latent.iter().chain(std::iter::once(&zero));
-        for chi in latents {
-            for (b, w) in data.mean.iter().zip(&data.basis) {
-                for d in 0..D {
-                    let v = b[d] + w[d].iter().zip(chi).map(|(w, c)| w * c).sum::<f64>();
-                    signal_range[d][0] = signal_range[d][0].min(v);
-                    signal_range[d][1] = signal_range[d][1].max(v);
-                }
-            }
-        }
+    }
+    signal_range
+}
+
+impl LearnedModel {
+    /// Build from data, validating it (`file` names the source in errors).
+    pub fn from_data(file: &str, data: ModelData) -> Result<Self, LfdError> {
+        check_header(file, &data)?;
+        check_xi(file, &data)?;
+        check_mean_and_basis(file, &data)?;
+        check_scalars(file, &data)?;
+        let splines = fit_splines(file, &data)?;
+        let group_scale = group_scales(&data);
+        let signal_range = signal_ranges(&data);
         Ok(LearnedModel {
             data,
             splines,

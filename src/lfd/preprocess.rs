@@ -3,7 +3,7 @@
 
 use super::demo::Demonstration;
 use super::error::LfdError;
-use super::spline::SplineKnots;
+use super::spline::{SplineKnots, SplinePoint};
 use super::D;
 use nalgebra::{UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
@@ -446,24 +446,14 @@ fn smooth<const K: usize>(x: &[[f64; K]], k: usize) -> Vec<[f64; K]> {
         .collect()
 }
 
-/// Steps 1–5 for one demonstration.
-pub fn preprocess(demo: &Demonstration, o: &PreprocessOptions) -> Result<Processed, LfdError> {
-    o.validate()?;
-    let tared;
-    let offset = (o.tare_window > 0.0).then(|| wrench_offset(demo, o.tare_window));
-    let demo = match offset {
-        Some((f0, m0)) => {
-            let mut d = demo.clone();
-            d.force.iter_mut().for_each(|f| *f -= f0);
-            d.moment.iter_mut().for_each(|m| *m -= m0);
-            tared = d;
-            &tared
-        }
-        None => demo,
-    };
+/// The segments' first and last samples and names: the whole demonstration, or its approach
+/// and contact phases as the contact detection cuts them.
+fn segment_bounds(
+    demo: &Demonstration,
+    o: &PreprocessOptions,
+) -> Result<Vec<(usize, usize, String)>, LfdError> {
     let n = demo.len();
-    let (pos, quats) = relative_pose(demo);
-    let bounds: Vec<(usize, usize, String)> = if o.segments == 1 {
+    Ok(if o.segments == 1 {
         vec![(0, n - 1, "whole".to_string())]
     } else {
         let cuts = detect_transitions(demo, o);
@@ -487,7 +477,130 @@ pub fn preprocess(demo: &Demonstration, o: &PreprocessOptions) -> Result<Process
             .enumerate()
             .map(|(a, (s, e))| (s, e, segment_name(a, count)))
             .collect()
+    })
+}
+
+/// Each sample's signals: position, orientation, force and moment (ξ̇, last, is filled later).
+fn stacked_signals(
+    demo: &Demonstration,
+    pos: &[Vector3<f64>],
+    quats: &[[f64; 4]],
+) -> Vec<[f64; D]> {
+    (0..demo.len())
+        .map(|i| {
+            let mut s = [0.0; D];
+            s[0..3].copy_from_slice(pos[i].as_slice());
+            s[3..7].copy_from_slice(&quats[i]);
+            s[7..10].copy_from_slice(demo.force[i].as_slice());
+            s[10..13].copy_from_slice(demo.moment[i].as_slice());
+            s
+        })
+        .collect()
+}
+
+/// The progress ξ of one segment's samples `s..=e` (0 to 1), measured along the smoothed path
+/// (translation, rotation or both) or, where the tool barely moves, in time.
+fn segment_progress(
+    demo: &Demonstration,
+    o: &PreprocessOptions,
+    (pos, quats): (&[Vector3<f64>], &[[f64; 4]]),
+    (s, e): (usize, usize),
+    half: usize,
+) -> (XiMode, Vec<f64>) {
+    let pts: Vec<[f64; 3]> = (s..=e).map(|i| [pos[i].x, pos[i].y, pos[i].z]).collect();
+    let qts: Vec<[f64; 4]> = quats[s..=e].to_vec();
+    let ps = smooth(&pts, half);
+    let qs: Vec<[f64; 4]> = smooth(&qts, half)
+        .into_iter()
+        .map(|q| {
+            let nq = dot4(&q, &q).sqrt();
+            [q[0] / nq, q[1] / nq, q[2] / nq, q[3] / nq]
+        })
+        .collect();
+    let m = ps.len();
+    let mut cum_l = vec![0.0; m];
+    let mut cum_r = vec![0.0; m];
+    let mut span_l: f64 = 0.0;
+    let mut span_r: f64 = 0.0;
+    let p_start = Vector3::from(ps[0]);
+    for i in 1..m {
+        let dp = Vector3::from(ps[i]) - Vector3::from(ps[i - 1]);
+        cum_l[i] = cum_l[i - 1] + dp.norm();
+        cum_r[i] = cum_r[i - 1] + quat_angle(&qs[i - 1], &qs[i]);
+        span_l = span_l.max((Vector3::from(ps[i]) - p_start).norm());
+        span_r = span_r.max(quat_angle(&qs[0], &qs[i]));
+    }
+    let (total_l, total_r) = (cum_l[m - 1], cum_r[m - 1]);
+    let has_l = span_l >= o.min_translation && total_l > 0.0;
+    let has_r = span_r >= o.min_rotation && total_r > 0.0;
+    let mode = match (has_l, has_r) {
+        (true, true) => XiMode::TranslationAndRotation,
+        (true, false) => XiMode::Translation,
+        (false, true) => XiMode::Rotation,
+        (false, false) => XiMode::Time,
     };
+    let (t_s, t_e) = (demo.t[s], demo.t[e]);
+    let w = o.xi_weight;
+    let local: Vec<f64> = (0..m)
+        .map(|i| match mode {
+            XiMode::TranslationAndRotation => {
+                w * cum_l[i] / total_l + (1.0 - w) * cum_r[i] / total_r
+            }
+            XiMode::Translation => cum_l[i] / total_l,
+            XiMode::Rotation => cum_r[i] / total_r,
+            XiMode::Time => (demo.t[s + i] - t_s) / (t_e - t_s),
+        })
+        .collect();
+    (mode, local)
+}
+
+/// One segment's signals (ξ̇ last) at the grid `points`, from the spline through its samples
+/// `keep` (offsets from the segment's first sample `s`).
+#[allow(clippy::type_complexity)]
+fn resample_segment(
+    knots: &SplineKnots,
+    points: &[SplinePoint],
+    (keep, s): (&[usize], usize),
+    (signals, seg_xidot): (&[[f64; D]], &[f64]),
+    (y, m_buf, scratch): &mut (Vec<f64>, Vec<f64>, Vec<f64>),
+) -> Vec<[f64; D]> {
+    let mut block = vec![[0.0; D]; points.len()];
+    let mut column = vec![0.0; points.len()];
+    for d in 0..D {
+        y.clear();
+        y.extend(keep.iter().map(|&i| {
+            if d == D - 1 {
+                seg_xidot[i]
+            } else {
+                signals[s + i][d]
+            }
+        }));
+        knots.sample(y, points, &mut column, m_buf, scratch);
+        for (row, v) in block.iter_mut().zip(&column) {
+            row[d] = *v;
+        }
+    }
+    block
+}
+
+/// Steps 1–5 for one demonstration.
+pub fn preprocess(demo: &Demonstration, o: &PreprocessOptions) -> Result<Processed, LfdError> {
+    o.validate()?;
+    let tared;
+    let offset = (o.tare_window > 0.0).then(|| wrench_offset(demo, o.tare_window));
+    let demo = match offset {
+        Some((f0, m0)) => {
+            let mut d = demo.clone();
+            d.force.iter_mut().for_each(|f| *f -= f0);
+            d.moment.iter_mut().for_each(|m| *m -= m0);
+            tared = d;
+            &tared
+        }
+        None => demo,
+    };
+    let n = demo.len();
+    let (pos, quats) = relative_pose(demo);
+    let bounds = segment_bounds(demo, o)?;
     // Smoothing half-width from the median sampling period.
     let dt = median_period(demo);
     let half = ((o.smooth_window / 2.0) / dt).round().max(0.0) as usize;
@@ -497,19 +610,10 @@ pub fn preprocess(demo: &Demonstration, o: &PreprocessOptions) -> Result<Process
     let mut segments = Vec::new();
     let mut resampled = Vec::with_capacity(o.samples * o.segments);
     let grid = xi_grid(o.samples, o.segments);
-    let mut signals: Vec<[f64; D]> = (0..n)
-        .map(|i| {
-            let mut s = [0.0; D];
-            s[0..3].copy_from_slice(pos[i].as_slice());
-            s[3..7].copy_from_slice(&quats[i]);
-            s[7..10].copy_from_slice(demo.force[i].as_slice());
-            s[10..13].copy_from_slice(demo.moment[i].as_slice());
-            s
-        })
-        .collect();
+    let mut signals = stacked_signals(demo, &pos, &quats);
 
     // Work buffers of the resampling, reused for every segment and signal.
-    let (mut y, mut m_buf, mut scratch) = (Vec::new(), Vec::new(), Vec::new());
+    let mut buffers = (Vec::new(), Vec::new(), Vec::new());
     for (a, (s, e, name)) in bounds.iter().enumerate() {
         let (s, e, name) = (*s, *e, name.as_str());
         let seg_err = |samples: usize, hint: &str| LfdError::SegmentTooShort {
@@ -529,50 +633,9 @@ pub fn preprocess(demo: &Demonstration, o: &PreprocessOptions) -> Result<Process
             };
             return Err(seg_err(e + 1 - s, hint));
         }
-        let pts: Vec<[f64; 3]> = (s..=e).map(|i| [pos[i].x, pos[i].y, pos[i].z]).collect();
-        let qts: Vec<[f64; 4]> = quats[s..=e].to_vec();
-        let ps = smooth(&pts, half);
-        let qs: Vec<[f64; 4]> = smooth(&qts, half)
-            .into_iter()
-            .map(|q| {
-                let nq = dot4(&q, &q).sqrt();
-                [q[0] / nq, q[1] / nq, q[2] / nq, q[3] / nq]
-            })
-            .collect();
-        let m = ps.len();
-        let mut cum_l = vec![0.0; m];
-        let mut cum_r = vec![0.0; m];
-        let mut span_l: f64 = 0.0;
-        let mut span_r: f64 = 0.0;
-        let p_start = Vector3::from(ps[0]);
-        for i in 1..m {
-            let dp = Vector3::from(ps[i]) - Vector3::from(ps[i - 1]);
-            cum_l[i] = cum_l[i - 1] + dp.norm();
-            cum_r[i] = cum_r[i - 1] + quat_angle(&qs[i - 1], &qs[i]);
-            span_l = span_l.max((Vector3::from(ps[i]) - p_start).norm());
-            span_r = span_r.max(quat_angle(&qs[0], &qs[i]));
-        }
-        let (total_l, total_r) = (cum_l[m - 1], cum_r[m - 1]);
-        let has_l = span_l >= o.min_translation && total_l > 0.0;
-        let has_r = span_r >= o.min_rotation && total_r > 0.0;
-        let mode = match (has_l, has_r) {
-            (true, true) => XiMode::TranslationAndRotation,
-            (true, false) => XiMode::Translation,
-            (false, true) => XiMode::Rotation,
-            (false, false) => XiMode::Time,
-        };
+        let (mode, local) = segment_progress(demo, o, (&pos, &quats), (s, e), half);
+        let m = local.len();
         let (t_s, t_e) = (demo.t[s], demo.t[e]);
-        let w = o.xi_weight;
-        let local: Vec<f64> = (0..m)
-            .map(|i| match mode {
-                XiMode::TranslationAndRotation => {
-                    w * cum_l[i] / total_l + (1.0 - w) * cum_r[i] / total_r
-                }
-                XiMode::Translation => cum_l[i] / total_l,
-                XiMode::Rotation => cum_r[i] / total_r,
-                XiMode::Time => (demo.t[s + i] - t_s) / (t_e - t_s),
-            })
-            .collect();
         // ξ̇ by Euler differences inside the segment: forward, backward at the last sample.
         let seg_xidot: Vec<f64> = (0..m)
             .map(|i| {
@@ -605,22 +668,13 @@ pub fn preprocess(demo: &Demonstration, o: &PreprocessOptions) -> Result<Process
         let knots = SplineKnots::new(&knots_x).ok_or_else(|| seg_err(keep.len(), ""))?;
         let grid_a = &grid[a * o.samples..(a + 1) * o.samples];
         let points: Vec<_> = grid_a.iter().map(|&g| knots.point(g)).collect();
-        let mut block = vec![[0.0; D]; o.samples];
-        let mut column = vec![0.0; o.samples];
-        for d in 0..D {
-            y.clear();
-            y.extend(keep.iter().map(|&i| {
-                if d == D - 1 {
-                    seg_xidot[i]
-                } else {
-                    signals[s + i][d]
-                }
-            }));
-            knots.sample(&y, &points, &mut column, &mut m_buf, &mut scratch);
-            for (row, v) in block.iter_mut().zip(&column) {
-                row[d] = *v;
-            }
-        }
+        let block = resample_segment(
+            &knots,
+            &points,
+            (&keep, s),
+            (&signals, &seg_xidot),
+            &mut buffers,
+        );
         resampled.extend(block);
         segments.push(SegmentInfo {
             name: name.to_string(),
