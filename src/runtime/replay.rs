@@ -19,7 +19,7 @@ use super::robot::InputSource;
 use super::stepper::Stepper;
 use super::trace::{value_columns, value_from_cells};
 use crate::control::Controller;
-use crate::expr::{InputId, Type};
+use crate::expr::{InputId, InputInfo, Type};
 use crate::support::csv::{Csv, Position};
 use thiserror::Error;
 
@@ -193,6 +193,216 @@ fn quaternion_rotvec(q: &[f64]) -> [f64; 3] {
     [phi[0], phi[1], phi[2]]
 }
 
+/// A header names each column once.
+fn no_duplicate_columns(file: &str, names: &[&str]) -> Result<(), InputFileError> {
+    let f = || file.to_string();
+    for (i, n) in names.iter().enumerate() {
+        if names[..i].contains(n) {
+            return Err(InputFileError::DuplicateColumn {
+                file: f(),
+                column: n.to_string(),
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Every input of the task with its columns (and its quaternion columns, if it has them).
+fn expected_inputs(inputs: &[InputInfo]) -> Vec<ExpectedInput> {
+    inputs
+        .iter()
+        .enumerate()
+        .map(|(i, info)| {
+            let ty = info.default.ty();
+            let quaternion = quaternion_columns(&info.name, ty);
+            (i, ty, value_columns(&info.name, ty), quaternion)
+        })
+        .collect()
+}
+
+/// Every column after `time` is one of an input's.
+fn no_unknown_columns(
+    file: &str,
+    names: &[&str],
+    expected: &[ExpectedInput],
+) -> Result<(), InputFileError> {
+    let f = || file.to_string();
+    let mut all: Vec<&str> = Vec::new();
+    for (_, _, cols, quaternion) in expected {
+        for c in cols.iter().chain(quaternion.iter().flatten()) {
+            if !all.contains(&c.as_str()) {
+                all.push(c);
+            }
+        }
+    }
+    for n in &names[1..] {
+        if !all.contains(n) {
+            let hint = crate::support::suggest::did_you_mean(n, all.iter().copied())
+                .map(|s| format!(" (did you mean `{s}`?)"))
+                .unwrap_or_default();
+            return Err(InputFileError::UnknownColumn {
+                file: f(),
+                column: n.to_string(),
+                hint,
+                known: if all.is_empty() {
+                    "none".into()
+                } else {
+                    all.join(", ")
+                },
+            });
+        }
+    }
+    Ok(())
+}
+
+/// The channels the file has columns for, and a stored row's width: an input's columns all
+/// present or all absent, its rotation as a rotation vector or a quaternion, not both.
+fn channels_of(
+    file: &str,
+    names: &[&str],
+    inputs: &[InputInfo],
+    expected: &[ExpectedInput],
+) -> Result<(Vec<Channel>, usize), InputFileError> {
+    let f = || file.to_string();
+    let mut channels = Vec::new();
+    let mut width = 0;
+    for (i, ty, rotvec_cols, quaternion_cols) in expected {
+        let find = |cols: &[String]| -> Vec<Option<usize>> {
+            cols.iter()
+                .map(|c| names.iter().position(|n| n == c))
+                .collect()
+        };
+        // Quaternion columns when the file names one of them and no rotation vector
+        // column (`name.rx`…): the origin columns of a frame are shared by both.
+        let rotvec_found = find(rotvec_cols);
+        let shared = if *ty == Type::Frame { 3 } else { 0 };
+        let named = |found: &[Option<usize>]| found[shared..].iter().any(Option::is_some);
+        let q_named = quaternion_cols.as_ref().is_some_and(|q| named(&find(q)));
+        if q_named && named(&rotvec_found) {
+            return Err(InputFileError::MixedRotation {
+                file: f(),
+                input: inputs[*i].name.clone(),
+            });
+        }
+        let quaternion = quaternion_cols.as_ref().filter(|_| q_named);
+        let cols = quaternion.unwrap_or(rotvec_cols);
+        let found = find(cols);
+        if found.iter().all(Option::is_none) {
+            continue;
+        }
+        if found.iter().any(Option::is_none) {
+            let missing: Vec<&str> = cols
+                .iter()
+                .zip(&found)
+                .filter(|(_, f)| f.is_none())
+                .map(|(c, _)| c.as_str())
+                .collect();
+            return Err(InputFileError::PartialInput {
+                file: f(),
+                input: inputs[*i].name.clone(),
+                ty: ty.to_string(),
+                needed: cols.join(", "),
+                missing: missing.join(", "),
+            });
+        }
+        let len = rotvec_cols.len();
+        channels.push(Channel {
+            input: InputId(*i as u32),
+            name: inputs[*i].name.clone(),
+            ty: *ty,
+            offset: width,
+            len,
+            source: found.into_iter().flatten().collect(),
+            quaternion: quaternion.is_some(),
+        });
+        width += len;
+    }
+    Ok((channels, width))
+}
+
+/// The rows of a replay file as [`read_rows`] reads them.
+struct Rows {
+    times: Vec<f64>,
+    lines: Vec<usize>,
+    dropouts: Vec<(usize, usize, bool)>,
+    cells: Vec<f64>,
+}
+
+/// Every row: its time (finite and increasing), its channels' cells, and where its
+/// non-finite cells (dropouts) are.
+fn read_rows(
+    file: &str,
+    csv: &mut Csv<'_>,
+    names: &[&str],
+    channels: &[Channel],
+) -> Result<Rows, InputFileError> {
+    let f = || file.to_string();
+    let mut times = Vec::new();
+    let mut lines = Vec::new();
+    let mut dropouts = Vec::new();
+    let mut cells = Vec::new();
+    let mut parsed = vec![0.0; names.len()];
+    let mut fields = Vec::with_capacity(names.len());
+    while let Some(at) = csv.next_row(&mut fields) {
+        let Position { row, line } = at.map_err(|e| InputFileError::FieldCount {
+            file: f(),
+            row: e.row,
+            line: e.line,
+            found: e.found,
+            expected: e.expected,
+        })?;
+        for (c, text) in fields.iter().enumerate() {
+            parsed[c] = if text.is_empty() && c > 0 {
+                dropouts.push((times.len(), c, true));
+                f64::NAN
+            } else {
+                text.parse::<f64>().map_err(|_| InputFileError::BadNumber {
+                    file: f(),
+                    row,
+                    line,
+                    column: names[c].to_string(),
+                    text: text.to_string(),
+                })?
+            };
+        }
+        let t = parsed[0];
+        let previous = times.last().copied().unwrap_or(f64::NEG_INFINITY);
+        if !(t.is_finite() && t > previous) {
+            return Err(InputFileError::BadTime {
+                file: f(),
+                row,
+                line,
+                t,
+                previous,
+            });
+        }
+        for (c, x) in parsed.iter().enumerate().skip(1) {
+            if !x.is_finite() && !fields[c].is_empty() {
+                dropouts.push((times.len(), c, false));
+            }
+        }
+        times.push(t);
+        lines.push(line);
+        for ch in channels {
+            let values = ch.source.iter().map(|&c| parsed[c]);
+            if ch.quaternion {
+                let v: Vec<f64> = values.collect();
+                let origin = v.len() - 4;
+                cells.extend_from_slice(&v[..origin]);
+                cells.extend(quaternion_rotvec(&v[origin..]));
+            } else {
+                cells.extend(values);
+            }
+        }
+    }
+    Ok(Rows {
+        times,
+        lines,
+        dropouts,
+        cells,
+    })
+}
+
 /// A recorded input file, ready to be replayed tick by tick.
 #[derive(Debug, Clone)]
 pub struct InputReplay {
@@ -228,173 +438,25 @@ impl InputReplay {
                 found: names[0].to_string(),
             });
         }
-        for (i, n) in names.iter().enumerate() {
-            if names[..i].contains(n) {
-                return Err(InputFileError::DuplicateColumn {
-                    file: f(),
-                    column: n.to_string(),
-                });
-            }
-        }
+        no_duplicate_columns(file, &names)?;
         // Every input's columns, to map the header onto.
         let inputs = ctrl.task().graph().inputs();
-        let expected: Vec<ExpectedInput> = inputs
-            .iter()
-            .enumerate()
-            .map(|(i, info)| {
-                let ty = info.default.ty();
-                let quaternion = quaternion_columns(&info.name, ty);
-                (i, ty, value_columns(&info.name, ty), quaternion)
-            })
-            .collect();
-        let mut all: Vec<&str> = Vec::new();
-        for (_, _, cols, quaternion) in &expected {
-            for c in cols.iter().chain(quaternion.iter().flatten()) {
-                if !all.contains(&c.as_str()) {
-                    all.push(c);
-                }
-            }
-        }
-        for n in &names[1..] {
-            if !all.contains(n) {
-                let hint = crate::support::suggest::did_you_mean(n, all.iter().copied())
-                    .map(|s| format!(" (did you mean `{s}`?)"))
-                    .unwrap_or_default();
-                return Err(InputFileError::UnknownColumn {
-                    file: f(),
-                    column: n.to_string(),
-                    hint,
-                    known: if all.is_empty() {
-                        "none".into()
-                    } else {
-                        all.join(", ")
-                    },
-                });
-            }
-        }
-        let mut channels = Vec::new();
-        let mut width = 0;
-        for (i, ty, rotvec_cols, quaternion_cols) in &expected {
-            let find = |cols: &[String]| -> Vec<Option<usize>> {
-                cols.iter()
-                    .map(|c| names.iter().position(|n| n == c))
-                    .collect()
-            };
-            // Quaternion columns when the file names one of them and no rotation vector
-            // column (`name.rx`…): the origin columns of a frame are shared by both.
-            let rotvec_found = find(rotvec_cols);
-            let shared = if *ty == Type::Frame { 3 } else { 0 };
-            let named = |found: &[Option<usize>]| found[shared..].iter().any(Option::is_some);
-            let q_named = quaternion_cols.as_ref().is_some_and(|q| named(&find(q)));
-            if q_named && named(&rotvec_found) {
-                return Err(InputFileError::MixedRotation {
-                    file: f(),
-                    input: inputs[*i].name.clone(),
-                });
-            }
-            let quaternion = quaternion_cols.as_ref().filter(|_| q_named);
-            let cols = quaternion.unwrap_or(rotvec_cols);
-            let found = find(cols);
-            if found.iter().all(Option::is_none) {
-                continue;
-            }
-            if found.iter().any(Option::is_none) {
-                let missing: Vec<&str> = cols
-                    .iter()
-                    .zip(&found)
-                    .filter(|(_, f)| f.is_none())
-                    .map(|(c, _)| c.as_str())
-                    .collect();
-                return Err(InputFileError::PartialInput {
-                    file: f(),
-                    input: inputs[*i].name.clone(),
-                    ty: ty.to_string(),
-                    needed: cols.join(", "),
-                    missing: missing.join(", "),
-                });
-            }
-            let len = rotvec_cols.len();
-            channels.push(Channel {
-                input: InputId(*i as u32),
-                name: inputs[*i].name.clone(),
-                ty: *ty,
-                offset: width,
-                len,
-                source: found.into_iter().flatten().collect(),
-                quaternion: quaternion.is_some(),
-            });
-            width += len;
-        }
-        let mut times = Vec::new();
-        let mut lines = Vec::new();
-        let mut dropouts = Vec::new();
-        let mut cells = Vec::new();
-        let mut parsed = vec![0.0; names.len()];
-        let mut fields = Vec::with_capacity(names.len());
-        while let Some(at) = csv.next_row(&mut fields) {
-            let Position { row, line } = at.map_err(|e| InputFileError::FieldCount {
-                file: f(),
-                row: e.row,
-                line: e.line,
-                found: e.found,
-                expected: e.expected,
-            })?;
-            for (c, text) in fields.iter().enumerate() {
-                parsed[c] = if text.is_empty() && c > 0 {
-                    dropouts.push((times.len(), c, true));
-                    f64::NAN
-                } else {
-                    text.parse::<f64>().map_err(|_| InputFileError::BadNumber {
-                        file: f(),
-                        row,
-                        line,
-                        column: names[c].to_string(),
-                        text: text.to_string(),
-                    })?
-                };
-            }
-            let t = parsed[0];
-            let previous = times.last().copied().unwrap_or(f64::NEG_INFINITY);
-            if !(t.is_finite() && t > previous) {
-                return Err(InputFileError::BadTime {
-                    file: f(),
-                    row,
-                    line,
-                    t,
-                    previous,
-                });
-            }
-            for (c, x) in parsed.iter().enumerate().skip(1) {
-                if !x.is_finite() && !fields[c].is_empty() {
-                    dropouts.push((times.len(), c, false));
-                }
-            }
-            times.push(t);
-            lines.push(line);
-            for ch in &channels {
-                let values = ch.source.iter().map(|&c| parsed[c]);
-                if ch.quaternion {
-                    let v: Vec<f64> = values.collect();
-                    let origin = v.len() - 4;
-                    cells.extend_from_slice(&v[..origin]);
-                    cells.extend(quaternion_rotvec(&v[origin..]));
-                } else {
-                    cells.extend(values);
-                }
-            }
-        }
-        if times.is_empty() {
+        let expected = expected_inputs(inputs);
+        no_unknown_columns(file, &names, &expected)?;
+        let (channels, width) = channels_of(file, &names, inputs, &expected)?;
+        let rows = read_rows(file, &mut csv, &names, &channels)?;
+        if rows.times.is_empty() {
             return Err(InputFileError::NoRows { file: f() });
         }
         Ok(InputReplay {
             channels,
-            times,
-            cells,
+            times: rows.times,
+            cells: rows.cells,
             width,
             file: f(),
             columns: names.iter().map(|n| n.to_string()).collect(),
-            lines,
-            dropouts,
+            lines: rows.lines,
+            dropouts: rows.dropouts,
         })
     }
 
