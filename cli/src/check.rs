@@ -79,13 +79,12 @@ pub fn summary(t: &LoadedTask) -> String {
         out.push_str(&format!("  features: {}\n", names.join(", ")));
     }
     // rows[kind][priority]
-    let mut rows = [[0usize; 2]; 3];
+    let mut rows = [[0usize; 2]; ConstraintKind::NAMES.len()];
     for c in task.constraints() {
-        let k = match c.kind() {
-            ConstraintKind::Error { .. } => 0,
-            ConstraintKind::Velocity { .. } => 1,
-            ConstraintKind::Measurement { .. } => 2,
-        };
+        let k = ConstraintKind::NAMES
+            .iter()
+            .position(|n| *n == c.kind().name())
+            .unwrap_or_default();
         let p = usize::from(c.priority() == Priority::Soft);
         rows[k][p] += task.rows(c);
     }
@@ -94,7 +93,7 @@ pub fn summary(t: &LoadedTask) -> String {
         "constraints: {} ({total} rows)\n",
         task.constraints().len()
     ));
-    for (k, name) in ["error", "velocity", "measurement"].iter().enumerate() {
+    for (k, name) in ConstraintKind::NAMES.iter().enumerate() {
         out.push_str(&format!(
             "  {name:<12} {:>3} hard rows, {:>3} soft rows\n",
             rows[k][0], rows[k][1]

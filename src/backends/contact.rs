@@ -38,7 +38,7 @@ pub enum ContactError {
 
 /// Sliding speed (m/s) below which friction is scaled down linearly (regularised Coulomb),
 /// so the force is continuous through zero velocity.
-pub const FRICTION_VELOCITY_EPS: f64 = 1e-3;
+pub(crate) const FRICTION_VELOCITY_EPS: f64 = 1e-3;
 
 /// Penetration depth and outward unit normal of a sphere (centre `c`, radius `r`) in
 /// `obstacle`, if it touches.
@@ -67,7 +67,7 @@ pub fn penetration(obstacle: &Obstacle, c: &Vector3<f64>, r: f64) -> Option<(f64
 
 /// The force of `obstacle` on the sphere: k_e·δ·n, plus friction −μ k_e δ v_t/|v_t|
 /// (regularised below [`FRICTION_VELOCITY_EPS`]) for the sphere's velocity `v`.
-pub fn contact_force(
+pub(crate) fn contact_force(
     obstacle: &Obstacle,
     c: &Vector3<f64>,
     r: f64,
@@ -91,7 +91,11 @@ pub fn contact_force(
 impl Environment {
     /// The kinematic arm `arm` of `model` in this environment (a bad link or joint is a
     /// [`RobotError::Driver`] carrying the [`ContactError`]).
-    pub fn wrap(&self, arm: KinematicArm, model: RobotModel) -> Result<CompliantArm, RobotError> {
+    pub(crate) fn wrap(
+        &self,
+        arm: KinematicArm,
+        model: RobotModel,
+    ) -> Result<CompliantArm, RobotError> {
         CompliantArm::new(arm, model, self.obstacles.clone(), self.setup.clone())
             .map_err(|e| RobotError::Driver(Box::new(e)))
     }

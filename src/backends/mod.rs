@@ -16,7 +16,7 @@ pub mod gripper;
 pub mod kinematic;
 pub mod mujoco;
 pub mod scene_template;
-pub mod torque_wrench;
+pub(crate) mod torque_wrench;
 pub mod udp;
 
 pub use kinematic::KinematicArm;

@@ -18,7 +18,7 @@ use thiserror::Error;
 
 /// Why the virtual sensor cannot be set up or read.
 #[derive(Debug, Error)]
-pub enum TorqueWrenchError {
+pub(crate) enum TorqueWrenchError {
     /// The link is not in the URDF.
     #[error("link `{link}` is not in {urdf}{hint}")]
     UnknownLink {
@@ -58,7 +58,7 @@ struct Channel {
 }
 
 /// A robot whose `wrench` inputs come from its joint torques.
-pub struct TorqueWrench {
+pub(crate) struct TorqueWrench {
     inner: Box<dyn Robot>,
     model: RobotModel,
     channels: Vec<Channel>,
@@ -160,7 +160,7 @@ impl TorqueWrench {
     }
 
     /// Uses identified parameters (`tasl identify`) instead of the URDF's inertials.
-    pub fn with_identified(
+    pub(crate) fn with_identified(
         mut self,
         identified: IdentifiedDynamics,
     ) -> Result<TorqueWrench, TorqueWrenchError> {
@@ -260,7 +260,7 @@ impl Robot for TorqueWrench {
 /// The estimate a run asks for: `channels` (`(input, link)`) of the task whose inputs are
 /// `inputs`, from `robot`'s torques, with `damping` and optionally the parameters identified
 /// by `tasl identify` in `params`. Errors are in the user's words, after the option's name.
-pub fn for_task(
+pub(crate) fn for_task(
     robot: Box<dyn Robot>,
     model: RobotModel,
     inputs: &[crate::expr::InputInfo],

@@ -81,9 +81,7 @@ impl<B: QpBackend> Controller<B> {
         }
         match self.qp.solve(&self.p, &self.a, &self.b) {
             Ok(_) => Some(true),
-            Err(QpError::Status(QpStatus::Infeasible { .. })) => {
-                Some(false)
-            }
+            Err(QpError::Status(QpStatus::Infeasible { .. })) => Some(false),
             Err(_) => None,
         }
     }

@@ -65,7 +65,7 @@ impl VelocityBoxes {
 
     /// Requires `ẋ_var ≥ lower`. Takes effect only on a declared lower side.
     #[inline]
-    pub fn at_least(&mut self, var: VarId, lower: f64) {
+    pub(crate) fn at_least(&mut self, var: VarId, lower: f64) {
         let l = &mut self.lower[var.index()];
         *l = l.max(lower);
     }
@@ -237,7 +237,7 @@ fn intersect_or_nearest(keep: (f64, f64), other: (f64, f64)) -> (f64, f64) {
 
 impl JointLimits {
     /// The enforced limits of the task's joints.
-    pub fn from_task(task: &Task) -> JointLimits {
+    pub(crate) fn from_task(task: &Task) -> JointLimits {
         let limits = task.limits();
         let joints = task
             .graph()
@@ -284,7 +284,7 @@ pub struct TaskVelocityBounds {
 
 impl TaskVelocityBounds {
     /// The bounds of `task`.
-    pub fn from_task(task: &Task) -> TaskVelocityBounds {
+    pub(crate) fn from_task(task: &Task) -> TaskVelocityBounds {
         let finite = |x: Option<f64>| x.filter(|v| v.is_finite());
         let bounds = task
             .velocity_bounds()

@@ -72,7 +72,7 @@ impl Default for ControllerSettings {
 }
 
 /// Default of [`ControllerSettings::damping`].
-pub const DEFAULT_DAMPING: f64 = 1e-2;
+pub(crate) const DEFAULT_DAMPING: f64 = 1e-2;
 
 /// The last tick's QP, for inspection and tests.
 #[derive(Clone, Copy, Debug)]
@@ -145,7 +145,7 @@ impl Controller<DefaultQp> {
 }
 
 /// The built-in limit sources of a task: its URDF joint limits and its velocity bounds.
-pub fn task_limit_sources(task: &Task) -> Vec<Box<dyn LimitSource>> {
+pub(crate) fn task_limit_sources(task: &Task) -> Vec<Box<dyn LimitSource>> {
     vec![
         Box::new(JointLimits::from_task(task)),
         Box::new(TaskVelocityBounds::from_task(task)),
@@ -335,13 +335,13 @@ impl<B: QpBackend> Controller<B> {
     }
 
     /// The name of the active phase, or `None` when the task has no phases.
-    pub fn phase_name(&self) -> Option<&str> {
+    pub(crate) fn phase_name(&self) -> Option<&str> {
         let p = self.phases.as_ref()?.active();
         Some(self.task.phases()?.phases[p].name.as_str())
     }
 
     /// Time (s) the active phase was entered; `None` without phases or before the first tick.
-    pub fn phase_entered_at(&self) -> Option<f64> {
+    pub(crate) fn phase_entered_at(&self) -> Option<f64> {
         self.phases.as_ref().and_then(|p| p.entered_at())
     }
 

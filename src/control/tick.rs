@@ -129,10 +129,7 @@ impl<B: QpBackend> Controller<B> {
     /// The tick error for a failed solve: an infeasible QP names the hard constraints in
     /// conflict (see `conflict.rs`).
     fn explain(&mut self, e: QpError) -> TickError {
-        if let QpError::Status(
-            status @ QpStatus::Infeasible { .. },
-        ) = e
-        {
+        if let QpError::Status(status @ QpStatus::Infeasible { .. }) = e {
             let constraints = self.conflicting_hard_constraints();
             if !constraints.is_empty() {
                 return TickError::InfeasibleHard {

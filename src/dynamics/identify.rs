@@ -20,7 +20,7 @@ use serde::{Deserialize, Serialize};
 /// Parameters per link in [`LinkParams::to_vector`] order.
 pub const PARAMS_PER_LINK: usize = 10;
 /// Barycentric (gravity) parameters per link: m, h.
-pub const GRAVITY_PARAMS_PER_LINK: usize = 4;
+pub(crate) const GRAVITY_PARAMS_PER_LINK: usize = 4;
 /// The default ridge parameter λ (on unit-norm columns).
 pub const DEFAULT_RIDGE: f64 = 1e-6;
 
@@ -325,7 +325,7 @@ pub fn regressor(
 
 /// The gravity regressor Y_g(q): n × 4·links, G(q) = Y_g φ with φ = (m, h) per link (the
 /// first four parameters of each link; at rest the inertia's columns vanish).
-pub fn gravity_regressor(
+pub(crate) fn gravity_regressor(
     model: &RobotModel,
     q: &[f64],
     gravity: &Vector3<f64>,

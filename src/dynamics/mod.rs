@@ -30,7 +30,7 @@ pub mod recording;
 pub use inertials::{check_inertials, InertialProblem};
 
 /// Standard gravity, m/s², along the root frame's −z (Pinocchio's and MuJoCo's default).
-pub const STANDARD_GRAVITY: f64 = 9.81;
+pub(crate) const STANDARD_GRAVITY: f64 = 9.81;
 
 /// The root-frame gravity vector of [`STANDARD_GRAVITY`] along −z.
 pub fn standard_gravity() -> Vector3<f64> {
@@ -216,7 +216,7 @@ pub fn external_wrench(
 /// The wrench at link `link` (root axes, forces first) that explains the joint-torque
 /// `residual` τ − τ_model at q: (Jᵀ)⁺ residual with the damped pseudo-inverse of
 /// [`external_wrench`], for any model of τ_model (the URDF's, or identified parameters).
-pub fn wrench_from_residual(
+pub(crate) fn wrench_from_residual(
     model: &RobotModel,
     link: usize,
     q: &[f64],

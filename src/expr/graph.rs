@@ -347,7 +347,7 @@ impl ExprGraph {
     /// row `k` is component `c` of expression `e` for the `k`-th `(e, c)` (a scalar's own
     /// value, a vector's coordinates, a twist's or wrench's six numbers). The values and
     /// derivatives are those of the rows, without a node per coordinate.
-    pub fn error_components(&mut self, e: AnyExpr) -> Vec<(AnyExpr, usize)> {
+    pub(crate) fn error_components(&mut self, e: AnyExpr) -> Vec<(AnyExpr, usize)> {
         let vec3 = |v: Vector| (0..3).map(move |k| (AnyExpr::Vector(v), k));
         match e {
             AnyExpr::Scalar(_) => vec![(e, 0)],

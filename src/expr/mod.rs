@@ -27,7 +27,7 @@ mod eval;
 mod graph;
 mod node;
 mod ops;
-pub mod profiles;
+pub(crate) mod profiles;
 pub mod rounding;
 pub mod so3;
 pub mod spline;

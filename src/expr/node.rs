@@ -341,7 +341,7 @@ impl<'a> NodeOutputs<'a> {
     }
 
     /// The flat value of output `k`, to write.
-    pub fn raw_mut(&mut self, k: usize) -> &mut [f64] {
+    pub(crate) fn raw_mut(&mut self, k: usize) -> &mut [f64] {
         &mut self.values[self.layout.output_values[k]..self.layout.output_values[k + 1]]
     }
 
@@ -388,7 +388,7 @@ impl<'a> NodeOutputs<'a> {
 
     /// Both [`flat_mut`](Self::flat_mut) and [`jacobian_flat_mut`](Self::jacobian_flat_mut),
     /// for a node that computes values and derivatives together.
-    pub fn flat_and_jacobian_mut(&mut self) -> (&mut [f64], &mut [f64]) {
+    pub(crate) fn flat_and_jacobian_mut(&mut self) -> (&mut [f64], &mut [f64]) {
         (self.values, self.jacobian)
     }
 

@@ -178,6 +178,6 @@ pub fn near_zero() -> Arc<dyn ScalarFunction> {
     NEAR_ZERO.clone()
 }
 /// `trapezoid(t, distance, v_max, a_max)`: the position along a trapezoidal velocity profile.
-pub fn trapezoid_profile() -> Arc<dyn ScalarFunction> {
+pub(crate) fn trapezoid_profile() -> Arc<dyn ScalarFunction> {
     TRAPEZOID.clone()
 }

@@ -32,7 +32,7 @@ pub fn axis_angle(axis: &Vector3<f64>, angle: f64) -> Matrix3<f64> {
 
 /// [`axis_angle`] from `k = [axis]×` and `kk = k k`, for an axis that does not change: a
 /// caller that keeps them saves the product (the result is the same to the bit).
-pub fn axis_angle_skew(k: &Matrix3<f64>, kk: &Matrix3<f64>, angle: f64) -> Matrix3<f64> {
+pub(crate) fn axis_angle_skew(k: &Matrix3<f64>, kk: &Matrix3<f64>, angle: f64) -> Matrix3<f64> {
     let (s, c) = angle.sin_cos();
     Matrix3::identity() + k * s + kk * (1.0 - c)
 }
@@ -69,7 +69,7 @@ pub fn log(r: &Matrix3<f64>) -> Vector3<f64> {
 }
 
 /// Left Jacobian of SO(3): `ω = J_l(φ) φ̇` for `R = exp(φ)` and `Ṙ = [ω]× R`.
-pub fn left_jacobian(phi: &Vector3<f64>) -> Matrix3<f64> {
+pub(crate) fn left_jacobian(phi: &Vector3<f64>) -> Matrix3<f64> {
     let theta2 = phi.norm_squared();
     let k = skew(phi);
     let (a, b) = if theta2 < 1e-8 {
@@ -86,7 +86,7 @@ pub fn left_jacobian(phi: &Vector3<f64>) -> Matrix3<f64> {
 
 /// Inverse of the left Jacobian: `φ̇ = J_l⁻¹(φ) ω`. Singular at |φ| = 2π; for rotation vectors
 /// from [`log`] (|φ| ≤ π) it is finite except exactly at π.
-pub fn left_jacobian_inverse(phi: &Vector3<f64>) -> Matrix3<f64> {
+pub(crate) fn left_jacobian_inverse(phi: &Vector3<f64>) -> Matrix3<f64> {
     let theta2 = phi.norm_squared();
     let k = skew(phi);
     let c = if theta2 < 1e-8 {

@@ -3,6 +3,7 @@
 //! table it continues as the straight line of its end slope, so it stays C¹ (and C², the
 //! end's second derivative being zero).
 use super::graph::ScalarFunction;
+use crate::support::tridiagonal::Tridiagonal;
 use thiserror::Error;
 
 /// Why a table does not make a spline. Rows are 1-based data rows of the table.
@@ -70,26 +71,18 @@ impl CubicSpline {
         }
         // Continuity of the first derivative at the interior knots, with m[0] = m[n-1] = 0:
         // h[i-1]/6·m[i-1] + (h[i-1] + h[i])/3·m[i] + h[i]/6·m[i+1] = slope[i] − slope[i-1].
-        // Thomas algorithm on the tridiagonal, diagonally dominant system.
+        // The system is tridiagonal and diagonally dominant.
         let h: Vec<f64> = (0..n - 1).map(|i| x[i + 1] - x[i]).collect();
         let slope: Vec<f64> = (0..n - 1).map(|i| (y[i + 1] - y[i]) / h[i]).collect();
         let k = n - 2;
-        let (mut diag, mut rhs) = (vec![0.0; k], vec![0.0; k]);
-        for j in 0..k {
-            let i = j + 1;
-            diag[j] = (h[i - 1] + h[i]) / 3.0;
-            rhs[j] = slope[i] - slope[i - 1];
-            if j > 0 {
-                let w = (h[i - 1] / 6.0) / diag[j - 1];
-                diag[j] -= w * h[i - 1] / 6.0;
-                rhs[j] -= w * rhs[j - 1];
-            }
-        }
+        let diag: Vec<f64> = (1..=k).map(|i| (h[i - 1] + h[i]) / 3.0).collect();
+        let lower: Vec<f64> = (1..=k).map(|i| h[i - 1] / 6.0).collect();
+        let upper: Vec<f64> = (1..=k).map(|i| h[i] / 6.0).collect();
         let mut m = vec![0.0; n];
-        for j in (0..k).rev() {
-            let i = j + 1;
-            m[i] = (rhs[j] - h[i] / 6.0 * m[i + 1]) / diag[j];
+        for i in 1..=k {
+            m[i] = slope[i] - slope[i - 1];
         }
+        Tridiagonal::factor(lower, &diag, &upper).solve_in_place(&mut m[1..=k]);
         Ok(CubicSpline {
             name: name.to_string(),
             x,
@@ -99,7 +92,7 @@ impl CubicSpline {
     }
 
     /// The value and the first derivative at `s`.
-    pub fn value_and_slope(&self, s: f64) -> (f64, f64) {
+    pub(crate) fn value_and_slope(&self, s: f64) -> (f64, f64) {
         let n = self.x.len();
         if s.is_nan() {
             return (f64::NAN, f64::NAN);

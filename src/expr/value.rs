@@ -134,7 +134,7 @@ impl Value {
     }
 
     /// Writes the flat representation (see [`Type::value_len`]) into `out`.
-    pub fn write_to(&self, out: &mut [f64]) {
+    pub(crate) fn write_to(&self, out: &mut [f64]) {
         match self {
             Value::Scalar(s) => out[0] = *s,
             Value::Vector(v) => out[..3].copy_from_slice(v.as_slice()),

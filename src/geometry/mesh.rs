@@ -52,7 +52,7 @@ pub fn resolve(
 }
 
 /// The candidates [`resolve`] tried, for an error message.
-pub fn tried_list(tried: &[PathBuf]) -> String {
+pub(crate) fn tried_list(tried: &[PathBuf]) -> String {
     tried
         .iter()
         .map(|p| p.display().to_string())
@@ -69,7 +69,7 @@ pub fn load_vertices(
 }
 
 /// Vertices and triangles (indices into the vertices) of a mesh.
-pub type Triangles = (Vec<Vector3<f64>>, Vec<[u32; 3]>);
+pub(crate) type Triangles = (Vec<Vector3<f64>>, Vec<[u32; 3]>);
 
 /// Where a mesh's contents come from: a file, or bytes in memory (a host program that ships
 /// its own meshes, see `lang::MemoryResources`).
@@ -105,7 +105,7 @@ pub fn load_triangles(
 }
 
 /// [`load_triangles`] of a mesh from a file or from memory.
-pub fn load_source_triangles(
+pub(crate) fn load_source_triangles(
     source: &MeshSource,
     scale: Option<Vector3<f64>>,
 ) -> Result<Triangles, GeometryError> {

@@ -319,7 +319,7 @@ impl Body {
 
     /// [`from_link_meshes`](Self::from_link_meshes) with each mesh found by `locate`, given
     /// the file name the URDF writes: the mesh, or the candidates it tried, in words.
-    pub fn from_link_sources(
+    pub(crate) fn from_link_sources(
         model: &RobotModel,
         link: usize,
         decompose: bool,
@@ -370,7 +370,7 @@ impl Body {
     }
 
     /// True when some part is a plane (an unbounded half-space).
-    pub fn is_unbounded(&self) -> bool {
+    pub(crate) fn is_unbounded(&self) -> bool {
         self.parts.iter().any(|p| p.kind == ShapeKind::Plane)
     }
 }

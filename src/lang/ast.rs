@@ -198,7 +198,7 @@ impl Clause {
     }
 
     /// Whether only a wrench constraint takes this clause.
-    pub fn is_wrench_only(&self) -> bool {
+    pub(crate) fn is_wrench_only(&self) -> bool {
         matches!(
             self,
             Clause::Stiffness(_)

@@ -59,7 +59,7 @@ impl LoadedTask {
     /// The task `built` (by a [`crate::task::builder::TaskBuilder`]) as loaded from `path`
     /// with text `source` and remarks `warnings`; a task built in code has no text and names
     /// itself by `path`, its builder's remarks its warnings.
-    pub fn from_built(
+    pub(crate) fn from_built(
         built: BuiltTask,
         path: impl Into<PathBuf>,
         source: &str,

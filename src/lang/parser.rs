@@ -12,7 +12,7 @@ use std::collections::BTreeSet;
 mod generated {
     #[derive(pest_derive::Parser)]
     #[grammar = "../grammar/task.pest"]
-    pub struct TaskParser;
+    pub(crate) struct TaskParser;
 }
 use generated::{Rule, TaskParser};
 
@@ -95,7 +95,7 @@ fn too_deep(source: &str) -> Option<Diagnostic> {
 /// Operators one expression may chain or nest (`a + b + …`, `- - x`, `a ^ b ^ …`), counted
 /// before the syntax tree is built: the tree, and every pass over it, is as deep as the chain.
 /// Far above any written task; split longer ones with `let`.
-pub const MAX_OPERATOR_DEPTH: usize = 2000;
+pub(crate) const MAX_OPERATOR_DEPTH: usize = 2000;
 
 /// The first expression of the parse chaining more than [`MAX_OPERATOR_DEPTH`] operators.
 /// Walks the parse with an explicit stack, so the check itself cannot overflow.
@@ -692,7 +692,7 @@ fn args(p: Pair<Rule>) -> Vec<Expr> {
 
 /// The words that start a statement: the grammar's reserved `keyword`s, and `initial` and
 /// `final` of `initial phase` and `final phase`.
-pub const STATEMENT_KEYWORDS: &[&str] = &[
+pub(crate) const STATEMENT_KEYWORDS: &[&str] = &[
     "robot",
     "model",
     "param",

@@ -23,7 +23,7 @@ pub fn diagnostics(path: &Path, text: &str) -> Vec<Diagnostic> {
 }
 
 /// The identifier around byte `at` (a cursor just after a name counts), with its span.
-pub fn word_at(text: &str, at: usize) -> Option<(&str, Span)> {
+pub(crate) fn word_at(text: &str, at: usize) -> Option<(&str, Span)> {
     let is_word = |c: char| c.is_alphanumeric() || c == '_';
     let at = at.min(text.len());
     if !text.is_char_boundary(at) {
@@ -45,7 +45,7 @@ pub fn word_at(text: &str, at: usize) -> Option<(&str, Span)> {
 
 /// A declaration of a name: what declares it and where the name is written.
 #[derive(Clone, Debug, PartialEq, Eq)]
-pub struct Declaration {
+pub(crate) struct Declaration {
     /// The declaring keyword (`let`, `param`, `feature`, `function`, …).
     pub kind: &'static str,
     /// The name's span in the declaration.

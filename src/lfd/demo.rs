@@ -7,7 +7,7 @@ use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use std::path::{Path, PathBuf};
 
 /// The 14 CSV columns, in the canonical order.
-pub const CSV_COLUMNS: [&str; 14] = [
+pub(crate) const CSV_COLUMNS: [&str; 14] = [
     "t", "px", "py", "pz", "qx", "qy", "qz", "qw", "fx", "fy", "fz", "mx", "my", "mz",
 ];
 
@@ -15,7 +15,7 @@ pub const CSV_COLUMNS: [&str; 14] = [
 pub const QUATERNION_NORM_TOLERANCE: f64 = 0.01;
 
 /// Minimum number of data rows in a demonstration.
-pub const MIN_SAMPLES: usize = 10;
+pub(crate) const MIN_SAMPLES: usize = 10;
 
 /// One recorded demonstration: tool task-frame pose in the world frame and the wrench in the
 /// task frame, SI units.
@@ -240,7 +240,7 @@ fn closest<'a>(column: &str, ignored: &'a [String]) -> Option<&'a str> {
 
 /// Expand arguments into CSV files: files as given, directories to their `*.csv` entries sorted
 /// by name.
-pub fn expand_inputs(inputs: &[PathBuf]) -> Result<Vec<PathBuf>, LfdError> {
+pub(crate) fn expand_inputs(inputs: &[PathBuf]) -> Result<Vec<PathBuf>, LfdError> {
     let mut out = Vec::new();
     for p in inputs {
         if p.is_dir() {

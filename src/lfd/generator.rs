@@ -56,11 +56,11 @@ impl ScalarFunction for SignalFunction {
 /// A generated value is "far outside" the demonstrations when it leaves the demonstrated
 /// range `[lo, hi]` of its signal (see [`LearnedModel::signal_range`]) by more than this
 /// fraction of `hi − lo` plus the group's floor in [`RANGE_FLOOR`].
-pub const RANGE_MARGIN: f64 = 0.5;
+pub(crate) const RANGE_MARGIN: f64 = 0.5;
 
 /// Absolute part of the out-of-range margin per group: position 1 mm, quaternion 0.01, force
 /// 0.5 N, moment 0.05 Nm, ξ̇ 0.05 1/s.
-pub const RANGE_FLOOR: [f64; 5] = [1e-3, 0.01, 0.5, 0.05, 0.05];
+pub(crate) const RANGE_FLOOR: [f64; 5] = [1e-3, 0.01, 0.5, 0.05, 0.05];
 
 /// The worst out-of-range evaluation seen: (excess beyond the margin, signal, value, ξ).
 type Worst = Option<(f64, usize, f64, f64)>;
@@ -72,7 +72,7 @@ type Worst = Option<(f64, usize, f64, f64)>;
 /// ([`RANGE_MARGIN`]) and reports them through [`Node::warnings`], so a run's summary says
 /// when constraint 1 or a command drove the model somewhere the demonstrations never went.
 #[derive(Debug)]
-pub struct ModelNode {
+pub(crate) struct ModelNode {
     model: Arc<LearnedModel>,
     name: String,
     inputs: Vec<Type>,
@@ -107,7 +107,7 @@ impl ModelNode {
 
     /// Evaluations so far, and how many of them generated a value far outside the
     /// demonstrated range.
-    pub fn out_of_range(&self) -> (u64, u64) {
+    pub(crate) fn out_of_range(&self) -> (u64, u64) {
         (
             self.evaluations.load(Ordering::Relaxed),
             self.outside.load(Ordering::Relaxed),

@@ -69,14 +69,14 @@ pub struct GroupSpread {
 
 /// Groups whose spread is below this many noise standard deviations vary only at the noise
 /// level: a learning report warns about them (pure noise gives a ratio near 1).
-pub const NOISE_SPREAD_RATIO: f64 = 3.0;
+pub(crate) const NOISE_SPREAD_RATIO: f64 = 3.0;
 
 /// Robust per-sample noise standard deviation of signals `lo..hi` (white noise assumed):
 /// the median absolute second-difference residual `e_i = x_i − (x_{i−1} + x_{i+1})/2`
 /// (variance 1.5 σ² for white noise; the smooth part contributes O(dt²)) over every sample of
 /// every demonstration (every `stride`-th sample of long recordings, at least 4096 per
 /// demonstration), divided by 0.6745 (median of |N(0, 1)|) and √1.5.
-pub fn sample_noise(processed: &[Processed], lo: usize, hi: usize) -> f64 {
+pub(crate) fn sample_noise(processed: &[Processed], lo: usize, hi: usize) -> f64 {
     let mut e: Vec<f64> = Vec::new();
     for p in processed {
         let stride = (p.signals.len() / 4096).max(1);

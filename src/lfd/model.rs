@@ -14,7 +14,7 @@ pub const SIGNALS: [&str; D] = [
 ];
 
 /// Units of the signals (the `units` key).
-pub const UNITS: [&str; D] = [
+pub(crate) const UNITS: [&str; D] = [
     "m", "m", "m", "1", "1", "1", "1", "N", "N", "N", "Nm", "Nm", "Nm", "1/s",
 ];
 
@@ -28,7 +28,7 @@ pub const GROUPS: [(&str, usize, usize); 5] = [
 ];
 
 /// Identifier written in the `format` key.
-pub const FORMAT: &str = "tasl-trappca";
+pub(crate) const FORMAT: &str = "tasl-trappca";
 
 /// Contact-detection settings used for learning (the `thresholds` key).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -156,16 +156,16 @@ pub struct LearnedModel {
 /// scale ([`LearnedModel::group_scale`]) are treated as zero when conditioning: they are
 /// rounding noise (e.g. at ξ = 0, where every demonstration starts at its own origin), and
 /// inverting them is what made conditioning at M = N − 1 blow up.
-pub const CONDITION_CUTOFF: f64 = 1e-6;
+pub(crate) const CONDITION_CUTOFF: f64 = 1e-6;
 
 /// Default bound on ‖χ‖ for conditioning, per √M: χ ~ N(0, I) a priori, so ‖χ‖ = 50√M is fifty
 /// prior standard deviations in every direction. Far enough out that no request the
 /// demonstrations support is affected; it only stops blow-ups (see also the warning at
 /// [`LATENT_WARN_PER_SQRT_M`]).
-pub const LATENT_BOUND_PER_SQRT_M: f64 = 50.0;
+pub(crate) const LATENT_BOUND_PER_SQRT_M: f64 = 50.0;
 
 /// Conditioning warns when ‖χ‖ exceeds this many prior standard deviations per √M.
-pub const LATENT_WARN_PER_SQRT_M: f64 = 3.0;
+pub(crate) const LATENT_WARN_PER_SQRT_M: f64 = 3.0;
 
 /// One position requirement `p_f(ξ) = position` for conditioning.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -541,7 +541,7 @@ fn signal_ranges(data: &ModelData) -> [[f64; 2]; D] {
 
 impl LearnedModel {
     /// Build from data, validating it (`file` names the source in errors).
-    pub fn from_data(file: &str, data: ModelData) -> Result<Self, LfdError> {
+    pub(crate) fn from_data(file: &str, data: ModelData) -> Result<Self, LfdError> {
         check_header(file, &data)?;
         check_xi(file, &data)?;
         check_mean_and_basis(file, &data)?;
@@ -731,7 +731,7 @@ impl LearnedModel {
 
     /// `[min, max]` of each signal over the ξ grid, for the reconstructed training
     /// demonstrations and the mean.
-    pub fn signal_range(&self) -> &[[f64; 2]; D] {
+    pub(crate) fn signal_range(&self) -> &[[f64; 2]; D] {
         &self.signal_range
     }
 

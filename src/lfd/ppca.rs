@@ -36,7 +36,7 @@ pub enum LatentChoice {
 /// likelihood. Evaluated with the Woodbury identity:
 /// `log|C| = log|Ψ| + log|I + Wᵀ Ψ⁻¹ W|`, `rᵀ C⁻¹ r = rᵀ Ψ⁻¹ r − zᵀ (I + Wᵀ Ψ⁻¹ W)⁻¹ z`,
 /// `z = Wᵀ Ψ⁻¹ r`.
-pub fn held_out_log_likelihood(
+pub(crate) fn held_out_log_likelihood(
     x: &DMatrix<f64>,
     m: usize,
     groups: &[std::ops::Range<usize>],
@@ -112,7 +112,7 @@ pub fn held_out_log_likelihood(
 
 /// In [`held_out_log_likelihood`], a column's noise variance is at least this fraction of its
 /// group's mean.
-pub const PSI_SHRINK: f64 = 0.5;
+pub(crate) const PSI_SHRINK: f64 = 0.5;
 
 /// Result of a PPCA fit.
 #[derive(Clone, Debug)]
@@ -141,7 +141,7 @@ pub fn fit(x: &DMatrix<f64>, choice: LatentChoice) -> Result<PpcaFit, LfdError> 
 
 /// Fit PPCA to the rows of `x` (N × d); `groups` (column ranges) are the noise groups of
 /// [`held_out_log_likelihood`] when M is [`LatentChoice::HeldOut`], unused otherwise.
-pub fn fit_grouped(
+pub(crate) fn fit_grouped(
     x: &DMatrix<f64>,
     choice: LatentChoice,
     groups: &[std::ops::Range<usize>],

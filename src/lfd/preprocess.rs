@@ -9,14 +9,14 @@ use nalgebra::{UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 
 /// Minimum number of distinct-ξ samples in a segment (a not-a-knot cubic needs 4).
-pub const MIN_SEGMENT_SAMPLES: usize = 4;
+pub(crate) const MIN_SEGMENT_SAMPLES: usize = 4;
 
 /// Largest number of segments A accepted.
-pub const MAX_SEGMENTS: usize = 16;
+pub(crate) const MAX_SEGMENTS: usize = 16;
 
 /// Samples whose ξ exceeds the previously kept one by no more than this are dropped before
 /// resampling (plateaus where the tool does not move).
-pub const XI_PLATEAU_TOLERANCE: f64 = 1e-9;
+pub(crate) const XI_PLATEAU_TOLERANCE: f64 = 1e-9;
 
 /// Options for preprocessing (see the module docs of [`crate::lfd`] for their meaning).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -282,7 +282,7 @@ fn median_period(demo: &Demonstration) -> f64 {
 
 /// Consecutive samples the contact condition must hold on: `debounce`, or more if that is
 /// shorter than `debounce_time` at this demonstration's median sampling rate.
-pub fn debounce_samples(demo: &Demonstration, o: &PreprocessOptions) -> usize {
+pub(crate) fn debounce_samples(demo: &Demonstration, o: &PreprocessOptions) -> usize {
     let by_time = (o.debounce_time / median_period(demo)).ceil();
     // Bounded by the length: a longer run can never be found anyway.
     o.debounce.max(by_time.min(demo.len() as f64) as usize)
@@ -332,7 +332,7 @@ pub fn segment_count(demo: &Demonstration, o: &PreprocessOptions) -> usize {
 
 /// Name of segment `a` of `count`: approach, contact, retract; with more segments, free and
 /// contact phases are numbered.
-pub fn segment_name(a: usize, count: usize) -> String {
+pub(crate) fn segment_name(a: usize, count: usize) -> String {
     let contacts = count / 2;
     match a {
         0 => "approach".into(),

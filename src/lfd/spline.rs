@@ -8,6 +8,8 @@
 //! folded into a tridiagonal system that stays diagonally dominant, solved once per knot vector
 //! and reused for every signal sharing the knots.
 
+use crate::support::tridiagonal::Tridiagonal;
+
 /// A cubic spline through `(x[i], y[i])`, `x` strictly increasing.
 ///
 /// Exact at the knots, C² everywhere in `[x[0], x[n-1]]`. With 3 knots it is the interpolating
@@ -44,13 +46,11 @@ pub enum SplinePoint {
 
 /// Factorization of the not-a-knot system for one knot vector; reusable across signals.
 #[derive(Clone, Debug)]
-pub struct SplineKnots {
+pub(crate) struct SplineKnots {
     x: Vec<f64>,
     h: Vec<f64>,
-    /// Thomas-algorithm forward sweep: modified super-diagonal and pivots for unknowns 1..n-2.
-    sub: Vec<f64>,
-    c_prime: Vec<f64>,
-    pivot: Vec<f64>,
+    /// The factored system for the unknowns M_1..M_{n-2} (n ≥ 4).
+    system: Tridiagonal,
 }
 
 impl SplineKnots {
@@ -65,63 +65,16 @@ impl SplineKnots {
         }
         let n = x.len();
         let h: Vec<f64> = x.windows(2).map(|w| w[1] - w[0]).collect();
-        let mut sub = Vec::new();
-        let mut c_prime = Vec::new();
-        let mut pivot = Vec::new();
-        if n >= 4 {
-            // Unknowns M_1..M_{n-2}; k = i-1 indexes them.
-            let k_n = n - 2;
-            let mut diag = vec![0.0; k_n];
-            let mut lower = vec![0.0; k_n];
-            let mut upper = vec![0.0; k_n];
-            for i in 1..=n - 2 {
-                let k = i - 1;
-                diag[k] = 2.0 * (h[i - 1] + h[i]);
-                if i > 1 {
-                    lower[k] = h[i - 1];
-                }
-                if i < n - 2 {
-                    upper[k] = h[i];
-                }
-            }
-            // Not-a-knot at x_1: M_0 = ((h0+h1) M_1 - h0 M_2) / h1, folded into row i = 1.
-            let (h0, h1) = (h[0], h[1]);
-            diag[0] += h0 * (h0 + h1) / h1;
-            upper[0] -= h0 * h0 / h1;
-            // Not-a-knot at x_{n-2}: M_{n-1} = ((a+b) M_{n-2} - b M_{n-3}) / a with
-            // a = h_{n-3}, b = h_{n-2}; folded into row i = n-2.
-            let (a, b) = (h[n - 3], h[n - 2]);
-            diag[k_n - 1] += b * (a + b) / a;
-            // n >= 4 gives k_n >= 2, so the two folds hit different rows.
-            lower[k_n - 1] -= b * b / a;
-            // Forward sweep.
-            c_prime = vec![0.0; k_n];
-            pivot = vec![0.0; k_n];
-            pivot[0] = diag[0];
-            c_prime[0] = upper[0] / pivot[0];
-            for k in 1..k_n {
-                pivot[k] = diag[k] - lower[k] * c_prime[k - 1];
-                c_prime[k] = upper[k] / pivot[k];
-            }
-            sub = lower;
-        }
+        let system = if n >= 4 {
+            not_a_knot_system(&h)
+        } else {
+            Tridiagonal::default()
+        };
         Some(SplineKnots {
             x: x.to_vec(),
             h,
-            sub,
-            c_prime,
-            pivot,
+            system,
         })
-    }
-
-    /// Number of knots.
-    pub fn len(&self) -> usize {
-        self.x.len()
-    }
-
-    /// Always false: a knot vector has at least one knot.
-    pub fn is_empty(&self) -> bool {
-        self.x.is_empty()
     }
 
     /// Fit the spline through `y` (same length as the knots).
@@ -192,19 +145,12 @@ impl SplineKnots {
                 m.iter_mut().for_each(|v| *v = c);
             }
             _ => {
-                let k_n = n - 2;
                 d.clear();
                 d.extend(
                     (1..=n - 2)
                         .map(|i| 6.0 * ((y[i + 1] - y[i]) / h[i] - (y[i] - y[i - 1]) / h[i - 1])),
                 );
-                d[0] /= self.pivot[0];
-                for k in 1..k_n {
-                    d[k] = (d[k] - self.sub[k] * d[k - 1]) / self.pivot[k];
-                }
-                for k in (0..k_n - 1).rev() {
-                    d[k] -= self.c_prime[k] * d[k + 1];
-                }
+                self.system.solve_in_place(d);
                 m[1..n - 1].copy_from_slice(d);
                 m[0] = ((h[0] + h[1]) * m[1] - h[0] * m[2]) / h[1];
                 let (a, b) = (h[n - 3], h[n - 2]);
@@ -212,6 +158,38 @@ impl SplineKnots {
             }
         }
     }
+}
+
+/// The not-a-knot system in the second derivatives M_1..M_{n-2} for knot spacings `h`
+/// (n ≥ 4 knots), factored.
+fn not_a_knot_system(h: &[f64]) -> Tridiagonal {
+    let n = h.len() + 1;
+    // Unknowns M_1..M_{n-2}; k = i-1 indexes them.
+    let k_n = n - 2;
+    let mut diag = vec![0.0; k_n];
+    let mut lower = vec![0.0; k_n];
+    let mut upper = vec![0.0; k_n];
+    for i in 1..=n - 2 {
+        let k = i - 1;
+        diag[k] = 2.0 * (h[i - 1] + h[i]);
+        if i > 1 {
+            lower[k] = h[i - 1];
+        }
+        if i < n - 2 {
+            upper[k] = h[i];
+        }
+    }
+    // Not-a-knot at x_1: M_0 = ((h0+h1) M_1 - h0 M_2) / h1, folded into row i = 1.
+    let (h0, h1) = (h[0], h[1]);
+    diag[0] += h0 * (h0 + h1) / h1;
+    upper[0] -= h0 * h0 / h1;
+    // Not-a-knot at x_{n-2}: M_{n-1} = ((a+b) M_{n-2} - b M_{n-3}) / a with
+    // a = h_{n-3}, b = h_{n-2}; folded into row i = n-2.
+    let (a, b) = (h[n - 3], h[n - 2]);
+    diag[k_n - 1] += b * (a + b) / a;
+    // n >= 4 gives k_n >= 2, so the two folds hit different rows.
+    lower[k_n - 1] -= b * b / a;
+    Tridiagonal::factor(lower, &diag, &upper)
 }
 
 /// Value, first and second derivative of the spline with values `y` and second derivatives
@@ -276,13 +254,13 @@ impl CubicSpline {
 
     /// Value, first and second derivative at a point located on the same knots with
     /// [`point`](Self::point).
-    pub fn eval_all_at(&self, p: &SplinePoint) -> (f64, f64, f64) {
+    pub(crate) fn eval_all_at(&self, p: &SplinePoint) -> (f64, f64, f64) {
         eval_piece(&self.y, &self.m, p)
     }
 
     /// Value, first and second derivative at `t`. At the end knots the one-sided derivatives
     /// of the end pieces; strictly outside `[x0, x_{n-1}]`: end value, zero derivatives.
-    pub fn eval_all(&self, t: f64) -> (f64, f64, f64) {
+    pub(crate) fn eval_all(&self, t: f64) -> (f64, f64, f64) {
         self.eval_all_at(&self.point(t))
     }
 

@@ -217,7 +217,7 @@ pub struct GroundTruth {
 
 impl GroundTruth {
     /// Affine map at ξ for segment `seg` (0 approach, 1 contact): returns (W: D × 3, b: D).
-    pub fn affine(&self, seg: usize, xi: f64) -> (DMatrix<f64>, DVector<f64>) {
+    pub(crate) fn affine(&self, seg: usize, xi: f64) -> (DMatrix<f64>, DVector<f64>) {
         let mut w = DMatrix::zeros(D, 3);
         let mut b = DVector::zeros(D);
         b[6] = 1.0;

@@ -21,7 +21,7 @@ pub mod ecdf;
 pub mod error;
 pub mod signal;
 pub mod table;
-pub mod wasserstein;
+pub(crate) mod wasserstein;
 pub mod weights;
 
 pub use bootstrap::{bootstrap_wasserstein1, Bootstrap, BootstrapSettings};

@@ -167,7 +167,7 @@ impl Table {
     }
 
     /// The error for a column `name` that is not there, with the closest name as a hint.
-    pub fn unknown_column(&self, name: &str) -> MetricsError {
+    pub(crate) fn unknown_column(&self, name: &str) -> MetricsError {
         MetricsError::UnknownColumn {
             file: self.file.clone(),
             column: name.to_string(),

@@ -106,7 +106,7 @@ impl WeightedSample {
 
     /// The weighted quantile `p` ∈ [0, 1]: the smallest value whose cumulative weight reaches
     /// `p` (the inverse of the ECDF, numpy's `inverted_cdf`).
-    pub fn quantile(&self, p: f64) -> f64 {
+    pub(crate) fn quantile(&self, p: f64) -> f64 {
         let mut cum = 0.0;
         for (x, w) in self.values.iter().zip(&self.weights) {
             cum += w;

@@ -5,7 +5,7 @@ use nalgebra::{Isometry3, Matrix6xX, Translation3, Unit, UnitQuaternion, Vector3
 
 impl RobotModel {
     /// Fails if the model has a joint the kinematics cannot handle (floating, planar).
-    pub fn check_kinematics(&self) -> Result<(), KinematicsError> {
+    pub(crate) fn check_kinematics(&self) -> Result<(), KinematicsError> {
         match self
             .joints
             .iter()
@@ -53,7 +53,7 @@ impl RobotModel {
     }
 
     /// Motion of joint `joint` at position `theta` (rotation about / translation along its axis).
-    pub fn joint_motion(&self, joint: usize, theta: f64) -> Isometry3<f64> {
+    pub(crate) fn joint_motion(&self, joint: usize, theta: f64) -> Isometry3<f64> {
         let j = &self.joints[joint];
         match j.kind {
             JointKind::Revolute | JointKind::Continuous => Isometry3::from_parts(

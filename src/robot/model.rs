@@ -37,7 +37,7 @@ impl JointKind {
     }
 
     /// One-degree-of-freedom joint that the kinematics handles (revolute, continuous, prismatic).
-    pub fn is_single_dof(self) -> bool {
+    pub(crate) fn is_single_dof(self) -> bool {
         matches!(
             self,
             JointKind::Revolute | JointKind::Continuous | JointKind::Prismatic
@@ -45,7 +45,7 @@ impl JointKind {
     }
 
     /// Rotational one-DOF joint (revolute or continuous).
-    pub fn is_rotational(self) -> bool {
+    pub(crate) fn is_rotational(self) -> bool {
         matches!(self, JointKind::Revolute | JointKind::Continuous)
     }
 }

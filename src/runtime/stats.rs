@@ -22,7 +22,7 @@ pub struct TimingStats {
 impl TimingStats {
     /// Statistics of `samples_us`. Non-finite samples are ignored (a clock cannot produce
     /// them; this keeps NaN out of the summary regardless). `None` if nothing is left.
-    pub fn from_samples(samples_us: &[f64]) -> Option<TimingStats> {
+    pub(crate) fn from_samples(samples_us: &[f64]) -> Option<TimingStats> {
         let mut s: Vec<f64> = samples_us
             .iter()
             .copied()
@@ -51,7 +51,7 @@ impl TimingStats {
 
 /// Observer collecting the wall-clock time of every controller tick.
 #[derive(Debug, Clone, Default)]
-pub struct TickTimes {
+pub(crate) struct TickTimes {
     samples_us: Vec<f64>,
 }
 

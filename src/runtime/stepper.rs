@@ -29,7 +29,7 @@ pub const FAILURE_EVENT: &str = "solver_failure";
 /// then fails in the solver, the failure names the input ([`FailureReason::InputOutOfRange`]).
 /// It is far above any pose (m), wrench (N, N·m) or other physical signal a task reads, and
 /// below where a QP's numbers (squared in its objective) lose every digit.
-pub const INPUT_OUT_OF_RANGE: f64 = 1e6;
+pub(crate) const INPUT_OUT_OF_RANGE: f64 = 1e6;
 
 /// The largest magnitude in a value, or `None` when an entry is not finite (a dropout): one
 /// pass over the sample serves both checks.
@@ -351,7 +351,7 @@ impl<B: QpBackend> Stepper<B> {
 
     /// Where the non-finite sample just given for `input` came from
     /// ([`InputSink::note_input`]).
-    pub fn note_input(&mut self, input: InputId, note: String) {
+    pub(crate) fn note_input(&mut self, input: InputId, note: String) {
         self.channels[input.index()].dropout_note = Some(note);
     }
 

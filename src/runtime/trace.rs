@@ -114,9 +114,9 @@ impl BinaryTrace {
 }
 
 /// The magic at the start of a binary trace.
-pub const BINARY_TRACE_MAGIC: &[u8; 8] = b"TASLTRC1";
+pub(crate) const BINARY_TRACE_MAGIC: &[u8; 8] = b"TASLTRC1";
 /// First bytes of a binary trace whose rows also carry the active phase.
-pub const BINARY_TRACE_MAGIC_PHASES: &[u8; 8] = b"TASLTRC2";
+pub(crate) const BINARY_TRACE_MAGIC_PHASES: &[u8; 8] = b"TASLTRC2";
 
 /// Reads a binary trace (the format is in the module documentation).
 pub fn read_binary_trace(bytes: &[u8]) -> Result<BinaryTrace, TraceReadError> {
@@ -178,15 +178,15 @@ pub fn read_binary_trace(bytes: &[u8]) -> Result<BinaryTrace, TraceReadError> {
 }
 
 /// Column suffixes of a rotation (rotation vector, rad, base frame).
-pub const ROTATION_SUFFIXES: [&str; 3] = ["rx", "ry", "rz"];
+pub(crate) const ROTATION_SUFFIXES: [&str; 3] = ["rx", "ry", "rz"];
 /// Column suffixes of a vector.
-pub const VECTOR_SUFFIXES: [&str; 3] = ["x", "y", "z"];
+pub(crate) const VECTOR_SUFFIXES: [&str; 3] = ["x", "y", "z"];
 /// Column suffixes of a frame: origin, then rotation vector.
-pub const FRAME_SUFFIXES: [&str; 6] = ["x", "y", "z", "rx", "ry", "rz"];
+pub(crate) const FRAME_SUFFIXES: [&str; 6] = ["x", "y", "z", "rx", "ry", "rz"];
 /// Column suffixes of a twist: linear, then angular velocity.
-pub const TWIST_SUFFIXES: [&str; 6] = ["vx", "vy", "vz", "wx", "wy", "wz"];
+pub(crate) const TWIST_SUFFIXES: [&str; 6] = ["vx", "vy", "vz", "wx", "wy", "wz"];
 /// Column suffixes of a wrench: force, then torque.
-pub const WRENCH_SUFFIXES: [&str; 6] = ["fx", "fy", "fz", "tx", "ty", "tz"];
+pub(crate) const WRENCH_SUFFIXES: [&str; 6] = ["fx", "fy", "fz", "tx", "ty", "tz"];
 
 /// Column names `name.suffix` for each suffix (just `name` for no suffixes).
 pub fn expand(name: &str, suffixes: &[&str]) -> Vec<String> {
@@ -198,7 +198,7 @@ pub fn expand(name: &str, suffixes: &[&str]) -> Vec<String> {
 }
 
 /// Column suffixes used for a value of type `ty`.
-pub fn suffixes(ty: Type) -> &'static [&'static str] {
+pub(crate) fn suffixes(ty: Type) -> &'static [&'static str] {
     match ty {
         Type::Scalar => &[],
         Type::Vector => &VECTOR_SUFFIXES,
@@ -219,7 +219,7 @@ pub fn value_columns(name: &str, ty: Type) -> Vec<String> {
 /// The cells are the expression layer's flat layout ([`Value::write_to`]) with two changes
 /// for readability: a rotation is written as its rotation vector (log map, angle in [0, π]),
 /// and a frame puts its origin before its rotation.
-pub fn push_value_cells(v: &Value, out: &mut Vec<f64>) {
+pub(crate) fn push_value_cells(v: &Value, out: &mut Vec<f64>) {
     let ty = v.ty();
     let mut flat = [0.0; 12];
     v.write_to(&mut flat);
@@ -236,7 +236,7 @@ pub fn push_value_cells(v: &Value, out: &mut Vec<f64>) {
 
 /// The inverse of [`push_value_cells`]: the value of type `ty` from its trace cells (a rotation
 /// from its rotation vector). Non-finite cells stay non-finite, so a consumer can refuse them.
-pub fn value_from_cells(ty: Type, c: &[f64]) -> Value {
+pub(crate) fn value_from_cells(ty: Type, c: &[f64]) -> Value {
     let mut flat = [0.0; 12];
     // A non-finite rotation vector must stay non-finite so that the controller refuses it.
     let rot = |phi: &[f64], out: &mut [f64]| {
@@ -259,7 +259,7 @@ pub fn value_from_cells(ty: Type, c: &[f64]) -> Value {
 }
 
 /// Format one number for the trace; non-finite numbers become the empty string.
-pub fn format_number(x: f64) -> String {
+pub(crate) fn format_number(x: f64) -> String {
     let mut s = String::new();
     push_number(&mut s, x);
     s
@@ -273,7 +273,7 @@ pub fn format_number(x: f64) -> String {
 /// from `zmij` (Schubfach, the shortest round-trip digits as the standard library's), about ten
 /// times faster than `write!`; they are laid out here in the standard library's form, so the
 /// output is byte for byte `format!("{x}")` / `format!("{x:e}")`.
-pub fn push_number(out: &mut String, x: f64) {
+pub(crate) fn push_number(out: &mut String, x: f64) {
     let mut o = Out {
         bytes: [0; 48],
         len: 0,
@@ -493,7 +493,7 @@ fn parse_exponent(s: &[u8]) -> i32 {
 }
 
 /// Name of the trace column holding the active phase (tasks with phases only).
-pub const PHASE_COLUMN: &str = "phase";
+pub(crate) const PHASE_COLUMN: &str = "phase";
 
 fn push_u32(out: &mut Vec<u8>, n: usize) {
     // Column counts and names are far below 4 GiB (the task file itself is capped at 1 MiB).
@@ -501,7 +501,7 @@ fn push_u32(out: &mut Vec<u8>, n: usize) {
 }
 
 /// Streams the trace to a writer.
-pub struct TraceWriter<W: Write> {
+pub(crate) struct TraceWriter<W: Write> {
     out: W,
     columns: usize,
     format: TraceFormat,
@@ -512,11 +512,13 @@ pub struct TraceWriter<W: Write> {
 }
 
 impl<W: Write> TraceWriter<W> {
+    #[cfg(test)]
     /// Write the CSV header: `time`, the given numeric columns, then `event`.
     pub fn new(out: W, columns: &[String]) -> Result<Self, TraceError> {
         Self::with_format(out, columns, TraceFormat::Csv)
     }
 
+    #[cfg(test)]
     /// Write the header in `format`: `time`, the given numeric columns, then (CSV) `event`.
     pub fn with_format(
         out: W,
@@ -526,6 +528,7 @@ impl<W: Write> TraceWriter<W> {
         Self::with_phases(out, columns, format, false)
     }
 
+    #[cfg(test)]
     /// Write the CSV header: `time`, the given numeric columns, then `phase` (the active
     /// phase's name, when `phase_column`) and `event`.
     pub fn with_phase_column(
@@ -538,7 +541,7 @@ impl<W: Write> TraceWriter<W> {
 
     /// Write the header in `format`, with the rows carrying the active phase when
     /// `phase_column` (a `phase` column in CSV, a per-row string in binary).
-    pub fn with_phases(
+    pub(crate) fn with_phases(
         mut out: W,
         columns: &[String],
         format: TraceFormat,
@@ -597,6 +600,7 @@ impl<W: Write> TraceWriter<W> {
         })
     }
 
+    #[cfg(test)]
     /// Write one row: time, numeric cells (same order as the header), events.
     pub fn row(&mut self, time: f64, cells: &[f64], events: &[&str]) -> Result<(), TraceError> {
         self.row_in_phase(time, cells, None, events)
@@ -604,7 +608,7 @@ impl<W: Write> TraceWriter<W> {
 
     /// Write one row: time, numeric cells (same order as the header), the phase (written only
     /// when the header has a `phase` column), events.
-    pub fn row_in_phase(
+    pub(crate) fn row_in_phase(
         &mut self,
         time: f64,
         cells: &[f64],

@@ -304,7 +304,11 @@ impl<B: QpBackend> LexicographicQp<B> {
 
     /// Sets the regularization `Dₖ` of level `k` (0 = the highest soft level) for the next
     /// solves: `n` values, each ≥ 0 and finite.
-    pub fn set_level_regularization(&mut self, k: usize, diagonal: &[f64]) -> Result<(), QpError> {
+    pub(crate) fn set_level_regularization(
+        &mut self,
+        k: usize,
+        diagonal: &[f64],
+    ) -> Result<(), QpError> {
         let n = self.n;
         let Some(level) = self.levels.get_mut(k) else {
             return Err(QpError::Update(format!("no priority level {}", k + 1)));

@@ -308,7 +308,7 @@ impl QpStructure {
     }
 
     /// Number of structural nonzeros of `A`.
-    pub fn nnz(&self) -> usize {
+    pub(crate) fn nnz(&self) -> usize {
         self.a_rowval.len()
     }
 

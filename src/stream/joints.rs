@@ -72,7 +72,7 @@ pub enum JointTrajectoryError {
 
 /// A joint trajectory fed into `q_ref_J` / `qd_ref_J` inputs (see the module docs).
 #[derive(Debug, Clone)]
-pub struct JointTrajectory {
+pub(crate) struct JointTrajectory {
     joints: Vec<String>,
     t: Vec<f64>,
     q: Vec<Vec<f64>>,
@@ -210,11 +210,6 @@ impl JointTrajectory {
     /// The first row's positions (the start of the trajectory).
     pub fn start(&self) -> &[f64] {
         &self.q[0]
-    }
-
-    /// Time of the last row.
-    pub fn end(&self) -> f64 {
-        self.t[self.t.len() - 1]
     }
 
     /// Position and velocity of joint column `j` at time `t`.

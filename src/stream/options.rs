@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 /// The input each field feeds when no map is given (if the task has it).
-pub const DEFAULT_INPUTS: [(Field, &str); 4] = [
+pub(crate) const DEFAULT_INPUTS: [(Field, &str); 4] = [
     (Field::Pose, "x_ref"),
     (Field::Wrench, "f_ref"),
     (Field::GripWidth, "grip_width"),
@@ -62,10 +62,13 @@ impl StreamOptions {
 }
 
 /// A field, the input it feeds and that input's name.
-pub type FieldMap = Vec<(Field, InputId, String)>;
+pub(crate) type FieldMap = Vec<(Field, InputId, String)>;
 
 /// The fields and the inputs they feed, checked against the task's `inputs`.
-pub fn resolve_map(options: &StreamOptions, inputs: &[InputInfo]) -> Result<FieldMap, StreamError> {
+pub(crate) fn resolve_map(
+    options: &StreamOptions,
+    inputs: &[InputInfo],
+) -> Result<FieldMap, StreamError> {
     let find = |name: &str| inputs.iter().position(|i| i.name == name);
     let known = || {
         inputs
@@ -179,7 +182,7 @@ impl StreamRecord {
 
 /// The `--follow` trajectory: read, matched to the task's `inputs`, and a warning for each
 /// joint it does not start where the run starts (`q_start`, in `joints`' order).
-pub fn open_follow(
+pub(crate) fn open_follow(
     path: &Path,
     inputs: &[InputInfo],
     joints: &[(String, crate::expr::VarId)],

@@ -47,7 +47,7 @@ impl Field {
     }
 
     /// The input type it feeds.
-    pub fn input_type(self) -> Type {
+    pub(crate) fn input_type(self) -> Type {
         match self {
             Field::Pose => Type::Frame,
             Field::Wrench => Type::Wrench,

@@ -12,7 +12,7 @@ use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
 /// Longest line accepted from the client (bytes): a chunk of a few hundred samples fits.
-pub const MAX_LINE: usize = 1 << 20;
+pub(crate) const MAX_LINE: usize = 1 << 20;
 
 /// A listening stream socket, before its client connects.
 pub struct StreamListener {

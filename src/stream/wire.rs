@@ -6,7 +6,7 @@ use serde::Deserialize;
 use thiserror::Error;
 
 /// Version of the protocol, sent in the `hello` message.
-pub const PROTOCOL_VERSION: u32 = 1;
+pub(crate) const PROTOCOL_VERSION: u32 = 1;
 
 /// A message from the policy side.
 #[derive(Debug, Clone, PartialEq)]
@@ -30,7 +30,7 @@ pub enum Message {
 
 /// Why a line is not a message.
 #[derive(Debug, Clone, PartialEq, Error)]
-pub enum WireError {
+pub(crate) enum WireError {
     /// Not JSON, or not one of the messages.
     #[error("not a stream message: {0}")]
     Json(String),
@@ -88,7 +88,7 @@ struct RawSample {
 }
 
 /// Parses one line.
-pub fn parse_line(line: &str) -> Result<Message, WireError> {
+pub(crate) fn parse_line(line: &str) -> Result<Message, WireError> {
     let raw: RawMessage = serde_json::from_str(line).map_err(|e| WireError::Json(e.to_string()))?;
     match raw {
         RawMessage::End { at } => {
@@ -142,7 +142,7 @@ fn num(x: f64) -> String {
 }
 
 /// The `hello` line tasl sends when the run starts.
-pub fn hello_line(time: f64, fields: &[&str], timeout: f64, blend: f64) -> String {
+pub(crate) fn hello_line(time: f64, fields: &[&str], timeout: f64, blend: f64) -> String {
     serde_json::json!({
         "type": "hello",
         "version": PROTOCOL_VERSION,
@@ -155,7 +155,7 @@ pub fn hello_line(time: f64, fields: &[&str], timeout: f64, blend: f64) -> Strin
 }
 
 /// The `ack` line for a chunk taken (`on_time`, `late`) or dropped.
-pub fn ack_line(seq: Option<u64>, time: f64, status: &str, late_by: Option<f64>) -> String {
+pub(crate) fn ack_line(seq: Option<u64>, time: f64, status: &str, late_by: Option<f64>) -> String {
     let mut s = format!(r#"{{"type":"ack","time":{},"status":"{status}""#, num(time));
     if let Some(q) = seq {
         s.push_str(&format!(r#","seq":{q}"#));
@@ -168,7 +168,7 @@ pub fn ack_line(seq: Option<u64>, time: f64, status: &str, late_by: Option<f64>)
 }
 
 /// The `error` line for a refused message.
-pub fn error_line(seq: Option<u64>, time: f64, message: &str) -> String {
+pub(crate) fn error_line(seq: Option<u64>, time: f64, message: &str) -> String {
     let mut v = serde_json::json!({"type": "error", "time": time, "message": message});
     if let Some(q) = seq {
         v["seq"] = q.into();
@@ -177,7 +177,7 @@ pub fn error_line(seq: Option<u64>, time: f64, message: &str) -> String {
 }
 
 /// The `stop` line sent when the run stops.
-pub fn stop_line(time: f64, reason: &str) -> String {
+pub(crate) fn stop_line(time: f64, reason: &str) -> String {
     serde_json::json!({"type": "stop", "time": time, "reason": reason}).to_string()
 }
 

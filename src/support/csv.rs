@@ -104,7 +104,7 @@ impl<'a> Csv<'a> {
 }
 
 /// A field without surrounding whitespace and one pair of surrounding double quotes.
-pub fn unquote(field: &str) -> &str {
+pub(crate) fn unquote(field: &str) -> &str {
     let f = field.trim();
     f.strip_prefix('"')
         .and_then(|f| f.strip_suffix('"'))

@@ -42,7 +42,7 @@ impl FileKind {
     }
 
     /// What the file is, in the user's words, with its article.
-    pub fn noun(self) -> &'static str {
+    pub(crate) fn noun(self) -> &'static str {
         match self {
             FileKind::Task => "a task file",
             FileKind::Xml => "an XML file",

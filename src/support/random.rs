@@ -34,7 +34,7 @@ impl SplitMix64 {
     }
 
     /// Uniform in (0, 1], on the grid of 2⁻⁵³: never zero, so its logarithm is finite.
-    pub fn uniform_nonzero(&mut self) -> f64 {
+    pub(crate) fn uniform_nonzero(&mut self) -> f64 {
         ((self.next_u64() >> 11) as f64 + 1.0) / (1u64 << 53) as f64
     }
 

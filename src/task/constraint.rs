@@ -57,6 +57,21 @@ pub enum Target {
     },
 }
 
+impl ConstraintKind {
+    /// Every kind's name as the language writes it, in a fixed order (`tasl check` groups its
+    /// rows by these).
+    pub const NAMES: [&'static str; 3] = ["error", "velocity", "measurement"];
+
+    /// The kind's name as the language writes it: one of [`ConstraintKind::NAMES`].
+    pub fn name(&self) -> &'static str {
+        match self {
+            ConstraintKind::Error { .. } => Self::NAMES[0],
+            ConstraintKind::Velocity { .. } => Self::NAMES[1],
+            ConstraintKind::Measurement { .. } => Self::NAMES[2],
+        }
+    }
+}
+
 /// The type of the velocity target of a velocity constraint on an expression of type `ty`:
 /// the velocity lives in the tangent space (an angular velocity for a rotation, a twist for a
 /// frame).
@@ -297,7 +312,7 @@ impl Constraint {
     }
 
     /// The type whose rows this constraint constrains.
-    pub fn row_type(&self) -> Type {
+    pub(crate) fn row_type(&self) -> Type {
         match &self.kind {
             ConstraintKind::Error { expr, .. } | ConstraintKind::Velocity { expr } => expr.ty(),
             ConstraintKind::Measurement { measurement, .. } => measurement.ty(),

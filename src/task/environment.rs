@@ -9,7 +9,7 @@ use nalgebra::Vector3;
 use thiserror::Error;
 
 /// Standard gravity (m/s²), along −z of the robot's base frame (tool gravity compensation).
-pub const GRAVITY: f64 = 9.81;
+pub(crate) const GRAVITY: f64 = 9.81;
 
 /// A value of a declaration out of range.
 #[derive(Debug, Error)]

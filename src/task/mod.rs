@@ -57,11 +57,11 @@ pub struct LimitSettings {
 /// Time in which a joint may reach its velocity limit from rest when no acceleration limit
 /// is given: `a_max = v_max / DEFAULT_RAMP_TIME`. 0.25 s gives the Panda 8.7–10.4 rad/s²,
 /// below Franka's published 10–15 rad/s² for most joints and at the UR's 0.25 s ramp.
-pub const DEFAULT_RAMP_TIME: f64 = 0.25;
+pub(crate) const DEFAULT_RAMP_TIME: f64 = 0.25;
 
 /// Acceleration limit (rad/s² or m/s²) of a joint with neither a velocity limit nor an
 /// acceleration limit: the one of a 2.5 rad/s joint with [`DEFAULT_RAMP_TIME`].
-pub const DEFAULT_ACCELERATION: f64 = 10.0;
+pub(crate) const DEFAULT_ACCELERATION: f64 = 10.0;
 
 impl Default for LimitSettings {
     fn default() -> Self {
@@ -224,7 +224,7 @@ impl Task {
     /// Sets the phases, over the constraints, monitors and outputs added so far. Refused when
     /// there is no phase, a phase index (initial, a transition's ends) or an item index is out
     /// of range, or an item belongs to two phases. The task is unchanged on error.
-    pub fn set_phases(&mut self, phases: Phases) -> Result<(), TaskError> {
+    pub(crate) fn set_phases(&mut self, phases: Phases) -> Result<(), TaskError> {
         let bad = |reason: String| Err(TaskError::BadPhases { reason });
         let n = phases.phases.len();
         if n == 0 {

@@ -59,17 +59,17 @@ pub struct Phases {
 
 impl Phases {
     /// The phase each constraint belongs to (`None`: common), for `constraints` constraints.
-    pub fn constraint_owner(&self, constraints: usize) -> Vec<Option<usize>> {
+    pub(crate) fn constraint_owner(&self, constraints: usize) -> Vec<Option<usize>> {
         owners(constraints, self.phases.iter().map(|p| &p.constraints))
     }
 
     /// The phase each monitor belongs to (`None`: common).
-    pub fn monitor_owner(&self, monitors: usize) -> Vec<Option<usize>> {
+    pub(crate) fn monitor_owner(&self, monitors: usize) -> Vec<Option<usize>> {
         owners(monitors, self.phases.iter().map(|p| &p.monitors))
     }
 
     /// The phase each output belongs to (`None`: common).
-    pub fn output_owner(&self, outputs: usize) -> Vec<Option<usize>> {
+    pub(crate) fn output_owner(&self, outputs: usize) -> Vec<Option<usize>> {
         owners(outputs, self.phases.iter().map(|p| &p.outputs))
     }
 }

@@ -34,7 +34,7 @@ pub struct MujocoOptions {
 
 impl MujocoOptions {
     /// The first option given that only a MuJoCo world uses, by its command-line name.
-    pub fn first_given(&self) -> Option<&'static str> {
+    pub(crate) fn first_given(&self) -> Option<&'static str> {
         [
             (self.scene.is_some(), "--scene"),
             (!self.ft_sites.is_empty(), "--ft-site"),

@@ -90,7 +90,7 @@ impl SceneRecord {
     }
 
     /// The record as CSV: `time`, then `OBJECT.QUANTITY` columns.
-    pub fn write_csv(&self, w: &mut impl std::io::Write) -> std::io::Result<()> {
+    pub(crate) fn write_csv(&self, w: &mut impl std::io::Write) -> std::io::Result<()> {
         write!(w, "time")?;
         for (o, q) in &self.columns {
             write!(w, ",{o}.{q}")?;
@@ -246,7 +246,7 @@ impl MujocoRobot {
     /// A simulated vision system: the task's `vector` input `channel` reads the world position
     /// of the scene site `site` as it is now, plus `error` (seed 002's p* from a 3D camera,
     /// "± 5 mm"), every tick from now on.
-    pub fn add_vision(
+    pub(crate) fn add_vision(
         &mut self,
         channel: &str,
         site: &str,

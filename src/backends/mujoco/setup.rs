@@ -9,9 +9,9 @@ use super::{
     contact_tool, uniform_in_ball, FtNoise, FtSensorSpec, MujocoRobot, MujocoWorld, Recorded,
     RobotPlacement, SceneRecord, SiteSpec, WorldOptions,
 };
-use crate::task::environment::Environment;
 use crate::expr::{InputInfo, Type, VarId};
 use crate::robot::RobotModel;
+use crate::task::environment::Environment;
 use nalgebra::{Isometry3, Vector3};
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex};

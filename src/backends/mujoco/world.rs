@@ -462,7 +462,7 @@ impl MujocoWorld {
 
     /// The number of MuJoCo timesteps in `dt`, which must be a positive integer multiple of
     /// the timestep.
-    pub fn substeps(&self, dt: f64) -> Result<u64, MujocoError> {
+    pub(crate) fn substeps(&self, dt: f64) -> Result<u64, MujocoError> {
         let h = self.timestep();
         let n = (dt / h).round();
         if !dt.is_finite() || n < 1.0 || (n * h - dt).abs() > 1e-9 * dt.max(h) {

@@ -436,7 +436,7 @@ impl UdpRobot {
     }
 
     /// The robot's `WELCOME`.
-    pub fn welcome(&self) -> &Welcome {
+    pub(crate) fn welcome(&self) -> &Welcome {
         &self.welcome
     }
 

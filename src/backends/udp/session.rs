@@ -187,7 +187,7 @@ impl LinkSession {
     }
 
     /// The link counters for the summary.
-    pub fn link_summary(&self) -> LinkSummary {
+    pub(crate) fn link_summary(&self) -> LinkSummary {
         let inner = self.0.borrow();
         let s = inner.robot.stats();
         let rtt: Vec<f64> = s.round_trips.iter().map(|t| t * 1e6).collect();
@@ -202,7 +202,7 @@ impl LinkSession {
     }
 
     /// The pacing statistics (real time only; `None` in lock-step).
-    pub fn pacing_summary(&self) -> Option<PacingSummary> {
+    pub(crate) fn pacing_summary(&self) -> Option<PacingSummary> {
         let inner = self.0.borrow();
         (!inner.lockstep).then(|| PacingSummary {
             deadline_misses: inner.deadline_misses,

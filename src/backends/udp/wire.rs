@@ -12,9 +12,9 @@ pub const MAGIC: [u8; 4] = *b"TASL";
 /// The protocol version of this implementation.
 pub const VERSION: u16 = 1;
 /// Length of the header (bytes).
-pub const HEADER_LEN: usize = 32;
+pub(crate) const HEADER_LEN: usize = 32;
 /// Largest message (bytes).
-pub const MAX_MESSAGE: usize = 8192;
+pub(crate) const MAX_MESSAGE: usize = 8192;
 /// `STATE` flag bit 0: measured joint velocities are present.
 pub const FLAG_QD: u32 = 1;
 /// `STATE` flag bit 1: the robot is holding position.
@@ -22,7 +22,7 @@ pub const FLAG_HOLDING: u32 = 2;
 /// `STATE` flag bit 2: the robot has a fault and cannot move.
 pub const FLAG_FAULT: u32 = 4;
 /// At most this many sensor channels (one bit each in `STATE`'s `valid`).
-pub const MAX_CHANNELS: usize = 64;
+pub(crate) const MAX_CHANNELS: usize = 64;
 
 /// A malformed or unexpected datagram.
 #[derive(Debug, Clone, PartialEq, Error)]
@@ -171,7 +171,7 @@ impl ChannelType {
     }
 
     /// Numbers in a `STATE` payload of this type, for a session with `n_joints` joints.
-    pub fn payload_len(self, n_joints: usize) -> usize {
+    pub(crate) fn payload_len(self, n_joints: usize) -> usize {
         match self {
             ChannelType::Scalar => 1,
             ChannelType::Vector => 3,
@@ -238,7 +238,7 @@ pub struct JointInfo {
 
 /// `WELCOME`: the robot side's answer (document section 3).
 #[derive(Clone, Debug, PartialEq)]
-pub struct Welcome {
+pub(crate) struct Welcome {
     /// The robot's own cycle (s).
     pub period: f64,
     /// The hold timeout it applies (ms).
@@ -310,7 +310,7 @@ pub struct State {
 
 impl State {
     /// Whether measured velocities are present.
-    pub fn has_velocities(&self) -> bool {
+    pub(crate) fn has_velocities(&self) -> bool {
         self.flags & FLAG_QD != 0
     }
 }
@@ -337,7 +337,7 @@ pub struct Bye {
 
 /// The shape of a session's `STATE`: joints and channel types, fixed by the handshake.
 #[derive(Clone, Debug, PartialEq)]
-pub struct StateLayout {
+pub(crate) struct StateLayout {
     /// Joints in `HELLO` order.
     pub n_joints: usize,
     /// Channel types in `HELLO` order.
@@ -346,7 +346,7 @@ pub struct StateLayout {
 
 impl StateLayout {
     /// Offsets of each channel's payload in [`State::payload`], and the total length.
-    pub fn payload_offsets(&self) -> (Vec<usize>, usize) {
+    pub(crate) fn payload_offsets(&self) -> (Vec<usize>, usize) {
         let mut offsets = Vec::with_capacity(self.channels.len());
         let mut total = 0;
         for ty in &self.channels {
@@ -440,7 +440,7 @@ pub fn encode_hello(out: &mut Vec<u8>, h: &Header, m: &Hello) -> Result<(), Wire
 }
 
 /// Encodes a `WELCOME` into `out` (cleared first).
-pub fn encode_welcome(out: &mut Vec<u8>, h: &Header, m: &Welcome) -> Result<(), WireError> {
+pub(crate) fn encode_welcome(out: &mut Vec<u8>, h: &Header, m: &Welcome) -> Result<(), WireError> {
     check_count("joints", m.joints.len(), u16::MAX as usize)?;
     check_count("channels", m.channels.len(), MAX_CHANNELS)?;
     out.clear();
@@ -476,7 +476,7 @@ pub fn encode_reject(out: &mut Vec<u8>, h: &Header, m: &Reject) {
 }
 
 /// Encodes a `STATE` into `out` (cleared first). `m.qd` is written when [`FLAG_QD`] is set.
-pub fn encode_state(out: &mut Vec<u8>, h: &Header, m: &State) {
+pub(crate) fn encode_state(out: &mut Vec<u8>, h: &Header, m: &State) {
     out.clear();
     let mut w = Writer(out);
     w.header(&Header {
@@ -495,7 +495,7 @@ pub fn encode_state(out: &mut Vec<u8>, h: &Header, m: &State) {
 }
 
 /// Encodes a `COMMAND` into `out` (cleared first).
-pub fn encode_command(out: &mut Vec<u8>, h: &Header, m: &Command) {
+pub(crate) fn encode_command(out: &mut Vec<u8>, h: &Header, m: &Command) {
     out.clear();
     let mut w = Writer(out);
     w.header(&Header {
@@ -508,7 +508,7 @@ pub fn encode_command(out: &mut Vec<u8>, h: &Header, m: &Command) {
 }
 
 /// Encodes a `BYE` into `out` (cleared first).
-pub fn encode_bye(out: &mut Vec<u8>, h: &Header, m: &Bye) {
+pub(crate) fn encode_bye(out: &mut Vec<u8>, h: &Header, m: &Bye) {
     out.clear();
     let mut w = Writer(out);
     w.header(&Header {
@@ -641,7 +641,7 @@ fn body<'a>(data: &'a [u8], expected: Kind, what: &'static str) -> Result<Reader
 }
 
 /// Decodes a `HELLO`.
-pub fn decode_hello(data: &[u8]) -> Result<Hello, WireError> {
+pub(crate) fn decode_hello(data: &[u8]) -> Result<Hello, WireError> {
     let mut r = body(data, Kind::Hello, "HELLO")?;
     let period = r.f64()?;
     let watchdog_ms = r.u32()?;
@@ -660,7 +660,7 @@ pub fn decode_hello(data: &[u8]) -> Result<Hello, WireError> {
 }
 
 /// Decodes a `WELCOME`.
-pub fn decode_welcome(data: &[u8]) -> Result<Welcome, WireError> {
+pub(crate) fn decode_welcome(data: &[u8]) -> Result<Welcome, WireError> {
     let mut r = body(data, Kind::Welcome, "WELCOME")?;
     let period = r.f64()?;
     let watchdog_ms = r.u32()?;
@@ -699,7 +699,11 @@ pub fn decode_reject(data: &[u8]) -> Result<Reject, WireError> {
 }
 
 /// Decodes a `STATE` of a session with `layout` into `out`, reusing its buffers.
-pub fn decode_state(data: &[u8], layout: &StateLayout, out: &mut State) -> Result<(), WireError> {
+pub(crate) fn decode_state(
+    data: &[u8],
+    layout: &StateLayout,
+    out: &mut State,
+) -> Result<(), WireError> {
     let mut r = body(data, Kind::State, "STATE")?;
     out.flags = r.u32()?;
     out.ack = r.u32()?;
@@ -717,7 +721,11 @@ pub fn decode_state(data: &[u8], layout: &StateLayout, out: &mut State) -> Resul
 }
 
 /// Decodes a `COMMAND` of a session with `n_joints` joints into `out`, reusing its buffer.
-pub fn decode_command(data: &[u8], n_joints: usize, out: &mut Command) -> Result<(), WireError> {
+pub(crate) fn decode_command(
+    data: &[u8],
+    n_joints: usize,
+    out: &mut Command,
+) -> Result<(), WireError> {
     let mut r = body(data, Kind::Command, "COMMAND")?;
     out.answers = r.u32()?;
     out.hold = r.u8()? == 1;
@@ -726,7 +734,7 @@ pub fn decode_command(data: &[u8], n_joints: usize, out: &mut Command) -> Result
 }
 
 /// Decodes a `BYE`.
-pub fn decode_bye(data: &[u8]) -> Result<Bye, WireError> {
+pub(crate) fn decode_bye(data: &[u8]) -> Result<Bye, WireError> {
     let mut r = body(data, Kind::Bye, "BYE")?;
     Ok(Bye {
         code: r.u16()?,

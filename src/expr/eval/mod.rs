@@ -149,7 +149,7 @@ impl Evaluator {
 
     /// Forgets the values latched on event `event` (an index of [`ExprGraph::latch_events`]);
     /// they are taken again at the next evaluation. Scans the graph: events are rare.
-    pub fn relatch(&mut self, graph: &ExprGraph, event: usize) {
+    pub(crate) fn relatch(&mut self, graph: &ExprGraph, event: usize) {
         for (i, node) in graph.nodes.iter().enumerate() {
             if node.op == Op::Hold(HoldOp::LatchOn(event as u32)) {
                 self.latched[i] = false;
@@ -179,7 +179,7 @@ impl Evaluator {
     /// # Panics
     ///
     /// If `id` is not a root of this evaluator (its derivatives are not kept).
-    pub fn tangent_index(&self, id: ExprId, ty: Type, col: usize) -> usize {
+    pub(crate) fn tangent_index(&self, id: ExprId, ty: Type, col: usize) -> usize {
         let i = id.index();
         assert!(
             self.retained[i],
@@ -203,7 +203,7 @@ impl Evaluator {
     }
 
     /// Every kept derivative, flat (see [`tangent_index`](Self::tangent_index)).
-    pub fn tangent_data(&self) -> &[f64] {
+    pub(crate) fn tangent_data(&self) -> &[f64] {
         &self.tangents
     }
 
@@ -220,12 +220,12 @@ impl Evaluator {
     }
 
     /// Index of a node's value in [`value_data`](Self::value_data).
-    pub fn value_index(&self, id: ExprId) -> usize {
+    pub(crate) fn value_index(&self, id: ExprId) -> usize {
         self.voff[id.index()]
     }
 
     /// Every node's value, flat (see [`value_index`](Self::value_index)).
-    pub fn value_data(&self) -> &[f64] {
+    pub(crate) fn value_data(&self) -> &[f64] {
         &self.values
     }
 

@@ -34,7 +34,7 @@ impl ExprGraph {
 
     /// The value of `e` at the first tick, held, and taken again at the evaluation after each
     /// firing of the event `event` (a monitor's `event NAME`); zero derivatives.
-    pub fn latched_on(&mut self, e: AnyExpr, event: &str) -> AnyExpr {
+    pub(crate) fn latched_on(&mut self, e: AnyExpr, event: &str) -> AnyExpr {
         let k = match self.latch_events.iter().position(|n| n == event) {
             Some(k) => k,
             None => {
@@ -46,7 +46,7 @@ impl ExprGraph {
     }
 
     /// The events that re-take [`latched_on`](Self::latched_on) values, by index.
-    pub fn latch_events(&self) -> &[String] {
+    pub(crate) fn latch_events(&self) -> &[String] {
         &self.latch_events
     }
 }

@@ -84,7 +84,7 @@ impl<'b> ConstraintBuilder<'b> {
     }
 
     /// Keeps each row in its own band (one entry per row; ±∞ leaves a side open).
-    pub fn band_rows(self, lower: Vec<f64>, upper: Vec<f64>) -> Self {
+    pub(crate) fn band_rows(self, lower: Vec<f64>, upper: Vec<f64>) -> Self {
         let open = |v: Vec<f64>| {
             v.into_iter()
                 .map(|x| (!x.is_infinite()).then_some(x))

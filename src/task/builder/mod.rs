@@ -79,7 +79,7 @@ pub struct TaskRobot {
 
 impl TaskRobot {
     /// True when the robot sits at the world origin (no `base`, or an identity one).
-    pub fn at_origin(&self) -> bool {
+    pub(crate) fn at_origin(&self) -> bool {
         self.base == Isometry3::identity()
     }
 }
@@ -177,7 +177,7 @@ pub(crate) struct BuilderRobot {
 
 /// An initial joint position outside the joint's URDF limits.
 #[derive(Clone, Debug, PartialEq)]
-pub struct OutsideLimits {
+pub(crate) struct OutsideLimits {
     /// The joint's column in its robot.
     pub column: usize,
     /// The joint's URDF name.
@@ -317,7 +317,7 @@ impl TaskBuilder {
     /// Names joint variables `robot.joint` from now on, those of the robots added so far
     /// too. [`TaskBuilder::robot`] does it when a second robot comes; a task that knows it
     /// will have several robots calls it before the first, so that its names never change.
-    pub fn name_joints_by_robot(&mut self) {
+    pub(crate) fn name_joints_by_robot(&mut self) {
         if std::mem::replace(&mut self.joints_by_robot, true) {
             return;
         }
@@ -349,7 +349,7 @@ impl TaskBuilder {
     /// Starts the joints of `robot` at `q` (URDF column order). A start outside the joint
     /// limits is allowed (the run brings the joint back inside, at a bounded speed) and noted
     /// in [`BuiltTask::warnings`]; see [`TaskBuilder::initial_outside_limits`].
-    pub fn set_initial(&mut self, robot: RobotId, q: &[f64]) -> Result<(), BuildError> {
+    pub(crate) fn set_initial(&mut self, robot: RobotId, q: &[f64]) -> Result<(), BuildError> {
         let r = self.robot_ref(robot);
         let vars = r.binding.joint_scalars();
         self.check_initial(&r.name, vars.len(), q)?;
@@ -367,7 +367,7 @@ impl TaskBuilder {
 
     /// The joints of `robot` whose initial position is outside their URDF limits (with the
     /// rounding slack the tick's limit rows allow).
-    pub fn initial_outside_limits(&self, robot: RobotId) -> Vec<OutsideLimits> {
+    pub(crate) fn initial_outside_limits(&self, robot: RobotId) -> Vec<OutsideLimits> {
         let r = self.robot_ref(robot);
         let mut out = Vec::new();
         for (column, (joint, (v, _))) in r
@@ -908,7 +908,7 @@ impl TaskBuilder {
 
     /// The phases over the constraints, monitors and outputs (checked by
     /// [`TaskBuilder::build`]).
-    pub fn set_phases(&mut self, phases: Phases) {
+    pub(crate) fn set_phases(&mut self, phases: Phases) {
         self.phases = Some(phases);
     }
 

@@ -21,7 +21,7 @@ pub enum Arith {
 
 impl Arith {
     /// The operator as written.
-    pub fn symbol(self) -> &'static str {
+    pub(crate) fn symbol(self) -> &'static str {
         match self {
             Arith::Add => "+",
             Arith::Sub => "-",

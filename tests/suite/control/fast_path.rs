@@ -176,10 +176,7 @@ fn random_qp(rng: &mut Rng, infeasible: bool) -> RandomQp {
 }
 
 fn infeasible(e: &QpError) -> bool {
-    matches!(
-        e,
-        QpError::Status(QpStatus::Infeasible { .. })
-    )
+    matches!(e, QpError::Status(QpStatus::Infeasible { .. }))
 }
 
 /// Solves `count` random QPs with both backends and checks agreement.
