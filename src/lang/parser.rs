@@ -219,37 +219,20 @@ fn string_lit(p: Pair<Rule>) -> (String, Span) {
     (inner.to_string(), span)
 }
 
+/// One statement: the rule names the kind, and each kind has its own lowering step.
 fn stmt(p: Pair<Rule>) -> Stmt {
     let span = span_of(&p);
     let rule = p.as_rule();
     let mut it = significant(p);
     let kind = match rule {
-        Rule::robot_decl | Rule::model_decl => {
+        Rule::robot_decl => robot_decl(it),
+        Rule::model_decl => {
             let name = ident(take(&mut it));
             let (path, path_span) = string_lit(take(&mut it));
-            if rule == Rule::robot_decl {
-                let (mut base, mut initial) = (None, None);
-                for clause in it {
-                    let rule = clause.as_rule();
-                    let value = significant(clause).next().map(expr);
-                    match rule {
-                        Rule::robot_base => base = value,
-                        _ => initial = value,
-                    }
-                }
-                StmtKind::Robot {
-                    name,
-                    path,
-                    path_span,
-                    base,
-                    initial,
-                }
-            } else {
-                StmtKind::Model {
-                    name,
-                    path,
-                    path_span,
-                }
+            StmtKind::Model {
+                name,
+                path,
+                path_span,
             }
         }
         Rule::param_decl => StmtKind::Param {
@@ -260,22 +243,7 @@ fn stmt(p: Pair<Rule>) -> Stmt {
             name: ident(take(&mut it)),
             value: expr(take(&mut it)),
         },
-        Rule::let_decl => {
-            let name = ident(take(&mut it));
-            let next = take(&mut it);
-            if next.as_rule() == Rule::let_params {
-                StmtKind::Function {
-                    name,
-                    params: next.into_inner().map(ident).collect(),
-                    body: expr(take(&mut it)),
-                }
-            } else {
-                StmtKind::Let {
-                    name,
-                    value: expr(next),
-                }
-            }
-        }
+        Rule::let_decl => let_decl(it),
         Rule::output_decl => StmtKind::Output {
             name: ident(take(&mut it)),
             value: expr(take(&mut it)),
@@ -283,214 +251,268 @@ fn stmt(p: Pair<Rule>) -> Stmt {
         Rule::duration_decl => StmtKind::Duration {
             value: expr(take(&mut it)),
         },
-        Rule::input_decl => {
-            let name = ident(take(&mut it));
-            let t = take(&mut it);
-            let ty_span = span_of(&t);
-            let ty = match t.as_str() {
-                "scalar" => TypeName::Scalar,
-                "vector" => TypeName::Vector,
-                "rotation" => TypeName::Rotation,
-                "frame" => TypeName::Frame,
-                "twist" => TypeName::Twist,
-                _ => TypeName::Wrench,
-            };
-            let (mut default, mut velocity) = (None, None);
-            for p in it {
-                match p.as_rule() {
-                    Rule::input_velocity => velocity = Some(span_of(&p)),
-                    _ => default = Some(expr(p)),
-                }
-            }
-            StmtKind::Input {
-                name,
-                ty,
-                ty_span,
-                default,
-                velocity,
-            }
-        }
-        Rule::feature_decl => {
-            let name = ident(take(&mut it));
-            let (mut size, mut init, mut weight) = (None, None, None);
-            for q in it {
-                match q.as_rule() {
-                    Rule::array_size => size = q.into_inner().next().map(expr),
-                    Rule::weight_clause => weight = significant(q).next().map(expr),
-                    _ => init = Some(expr(q)),
-                }
-            }
-            StmtKind::Feature {
-                name,
-                size,
-                init,
-                weight,
-            }
-        }
-        Rule::constraint_decl => {
-            let name = ident(take(&mut it));
-            let k = take(&mut it);
-            let kind_span = span_of(&k);
-            let krule = k.as_rule();
-            let mut kit = significant(k);
-            let kind = match krule {
-                Rule::error_kind => ConstraintKindAst::Error(expr(kit.next().expect("expr"))),
-                Rule::velocity_kind => ConstraintKindAst::Velocity(expr(kit.next().expect("expr"))),
-                Rule::wrench_kind => ConstraintKindAst::Wrench {
-                    frame: expr(kit.next().expect("frame expr")),
-                    measured: expr(kit.next().expect("measured expr")),
-                },
-                _ => ConstraintKindAst::Measurement {
-                    model: expr(kit.next().expect("model expr")),
-                    measured: expr(kit.next().expect("measured expr")),
-                },
-            };
-            let clauses = it.map(clause).collect();
-            StmtKind::Constraint {
-                name,
-                kind,
-                kind_span,
-                clauses,
-            }
-        }
+        Rule::input_decl => input_decl(it),
+        Rule::feature_decl => feature_decl(it),
+        Rule::constraint_decl => constraint_decl(it),
         Rule::bound_decl => {
             let target = expr(take(&mut it));
-            let iv = take(&mut it);
-            let mut ii = iv.into_inner();
+            let mut interval = take(&mut it).into_inner();
             StmtKind::Bound {
                 target,
-                lower: expr(ii.next().expect("lower")),
-                upper: expr(ii.next().expect("upper")),
+                lower: expr(interval.next().expect("lower")),
+                upper: expr(interval.next().expect("upper")),
             }
         }
-        Rule::limits_decl => {
-            let clauses = it
-                .map(|q| {
-                    let span = span_of(&q);
-                    let r = q.as_rule();
-                    let v = significant(q).next().expect("clause value");
-                    let node = match r {
-                        Rule::limit_position => LimitClause::Position(v.as_str() == "on"),
-                        Rule::limit_velocity => LimitClause::Velocity(v.as_str() == "on"),
-                        Rule::limit_margin => LimitClause::Margin(expr(v)),
-                        Rule::limit_acceleration if v.as_rule() == Rule::on_off => {
-                            LimitClause::AccelerationRows(v.as_str() == "on")
-                        }
-                        Rule::limit_acceleration => LimitClause::Acceleration(expr(v)),
-                        Rule::limit_regularization => LimitClause::Regularization(expr(v)),
-                        _ => LimitClause::Gain(expr(v)),
-                    };
-                    Spanned { node, span }
-                })
-                .collect();
-            StmtKind::Limits { clauses }
-        }
-        Rule::monitor_decl => {
-            let name = ident(take(&mut it));
-            let e = expr(take(&mut it));
-            let cond = monitor_cond(take(&mut it));
-            let a = take(&mut it);
-            let action = match a.as_rule() {
-                Rule::exit_action => MonitorActionAst::Exit,
-                _ => MonitorActionAst::Event(significant(a).next().map(ident)),
-            };
-            StmtKind::Monitor {
-                name,
-                expr: e,
-                cond,
-                action,
-            }
-        }
-        Rule::environment_decl => {
-            let sh = take(&mut it);
-            let srule = sh.as_rule();
-            let mut si = significant(sh);
-            let (a, b) = (
-                expr(si.next().expect("first")),
-                expr(si.next().expect("second")),
-            );
-            let shape = if srule == Rule::env_plane {
-                EnvShapeAst::Plane {
-                    normal: a,
-                    offset: b,
-                }
-            } else {
-                EnvShapeAst::Box { center: a, size: b }
-            };
-            let clauses = it
-                .map(|q| {
-                    let span = span_of(&q);
-                    let r = q.as_rule();
-                    let mut qi = significant(q).peekable();
-                    let node = match r {
-                        Rule::stiffness_clause => EnvClause::Stiffness(expr(qi.next().expect("k"))),
-                        Rule::env_friction => EnvClause::Friction(expr(qi.next().expect("mu"))),
-                        Rule::env_touching => EnvClause::Touching {
-                            link: string_lit(qi.next().expect("link")),
-                            radius: qi.next().map(expr),
-                        },
-                        _ => {
-                            let channel = ident(qi.next().expect("channel"));
-                            let mut link = None;
-                            let mut tool = None;
-                            for x in qi {
-                                if x.as_rule() == Rule::string {
-                                    link = Some(string_lit(x));
-                                } else {
-                                    let mut ti = significant(x);
-                                    tool = Some((
-                                        expr(ti.next().expect("mass")),
-                                        expr(ti.next().expect("com")),
-                                    ));
-                                }
-                            }
-                            EnvClause::Sensor {
-                                channel,
-                                link,
-                                tool,
-                            }
-                        }
-                    };
-                    Spanned { node, span }
-                })
-                .collect();
-            StmtKind::Environment { shape, clauses }
-        }
-        Rule::phase_decl => {
-            let mut final_span = None;
-            let mut first = take(&mut it);
-            if first.as_rule() == Rule::phase_final {
-                final_span = Some(span_of(&first));
-                first = take(&mut it);
-            }
-            StmtKind::Phase {
-                name: ident(first),
-                final_span,
-                body: it.map(stmt).collect(),
-            }
-        }
-        Rule::transition_decl => {
-            let from = ident(take(&mut it));
-            let to = ident(take(&mut it));
-            let t = take(&mut it);
-            let trigger = if t.as_rule() == Rule::transition_on {
-                TransitionTrigger::On(ident(significant(t).next().expect("event name")))
-            } else {
-                let mut ti = significant(t);
-                let e = expr(ti.next().expect("watched expression"));
-                TransitionTrigger::When {
-                    expr: Box::new(e),
-                    cond: Box::new(monitor_cond(ti.next().expect("condition"))),
-                }
-            };
-            StmtKind::Transition { from, to, trigger }
-        }
+        Rule::limits_decl => StmtKind::Limits {
+            clauses: it.map(limit_clause).collect(),
+        },
+        Rule::monitor_decl => monitor_decl(it),
+        Rule::environment_decl => environment_decl(it),
+        Rule::phase_decl => phase_decl(it),
+        Rule::transition_decl => transition_decl(it),
         Rule::initial_phase_decl => StmtKind::InitialPhase {
             name: ident(take(&mut it)),
         },
         r => unreachable!("not a statement rule: {r:?}"),
     };
     Stmt { kind, span }
+}
+
+/// `robot NAME = urdf "PATH"` with its optional `base` and `initial` clauses.
+fn robot_decl<'i>(mut it: impl Iterator<Item = Pair<'i, Rule>>) -> StmtKind {
+    let name = ident(take(&mut it));
+    let (path, path_span) = string_lit(take(&mut it));
+    let (mut base, mut initial) = (None, None);
+    for clause in it {
+        let rule = clause.as_rule();
+        let value = significant(clause).next().map(expr);
+        match rule {
+            Rule::robot_base => base = value,
+            _ => initial = value,
+        }
+    }
+    StmtKind::Robot {
+        name,
+        path,
+        path_span,
+        base,
+        initial,
+    }
+}
+
+/// `let NAME = e` binds a value; `let NAME(params) = e` declares a function.
+fn let_decl<'i>(mut it: impl Iterator<Item = Pair<'i, Rule>>) -> StmtKind {
+    let name = ident(take(&mut it));
+    let next = take(&mut it);
+    if next.as_rule() == Rule::let_params {
+        StmtKind::Function {
+            name,
+            params: next.into_inner().map(ident).collect(),
+            body: expr(take(&mut it)),
+        }
+    } else {
+        StmtKind::Let {
+            name,
+            value: expr(next),
+        }
+    }
+}
+
+fn input_decl<'i>(mut it: impl Iterator<Item = Pair<'i, Rule>>) -> StmtKind {
+    let name = ident(take(&mut it));
+    let t = take(&mut it);
+    let ty_span = span_of(&t);
+    let ty = match t.as_str() {
+        "scalar" => TypeName::Scalar,
+        "vector" => TypeName::Vector,
+        "rotation" => TypeName::Rotation,
+        "frame" => TypeName::Frame,
+        "twist" => TypeName::Twist,
+        _ => TypeName::Wrench,
+    };
+    let (mut default, mut velocity) = (None, None);
+    for p in it {
+        match p.as_rule() {
+            Rule::input_velocity => velocity = Some(span_of(&p)),
+            _ => default = Some(expr(p)),
+        }
+    }
+    StmtKind::Input {
+        name,
+        ty,
+        ty_span,
+        default,
+        velocity,
+    }
+}
+
+fn feature_decl<'i>(mut it: impl Iterator<Item = Pair<'i, Rule>>) -> StmtKind {
+    let name = ident(take(&mut it));
+    let (mut size, mut init, mut weight) = (None, None, None);
+    for q in it {
+        match q.as_rule() {
+            Rule::array_size => size = q.into_inner().next().map(expr),
+            Rule::weight_clause => weight = significant(q).next().map(expr),
+            _ => init = Some(expr(q)),
+        }
+    }
+    StmtKind::Feature {
+        name,
+        size,
+        init,
+        weight,
+    }
+}
+
+fn constraint_decl<'i>(mut it: impl Iterator<Item = Pair<'i, Rule>>) -> StmtKind {
+    let name = ident(take(&mut it));
+    let k = take(&mut it);
+    let kind_span = span_of(&k);
+    let krule = k.as_rule();
+    let mut kit = significant(k);
+    let kind = match krule {
+        Rule::error_kind => ConstraintKindAst::Error(expr(kit.next().expect("expr"))),
+        Rule::velocity_kind => ConstraintKindAst::Velocity(expr(kit.next().expect("expr"))),
+        Rule::wrench_kind => ConstraintKindAst::Wrench {
+            frame: expr(kit.next().expect("frame expr")),
+            measured: expr(kit.next().expect("measured expr")),
+        },
+        _ => ConstraintKindAst::Measurement {
+            model: expr(kit.next().expect("model expr")),
+            measured: expr(kit.next().expect("measured expr")),
+        },
+    };
+    let clauses = it.map(clause).collect();
+    StmtKind::Constraint {
+        name,
+        kind,
+        kind_span,
+        clauses,
+    }
+}
+
+/// One clause of a `limits` statement.
+fn limit_clause(q: Pair<Rule>) -> Spanned<LimitClause> {
+    let span = span_of(&q);
+    let r = q.as_rule();
+    let v = significant(q).next().expect("clause value");
+    let node = match r {
+        Rule::limit_position => LimitClause::Position(v.as_str() == "on"),
+        Rule::limit_velocity => LimitClause::Velocity(v.as_str() == "on"),
+        Rule::limit_margin => LimitClause::Margin(expr(v)),
+        Rule::limit_acceleration if v.as_rule() == Rule::on_off => {
+            LimitClause::AccelerationRows(v.as_str() == "on")
+        }
+        Rule::limit_acceleration => LimitClause::Acceleration(expr(v)),
+        Rule::limit_regularization => LimitClause::Regularization(expr(v)),
+        _ => LimitClause::Gain(expr(v)),
+    };
+    Spanned { node, span }
+}
+
+fn monitor_decl<'i>(mut it: impl Iterator<Item = Pair<'i, Rule>>) -> StmtKind {
+    let name = ident(take(&mut it));
+    let e = expr(take(&mut it));
+    let cond = monitor_cond(take(&mut it));
+    let a = take(&mut it);
+    let action = match a.as_rule() {
+        Rule::exit_action => MonitorActionAst::Exit,
+        _ => MonitorActionAst::Event(significant(a).next().map(ident)),
+    };
+    StmtKind::Monitor {
+        name,
+        expr: e,
+        cond,
+        action,
+    }
+}
+
+fn environment_decl<'i>(mut it: impl Iterator<Item = Pair<'i, Rule>>) -> StmtKind {
+    let sh = take(&mut it);
+    let srule = sh.as_rule();
+    let mut si = significant(sh);
+    let (a, b) = (
+        expr(si.next().expect("first")),
+        expr(si.next().expect("second")),
+    );
+    let shape = if srule == Rule::env_plane {
+        EnvShapeAst::Plane {
+            normal: a,
+            offset: b,
+        }
+    } else {
+        EnvShapeAst::Box { center: a, size: b }
+    };
+    let clauses = it.map(env_clause).collect();
+    StmtKind::Environment { shape, clauses }
+}
+
+/// One clause of an `environment` statement.
+fn env_clause(q: Pair<Rule>) -> Spanned<EnvClause> {
+    let span = span_of(&q);
+    let r = q.as_rule();
+    let mut qi = significant(q).peekable();
+    let node = match r {
+        Rule::stiffness_clause => EnvClause::Stiffness(expr(qi.next().expect("k"))),
+        Rule::env_friction => EnvClause::Friction(expr(qi.next().expect("mu"))),
+        Rule::env_touching => EnvClause::Touching {
+            link: string_lit(qi.next().expect("link")),
+            radius: qi.next().map(expr),
+        },
+        _ => {
+            let channel = ident(qi.next().expect("channel"));
+            let mut link = None;
+            let mut tool = None;
+            for x in qi {
+                if x.as_rule() == Rule::string {
+                    link = Some(string_lit(x));
+                } else {
+                    let mut ti = significant(x);
+                    tool = Some((
+                        expr(ti.next().expect("mass")),
+                        expr(ti.next().expect("com")),
+                    ));
+                }
+            }
+            EnvClause::Sensor {
+                channel,
+                link,
+                tool,
+            }
+        }
+    };
+    Spanned { node, span }
+}
+
+fn phase_decl<'i>(mut it: impl Iterator<Item = Pair<'i, Rule>>) -> StmtKind {
+    let mut final_span = None;
+    let mut first = take(&mut it);
+    if first.as_rule() == Rule::phase_final {
+        final_span = Some(span_of(&first));
+        first = take(&mut it);
+    }
+    StmtKind::Phase {
+        name: ident(first),
+        final_span,
+        body: it.map(stmt).collect(),
+    }
+}
+
+fn transition_decl<'i>(mut it: impl Iterator<Item = Pair<'i, Rule>>) -> StmtKind {
+    let from = ident(take(&mut it));
+    let to = ident(take(&mut it));
+    let t = take(&mut it);
+    let trigger = if t.as_rule() == Rule::transition_on {
+        TransitionTrigger::On(ident(significant(t).next().expect("event name")))
+    } else {
+        let mut ti = significant(t);
+        let e = expr(ti.next().expect("watched expression"));
+        TransitionTrigger::When {
+            expr: Box::new(e),
+            cond: Box::new(monitor_cond(ti.next().expect("condition"))),
+        }
+    };
+    StmtKind::Transition { from, to, trigger }
 }
 
 /// `< c`, `> c` or `outside [lo, hi]` of a monitor or a transition.

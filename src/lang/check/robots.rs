@@ -363,98 +363,117 @@ impl Checker<'_> {
         self.err(d);
     }
 
+    /// `recv.method(args)`: a model's methods, or one of a robot's (`joints`, `link`, `frame`,
+    /// `joint`).
     pub(super) fn method(&mut self, recv: &Expr, method: &Ident, args: &[Expr]) -> R<Val> {
-        let rv = self.eval(recv)?;
-        if let Val::Model(index) = rv {
-            return self.model_method(index, method, args);
-        }
-        let Val::Robot(which) = rv else {
-            self.err(
-                Diagnostic::new(
-                    Code::UnknownMethod,
-                    format!("{} has no method '{}'", rv.describe(), method.name),
-                    method.span,
-                    "no such method",
-                )
-                .with_note("methods belong to robots: arm.frame(\"link\"), arm.joint(\"joint\")"),
-            );
-            return Err(());
-        };
-        let m = method.name.as_str();
-        if m == "joints" {
-            if !args.is_empty() {
-                self.err(Diagnostic::new(
-                    Code::Arity,
-                    format!("joints() takes no arguments, found {}", args.len()),
-                    method.span,
-                    "wrong number of arguments",
-                ));
+        let which = match self.eval(recv)? {
+            Val::Model(index) => return self.model_method(index, method, args),
+            Val::Robot(which) => which,
+            rv => {
+                self.err(
+                    Diagnostic::new(
+                        Code::UnknownMethod,
+                        format!("{} has no method '{}'", rv.describe(), method.name),
+                        method.span,
+                        "no such method",
+                    )
+                    .with_note(
+                        "methods belong to robots: arm.frame(\"link\"), arm.joint(\"joint\")",
+                    ),
+                );
                 return Err(());
             }
-            // Every joint variable, in the robot's column order (mimic and fixed joints have
-            // none).
-            let robot = self.b.robots.get(which).ok_or(())?;
-            let items: Vec<Tv> = robot
-                .binding
-                .joint_scalars()
-                .into_iter()
-                .map(|(v, sc)| Tv {
-                    e: sc.into(),
-                    konst: false,
-                    var: Some(v),
-                })
-                .collect();
-            return Ok(Val::Array(items));
-        }
-        if m == "link" {
-            match args {
-                [Expr {
-                    kind: ExprKind::Str(s),
-                    span,
-                }] => return self.link_body(which, s, *span, false),
-                [Expr {
-                    kind: ExprKind::Str(s),
-                    span,
-                }, flag] => {
-                    if matches!(&flag.kind, ExprKind::Str(f) if f == "decompose") {
-                        return self.link_body(which, s, *span, true);
-                    }
-                    self.err(
-                        Diagnostic::new(
-                            Code::BadValue,
-                            "the second argument of link is \"decompose\"",
-                            flag.span,
-                            "not \"decompose\"",
-                        )
-                        .with_help(
-                            "leave it out for the convex hulls of the link's meshes, or write \
-                             \"decompose\" for convex parts",
-                        ),
-                    );
-                    return Err(());
-                }
-                _ => {}
+        };
+        match method.name.as_str() {
+            "joints" => self.joints_method(which, method, args),
+            "link" => self.link_method(which, method, args),
+            "frame" => {
+                let (link, span) = self.name_argument(method, args)?;
+                self.frame_method(which, link, span)
+            }
+            "joint" => {
+                let (joint, span) = self.name_argument(method, args)?;
+                self.joint_method(which, joint, span)
+            }
+            m => {
+                self.err(
+                    Diagnostic::new(
+                        Code::UnknownMethod,
+                        format!("a robot has no method '{m}'"),
+                        method.span,
+                        "unknown method",
+                    )
+                    .with_note("a robot has the methods frame(\"link\"), link(\"link\"), joint(\"joint\") and joints()")
+                    .with_help_opt(did_you_mean(m, ["frame", "link", "joint", "joints"])),
+                );
+                Err(())
             }
         }
-        if m != "frame" && m != "joint" && m != "link" {
+    }
+
+    /// `joints()`: every joint variable, in the robot's column order (mimic and fixed joints
+    /// have none).
+    fn joints_method(&mut self, which: usize, method: &Ident, args: &[Expr]) -> R<Val> {
+        if !args.is_empty() {
+            self.err(Diagnostic::new(
+                Code::Arity,
+                format!("joints() takes no arguments, found {}", args.len()),
+                method.span,
+                "wrong number of arguments",
+            ));
+            return Err(());
+        }
+        let robot = self.b.robots.get(which).ok_or(())?;
+        let items: Vec<Tv> = robot
+            .binding
+            .joint_scalars()
+            .into_iter()
+            .map(|(v, sc)| Tv {
+                e: sc.into(),
+                konst: false,
+                var: Some(v),
+            })
+            .collect();
+        Ok(Val::Array(items))
+    }
+
+    /// `link("name")` or `link("name", "decompose")`: the link's collision body.
+    fn link_method(&mut self, which: usize, method: &Ident, args: &[Expr]) -> R<Val> {
+        if let [Expr {
+            kind: ExprKind::Str(s),
+            span,
+        }, flag] = args
+        {
+            if matches!(&flag.kind, ExprKind::Str(f) if f == "decompose") {
+                return self.link_body(which, s, *span, true);
+            }
             self.err(
                 Diagnostic::new(
-                    Code::UnknownMethod,
-                    format!("a robot has no method '{m}'"),
-                    method.span,
-                    "unknown method",
+                    Code::BadValue,
+                    "the second argument of link is \"decompose\"",
+                    flag.span,
+                    "not \"decompose\"",
                 )
-                .with_note("a robot has the methods frame(\"link\"), link(\"link\"), joint(\"joint\") and joints()")
-                .with_help_opt(did_you_mean(m, ["frame", "link", "joint", "joints"])),
+                .with_help(
+                    "leave it out for the convex hulls of the link's meshes, or write \
+                     \"decompose\" for convex parts",
+                ),
             );
             return Err(());
         }
+        let (link, span) = self.name_argument(method, args)?;
+        self.link_body(which, link, span, false)
+    }
+
+    /// The one quoted link or joint name that `frame`, `link` and `joint` take, with its span.
+    fn name_argument<'a>(&mut self, method: &Ident, args: &'a [Expr]) -> R<(&'a str, Span)> {
+        let m = method.name.as_str();
+        let what = if m == "joint" { "joint" } else { "link" };
         if args.len() != 1 {
             self.err(Diagnostic::new(
                 Code::Arity,
                 format!(
-                    "{m}(...) takes 1 argument (a {} name), found {}",
-                    if m == "joint" { "joint" } else { "link" },
+                    "{m}(...) takes 1 argument (a {what} name), found {}",
                     args.len()
                 ),
                 method.span,
@@ -466,10 +485,7 @@ impl Checker<'_> {
             self.err(
                 Diagnostic::new(
                     Code::TypeMismatch,
-                    format!(
-                        "expected a quoted {} name",
-                        if m == "joint" { "joint" } else { "link" }
-                    ),
+                    format!("expected a quoted {what} name"),
                     args[0].span,
                     "not a string",
                 )
@@ -477,61 +493,68 @@ impl Checker<'_> {
             );
             return Err(());
         };
+        Ok((s, args[0].span))
+    }
+
+    /// `frame("link")`: the pose of a link.
+    fn frame_method(&mut self, which: usize, link: &str, span: Span) -> R<Val> {
         let robot = self.b.robots.get(which).ok_or(())?;
-        if m == "frame" {
-            if let Some(f) = robot.binding.link_frame(s) {
-                return Ok(Val::Expr(Tv {
-                    e: f.into(),
-                    konst: false,
-                    var: None,
-                }));
-            }
-            self.unknown_link(which, s, args[0].span, "frame");
-            Err(())
-        } else {
-            if let Some((v, sc)) = robot.binding.joint_var(s) {
-                return Ok(Val::Expr(Tv {
-                    e: sc.into(),
-                    konst: false,
-                    var: Some(v),
-                }));
-            }
-            let names = robot.binding.joint_names();
-            let mut d = Diagnostic::new(
-                Code::UnknownJoint,
-                format!("unknown joint '{s}' in {}", self.robot_source(which)),
-                args[0].span,
-                "no such joint",
-            );
-            // `left.joint("left.shoulder_pan_joint")`: the robot's joints are named as in
-            // its URDF; the prefix is the receiver.
-            let unprefixed = s
-                .strip_prefix(robot.name.as_str())
-                .and_then(|rest| rest.strip_prefix('.'))
-                .filter(|rest| robot.binding.joint_var(rest).is_some());
-            if let Some(rest) = unprefixed {
-                d = d.with_help(format!(
-                    "write `{}.joint(\"{rest}\")`: the robot's joints are named as in its URDF",
-                    robot.name
-                ));
-            } else if let Some(other) = self.other_robot_with(which, s, false) {
-                d = d
-                    .with_note(format!(
-                        "'{s}' is a joint of robot '{other}', not of '{}'",
-                        robot.name
-                    ))
-                    .with_help(format!("did you mean `{other}.joint(\"{s}\")`?"));
-            } else {
-                d = d.with_help_opt(did_you_mean(s, names.iter().map(|n| n.as_str())));
-            }
-            if robot.binding.has_passive_joint(s) {
-                d = d.with_note(format!(
-                    "'{s}' is a fixed or mimic joint, which has no variable"
-                ));
-            }
-            self.err(d);
-            Err(())
+        if let Some(f) = robot.binding.link_frame(link) {
+            return Ok(Val::Expr(Tv {
+                e: f.into(),
+                konst: false,
+                var: None,
+            }));
         }
+        self.unknown_link(which, link, span, "frame");
+        Err(())
+    }
+
+    /// `joint("name")`: a joint variable, or a diagnostic that says where the name belongs.
+    fn joint_method(&mut self, which: usize, s: &str, span: Span) -> R<Val> {
+        let robot = self.b.robots.get(which).ok_or(())?;
+        if let Some((v, sc)) = robot.binding.joint_var(s) {
+            return Ok(Val::Expr(Tv {
+                e: sc.into(),
+                konst: false,
+                var: Some(v),
+            }));
+        }
+        let names = robot.binding.joint_names();
+        let mut d = Diagnostic::new(
+            Code::UnknownJoint,
+            format!("unknown joint '{s}' in {}", self.robot_source(which)),
+            span,
+            "no such joint",
+        );
+        // `left.joint("left.shoulder_pan_joint")`: the robot's joints are named as in
+        // its URDF; the prefix is the receiver.
+        let unprefixed = s
+            .strip_prefix(robot.name.as_str())
+            .and_then(|rest| rest.strip_prefix('.'))
+            .filter(|rest| robot.binding.joint_var(rest).is_some());
+        if let Some(rest) = unprefixed {
+            d = d.with_help(format!(
+                "write `{}.joint(\"{rest}\")`: the robot's joints are named as in its URDF",
+                robot.name
+            ));
+        } else if let Some(other) = self.other_robot_with(which, s, false) {
+            d = d
+                .with_note(format!(
+                    "'{s}' is a joint of robot '{other}', not of '{}'",
+                    robot.name
+                ))
+                .with_help(format!("did you mean `{other}.joint(\"{s}\")`?"));
+        } else {
+            d = d.with_help_opt(did_you_mean(s, names.iter().map(|n| n.as_str())));
+        }
+        if robot.binding.has_passive_joint(s) {
+            d = d.with_note(format!(
+                "'{s}' is a fixed or mimic joint, which has no variable"
+            ));
+        }
+        self.err(d);
+        Err(())
     }
 }
 

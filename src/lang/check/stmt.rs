@@ -19,106 +19,15 @@ impl Checker<'_> {
                 path,
                 path_span,
             } => self.model_decl(name, path, *path_span),
-            StmtKind::Param { name, value } => {
-                let v = match self.const_finite(value, "a parameter's value") {
-                    Ok(mut x) => {
-                        if let Some((_, o)) =
-                            self.overrides.iter().rev().find(|(n, _)| *n == name.name)
-                        {
-                            x = *o;
-                        }
-                        let c = self.b.declare_param(&name.name, x);
-                        Val::Expr(Tv {
-                            e: c.into(),
-                            konst: true,
-                            var: None,
-                        })
-                    }
-                    Err(()) => Val::Poison,
-                };
-                self.define(name, v);
-            }
-            StmtKind::Const { name, value } => {
-                let v = match self.eval(value) {
-                    Ok(Val::Expr(tv)) => match self.const_value(tv, value.span, "a `const`") {
-                        Ok(_) => Val::Expr(tv),
-                        Err(()) => Val::Poison,
-                    },
-                    Ok(Val::Array(a)) => {
-                        if let Some(bad) = a.iter().find(|t| !t.konst) {
-                            let _ = self.const_value(*bad, value.span, "a `const`");
-                            Val::Poison
-                        } else {
-                            Val::Array(a)
-                        }
-                    }
-                    Ok(other) => {
-                        self.err(Diagnostic::new(
-                            Code::TypeMismatch,
-                            format!("a `const` must be a value, found {}", other.describe()),
-                            value.span,
-                            "not a value",
-                        ));
-                        Val::Poison
-                    }
-                    Err(()) => Val::Poison,
-                };
-                self.define(name, v);
-            }
+            StmtKind::Param { name, value } => self.param_decl(name, value),
+            StmtKind::Const { name, value } => self.const_decl(name, value),
             StmtKind::Input {
                 name,
                 ty,
-                ty_span,
+                ty_span: _,
                 default,
                 velocity,
-            } => {
-                let ty = type_of_name(*ty);
-                let dv = match default {
-                    None => Ok(Value::zero(ty)),
-                    Some(d) => self
-                        .expect(d, ty)
-                        .and_then(|tv| self.const_value(tv, d.span, "an input's default")),
-                };
-                let _ = ty_span;
-                // A velocity is estimated for positions and orientations; a twist or a wrench
-                // has no pose to differentiate.
-                let velocity_ok = match velocity {
-                    Some(span)
-                        if !matches!(
-                            ty,
-                            Type::Scalar | Type::Vector | Type::Rotation | Type::Frame
-                        ) =>
-                    {
-                        self.err(
-                            Diagnostic::new(
-                                Code::TypeMismatch,
-                                format!("`with velocity` on a {ty} input"),
-                                *span,
-                                "no velocity is estimated for this type",
-                            )
-                            .with_help(
-                                "`with velocity` applies to scalar, vector, rotation and frame \
-                                 inputs: a tracked pose whose motion should enter the rows",
-                            ),
-                        );
-                        false
-                    }
-                    Some(_) => true,
-                    None => false,
-                };
-                let v = match dv {
-                    Ok(value) => {
-                        let e = self.b.declare_input(&name.name, value, velocity_ok);
-                        Val::Expr(Tv {
-                            e,
-                            konst: false,
-                            var: None,
-                        })
-                    }
-                    Err(()) => Val::Poison,
-                };
-                self.define(name, v);
-            }
+            } => self.input_decl(name, *ty, default.as_ref(), *velocity),
             StmtKind::Feature {
                 name,
                 size,
@@ -126,36 +35,7 @@ impl Checker<'_> {
                 weight,
             } => self.feature_decl(name, size.as_ref(), init.as_ref(), weight.as_ref()),
             StmtKind::Function { name, params, body } => self.function_decl(name, params, body),
-            StmtKind::Let { name, value } => {
-                let v = match self.eval(value) {
-                    Ok(Val::Str) => {
-                        self.err(
-                            Diagnostic::new(
-                                Code::TypeMismatch,
-                                "a string cannot be bound with `let`",
-                                value.span,
-                                "a string",
-                            )
-                            .with_help(
-                                "strings name links, joints and files: arm.frame(\"tool0\")",
-                            ),
-                        );
-                        Val::Poison
-                    }
-                    Ok(Val::Robot(_)) => {
-                        self.err(Diagnostic::new(
-                            Code::TypeMismatch,
-                            "a robot cannot be bound with `let`",
-                            value.span,
-                            "a robot",
-                        ));
-                        Val::Poison
-                    }
-                    Ok(v) => v,
-                    Err(()) => Val::Poison,
-                };
-                self.define(name, v);
-            }
+            StmtKind::Let { name, value } => self.let_decl(name, value),
             StmtKind::Constraint {
                 name,
                 kind,
@@ -188,26 +68,7 @@ impl Checker<'_> {
                 }
                 let _ = self.monitor_decl(name, expr, cond, action);
             }
-            StmtKind::Output { name, value } => {
-                if let Some(d) = Self::unique(&mut self.output_names, name, "output", self.source) {
-                    self.err(d);
-                }
-                match self.eval(value) {
-                    Ok(Val::Expr(tv)) => self.push_output(name.name.clone(), tv.e),
-                    Ok(Val::Array(a)) => {
-                        for (i, tv) in a.iter().enumerate() {
-                            self.push_output(format!("{}[{i}]", name.name), tv.e);
-                        }
-                    }
-                    Ok(other) => self.err(Diagnostic::new(
-                        Code::TypeMismatch,
-                        format!("an output must be a value, found {}", other.describe()),
-                        value.span,
-                        "not a value",
-                    )),
-                    Err(()) => {}
-                }
-            }
+            StmtKind::Output { name, value } => self.output_decl(name, value),
             StmtKind::Phase {
                 name,
                 final_span,
@@ -217,22 +78,178 @@ impl Checker<'_> {
                 self.transition_decl(s.span, from, to, trigger)
             }
             StmtKind::InitialPhase { name } => self.initial_phase_decl(s.span, name),
-            StmtKind::Duration { value } => {
-                if let Some((_, prev)) = self.duration {
-                    let line = self.line_of(prev);
-                    self.err(
-                        Diagnostic::new(
-                            Code::Duplicate,
-                            "the duration is given twice",
-                            s.span,
-                            "again here",
-                        )
-                        .with_note(format!("first given on line {line}")),
-                    );
-                } else if let Ok(d) = self.const_positive(value, "the duration") {
-                    self.duration = Some((d, s.span));
+            StmtKind::Duration { value } => self.duration_decl(s.span, value),
+        }
+    }
+
+    /// `param NAME = c`: a constant the caller may override by name (the last override wins).
+    fn param_decl(&mut self, name: &Ident, value: &Expr) {
+        let v = match self.const_finite(value, "a parameter's value") {
+            Ok(mut x) => {
+                if let Some((_, o)) = self.overrides.iter().rev().find(|(n, _)| *n == name.name) {
+                    x = *o;
+                }
+                let c = self.b.declare_param(&name.name, x);
+                Val::Expr(Tv {
+                    e: c.into(),
+                    konst: true,
+                    var: None,
+                })
+            }
+            Err(()) => Val::Poison,
+        };
+        self.define(name, v);
+    }
+
+    /// `const NAME = e`: a value, or an array of values, known before the task runs.
+    fn const_decl(&mut self, name: &Ident, value: &Expr) {
+        let v = match self.eval(value) {
+            Ok(Val::Expr(tv)) => match self.const_value(tv, value.span, "a `const`") {
+                Ok(_) => Val::Expr(tv),
+                Err(()) => Val::Poison,
+            },
+            Ok(Val::Array(a)) => {
+                if let Some(bad) = a.iter().find(|t| !t.konst) {
+                    let _ = self.const_value(*bad, value.span, "a `const`");
+                    Val::Poison
+                } else {
+                    Val::Array(a)
                 }
             }
+            Ok(other) => {
+                self.err(Diagnostic::new(
+                    Code::TypeMismatch,
+                    format!("a `const` must be a value, found {}", other.describe()),
+                    value.span,
+                    "not a value",
+                ));
+                Val::Poison
+            }
+            Err(()) => Val::Poison,
+        };
+        self.define(name, v);
+    }
+
+    fn input_decl(
+        &mut self,
+        name: &Ident,
+        ty: TypeName,
+        default: Option<&Expr>,
+        velocity: Option<Span>,
+    ) {
+        let ty = type_of_name(ty);
+        let dv = match default {
+            None => Ok(Value::zero(ty)),
+            Some(d) => self
+                .expect(d, ty)
+                .and_then(|tv| self.const_value(tv, d.span, "an input's default")),
+        };
+        // A velocity is estimated for positions and orientations; a twist or a wrench
+        // has no pose to differentiate.
+        let velocity_ok = match velocity {
+            Some(span)
+                if !matches!(
+                    ty,
+                    Type::Scalar | Type::Vector | Type::Rotation | Type::Frame
+                ) =>
+            {
+                self.err(
+                    Diagnostic::new(
+                        Code::TypeMismatch,
+                        format!("`with velocity` on a {ty} input"),
+                        span,
+                        "no velocity is estimated for this type",
+                    )
+                    .with_help(
+                        "`with velocity` applies to scalar, vector, rotation and frame \
+                         inputs: a tracked pose whose motion should enter the rows",
+                    ),
+                );
+                false
+            }
+            Some(_) => true,
+            None => false,
+        };
+        let v = match dv {
+            Ok(value) => {
+                let e = self.b.declare_input(&name.name, value, velocity_ok);
+                Val::Expr(Tv {
+                    e,
+                    konst: false,
+                    var: None,
+                })
+            }
+            Err(()) => Val::Poison,
+        };
+        self.define(name, v);
+    }
+
+    /// `let NAME = e`: any value but a string or a robot, which only name things.
+    fn let_decl(&mut self, name: &Ident, value: &Expr) {
+        let v = match self.eval(value) {
+            Ok(Val::Str) => {
+                self.err(
+                    Diagnostic::new(
+                        Code::TypeMismatch,
+                        "a string cannot be bound with `let`",
+                        value.span,
+                        "a string",
+                    )
+                    .with_help("strings name links, joints and files: arm.frame(\"tool0\")"),
+                );
+                Val::Poison
+            }
+            Ok(Val::Robot(_)) => {
+                self.err(Diagnostic::new(
+                    Code::TypeMismatch,
+                    "a robot cannot be bound with `let`",
+                    value.span,
+                    "a robot",
+                ));
+                Val::Poison
+            }
+            Ok(v) => v,
+            Err(()) => Val::Poison,
+        };
+        self.define(name, v);
+    }
+
+    /// `output NAME = e`: one output per value, `NAME[i]` for each element of an array.
+    fn output_decl(&mut self, name: &Ident, value: &Expr) {
+        if let Some(d) = Self::unique(&mut self.output_names, name, "output", self.source) {
+            self.err(d);
+        }
+        match self.eval(value) {
+            Ok(Val::Expr(tv)) => self.push_output(name.name.clone(), tv.e),
+            Ok(Val::Array(a)) => {
+                for (i, tv) in a.iter().enumerate() {
+                    self.push_output(format!("{}[{i}]", name.name), tv.e);
+                }
+            }
+            Ok(other) => self.err(Diagnostic::new(
+                Code::TypeMismatch,
+                format!("an output must be a value, found {}", other.describe()),
+                value.span,
+                "not a value",
+            )),
+            Err(()) => {}
+        }
+    }
+
+    fn duration_decl(&mut self, span: Span, value: &Expr) {
+        if let Some((_, prev)) = self.duration {
+            let line = self.line_of(prev);
+            self.err(
+                Diagnostic::new(
+                    Code::Duplicate,
+                    "the duration is given twice",
+                    span,
+                    "again here",
+                )
+                .with_note(format!("first given on line {line}")),
+            );
+        } else if let Ok(d) = self.const_positive(value, "the duration") {
+            self.duration = Some((d, span));
         }
     }
 
