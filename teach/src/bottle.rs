@@ -60,6 +60,7 @@ use std::path::{Path, PathBuf};
 use tasl::backends::mujoco::{tool_from_urdf, FtNoise, MujocoError, MujocoWorld, UrdfTool, Wrench};
 use tasl::lfd::Demonstration;
 use tasl::robot::RobotModel;
+use tasl::support::random::SplitMix64;
 use thiserror::Error;
 
 /// The cork counts as opened when its hinge turned past this angle (rad, about 29°): the edge
@@ -256,20 +257,15 @@ impl Session {
     }
 }
 
-/// Uniform draws from SplitMix64 (the sessions' variability).
-struct Uniform(u64);
+/// Uniform draws from the project's seeded source (the sessions' variability).
+struct Uniform(SplitMix64);
 
 impl Uniform {
     fn new(seed: u64) -> Uniform {
-        Uniform(seed ^ 0x6F70_656E_6572_0001)
+        Uniform(SplitMix64::new(seed ^ 0x6F70_656E_6572_0001))
     }
     fn range(&mut self, lo: f64, hi: f64) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^= z >> 31;
-        lo + (hi - lo) * ((z >> 11) as f64 / (1u64 << 53) as f64)
+        self.0.range(lo, hi)
     }
 }
 

@@ -16,6 +16,7 @@ use std::path::{Path, PathBuf};
 use tasl::backends::mujoco::{tool_from_urdf, FtNoise, MujocoError, MujocoWorld, UrdfTool};
 use tasl::lfd::Demonstration;
 use tasl::robot::{JointKind, RobotModel};
+use tasl::support::random::SplitMix64;
 
 /// Radius of the workpiece's contour (the disk), m.
 pub const CONTOUR_RADIUS: f64 = 0.08;
@@ -514,52 +515,38 @@ pub fn perform(
     })
 }
 
-/// A small seeded generator of the teacher's choices (SplitMix64).
-struct Choices(u64);
-
-impl Choices {
-    fn uniform(&mut self, low: f64, high: f64) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^= z >> 31;
-        low + (high - low) * ((z >> 11) as f64 / (1u64 << 53) as f64)
-    }
-}
-
 /// The `count` demonstrations of a teaching session with seed `seed`, as a person would give
 /// them: the workpiece put down in different places (±40 mm, ±1.5° of yaw: the paper's "low
 /// variability in the orientation"), and each stroke a little different (8.5–11 N, 20–35 mm/s,
 /// ±3 mm in height, ±1.5° of tilt, a 1 mm wobble, a start within ±20 mm, 10–14° past the
 /// section's end).
 pub fn session(seed: u64, count: usize) -> Vec<(Placement, Stroke, Sensing)> {
-    let mut c = Choices(seed ^ 0xC0_4710_0F01);
+    let mut c = SplitMix64::new(seed ^ 0xC0_4710_0F01);
     (0..count)
         .map(|k| {
             let placement = Placement {
-                x: DEFAULT_WORKPIECE[0] + c.uniform(-0.04, 0.04),
-                y: DEFAULT_WORKPIECE[1] + c.uniform(-0.04, 0.04),
-                yaw: c.uniform(-1.5, 1.5).to_radians(),
+                x: DEFAULT_WORKPIECE[0] + c.range(-0.04, 0.04),
+                y: DEFAULT_WORKPIECE[1] + c.range(-0.04, 0.04),
+                yaw: c.range(-1.5, 1.5).to_radians(),
             };
             let stroke = Stroke {
-                normal_force: c.uniform(8.5, 11.0),
-                speed: c.uniform(0.020, 0.035),
-                approach_time: c.uniform(2.0, 3.0),
+                normal_force: c.range(8.5, 11.0),
+                speed: c.range(0.020, 0.035),
+                approach_time: c.range(2.0, 3.0),
                 start_offset: Vector3::new(
-                    c.uniform(-0.02, 0.02),
-                    c.uniform(-0.02, 0.02),
-                    c.uniform(-0.02, 0.02),
+                    c.range(-0.02, 0.02),
+                    c.range(-0.02, 0.02),
+                    c.range(-0.02, 0.02),
                 ),
                 radial_offset: 0.0,
-                height_offset: c.uniform(-0.003, 0.003),
-                overrun: c.uniform(10.0, 14.0).to_radians(),
+                height_offset: c.range(-0.003, 0.003),
+                overrun: c.range(10.0, 14.0).to_radians(),
                 tilt: [
-                    c.uniform(-1.5, 1.5).to_radians(),
-                    c.uniform(-1.5, 1.5).to_radians(),
+                    c.range(-1.5, 1.5).to_radians(),
+                    c.range(-1.5, 1.5).to_radians(),
                 ],
                 wobble: 0.001,
-                wobble_phase: c.uniform(0.0, std::f64::consts::TAU),
+                wobble_phase: c.range(0.0, std::f64::consts::TAU),
             };
             let sensing = Sensing {
                 seed: seed.wrapping_mul(1000).wrapping_add(k as u64),

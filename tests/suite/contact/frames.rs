@@ -5,6 +5,7 @@
 use super::closed_form::{setup, tick};
 use nalgebra::{Isometry3, Vector3};
 use tasl::expr::Value;
+use tasl::support::random::SplitMix64;
 use tasl::task::ConstraintKind;
 
 const K: [f64; 6] = [1000.0, 2000.0, 3000.0, 40.0, 50.0, 60.0];
@@ -86,13 +87,8 @@ fn sensor_wrench_is_moved_and_rotated_to_the_task_frame() {
 #[test]
 fn gravity_compensation_reads_zero_at_random_orientations() {
     let (mass, com) = (1.3, Vector3::new(0.01, -0.02, 0.09));
-    let mut seed = 0x2545_f491_4f6c_dd1du64;
-    let mut rnd = || {
-        seed ^= seed << 13;
-        seed ^= seed >> 7;
-        seed ^= seed << 17;
-        (seed >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut rng = SplitMix64::new(0x2545_f491_4f6c_dd1d);
+    let mut rnd = || rng.uniform();
     let mut worst: f64 = 0.0;
     for _ in 0..20 {
         let q: Vec<f64> = (0..6).map(|_| (rnd() * 2.0 - 1.0) * 3.0).collect();

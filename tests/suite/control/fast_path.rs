@@ -16,22 +16,20 @@
 
 use tasl::solver::{ActiveSetQp, ClarabelQp, QpBackend, QpError, QpStatus, QpStructure};
 use tasl::solver::{SolverKind, SolverSettings};
+use tasl::support::random::SplitMix64;
 
-/// xorshift64*: deterministic and dependency-free.
-struct Rng(u64);
+/// The project's seeded source, with the draws the random QPs need.
+struct Rng(SplitMix64);
 
 impl Rng {
     fn next(&mut self) -> u64 {
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        self.0.wrapping_mul(0x2545_F491_4F6C_DD1D)
+        self.0.next_u64()
     }
     fn uniform(&mut self) -> f64 {
-        (self.next() >> 11) as f64 / (1u64 << 53) as f64
+        self.0.uniform()
     }
     fn range(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.uniform()
+        self.0.range(lo, hi)
     }
     fn int(&mut self, lo: usize, hi: usize) -> usize {
         lo + (self.next() % (hi - lo + 1) as u64) as usize
@@ -193,7 +191,7 @@ fn compare(count: usize, seed: u64) {
         max_iter: 1000,
         ..SolverSettings::default()
     };
-    let mut rng = Rng(seed);
+    let mut rng = Rng(SplitMix64::new(seed));
     let (mut solved, mut with_active, mut infeasible_seen) = (0, 0, 0);
     let (mut weak_problems, mut weak_joints, mut clarabel_failed) = (0, 0, 0);
     for k in 0..count {
@@ -401,7 +399,7 @@ fn ten_thousand_random_qps_agree_with_clarabel() {
 fn warm_start_reaches_the_cold_solution() {
     // Re-solving a sequence of nearby problems warm must give what a fresh solver gives.
     let settings = SolverSettings::default();
-    let mut rng = Rng(7);
+    let mut rng = Rng(SplitMix64::new(7));
     for _ in 0..200 {
         let qp = random_qp(&mut rng, false);
         let mut warm = ActiveSetQp::new(&qp.structure, &settings).unwrap();
@@ -455,7 +453,7 @@ fn warm_start_reaches_the_cold_solution() {
 #[test]
 fn fast_path_iteration_limit_is_a_setting() {
     // A problem needing several active-set changes fails at a limit of one.
-    let mut rng = Rng(11);
+    let mut rng = Rng(SplitMix64::new(11));
     let settings = SolverSettings {
         active_set_max_iter: 1,
         ..SolverSettings::default()
@@ -467,12 +465,13 @@ fn fast_path_iteration_limit_is_a_setting() {
         if let Err(e) = fast.solve(&qp.p, &qp.a, &qp.b) {
             assert_eq!(e, QpError::Status(QpStatus::IterationLimit));
             hit = true;
-            // The default backend falls back to Clarabel and says so.
+            // The default backend falls back to Clarabel and says so, with Clarabel's answer
+            // (or Clarabel's own failure: weights over 16 decades stall it now and then).
             let mut auto = tasl::solver::DefaultQp::new(&qp.structure, &settings).unwrap();
-            let x = auto.solve(&qp.p, &qp.a, &qp.b).unwrap().to_vec();
+            let x = auto.solve(&qp.p, &qp.a, &qp.b).map(<[f64]>::to_vec);
             assert!(auto.info().fallback);
             let mut reference = ClarabelQp::new(&qp.structure, &settings).unwrap();
-            assert_eq!(x, reference.solve(&qp.p, &qp.a, &qp.b).unwrap());
+            assert_eq!(x, reference.solve(&qp.p, &qp.a, &qp.b).map(<[f64]>::to_vec));
         }
     }
     assert!(hit);
@@ -490,7 +489,7 @@ fn clarabel_is_selectable_and_the_default_is_the_fast_path() {
     assert_eq!(SolverSettings::default().backend, SolverKind::Fast);
     assert_eq!("clarabel".parse::<SolverKind>(), Ok(SolverKind::Clarabel));
     assert!("qpoases".parse::<SolverKind>().is_err());
-    let mut rng = Rng(3);
+    let mut rng = Rng(SplitMix64::new(3));
     let qp = random_qp(&mut rng, false);
     let settings = SolverSettings {
         backend: SolverKind::Clarabel,

@@ -3,6 +3,7 @@
 
 use std::path::{Path, PathBuf};
 use tasl::control::{Controller, ControllerSettings};
+use tasl::support::random::SplitMix64;
 use tasl::task::LimitSettings;
 
 fn root() -> PathBuf {
@@ -211,23 +212,6 @@ fn a_start_outside_a_limit_recovers_at_a_bounded_speed() {
     assert_eq!(old.failed, 0);
 }
 
-/// A small deterministic generator (SplitMix64), so the randomized runs are reproducible.
-struct Rng(u64);
-
-impl Rng {
-    fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-    }
-
-    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.next()
-    }
-}
-
 /// `runs` short runs of a reach task on `urdf`, from random starts (a third of them up to
 /// 0.05 rad outside a limit) towards random targets; checks every tick's position,
 /// velocity and acceleration limits. Returns the worst acceleration ratio.
@@ -243,23 +227,23 @@ fn randomized(urdf: &str, tcp: &str, reach: f64, runs: usize, seed: u64) -> f64 
     let mut ctrl = Controller::new(loaded.task, &ControllerSettings::default()).unwrap();
     let limits = acceleration_limits(&ctrl);
     let infos = ctrl.task().graph().variables().to_vec();
-    let mut rng = Rng(seed);
+    let mut rng = SplitMix64::new(seed);
     let mut worst: f64 = 0.0;
     for run_index in 0..runs {
         ctrl.reset_motion();
         for v in &joints {
             let (lo, hi) = infos[v.index()].position_limits.unwrap();
             let q = match run_index % 3 {
-                0 if rng.next() < 0.5 => lo - rng.uniform(0.0, 0.05),
-                0 => hi + rng.uniform(0.0, 0.05),
-                _ => rng.uniform(lo, hi),
+                0 if rng.uniform() < 0.5 => lo - rng.range(0.0, 0.05),
+                0 => hi + rng.range(0.0, 0.05),
+                _ => rng.range(lo, hi),
             };
             ctrl.set_position(*v, q);
         }
         let target = [
-            rng.uniform(-reach, reach),
-            rng.uniform(-reach, reach),
-            rng.uniform(-reach, reach),
+            rng.range(-reach, reach),
+            rng.range(-reach, reach),
+            rng.range(-reach, reach),
         ];
         ctrl.set_input(goal, tasl::expr::Value::Vector(target.into()))
             .unwrap();

@@ -9,6 +9,7 @@ use crate::common::*;
 use num_dual::Dual64;
 use proptest::prelude::*;
 use tasl::expr::{AnyExpr, Evaluator, ExprGraph};
+use tasl::support::random::SplitMix64;
 
 /// Step of the central differences (a second set is taken at H/2 for the Richardson step).
 /// Rounding contributes about ε|f|/(H/2) ≈ 5e-8 for values up to `MAX_ABS`; the truncation
@@ -268,20 +269,11 @@ proptest! {
     }
 }
 
-/// A tiny deterministic generator of choice streams (xorshift64*).
+/// Deterministic choice streams from the project's seeded source.
 fn streams(n: usize, len: usize) -> Vec<Vec<u32>> {
-    let mut s: u64 = 0x9E37_79B9_7F4A_7C15;
+    let mut rng = SplitMix64::new(0x9E37_79B9_7F4A_7C15);
     (0..n)
-        .map(|_| {
-            (0..len)
-                .map(|_| {
-                    s ^= s >> 12;
-                    s ^= s << 25;
-                    s ^= s >> 27;
-                    (s.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 32) as u32
-                })
-                .collect()
-        })
+        .map(|_| (0..len).map(|_| (rng.next_u64() >> 32) as u32).collect())
         .collect()
 }
 

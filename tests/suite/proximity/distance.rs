@@ -6,6 +6,7 @@ use std::sync::Arc;
 use tasl::expr::{Evaluator, ExprGraph, Frame, VarInfo, VarKind};
 use tasl::geometry::{signed_distance, Body, DistanceNode, Part};
 use tasl::robot::{RobotExpressions, RobotModel};
+use tasl::support::random::SplitMix64;
 
 fn at(x: f64, y: f64, z: f64) -> Isometry3<f64> {
     Isometry3::translation(x, y, z)
@@ -178,13 +179,8 @@ fn assert_close(analytic: &[f64], numeric: &[f64], tol: f64, what: &str) {
 #[test]
 fn jacobian_matches_finite_differences_at_random_configurations() {
     // A small deterministic generator: the configurations are random but reproducible.
-    let mut state = 0x2545_f491_4f6c_dd1du64;
-    let mut uniform = |lo: f64, hi: f64| {
-        state ^= state << 13;
-        state ^= state >> 7;
-        state ^= state << 17;
-        lo + (hi - lo) * (state as f64 / u64::MAX as f64)
-    };
+    let mut rng = SplitMix64::new(0x2545_f491_4f6c_dd1d);
+    let mut uniform = |lo: f64, hi: f64| rng.range(lo, hi);
     let mut checked = 0;
     for _ in 0..40 {
         let q = [uniform(-2.0, 2.0), uniform(-1.5, 1.5), uniform(-2.0, 2.0)];

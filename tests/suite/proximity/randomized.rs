@@ -8,18 +8,9 @@ use nalgebra::{Point3, Vector3};
 use std::path::Path;
 use tasl::control::ControllerSettings;
 use tasl::robot::RobotModel;
+use tasl::support::random::SplitMix64;
 
 const MARGIN: f64 = 0.02;
-
-struct Rng(u64);
-impl Rng {
-    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        lo + (hi - lo) * (self.0 as f64 / u64::MAX as f64)
-    }
-}
 
 /// The smallest distance of the hand sphere, link3's and link2's capsules to the ball.
 fn clearance(model: &RobotModel, q: &[f64], centre: Vector3<f64>, radius: f64) -> f64 {
@@ -38,26 +29,20 @@ fn clearance(model: &RobotModel, q: &[f64], centre: Vector3<f64>, radius: f64) -
 fn a_thousand_random_reaches_never_penetrate() {
     let model = RobotModel::from_file(super::data("arm3.urdf")).unwrap();
     let hand = model.link_index("hand").unwrap();
-    let mut rng = Rng(0x9e37_79b9_7f4a_7c15);
+    let mut rng = SplitMix64::new(0x9e37_79b9_7f4a_7c15);
     let (mut runs, mut below_margin, mut penetrations, mut early_stops) = (0, 0, 0, 0);
     let mut worst = f64::INFINITY;
     let mut free_penetrations = 0;
     while runs < 1000 {
         let q0 = [
-            rng.uniform(-1.0, 1.0),
-            rng.uniform(0.2, 0.8),
-            rng.uniform(0.4, 1.2),
+            rng.range(-1.0, 1.0),
+            rng.range(0.2, 0.8),
+            rng.range(0.4, 1.2),
         ];
         let qg = [
-            q0[0]
-                + rng.uniform(0.8, 2.0)
-                    * if rng.uniform(0.0, 1.0) < 0.5 {
-                        -1.0
-                    } else {
-                        1.0
-                    },
-            rng.uniform(0.2, 0.8),
-            rng.uniform(0.4, 1.2),
+            q0[0] + rng.range(0.8, 2.0) * if rng.range(0.0, 1.0) < 0.5 { -1.0 } else { 1.0 },
+            rng.range(0.2, 0.8),
+            rng.range(0.4, 1.2),
         ];
         let start = model.forward_kinematics(&q0).unwrap()[hand]
             .translation
@@ -65,12 +50,12 @@ fn a_thousand_random_reaches_never_penetrate() {
         let goal = model.forward_kinematics(&qg).unwrap()[hand]
             .translation
             .vector;
-        let radius = rng.uniform(0.04, 0.09);
+        let radius = rng.range(0.04, 0.09);
         let centre = (start + goal) / 2.0
             + Vector3::new(
-                rng.uniform(-0.03, 0.03),
-                rng.uniform(-0.03, 0.03),
-                rng.uniform(-0.03, 0.03),
+                rng.range(-0.03, 0.03),
+                rng.range(-0.03, 0.03),
+                rng.range(-0.03, 0.03),
             );
         // Placements that already touch the arm at the start or at the goal are drawn again.
         if clearance(&model, &q0, centre, radius) < MARGIN + 0.01

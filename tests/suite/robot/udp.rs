@@ -12,6 +12,7 @@ use tasl::backends::udp::{
     ClientSettings, ConnectError, KinematicServedArm, LinkError, RobotSide, ServedArm,
     ServerSettings, UdpRobot,
 };
+use tasl::support::random::SplitMix64;
 
 fn joints() -> Vec<JointInfo> {
     ["j1", "j2", "j3"]
@@ -492,13 +493,8 @@ impl Relay {
             threads.push(std::thread::spawn(move || {
                 rx.set_read_timeout(Some(Duration::from_micros(200)))
                     .unwrap();
-                let mut seed = 0x2545_F491_4F6C_DD1Du64 + dir as u64;
-                let mut rand = move || {
-                    seed ^= seed << 13;
-                    seed ^= seed >> 7;
-                    seed ^= seed << 17;
-                    (seed >> 11) as f64 / (1u64 << 53) as f64
-                };
+                let mut rng = SplitMix64::new(0x2545_F491_4F6C_DD1Du64 + dir as u64);
+                let mut rand = move || rng.uniform();
                 let mut queue: Vec<(Instant, Vec<u8>)> = Vec::new();
                 let mut held: Option<Vec<u8>> = None;
                 let mut buf = [0u8; 8192];
