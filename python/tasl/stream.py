@@ -1,0 +1,1 @@
+../../bridges/python/tasl_stream.py
