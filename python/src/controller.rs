@@ -77,8 +77,8 @@ struct StepOut {
 /// The joint vector of one step, on the stack for arms of up to 16 joints.
 type Joints = SmallVec<[f64; 16]>;
 
-/// The input samples of one step.
-type Samples = SmallVec<[(InputId, Value); 8]>;
+/// The input samples of one step, with the time each was taken.
+type Samples = SmallVec<[(InputId, f64, Value); 8]>;
 
 /// A controller stepped by your own loop, with tasl's safety policy: any failure commands
 /// exactly zero velocity and says why, inputs have watchdogs, and a run of failures asks to
@@ -212,11 +212,29 @@ impl Controller {
         Ok(values)
     }
 
-    fn samples(&self, inputs: Option<&Bound<'_, PyDict>>) -> PyResult<Samples> {
+    fn samples(
+        &self,
+        t: f64,
+        inputs: Option<&Bound<'_, PyDict>>,
+        stamps: Option<&Bound<'_, PyDict>>,
+    ) -> PyResult<Samples> {
         let mut out = Samples::new();
         let Some(inputs) = inputs else {
+            if stamps.is_some_and(|s| !s.is_empty()) {
+                return Err(errors::input("stamps: no inputs are given to stamp"));
+            }
             return Ok(out);
         };
+        if let Some(stamps) = stamps {
+            for k in stamps.keys() {
+                if !inputs.contains(&k)? {
+                    return Err(errors::input(format!(
+                        "stamps: {} is not among the inputs given",
+                        values::describe(&k)
+                    )));
+                }
+            }
+        }
         for (k, v) in inputs.iter() {
             let name = k.cast::<pyo3::types::PyString>().map_err(|_| {
                 errors::input(format!(
@@ -228,7 +246,24 @@ impl Controller {
             let (id, ty) = self.meta.input(&name).map_err(errors::input)?;
             let value = values::to_value(&v, ty)
                 .map_err(|m| errors::input(format!("input `{name}` is a {}: {m}", ty.name())))?;
-            out.push((id, value));
+            let stamp = match stamps.map(|s| s.get_item(&k)).transpose()?.flatten() {
+                Some(s) => {
+                    let x: f64 = s.extract().map_err(|_| {
+                        errors::input(format!(
+                            "stamps[{name:?}] must be a time in seconds, got {}",
+                            values::describe(&s)
+                        ))
+                    })?;
+                    if !x.is_finite() {
+                        return Err(errors::input(format!(
+                            "stamps[{name:?}] = {x} is not a finite time"
+                        )));
+                    }
+                    x
+                }
+                None => t,
+            };
+            out.push((id, stamp, value));
         }
         Ok(out)
     }
@@ -255,8 +290,8 @@ fn step_once(
     if inner.stepped {
         stepper.advance(meta.dt);
     }
-    for (id, value) in samples {
-        stepper.set_input(id, t, value);
+    for (id, stamp, value) in samples {
+        stepper.set_input(id, stamp, value);
     }
     let step = stepper.step(
         t,
@@ -304,19 +339,22 @@ impl Controller {
     /// `inputs` maps input names to samples taken now: a float, or numpy arrays / sequences
     /// (vector 3; rotation 3×3 or quaternion [qx, qy, qz, qw]; frame 4×4, [x, y, z, qx, qy,
     /// qz, qw] or (position, quaternion); twist and wrench 6). An input not given keeps its
-    /// last sample. `qd` are measured joint velocities (recorded, not used by the controller).
+    /// last sample. `stamps` gives the time a sample was taken, by input name (default `t`):
+    /// the watchdog and a `with velocity` input's velocity use it. `qd` are measured joint
+    /// velocities (recorded, not used by the controller).
     ///
     /// Each step after the first first advances the feature variables by one period `dt`
     /// with the last command, as `tasl run` does between ticks. A failure (NaN or stale
     /// input, infeasible hard constraints, ...) does not raise: the command is zero and
     /// `failure` says why. Raises `InputError` for arguments that do not fit the task.
-    #[pyo3(signature = (t, q, inputs=None, *, qd=None))]
+    #[pyo3(signature = (t, q, inputs=None, *, stamps=None, qd=None))]
     fn step(
         &self,
         py: Python<'_>,
         t: f64,
         q: &Bound<'_, PyAny>,
         inputs: Option<&Bound<'_, PyDict>>,
+        stamps: Option<&Bound<'_, PyDict>>,
         qd: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<StepResult> {
         let q = self.joint_vector(q, "q")?;
@@ -324,7 +362,7 @@ impl Controller {
             Some(v) => Some(self.joint_vector(v, "qd")?),
             None => None,
         };
-        let samples = self.samples(inputs)?;
+        let samples = self.samples(t, inputs, stamps)?;
         let meta = &self.meta;
         let out = self
             .with_stepper(py, |inner| {
