@@ -58,6 +58,12 @@ class InputError(Error, ValueError):
     sample is not an error: the step fails with the zero command and says why.)"""
 
 
+# Shown as `tasl.TaskError` in tracebacks and reprs, where users catch them.
+for _cls in (Error, TaskError, UrdfError, ModelError, FileError, RobotError, OptionError,
+             InputError):
+    _cls.__module__ = "tasl"
+del _cls
+
 __all__ = [
     "Error",
     "TaskError",
