@@ -9,7 +9,7 @@
 use crate::errors;
 use crate::task::TaskData;
 use crate::values;
-use numpy::{PyArray1, PyReadonlyArray1};
+use numpy::{PyArray1, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyStringMethods};
 use smallvec::SmallVec;
@@ -186,11 +186,10 @@ impl Controller {
 
     fn joint_vector(&self, q: &Bound<'_, PyAny>, what: &str) -> PyResult<Joints> {
         let n = self.meta.joints.len();
-        let values: Joints = if let Ok(a) = q.extract::<PyReadonlyArray1<'_, f64>>() {
-            match a.as_slice() {
-                Ok(s) => SmallVec::from_slice(s),
-                Err(_) => a.as_array().iter().copied().collect(),
-            }
+        // A float64 vector is copied element by element: no borrow registration, which costs
+        // more than the copy at this size.
+        let values: Joints = if let Ok(a) = q.cast::<PyArray1<f64>>() {
+            (0..a.len()).filter_map(|i| a.get_owned([i])).collect()
         } else {
             let n = values::numbers_any(q).map_err(|m| errors::input(format!("{what}: {m}")))?;
             if n.ndim() != 1 {
@@ -454,10 +453,12 @@ impl Controller {
         Ok(d)
     }
 
-    /// Benchmark helper: `steps` steps of this controller from Rust alone, on a kinematic
-    /// arm integrating `q += dt·q̇` from the task's initial positions, as the same loop in
-    /// Python would. Returns the wall time in seconds (the baseline `step()` is compared to).
-    fn _rust_loop(&self, py: Python<'_>, steps: u64) -> f64 {
+    /// Benchmark helper: `steps` steps of this controller from Rust alone, from the task's
+    /// initial positions, on a kinematic arm integrating `q += dt·q̇` (or at a fixed `q` with
+    /// `integrate=False`), as the same loop in Python would. Returns the wall time in
+    /// seconds: the baseline that `step()` from Python is compared to.
+    #[pyo3(signature = (steps, integrate=true))]
+    fn _rust_loop(&self, py: Python<'_>, steps: u64, integrate: bool) -> f64 {
         let meta = &self.meta;
         self.with_stepper(py, |inner| {
             let mut q = inner
@@ -473,8 +474,10 @@ impl Controller {
                     .stepper
                     .step(k as f64 * meta.dt, JointState::positions(&q));
                 inner.stepped = true;
-                for (qi, v) in q.iter_mut().zip(inner.stepper.command()) {
-                    *qi += meta.dt * v;
+                if integrate {
+                    for (qi, v) in q.iter_mut().zip(inner.stepper.command()) {
+                        *qi += meta.dt * v;
+                    }
                 }
             }
             start.elapsed().as_secs_f64()

@@ -157,8 +157,9 @@ class Controller:
     def stats(self) -> Dict[str, object]:
         """Counters over all steps: ``ticks``, ``failures``, ``failures_by_reason``,
         ``first_failure``, ``events``, ``phases``."""
-    def _rust_loop(self, steps: int) -> float:
-        """Benchmark helper: ``steps`` steps from Rust alone on a kinematic arm; wall time (s)."""
+    def _rust_loop(self, steps: int, integrate: bool = True) -> float:
+        """Benchmark helper: ``steps`` steps from Rust alone on a kinematic arm (or at a fixed
+        ``q``); the wall time (s)."""
 
 class Task:
     """A checked task (from ``tasl.load``): its description, and controllers compiled from it."""
