@@ -167,7 +167,10 @@ def main(argv=None):
     runners = {"tasl": run_tasl, "mink": run_mink, "pink": run_pink, "placo": run_placo}
     chosen = args.only or list(runners)
     medians = {}
-    print(f"Panda pose problem, {args.ticks} ticks of {DT * 1e3:g} ms, best of {args.repeat} runs")
+    start_pose = tasl.load(HERE / "panda_pose.task").controller(DT).step(0.0, Q0).outputs["tcp_pose"]
+    start = errors(start_pose[:3, :3], start_pose[:3, 3])
+    print(f"Panda pose problem, {args.ticks} ticks of {DT * 1e3:g} ms, best of {args.repeat} runs;"
+          f" the tcp starts {start[0]:.3f} m and {start[1]:.3f} rad from the goal")
     print(f"{'library':<7} {'timed call':<10} {'median/tick':>12} {'p90/tick':>10}"
           f" {'position error':>15} {'orientation error':>18}")
     for name in chosen:
@@ -189,8 +192,11 @@ def main(argv=None):
             medians[(name, call)] = med
             print(f"{name:<7} {call:<10} {med:>9.2f} µs {p90:>7.2f} µs"
                   f" {final[0]:>13.2e} m {final[1]:>14.2e} rad")
-        if final[0] > 1e-2:
-            raise SystemExit(f"{name} did not converge: the tcp is {final[0]:.3g} m off")
+        # Every solver moves the tcp towards the goal (at gain 4 the error falls to e^-1.2 = 0.3
+        # of its start in 300 ticks).
+        if not final[0] < 0.5 * start[0]:
+            raise SystemExit(f"{name} did not approach the goal: the tcp is {final[0]:.3g} m off "
+                             f"(it started {start[0]:.3g} m off)")
     step = medians.get(("tasl", "step"))
     for other in [("mink", "solve_ik"), ("pink", "solve_ik"), ("placo", "solve")]:
         if step and other in medians:
