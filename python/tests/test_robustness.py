@@ -150,15 +150,19 @@ def test_steps_release_the_gil(root):
     try:
         t = threading.Thread(target=counter)
         t.start()
-        start = count[0]
-        for k in range(50):
+        start, k = count[0], 0
+        began = time.monotonic()
+        # Step until the other thread has counted during a step (or 5 s have passed): without
+        # the release it never can, with it the first step long enough to wake it does.
+        while count[0] == start and time.monotonic() - began < 5.0:
             ctrl.step(k * 0.001, q)
+            k += 1
         during = count[0] - start
         done.set()
         t.join()
     finally:
         sys.setswitchinterval(interval)
-    assert during > 50, during
+    assert during > 0, (during, k)
 
 
 def test_one_controller_shared_by_threads_takes_turns(root):
