@@ -643,8 +643,10 @@ pub fn evaluate<'py>(
     demo_column: Option<String>,
     resamples: i64,
     level: f64,
-    seed: u64,
+    seed: i64,
 ) -> PyResult<Bound<'py, PyDict>> {
+    let seed = u64::try_from(seed)
+        .map_err(|_| errors::option(format!("seed must not be negative, got {seed}")))?;
     let demos = episodes(demos, &demo_column, "demos")?;
     let runs = episodes(runs, &column, "runs")?;
     let values = |e: &[Episode]| -> Vec<Vec<f64>> { e.iter().map(|e| e.values.clone()).collect() };

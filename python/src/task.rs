@@ -539,9 +539,14 @@ impl Task {
         py: Python<'_>,
         dt: f64,
         solver: &str,
-        max_failures: u64,
+        max_failures: i64,
         timeouts: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<crate::controller::Controller> {
+        let max_failures = u64::try_from(max_failures).map_err(|_| {
+            errors::option(format!(
+                "max_failures must be 0 (never stop) or a positive count, got {max_failures}"
+            ))
+        })?;
         crate::controller::Controller::new(
             py,
             self.data.clone(),

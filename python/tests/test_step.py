@@ -179,6 +179,8 @@ def test_consecutive_failures_ask_to_stop(frames):
     assert stats["ticks"] == 4 and stats["failures"] == 4
     assert stats["failures_by_reason"] == {"input_dropout": 4}
     assert stats["first_failure"].code == "input_dropout"
+    with pytest.raises(tasl.OptionError, match="max_failures"):
+        frames.controller(0.001, max_failures=-1)
     never = frames.controller(0.001, max_failures=0)
     assert all(never.step(0.001 * k, q, {"gain": math.nan}).stop is None for k in range(20))
 
