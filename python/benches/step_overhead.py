@@ -9,8 +9,10 @@ tick, so the two loops solve the same problems), in one process:
   from Rust alone;
 * Python: `r = ctrl.step(t, q); r.command` per step: the call, the argument conversion, the
   GIL release, the result object and its command array.
-The difference per step is the cost of the binding. The loops alternate and the best and the
-median of `repeat` runs are printed (the machine's other work only ever adds time).
+The difference per step is the cost of the binding. Both are timed with the thread's CPU
+clock (`time.thread_time`), which the machine's other work does not advance while this thread
+waits for a core; the loops alternate and the best and the median of `repeat` runs are
+printed.
 Also with the kinematic integration (q += dt·q̇ in Rust, and in numpy in Python), which adds
 the array arithmetic a real Python loop does.
 """
@@ -35,10 +37,10 @@ def python_fixed(task, steps):
     q = task.initial.copy()
     times = [k * 0.001 for k in range(steps)]
     step = ctrl.step
-    start = time.perf_counter()
+    start = time.thread_time()
     for t in times:
         step(t, q).command
-    return time.perf_counter() - start
+    return time.thread_time() - start
 
 
 def python_integrating(task, steps):
@@ -46,14 +48,17 @@ def python_integrating(task, steps):
     q = task.initial.copy()
     times = [k * 0.001 for k in range(steps)]
     step = ctrl.step
-    start = time.perf_counter()
+    start = time.thread_time()
     for t in times:
         q += 0.001 * step(t, q).command
-    return time.perf_counter() - start
+    return time.thread_time() - start
 
 
 def rust(task, steps, integrate):
-    return task.controller(0.001)._rust_loop(steps, integrate)
+    ctrl = task.controller(0.001)
+    start = time.thread_time()
+    ctrl._rust_loop(steps, integrate)
+    return time.thread_time() - start
 
 
 def main(argv=None):
