@@ -1,6 +1,7 @@
 //! The task language: parser, checker, diagnostics (insta snapshots), `tasl check`.
 
 mod bounds;
+mod builder;
 mod check_cli;
 mod checker;
 mod diagnostics;
@@ -11,6 +12,7 @@ mod limits;
 mod long_chains;
 mod lsp;
 mod phases;
+mod resources;
 mod spline;
 mod wrench_diagnostics;
 
