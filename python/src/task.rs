@@ -130,8 +130,15 @@ impl Resources for TaskResources {
             names.join(", ")
         )
     }
-    fn package_path(&self) -> Vec<PathBuf> {
-        self.files.package_path()
+    fn text(&self, path: &str, kind: tasl::lang::DataFile) -> std::io::Result<String> {
+        self.files.text(path, kind)
+    }
+    fn mesh(
+        &self,
+        filename: &str,
+        urdf: Option<&str>,
+    ) -> Result<tasl::geometry::mesh::MeshSource, String> {
+        self.files.mesh(filename, urdf)
     }
 }
 
