@@ -25,6 +25,8 @@ pub enum Kind {
     Option,
     /// A value given to a step does not fit the task (`InputError`, a `ValueError`).
     Input,
+    /// A robot, its link or a simulated world cannot be set up, or failed (`RobotError`).
+    Robot,
 }
 
 impl Kind {
@@ -36,6 +38,7 @@ impl Kind {
             Kind::File => "FileError",
             Kind::Option => "OptionError",
             Kind::Input => "InputError",
+            Kind::Robot => "RobotError",
         }
     }
 }

@@ -3,6 +3,7 @@
 //! * [`task`]: `load`, `check`, `Task`, `Diagnostic`;
 //! * [`controller`]: `Task.controller(...)` and its `step`, the library's `Stepper` for a loop
 //!   the user writes;
+//! * [`run`]: `run`, a whole run through the library's `Session`, as `tasl run` makes it;
 //! * [`model`]: `learn`, `Model`, `eval`;
 //! * [`values`]: numpy arrays and floats to and from task values;
 //! * [`errors`]: the exception classes (defined in Python, raised from here).
@@ -10,6 +11,7 @@
 mod controller;
 mod errors;
 mod model;
+mod run;
 mod task;
 mod values;
 
@@ -25,6 +27,7 @@ fn build_info() -> (&'static str, bool) {
 fn _tasl(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(task::load, m)?)?;
     m.add_function(wrap_pyfunction!(task::check, m)?)?;
+    m.add_function(wrap_pyfunction!(run::run, m)?)?;
     m.add_function(wrap_pyfunction!(model::learn, m)?)?;
     m.add_function(wrap_pyfunction!(model::evaluate, m)?)?;
     m.add_function(wrap_pyfunction!(build_info, m)?)?;
@@ -35,6 +38,7 @@ fn _tasl(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<controller::Controller>()?;
     m.add_class::<controller::StepResult>()?;
     m.add_class::<controller::Failure>()?;
+    m.add_class::<run::RunResult>()?;
     m.add_class::<model::Model>()?;
     m.add_class::<model::Generated>()?;
     Ok(())

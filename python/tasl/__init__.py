@@ -18,6 +18,8 @@ quadratic program for the joint velocities.
 * Loading: `load`, `check`, `Task`, `Diagnostic`.
 * Your own loop: `Task.controller` gives a `Controller`; its `step` returns a `StepResult`
   (command, features, outputs, events, phase, failure).
+* Whole runs: `run` makes the run `tasl run` makes (the library's Session), on the built-in
+  arm, a network robot or MuJoCo, and returns a `RunResult` (trace by column, summary).
 * Learning: `learn` gives a `Model` (save, load, generate, hand to a task with
   `load(..., models={...})`); `eval` gives the force-imitation metrics.
 * The robot side of the network protocol: `tasl.robot_side`; the policy side of the stream
@@ -76,11 +78,13 @@ from ._tasl import (
     InputInfo,
     Model,
     OutputInfo,
+    RunResult,
     StepResult,
     Task,
     check,
     learn,
     load,
+    run,
 )
 from ._tasl import eval as eval  # noqa: A001 - the command's name, as `tasl eval`
 from . import robot_side, stream
@@ -105,6 +109,7 @@ __all__ = [
     "OptionError",
     "OutputInfo",
     "RobotError",
+    "RunResult",
     "StepResult",
     "Task",
     "TaskError",
@@ -114,5 +119,6 @@ __all__ = [
     "learn",
     "load",
     "robot_side",
+    "run",
     "stream",
 ]

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import os
-from typing import Dict, List, Mapping, Optional, Sequence, Tuple, Union
+from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -286,6 +286,78 @@ def check(
 ) -> List[Diagnostic]:
     """The diagnostics of a task (errors and warnings), without raising for a task that does
     not check; empty for a task without remarks."""
+
+class RunResult:
+    """What ``run`` gives back."""
+
+    @property
+    def trace(self) -> Dict[str, npt.NDArray[Any]]:
+        """The trace by column name, as ``trace.csv`` has it: float64 arrays (``time``,
+        ``q.J``, ``qdot.J``, features, outputs; NaN where the CSV cell is empty), then ``phase``
+        (for a task with phases) and ``event`` as arrays of str."""
+    @property
+    def summary(self) -> Dict[str, Any]:
+        """The fields of ``summary.json``."""
+    @property
+    def columns(self) -> List[str]:
+        """The trace's numeric columns in order, ``time`` first."""
+    @property
+    def stop_reason(self) -> str:
+        """``duration``, ``monitor:NAME``, ``error: ...`` or ``robot:...``."""
+    @property
+    def ok(self) -> bool:
+        """True for a normal end (``tasl run`` exits 0): not stopped by failures, the robot or
+        a stream's watchdog."""
+    @property
+    def ticks(self) -> int: ...
+    @property
+    def notices(self) -> List[str]:
+        """What the session reported while it ran, in order."""
+    @property
+    def out(self) -> Optional[str]:
+        """The folder the files were written to, or None."""
+
+def run(
+    path: PathLike,
+    *,
+    robot: str = "kinematic",
+    scene: Optional[PathLike] = None,
+    duration: Optional[float] = None,
+    dt: float = 0.001,
+    set: Optional[Mapping[str, float]] = None,
+    q0: Optional[Mapping[str, float]] = None,
+    inputs: Optional[PathLike] = None,
+    input_timeout: Optional[float] = None,
+    max_failures: int = 10,
+    solver: str = "fast",
+    out: Optional[PathLike] = None,
+    trace_format: str = "csv",
+    package_path: Optional[Sequence[PathLike]] = None,
+    models: Optional[Mapping[str, Model]] = None,
+    lockstep: bool = False,
+    watchdog_ms: int = 50,
+    ft_sites: Optional[Mapping[str, str]] = None,
+    ft_noise: Optional[Sequence[float]] = None,
+    ft_drift: Optional[Sequence[float]] = None,
+    ft_seed: int = 0,
+    record: Optional[Sequence[str]] = None,
+    scene_set: Optional[Mapping[str, str]] = None,
+    vision: Optional[Mapping[str, Union[str, Tuple[str, float]]]] = None,
+    vision_seed: Optional[int] = None,
+    follow: Optional[PathLike] = None,
+    wrench_from_torques: Optional[Mapping[str, str]] = None,
+    dynamics_params: Optional[PathLike] = None,
+    torque_damping: Optional[float] = None,
+    progress: Optional[Callable[[int, int], object]] = None,
+    progress_interval: float = 0.1,
+) -> RunResult:
+    """Runs a task as ``tasl run`` does, through the library's ``Session``, on the built-in
+    kinematic arm (``robot="kinematic"``), a network robot (``"udp://HOST:PORT"``) or MuJoCo
+    (``"mujoco"`` with ``scene=``); writes trace.csv and summary.json into ``out`` when given.
+    The options are ``tasl run``'s by the same names (docs/cli.md). The run releases the GIL;
+    ``progress(ticks_done, max_ticks)`` is called every ``progress_interval`` seconds and at
+    the end. Raises ``OptionError`` for options that do not fit, ``RobotError``,
+    ``TaskError``, ``FileError``, ``InputError`` (a replayed inputs file that does not fit)."""
 
 def learn(
     demos: Union[PathLike, Mapping[str, npt.ArrayLike], Sequence[Union[PathLike, Mapping[str, npt.ArrayLike]]]],

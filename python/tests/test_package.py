@@ -26,7 +26,8 @@ def test_type_stubs_and_marker_ship_with_the_package():
     assert (folder / "py.typed").is_file()
     stubs = (folder / "_tasl.pyi").read_text()
     for name in ["def load(", "def check(", "def learn(", "def eval(", "class Controller",
-                 "def step(", "class StepResult", "class Model", "class Task"]:
+                 "def step(", "class StepResult", "class Model", "class Task", "def run(",
+                 "class RunResult"]:
         assert name in stubs, name
 
 
