@@ -209,17 +209,36 @@ def test_a_network_robot_nobody_serves_is_a_robot_error(root):
 
 
 @pytest.mark.skipif(not tasl.HAS_MUJOCO, reason="this tasl was built without MuJoCo")
+def _without_the_held_monitor(root, tmp_path):
+    """panda_press.task without its exit monitor (as tests/suite/mujoco_tasks.rs runs it), so
+    that the run goes on holding the force; the URDF by its absolute path."""
+    text = (root / "tasks" / "panda_press.task").read_text()
+    start = text.index("monitor held")
+    end = text.index("=> exit", start) + len("=> exit")
+    text = text[:start] + text[end:]
+    text = text.replace('urdf("../urdf/panda.urdf")', f'urdf("{root / "urdf" / "panda.urdf"}")')
+    task = tmp_path / "panda_press_held.task"
+    task.write_text(text)
+    return task
+
+
 def test_mujoco_runs_the_panda_pressing_the_box(root, tasl_bin, tmp_path):
-    task = root / "tasks" / "panda_press.task"
+    shipped = tasl.run(root / "tasks" / "panda_press.task", robot="mujoco",
+                       scene=root / "tasks" / "scenes" / "box.xml")
+    # As shipped, the task exits once the force is held (after 3 s, within 0.05 N).
+    assert shipped.ok and shipped.stop_reason == "monitor:held", shipped.stop_reason
+    assert 3.0 < shipped.trace["time"][-1] < 10.0
+    task = _without_the_held_monitor(root, tmp_path)
     scene = root / "tasks" / "scenes" / "box.xml"
-    result = tasl.run(task, robot="mujoco", scene=scene, out=tmp_path / "lib")
-    assert result.ok, result.stop_reason
+    result = tasl.run(task, robot="mujoco", scene=scene, duration=6.0, out=tmp_path / "lib")
+    assert result.ok and result.stop_reason == "duration", result.stop_reason
     t = result.trace["time"]
     # docs/mujoco.md: the Panda holds 9.9925–10.0050 N on the box over 4–6 s.
     held = result.trace["f_normal"][(t >= 4.0) & (t <= 6.0)]
+    assert len(held) == 2001
     assert held.min() > 9.99 and held.max() < 10.01, (held.min(), held.max())
     r = run_cli(tasl_bin, "run", task, "--robot", "mujoco", "--scene", scene,
-                "--out", tmp_path / "cli", "-q")
+                "--duration", "6", "--out", tmp_path / "cli", "-q")
     if "without the `mujoco` feature" in r.stderr:
         pytest.skip("the `tasl` binary to compare with was built without MuJoCo")
     assert r.returncode == 0, r.stderr
