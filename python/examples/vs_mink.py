@@ -200,7 +200,9 @@ def main(argv=None):
     step = medians.get(("tasl", "step"))
     for other in [("mink", "solve_ik"), ("pink", "solve_ik"), ("placo", "solve")]:
         if step and other in medians:
-            print(f"tasl step() is {medians[other] / step:.1f}x faster than {other[0]}'s {other[1]}")
+            ratio = medians[other] / step
+            than = f"{ratio:.1f}x faster" if ratio >= 1 else f"{1 / ratio:.2f}x slower"
+            print(f"tasl step() is {than} than {other[0]}'s {other[1]}")
 
 
 if __name__ == "__main__":
