@@ -128,7 +128,9 @@ fn the_python_client_streams_chunks_that_the_simulated_arm_tracks() {
     assert!(last > 3.1, "the run ended at {last} s");
     // The interpolated reference is the client's trajectory (up to the clock offset of the
     // hello, about a millisecond at 4 cm/s); the tcp lags it by speed/k_track ≈ 2 mm while it
-    // moves and settles once it stops.
+    // moves and settles once it stops. Measured on the 2-core machine, idle and with eight
+    // busy loops beside the build (load ≈ 10): reference within 1.1e-4 m, tracking within
+    // 2.0e-3 m in every run, so both bounds keep a margin of 2× or more under load.
     assert!(
         worst_ref < 5e-4,
         "reference off the client's trajectory by {worst_ref} m"
