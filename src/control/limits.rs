@@ -12,9 +12,9 @@
 //!
 //! 1. `V`: the intersection of the sources (velocity limits, task bounds, extra sources).
 //! 2. `P`: the position rows `K (lo + m − q) ≤ q̇ ≤ K (hi − m − q)`, tightened by the braking
-//!    rows `q̇ ≤ β(hi − m − q)`, `q̇ ≥ −β(q − lo − m)` with
-//!    `β(d) = −a·dt/2 + √((a·dt/2)² + 2·a·d)` (0 for `d ≤ 0`): the discrete form of
-//!    `√(2 a d)`, the speed from which braking at `a` per tick stops exactly at the limit.
+//!    rows `q̇ ≤ β(hi − m − q)`, `q̇ ≥ −β(q − lo − m)` with `β(d)` the highest speed from
+//!    which braking by `a·dt` on every tick of explicit Euler stops at the limit (exactly in
+//!    discrete time: [`braking_speed`]; the continuous `√(2 a d)` overshoots).
 //!    `V ∩ P`; if they are disjoint (a joint outside its limits, faster than `V` allows
 //!    back), the point of `V` nearest to `P`: the joint returns at its velocity limit.
 //! 3. `A`: `q̇ₖ₋₁ − a·dt ≤ q̇ ≤ q̇ₖ₋₁ + a·dt` around the previous command. Intersected the
@@ -115,8 +115,16 @@ struct JointMotion {
     var: VarId,
     /// `(lo + margin, hi − margin)`.
     position: Option<(f64, f64)>,
+    /// Where the braking rows stop: `position` moved inside by [`BRAKING_GUARD`].
+    braking: (f64, f64),
     acceleration: Option<f64>,
 }
+
+/// How far inside its limits (relative to their size, at least 1) the braking rows bring a
+/// joint to rest: the stop is exact in real arithmetic, and rounding each tick's position to
+/// the nearest `f64` (half an ulp, 2.2e-16 at 2.9 rad) over a stop of up to thousands of ticks
+/// (`v_max / (a·dt)`) must not carry it past the limit.
+pub const BRAKING_GUARD: f64 = 1e-12;
 
 /// The joints' position-limit, braking and acceleration rows of a task.
 #[derive(Clone, Debug)]
@@ -136,11 +144,15 @@ impl MotionLimits {
             .enumerate()
             .map(|(i, info)| {
                 let var = VarId(i as u32);
+                let position = limits
+                    .position_limits(info)
+                    .map(|(lo, hi)| (lo + limits.margin, hi - limits.margin));
+                let guard = |x: f64| BRAKING_GUARD * x.abs().max(1.0);
                 let m = JointMotion {
                     var,
-                    position: limits
-                        .position_limits(info)
-                        .map(|(lo, hi)| (lo + limits.margin, hi - limits.margin)),
+                    position,
+                    braking: position
+                        .map_or((0.0, 0.0), |(lo, hi)| (lo + guard(lo), hi - guard(hi))),
                     acceleration: limits.acceleration_limit(var, info),
                 };
                 (m.position.is_some() || m.acceleration.is_some()).then_some(m)
@@ -184,8 +196,9 @@ impl MotionLimits {
                 pl += RECOVERY_SPEED;
             }
             if let Some(a) = j.acceleration {
-                pu = pu.min(braking_speed(a, state.dt, hi - q));
-                pl = pl.max(-braking_speed(a, state.dt, q - lo));
+                let (stop_lo, stop_hi) = j.braking;
+                pu = pu.min(braking_speed(a, state.dt, stop_hi - q));
+                pl = pl.max(-braking_speed(a, state.dt, q - stop_lo));
             }
             b = intersect_or_nearest(b, (pl, pu));
         }
@@ -213,14 +226,26 @@ pub(crate) struct MotionState<'a> {
     pub(crate) dt: f64,
 }
 
-/// The highest speed towards a limit at distance `d` from which braking at `a` every tick of
-/// `dt` stops at the limit: the root of `v²/(2a) + v·dt/2 = d`, 0 at or beyond the limit.
+/// The highest speed towards a limit at distance `d` from which braking by `s = a·dt` every
+/// tick (explicit Euler at `dt`) stops at the limit or before it.
+///
+/// From `v` with `m = ⌊v/s⌋` the stop commands `v, v − s, …, v − m·s`, then 0, and travels
+/// `D(v) = dt·(m + 1)·(v − s·m/2)`: piecewise linear and convex in `v`, equal to `v²/(2a) +
+/// v·dt/2` only where `v` is a multiple of `s` and above it by up to `a·dt²/8` between (the
+/// last step, from a speed below `s` straight to rest, travels a whole `v·dt`). The speed is
+/// `D`'s inverse, `d/((m + 1)·dt) + s·m/2` with `m` the largest integer with
+/// `s·dt·m(m + 1)/2 ≤ d`. Every line `d/((m' + 1)·dt) + s·m'/2` lies on or above the inverse
+/// (`D` is the largest of its lines), so a rounding of `m` can only pick a value where two
+/// lines meet. Braking from `v ≤ β(d)` by `s` gives at most `β` of the next tick's distance,
+/// `D(v) = v·dt + D(v − s)`, so the rows can be met on every tick. 0 at or beyond the limit.
 pub(crate) fn braking_speed(a: f64, dt: f64, d: f64) -> f64 {
-    if d <= 0.0 {
+    if d.is_nan() || d <= 0.0 {
         return 0.0;
     }
-    let h = 0.5 * a * dt;
-    (h * h + 2.0 * a * d).sqrt() - h
+    let s = a * dt;
+    // m(m + 1)/2 ≤ d / (s·dt): m = ⌊√(1/4 + 2d/(s·dt)) − 1/2⌋.
+    let m = ((0.25 + 2.0 * d / (s * dt)).sqrt() - 0.5).floor();
+    d / ((m + 1.0) * dt) + 0.5 * s * m
 }
 
 /// `keep ∩ other`, or if they are disjoint the point of `keep` nearest to `other`.
@@ -474,5 +499,58 @@ impl BoxRows {
             x[c] = v;
         }
         moved
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::braking_speed;
+
+    /// Distance travelled stopping from `v` by braking `a·dt` per tick (explicit Euler), by
+    /// stepping it: the second algorithm the closed form is checked against.
+    fn stop_distance(v: f64, a: f64, dt: f64) -> f64 {
+        let (mut v, mut d) = (v, 0.0);
+        while v > 0.0 {
+            d += v * dt;
+            v -= a * dt;
+        }
+        d
+    }
+
+    #[test]
+    fn braking_from_the_braking_speed_stops_exactly_at_the_limit() {
+        let mut seed = 7u64;
+        let mut next = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for _ in 0..20_000 {
+            let a = 0.5 + 30.0 * next();
+            let dt = 1e-4 + 4e-3 * next();
+            // From a fraction of one step to hundreds of them.
+            let d = a * dt * dt * 10f64.powf(-2.0 + 5.0 * next());
+            let v = braking_speed(a, dt, d);
+            let travelled = stop_distance(v, a, dt);
+            assert!(
+                travelled <= d * (1.0 + 1e-12),
+                "a {a} dt {dt} d {d}: {travelled}"
+            );
+            // Tight: a faster start overshoots.
+            let faster = stop_distance(v * (1.0 + 1e-9) + 1e-15, a, dt);
+            assert!(faster > d, "a {a} dt {dt} d {d}: not tight ({faster})");
+            // The speed after one tick of braking is within the next tick's braking speed.
+            let next_d = d - v * dt;
+            assert!(v - a * dt <= braking_speed(a, dt, next_d) + 1e-12 * v.max(1.0));
+        }
+        // The continuous form overshoots by up to a·dt²/8 (at v = a·dt/2).
+        let (a, dt): (f64, f64) = (10.0, 2e-3);
+        let d = 0.5 * (a * dt / 2.0).powi(2) / a + (a * dt / 2.0) * dt / 2.0;
+        let old: f64 = (0.25 * (a * dt).powi(2) + 2.0 * a * d).sqrt() - 0.5 * a * dt;
+        assert!(stop_distance(old, a, dt) - d > 0.9 * a * dt * dt / 8.0);
+        assert_eq!(braking_speed(a, dt, 0.0), 0.0);
+        assert_eq!(braking_speed(a, dt, -1.0), 0.0);
+        assert_eq!(braking_speed(a, dt, f64::NAN), 0.0);
     }
 }

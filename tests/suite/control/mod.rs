@@ -1,5 +1,6 @@
 //! Compiled controllers: constraint rows (eqs. 11–13), limits, allocation of the tick.
 
+mod braking_soak;
 mod constraints;
 mod fast_path;
 mod motion_limits;
