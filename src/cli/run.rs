@@ -605,6 +605,8 @@ pub fn execute(args: &RunArgs) -> Result<Finished, RunError> {
             backend: args.solver,
             ..Default::default()
         },
+        // The acceleration and braking rows of the first tick assume this period.
+        period: args.dt,
         ..ControllerSettings::default()
     };
     let mut ctrl = Controller::new(loaded.task, &settings).map_err(|source| RunError::Compile {
@@ -782,6 +784,7 @@ pub fn execute(args: &RunArgs) -> Result<Finished, RunError> {
     let mut times = TickTimes::with_capacity(ticks as usize);
     let bar = progress_bar(ticks, !args.quiet && std::io::stderr().is_terminal());
     let mut progress = Progress(&bar);
+    let mut shaping = tasl::runtime::summary::AccelerationTally::new(&stepper);
     let mut scene_record = None;
     let mut follow = super::stream::open_follow(&args.stream, &stepper, &q_start)?;
     let mut stream = super::stream::open(&args.stream, &stream_map, &stepper)?;
@@ -893,7 +896,7 @@ pub fn execute(args: &RunArgs) -> Result<Finished, RunError> {
         robot.as_mut(),
         clock.as_mut(),
         &mut sources,
-        &mut [&mut trace, &mut times, &mut progress],
+        &mut [&mut trace, &mut times, &mut progress, &mut shaping],
     );
     if let Some(session) = &link {
         let normal = result.as_ref().is_ok_and(|o| o.stop.is_normal());
@@ -945,6 +948,7 @@ pub fn execute(args: &RunArgs) -> Result<Finished, RunError> {
         solver_failures: out.failures,
         solver_fallbacks: stepper.controller().solver_fallbacks(),
         max_box_projection: stepper.controller().max_box_projection(),
+        acceleration_shaped: shaping.summary(),
         failures_by_reason: out.failures_by_reason.clone(),
         first_failure: out.first_failure.as_ref().map(|f| f.message.clone()),
         events: out.events.clone(),
@@ -961,6 +965,13 @@ pub fn execute(args: &RunArgs) -> Result<Finished, RunError> {
     };
     for w in &summary.warnings {
         eprintln!("warning: {w}");
+    }
+    if let Some(line) = summary
+        .acceleration_shaped
+        .as_ref()
+        .and_then(|a| a.message())
+    {
+        eprintln!("{line}");
     }
     let summary_path = args.out.join("summary.json");
     std::fs::write(&summary_path, summary.to_json() + "\n").map_err(|source| RunError::Io {

@@ -8,12 +8,10 @@
 //! (joint and feature columns only: the slacks are the lexicographic solver's own) and `b`
 //! into the dense rows, so the tick allocates nothing.
 //!
-//! **Damping per level.** The single QP's singularity-robust damping grows every joint's
-//! weight by `λ E`, `E = ½ Σ w_c r_c²` over the soft rows that move a joint. With levels, each
-//! level gets its own: level k's regularization of the change `Δₖ` it makes to the joint
-//! velocities is `w_i + λ Eₖ`, with `Eₖ` summed over level k's rows only. A level is thus damped
-//! by its own task error (large far from its goal, vanishing as it converges) and never by the
-//! errors of the levels below it, and level 1 is exactly the single damped QP of its rows.
+//! **Damping per level.** Each level is damped along the ill-conditioned directions of its
+//! own rows (`damping.rs`): the controller filters level k's demands in `b` before they are
+//! copied here, so a level is damped by its own task error and never by the errors of the
+//! levels below it, and level 1 is exactly the single damped QP of its rows.
 
 use super::rows::Row;
 use super::CompileError;
@@ -49,11 +47,8 @@ pub(crate) struct Levels<B: QpBackend> {
     slack_columns: Vec<Vec<usize>>,
     /// The controller's slack column of each band row, per level.
     band_columns: Vec<Vec<usize>>,
-    /// The rows (indices into the controller's rows) whose error damps each level: its soft
-    /// rows that move a joint.
-    damped_rows: Vec<Vec<usize>>,
-    /// The joint columns, which the damping weighs.
-    joint_columns: Vec<usize>,
+    /// Each level's soft rows (indices into the controller's rows).
+    soft_rows: Vec<Vec<usize>>,
     /// Scratch: one level's regularization.
     diagonal: Vec<f64>,
     solver: LexicographicQp<B>,
@@ -66,7 +61,6 @@ impl<B: QpBackend> Levels<B> {
         rows: &[Row],
         structure: &QpStructure,
         n: usize,
-        joint_columns: Vec<usize>,
         regularization: f64,
         settings: &SolverSettings,
     ) -> Result<Option<Levels<B>>, CompileError> {
@@ -86,14 +80,12 @@ impl<B: QpBackend> Levels<B> {
         let mut shapes = vec![LevelShape::default(); levels];
         let mut slack_columns = vec![Vec::new(); levels];
         let mut band_columns = vec![Vec::new(); levels];
-        let mut damped_rows = vec![Vec::new(); levels];
+        let mut soft_rows = vec![Vec::new(); levels];
         for (ri, r) in rows.iter().enumerate() {
             let Some(slack) = r.slack else { continue };
             let c = &constraints[r.constraint];
             let k = numbers.binary_search(&c.level()).unwrap_or(0);
-            if r.moves_joints {
-                damped_rows[k].push(ri);
-            }
+            soft_rows[k].push(ri);
             let shape = &mut shapes[k];
             if let Some(q) = r.eq_row() {
                 role[q] = Some(Role::Soft(k, shape.equalities));
@@ -166,11 +158,15 @@ impl<B: QpBackend> Levels<B> {
                 .collect(),
             slack_columns,
             band_columns,
-            damped_rows,
-            joint_columns,
+            soft_rows,
             diagonal: vec![0.0; n],
             solver,
         }))
+    }
+
+    /// Each level's soft rows (indices into the controller's rows), highest level first.
+    pub(crate) fn soft_rows(&self) -> &[Vec<usize>] {
+        &self.soft_rows
     }
 
     /// Number of soft levels.
@@ -183,17 +179,15 @@ impl<B: QpBackend> Levels<B> {
         self.solver.info()
     }
 
-    /// Solves the levels for the variables' regularization `regularization`, the damping
-    /// factor `damping` (λ), the slack weights in `p`, `A` (values in `structure`'s pattern)
-    /// and `b`; writes the joint and feature columns of `x` and each level row's slack (`J ẋ
+    /// Solves the levels for the variables' regularization `regularization` (each level's
+    /// joint columns grown by its joint damping, `joint_damping`), the slack weights in `p`,
+    /// `A` (values in `structure`'s pattern) and `b`; writes the joint and feature columns of `x` and each level row's slack (`J ẋ
     /// − b` for an equality, the distance of `J ẋ` from its band for a band).
-    #[allow(clippy::too_many_arguments)]
     pub(crate) fn solve(
         &mut self,
         structure: &QpStructure,
-        rows: &[Row],
         regularization: &[f64],
-        damping: f64,
+        joint_damping: (&[f64], &[usize]),
         p: &[f64],
         a: &[f64],
         b: &[f64],
@@ -237,20 +231,12 @@ impl<B: QpBackend> Levels<B> {
                 *w = p[col];
             }
         }
-        for (k, damped) in self.damped_rows.iter().enumerate() {
+        let (damping, joint_columns) = joint_damping;
+        for k in 0..self.levels.len() {
             self.diagonal.copy_from_slice(regularization);
-            if damping > 0.0 {
-                let mut energy = 0.0;
-                for &ri in damped {
-                    let row = &rows[ri];
-                    if let Some(s) = row.slack {
-                        let r = row.demand(b);
-                        energy += 0.5 * p[s] * r * r;
-                    }
-                }
-                for &col in &self.joint_columns {
-                    self.diagonal[col] += damping * energy;
-                }
+            let extra = damping.get(k).copied().unwrap_or(0.0);
+            for &c in joint_columns {
+                self.diagonal[c] += extra;
             }
             self.solver.set_level_regularization(k, &self.diagonal)?;
         }

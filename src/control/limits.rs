@@ -174,12 +174,21 @@ impl MotionLimits {
 
     /// Narrows `v` (the sources' interval of `var`) by the position and braking rows, then by
     /// the acceleration rows, by the priority rule of the module documentation: returns the
-    /// interval without and with the acceleration rows (one pass for both). Never empty if `v`
-    /// is not.
-    fn narrow(&self, var: VarId, v: (f64, f64), state: &MotionState<'_>) -> [(f64, f64); 2] {
+    /// interval without and with the acceleration rows (one pass for both), and the ends
+    /// below (lower) and above (upper) which the braking and acceleration rows moved the
+    /// final interval (infinite where they did not). Never empty if `v` is not.
+    fn narrow(
+        &self,
+        var: VarId,
+        v: (f64, f64),
+        state: &MotionState<'_>,
+    ) -> ([(f64, f64); 2], (f64, f64)) {
+        let unshaped = (f64::NEG_INFINITY, f64::INFINITY);
         let Some(j) = self.joints.get(var.index()).and_then(Option::as_ref) else {
-            return [v, v];
+            return ([v, v], unshaped);
         };
+        // The interval the velocity and position rows alone allow.
+        let mut plain = v;
         let mut b = v;
         if let Some((lo, hi)) = j.position {
             let q = state.positions[var.index()];
@@ -195,6 +204,7 @@ impl MotionLimits {
             if q < lo {
                 pl += RECOVERY_SPEED;
             }
+            plain = (v.0.max(pl), v.1.min(pu));
             if let Some(a) = j.acceleration {
                 let (stop_lo, stop_hi) = j.braking;
                 pu = pu.min(braking_speed(a, state.dt, stop_hi - q));
@@ -208,7 +218,13 @@ impl MotionLimits {
             let step = a * state.dt;
             with_acceleration = intersect_or_nearest((prev - step, prev + step), b);
         }
-        [b, with_acceleration]
+        // An end the braking or acceleration rows moved inside what the others allow.
+        let (lo, hi) = with_acceleration;
+        let shaped = (
+            if lo > plain.0 { lo } else { f64::NEG_INFINITY },
+            if hi < plain.1 { hi } else { f64::INFINITY },
+        );
+        ([b, with_acceleration], shaped)
     }
 }
 
@@ -380,6 +396,9 @@ pub(crate) struct BoxRows {
     enforced: Vec<(f64, f64)>,
     /// This tick's interval of each box row without the acceleration rows.
     unlimited: Vec<(f64, f64)>,
+    /// This tick's ends of each box row set by a braking or acceleration row (infinite where
+    /// none did).
+    shaped: Vec<(f64, f64)>,
     rows: Vec<BoxRow>,
     boxes: VelocityBoxes,
 }
@@ -427,6 +446,7 @@ impl BoxRows {
             motion,
             enforced: vec![(0.0, 0.0); rows.len()],
             unlimited: vec![(0.0, 0.0); rows.len()],
+            shaped: vec![(f64::NEG_INFINITY, f64::INFINITY); rows.len()],
             rows,
             boxes: VelocityBoxes::new(n),
         }
@@ -460,8 +480,9 @@ impl BoxRows {
                     upper: hi,
                 });
             }
-            let [unlimited, (lo, hi)] = self.motion.narrow(r.var, (lo, hi), state);
+            let ([unlimited, (lo, hi)], shaped) = self.motion.narrow(r.var, (lo, hi), state);
             self.unlimited[k] = unlimited;
+            self.shaped[k] = shaped;
             self.enforced[k] = (lo, hi);
             r.write(lo, hi, b);
         }
@@ -475,6 +496,18 @@ impl BoxRows {
             .iter()
             .flatten()
             .any(|j| j.acceleration.is_some())
+    }
+
+    /// Appends to `out` the variables whose command `x` lies on an end of its box that a
+    /// braking or acceleration row set (within 1e-9, relative): the rows shaped the command.
+    pub(crate) fn shaped(&self, layout: &Layout, x: &[f64], out: &mut Vec<VarId>) {
+        for (r, (lo, hi)) in self.rows.iter().zip(&self.shaped) {
+            let v = x[layout.column(r.var.index())];
+            let near = |end: f64| (v - end).abs() <= 1e-9 * end.abs().max(1.0);
+            if near(*lo) || near(*hi) {
+                out.push(r.var);
+            }
+        }
     }
 
     /// Writes the box rows without their acceleration rows into `b` (the rate limiter's

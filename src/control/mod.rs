@@ -16,6 +16,7 @@
 
 mod assembly;
 mod conflict;
+mod damping;
 mod error;
 mod layout;
 mod levels;
@@ -48,16 +49,26 @@ pub struct ControllerSettings {
     /// Control period (s) assumed by the acceleration rows when the tick times give none: at
     /// the first tick (relative to a robot at rest) and when `t` does not advance.
     pub period: f64,
-    /// Singularity-robust damping factor λ: each tick, every joint's regularization weight
-    /// becomes `w_i + λ · E` with `E = ½ Σ w_c r_c²` over the soft rows whose Jacobian involves
-    /// a joint (weight `w_c`, right-hand side `r_c`, the velocity the row asks for; a row on
-    /// feature variables alone, such as seed 002's ξ̇ = ξ̇_f, is not the robot's task error):
-    /// the Levenberg–Marquardt damping
-    /// of Sugihara (IEEE T-RO 27(5), 2011), which is large far from a goal (an unreachable
-    /// target near a singular, stretched-out pose) and vanishes as the task converges. With
-    /// several priority levels each level is damped by its own rows only, on the change it
-    /// makes (`levels.rs`). 0 turns it off.
+    /// Singularity-robust damping factor λ of the task error, applied while a step is not
+    /// achieved: every joint's weight grows by `ψ(ρ) λ E` (`E = ½ Σ ŵ_c r_c²` over the soft
+    /// rows that move a joint, weights relative to the largest, `r_c` the velocity a row asks
+    /// for: Sugihara's Levenberg–Marquardt damping, IEEE T-RO 27(5), 2011), `ψ` rising from 0
+    /// to 1 as the previous command leaves 5 % to 20 % of the weighted demand unmet (an
+    /// unreachable target, the velocity limits). Besides, the demands are filtered along the
+    /// directions of the weighted stacked task Jacobian whose singular value is below
+    /// [`damping_threshold`](Self::damping_threshold), as damped least squares with
+    /// `ν = (1 − σ²/ε²)² ν₀` ([`damping_floor`](Self::damping_floor)) solves them. A
+    /// well-conditioned task whose steps are achieved is not damped at all. With several
+    /// priority levels each level is damped by its own rows (`damping.rs`, docs/control.md).
+    /// 0 turns both off.
     pub damping: f64,
+    /// ε: the singular value of the weighted stacked task Jacobian below which a direction is
+    /// damped (in the rows' units: metres and radians for a pose, with weight 1 on the
+    /// strongest row).
+    pub damping_threshold: f64,
+    /// ν₀: the damping of a direction at σ = 0, which bounds the speed along a direction
+    /// through a singularity by `|demand| / (2 √ν₀)`.
+    pub damping_floor: f64,
 }
 
 impl Default for ControllerSettings {
@@ -67,12 +78,23 @@ impl Default for ControllerSettings {
             solver: SolverSettings::default(),
             period: 1e-3,
             damping: DEFAULT_DAMPING,
+            damping_threshold: DEFAULT_DAMPING_THRESHOLD,
+            damping_floor: DEFAULT_DAMPING_FLOOR,
         }
     }
 }
 
 /// Default of [`ControllerSettings::damping`].
 pub const DEFAULT_DAMPING: f64 = 1e-2;
+
+/// Default of [`ControllerSettings::damping_threshold`]: a pose task of weight 1 is damped
+/// within about 0.05 of a singular value of its Jacobian (a UR5e's or a Panda's smallest is
+/// 0.2 at ordinary poses).
+pub const DEFAULT_DAMPING_THRESHOLD: f64 = 0.05;
+
+/// Default of [`ControllerSettings::damping_floor`]: `√ν₀ = 0.1`, so a demand of 0.1 (m/s or
+/// rad/s) along a singular direction moves the joints at most 0.5 rad/s.
+pub const DEFAULT_DAMPING_FLOOR: f64 = 1e-2;
 
 /// The last tick's QP, for inspection and tests.
 #[derive(Clone, Copy, Debug)]
@@ -121,10 +143,16 @@ pub struct Controller<B: QpBackend = DefaultQp> {
     velocities: Vec<f64>,
     /// Time of the last tick, for the acceleration rows' dt.
     last_time: Option<f64>,
-    /// Regularization weight of each joint column before damping.
-    joint_weights: Vec<(usize, f64)>,
     period: f64,
-    damping: f64,
+    /// The singularity-robust damping of each group of soft rows: one for the single QP, one
+    /// per priority level (empty when the damping is off).
+    damping: Vec<damping::GroupDamping>,
+    /// Each group's joint damping this tick (term 2 of `damping.rs`).
+    joint_damping: Vec<f64>,
+    /// The joint columns, which the joint damping weighs.
+    joint_columns: Vec<usize>,
+    /// The joint damping now in the joint columns of `P` (single QP).
+    joint_damping_in_p: f64,
     invalid_inputs: Vec<Option<String>>,
     monitor_inside: Vec<bool>,
     report: TickReport,
@@ -183,38 +211,44 @@ impl<B: QpBackend> Controller<B> {
         let nz_row = nonzero_rows(&structure, &rows);
         let phases = phases::PhaseMachine::new(&task, &rows, &assembled.nz, &nz_row);
         let p = regularization(&task, &layout, settings.regularization);
-        let joint_weights = task
-            .graph()
-            .variables()
-            .iter()
-            .enumerate()
-            .filter(|(_, info)| info.kind == VarKind::Joint)
-            .map(|(i, _)| (layout.column(i), p[layout.column(i)]))
-            .collect::<Vec<_>>();
         let qp = B::new(&structure, &settings.solver)?;
         let levels = levels::Levels::new(
             &task,
             &rows,
             &structure,
             layout.variables(),
-            joint_weights.iter().map(|(c, _)| *c).collect(),
             settings.regularization,
             &settings.solver,
         )?;
+        let damping = damping_groups(settings, &rows, levels.as_ref(), &structure, &layout);
+        let joint_columns = task
+            .graph()
+            .variables()
+            .iter()
+            .enumerate()
+            .filter(|(_, info)| info.kind == VarKind::Joint)
+            .map(|(i, _)| layout.column(i))
+            .collect();
         Ok(Controller {
+            joint_damping: vec![0.0; damping.len()],
+            joint_columns,
+            joint_damping_in_p: 0.0,
             levels,
             base_regularization: p[..layout.variables()].to_vec(),
             last_time: None,
-            joint_weights,
             period: settings.period,
-            damping: settings.damping.max(0.0),
+            damping,
             a: vec![0.0; structure.nnz()],
             b: vec![0.0; structure.rows()],
             x: vec![0.0; layout.columns()],
             velocities: vec![0.0; layout.variables()],
             invalid_inputs: vec![None; task.graph().inputs().len()],
             monitor_inside: vec![true; task.monitors().len()],
-            report: TickReport::default(),
+            report: TickReport {
+                // Filled every tick without allocating.
+                acceleration_shaped: Vec::with_capacity(layout.variables()),
+                ..TickReport::default()
+            },
             solver_fallbacks: 0,
             max_box_projection: 0.0,
             phases,
@@ -323,6 +357,7 @@ impl<B: QpBackend> Controller<B> {
         self.velocities.iter_mut().for_each(|v| *v = 0.0);
         self.x.iter_mut().for_each(|v| *v = 0.0);
         self.last_time = None;
+        self.damping.iter_mut().for_each(|d| d.reset());
         if let Some(p) = &mut self.phases {
             p.reset(&self.task);
         }
@@ -454,14 +489,54 @@ fn check_settings(settings: &ControllerSettings) -> Result<(), CompileError> {
             value: settings.period,
         });
     }
-    if !(settings.damping.is_finite() && settings.damping >= 0.0) {
-        return Err(CompileError::Settings {
-            name: "damping",
-            rule: "finite and not negative",
-            value: settings.damping,
-        });
+    for (name, value) in [
+        ("damping", settings.damping),
+        ("damping_threshold", settings.damping_threshold),
+        ("damping_floor", settings.damping_floor),
+    ] {
+        if !(value.is_finite() && value >= 0.0) {
+            return Err(CompileError::Settings {
+                name,
+                rule: "finite and not negative",
+                value,
+            });
+        }
     }
     Ok(())
+}
+
+/// The groups of soft rows damped together: every soft row of the single QP, or each
+/// priority level's; none when the damping is off.
+fn damping_groups<B: QpBackend>(
+    settings: &ControllerSettings,
+    rows: &[Row],
+    levels: Option<&levels::Levels<B>>,
+    structure: &QpStructure,
+    layout: &Layout,
+) -> Vec<damping::GroupDamping> {
+    if settings.damping == 0.0 || settings.damping_threshold == 0.0 {
+        return Vec::new();
+    }
+    let parameters = damping::DampingParameters {
+        lambda: settings.damping,
+        threshold: settings.damping_threshold,
+        floor: settings.damping_floor,
+    };
+    let all = [(0..rows.len()).collect::<Vec<_>>()];
+    let groups = levels.map_or(&all[..], |l| l.soft_rows());
+    groups
+        .iter()
+        .map(|group| {
+            damping::GroupDamping::new(
+                parameters,
+                rows,
+                group,
+                &structure.a_colptr,
+                &structure.a_rowval,
+                layout.variables(),
+            )
+        })
+        .collect()
 }
 
 /// The nodes the evaluator computes: the constraint rows' (already in `roots`), then every

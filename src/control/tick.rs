@@ -37,8 +37,17 @@ pub struct TickReport {
     /// Whether the fast path failed on this tick and Clarabel solved instead (see
     /// [`DefaultQp`](crate::solver::DefaultQp)), for the single QP or for any priority level.
     pub solver_fallback: bool,
+    /// The largest damping `ν` of a singular direction this tick (see
+    /// [`ControllerSettings::damping`](super::ControllerSettings::damping)): 0 when the task
+    /// is well conditioned, and then its rows are solved undamped.
+    pub damping: f64,
     /// Iterations of this tick's solves (active-set changes on the fast path).
     pub qp_iterations: u32,
+    /// The variables whose command a braking or acceleration row bound this tick (it lies on
+    /// an end of its box that those rows moved inside what the velocity and position limits
+    /// alone allow): the acceleration limits shaped the motion, which then differs from the
+    /// instantaneous response the task's rows ask for.
+    pub acceleration_shaped: Vec<crate::expr::VarId>,
     /// How far the solver's answer was outside the velocity box it must meet (the largest
     /// distance the final projection moved a variable's velocity; usually the solver's
     /// tolerance, 1e-10 or less). The command itself meets the box exactly.
@@ -56,12 +65,14 @@ impl<B: QpBackend> Controller<B> {
         self.report.solver_fallback = false;
         self.report.qp_iterations = 0;
         self.report.box_projection = 0.0;
+        self.report.acceleration_shaped.clear();
         match self.tick_inner(t) {
             Ok(()) => Ok(&self.report),
             Err(e) => {
                 // The robot was commanded zero: the next tick's acceleration rows start there.
                 self.velocities.iter_mut().for_each(|v| *v = 0.0);
                 self.x.iter_mut().for_each(|v| *v = 0.0);
+                self.damping.iter_mut().for_each(|d| d.reset());
                 Err(e)
             }
         }
@@ -108,7 +119,12 @@ impl<B: QpBackend> Controller<B> {
                 }
             }
         }
+        for group in &mut self.damping {
+            group.observe(&self.x, &self.b);
+        }
         let projection = self.boxes.clamp(&self.layout, &mut self.x);
+        self.boxes
+            .shaped(&self.layout, &self.x, &mut self.report.acceleration_shaped);
         self.report.box_projection = projection;
         self.max_box_projection = self.max_box_projection.max(projection);
         if projection > 1e-6 {
@@ -150,9 +166,8 @@ impl<B: QpBackend> Controller<B> {
         if let Some(levels) = &mut self.levels {
             let result = levels.solve(
                 &self.structure,
-                &self.rows,
                 &self.base_regularization,
-                self.damping,
+                (&self.joint_damping, &self.joint_columns),
                 &self.p,
                 &self.a,
                 &self.b,
@@ -308,9 +323,7 @@ impl<B: QpBackend> Controller<B> {
                     what: fault.what(),
                 })?;
         }
-        if self.damping > 0.0 && self.levels.is_none() {
-            self.damp_joints();
-        }
+        self.damp(phases.is_some(), dt);
         let positions = self.eval.positions();
         let state = MotionState {
             positions,
@@ -329,21 +342,29 @@ impl<B: QpBackend> Controller<B> {
 }
 
 impl<B: QpBackend> Controller<B> {
-    /// Sets every joint's weight to `w_i + λ E`, `E = ½ Σ w_c r_c²` over the soft rows that
-    /// involve a joint (see
-    /// [`ControllerSettings::damping`](super::ControllerSettings::damping)). Needs this tick's
-    /// slack weights in `P` and right-hand sides in `b`.
-    fn damp_joints(&mut self) {
-        let mut energy = 0.0;
-        for row in self.rows.iter().filter(|r| r.moves_joints) {
-            if let Some(s) = row.slack {
-                let r = row.demand(&self.b);
-                energy += 0.5 * self.p[s] * r * r;
-            }
+    /// The singularity-robust damping of this tick (`damping.rs`): each group's joint damping
+    /// from its demands before they are filtered (into the joint columns of `P` for the single
+    /// QP; the levels add their own), then the filter of its demands. Needs this tick's slack
+    /// weights in `P`, `A` and the rows' `b`.
+    fn damp(&mut self, phased: bool, dt: f64) {
+        self.report.damping = 0.0;
+        let phases = self.phases.as_ref().filter(|_| phased);
+        for (g, group) in self.damping.iter_mut().enumerate() {
+            let joint = group.joint_damping(&self.rows, &self.p, &self.b, dt);
+            self.joint_damping[g] = joint;
+            let nu = group.filter(&self.a, &self.p, &mut self.b, |c| {
+                phases.is_none_or(|p| p.constraint_on(c))
+            });
+            self.report.damping = self.report.damping.max(nu).max(joint);
         }
-        let extra = self.damping * energy;
-        for (col, w) in &self.joint_weights {
-            self.p[*col] = w + extra;
+        if self.levels.is_none() {
+            let extra = self.joint_damping.first().copied().unwrap_or(0.0);
+            if extra != self.joint_damping_in_p {
+                for &c in &self.joint_columns {
+                    self.p[c] = self.base_regularization[c] + extra;
+                }
+                self.joint_damping_in_p = extra;
+            }
         }
     }
 }

@@ -1,6 +1,8 @@
 //! The `summary.json` record of a run.
 
+use super::runner::{Observer, RecordError};
 use super::stats::TimingStats;
+use super::{Step, Stepper};
 use serde::Serialize;
 use std::collections::BTreeMap;
 
@@ -28,6 +30,10 @@ pub struct Summary {
     /// The largest distance the final projection onto the velocity bounds moved a command (how
     /// far the solver's answer was outside them; the commands meet them exactly).
     pub max_box_projection: f64,
+    /// The ticks on which the acceleration or braking rows shaped the motion; absent when the
+    /// task has no acceleration limits (`limits acceleration off`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub acceleration_shaped: Option<AccelerationSummary>,
     /// Failed ticks by reason code (see [`super::FailureReason::code`]); empty when none failed.
     pub failures_by_reason: BTreeMap<String, u64>,
     /// Message of the first tick failure, if any.
@@ -128,6 +134,132 @@ pub struct PacingSummary {
     pub compute_us: Option<TimingStats>,
 }
 
+/// How often the acceleration limits shaped a run's motion: the ticks on which an acceleration
+/// or braking row bound a joint's command (it lay on an end of its velocity box those rows
+/// moved inside what the velocity and position limits alone allow). On those ticks the motion
+/// is not the instantaneous response the task's rows ask for (an eTaSL-style velocity target
+/// or first-order decay is reached after a ramp).
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct AccelerationSummary {
+    /// Ticks on which any joint's command was shaped.
+    pub ticks: u64,
+    /// By joint, for the joints that were shaped at least once.
+    pub joints: BTreeMap<String, ShapedJoint>,
+}
+
+/// How often the acceleration limits shaped one joint's command.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct ShapedJoint {
+    /// Ticks on which its command was shaped.
+    pub ticks: u64,
+    /// Time of the first of them (s).
+    pub first_s: f64,
+}
+
+impl AccelerationSummary {
+    /// The one line `tasl run` prints when the acceleration limits shaped the motion, e.g.
+    /// "acceleration limits shaped 212 ticks (elbow_joint from 0.000 s); `limits acceleration
+    /// off` for eTaSL's instantaneous response"; `None` when they never did. The joint named is
+    /// the first shaped (the most often shaped among those first).
+    pub fn message(&self) -> Option<String> {
+        let (name, first) = self.joints.iter().min_by(|a, b| {
+            a.1.first_s
+                .total_cmp(&b.1.first_s)
+                .then(b.1.ticks.cmp(&a.1.ticks))
+        })?;
+        let others = match self.joints.len() - 1 {
+            0 => String::new(),
+            1 => " and 1 other joint".to_string(),
+            n => format!(" and {n} other joints"),
+        };
+        Some(format!(
+            "acceleration limits shaped {} tick{} ({name} from {:.3} s{others}); `limits \
+             acceleration off` for eTaSL's instantaneous response",
+            self.ticks,
+            if self.ticks == 1 { "" } else { "s" },
+            first.first_s
+        ))
+    }
+}
+
+/// Observer counting, per joint, the ticks on which the acceleration or braking rows shaped
+/// the command ([`TickReport::acceleration_shaped`](crate::control::TickReport)), for
+/// [`Summary::acceleration_shaped`] and the line `tasl run` prints.
+#[derive(Debug, Clone)]
+pub struct AccelerationTally {
+    /// The joint's name by variable index (`None` for other variables).
+    names: Vec<Option<String>>,
+    /// Ticks and first time by variable index.
+    counts: Vec<(u64, f64)>,
+    ticks: u64,
+    /// Whether any joint has an acceleration limit.
+    limited: bool,
+}
+
+impl AccelerationTally {
+    /// A tally for the joints of `stepper` (named as in its trace).
+    pub fn new(stepper: &Stepper) -> AccelerationTally {
+        let task = stepper.controller().task();
+        let vars = task.graph().variables();
+        let mut names = vec![None; vars.len()];
+        for (name, v) in stepper.joints() {
+            names[v.index()] = Some(name.clone());
+        }
+        let limited = (0..vars.len()).any(|i| {
+            task.limits()
+                .acceleration_limit(crate::expr::VarId(i as u32), &vars[i])
+                .is_some()
+        });
+        AccelerationTally {
+            counts: vec![(0, 0.0); names.len()],
+            names,
+            ticks: 0,
+            limited,
+        }
+    }
+
+    /// What was counted; `None` when the task has no acceleration limits.
+    pub fn summary(&self) -> Option<AccelerationSummary> {
+        if !self.limited {
+            return None;
+        }
+        let joints = self
+            .names
+            .iter()
+            .zip(&self.counts)
+            .filter(|(_, (ticks, _))| *ticks > 0)
+            .filter_map(|(name, &(ticks, first_s))| {
+                Some((name.clone()?, ShapedJoint { ticks, first_s }))
+            })
+            .collect();
+        Some(AccelerationSummary {
+            ticks: self.ticks,
+            joints,
+        })
+    }
+}
+
+impl Observer for AccelerationTally {
+    fn step(&mut self, stepper: &Stepper, step: &Step) -> Result<(), RecordError> {
+        if step.tick_time.is_none() {
+            return Ok(());
+        }
+        let shaped = &stepper.controller().report().acceleration_shaped;
+        if !shaped.is_empty() {
+            self.ticks += 1;
+        }
+        for v in shaped {
+            if let Some(c) = self.counts.get_mut(v.index()) {
+                if c.0 == 0 {
+                    c.1 = step.time;
+                }
+                c.0 += 1;
+            }
+        }
+        Ok(())
+    }
+}
+
 impl Summary {
     /// The summary as pretty-printed JSON. Every number in it is finite by construction
     /// (serde_json would write a non-finite f64 as `null`, never as `NaN`).
@@ -155,6 +287,16 @@ mod tests {
             solver_failures: 0,
             solver_fallbacks: 0,
             max_box_projection: 0.0,
+            acceleration_shaped: Some(AccelerationSummary {
+                ticks: 212,
+                joints: BTreeMap::from([(
+                    "elbow_joint".to_string(),
+                    ShapedJoint {
+                        ticks: 212,
+                        first_s: 0.0,
+                    },
+                )]),
+            }),
             failures_by_reason: BTreeMap::from([("stale_input".to_string(), 4)]),
             first_failure: None,
             events: BTreeMap::from([("e".to_string(), 2)]),
@@ -180,5 +322,34 @@ mod tests {
         assert!(v.get("link").is_none() && v.get("realtime").is_none());
         assert_eq!(v["phases"][0]["phase"], "approach");
         assert_eq!(v["phases"][0]["time_s"], 0.0);
+        assert_eq!(v["acceleration_shaped"]["ticks"], 212);
+        assert_eq!(
+            v["acceleration_shaped"]["joints"]["elbow_joint"]["first_s"],
+            0.0
+        );
+        assert_eq!(
+            s.acceleration_shaped.unwrap().message().unwrap(),
+            "acceleration limits shaped 212 ticks (elbow_joint from 0.000 s); `limits \
+             acceleration off` for eTaSL's instantaneous response"
+        );
+    }
+
+    #[test]
+    fn the_message_names_the_first_joint_shaped_and_counts_the_others() {
+        let joint = |ticks, first_s| ShapedJoint { ticks, first_s };
+        let s = AccelerationSummary {
+            ticks: 30,
+            joints: BTreeMap::from([
+                ("a".to_string(), joint(5, 0.2)),
+                ("b".to_string(), joint(30, 0.0)),
+                ("c".to_string(), joint(1, 0.0)),
+            ]),
+        };
+        assert_eq!(
+            s.message().unwrap(),
+            "acceleration limits shaped 30 ticks (b from 0.000 s and 2 other joints); `limits \
+             acceleration off` for eTaSL's instantaneous response"
+        );
+        assert_eq!(AccelerationSummary::default().message(), None);
     }
 }

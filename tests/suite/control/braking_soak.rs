@@ -114,7 +114,13 @@ fn soak(runs: usize, seed: u64) {
         if c.rows > 0 {
             crossing_runs += 1;
             rows += c.rows;
-            eprintln!("run {run}: {c:?}");
+            eprintln!(
+                "run {run}: joint {} crosses by {:e} rad at tick {} ({} rows)",
+                c.joint + 1,
+                c.excess,
+                c.tick,
+                c.rows
+            );
         }
         if c.excess > worst.excess {
             worst = c;

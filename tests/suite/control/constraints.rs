@@ -1079,19 +1079,21 @@ fn an_extra_limit_source_adds_a_box_row() {
 
 /// The singularity-robust damping weighs the joints by the task error of the rows that move
 /// them: a fast soft constraint on a feature variable alone (seed 002's ξ̇ = ξ̇_f) leaves the
-/// joints' velocities exactly as they are without it, while a joint row's error damps them.
+/// joints' velocities exactly as they are without it, over a run towards an unreachable
+/// target where the joints are damped.
 #[test]
 fn damping_ignores_rows_on_features_alone() {
     let urdf = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("urdf/ur5e.urdf");
     let base = format!(
         "robot arm = urdf({:?}) initial [0.1, -1.2, 1.3, -1.6, -1.5, 0.2]\n\
          limits acceleration off\n\
-         constraint reach: error arm.frame(\"tool0\").origin = vector(0.6, 0.5, 0.4) gain 5 weight 1 soft\n",
+         constraint reach: error arm.frame(\"tool0\").origin = vector(1.2, 0.9, 0.6) gain 5 weight 1 soft\n",
         urdf.display().to_string()
     );
     let with_feature =
         format!("{base}feature s = 0\nconstraint fast: velocity s = 50 weight 2 soft\n");
-    let qdot = |source: &str| -> Vec<f64> {
+    // Joint velocities over 400 ticks, and the largest damping reported.
+    let run = |source: &str, settings: &ControllerSettings| -> (Vec<f64>, f64) {
         let loaded = tasl::lang::load_source(
             std::path::Path::new("t.task"),
             source,
@@ -1100,39 +1102,32 @@ fn damping_ignores_rows_on_features_alone() {
         )
         .unwrap_or_else(|d| panic!("{}", d.render(false)));
         let joints: Vec<VarId> = loaded.joints.iter().map(|(_, v)| *v).collect();
-        let mut ctl = Controller::new(loaded.task, &ControllerSettings::default()).unwrap();
-        ctl.tick(0.0).unwrap();
-        joints.iter().map(|v| ctl.velocities()[v.index()]).collect()
+        let mut ctl = Controller::new(loaded.task, settings).unwrap();
+        let (mut qdot, mut damping) = (Vec::new(), 0.0f64);
+        for k in 0..400 {
+            ctl.tick(k as f64 * 1e-3).unwrap();
+            damping = damping.max(ctl.report().damping);
+            qdot.extend(joints.iter().map(|v| ctl.velocities()[v.index()]));
+            ctl.integrate(1e-3);
+        }
+        (qdot, damping)
     };
-    let (a, b) = (qdot(&base), qdot(&with_feature));
+    let defaults = ControllerSettings::default();
+    let ((a, damping), (b, _)) = (run(&base, &defaults), run(&with_feature, &defaults));
     for (x, y) in a.iter().zip(&b) {
-        assert!((x - y).abs() < 1e-9 * (1.0 + x.abs()), "{a:?} vs {b:?}");
+        assert!((x - y).abs() < 1e-9 * (1.0 + x.abs()), "{x} vs {y}");
     }
-    // The damping is on: without it the joints move faster.
-    let loaded = tasl::lang::load_source(
-        std::path::Path::new("t.task"),
-        &base,
-        std::path::Path::new("."),
-        &[],
-    )
-    .unwrap();
-    let joints: Vec<VarId> = loaded.joints.iter().map(|(_, v)| *v).collect();
-    let mut undamped = Controller::new(
-        loaded.task,
-        &ControllerSettings {
-            damping: 0.0,
-            ..ControllerSettings::default()
-        },
-    )
-    .unwrap();
-    undamped.tick(0.0).unwrap();
-    let free: f64 = joints
+    // The damping is on: without it the joints move otherwise.
+    assert!(damping > 0.0);
+    let undamped = ControllerSettings {
+        damping: 0.0,
+        ..ControllerSettings::default()
+    };
+    let (free, _) = run(&base, &undamped);
+    let moved: f64 = a
         .iter()
-        .map(|v| undamped.velocities()[v.index()].powi(2))
-        .sum();
-    let damped: f64 = a.iter().map(|x| x * x).sum();
-    assert!(
-        damped < free,
-        "damping slows the joints: {damped} vs {free}"
-    );
+        .zip(&free)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max);
+    assert!(moved > 1e-3, "the damping changes the command: {moved}");
 }

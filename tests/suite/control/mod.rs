@@ -1,7 +1,9 @@
 //! Compiled controllers: constraint rows (eqs. 11–13), limits, allocation of the tick.
 
+mod arms;
 mod braking_soak;
 mod constraints;
+mod damping;
 mod fast_path;
 mod motion_limits;
 mod noalloc;

@@ -5,7 +5,8 @@
 //! level 2 against the hierarchy solved by hand (pseudo-inverses and an enumeration of active
 //! sets); the levels on Clarabel against the fast path, and the fast path's fallback counted;
 //! the damping per level on a planar 3R arm near and away from its singularity against the
-//! damped task-priority recursion (Chiaverini 1997).
+//! task-priority recursion with level 1 damped along its singular direction (numerical
+//! filtering, Maciejewski and Klein 1988; docs/control.md), from nalgebra's SVD.
 
 use crate::run_common::{panda_tcp, root, tasl_run, Trace};
 use nalgebra::{DMatrix, DVector, Vector3};
@@ -658,18 +659,40 @@ fn damped_solve(m: &DMatrix<f64>, e: &DVector<f64>, nu: f64) -> DVector<f64> {
         .unwrap()
 }
 
-/// The hierarchy at `q0`: (level 1's rows, the damped recursion with each level's
-/// `ν = μ + λ E_k`, its two damping factors, the undamped null-space recursion, the orthonormal
-/// null-space basis of level 1).
+/// Least squares damped along the directions whose singular value is below ε, each by
+/// `ν(σ) = (1 − σ²/ε²)² ν₀` (ε and ν₀ the controller's defaults): `Σ σ/(σ² + ν(σ)) v uᵀ e`
+/// over the nonzero singular values, from nalgebra's SVD. Returns it and the largest `ν`.
+fn filtered_solve(m: &DMatrix<f64>, e: &DVector<f64>) -> (DVector<f64>, f64) {
+    let defaults = ControllerSettings::default();
+    let (eps, nu0) = (defaults.damping_threshold, defaults.damping_floor);
+    let svd = m.clone().svd(true, true);
+    let (u, v_t) = (svd.u.unwrap(), svd.v_t.unwrap());
+    let mut x = DVector::zeros(m.ncols());
+    let mut largest: f64 = 0.0;
+    for (i, &sigma) in svd.singular_values.iter().enumerate() {
+        let nu = if sigma < eps {
+            (1.0 - (sigma / eps).powi(2)).powi(2) * nu0
+        } else {
+            0.0
+        };
+        largest = largest.max(nu);
+        let c = u.column(i).dot(e);
+        x += v_t.row(i).transpose() * (sigma / (sigma * sigma + nu) * c);
+    }
+    (x, largest)
+}
+
+/// The hierarchy at `q0`: (level 1's rows, the recursion with level 1 damped along its
+/// singular directions and level 2 undamped in its null space, the largest damping of level
+/// 1, the undamped null-space recursion, the orthonormal null-space basis of level 1).
 struct Planar {
     j1: DMatrix<f64>,
     r1: DVector<f64>,
     e2_norm: f64,
-    nu: [f64; 2],
+    nu: f64,
     damped: DVector<f64>,
     level_one: DVector<f64>,
     undamped: DVector<f64>,
-    basis: DMatrix<f64>,
 }
 
 fn planar_hierarchy(q0: &[f64; 3], goal: &DVector<f64>) -> Planar {
@@ -677,18 +700,15 @@ fn planar_hierarchy(q0: &[f64; 3], goal: &DVector<f64>) -> Planar {
     let r1 = -(&p - goal);
     let q = DVector::from_column_slice(q0);
     let r2 = -(&q - DVector::from_column_slice(&HOME_3R));
-    let nu = [
-        1e-12 + DAMPING * 0.5 * r1.norm_squared(),
-        1e-12 + DAMPING * 0.5 * r2.norm_squared(),
-    ];
-    // Level 1: damped least squares; level 2: damped in the null space of J₁ (one direction).
-    let level_one = damped_solve(&j1, &r1, nu[0]);
+    // Level 1: filtered least squares; level 2: in the null space of J₁ (one direction, where
+    // J₂ = I has its single singular value 1, far above ε: not damped).
+    let (level_one, nu) = filtered_solve(&j1, &r1);
     let row = |i: usize| nalgebra::Vector3::new(j1[(i, 0)], j1[(i, 1)], j1[(i, 2)]);
     let null = row(0).cross(&row(1)).normalize();
     let basis = DMatrix::from_column_slice(3, 1, null.as_slice());
     let j2 = DMatrix::<f64>::identity(3, 3);
     let e2 = &r2 - &j2 * &level_one;
-    let z = damped_solve(&(&j2 * &basis), &e2, nu[1]);
+    let z = damped_solve(&(&j2 * &basis), &e2, 1e-12);
     let damped = &level_one + &basis * z;
     let undamped = {
         let x1 = pinv(&j1) * &r1;
@@ -703,7 +723,6 @@ fn planar_hierarchy(q0: &[f64; 3], goal: &DVector<f64>) -> Planar {
         damped,
         level_one,
         undamped,
-        basis,
     }
 }
 
@@ -719,14 +738,17 @@ fn near_a_singularity_the_damped_levels_stay_bounded() {
     let src = planar_source(&urdf, &q0, &goal, true);
     let (qd, ctrl) = tick_with(&src, &damped_settings(DAMPING));
     assert_eq!(ctrl.priority_levels(), 2);
+    assert!(h.nu > 0.0 && (ctrl.report().damping - h.nu).abs() < 1e-9 * h.nu);
     let err = (&qd - &h.damped).amax();
     assert!(
         err < 1e-7 * (1.0 + h.damped.amax()),
         "{qd} against {}: {err:e}",
         h.damped
     );
-    // The damped least-squares bound: ‖(MᵀM + ν)⁻¹Mᵀ e‖ ≤ ‖e‖ / (2√ν) at each level.
-    let bound = h.r1.norm() / (2.0 * h.nu[0].sqrt()) + h.e2_norm / (2.0 * h.nu[1].sqrt());
+    // The filter's bound: a gain of at most 1/ε from level 1's demand in every direction
+    // (σ/(σ² + ν(σ)) peaks at σ = ε); level 2's single direction has gain 1.
+    let eps = ControllerSettings::default().damping_threshold;
+    let bound = h.r1.norm() / eps + h.e2_norm;
     assert!(qd.norm() <= bound, "‖q̇‖ {} above {bound}", qd.norm());
     // Without damping the same tick asks for far more.
     let (undamped, _) = tick_with(&src, &damped_settings(0.0));
@@ -750,8 +772,21 @@ fn near_a_singularity_the_damped_levels_stay_bounded() {
     );
     let moved = &h.j1 * (&qd - &single);
     assert!(moved.amax() < 1e-8, "level 2 moved level 1 by {moved}");
-    // On Clarabel too.
-    let (on_clarabel, _) = tick_with(&src, &clarabel(damped_settings(DAMPING)));
+    // On Clarabel too, at its tightest tolerances: level 1's filtered demand leaves the QP
+    // nearly singular along the lost direction (only the regularization weighs it), where
+    // Clarabel's default 1e-10 gap leaves its answer 1.2e-7 from the fast path's.
+    let mut tight = clarabel(damped_settings(DAMPING));
+    tight.solver.max_iter = 1000;
+    tight.solver.tol_gap_abs = 1e-14;
+    tight.solver.tol_gap_rel = 1e-14;
+    tight.solver.tol_feas = 1e-13;
+    let (on_clarabel, _) = tick_with(&src, &tight);
+    let err = (&on_clarabel - &h.damped).amax();
+    assert!(
+        err < 1e-7 * (1.0 + h.damped.amax()),
+        "Clarabel {on_clarabel} against {}: {err:e}",
+        h.damped
+    );
     let err = (&qd - &on_clarabel).amax();
     assert!(
         err < 1e-7,
@@ -760,38 +795,29 @@ fn near_a_singularity_the_damped_levels_stay_bounded() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
+/// Away from its singularity the arm is solved undamped: the levels are the undamped
+/// null-space recursion (the old damping, on everywhere, biased them by ν/σ²).
 #[test]
-fn away_from_singularities_the_damped_levels_are_within_the_damping_bias() {
+fn away_from_singularities_the_levels_are_not_damped() {
     let dir = std::env::temp_dir().join(format!("tasl_levels_bias_{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let urdf = planar_3r_urdf(&dir);
     let q0 = [0.3, 1.0, -0.8];
     let goal = planar_3r(&q0).0 + DVector::from_column_slice(&[0.05, -0.03]);
     let h = planar_hierarchy(&q0, &goal);
+    assert_eq!(h.nu, 0.0, "well-conditioned: σ_min(J₁) is above ε");
     let (qd, ctrl) = tick_with(
         &planar_source(&urdf, &q0, &goal, true),
         &damped_settings(DAMPING),
     );
     assert_eq!(ctrl.priority_levels(), 2);
-    let err = (&qd - &h.damped).amax();
-    assert!(err < 1e-9, "{qd} against {}: {err:e}", h.damped);
-    // The bias of damped least squares: ‖M⁺_ν e − M⁺ e‖ ≤ ν/σ_min² ‖M⁺ e‖ at level 1; level 2
-    // adds its own and what level 1's bias moves in its error (‖M₂⁺_ν‖ ≤ 1/σ_min(M₂)).
-    let sigma1 = h.j1.clone().svd(false, false).singular_values.min();
-    let x1 = pinv(&h.j1) * &h.r1;
-    let b1 = h.nu[0] / sigma1.powi(2) * x1.norm();
-    let m2 = &h.basis; // J₂ = I: M₂ = J₂ B has its single singular value 1.
-    let delta2 = h.undamped.clone() - &x1;
-    let b2 = b1 / 1.0 + h.nu[1] * (m2.transpose() * &delta2).norm();
-    let bias = (&qd - &h.undamped).norm();
-    assert!(bias <= b1 + b2, "‖q̇ − q̇₀‖ {bias} above {}", b1 + b2);
-    // Not vacuous: the damping does move the answer, and the undamped levels give q̇₀.
-    assert!(bias > 1e-3 * (b1 + b2), "{bias} against {}", b1 + b2);
+    assert_eq!(ctrl.report().damping, 0.0);
+    let err = (&qd - &h.undamped).amax();
+    assert!(err < 1e-9, "{qd} against {}: {err:e}", h.undamped);
     let (undamped, _) = tick_with(
         &planar_source(&urdf, &q0, &goal, true),
         &damped_settings(0.0),
     );
-    let err = (&undamped - &h.undamped).amax();
-    assert!(err < 1e-9, "{undamped} against {}: {err:e}", h.undamped);
+    assert_eq!(undamped, qd);
     std::fs::remove_dir_all(&dir).ok();
 }
