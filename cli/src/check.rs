@@ -105,12 +105,19 @@ pub fn summary(t: &LoadedTask) -> String {
     ));
     let l = task.limits();
     let onoff = |b: bool| if b { "on" } else { "off" };
+    let acceleration = match (l.acceleration, l.acceleration_all, l.acceleration_per_joint.is_empty()) {
+        (false, _, _) => "off".to_string(),
+        (true, None, true) => format!("on (v_max / {} s)", tasl::task::DEFAULT_RAMP_TIME),
+        (true, _, _) => "on (given)".to_string(),
+    };
     out.push_str(&format!(
-        "joint limits: position {} (margin {}), velocity {}\n",
+        "joint limits: position {} (margin {}, gain {} 1/s), velocity {}, acceleration {acceleration}\n",
         onoff(l.position),
         l.margin,
+        l.gain,
         onoff(l.velocity)
     ));
+    out.push_str(&joint_limits(t));
     out.push_str(&format!("inputs: {}\n", t.inputs.len()));
     out.push_str(&format!("monitors: {}\n", task.monitors().len()));
     out.push_str(&format!("outputs: {}\n", task.outputs().len()));
@@ -122,4 +129,56 @@ pub fn summary(t: &LoadedTask) -> String {
         out.push_str(&format!("duration: {d} s\n"));
     }
     out
+}
+
+/// At most this many joints are listed one by one (a generated chain may have thousands).
+const LISTED_JOINTS: usize = 64;
+
+/// The limits each joint's rows enforce, one line per joint: the position interval (the URDF's
+/// less the margin), the velocity and the acceleration limit (rad or m, per s, per s²), `-`
+/// where there is none.
+fn joint_limits(t: &LoadedTask) -> String {
+    let task = &t.task;
+    let l = task.limits();
+    let vars = task.graph().variables();
+    let mut out = String::new();
+    for (name, v) in t.joints.iter().take(LISTED_JOINTS) {
+        let info = &vars[v.index()];
+        let position = l.position_limits(info).map_or("-".to_string(), |(lo, hi)| {
+            format!(
+                "[{}, {}]",
+                significant(lo + l.margin),
+                significant(hi - l.margin)
+            )
+        });
+        let velocity = l.velocity_limit(info).map_or("-".to_string(), significant);
+        let acceleration = l
+            .acceleration_limit(*v, info)
+            .map_or("-".to_string(), significant);
+        out.push_str(&format!(
+            "  {name}: position {position}, velocity {velocity}, acceleration {acceleration}\n"
+        ));
+    }
+    if t.joints.len() > LISTED_JOINTS {
+        out.push_str(&format!(
+            "  … and {} more joints\n",
+            t.joints.len() - LISTED_JOINTS
+        ));
+    }
+    out
+}
+
+/// `x` to five significant digits, without trailing zeros.
+fn significant(x: f64) -> String {
+    if x == 0.0 || !x.is_finite() {
+        return format!("{x}");
+    }
+    let exponent = x.abs().log10().floor() as i32;
+    let decimals = (4 - exponent).max(0) as usize;
+    let s = format!("{x:.decimals$}");
+    if s.contains('.') {
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        s
+    }
 }

@@ -370,6 +370,14 @@ pub fn execute(args: &RunArgs) -> Result<RunReport, RunError> {
     for w in &report.summary.warnings {
         eprintln!("warning: {w}");
     }
+    if let Some(line) = report
+        .summary
+        .acceleration_shaped
+        .as_ref()
+        .and_then(|a| a.message())
+    {
+        eprintln!("{line}");
+    }
     Ok(report)
 }
 

@@ -5,7 +5,7 @@ use super::SessionError;
 use crate::backends::gripper::GripperRecord;
 use crate::backends::udp::LinkSession;
 use crate::runtime::stats::{TickTimes, TimingStats};
-use crate::runtime::summary::{SeriesStats, Summary};
+use crate::runtime::summary::{AccelerationTally, SeriesStats, Summary};
 use crate::runtime::trace::{TraceFormat, TraceRecorder};
 use crate::runtime::{Observer, Outcome, RecordError, RunnerError, Stepper};
 use crate::solver::QpBackend;
@@ -66,6 +66,8 @@ pub(crate) struct Records {
     pub(crate) trace_path: PathBuf,
     pub(crate) trace: Option<TraceRecorder<TraceSink>>,
     pub(crate) times: TickTimes,
+    /// The ticks on which the acceleration or braking rows shaped a joint's command.
+    pub(crate) shaping: AccelerationTally,
     pub(crate) ticks: u64,
     pub(crate) head: SummaryHead,
     pub(crate) gripper: Option<Rc<RefCell<Vec<GripperRecord>>>>,
@@ -111,6 +113,7 @@ impl<B: QpBackend> Observer<B> for Watchers<'_, '_, B> {
             trace.step(stepper, step)?;
         }
         Observer::<B>::step(&mut self.records.times, stepper, step)?;
+        Observer::<B>::step(&mut self.records.shaping, stepper, step)?;
         for o in self.others.iter_mut() {
             o.step(stepper, step)?;
         }
@@ -157,6 +160,7 @@ impl Records {
             trace_path,
             trace: Some(trace),
             times: TickTimes::with_capacity(ticks as usize),
+            shaping: AccelerationTally::new(stepper),
             ticks,
             head,
             gripper: None,
@@ -271,6 +275,7 @@ impl Records {
             solver_failures: out.failures,
             solver_fallbacks: ctrl.solver_fallbacks(),
             max_box_projection: ctrl.max_box_projection(),
+            acceleration_shaped: self.shaping.summary(),
             failures_by_reason: out.failures_by_reason.clone(),
             first_failure: out.first_failure.as_ref().map(|f| f.message.clone()),
             events: out.events.clone(),
