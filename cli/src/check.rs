@@ -105,7 +105,11 @@ pub fn summary(t: &LoadedTask) -> String {
     ));
     let l = task.limits();
     let onoff = |b: bool| if b { "on" } else { "off" };
-    let acceleration = match (l.acceleration, l.acceleration_all, l.acceleration_per_joint.is_empty()) {
+    let acceleration = match (
+        l.acceleration,
+        l.acceleration_all,
+        l.acceleration_per_joint.is_empty(),
+    ) {
         (false, _, _) => "off".to_string(),
         (true, None, true) => format!("on (v_max / {} s)", tasl::task::DEFAULT_RAMP_TIME),
         (true, _, _) => "on (given)".to_string(),

@@ -218,15 +218,30 @@ impl MotionLimits {
             let step = a * state.dt;
             with_acceleration = intersect_or_nearest((prev - step, prev + step), b);
         }
-        // An end the braking or acceleration rows moved inside what the others allow.
+        // An end the braking or acceleration rows moved inside what the others allow, by more
+        // than the tolerance of [`BoxRows::shaped`] (a joint resting at its position limit has
+        // braking and position ends a rounding apart: that is the position limit binding).
         let (lo, hi) = with_acceleration;
+        let moved = |from: f64, to: f64| (to - from).abs() > SHAPED_TOLERANCE * to.abs().max(1.0);
         let shaped = (
-            if lo > plain.0 { lo } else { f64::NEG_INFINITY },
-            if hi < plain.1 { hi } else { f64::INFINITY },
+            if lo > plain.0 && moved(plain.0, lo) {
+                lo
+            } else {
+                f64::NEG_INFINITY
+            },
+            if hi < plain.1 && moved(plain.1, hi) {
+                hi
+            } else {
+                f64::INFINITY
+            },
         );
         ([b, with_acceleration], shaped)
     }
 }
+
+/// Relative tolerance (of the end, at least 1) within which a command lies on an end of its
+/// box, and by which the braking or acceleration rows must move an end to shape it.
+const SHAPED_TOLERANCE: f64 = 1e-9;
 
 /// Speed (rad/s or m/s) added to `K · excess` when a joint is outside its position limits, so
 /// that it gets back inside in finite time rather than only asymptotically.
@@ -503,7 +518,10 @@ impl BoxRows {
     pub(crate) fn shaped(&self, layout: &Layout, x: &[f64], out: &mut Vec<VarId>) {
         for (r, (lo, hi)) in self.rows.iter().zip(&self.shaped) {
             let v = x[layout.column(r.var.index())];
-            let near = |end: f64| (v - end).abs() <= 1e-9 * end.abs().max(1.0);
+            // An infinite end is one the rows did not move.
+            let near = |end: f64| {
+                end.is_finite() && (v - end).abs() <= SHAPED_TOLERANCE * end.abs().max(1.0)
+            };
             if near(*lo) || near(*hi) {
                 out.push(r.var);
             }

@@ -65,7 +65,8 @@ fn the_ramp_to_a_velocity_target_is_reported_tick_by_tick() {
     let optimum = TARGET / (1.0 + 1e-4);
     for (k, (s, v)) in shaped.iter().zip(&qd).enumerate() {
         let on_ramp = (k as u64) < RAMP_TICKS;
-        assert_eq!(s.as_slice(), if on_ramp { &[first][..] } else { &[][..] }, "tick {k}");
+        let expected = if on_ramp { vec![first] } else { Vec::new() };
+        assert_eq!(s.as_slice(), expected, "tick {k}");
         if on_ramp {
             let expected = (k + 1) as f64 * A * DT;
             assert!((v - expected).abs() < 1e-12, "tick {k}: {v} vs {expected}");
@@ -75,7 +76,7 @@ fn the_ramp_to_a_velocity_target_is_reported_tick_by_tick() {
     }
     // Without acceleration limits nothing is shaped and the first tick is the optimum.
     let (shaped, qd, _) = shaped_ticks(&task("off"), 5);
-    assert!(shaped.iter().all(Vec::is_empty));
+    assert!(shaped.iter().all(Vec::is_empty), "{shaped:?}");
     assert!((qd[0] - optimum).abs() < 1e-9);
 }
 
@@ -102,7 +103,7 @@ fn the_braking_row_is_reported_where_it_slows_the_joint() {
         ..ControllerSettings::default()
     };
     let mut ctrl = Controller::new(loaded.task, &settings).unwrap();
-    let optimum = 1.0 / (1.0 + 1e-4);
+    let optimum: f64 = 1.0 / (1.0 + 1e-4);
     let (mut braking, mut free) = (0, 0);
     let mut previous = 0.0;
     for k in 0..1500 {
@@ -197,7 +198,9 @@ fn tasl_check_prints_the_limits_in_force_with_their_values() {
         "{default}"
     );
     assert!(
-        default.contains("  elbow_joint: position [-3.1416, 3.1416], velocity 3.1416, acceleration 12.566"),
+        default.contains(
+            "  elbow_joint: position [-3.1416, 3.1416], velocity 3.1416, acceleration 12.566"
+        ),
         "{default}"
     );
     // Given per joint, and off.
@@ -208,7 +211,9 @@ fn tasl_check_prints_the_limits_in_force_with_their_values() {
     );
     assert!(given.contains("acceleration on (given)"), "{given}");
     assert!(
-        given.contains("  wrist_3_joint: position [-6.2732, 6.2732], velocity 3.1416, acceleration 6.5"),
+        given.contains(
+            "  wrist_3_joint: position [-6.2732, 6.2732], velocity 3.1416, acceleration 6.5"
+        ),
         "{given}"
     );
     let off = check(
@@ -218,7 +223,9 @@ fn tasl_check_prints_the_limits_in_force_with_their_values() {
     );
     assert!(off.contains("velocity off, acceleration off"), "{off}");
     assert!(
-        off.contains("  shoulder_pan_joint: position [-6.2832, 6.2832], velocity -, acceleration -"),
+        off.contains(
+            "  shoulder_pan_joint: position [-6.2832, 6.2832], velocity -, acceleration -"
+        ),
         "{off}"
     );
     std::fs::remove_dir_all(&dir).ok();
