@@ -134,8 +134,13 @@ impl GroupDamping {
         let mut column_of = vec![usize::MAX; variables];
         let mut n = 0;
         for c in 0..variables {
-            for k in colptr[c]..colptr[c + 1] {
-                if let Some(&g) = position.get(&rowval[k]) {
+            for (k, row) in rowval
+                .iter()
+                .enumerate()
+                .take(colptr[c + 1])
+                .skip(colptr[c])
+            {
+                if let Some(&g) = position.get(row) {
                     if column_of[c] == usize::MAX {
                         column_of[c] = n;
                         n += 1;
@@ -455,7 +460,8 @@ fn positive_definite(g: &[f64], shift: f64, k: usize, factor: &mut [f64]) -> boo
                 s -= factor[i * k + l] * factor[j * k + l];
             }
             if i == j {
-                if !(s > 0.0) {
+                // Not positive, or NaN: no factor.
+                if s.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
                     return false;
                 }
                 factor[i * k + i] = s.sqrt();

@@ -188,11 +188,10 @@ impl<B: QpBackend> Levels<B> {
         structure: &QpStructure,
         regularization: &[f64],
         joint_damping: (&[f64], &[usize]),
-        p: &[f64],
-        a: &[f64],
-        b: &[f64],
+        qp: QpValues<'_>,
         x: &mut [f64],
     ) -> Result<(), QpError> {
+        let QpValues { p, a, b } = qp;
         let n = self.n;
         self.hard_eq.a.fill(0.0);
         self.hard_ineq.a.fill(0.0);
@@ -262,4 +261,12 @@ impl<B: QpBackend> Levels<B> {
         }
         Ok(())
     }
+}
+
+/// The single QP's values this tick: the slack weights `p`, `A`'s values and `b`.
+#[derive(Clone, Copy)]
+pub(crate) struct QpValues<'a> {
+    pub(crate) p: &'a [f64],
+    pub(crate) a: &'a [f64],
+    pub(crate) b: &'a [f64],
 }

@@ -165,9 +165,11 @@ impl<B: QpBackend> Controller<B> {
                 &self.structure,
                 &self.base_regularization,
                 (&self.joint_damping, &self.joint_columns),
-                &self.p,
-                &self.a,
-                &self.b,
+                super::levels::QpValues {
+                    p: &self.p,
+                    a: &self.a,
+                    b: &self.b,
+                },
                 &mut self.x,
             );
             // Each level is one solve of the backend: a level's fallback counts as one.
