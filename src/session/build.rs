@@ -277,6 +277,8 @@ impl Assembly {
                 backend: self.parts.run.solver,
                 ..Default::default()
             },
+            // The acceleration and braking rows of the first tick assume this period.
+            period: self.parts.run.dt,
             ..ControllerSettings::default()
         };
         let mut ctrl = Controller::<B>::with_backend(task, &settings).map_err(|source| {

@@ -57,7 +57,7 @@ pub struct LimitSettings {
 /// Time in which a joint may reach its velocity limit from rest when no acceleration limit
 /// is given: `a_max = v_max / DEFAULT_RAMP_TIME`. 0.25 s gives the Panda 8.7–10.4 rad/s²,
 /// below Franka's published 10–15 rad/s² for most joints and at the UR's 0.25 s ramp.
-pub(crate) const DEFAULT_RAMP_TIME: f64 = 0.25;
+pub const DEFAULT_RAMP_TIME: f64 = 0.25;
 
 /// Acceleration limit (rad/s² or m/s²) of a joint with neither a velocity limit nor an
 /// acceleration limit: the one of a 2.5 rad/s joint with [`DEFAULT_RAMP_TIME`].
