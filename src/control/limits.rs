@@ -570,13 +570,8 @@ mod tests {
 
     #[test]
     fn braking_from_the_braking_speed_stops_exactly_at_the_limit() {
-        let mut seed = 7u64;
-        let mut next = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut rng = crate::support::random::SplitMix64::new(7);
+        let mut next = || rng.uniform();
         for _ in 0..20_000 {
             let a = 0.5 + 30.0 * next();
             let dt = 1e-4 + 4e-3 * next();

@@ -438,13 +438,8 @@ fn run_vision_and_scene_sensor_record() {
 fn dynamics_match_mujoco() {
     use tasl::dynamics::{bias_torques, mass_matrix, standard_gravity};
     let scene = r#"<mujoco><option timestep="0.001"/><worldbody/></mujoco>"#;
-    let mut seed = 5u64;
-    let mut next = || {
-        seed = seed
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (seed >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut rng = tasl::support::random::SplitMix64::new(5);
+    let mut next = || rng.uniform();
     for name in ["ur5e.urdf", "panda.urdf"] {
         let model = RobotModel::from_file(root().join("urdf").join(name)).unwrap();
         let mut world = MujocoWorld::from_scene_str(

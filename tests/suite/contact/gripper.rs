@@ -3,13 +3,7 @@
 //! simulated compliant object (a spring, a motor with a first-order lag, a noisy force
 //! estimate at the controller's 25 Hz).
 use tasl::backends::gripper::{DualModeGripper, GripMode, GripperError, GripperSettings};
-
-fn lcg(seed: &mut u64) -> f64 {
-    *seed = seed
-        .wrapping_mul(6364136223846793005)
-        .wrapping_add(1442695040888963407);
-    ((*seed >> 11) as f64) / ((1u64 << 53) as f64)
-}
+use tasl::support::random::SplitMix64;
 
 #[test]
 fn force_control_only_when_target_and_measurement_are_below_the_threshold() {
@@ -51,14 +45,14 @@ fn the_command_never_jumps_across_switches() {
     let s = GripperSettings::default();
     let step = s.max_speed * s.period;
     let mut g = DualModeGripper::new(s.clone(), 0.05).unwrap();
-    let mut seed = 3;
+    let mut seed = SplitMix64::new(3);
     let mut switches = 0;
     let mut last_mode = g.mode();
     let mut last = g.command();
     for _ in 0..5000 {
-        let gd = 0.12 * lcg(&mut seed) - 0.01;
-        let fd = -10.0 * lcg(&mut seed);
-        let f = -10.0 * lcg(&mut seed);
+        let gd = 0.12 * seed.uniform() - 0.01;
+        let fd = -10.0 * seed.uniform();
+        let f = -10.0 * seed.uniform();
         let c = g.update(gd, fd, f).unwrap();
         assert!(
             (c - last).abs() <= step * (1.0 + 1e-12),
@@ -117,7 +111,7 @@ fn closed_loop(k: f64, allowed_overshoot: f64) {
     let (tau, h) = (0.02, 0.001);
     let mut width = 0.08;
     let mut g = DualModeGripper::new(s.clone(), width).unwrap();
-    let mut seed = 9;
+    let mut seed = SplitMix64::new(9);
     let force = |w: f64| -k * (object - w).max(0.0);
     let mut switch_at = None;
     let mut worst_overshoot = 0.0f64;
@@ -125,7 +119,7 @@ fn closed_loop(k: f64, allowed_overshoot: f64) {
     let per_update = (s.period / h).round() as usize;
     for k_update in 0..150 {
         let t = k_update as f64 * s.period;
-        let measured = force(width) + 0.05 * (2.0 * lcg(&mut seed) - 1.0);
+        let measured = force(width) + 0.05 * (2.0 * seed.uniform() - 1.0);
         let cmd = g.update(0.030, -5.0, measured).unwrap();
         if g.mode() == GripMode::Force && switch_at.is_none() {
             switch_at = Some(t);

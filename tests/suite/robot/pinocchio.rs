@@ -15,6 +15,7 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use tasl::robot::RobotModel;
+use tasl::support::random::SplitMix64;
 
 const SCRIPT: &str = r#"
 import json, sys
@@ -59,13 +60,6 @@ for qs in req["configs"]:
 json.dump(out, sys.stdout)
 "#;
 
-fn lcg(seed: &mut u64) -> f64 {
-    *seed = seed
-        .wrapping_mul(6364136223846793005)
-        .wrapping_add(1442695040888963407);
-    (*seed >> 11) as f64 / (1u64 << 53) as f64
-}
-
 /// Largest absolute differences of one robot.
 #[derive(Default, Debug)]
 struct Worst {
@@ -101,7 +95,7 @@ fn joints_and_mimics(model: &RobotModel) -> (Vec<String>, Vec<serde_json::Value>
 }
 
 /// Compares every link of `urdf` at `n_configs` random configurations.
-fn compare(urdf: &Path, n_configs: usize, seed: &mut u64) -> Worst {
+fn compare(urdf: &Path, n_configs: usize, seed: &mut SplitMix64) -> Worst {
     let model = RobotModel::from_file(urdf).unwrap_or_else(|e| panic!("{e}"));
     let (joints, mimics) = joints_and_mimics(&model);
     let links: Vec<String> = model.links().iter().map(|l| l.name.clone()).collect();
@@ -113,7 +107,7 @@ fn compare(urdf: &Path, n_configs: usize, seed: &mut u64) -> Worst {
                 .map(|&j| {
                     let l = &model.joints()[j].limits;
                     let (lo, hi) = (l.lower.unwrap_or(-3.0), l.upper.unwrap_or(3.0));
-                    lo + (hi - lo) * lcg(seed)
+                    lo + (hi - lo) * seed.uniform()
                 })
                 .collect()
         })
@@ -182,7 +176,7 @@ fn compare(urdf: &Path, n_configs: usize, seed: &mut u64) -> Worst {
 #[test]
 #[ignore = "opt-in: needs Pinocchio (pip install pin); run with `cargo test -- --ignored pinocchio`"]
 fn link_poses_and_jacobians_match_pinocchio() {
-    let mut seed = 7;
+    let mut seed = SplitMix64::new(7);
     let mut files: Vec<PathBuf> = ["urdf/ur5e.urdf", "urdf/panda.urdf", "urdf/planar_2r.urdf"]
         .iter()
         .map(PathBuf::from)
@@ -254,7 +248,7 @@ json.dump(out, sys.stdout)
 #[ignore = "opt-in: needs Pinocchio (pip install pin); run with `cargo test -- --ignored pinocchio`"]
 fn dynamics_match_pinocchio() {
     use tasl::dynamics::{gravity_torques, mass_matrix, rnea, standard_gravity};
-    let mut seed = 3;
+    let mut seed = SplitMix64::new(3);
     for urdf in [
         "urdf/ur5e.urdf",
         "urdf/panda.urdf",
@@ -267,7 +261,7 @@ fn dynamics_match_pinocchio() {
         let n = joints.len();
         let mut rand = |scale: f64| -> Vec<f64> {
             (0..n)
-                .map(|_| scale * (2.0 * lcg(&mut seed) - 1.0))
+                .map(|_| scale * (2.0 * seed.uniform() - 1.0))
                 .collect()
         };
         let states: Vec<serde_json::Value> = (0..20)

@@ -5,15 +5,11 @@ use nalgebra::{UnitQuaternion, Vector3};
 use tasl::stream::chunk::{interpolate, slerp};
 use tasl::stream::{Pose, Sample, Wrench};
 
-/// A deterministic pseudo-random sequence in [-1, 1] (no rand dependency).
-struct Lcg(u64);
-impl Lcg {
+/// A deterministic pseudo-random sequence in [-1, 1], from the project's seeded source.
+struct Draws(tasl::support::random::SplitMix64);
+impl Draws {
     fn next(&mut self) -> f64 {
-        self.0 = self
-            .0
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        ((self.0 >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+        self.0.range(-1.0, 1.0)
     }
     fn vec(&mut self, scale: f64) -> Vector3<f64> {
         Vector3::new(self.next(), self.next(), self.next()) * scale
@@ -34,7 +30,7 @@ fn axis_angle_interpolation(
 
 #[test]
 fn slerp_matches_the_axis_angle_formula() {
-    let mut r = Lcg(7);
+    let mut r = Draws(tasl::support::random::SplitMix64::new(7));
     let mut worst: f64 = 0.0;
     for _ in 0..500 {
         let a = UnitQuaternion::from_scaled_axis(r.vec(2.5));
@@ -66,10 +62,10 @@ fn slerp_of_nearly_equal_rotations_is_smooth() {
 
 #[test]
 fn positions_wrenches_and_grip_values_are_linear() {
-    let mut r = Lcg(11);
+    let mut r = Draws(tasl::support::random::SplitMix64::new(11));
     for _ in 0..100 {
         let (t0, t1) = (r.next(), r.next() + 3.0);
-        let mk = |t, r: &mut Lcg| Sample {
+        let mk = |t, r: &mut Draws| Sample {
             t,
             pose: Some(Pose {
                 position: r.vec(1.0),
